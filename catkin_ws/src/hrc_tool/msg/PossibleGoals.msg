@@ -1,0 +1,7 @@
+# Output of Algorithm I (robot_goal), published every cycle.
+Header header
+int32[] wp_indices         # WPs whose robot goal may be performed now (scene order)
+int32[] constraints        # current TPC per WP: 1 robot, 2 human, 3 free
+float64[] timers_s         # Algorithm I timer per WP (s), 0 where no timer runs
+bool[] done                # robot goal performed, per WP
+bool all_done

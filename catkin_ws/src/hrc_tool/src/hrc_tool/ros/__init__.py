@@ -1,0 +1,1 @@
+"""Node layer: message conversion and rospy helpers shared by the thin nodes."""

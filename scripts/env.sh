@@ -1,0 +1,20 @@
+# Source this file (bash): `source scripts/env.sh`. Gives a shell in which rosrun/roslaunch
+# hrc_tool ... work with the project's venv, whatever python3 was on PATH before.
+_hrc_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if [ -f /opt/ros/noetic/setup.bash ]; then
+  source /opt/ros/noetic/setup.bash
+fi
+if [ -f "$_hrc_root/catkin_ws/devel/setup.bash" ]; then
+  source "$_hrc_root/catkin_ws/devel/setup.bash"
+else
+  echo "[env] catkin_ws is not built yet: run scripts/setup.sh" >&2
+fi
+export PATH="$_hrc_root/.venv/bin:$PATH"
+export HRC_ROOT="$_hrc_root"
+# Loopback by default: the ROS 1 master and node APIs have no authentication.
+if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then
+  export ROS_IP=127.0.0.1
+fi
+export ROS_MASTER_URI="${ROS_MASTER_URI:-http://127.0.0.1:11311}"
+export PYTHONDONTWRITEBYTECODE=1
+unset _hrc_root

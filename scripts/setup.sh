@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Idempotent set-up of everything the project needs on a Debian 12 machine:
+#   1. Debian's ROS 1 (Noetic-era) packages, unless /opt/ros/noetic already exists;
+#   2. a venv in .venv made from /usr/bin/python3 --system-site-packages (sees ROS and pip);
+#   3. the pinned pip requirements (requirements.txt);
+#   4. catkin_make of catkin_ws (messages, Python package, node relays).
+# Safe to run again: each step is skipped when its result is already there.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="$ROOT/.venv"
+log() { printf '[setup] %s\n' "$*"; }
+
+APT_PACKAGES=(
+  ros-core python3-rospy python3-rosbag python3-roslaunch python3-rostest python3-rosnode
+  python3-rostopic python3-rosservice python3-rosparam rosbash catkin
+  ros-message-generation ros-message-runtime ros-std-msgs ros-geometry-msgs ros-sensor-msgs
+  ros-visualization-msgs python3-std-msgs python3-geometry-msgs python3-sensor-msgs
+  python3-visualization-msgs python3-tf2-ros python3-tf2-msgs
+  python3-venv g++ cmake
+)
+
+as_root() {
+  if [ "$(id -u)" -eq 0 ]; then "$@"
+  elif command -v sudo >/dev/null 2>&1; then sudo "$@"
+  else log "need root to run: $*"; exit 1
+  fi
+}
+
+if [ -f /opt/ros/noetic/setup.bash ]; then
+  log "using existing /opt/ros/noetic"
+  APT_PACKAGES=(python3-venv g++ cmake)
+fi
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+  log "installing Debian packages: ${missing[*]}"
+  as_root apt-get update -qq
+  as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  log "Debian packages present"
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+  log "creating venv $VENV"
+  /usr/bin/python3 -m venv --system-site-packages "$VENV"
+fi
+req_hash="$(sha256sum "$ROOT/requirements.txt" | cut -d' ' -f1)"
+if [ "$(cat "$VENV/.requirements.sha256" 2>/dev/null)" != "$req_hash" ]; then
+  log "installing pinned pip requirements"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements.txt"
+  echo "$req_hash" > "$VENV/.requirements.sha256"
+else
+  log "pip requirements up to date"
+fi
+
+log "catkin_make"
+(
+  set +u
+  [ -f /opt/ros/noetic/setup.bash ] && source /opt/ros/noetic/setup.bash
+  cd "$ROOT/catkin_ws"
+  catkin_make -DPYTHON_EXECUTABLE="$VENV/bin/python" -DCATKIN_ENABLE_TESTING=OFF > "$ROOT/catkin_ws/catkin_make.log" 2>&1 \
+    || { tail -n 40 "$ROOT/catkin_ws/catkin_make.log"; exit 1; }
+)
+log "done: source scripts/env.sh for a working shell"
