@@ -1,0 +1,93 @@
+"""Input validation shared by every execution path (live nodes, lockstep runner, bag replay).
+
+Each function takes plain Python/numpy data, returns it as a clean float/int array, or raises
+InputError with a message that names the input and the fault.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from hrc_tool.errors import InputError
+from hrc_tool.geometry import FloatArray
+
+ROBOT_CONSTRAINT = 1
+HUMAN_CONSTRAINT = 2
+FREE_CONSTRAINT = 3
+CONSTRAINT_CODES = (ROBOT_CONSTRAINT, HUMAN_CONSTRAINT, FREE_CONSTRAINT)
+
+QUATERNION_NORM_TOLERANCE = 1e-2
+
+
+def finite_array(name: str, values: Sequence[float] | FloatArray, shape: tuple[int, ...] | None = None) -> FloatArray:
+    arr = np.asarray(values, dtype=float)
+    if shape is not None and arr.shape != shape:
+        raise InputError(f"{name}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: contains NaN or infinite values")
+    return arr
+
+
+def position(name: str, xyz: Sequence[float] | FloatArray) -> FloatArray:
+    return finite_array(name, xyz, (3,))
+
+
+def poses(name: str, xyz: FloatArray, quat: FloatArray, allow_empty: bool = False) -> tuple[FloatArray, FloatArray]:
+    """Validate an (n, 3) position and (n, 4) quaternion array pair; returns normalised quaternions."""
+    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+    quat = np.asarray(quat, dtype=float).reshape(-1, 4)
+    if xyz.shape[0] != quat.shape[0]:
+        raise InputError(f"{name}: {xyz.shape[0]} positions but {quat.shape[0]} orientations")
+    if xyz.shape[0] == 0 and not allow_empty:
+        raise InputError(f"{name}: empty pose array")
+    finite_array(f"{name} positions", xyz)
+    finite_array(f"{name} orientations", quat)
+    norms = np.linalg.norm(quat, axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE)
+    if bad.size:
+        raise InputError(
+            f"{name}: quaternion {int(bad[0])} has norm {norms[bad[0]]:.4f} (must be 1 within {QUATERNION_NORM_TOLERANCE})"
+        )
+    return xyz, quat / norms[:, None]
+
+
+def constraints(codes: Sequence[int], n_wp: int | None = None) -> np.ndarray:
+    arr = np.asarray(codes)
+    if arr.ndim != 1 or arr.size == 0:
+        raise InputError("constraints: expected a non-empty 1-D array of codes")
+    if n_wp is not None and arr.size != n_wp:
+        raise InputError(f"constraints: {arr.size} codes for {n_wp} workpieces")
+    if not np.all(np.isin(arr, CONSTRAINT_CODES)):
+        bad = [int(c) for c in arr if c not in CONSTRAINT_CODES]
+        raise InputError(f"constraints: unknown code(s) {bad}; valid are 1 robot, 2 human, 3 free")
+    return arr.astype(np.int32)
+
+
+def min_task_times(times_s: Sequence[float], n_wp: int | None = None) -> FloatArray:
+    arr = finite_array("min_task_time", times_s)
+    if arr.ndim != 1 or arr.size == 0:
+        raise InputError("min_task_time: expected a non-empty 1-D array")
+    if n_wp is not None and arr.size != n_wp:
+        raise InputError(f"min_task_time: {arr.size} values for {n_wp} workpieces")
+    if np.any(arr < 0):
+        raise InputError("min_task_time: negative time")
+    return arr
+
+
+def probabilities(p: Sequence[float] | FloatArray, n_wp: int | None = None) -> FloatArray:
+    arr = finite_array("goal probabilities", p)
+    if arr.ndim != 1 or arr.size == 0:
+        raise InputError("goal probabilities: expected a non-empty 1-D array")
+    if n_wp is not None and arr.size != n_wp:
+        raise InputError(f"goal probabilities: {arr.size} values for {n_wp} workpieces")
+    if np.any(arr < 0) or abs(float(arr.sum()) - 1.0) > 1e-3:
+        raise InputError(f"goal probabilities: must be >= 0 and sum to 1 (sum {float(arr.sum()):.4f})")
+    return arr
+
+
+def wp_index(name: str, index: int, n_wp: int) -> int:
+    if not 0 <= int(index) < n_wp:
+        raise InputError(f"{name}: index {index} out of range 0..{n_wp - 1}")
+    return int(index)
