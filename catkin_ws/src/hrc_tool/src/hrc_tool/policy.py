@@ -1,0 +1,141 @@
+"""Robot twist: QMDP / hindsight-optimisation policy over the human-goal belief (SPEC 3.4).
+
+State: EE pose x and the unknown human goal g_h with belief b. For each hypothesis g_h the
+robot's value V_{g_h}(x) is the cost-to-go to the best goal pose among the possible robot goals
+whose WP is not g_h. Cost-to-go to one target pose: Huber costs of the translation distance
+and of the rotation angle (quadratic near the target, linear far away), weighted by the seed
+authors' robot cost multipliers. The QMDP action is, to first order,
+
+    u = -K * sum_g b(g) grad V_g(x) / sum_g b(g)
+
+with K a diagonal gain (m/s resp. rad/s per unit cost gradient) so that the linear Huber region
+commands `cruise_linear_mps` / `cruise_angular_radps` for a belief on one hypothesis; then each
+of the linear and angular parts is limited to the arm's Cartesian speed limits. A hypothesis
+without any allowed target contributes zero (the robot has nothing to do under it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_tool import validation
+from hrc_tool.errors import InputError
+from hrc_tool.geometry import FloatArray, quat_angle, rotation_vector_between
+
+
+@dataclass(frozen=True)
+class PolicyParams:
+    translation_switch_m: float = 0.075          # Huber quadratic -> linear (seed)
+    rotation_switch_rad: float = np.pi / 72.0    # (seed)
+    translation_cost: float = 15.0               # robot translation cost multiplier (seed)
+    rotation_cost: float = 0.15                  # robot rotation cost multiplier (seed)
+    cruise_linear_mps: float = 0.2               # commanded speed in the linear Huber region
+    cruise_angular_radps: float = 0.6
+    max_linear_mps: float = 0.2                  # JACO2 Cartesian limits (settable 0.04-0.2 m/s)
+    max_angular_radps: float = 1.07              # (settable 0.16-1.07 rad/s)
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value}")
+
+
+@dataclass(frozen=True)
+class TwistResult:
+    twist: FloatArray        # (6,) vx vy vz wx wy wz, robot_base
+    target_wp: int           # WP of the target under the most likely hypothesis (-1 none)
+    values: FloatArray       # (N,) V_{g_h}(x) per hypothesis (inf where no target)
+
+
+def huber(d: FloatArray, switch: float) -> FloatArray:
+    """d^2 / (2 switch) below the switch, d - switch / 2 above: C1, slope 1 far away."""
+    d = np.asarray(d, dtype=float)
+    return np.where(d <= switch, d * d / (2.0 * switch), d - switch / 2.0)
+
+
+def huber_slope(d: float, switch: float) -> float:
+    return min(d / switch, 1.0)
+
+
+class TwistPolicy:
+    def __init__(self, params: PolicyParams):
+        self.params = params
+
+    def target_costs(self, ee_xyz: FloatArray, ee_quat: FloatArray, goal_xyz: FloatArray, goal_quat: FloatArray) -> FloatArray:
+        p = self.params
+        d_t = np.linalg.norm(goal_xyz - ee_xyz[None, :], axis=1)
+        d_r = quat_angle(goal_quat, ee_quat[None, :])
+        return p.translation_cost * huber(d_t, p.translation_switch_m) + p.rotation_cost * huber(d_r, p.rotation_switch_rad)
+
+    def descent(self, ee_xyz: FloatArray, ee_quat: FloatArray, goal_xyz: FloatArray, goal_quat: FloatArray) -> FloatArray:
+        """-K grad V of one target: the twist (6,) that descends its cost-to-go."""
+        p = self.params
+        delta = goal_xyz - ee_xyz
+        d_t = float(np.linalg.norm(delta))
+        rot = rotation_vector_between(ee_quat, goal_quat)
+        d_r = float(np.linalg.norm(rot))
+        lin = np.zeros(3) if d_t < 1e-12 else (p.cruise_linear_mps * huber_slope(d_t, p.translation_switch_m) / d_t) * delta
+        ang = np.zeros(3) if d_r < 1e-12 else (p.cruise_angular_radps * huber_slope(d_r, p.rotation_switch_rad) / d_r) * rot
+        return np.concatenate([lin, ang])
+
+    def limit(self, twist: FloatArray) -> FloatArray:
+        p = self.params
+        out = np.array(twist, dtype=float)
+        for part, limit in ((slice(0, 3), p.max_linear_mps), (slice(3, 6), p.max_angular_radps)):
+            norm = float(np.linalg.norm(out[part]))
+            if norm > limit:
+                out[part] *= limit / norm
+        return out
+
+    def compute(
+        self,
+        ee_xyz: FloatArray,
+        ee_quat: FloatArray,
+        belief: FloatArray,
+        possible: tuple[int, ...] | list[int],
+        goal_poses: list[tuple[FloatArray, FloatArray]],
+    ) -> TwistResult:
+        """Twist for EE pose (xyz, unit quat xyzw), belief (N,), possible WP indices, and per WP
+        its candidate goal poses as ((k, 3) positions, (k, 4) quaternions)."""
+        ee_xyz = validation.position("ee position", ee_xyz)
+        _, quat = validation.poses("ee pose", ee_xyz[None, :], np.asarray(ee_quat)[None, :])
+        ee_quat = quat[0]
+        n = len(goal_poses)
+        b = validation.probabilities(belief, n)
+        possible = [validation.wp_index("possible goal", j, n) for j in possible]
+
+        # Best target per possible WP: O(total poses), then hypotheses only re-rank WPs.
+        best_cost = np.full(n, np.inf)
+        best_pose: dict[int, int] = {}
+        for j in possible:
+            xyz, q = goal_poses[j]
+            if len(xyz) == 0:
+                continue
+            costs = self.target_costs(ee_xyz, ee_quat, xyz, q)
+            k = int(np.argmin(costs))
+            best_cost[j], best_pose[j] = float(costs[k]), k
+        order = [int(j) for j in np.argsort(best_cost) if np.isfinite(best_cost[j])]
+        values = np.full(n, np.inf)
+        if not order:
+            return TwistResult(np.zeros(6), -1, values)
+        first = order[0]
+        second = order[1] if len(order) > 1 else -1
+        values[:] = best_cost[first]
+        values[first] = best_cost[second] if second >= 0 else np.inf
+
+        def descent_to(j: int) -> FloatArray:
+            xyz, q = goal_poses[j]
+            return self.descent(ee_xyz, ee_quat, xyz[best_pose[j]], q[best_pose[j]])
+
+        # Hypotheses g != first all choose `first`; hypothesis g == first chooses `second`.
+        b_first = float(b[first])
+        twist = (1.0 - b_first) * descent_to(first)
+        if second >= 0:
+            twist += b_first * descent_to(second)
+        most_likely = int(np.argmax(b))
+        target = (second if most_likely == first else first)
+        if not np.all(np.isfinite(twist)):
+            raise InputError("robot_twist: computed a non-finite twist")
+        return TwistResult(self.limit(twist), target, values)

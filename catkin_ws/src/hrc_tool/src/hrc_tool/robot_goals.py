@@ -1,0 +1,130 @@
+"""Possible robot goals: Algorithm I of the seed paper (SPEC 3.2).
+
+For every WP under a robot constraint a timer runs while P(human goal = WP) > P^T; once the
+timer exceeds T_min of that WP, its TPC becomes free for good. The possible robot goals are the
+WPs whose robot goal is not yet performed and whose TPC is not a robot constraint.
+
+Timer semantics (faithful default, "continuous"): the timer measures the time since P last rose
+above P^T and restarts from zero whenever P drops below P^T. "cumulative" adds up all time
+spent above P^T. P exactly equal to P^T neither starts nor stops a timer (Algorithm I tests
+> and < only). Time is counted between consecutive steps in which P is above P^T.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_tool import validation
+from hrc_tool.errors import InputError
+from hrc_tool.geometry import FloatArray
+from hrc_tool.validation import FREE_CONSTRAINT, ROBOT_CONSTRAINT
+
+TIMER_CONTINUOUS = "continuous"
+TIMER_CUMULATIVE = "cumulative"
+
+
+@dataclass(frozen=True)
+class RobotGoalParams:
+    probability_threshold: float = 0.9    # P^T
+    timer_mode: str = TIMER_CONTINUOUS    # "continuous" (paper) or "cumulative"
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.probability_threshold < 1.0:
+            raise ValueError(f"probability_threshold must be in (0, 1), got {self.probability_threshold}")
+        if self.timer_mode not in (TIMER_CONTINUOUS, TIMER_CUMULATIVE):
+            raise ValueError(f"timer_mode must be '{TIMER_CONTINUOUS}' or '{TIMER_CUMULATIVE}', got {self.timer_mode!r}")
+
+
+@dataclass(frozen=True)
+class GoalState:
+    possible: tuple[int, ...]     # WP indices, scene order
+    constraints: np.ndarray       # current TPC per WP
+    timers_s: FloatArray          # timer per WP (0 where none runs)
+    done: np.ndarray              # bool per WP
+    all_done: bool
+
+
+class PossibleRobotGoals:
+    """Algorithm I. Feed `step(now, probabilities)` every cycle and `goal_done(wp)` on events."""
+
+    def __init__(self, params: RobotGoalParams, constraints: np.ndarray, min_task_time_s: FloatArray):
+        self.params = params
+        self._reset(validation.constraints(constraints), min_task_time_s)
+
+    def _reset(self, constraints: np.ndarray, min_task_time_s: FloatArray) -> None:
+        self._initial = constraints
+        self._t_min = validation.min_task_times(min_task_time_s, self._initial.size)
+        self._tpc = self._initial.copy()
+        self._timers = np.zeros(self._initial.size)
+        self._running = np.zeros(self._initial.size, dtype=bool)
+        self._done = np.zeros(self._initial.size, dtype=bool)
+        self._last_step: float | None = None
+
+    @property
+    def n_wp(self) -> int:
+        return int(self._initial.size)
+
+    def configure(self, constraints: np.ndarray, min_task_time_s: FloatArray | None = None) -> bool:
+        """Apply a (re)published task definition. Returns True if it changed and state was reset.
+
+        The same codes again (a latched topic re-sent, a node restart) keep every timer, freed
+        constraint and done goal; a different task definition starts over.
+        """
+        codes = validation.constraints(constraints)
+        t_min = self._t_min if min_task_time_s is None else validation.min_task_times(min_task_time_s, codes.size)
+        if codes.size == self.n_wp and np.array_equal(codes, self._initial) and t_min.size == codes.size:
+            self._t_min = t_min
+            return False
+        self._reset(codes, t_min)
+        return True
+
+    def set_min_task_times(self, min_task_time_s: FloatArray) -> None:
+        self._t_min = validation.min_task_times(min_task_time_s, self.n_wp)
+
+    def goal_done(self, wp: int) -> bool:
+        """Record the robot goal of `wp` as performed. Returns False if it already was."""
+        wp = validation.wp_index("goal_done", wp, self.n_wp)
+        was = bool(self._done[wp])
+        self._done[wp] = True
+        return not was
+
+    def step(self, now: float, probabilities: FloatArray) -> GoalState:
+        if not np.isfinite(now):
+            raise InputError("robot_goal: time is not finite")
+        probs = validation.probabilities(probabilities, self.n_wp)
+        dt = 0.0 if self._last_step is None else max(0.0, now - self._last_step)
+        self._last_step = now
+        threshold = self.params.probability_threshold
+        for j in np.flatnonzero(self._tpc == ROBOT_CONSTRAINT):
+            if probs[j] > threshold:
+                if self._running[j]:
+                    self._timers[j] += dt
+                else:
+                    self._running[j] = True
+                    if self.params.timer_mode == TIMER_CONTINUOUS:
+                        self._timers[j] = 0.0
+            elif probs[j] < threshold:
+                self._running[j] = False
+                if self.params.timer_mode == TIMER_CONTINUOUS:
+                    self._timers[j] = 0.0
+            if self._timers[j] > self._t_min[j]:
+                self._tpc[j] = FREE_CONSTRAINT
+                self._running[j] = False
+        return self.state()
+
+    def hold(self, now: float) -> GoalState:
+        """A cycle without a usable belief (stale or invalid): timers neither advance nor reset."""
+        self._last_step = now
+        return self.state()
+
+    def state(self) -> GoalState:
+        possible = tuple(int(j) for j in range(self.n_wp) if not self._done[j] and self._tpc[j] != ROBOT_CONSTRAINT)
+        return GoalState(
+            possible=possible,
+            constraints=self._tpc.copy(),
+            timers_s=self._timers.copy(),
+            done=self._done.copy(),
+            all_done=bool(np.all(self._done)),
+        )

@@ -1,0 +1,1 @@
+"""ROS-free simulation pieces of the station (arm kinematics and model generation)."""

@@ -1,0 +1,1 @@
+"""ROS-free AprilTag perception: tag textures, pybullet test renders, detector core."""

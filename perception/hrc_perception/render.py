@@ -1,0 +1,215 @@
+"""pybullet renders of tagged boxes with exact ground truth, for tests and benchmarks.
+
+Frames: ``world`` is the pybullet world (z up); ``camera`` is the camera *optical* frame
+(REP 103 optical: z forward, x right, y down), i.e. OpenCV's camera frame; ``tag`` is the frame
+documented in ``hrc_perception.tags``. ``T_a_b`` maps coordinates in frame b into frame a.
+
+Every pybullet call passes the client id of a private ``p.DIRECT`` connection; no global client state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
+
+TAG_LIFT_M = 0.0005
+"""The tag quad floats this far above the box top (avoids z-fighting); the ground truth includes it."""
+
+
+@dataclass(frozen=True)
+class BoxSpec:
+    """A box standing on the table; ``size_xyz_m`` along its own axes, yawed about world z.
+
+    ``center_xyz_m`` is the box centre. With ``tag_id`` set, a tag lies centred on the top face,
+    its x axis along the box x axis turned by ``tag_yaw_rad``.
+    """
+
+    center_xyz_m: tuple[float, float, float]
+    size_xyz_m: tuple[float, float, float] = (0.04, 0.3, 0.07)
+    yaw_rad: float = 0.0
+    tag_id: int | None = None
+    tag_size_m: float = 0.03
+    tag_yaw_rad: float = 0.0
+    rgba: tuple[float, float, float, float] = (0.55, 0.45, 0.35, 1.0)
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """Pinhole camera looking from ``eye_m`` at ``target_m``; ``fov_y_deg`` is the vertical FOV."""
+
+    width: int = 1280
+    height: int = 720
+    fov_y_deg: float = 54.0
+    eye_m: tuple[float, float, float] = (0.0, -1.0, 1.0)
+    target_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    near_m: float = 0.05
+    far_m: float = 5.0
+
+
+@dataclass(frozen=True)
+class Render:
+    """One rendered frame. ``rgb`` (H, W, 3) uint8; ``K`` (3, 3) OpenCV intrinsics; ``dist`` (5,) zeros;
+    ``T_camera_tag`` tag id -> (4, 4) pose of the tag in the camera optical frame;
+    ``T_world_camera`` (4, 4)."""
+
+    rgb: np.ndarray
+    K: np.ndarray
+    dist: np.ndarray
+    T_camera_tag: dict[int, np.ndarray]
+    T_world_camera: np.ndarray
+    tag_sizes_m: dict[int, float] = field(default_factory=dict)
+
+
+def intrinsics(camera: CameraSpec) -> np.ndarray:
+    """OpenCV camera matrix of pybullet's ``computeProjectionMatrixFOV`` (pixel centres at integers)."""
+    fy = camera.height / (2.0 * math.tan(math.radians(camera.fov_y_deg) / 2.0))
+    return np.array([[fy, 0.0, camera.width / 2.0 - 0.5], [0.0, fy, camera.height / 2.0 - 0.5], [0.0, 0.0, 1.0]])
+
+
+def view_matrix(camera: CameraSpec) -> tuple[float, ...]:
+    return tuple(
+        p.computeViewMatrix(cameraEyePosition=camera.eye_m, cameraTargetPosition=camera.target_m,
+                            cameraUpVector=camera.up)
+    )
+
+
+def T_world_camera_from_view(view: Sequence[float]) -> np.ndarray:
+    """Camera optical frame pose in the world from a column-major pybullet view matrix."""
+    T_glcam_world = np.asarray(view, dtype=float).reshape(4, 4).T
+    T_camera_world = np.diag([1.0, -1.0, -1.0, 1.0]) @ T_glcam_world
+    return np.linalg.inv(T_camera_world)
+
+
+def yaw_matrix(yaw_rad: float) -> np.ndarray:
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def T_world_tag(box: BoxSpec) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = yaw_matrix(box.yaw_rad + box.tag_yaw_rad)
+    T[:3, 3] = np.array(box.center_xyz_m) + np.array([0.0, 0.0, box.size_xyz_m[2] / 2.0 + TAG_LIFT_M])
+    return T
+
+
+def _quat_xyzw_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
+
+
+class TagScene:
+    """A private DIRECT pybullet client holding a table, boxes and tag quads. Use as a context manager."""
+
+    def __init__(self, boxes: Sequence[BoxSpec], cache_dir: Path, table: bool = True, px_per_cell: int = 16):
+        self.boxes = tuple(boxes)
+        ids = [b.tag_id for b in self.boxes if b.tag_id is not None]
+        if len(ids) != len(set(ids)):
+            raise ValueError(f"duplicate tag ids in scene: {ids}")
+        self.cache_dir = Path(cache_dir)
+        self.px_per_cell = px_per_cell
+        self.client = p.connect(p.DIRECT)
+        try:
+            if table:
+                self._add_box((0.0, 0.0, -0.01), (3.0, 3.0, 0.02), 0.0, (0.85, 0.85, 0.82, 1.0))
+            for box in self.boxes:
+                self._add_box(box.center_xyz_m, box.size_xyz_m, box.yaw_rad, box.rgba)
+                if box.tag_id is not None:
+                    self._add_tag(box)
+        except Exception:
+            self.close()
+            raise
+
+    def _add_box(self, center, size, yaw_rad, rgba) -> int:
+        half = [s / 2.0 for s in size]
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba, specularColor=[0, 0, 0],
+                                  physicsClientId=self.client)
+        return p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=center,
+                                 baseOrientation=_quat_xyzw_yaw(yaw_rad), physicsClientId=self.client)
+
+    def _add_tag(self, box: BoxSpec) -> None:
+        obj, png = write_tag_quad(box.tag_id, self.cache_dir, self.px_per_cell)
+        printed = box.tag_size_m * PRINTED_PER_TAG_SIZE
+        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0],
+                                  physicsClientId=self.client)
+        T = T_world_tag(box)
+        body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=T[:3, 3].tolist(),
+                                 baseOrientation=_quat_xyzw_yaw(box.yaw_rad + box.tag_yaw_rad),
+                                 physicsClientId=self.client)
+        tex = p.loadTexture(str(png), physicsClientId=self.client)
+        p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
+                            physicsClientId=self.client)
+
+    def render(self, camera: CameraSpec) -> Render:
+        view = view_matrix(camera)
+        proj = p.computeProjectionMatrixFOV(fov=camera.fov_y_deg, aspect=camera.width / camera.height,
+                                            nearVal=camera.near_m, farVal=camera.far_m,
+                                            physicsClientId=self.client)
+        _, _, rgba, _, _ = p.getCameraImage(camera.width, camera.height, viewMatrix=view, projectionMatrix=proj,
+                                            renderer=p.ER_TINY_RENDERER, shadow=0,
+                                            lightDirection=[0.3, -0.5, 1.0],
+                                            physicsClientId=self.client)
+        rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3])
+        T_world_camera = T_world_camera_from_view(view)
+        T_camera_world = np.linalg.inv(T_world_camera)
+        T_camera_tag = {b.tag_id: T_camera_world @ T_world_tag(b) for b in self.boxes if b.tag_id is not None}
+        sizes = {b.tag_id: b.tag_size_m for b in self.boxes if b.tag_id is not None}
+        return Render(rgb=rgb, K=intrinsics(camera), dist=np.zeros(5), T_camera_tag=T_camera_tag,
+                      T_world_camera=T_world_camera, tag_sizes_m=sizes)
+
+    def close(self) -> None:
+        if self.client >= 0 and p.isConnected(physicsClientId=self.client):
+            p.disconnect(physicsClientId=self.client)
+        self.client = -1
+
+    def __enter__(self) -> TagScene:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def render_scene(boxes: Sequence[BoxSpec], camera: CameraSpec, cache_dir: Path) -> Render:
+    """Build the scene, render one frame, tear the client down."""
+    with TagScene(boxes, cache_dir) as scene:
+        return scene.render(camera)
+
+
+def row_of_boxes(n: int = 4, spacing_m: float = 0.15, tag_size_m: float = 0.03, first_tag_id: int = 0,
+                 size_xyz_m: tuple[float, float, float] = (0.04, 0.3, 0.07), y_m: float = 0.0) -> list[BoxSpec]:
+    """``n`` boxes side by side along world x, centred on x = 0, each with a tag on top."""
+    x0 = -spacing_m * (n - 1) / 2.0
+    return [
+        BoxSpec(center_xyz_m=(x0 + i * spacing_m, y_m, size_xyz_m[2] / 2.0), size_xyz_m=size_xyz_m,
+                tag_id=first_tag_id + i, tag_size_m=tag_size_m)
+        for i in range(n)
+    ]
+
+
+def random_boxes(rng: np.random.Generator, n: int = 6, tag_size_m: float = 0.03,
+                 size_xyz_m: tuple[float, float, float] = (0.04, 0.3, 0.07), extent_m: float = 0.35,
+                 min_gap_m: float = 0.1, tag_ids: Sequence[int] | None = None) -> list[BoxSpec]:
+    """``n`` boxes at random non-overlapping (by ``min_gap_m`` between centres) positions and yaws."""
+    ids = list(tag_ids) if tag_ids is not None else [int(i) for i in rng.choice(587, size=n, replace=False)]
+    centres: list[np.ndarray] = []
+    for _ in range(10000):
+        if len(centres) == n:
+            break
+        c = rng.uniform(-extent_m, extent_m, size=2)
+        if all(np.linalg.norm(c - o) >= min_gap_m for o in centres):
+            centres.append(c)
+    else:
+        raise ValueError("could not place the boxes; enlarge extent_m or lower min_gap_m")
+    if len(centres) < n:
+        raise ValueError("could not place the boxes; enlarge extent_m or lower min_gap_m")
+    return [
+        BoxSpec(center_xyz_m=(float(c[0]), float(c[1]), size_xyz_m[2] / 2.0), size_xyz_m=size_xyz_m,
+                yaw_rad=float(rng.uniform(-math.pi, math.pi)), tag_id=ids[i], tag_size_m=tag_size_m)
+        for i, c in enumerate(centres)
+    ]

@@ -1,0 +1,125 @@
+"""Robot twist policy: direction for a concentrated belief, blend for a split one, limits."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrc_tool.errors import InputError
+from hrc_tool.geometry import quat_from_rpy
+from hrc_tool.policy import PolicyParams, TwistPolicy, huber
+
+DOWN = quat_from_rpy(np.pi, 0.0, 0.0)  # EE z axis pointing down
+
+
+def _goals(points, quat=DOWN):
+    return [(np.array([p]), np.array([quat])) for p in points]
+
+
+GOAL_POINTS = [[0.45, -0.3, 0.2], [0.45, -0.1, 0.2], [0.45, 0.1, 0.2], [0.45, 0.3, 0.2]]
+
+
+def test_huber_is_quadratic_then_linear():
+    assert huber(0.05, 0.1) == pytest.approx(0.05**2 / 0.2)
+    assert huber(0.3, 0.1) == pytest.approx(0.3 - 0.05)
+
+
+def test_concentrated_belief_heads_for_best_goal_not_on_the_humans_wp():
+    policy = TwistPolicy(PolicyParams())
+    ee = np.array([0.45, -0.3, 0.45])  # right above WP 0's goal, 0.25 m up
+    # Human surely on WP 0: the nearest target WP 0 is excluded, WP 1 is next best.
+    result = policy.compute(ee, DOWN, [1.0, 0.0, 0.0, 0.0], [0, 1, 2, 3], _goals(GOAL_POINTS))
+    direction = np.array(GOAL_POINTS[1]) - ee
+    np.testing.assert_allclose(result.twist[:3], 0.2 * direction / np.linalg.norm(direction), atol=1e-12)
+    np.testing.assert_allclose(result.twist[3:], 0.0, atol=1e-12)
+    assert result.target_wp == 1
+
+
+def test_split_belief_blends_the_two_hypotheses():
+    policy = TwistPolicy(PolicyParams(max_linear_mps=1.0))
+    ee = np.array([0.45, -0.3, 0.45])
+    # b = (0.5, 0.5, 0, 0): hypothesis 0 -> target WP 1; hypotheses 1..3 -> target WP 0.
+    result = policy.compute(ee, DOWN, [0.5, 0.5, 0.0, 0.0], [0, 1, 2, 3], _goals(GOAL_POINTS))
+    d0 = np.array(GOAL_POINTS[0]) - ee
+    d1 = np.array(GOAL_POINTS[1]) - ee
+    expected = 0.5 * 0.2 * d0 / np.linalg.norm(d0) + 0.5 * 0.2 * d1 / np.linalg.norm(d1)
+    np.testing.assert_allclose(result.twist[:3], expected, atol=1e-12)
+
+
+def test_quadratic_region_slows_down_near_the_target():
+    policy = TwistPolicy(PolicyParams())
+    ee = np.array(GOAL_POINTS[3]) + [0.0, 0.0, 0.03]  # 3 cm above, inside the 7.5 cm switch
+    result = policy.compute(ee, DOWN, [0.0, 0.0, 1.0, 0.0], [3], _goals(GOAL_POINTS))
+    np.testing.assert_allclose(result.twist[:3], [0.0, 0.0, -0.2 * 0.03 / 0.075], atol=1e-12)
+
+
+def test_hypothesis_without_a_target_weighs_as_standing_still():
+    # b(3) = 0.25 on the only possible WP: that hypothesis leaves the robot nothing to do.
+    ee = np.array(GOAL_POINTS[3]) + [0.0, 0.0, 0.03]
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, [0.25] * 4, [3], _goals(GOAL_POINTS))
+    np.testing.assert_allclose(result.twist[:3], [0.0, 0.0, -0.75 * 0.2 * 0.03 / 0.075], atol=1e-12)
+
+
+def test_rotation_turns_towards_the_goal_orientation():
+    policy = TwistPolicy(PolicyParams())
+    ee_quat = quat_from_rpy(np.pi, 0.0, 0.3)  # yawed 0.3 rad from the goal orientation
+    ee = np.array(GOAL_POINTS[2])
+    result = policy.compute(ee, ee_quat, [1.0, 0.0, 0.0, 0.0], [2], _goals(GOAL_POINTS))
+    # Error rotation about world z by -0.3 rad; linear Huber region (0.3 > pi/72): 0.6 rad/s.
+    np.testing.assert_allclose(result.twist[3:], [0.0, 0.0, -0.6], atol=1e-9)
+    np.testing.assert_allclose(result.twist[:3], 0.0, atol=1e-12)
+
+
+def test_no_possible_goal_gives_zero():
+    result = TwistPolicy(PolicyParams()).compute(np.zeros(3), DOWN, [0.25] * 4, [], _goals(GOAL_POINTS))
+    np.testing.assert_array_equal(result.twist, np.zeros(6))
+    assert result.target_wp == -1
+
+
+def test_only_goal_under_the_human_gives_zero_for_a_sure_belief():
+    result = TwistPolicy(PolicyParams()).compute(np.zeros(3), DOWN, [0, 0, 1.0, 0], [2], _goals(GOAL_POINTS))
+    np.testing.assert_allclose(result.twist, np.zeros(6), atol=1e-12)
+
+
+def test_best_of_several_poses_per_wp():
+    poses = [(np.array([[0.45, 0.1, 0.2], [0.45, 0.1, 0.6]]), np.array([DOWN, DOWN]))]
+    ee = np.array([0.45, 0.1, 0.55])
+    poses.append((np.array([[0.45, 0.3, 0.2]]), np.array([DOWN])))
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, [0.0, 1.0], [0, 1], poses)
+    assert result.twist[2] > 0  # heads for the upper pose 5 cm away, not the lower one
+
+
+@pytest.mark.parametrize(
+    ("belief", "possible", "match"),
+    [([0.5, 0.5], [0], "2 values for 4"), ([np.nan, 1, 0, 0], [0], "NaN"), ([0.25] * 4, [7], "out of range")],
+)
+def test_bad_input_raises(belief, possible, match):
+    with pytest.raises(InputError, match=match):
+        TwistPolicy(PolicyParams()).compute(np.zeros(3), DOWN, belief, possible, _goals(GOAL_POINTS))
+
+
+def test_non_unit_quaternion_is_refused():
+    with pytest.raises(InputError, match="norm"):
+        TwistPolicy(PolicyParams()).compute(np.zeros(3), DOWN * 2, [0.25] * 4, [0], _goals(GOAL_POINTS))
+
+
+unit = st.floats(-1.0, 1.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.tuples(unit, unit, unit),
+    st.tuples(unit, unit, unit, unit).filter(lambda q: np.linalg.norm(q) > 0.1),
+    st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4).filter(lambda b: sum(b) > 0.01),
+    st.sets(st.integers(0, 3)),
+    st.floats(0.04, 0.2),
+    st.floats(0.16, 1.07),
+)
+def test_twist_never_exceeds_its_limits(ee, q, b, possible, vmax, wmax):
+    params = PolicyParams(max_linear_mps=vmax, max_angular_radps=wmax, cruise_linear_mps=5.0, cruise_angular_radps=5.0)
+    q = np.array(q) / np.linalg.norm(q)
+    b = np.array(b) / np.sum(b)
+    twist = TwistPolicy(params).compute(np.array(ee), q, b, sorted(possible), _goals(GOAL_POINTS)).twist
+    assert np.all(np.isfinite(twist))
+    assert np.linalg.norm(twist[:3]) <= vmax + 1e-12
+    assert np.linalg.norm(twist[3:]) <= wmax + 1e-12

@@ -1,0 +1,133 @@
+"""Human goal prediction: hand-computed cases, invariants, and the arrival requirement."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrc_tool.errors import InputError
+from hrc_tool.motion import TrackerNoise
+from hrc_tool.prediction import GoalPredictor, PredictionParams
+from hrc_tool.prediction_eval import TABLE1_WP_XYZ, run_track, score_track, table1_tracks
+from hrc_tool.scenario import visit_track
+
+TWO_GOALS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+def _raw(**kw):
+    """Spec formula without filtering or dwell cost, for pencil-and-paper checks."""
+    return PredictionParams(time_cost_mps=0.0, filter_window=1, **kw)
+
+
+def test_first_sample_gives_the_uniform_prior():
+    belief = GoalPredictor(_raw(beta=1.0), TWO_GOALS).update(0.0, [0.5, 1.0, 0.0])
+    np.testing.assert_allclose(belief.probabilities, [0.5, 0.5])
+
+
+@pytest.mark.parametrize(("beta", "expected_p0"), [(1.0, 0.60210), (2.0, 0.69602)])
+def test_two_goal_linear_cost_by_hand(beta, expected_p0):
+    # S = (0.5, 1, 0) is 1.1180 m from both goals; Q = (0, 1, 0) is 1 m from g0, sqrt(2) from g1.
+    # log P0/P1 = beta * ((|S-g0| - |Q-g0|) - (|S-g1| - |Q-g1|)) = beta * (sqrt(2) - 1).
+    predictor = GoalPredictor(_raw(beta=beta), TWO_GOALS)
+    predictor.update(0.0, [0.5, 1.0, 0.0])
+    belief = predictor.update(0.1, [0.0, 1.0, 0.0])
+    assert belief.probabilities[0] == pytest.approx(expected_p0, abs=1e-5)
+    assert belief.most_likely == 0
+
+
+def test_two_goal_squared_seed_variant_by_hand():
+    # Seed humpred.py: cost_g = (beta L + beta |Q-g|)^2 - (beta |S-g|)^2, L = 0.5 m walked.
+    # log P0/P1 = -(0.5 + 1)^2 + (0.5 + sqrt 2)^2 = sqrt(2)  ->  P0 = 1 / (1 + exp(-sqrt 2)).
+    predictor = GoalPredictor(_raw(beta=1.0, cost="squared"), TWO_GOALS)
+    predictor.update(0.0, [0.5, 1.0, 0.0])
+    belief = predictor.update(0.1, [0.0, 1.0, 0.0])
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-np.sqrt(2.0))), abs=1e-6)
+
+
+def test_dwell_time_cost_by_hand():
+    # Hand sits still at g0 from t = 0: S = Q, so only the time cost speaks.
+    # After 1 s, g1 has paid beta * kappa * 1 s = 2 * 0.5 = 1 more: P0 = 1 / (1 + e^-1).
+    params = PredictionParams(beta=2.0, time_cost_mps=0.5, filter_window=1, rest_time_s=0.0)
+    predictor = GoalPredictor(params, TWO_GOALS)
+    belief = None
+    for k in range(11):
+        belief = predictor.update(0.1 * k, [0.0, 0.0, 0.0])
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-1.0)), abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(*[st.floats(-1e4, 1e4)] * 3), min_size=1, max_size=30),
+    st.sampled_from(["linear", "squared"]),
+    st.floats(0.1, 100.0),
+)
+def test_probabilities_sum_to_one_and_stay_finite(points, cost, beta):
+    predictor = GoalPredictor(PredictionParams(beta=beta, cost=cost), TABLE1_WP_XYZ)
+    for k, xyz in enumerate(points):
+        belief = predictor.update(0.033 * k, np.array(xyz))
+        assert np.all(np.isfinite(belief.probabilities))
+        assert np.all(belief.probabilities >= 0)
+        assert belief.probabilities.sum() == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0, 0], [0, np.inf, 0], [0, 0]])
+def test_bad_hand_sample_is_refused_and_state_is_kept(bad):
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    before = predictor.update(0.0, TABLE1_WP_XYZ[1] + [0, 0, 0.08])
+    with pytest.raises(InputError):
+        predictor.update(0.03, bad)
+    after = predictor.update(0.06, TABLE1_WP_XYZ[1] + [0, 0, 0.08])
+    assert after.hand_seq == before.hand_seq + 1
+
+
+def _middle_of_row_track():
+    # Reach from above WP 0 to above WP 1 (WP 2 lies further along the same line) and rest there.
+    rng = np.random.default_rng(0)
+    return visit_track(TABLE1_WP_XYZ, [(0, 3.0), (1, 6.0)], TABLE1_WP_XYZ[0] + [0, 0, 0.085], rng, work_jitter_m=0.0)
+
+
+def test_pure_path_length_cost_cannot_recognise_a_hand_resting_mid_row():
+    # The reason for the dwell time cost: with kappa = 0 the WP beyond gains as much progress.
+    track = _middle_of_row_track()
+    times, probs = run_track(PredictionParams(time_cost_mps=0.0), TABLE1_WP_XYZ, track)
+    dwell = next(s for s in track.segments if s.kind == "dwell" and s.wp == 1)
+    during = (times > dwell.start_s + 0.5) & (times < dwell.end_s)
+    assert np.max(probs[during, 1]) < 0.6
+
+
+def test_default_recognises_arrival_mid_row_within_half_a_second():
+    track = _middle_of_row_track()
+    times, probs = run_track(PredictionParams(), TABLE1_WP_XYZ, track)
+    score = score_track(track, times, probs)
+    assert score.latencies_s[1] <= 0.5
+    assert score.held_fraction[1] > 0.9
+
+
+def test_table1_sessions_with_tracker_noise_meet_the_arrival_requirement():
+    """P^T = 0.9 reached within about 0.5 s of arrival, held while working, not mid-reach."""
+    latencies, held, false_s, reach_s = [], [], 0.0, 0.0
+    for track in table1_tracks(8, seed=7, noise=TrackerNoise()):
+        times, probs = run_track(PredictionParams(), TABLE1_WP_XYZ, track)
+        score = score_track(track, times, probs)
+        latencies += score.latencies_s
+        held += score.held_fraction
+        false_s += score.false_alarm_s
+        reach_s += score.reach_s
+    assert np.median(latencies) <= 0.5
+    assert np.percentile(latencies, 90) <= 1.0
+    assert min(held) > 0.75 and np.median(held) > 0.9
+    assert false_s / reach_s < 0.15
+
+
+def test_leaving_a_rest_re_anchors_the_start_point():
+    params = PredictionParams(filter_window=1)
+    predictor = GoalPredictor(params, TABLE1_WP_XYZ)
+    rest = TABLE1_WP_XYZ[0] + [0, 0, 0.085]
+    for k in range(15):
+        belief = predictor.update(k / 30, rest)
+    assert belief.probabilities[0] > 0.9
+    moved = rest + [0, 0.06, 0]
+    belief = predictor.update(15 / 30, moved)
+    assert belief.new_reach
+    np.testing.assert_allclose(belief.start_point, rest, atol=1e-9)
+    assert belief.probabilities[0] < 0.9

@@ -1,0 +1,145 @@
+"""Algorithm I: hand-computed timelines for both timer modes, events, and invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrc_tool.errors import InputError
+from hrc_tool.robot_goals import PossibleRobotGoals, RobotGoalParams
+
+# Table 1: WP1 robot constraint, WP2 free, WP3 human constraint, WP4 robot constraint.
+TABLE1_CODES = np.array([1, 3, 2, 1])
+T_MIN = np.array([2.0, 1.0, 1.0, 2.0])
+DT = 0.25  # binary-exact steps keep the timeline exact
+
+
+def _belief_on(wp, p=0.95, n=4):
+    b = np.full(n, (1.0 - p) / (n - 1))
+    b[wp] = p
+    return b
+
+
+def _run(mode, above_windows, until=6.0):
+    """Step every DT; P(WP0) = 0.95 inside the [start, end) windows, else 0.25 (uniform)."""
+    goals = PossibleRobotGoals(RobotGoalParams(timer_mode=mode), TABLE1_CODES, T_MIN)
+    freed_at = None
+    for k in range(int(until / DT) + 1):
+        t = k * DT
+        above = any(a <= t < b for a, b in above_windows)
+        state = goals.step(t, _belief_on(0) if above else np.full(4, 0.25))
+        if freed_at is None and 0 in state.possible:
+            freed_at = t
+    return freed_at, state
+
+
+def test_initial_possible_goals_exclude_robot_constraints():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    assert goals.step(0.0, np.full(4, 0.25)).possible == (1, 2)
+
+
+def test_timer_crosses_t_min_continuous():
+    # Above from t = 1.0: timer 0 at 1.0, 2.0 at 3.0 (not > 2), 2.25 at 3.25 -> freed at 3.25.
+    freed_at, state = _run("continuous", [(1.0, 10.0)])
+    assert freed_at == 3.25
+    assert state.constraints[0] == 3
+
+
+def test_continuous_timer_restarts_after_a_dip():
+    # Above 1.0-2.0 (timer reaches 0.75), dip at 2.0, above again from 2.25: restart at 0,
+    # so it exceeds 2.0 at 2.25 + 2.25 = 4.5.
+    freed_at, _ = _run("continuous", [(1.0, 2.0), (2.25, 10.0)])
+    assert freed_at == 4.5
+
+
+def test_cumulative_timer_keeps_time_across_a_dip():
+    # Above 1.0-2.0 gives 0.75 s (steps 1.0..1.75); from 2.25 it resumes: 0.75 at 2.25,
+    # 2.0 at 3.5 (not > 2), 2.25 at 3.75 -> freed at 3.75.
+    freed_at, _ = _run("cumulative", [(1.0, 2.0), (2.25, 10.0)])
+    assert freed_at == 3.75
+
+
+def test_probability_exactly_at_threshold_neither_starts_nor_stops():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    goals.step(0.0, _belief_on(0))
+    goals.step(1.0, _belief_on(0))
+    at_threshold = _belief_on(0, p=0.9)
+    state = goals.step(1.5, at_threshold)
+    assert state.timers_s[0] == 1.0  # held, not advanced by the step at exactly P^T
+    state = goals.step(2.5, _belief_on(0))
+    assert state.timers_s[0] == 2.0
+
+
+def test_goal_done_removes_the_goal_and_is_idempotent():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    assert goals.goal_done(2) is True
+    assert goals.goal_done(2) is False
+    state = goals.step(0.0, np.full(4, 0.25))
+    assert state.possible == (1,)
+    assert not state.all_done
+
+
+def test_all_done():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    for j in range(4):
+        goals.goal_done(j)
+    assert goals.step(0.0, np.full(4, 0.25)).all_done
+
+
+@pytest.mark.parametrize("bad", [[0.5, 0.5], [np.nan, 0.5, 0.25, 0.25], [0.9, 0.9, 0.1, 0.1]])
+def test_bad_belief_is_refused_without_losing_state(bad):
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    for k in range(13):
+        goals.step(k * DT, _belief_on(0))
+    goals.goal_done(1)
+    with pytest.raises(InputError):
+        goals.step(3.5, bad)
+    state = goals.hold(3.5)
+    assert state.constraints[0] == 3 and state.done[1]
+
+
+def test_bad_goal_done_and_codes_are_refused():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    with pytest.raises(InputError, match="out of range"):
+        goals.goal_done(4)
+    with pytest.raises(InputError, match="unknown code"):
+        goals.configure(np.array([1, 3, 0, 4]))
+    with pytest.raises(InputError, match="4 workpieces"):
+        PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, [1.0, 2.0])
+
+
+def test_republished_same_constraints_keep_state_new_ones_reset():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    for k in range(13):
+        goals.step(k * DT, _belief_on(0))
+    goals.goal_done(1)
+    assert goals.configure(TABLE1_CODES.copy()) is False
+    assert goals.state().constraints[0] == 3 and goals.state().done[1]
+    assert goals.configure(np.array([3, 3, 3]), [1.0, 1.0, 1.0]) is True
+    assert goals.state().possible == (0, 1, 2)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(0.0, 1.0).filter(lambda p: p != 0.9), st.floats(0.001, 0.5)), min_size=1, max_size=80),
+    st.sampled_from(["continuous", "cumulative"]),
+)
+def test_robot_constraint_wp_never_possible_before_its_timer_ran_t_min(samples, mode):
+    # Independent reference: spans of runs of consecutive steps with P > P^T, up to each step.
+    t_min = 0.7
+    goals = PossibleRobotGoals(RobotGoalParams(timer_mode=mode), [1, 3], [t_min, 1.0])
+    t, spans, run_start = 0.0, [], None
+    for p0, dt in samples:
+        t += dt
+        if p0 > 0.9:
+            run_start = t if run_start is None else run_start
+            current = spans + [t - run_start]
+        else:
+            if run_start is not None:
+                spans.append(current[-1])
+            run_start, current = None, list(spans)
+        state = goals.step(t, [p0, 1.0 - p0])
+        if 0 in state.possible:
+            credited = max(current, default=0.0) if mode == "continuous" else sum(current)
+            assert credited > t_min - 1e-9
+            return

@@ -1,0 +1,28 @@
+"""Robot stop: the cases of SPEC 3.3."""
+
+from hrc_tool.robot_stop import decide_stop
+
+
+def test_no_possible_goal_stops():
+    assert decide_stop((), [0.25, 0.25, 0.25, 0.25]).stop
+
+
+def test_only_goal_is_where_the_human_works_stops():
+    decision = decide_stop((2,), [0.02, 0.02, 0.94, 0.02])
+    assert decision.stop and "WP 2" in decision.reason
+
+
+def test_only_goal_elsewhere_moves():
+    assert not decide_stop((1,), [0.02, 0.02, 0.94, 0.02]).stop
+
+
+def test_only_goal_likely_but_below_threshold_moves():
+    assert not decide_stop((2,), [0.1, 0.05, 0.8, 0.05]).stop
+
+
+def test_two_goals_one_under_the_human_moves():
+    assert not decide_stop((1, 2), [0.02, 0.02, 0.94, 0.02]).stop
+
+
+def test_threshold_is_a_parameter():
+    assert decide_stop((2,), [0.1, 0.05, 0.8, 0.05], threshold=0.7).stop
