@@ -90,6 +90,11 @@ class PossibleRobotGoals:
         self._done[wp] = True
         return not was
 
+    def free(self, wps: list[int]) -> None:
+        """Mark robot constraints as already freed (restoring a saved state)."""
+        for wp in wps:
+            self._tpc[validation.wp_index("freed constraint", wp, self.n_wp)] = FREE_CONSTRAINT
+
     def step(self, now: float, probabilities: FloatArray) -> GoalState:
         if not np.isfinite(now):
             raise InputError("robot_goal: time is not finite")

@@ -1,0 +1,37 @@
+# Parameters of the four tool nodes (SI units). tool.launch loads this file at the launch
+# namespace, so each block becomes the private parameters of the node of the same name.
+human_goal_prediction:
+  beta: 20.0                 # 1/m, rationality (chosen with scripts/tune_prediction)
+  cost: linear               # linear = SPEC Eq. 1; squared = seed humpred.py (use beta 10)
+  time_cost_mps: 0.6         # m/s, dwell evidence kappa; 0 = pure path-length cost
+  goal_radius_m: 0.15        # m, hand within this of its nearest WP is "at" that WP
+  rest_speed_mps: 0.12       # m/s, filtered hand speed below this = slow / resting
+  rest_time_s: 0.2           # s, slow this long = resting
+  leave_radius_m: 0.05       # m, leaving the rest point by this much = new reach (re-anchor S)
+  filter_window: 5           # samples, component-wise median of the hand position (1 = raw)
+  speed_window_s: 0.2        # s, window of the hand speed estimate
+  max_gap_s: 0.5             # s, a longer gap in hand samples starts a new reach
+robot_goal:
+  rate_hz: 100.0             # Hz, Algorithm I cycle (delta t)
+  probability_threshold: 0.9 # P^T
+  timer_mode: continuous     # continuous (paper: restart below P^T) | cumulative
+  belief_timeout_s: 0.5      # s, older belief -> timers held
+robot_stop:
+  rate_hz: 100.0             # Hz
+  probability_threshold: 0.9 # P^T, keep equal to robot_goal's
+  belief_timeout_s: 0.5      # s, older belief -> stop
+  goals_timeout_s: 0.5       # s, older possible goals -> stop
+robot_twist:
+  rate_hz: 100.0             # Hz, minimum output rate (also publishes on each EE pose / belief)
+  translation_switch_m: 0.075      # m, Huber switch (seed)
+  rotation_switch_rad: 0.0436332   # rad, pi/72 (seed)
+  translation_cost: 15.0           # robot translation cost multiplier (seed)
+  rotation_cost: 0.15              # robot rotation cost multiplier (seed)
+  cruise_linear_mps: 0.2           # m/s, speed in the linear Huber region
+  cruise_angular_radps: 0.6        # rad/s
+  max_linear_mps: 0.2              # m/s, JACO2 Cartesian limit (settable 0.04-0.2)
+  max_angular_radps: 1.07          # rad/s, JACO2 (settable 0.16-1.07)
+  ee_pose_timeout_s: 0.2           # s, older EE pose -> zero twist
+  belief_timeout_s: 0.5            # s
+  goals_timeout_s: 0.5             # s
+  stop_timeout_s: 0.5              # s

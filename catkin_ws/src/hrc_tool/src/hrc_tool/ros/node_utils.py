@@ -1,0 +1,63 @@
+"""rospy helpers shared by the thin nodes: typed parameters, rate-limited errors, freshness."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, TypeVar
+
+import rospy
+
+T = TypeVar("T")
+ERROR_PERIOD_S = 5.0
+
+
+def load_params(cls: type[T], ns: str = "~") -> T:
+    """Build a core parameter dataclass from private ROS parameters (defaults = dataclass's)."""
+    kwargs: dict[str, Any] = {}
+    for field in dataclasses.fields(cls):  # type: ignore[arg-type]
+        kwargs[field.name] = rospy.get_param(ns + field.name, field.default)
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
+        raise SystemExit(2) from exc
+
+
+def param(name: str, default: Any, positive: bool = False) -> Any:
+    value = rospy.get_param("~" + name, default)
+    if positive and not (isinstance(value, int | float) and value > 0):
+        rospy.logfatal(f"{rospy.get_name()}: parameter ~{name} must be > 0, got {value!r}")
+        raise SystemExit(2)
+    return value
+
+
+def report(message: str) -> None:
+    """One rosout error per distinct message every ERROR_PERIOD_S seconds."""
+    rospy.logerr_throttle_identical(ERROR_PERIOD_S, f"{rospy.get_name()}: {message}")
+
+
+def warn(message: str) -> None:
+    rospy.logwarn_throttle_identical(ERROR_PERIOD_S, f"{rospy.get_name()}: {message}")
+
+
+class Latest:
+    """Most recent value of an input and when (ROS time, s) it arrived."""
+
+    def __init__(self, timeout_s: float | None):
+        self.value: Any = None
+        self.stamp: float | None = None
+        self.timeout_s = timeout_s
+
+    def set(self, value: Any, now: float) -> None:
+        self.value, self.stamp = value, now
+
+    def clear(self) -> None:
+        self.value, self.stamp = None, None
+
+    def problem(self, name: str, now: float) -> str:
+        """'' if usable, else why not (missing / stale)."""
+        if self.value is None or self.stamp is None:
+            return f"no {name} yet"
+        if self.timeout_s is not None and now - self.stamp > self.timeout_s:
+            return f"{name} stale ({now - self.stamp:.2f} s old > {self.timeout_s} s)"
+        return ""

@@ -1,0 +1,368 @@
+"""The four tool nodes: parameter loading, message conversion, one core call, publishing."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Point, Pose, PoseArray, TwistStamped
+from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
+
+from hrc_tool import validation
+from hrc_tool.errors import InputError
+from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
+from hrc_tool.policy import PolicyParams, TwistPolicy
+from hrc_tool.prediction import GoalPredictor, PredictionParams
+from hrc_tool.robot_goals import PossibleRobotGoals, RobotGoalParams
+from hrc_tool.robot_stop import decide_stop
+from hrc_tool.ros import convert
+from hrc_tool.ros.node_utils import Latest, load_params, param, report, warn
+
+BELIEF_TOPIC = "human/goal_belief"
+GOALS_TOPIC = "robot/possible_goals"
+STOP_TOPIC = "robot/stop"
+
+
+def belief_array(msg: GoalBelief) -> np.ndarray:
+    return validation.probabilities(list(msg.probabilities))
+
+
+class HumanGoalPredictionNode:
+    def __init__(self) -> None:
+        self.params = load_params(PredictionParams)
+        self.lock = threading.Lock()
+        self.predictor: GoalPredictor | None = None
+        self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
+        rospy.Subscriber("workpieces/poses", PoseArray, self.on_workpieces, queue_size=1)
+        rospy.Subscriber("human/hand_pose", Pose, self.on_hand, queue_size=10, tcp_nodelay=True)
+        rospy.loginfo(f"{rospy.get_name()}: {self.params}")
+
+    def on_workpieces(self, msg: PoseArray) -> None:
+        try:
+            xyz, _ = convert.pose_array_to_arrays("workpieces/poses", msg)
+        except InputError as exc:
+            report(f"ignoring workpieces/poses: {exc}")
+            return
+        with self.lock:
+            if self.predictor is None:
+                self.predictor = GoalPredictor(self.params, xyz)
+            else:
+                self.predictor.set_workpieces(xyz)
+        rospy.loginfo(f"{rospy.get_name()}: {len(xyz)} workpieces")
+
+    def on_hand(self, msg: Pose) -> None:
+        now = rospy.get_time()
+        try:
+            q = msg.orientation
+            if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):  # all-zero = "orientation unknown"
+                convert.pose_to_arrays("human/hand_pose", msg)
+            hand = convert.point_of(msg)
+        except InputError as exc:
+            report(f"ignoring human/hand_pose: {exc}")
+            return
+        with self.lock:
+            if self.predictor is None:
+                warn("no workpieces/poses yet: cannot predict")
+                return
+            belief = self.predictor.update(now, hand)
+        out = GoalBelief()
+        out.header.stamp = rospy.Time.from_sec(now)
+        out.header.frame_id = "robot_base"
+        out.probabilities = belief.probabilities.tolist()
+        out.most_likely = belief.most_likely
+        out.hand_seq = belief.hand_seq
+        out.new_reach = belief.new_reach
+        out.start_point = Point(*map(float, belief.start_point))
+        self.pub.publish(out)
+
+
+class RobotGoalNode:
+    """Algorithm I at `rate_hz`; done goals and freed constraints survive a node restart
+    through the parameter server (~state)."""
+
+    def __init__(self) -> None:
+        self.params = load_params(RobotGoalParams)
+        rate_hz = param("rate_hz", 100.0, positive=True)
+        self.lock = threading.Lock()
+        self.core: PossibleRobotGoals | None = None
+        self.codes: np.ndarray | None = None
+        self.t_min: np.ndarray | None = None
+        self.belief = Latest(param("belief_timeout_s", 0.5, positive=True))
+        self.pub = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)
+        rospy.Subscriber("workpieces/constraints", Int32MultiArray, self.on_constraints, queue_size=1)
+        rospy.Subscriber("human/min_task_time", Float32MultiArray, self.on_min_task_time, queue_size=1)
+        rospy.Subscriber("robot/goal_done", Int32, self.on_goal_done, queue_size=20)
+        rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), self.on_timer)
+
+    def on_constraints(self, msg: Int32MultiArray) -> None:
+        try:
+            codes = validation.constraints(convert.int_array(msg))
+        except InputError as exc:
+            report(f"ignoring workpieces/constraints: {exc}")
+            return
+        with self.lock:
+            self.codes = codes
+            self._configure()
+
+    def on_min_task_time(self, msg: Float32MultiArray) -> None:
+        try:
+            t_min = validation.min_task_times(convert.float_array(msg))
+        except InputError as exc:
+            report(f"ignoring human/min_task_time: {exc}")
+            return
+        with self.lock:
+            self.t_min = t_min
+            self._configure()
+
+    def _configure(self) -> None:
+        if self.codes is None or self.t_min is None:
+            return
+        if self.codes.size != self.t_min.size:
+            report(f"constraints has {self.codes.size} entries but min_task_time {self.t_min.size}: waiting for a match")
+            return
+        if self.core is None:
+            self.core = PossibleRobotGoals(self.params, self.codes, self.t_min)
+            self._restore()
+        elif self.core.configure(self.codes, self.t_min):
+            rospy.logwarn(f"{rospy.get_name()}: new task definition {self.codes.tolist()}: state reset")
+            self._save()
+
+    def _restore(self) -> None:
+        saved = rospy.get_param("~state", None)
+        if not saved or list(saved.get("codes", [])) != self.codes.tolist():
+            return
+        for j in saved.get("done", []):
+            self.core.goal_done(int(j))
+        self.core.free(saved.get("freed", []))
+        rospy.logwarn(f"{rospy.get_name()}: restored state after restart: done {saved.get('done')}, freed {saved.get('freed')}")
+
+    def _save(self) -> None:
+        state = self.core.state()
+        freed = [int(j) for j in np.flatnonzero((self.codes == validation.ROBOT_CONSTRAINT) & (state.constraints != validation.ROBOT_CONSTRAINT))]
+        rospy.set_param("~state", {"codes": self.codes.tolist(), "done": [int(j) for j in np.flatnonzero(state.done)], "freed": freed})
+
+    def on_goal_done(self, msg: Int32) -> None:
+        with self.lock:
+            if self.core is None:
+                report(f"robot/goal_done {msg.data} before constraints and min_task_time: ignored")
+                return
+            try:
+                if self.core.goal_done(msg.data):
+                    rospy.loginfo(f"{rospy.get_name()}: robot goal on WP {msg.data} done")
+                    self._save()
+            except InputError as exc:
+                report(f"ignoring robot/goal_done: {exc}")
+
+    def on_belief(self, msg: GoalBelief) -> None:
+        try:
+            probs = belief_array(msg)
+        except InputError as exc:
+            report(f"ignoring {BELIEF_TOPIC}: {exc}")
+            return
+        with self.lock:
+            self.belief.set(probs, rospy.get_time())
+
+    def on_timer(self, _event) -> None:
+        now = rospy.get_time()
+        with self.lock:
+            if self.core is None:
+                warn("waiting for workpieces/constraints and human/min_task_time")
+                return
+            before = self.core.state().constraints
+            problem = self.belief.problem("human goal belief", now)
+            if not problem and self.belief.value.size != self.core.n_wp:
+                problem = f"belief has {self.belief.value.size} WPs, constraints {self.core.n_wp}"
+            if problem:
+                warn(f"{problem}: Algorithm I timers held")
+                state = self.core.hold(now)
+            else:
+                state = self.core.step(now, self.belief.value)
+            if not np.array_equal(before, state.constraints):
+                rospy.loginfo(f"{rospy.get_name()}: constraints now {state.constraints.tolist()}")
+                self._save()
+        out = PossibleGoals()
+        out.header.stamp = rospy.Time.from_sec(now)
+        out.wp_indices = list(state.possible)
+        out.constraints = state.constraints.tolist()
+        out.timers_s = state.timers_s.tolist()
+        out.done = state.done.tolist()
+        out.all_done = state.all_done
+        self.pub.publish(out)
+
+
+class RobotStopNode:
+    def __init__(self) -> None:
+        self.threshold = param("probability_threshold", 0.9)
+        rate_hz = param("rate_hz", 100.0, positive=True)
+        self.lock = threading.Lock()
+        self.belief = Latest(param("belief_timeout_s", 0.5, positive=True))
+        self.goals = Latest(param("goals_timeout_s", 0.5, positive=True))
+        self.last: tuple[bool, str] | None = None
+        self.pub = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
+        rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber(GOALS_TOPIC, PossibleGoals, self.on_goals, queue_size=10, tcp_nodelay=True)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), self.on_timer)
+
+    def on_belief(self, msg: GoalBelief) -> None:
+        try:
+            probs = belief_array(msg)
+        except InputError as exc:
+            report(f"ignoring {BELIEF_TOPIC}: {exc}")
+            return
+        with self.lock:
+            self.belief.set(probs, rospy.get_time())
+
+    def on_goals(self, msg: PossibleGoals) -> None:
+        with self.lock:
+            self.goals.set(tuple(msg.wp_indices), rospy.get_time())
+
+    def on_timer(self, _event) -> None:
+        now = rospy.get_time()
+        with self.lock:
+            problem = self.goals.problem("possible robot goals", now) or self.belief.problem("human goal belief", now)
+            if problem:
+                stop, reason = True, problem
+            elif any(not 0 <= j < self.belief.value.size for j in self.goals.value):
+                stop, reason = True, f"possible goals {list(self.goals.value)} do not fit a belief over {self.belief.value.size} WPs"
+            else:
+                decision = decide_stop(self.goals.value, self.belief.value, self.threshold)
+                stop, reason = decision.stop, decision.reason
+        if (stop, reason) != self.last:
+            rospy.loginfo(f"{rospy.get_name()}: stop={stop} {reason}")
+            self.last = (stop, reason)
+        out = RobotStop()
+        out.header.stamp = rospy.Time.from_sec(now)
+        out.stop = stop
+        out.reason = reason
+        self.pub.publish(out)
+
+
+class RobotTwistNode:
+    """Publishes on every EE pose and belief message, and at `rate_hz` when neither arrives."""
+
+    def __init__(self) -> None:
+        self.policy = TwistPolicy(load_params(PolicyParams))
+        self.rate_hz = param("rate_hz", 100.0, positive=True)
+        self.lock = threading.Lock()
+        self.ee = Latest(param("ee_pose_timeout_s", 0.2, positive=True))
+        self.belief = Latest(param("belief_timeout_s", 0.5, positive=True))
+        self.goals = Latest(param("goals_timeout_s", 0.5, positive=True))
+        self.stop = Latest(param("stop_timeout_s", 0.5, positive=True))
+        self.goal_poses = Latest(None)
+        self.belief_seq = 0
+        self.last_publish = -np.inf
+        self.pub = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=10)
+        self.pub_stamped = rospy.Publisher("robot/twist_stamped", TwistStamped, queue_size=10)
+        self.pub_status = rospy.Publisher("robot_twist/status", TwistStatus, queue_size=10)
+        rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
+        rospy.Subscriber(GOALS_TOPIC, PossibleGoals, self.on_goals, queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber(STOP_TOPIC, RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber("robot/ee_pose", Pose, self.on_ee_pose, queue_size=10, tcp_nodelay=True)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), self.on_timer)
+
+    def on_goal_poses(self, msg: PoseArrays) -> None:
+        try:
+            poses = convert.pose_arrays_to_list(msg)
+        except InputError as exc:
+            report(f"ignoring workpieces/robot_goal_poses: {exc}")
+            return
+        with self.lock:
+            self.goal_poses.set(poses, rospy.get_time())
+
+    def on_goals(self, msg: PossibleGoals) -> None:
+        with self.lock:
+            self.goals.set(tuple(msg.wp_indices), rospy.get_time())
+
+    def on_stop(self, msg: RobotStop) -> None:
+        with self.lock:
+            self.stop.set((bool(msg.stop), msg.reason), rospy.get_time())
+
+    def on_belief(self, msg: GoalBelief) -> None:
+        try:
+            probs = belief_array(msg)
+        except InputError as exc:
+            report(f"ignoring {BELIEF_TOPIC}: {exc}")
+            return
+        with self.lock:
+            self.belief.set(probs, rospy.get_time())
+            self.belief_seq = msg.hand_seq
+        self.cycle()
+
+    def on_ee_pose(self, msg: Pose) -> None:
+        try:
+            pose = convert.pose_to_arrays("robot/ee_pose", msg)
+        except InputError as exc:
+            report(f"ignoring robot/ee_pose: {exc}")
+            return
+        with self.lock:
+            self.ee.set(pose, rospy.get_time())
+        self.cycle()
+
+    def on_timer(self, _event) -> None:
+        if rospy.get_time() - self.last_publish >= 0.9 / self.rate_hz:
+            self.cycle()
+
+    def cycle(self) -> None:
+        now = rospy.get_time()
+        twist, target, reason = np.zeros(6), -1, ""
+        with self.lock:
+            reason = (
+                self.ee.problem("robot/ee_pose", now)
+                or self.goal_poses.problem("robot goal poses", now)
+                or self.goals.problem("possible robot goals", now)
+                or self.belief.problem("human goal belief", now)
+                or self.stop.problem("robot stop", now)
+            )
+            if not reason and self.stop.value[0]:
+                reason = f"stopped: {self.stop.value[1]}"
+            if not reason:
+                try:
+                    (xyz, quat), poses = self.ee.value, self.goal_poses.value
+                    result = self.policy.compute(xyz, quat, self.belief.value, self.goals.value, poses)
+                    twist, target = result.twist, result.target_wp
+                    if target < 0:
+                        reason = "no allowed target"
+                except InputError as exc:
+                    reason = f"invalid input: {exc}"
+                    report(reason)
+            seq = self.belief_seq
+            self.last_publish = now
+        stamp = rospy.Time.from_sec(now)
+        self.pub.publish(Float64MultiArray(data=twist.tolist()))
+        stamped = TwistStamped()
+        stamped.header.stamp = stamp
+        stamped.header.frame_id = "robot_base"
+        stamped.twist = convert.make_twist(twist)
+        self.pub_stamped.publish(stamped)
+        status = TwistStatus()
+        status.header.stamp = stamp
+        status.belief_hand_seq = seq
+        status.target_wp = target
+        status.zero = bool(reason)
+        status.reason = reason
+        self.pub_status.publish(status)
+
+
+def _run(name: str, cls: type) -> None:
+    rospy.init_node(name)
+    cls()
+    rospy.spin()
+
+
+def main_human_goal_prediction() -> None:
+    _run("human_goal_prediction", HumanGoalPredictionNode)
+
+
+def main_robot_goal() -> None:
+    _run("robot_goal", RobotGoalNode)
+
+
+def main_robot_stop() -> None:
+    _run("robot_stop", RobotStopNode)
+
+
+def main_robot_twist() -> None:
+    _run("robot_twist", RobotTwistNode)

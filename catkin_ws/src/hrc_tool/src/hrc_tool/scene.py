@@ -1,0 +1,197 @@
+"""Scene description (YAML): table, workpieces with tasks and constraints, camera, robot home.
+
+Every WP array in the system follows the order of `workpieces` in the scene file.
+Errors name the offending field, e.g. "workpieces[2].constraint: 'robt' is not one of ...".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hrc_tool.geometry import FloatArray, quat_from_rpy
+from hrc_tool.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
+
+CONSTRAINT_NAMES = {"robot": ROBOT_CONSTRAINT, "human": HUMAN_CONSTRAINT, "free": FREE_CONSTRAINT}
+
+
+class SceneError(ValueError):
+    """Invalid scene file; the message names the field."""
+
+
+@dataclass(frozen=True)
+class TaskTime:
+    mean_s: float
+    std_s: float
+    min_s: float      # T_min for Algorithm I: the human cannot finish faster
+
+
+@dataclass(frozen=True)
+class Workpiece:
+    name: str
+    size_m: FloatArray        # (3,) x, y, z extents
+    position_m: FloatArray    # (3,) centre, robot_base
+    yaw_rad: float
+    tag_id: int
+    tag_size_m: float
+    human_task: str
+    robot_task: str
+    constraint: int           # 1 robot, 2 human, 3 free
+    human_task_time: TaskTime
+
+    @property
+    def quaternion(self) -> FloatArray:
+        return quat_from_rpy(0.0, 0.0, self.yaw_rad)
+
+    @property
+    def top_m(self) -> FloatArray:
+        return self.position_m + np.array([0.0, 0.0, self.size_m[2] / 2.0])
+
+
+@dataclass(frozen=True)
+class Camera:
+    width: int
+    height: int
+    vfov_deg: float
+    position_m: FloatArray
+    target_m: FloatArray
+    rate_hz: float
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    workpieces: tuple[Workpiece, ...]
+    table_size_m: FloatArray
+    table_top_z_m: float
+    camera: Camera
+    robot_home_joints_rad: FloatArray
+    human_home_m: FloatArray
+    photo_standoff_m: float
+
+    @property
+    def n_wp(self) -> int:
+        return len(self.workpieces)
+
+    def wp_positions(self) -> FloatArray:
+        return np.array([w.position_m for w in self.workpieces])
+
+    def wp_quaternions(self) -> FloatArray:
+        return np.array([w.quaternion for w in self.workpieces])
+
+    def constraints(self) -> np.ndarray:
+        return np.array([w.constraint for w in self.workpieces], dtype=np.int32)
+
+    def min_task_times(self) -> FloatArray:
+        return np.array([w.human_task_time.min_s for w in self.workpieces])
+
+
+def _get(d: dict[str, Any], key: str, where: str) -> Any:
+    if not isinstance(d, dict) or key not in d:
+        raise SceneError(f"{where}.{key}: missing")
+    return d[key]
+
+
+def _vec(d: dict[str, Any], key: str, where: str, n: int = 3) -> FloatArray:
+    value = _get(d, key, where)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SceneError(f"{where}.{key}: expected {n} numbers, got {value!r}") from exc
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise SceneError(f"{where}.{key}: expected {n} finite numbers, got {value!r}")
+    return arr
+
+
+def _num(d: dict[str, Any], key: str, where: str, positive: bool = True, default: float | None = None) -> float:
+    if default is not None and key not in d:
+        return default
+    value = _get(d, key, where)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        raise SceneError(f"{where}.{key}: expected a number, got {value!r}")
+    if positive and value <= 0:
+        raise SceneError(f"{where}.{key}: must be > 0, got {value}")
+    return float(value)
+
+
+def _workpiece(d: dict[str, Any], where: str) -> Workpiece:
+    constraint = _get(d, "constraint", where)
+    if constraint not in CONSTRAINT_NAMES:
+        raise SceneError(f"{where}.constraint: {constraint!r} is not one of {sorted(CONSTRAINT_NAMES)}")
+    times = _get(d, "human_task_time_s", where)
+    tw = f"{where}.human_task_time_s"
+    task_time = TaskTime(_num(times, "mean", tw), _num(times, "std", tw, positive=False), _num(times, "min", tw))
+    if task_time.min_s > task_time.mean_s:
+        raise SceneError(f"{tw}.min: {task_time.min_s} exceeds the mean {task_time.mean_s}")
+    size = _vec(d, "size_m", where)
+    if np.any(size <= 0):
+        raise SceneError(f"{where}.size_m: sizes must be > 0")
+    tag = _get(d, "tag", where)
+    tag_id = _get(tag, "id", f"{where}.tag")
+    if isinstance(tag_id, bool) or not isinstance(tag_id, int) or tag_id < 0:
+        raise SceneError(f"{where}.tag.id: expected a non-negative integer, got {tag_id!r}")
+    return Workpiece(
+        name=str(_get(d, "name", where)),
+        size_m=size,
+        position_m=_vec(d, "position_m", where),
+        yaw_rad=float(np.deg2rad(_num(d, "yaw_deg", where, positive=False, default=0.0))),
+        tag_id=tag_id,
+        tag_size_m=_num(tag, "size_m", f"{where}.tag"),
+        human_task=str(_get(d, "human_task", where)),
+        robot_task=str(_get(d, "robot_task", where)),
+        constraint=CONSTRAINT_NAMES[constraint],
+        human_task_time=task_time,
+    )
+
+
+def parse_scene(data: Any, source: str = "scene") -> Scene:
+    if not isinstance(data, dict):
+        raise SceneError(f"{source}: expected a mapping at the top level")
+    wps = _get(data, "workpieces", source)
+    if not isinstance(wps, list) or not wps:
+        raise SceneError(f"{source}.workpieces: expected a non-empty list")
+    workpieces = tuple(_workpiece(w, f"{source}.workpieces[{i}]") for i, w in enumerate(wps))
+    names = [w.name for w in workpieces]
+    if len(set(names)) != len(names):
+        raise SceneError(f"{source}.workpieces: duplicate names {names}")
+    tags = [w.tag_id for w in workpieces]
+    if len(set(tags)) != len(tags):
+        raise SceneError(f"{source}.workpieces: duplicate tag ids {tags}")
+    table = _get(data, "table", source)
+    cam = _get(data, "camera", source)
+    cw = f"{source}.camera"
+    camera = Camera(
+        width=int(_num(cam, "width", cw)),
+        height=int(_num(cam, "height", cw)),
+        vfov_deg=_num(cam, "vfov_deg", cw),
+        position_m=_vec(cam, "position_m", cw),
+        target_m=_vec(cam, "target_m", cw),
+        rate_hz=_num(cam, "rate_hz", cw, default=5.0),
+    )
+    robot = _get(data, "robot", source)
+    human = _get(data, "human", source)
+    return Scene(
+        name=str(_get(data, "name", source)),
+        workpieces=workpieces,
+        table_size_m=_vec(table, "size_m", f"{source}.table"),
+        table_top_z_m=_num(table, "top_z_m", f"{source}.table", positive=False),
+        camera=camera,
+        robot_home_joints_rad=np.deg2rad(_vec(robot, "home_joints_deg", f"{source}.robot", n=6)),
+        human_home_m=_vec(human, "home_hand_m", f"{source}.human"),
+        photo_standoff_m=_num(robot, "photo_standoff_m", f"{source}.robot", default=0.15),
+    )
+
+
+def load_scene(path: str | Path) -> Scene:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        raise SceneError(f"{path}: not valid YAML ({exc})") from exc
+    return parse_scene(data, source=path.name)

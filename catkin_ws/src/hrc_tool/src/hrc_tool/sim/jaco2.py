@@ -1,0 +1,503 @@
+"""Kinova JACO2 6-DOF curved-wrist arm (j2n6s300): DH kinematics, resolved-rate control, IK, URDF.
+
+Built from the classic DH table of the j2n6s300 (FACTS.md, "Kinova JACO2 6-DOF"):
+``T_{i-1,i} = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` with ``theta_i = sign_i * q_i + offset_i``
+(only joint 1 has sign -1).
+
+Frames (all right-handed, metres):
+
+- ``robot_base`` = DH frame 0: REP 103, z up along joint 1, origin on the base's mounting face.
+- DH frame i (i = 1..6) is fixed to link i; ``fk_all`` returns frames 0..6.
+- ``ee_link`` = DH frame 6: origin at the tool point between the fingertips; +z is the approach axis
+  (pointing away from the wrist).
+- ``camera_link``: optical frame (x right, y down, z forward) coincident with ``ee_link``: the EE
+  camera looks along the approach axis.
+
+Joint vectors ``q`` (shape (6,)) are actuator angles in rad in the Kinova driver's convention (e.g. the
+"candle" pose, arm straight up, is q2 = q3 = pi). Twists (shape (6,)) are ``(v_x, v_y, v_z, w_x, w_y,
+w_z)`` of the EE origin, expressed in ``robot_base``, in m/s and rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hrc_tool.geometry import matrix_to_quat, rotation_vector_between
+
+FloatArray = NDArray[np.float64]
+
+_D1, _D2, _D3, _D4, _D5, _D6, _E2 = 0.2755, 0.41, 0.2073, 0.0741, 0.0741, 0.160, 0.0098
+_AA = math.radians(30.0)
+_K = math.sin(_AA) / math.sin(2.0 * _AA)
+
+
+@dataclass(frozen=True)
+class DhRow:
+    """One classic DH row; the joint angle enters as ``theta = sign * q + offset_rad``."""
+
+    a_m: float
+    d_m: float
+    alpha_rad: float
+    sign: float
+    offset_rad: float
+
+
+_J2N6S300_DH: tuple[DhRow, ...] = (
+    DhRow(0.0, _D1, math.pi / 2, -1.0, 0.0),
+    DhRow(_D2, 0.0, math.pi, 1.0, -math.pi / 2),
+    DhRow(0.0, -_E2, math.pi / 2, 1.0, math.pi / 2),
+    DhRow(0.0, -(_D3 + _K * _D4), math.pi / 3, 1.0, 0.0),
+    DhRow(0.0, -_K * (_D4 + _D5), math.pi / 3, 1.0, -math.pi),
+    DhRow(0.0, -(_K * _D5 + _D6), math.pi, 1.0, math.pi / 2),
+)
+
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class Jaco2Params:
+    """Kinematic model and limits of the arm (FACTS.md). Continuous joints have infinite position limits.
+
+    Cartesian limits are the largest values the real controller accepts (settable 0.04-0.2 m/s and
+    0.16-1.07 rad/s); accelerations are the controller's approximate values.
+    """
+
+    dh: tuple[DhRow, ...] = _J2N6S300_DH
+    joint_lower_rad: tuple[float, ...] = (-_INF, math.radians(47.0), math.radians(19.0), -_INF, -_INF, -_INF)
+    joint_upper_rad: tuple[float, ...] = (_INF, math.radians(313.0), math.radians(341.0), _INF, _INF, _INF)
+    joint_speed_limit_rps: tuple[float, ...] = tuple(math.radians(v) for v in (36.0, 36.0, 36.0, 48.0, 48.0, 48.0))
+    linear_speed_limit_mps: float = 0.2
+    angular_speed_limit_rps: float = 1.07
+    linear_accel_limit_mps2: float = 0.64
+    angular_accel_limit_rps2: float = 2.75
+    joint_names: tuple[str, ...] = field(default=tuple(f"jaco2_joint_{i}" for i in range(1, 7)))
+
+    @property
+    def lower(self) -> FloatArray:
+        """Lower joint position limits, rad, shape (6,); -inf for continuous joints."""
+        return np.array(self.joint_lower_rad)
+
+    @property
+    def upper(self) -> FloatArray:
+        """Upper joint position limits, rad, shape (6,); +inf for continuous joints."""
+        return np.array(self.joint_upper_rad)
+
+    @property
+    def continuous(self) -> NDArray[np.bool_]:
+        """True for joints without position limits, shape (6,)."""
+        return ~np.isfinite(self.lower)
+
+    @property
+    def speed_limit(self) -> FloatArray:
+        """Joint speed limits, rad/s, shape (6,)."""
+        return np.array(self.joint_speed_limit_rps)
+
+
+JACO2 = Jaco2Params()
+
+
+def dh_transform(a_m: float, d_m: float, alpha_rad: float, theta_rad: float) -> FloatArray:
+    """Homogeneous 4x4 transform Rz(theta) Tz(d) Tx(a) Rx(alpha) (frame i-1 -> frame i)."""
+    ct, st = math.cos(theta_rad), math.sin(theta_rad)
+    ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
+    return np.array([
+        [ct, -st * ca, st * sa, a_m * ct],
+        [st, ct * ca, -ct * sa, a_m * st],
+        [0.0, sa, ca, d_m],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+
+
+def _as_q(q: FloatArray) -> FloatArray:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (6,):
+        raise ValueError(f"joint vector must have shape (6,), got {q.shape}")
+    return q
+
+
+def fk_all(q: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
+    """Poses of DH frames 0..6 in ``robot_base``, shape (7, 4, 4); frame 0 is the identity, 6 is ee_link."""
+    q = _as_q(q)
+    frames = np.empty((7, 4, 4))
+    frames[0] = np.eye(4)
+    for i, row in enumerate(arm.dh):
+        theta = row.sign * q[i] + row.offset_rad
+        frames[i + 1] = frames[i] @ dh_transform(row.a_m, row.d_m, row.alpha_rad, theta)
+    return frames
+
+
+def fk(q: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
+    """``T_base_ee``: pose of ee_link in robot_base, 4x4 homogeneous (metres)."""
+    return fk_all(q, arm)[6]
+
+
+def jacobian(q: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
+    """Geometric Jacobian, shape (6, 6): twist of ee_link (v then w, robot_base, about the EE origin) = J @ qdot.
+
+    Column i: joint i turns about sign_i * z_{i-1} through the origin of DH frame i-1.
+    """
+    return _jacobian_from_frames(fk_all(q, arm), arm)
+
+
+def _jacobian_from_frames(frames: FloatArray, arm: Jaco2Params) -> FloatArray:
+    signs = np.array([row.sign for row in arm.dh])
+    axes = signs[:, None] * frames[:6, :3, 2]
+    jac = np.empty((6, 6))
+    jac[:3] = np.cross(axes, frames[6, :3, 3] - frames[:6, :3, 3]).T
+    jac[3:] = axes.T
+    return jac
+
+
+def within_limits(q: FloatArray, arm: Jaco2Params = JACO2, tol_rad: float = 1e-9) -> bool:
+    """True if the limited joints (2, 3) are inside their position limits (rad)."""
+    q = _as_q(q)
+    return bool(np.all(q >= arm.lower - tol_rad) and np.all(q <= arm.upper + tol_rad))
+
+
+def clip_twist(twist: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
+    """Scale the whole twist (m/s, rad/s) so that |v| and |w| respect the Cartesian limits; keeps its direction."""
+    twist = np.asarray(twist, dtype=float)
+    v_norm, w_norm = float(np.linalg.norm(twist[:3])), float(np.linalg.norm(twist[3:]))
+    scale = 1.0
+    if v_norm > arm.linear_speed_limit_mps:
+        scale = min(scale, arm.linear_speed_limit_mps / v_norm)
+    if w_norm > arm.angular_speed_limit_rps:
+        scale = min(scale, arm.angular_speed_limit_rps / w_norm)
+    return twist * scale
+
+
+def dls_velocity(q: FloatArray, twist: FloatArray, damping: float, arm: Jaco2Params = JACO2) -> FloatArray:
+    """Unclipped damped-least-squares joint velocity J^T (J J^T + damping^2 I)^-1 twist, rad/s, shape (6,)."""
+    jac = jacobian(q, arm)
+    twist = np.asarray(twist, dtype=float)
+    return jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(6), twist)
+
+
+@dataclass(frozen=True)
+class DlsStep:
+    """Result of one resolved-rate step.
+
+    q_next: joint vector after ``dt`` (rad, shape (6,)); qdot_rps: commanded joint velocity (rad/s);
+    scale: factor in [0, 1] applied to the DLS solution (1 = no limit was active).
+    """
+
+    q_next: FloatArray
+    qdot_rps: FloatArray
+    scale: float
+
+
+def dls_step(
+    q: FloatArray, twist: FloatArray, dt: float, damping: float = 0.02, arm: Jaco2Params = JACO2
+) -> DlsStep:
+    """One damped-least-squares resolved-rate step towards the EE ``twist`` (m/s, rad/s, robot_base).
+
+    The DLS joint velocity is scaled as a whole (direction preserved) so that every joint respects its
+    speed limit and no limited joint crosses its position limit within ``dt`` (s). A joint at its limit
+    stops only motions that push further into it. ``damping`` (dimensionless, mixes m and rad) trades
+    tracking accuracy for bounded velocities near singularities.
+    """
+    q = _as_q(q)
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0 s, got {dt}")
+    qdot = dls_velocity(q, twist, damping, arm)
+    scale = 1.0
+    speed = np.abs(qdot)
+    over = speed > arm.speed_limit
+    if np.any(over):
+        scale = float(np.min(arm.speed_limit[over] / speed[over]))
+    # Position limits: shrink the step so that a limited joint stops exactly on its limit.
+    step = scale * qdot * dt
+    lower, upper = arm.lower, arm.upper
+    for i in np.flatnonzero(~arm.continuous):
+        if step[i] > 0.0 and q[i] + step[i] > upper[i]:
+            scale *= max(0.0, upper[i] - q[i]) / step[i]
+        elif step[i] < 0.0 and q[i] + step[i] < lower[i]:
+            scale *= max(0.0, q[i] - lower[i]) / -step[i]
+        step = scale * qdot * dt
+    qdot_out = scale * qdot
+    return DlsStep(q_next=q + qdot_out * dt, qdot_rps=qdot_out, scale=scale)
+
+
+def pose_error(T_base_target: FloatArray, T_base_current: FloatArray) -> FloatArray:
+    """6-vector (position error m, rotation vector rad), both in robot_base, that turns current into target."""
+    e_p = T_base_target[:3, 3] - T_base_current[:3, 3]
+    e_r = rotation_vector_between(matrix_to_quat(T_base_current[:3, :3]), matrix_to_quat(T_base_target[:3, :3]))
+    return np.concatenate([e_p, e_r])
+
+
+def _ik_from(
+    T_base_target: FloatArray, q0: FloatArray, arm: Jaco2Params, max_iter: int, damping: float,
+    pos_tol_m: float, rot_tol_rad: float,
+) -> tuple[FloatArray, bool]:
+    q = np.clip(q0.copy(), arm.lower, arm.upper)
+    for _ in range(max_iter):
+        frames = fk_all(q, arm)
+        err = pose_error(T_base_target, frames[6])
+        if np.linalg.norm(err[:3]) < pos_tol_m and np.linalg.norm(err[3:]) < rot_tol_rad:
+            return q, True
+        jac = _jacobian_from_frames(frames, arm)
+        dq = jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(6), err)
+        norm = float(np.linalg.norm(dq))
+        if norm > 0.5:  # rad; keeps the linearisation valid far from the solution
+            dq *= 0.5 / norm
+        q = np.clip(q + dq, arm.lower, arm.upper)
+    return q, False
+
+
+def ik(
+    T_base_target: FloatArray,
+    q_seed: FloatArray,
+    arm: Jaco2Params = JACO2,
+    *,
+    max_iter: int = 200,
+    damping: float = 0.02,
+    pos_tol_m: float = 1e-4,
+    rot_tol_rad: float = 1e-3,
+    restarts: int = 0,
+    seed: int = 0,
+) -> tuple[FloatArray, bool]:
+    """Numeric IK by DLS iterations: joint vector (rad) whose ``fk`` reaches ``T_base_target`` (4x4, robot_base).
+
+    Starts from ``q_seed``; if that fails, tries ``restarts`` random seeds (deterministic for ``seed``).
+    Returns ``(q, success)``; success means position error < ``pos_tol_m``, rotation error < ``rot_tol_rad``
+    and joints 2-3 within limits. On failure q is the last iterate of the first attempt.
+    """
+    T_base_target = np.asarray(T_base_target, dtype=float)
+    q_first, ok = _ik_from(T_base_target, _as_q(q_seed), arm, max_iter, damping, pos_tol_m, rot_tol_rad)
+    if ok:
+        return q_first, True
+    rng = np.random.default_rng(seed)
+    lo = np.where(arm.continuous, -math.pi, arm.lower)
+    hi = np.where(arm.continuous, math.pi, arm.upper)
+    for _ in range(restarts):
+        q, ok = _ik_from(T_base_target, rng.uniform(lo, hi), arm, max_iter, damping, pos_tol_m, rot_tol_rad)
+        if ok:
+            return q, True
+    return q_first, False
+
+
+# ---------------------------------------------------------------------------------------------------
+# URDF generation
+# ---------------------------------------------------------------------------------------------------
+
+BASE_HEIGHT_M = 0.15
+"""Height of the base housing (joint-1 actuator) above the mounting face, m."""
+LINK_RADIUS_M = 0.04
+ACTUATOR_RADIUS_M = 0.046
+WRIST_RADIUS_M = 0.035
+LINK_MASS_KG = (0.46, 0.75, 0.99, 0.45, 0.55, 0.43, 1.16)
+"""Masses of robot_base and links 1-6 (link 6 includes the 3-finger hand), kg; plausible, not measured."""
+JOINT_EFFORT_NM = (30.5, 30.5, 30.5, 6.8, 6.8, 6.8)
+"""Approximate peak actuator torques (large KA-75+ for joints 1-3, small KA-58 for 4-6), N m."""
+
+_MATERIALS = {
+    "jaco2_carbon": (0.10, 0.10, 0.11, 1.0),
+    "jaco2_ring": (0.32, 0.32, 0.34, 1.0),
+    "jaco2_finger": (0.18, 0.18, 0.19, 1.0),
+}
+
+
+@dataclass(frozen=True)
+class _Cylinder:
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    radius: float
+    material: str
+    mass_share: float
+
+
+@dataclass(frozen=True)
+class _Sphere:
+    centre: tuple[float, float, float]
+    radius: float
+    material: str
+    mass_share: float
+
+
+def _vec(p: FloatArray) -> tuple[float, float, float]:
+    # Round-off such as cos(pi/2) would otherwise make cylinder angles arbitrary (atan2 of two zeros).
+    return tuple(0.0 if abs(float(v)) < 1e-12 else float(v) for v in p[:3])  # type: ignore[return-value]
+
+
+def _fmt(*values: float) -> str:
+    return " ".join(f"{0.0 if abs(v) < 1e-12 else v:.12g}" for v in values)
+
+
+def _cylinder_pose(c: _Cylinder) -> tuple[FloatArray, float, float, float]:
+    """Midpoint and (roll, pitch, length) of the rotation Ry(pitch) Rx(roll) that maps z onto the axis."""
+    p0, p1 = np.array(c.start), np.array(c.end)
+    axis = p1 - p0
+    length = float(np.linalg.norm(axis))
+    u = axis / length
+    roll = math.atan2(-u[1], math.hypot(u[0], u[2]))
+    pitch = math.atan2(u[0], u[2])
+    return (p0 + p1) / 2.0, roll, pitch, length
+
+
+def _shape_xml(shape: _Cylinder | _Sphere, tag: str) -> str:
+    material = f'\n      <material name="{shape.material}"/>' if tag == "visual" else ""
+    if isinstance(shape, _Sphere):
+        return (
+            f'    <{tag}>\n      <origin xyz="{_fmt(*shape.centre)}" rpy="0 0 0"/>\n'
+            f'      <geometry><sphere radius="{_fmt(shape.radius)}"/></geometry>{material}\n    </{tag}>\n'
+        )
+    mid, roll, pitch, length = _cylinder_pose(shape)
+    return (
+        f'    <{tag}>\n      <origin xyz="{_fmt(*mid)}" rpy="{_fmt(roll, pitch, 0.0)}"/>\n'
+        f'      <geometry><cylinder radius="{_fmt(shape.radius)}" length="{_fmt(length)}"/></geometry>'
+        f"{material}\n    </{tag}>\n"
+    )
+
+
+def _inertial_xml(shapes: list[_Cylinder | _Sphere], mass: float, com_at_origin: bool = False) -> str:
+    """Mass, COM and inertia (about the COM, link axes) of solid primitives sharing ``mass`` (kg)."""
+    total_share = sum(s.mass_share for s in shapes)
+    parts: list[tuple[float, FloatArray, FloatArray]] = []
+    for s in shapes:
+        m = mass * s.mass_share / total_share
+        if isinstance(s, _Sphere):
+            parts.append((m, np.array(s.centre), 0.4 * m * s.radius**2 * np.eye(3)))
+        else:
+            mid, _, _, length = _cylinder_pose(s)
+            u = (np.array(s.end) - np.array(s.start)) / length
+            uu = np.outer(u, u)
+            inertia = m * (3 * s.radius**2 + length**2) / 12.0 * (np.eye(3) - uu) + 0.5 * m * s.radius**2 * uu
+            parts.append((m, mid, inertia))
+    com = np.zeros(3) if com_at_origin else sum(m * c for m, c, _ in parts) / mass
+    inertia = np.zeros((3, 3))
+    for m, c, i_c in parts:
+        r = c - com
+        inertia += i_c + m * (float(r @ r) * np.eye(3) - np.outer(r, r))
+    return (
+        f'    <inertial>\n      <origin xyz="{_fmt(*com)}" rpy="0 0 0"/>\n      <mass value="{_fmt(mass)}"/>\n'
+        f'      <inertia ixx="{_fmt(inertia[0, 0])}" ixy="{_fmt(inertia[0, 1])}" ixz="{_fmt(inertia[0, 2])}"'
+        f' iyy="{_fmt(inertia[1, 1])}" iyz="{_fmt(inertia[1, 2])}" izz="{_fmt(inertia[2, 2])}"/>\n    </inertial>\n'
+    )
+
+
+def _link_xml(name: str, shapes: list[_Cylinder | _Sphere], mass: float, com_at_origin: bool = False) -> str:
+    body = _inertial_xml(shapes, mass, com_at_origin)
+    body += "".join(_shape_xml(s, "visual") for s in shapes)
+    body += "".join(_shape_xml(s, "collision") for s in shapes)
+    return f'  <link name="{name}">\n{body}  </link>\n'
+
+
+def _tiny_link_xml(name: str) -> str:
+    # Massless frames would get pybullet's default mass; give them a negligible explicit one.
+    return (
+        f'  <link name="{name}">\n    <inertial>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
+        f'      <mass value="0.001"/>\n      <inertia ixx="1e-07" ixy="0" ixz="0" iyy="1e-07" iyz="0" izz="1e-07"/>\n'
+        f"    </inertial>\n  </link>\n"
+    )
+
+
+def _row_origin(row: DhRow) -> tuple[FloatArray, tuple[float, float, float]]:
+    """xyz and rpy of Rz(offset) Tz(d) Tx(a) Rx(alpha): the fixed part of a DH row (rpy = alpha, 0, offset)."""
+    c, s = math.cos(row.offset_rad), math.sin(row.offset_rad)
+    return np.array([row.a_m * c, row.a_m * s, row.d_m]), (row.alpha_rad, 0.0, row.offset_rad)
+
+
+def urdf_text(arm: Jaco2Params = JACO2) -> str:
+    """URDF of the arm from the DH table; pybullet's and robot_state_publisher's FK equal ``fk``.
+
+    Link i's frame is DH frame i-1 turned by joint i (``Rz(sign_i q_i)``); the fixed part of DH row i
+    (``Rz(offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``) is the origin of joint i+1, so that ``ee_link`` is
+    exactly DH frame 6. Joints 2-3 are ``revolute`` with the position limits, the others
+    ``continuous``. ``robot_base``'s inertial origin is its frame origin, so that pybullet's base pose
+    (a COM frame) is the robot_base frame; the base is fixed, so this has no physical effect.
+    """
+    origins = [_row_origin(row) for row in arm.dh]
+    link_shapes: list[list[_Cylinder | _Sphere]] = [
+        [
+            _Cylinder((0, 0, 0), (0, 0, BASE_HEIGHT_M), ACTUATOR_RADIUS_M + 0.004, "jaco2_carbon", 1.0),
+        ]
+    ]
+    for i in range(6):
+        end = _vec(origins[i][0])
+        start = (0.0, 0.0, BASE_HEIGHT_M) if i == 0 else (0.0, 0.0, 0.0)
+        radius = LINK_RADIUS_M if i < 4 else WRIST_RADIUS_M
+        shapes: list[_Cylinder | _Sphere] = []
+        if i < 5:
+            if np.linalg.norm(np.subtract(end, start)) > 0.02:
+                shapes.append(_Cylinder(start, end, radius, "jaco2_carbon", 1.0))
+            act_r = ACTUATOR_RADIUS_M if i < 3 else WRIST_RADIUS_M + 0.006
+            shapes.append(_Sphere(end, act_r, "jaco2_ring", 0.6))
+        else:
+            shapes.extend(_hand_shapes(arm.dh[5]))
+        link_shapes.append(shapes)
+
+    names = ["robot_base"] + [f"jaco2_link_{i}" for i in range(1, 7)]
+    out = ['<?xml version="1.0"?>\n',
+           "<!-- Generated by hrc_tool.sim.jaco2.urdf_text() (scripts/make_jaco2_urdf); do not edit. -->\n",
+           "<!-- Kinova JACO2 j2n6s300 from its classic DH table; primitive shapes, plausible masses. -->\n",
+           '<robot name="jaco2">\n']
+    for name, rgba in _MATERIALS.items():
+        out.append(f'  <material name="{name}"><color rgba="{_fmt(*rgba)}"/></material>\n')
+    out.append(_link_xml(names[0], link_shapes[0], LINK_MASS_KG[0], com_at_origin=True))
+    for i, row in enumerate(arm.dh):
+        xyz, rpy = (np.zeros(3), (0.0, 0.0, 0.0)) if i == 0 else origins[i - 1]
+        continuous = not math.isfinite(arm.joint_lower_rad[i])
+        kind = "continuous" if continuous else "revolute"
+        limits = "" if continuous else f'lower="{_fmt(arm.joint_lower_rad[i])}" upper="{_fmt(arm.joint_upper_rad[i])}" '
+        out.append(
+            f'  <joint name="{arm.joint_names[i]}" type="{kind}">\n'
+            f'    <parent link="{names[i]}"/>\n    <child link="{names[i + 1]}"/>\n'
+            f'    <origin xyz="{_fmt(*xyz)}" rpy="{_fmt(*rpy)}"/>\n    <axis xyz="0 0 {_fmt(row.sign)}"/>\n'
+            f'    <limit {limits}effort="{_fmt(JOINT_EFFORT_NM[i])}" velocity="{_fmt(arm.joint_speed_limit_rps[i])}"/>\n'
+            f'    <dynamics damping="0.0" friction="0.0"/>\n  </joint>\n'
+        )
+        out.append(_link_xml(names[i + 1], link_shapes[i + 1], LINK_MASS_KG[i + 1]))
+    xyz, rpy = origins[5]
+    out.append(
+        f'  <joint name="ee_fixed_joint" type="fixed">\n    <parent link="{names[6]}"/>\n    <child link="ee_link"/>\n'
+        f'    <origin xyz="{_fmt(*xyz)}" rpy="{_fmt(*rpy)}"/>\n  </joint>\n'
+    )
+    out.append(_tiny_link_xml("ee_link"))
+    out.append(
+        '  <!-- Optical frame (x right, y down, z forward) on the approach axis: the camera looks along ee +z. -->\n'
+        '  <joint name="camera_fixed_joint" type="fixed">\n    <parent link="ee_link"/>\n'
+        '    <child link="camera_link"/>\n    <origin xyz="0 0 0" rpy="0 0 0"/>\n  </joint>\n'
+    )
+    out.append(_tiny_link_xml("camera_link"))
+    out.append("</robot>\n")
+    return "".join(out)
+
+
+def _hand_shapes(row6: DhRow) -> list[_Cylinder | _Sphere]:
+    """Wrist actuator, hand body and three fingers of link 6, expressed in link 6's frame.
+
+    Defined in ee_link coordinates (tool point at the origin, approach +z) and mapped into link 6 by the
+    fixed part of DH row 6; the fingertips stop 5 mm short of the tool point so that nothing sits in front
+    of the EE camera.
+    """
+    xyz, (roll, _, yaw) = _row_origin(row6)
+    T_link6_ee = np.eye(4)
+    T_link6_ee[:3, :3] = _rz(yaw) @ _rx(roll)
+    T_link6_ee[:3, 3] = xyz
+
+    def to_link6(p: tuple[float, float, float]) -> tuple[float, float, float]:
+        return _vec(T_link6_ee[:3, :3] @ np.array(p) + T_link6_ee[:3, 3])
+
+    wrist_z = -abs(row6.d_m)
+    shapes: list[_Cylinder | _Sphere] = [
+        _Cylinder(to_link6((0, 0, wrist_z)), to_link6((0, 0, -0.065)), LINK_RADIUS_M, "jaco2_carbon", 1.0),
+    ]
+    for k in range(3):
+        ang = math.radians(90.0 + 120.0 * k)
+        x, y = 0.026 * math.cos(ang), 0.026 * math.sin(ang)
+        shapes.append(_Cylinder(to_link6((x, y, -0.07)), to_link6((x, y, -0.005)), 0.008, "jaco2_finger", 0.05))
+    return shapes
+
+
+def _rz(angle: float) -> FloatArray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rx(angle: float) -> FloatArray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])

@@ -1,0 +1,89 @@
+"""A private roscore per test (own port, own log dir) and helpers to launch and drive nodes."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class RosEnv:
+    env: dict[str, str]
+    tmp: Path
+    procs: list[subprocess.Popen] = field(default_factory=list)
+
+    def launch(self, *args: str) -> subprocess.Popen:
+        log = open(self.tmp / f"roslaunch_{len(self.procs)}.log", "w")
+        proc = subprocess.Popen(["roslaunch", *args], env=self.env, stdout=log, stderr=subprocess.STDOUT)
+        self.procs.append(proc)
+        return proc
+
+    def drive(self, scenario: str, timeout_s: float = 120.0, **kwargs) -> dict:
+        """Run tests/integration/drivers.py SCENARIO as its own ROS node; returns its JSON."""
+        out = self.tmp / f"{scenario}.json"
+        cmd = [sys.executable, str(HERE / "drivers.py"), scenario, str(out), json.dumps(kwargs)]
+        done = subprocess.run(cmd, env=self.env, capture_output=True, text=True, timeout=timeout_s)
+        if done.returncode != 0:
+            raise AssertionError(f"driver {scenario} failed:\n{done.stdout}\n{done.stderr}")
+        return json.loads(out.read_text())
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture
+def ros(tmp_path: Path):
+    if shutil.which("roscore") is None or shutil.which("roslaunch") is None:
+        pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
+    port = _free_port()
+    env = dict(os.environ)
+    env.update(
+        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
+        ROS_IP="127.0.0.1",
+        ROS_LOG_DIR=str(tmp_path / "log"),
+        ROS_HOME=str(tmp_path / "home"),
+    )
+    env.pop("ROS_HOSTNAME", None)
+    core_log = open(tmp_path / "roscore.log", "w")
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=core_log, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 20.0
+    while True:
+        probe = subprocess.run(["rosparam", "get", "/run_id"], env=env, capture_output=True)
+        if probe.returncode == 0:
+            break
+        if time.monotonic() > deadline or core.poll() is not None:
+            _stop(core)
+            raise RuntimeError(f"roscore did not start on port {port}: {(tmp_path / 'roscore.log').read_text()}")
+        time.sleep(0.2)
+    ros_env = RosEnv(env, tmp_path)
+    try:
+        yield ros_env
+    finally:
+        for proc in reversed(ros_env.procs):
+            _stop(proc)
+        _stop(core)

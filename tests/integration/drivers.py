@@ -1,0 +1,162 @@
+#!/usr/bin/env python3
+"""Scenario drivers for the integration tests; each runs as its own rospy node.
+
+Usage: drivers.py SCENARIO OUT.json '{"kwarg": value}'. Publishes a scripted input scenario
+to a running tool graph, records what comes out, writes it as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Pose, PoseArray
+from rosgraph_msgs.msg import Log
+from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
+
+from hrc_tool.geometry import quat_from_rpy
+from hrc_tool.goal_poses import photo_goal_poses
+from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
+from hrc_tool.ros import convert
+from hrc_tool.scenario import visit_track
+from hrc_tool.scene import load_scene
+
+SCENE = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
+DOWN = quat_from_rpy(np.pi, 0.0, 0.0)
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.data: dict[str, list] = {k: [] for k in ("belief", "goals", "stop", "status", "twist", "errors")}
+        rospy.Subscriber("human/goal_belief", GoalBelief, self._rec("belief", lambda m: list(m.probabilities)))
+        rospy.Subscriber("robot/possible_goals", PossibleGoals, self._rec("goals", lambda m: [list(m.wp_indices), list(m.constraints), list(m.done)]))
+        rospy.Subscriber("robot/stop", RobotStop, self._rec("stop", lambda m: [m.stop, m.reason]))
+        rospy.Subscriber("robot_twist/status", TwistStatus, self._rec("status", lambda m: [m.target_wp, m.zero, m.reason]))
+        rospy.Subscriber("robot/twist", Float64MultiArray, self._rec("twist", lambda m: list(m.data)))
+        rospy.Subscriber("/rosout_agg", Log, self._on_log)
+
+    def _rec(self, key, fn):
+        def cb(msg):
+            with self.lock:
+                self.data[key].append([rospy.get_time(), fn(msg)])
+        return cb
+
+    def _on_log(self, msg: Log) -> None:
+        if msg.level >= Log.ERROR:
+            with self.lock:
+                self.data["errors"].append([rospy.get_time(), msg.name, msg.msg])
+
+    def wait_for(self, key: str, timeout_s: float = 20.0) -> None:
+        deadline = rospy.get_time() + timeout_s
+        while not rospy.is_shutdown() and rospy.get_time() < deadline:
+            with self.lock:
+                if self.data[key]:
+                    return
+            rospy.sleep(0.05)
+        raise RuntimeError(f"nothing on {key} within {timeout_s} s")
+
+
+class Inputs:
+    """Latched static inputs of Table 1 plus a 100 Hz EE pose publisher."""
+
+    def __init__(self, t_min: list[float], ee_xyz: list[float]) -> None:
+        self.scene = load_scene(SCENE)
+        latch = dict(queue_size=1, latch=True)
+        self.wp = rospy.Publisher("workpieces/poses", PoseArray, **latch)
+        self.goal_poses = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
+        self.constraints = rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch)
+        self.t_min = rospy.Publisher("human/min_task_time", Float32MultiArray, **latch)
+        self.hand = rospy.Publisher("human/hand_pose", Pose, queue_size=10)
+        self.ee = rospy.Publisher("robot/ee_pose", Pose, queue_size=10)
+        self.goal_done = rospy.Publisher("robot/goal_done", Int32, queue_size=10)
+        self.ee_pose = convert.make_pose(np.array(ee_xyz), DOWN)
+        self.publish_statics(t_min)
+        self.ee_timer = rospy.Timer(rospy.Duration(0.01), lambda _e: self.ee.publish(self.ee_pose))
+
+    def publish_statics(self, t_min: list[float]) -> None:
+        s = self.scene
+        self.wp.publish(convert.make_pose_array(s.wp_positions(), s.wp_quaternions()))
+        msg = PoseArrays()
+        msg.arrays = [convert.make_pose_array(*photo_goal_poses(w, s.photo_standoff_m)) for w in s.workpieces]
+        self.goal_poses.publish(msg)
+        self.constraints.publish(Int32MultiArray(data=s.constraints().tolist()))
+        self.t_min.publish(Float32MultiArray(data=t_min))
+
+    def play_hand(self, track, t0: float, events: dict[float, callable] | None = None) -> None:
+        pending = sorted((events or {}).items())
+        for t, xyz in zip(track.times_s, track.measured_xyz, strict=True):
+            while pending and pending[0][0] <= t:
+                pending.pop(0)[1]()
+            rospy.sleep(max(0.0, t0 + t - rospy.get_time()))
+            self.hand.publish(convert.make_pose(xyz, np.array([0.0, 0.0, 0.0, 1.0])))
+
+
+def scenario_table1_dwell(dwell_s: float = 4.5, t_min: float = 2.0) -> dict:
+    rec = Recorder()
+    inputs = Inputs([t_min, 1.0, 1.0, t_min], [0.45, -0.22, 0.30])
+    rec.wait_for("goals")
+    rec.wait_for("status")
+    rng = np.random.default_rng(3)
+    track = visit_track(inputs.scene.wp_positions(), [(0, dwell_s)], inputs.scene.human_home_m, rng, work_jitter_m=0.0)
+    t0 = rospy.get_time() + 0.5
+    arrival = next(s.end_s for s in track.segments if s.kind == "reach" and s.wp == 0)
+    leave = next(s.end_s for s in track.segments if s.kind == "dwell" and s.wp == 0)
+    inputs.play_hand(track, t0, {arrival + 0.5: lambda: inputs.goal_done.publish(Int32(data=1))})
+    rospy.sleep(1.0)
+    with rec.lock:
+        return {"t0": t0, "arrival": t0 + arrival, "leave": t0 + leave, "goal_done_1": t0 + arrival + 0.5, **rec.data}
+
+
+def scenario_bad_input() -> dict:
+    rec = Recorder()
+    inputs = Inputs([2.0, 1.0, 1.0, 2.0], [0.45, -0.22, 0.30])
+    rec.wait_for("goals")
+    rec.wait_for("status")
+    hand_ok = convert.make_pose(inputs.scene.wp_positions()[1] + [0, 0, 0.085], np.array([0, 0, 0, 1.0]))
+    marks = {}
+
+    def phase(name: str, seconds: float, action=None) -> None:
+        marks[name] = rospy.get_time()
+        end = rospy.get_time() + seconds
+        while rospy.get_time() < end:
+            if action:
+                action()
+            inputs.hand.publish(hand_ok)
+            rospy.sleep(1 / 30)
+        marks[name + "_end"] = rospy.get_time()
+
+    inputs.goal_done.publish(Int32(data=1))
+    phase("valid", 1.5)
+    bad_hand = Pose()
+    bad_hand.position.x = float("nan")
+    bad_hand.orientation.w = 1.0
+    phase("nan_hand", 1.0, lambda: inputs.hand.publish(bad_hand))
+    phase("bad_codes", 1.0, lambda: inputs.constraints.publish(Int32MultiArray(data=[1, 3, 7, 1])))
+    inputs.publish_statics([2.0, 1.0, 1.0, 2.0])
+    phase("t_min_length", 1.0, lambda: inputs.t_min.publish(Float32MultiArray(data=[1.0, 2.0])))
+    inputs.publish_statics([2.0, 1.0, 1.0, 2.0])
+    phase("goal_done_range", 1.0, lambda: inputs.goal_done.publish(Int32(data=9)))
+    phase("empty_goal_poses", 1.0, lambda: inputs.goal_poses.publish(PoseArrays()))
+    inputs.publish_statics([2.0, 1.0, 1.0, 2.0])
+    good_ee = inputs.ee_pose
+    skewed = convert.make_pose(np.array([0.45, -0.22, 0.30]), DOWN * 1.5)
+    inputs.ee_pose = skewed
+    phase("bad_quaternion_ee", 1.0)
+    inputs.ee_pose = good_ee
+    phase("recovered", 1.5)
+    rospy.sleep(0.5)
+    with rec.lock:
+        return {"marks": marks, **rec.data}
+
+
+if __name__ == "__main__":
+    name, out = sys.argv[1], sys.argv[2]
+    kwargs = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {}
+    rospy.init_node(f"driver_{name}", anonymous=True)
+    result = globals()[f"scenario_{name}"](**kwargs)
+    Path(out).write_text(json.dumps(result))

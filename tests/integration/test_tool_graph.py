@@ -1,0 +1,78 @@
+"""The four tool nodes on a real roscore, driven by scripted Table 1 scenarios."""
+
+import numpy as np
+
+
+def _between(rows, t_a, t_b):
+    return [v for t, v in rows if t_a <= t < t_b]
+
+
+def test_table1_hand_dwelling_on_wp1_frees_it_only_after_t_min(ros):
+    ros.launch("hrc_tool", "tool.launch")
+    r = ros.drive("table1_dwell", dwell_s=4.5, t_min=2.0)
+    belief_t = np.array([t for t, _ in r["belief"]])
+    p0 = np.array([p[0] for _, p in r["belief"]])
+    confident = belief_t[(p0 > 0.9) & (belief_t > r["arrival"] - 1.0)]
+    assert confident.size, "P(WP 1) never exceeded 0.9 while the hand dwelt on it"
+    first_confident = confident[0]
+    assert first_confident - r["arrival"] < 0.5
+
+    possible_t = [t for t, (wps, _, _) in r["goals"] if 0 in wps]
+    assert possible_t, "WP 1 never became a possible robot goal"
+    # Algorithm I: free only after the timer ran T_min = 2 s, and soon after that.
+    assert possible_t[0] - first_confident >= 2.0 - 0.02
+    assert possible_t[0] - r["arrival"] < 2.0 + 1.0
+    before = [wps for t, (wps, _, _) in r["goals"] if t < first_confident + 1.9]
+    assert all(0 not in wps for wps in before)
+
+    # goal_done for WP 2 removes it for good.
+    after_done = _between([(t, g[0]) for t, g in r["goals"]], r["goal_done_1"] + 0.2, 1e12)
+    assert after_done and all(1 not in wps for wps in after_done)
+
+    # While the hand works on WP 1 the twist heads away from it (+y, towards WP 2 / WP 3) ...
+    dwell_twists = _between(r["twist"], first_confident + 0.2, r["leave"])
+    assert len(dwell_twists) > 100
+    assert all(tw[1] > 0.05 for tw in dwell_twists)
+    # ... and the robot is sent to WP 1 (the nearest, now free) once the hand has left it.
+    dwell_status = _between(r["status"], first_confident + 0.2, r["leave"])
+    assert all(s[0] != 0 for s in dwell_status)
+    late = _between(r["twist"], r["leave"] + 1.5, 1e12)
+    assert late and np.mean([tw[1] for tw in late]) < 0
+
+    # Sustained output: the twist is published at >= 100 Hz.
+    twist_t = np.array([t for t, _ in r["twist"]])
+    span = twist_t[-1] - twist_t[0]
+    assert len(twist_t) / span > 95
+
+
+def test_bad_inputs_are_logged_and_nothing_reached_is_lost(ros):
+    ros.launch("hrc_tool", "tool.launch")
+    r = ros.drive("bad_input")
+    m = r["marks"]
+    errors = r["errors"]
+
+    def errors_in(phase, node):
+        return [msg for t, name, msg in errors if m[phase] <= t < m[phase + "_end"] + 0.3 and node in name]
+
+    assert any("hand_pose" in e for e in errors_in("nan_hand", "human_goal_prediction"))
+    assert any("unknown code" in e for e in errors_in("bad_codes", "robot_goal"))
+    assert any("min_task_time" in e for e in errors_in("t_min_length", "robot_goal"))
+    assert any("out of range" in e for e in errors_in("goal_done_range", "robot_goal"))
+    assert any("robot_goal_poses" in e for e in errors_in("empty_goal_poses", "robot_twist"))
+    assert any("norm" in e for e in errors_in("bad_quaternion_ee", "robot_twist"))
+    # Rate-limited: one error per distinct fault, not one per message (~30 per phase).
+    assert len(errors_in("nan_hand", "human_goal_prediction")) <= 2
+
+    # The goal done at the start stays done through every fault.
+    goals = [(t, g) for t, g in r["goals"] if t >= m["valid"] + 0.3]
+    assert goals and all(1 not in wps and done[1] for t, (wps, _, done) in goals)
+    assert all(codes == [1, 3, 2, 1] for t, (_, codes, _) in goals)
+
+    # The EE pose with a bad quaternion is refused: the twist goes to zero, and comes back.
+    bad_ee = _between(r["status"], m["bad_quaternion_ee"] + 0.4, m["bad_quaternion_ee_end"])
+    assert bad_ee and all(s[1] and "ee_pose" in s[2] for s in bad_ee)
+    recovered = _between(r["status"], m["recovered"] + 0.5, m["recovered_end"])
+    assert recovered and not recovered[-1][1]
+    # Nodes kept running: output continued throughout.
+    twist_t = np.array([t for t, _ in r["twist"]])
+    assert np.max(np.diff(twist_t[twist_t > m["valid"]])) < 0.1
