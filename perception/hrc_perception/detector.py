@@ -29,10 +29,19 @@ _TO_GRAY = {"rgb8": cv2.COLOR_RGB2GRAY, "bgr8": cv2.COLOR_BGR2GRAY, "rgba8": cv2
             "bgra8": cv2.COLOR_BGRA2GRAY}
 _DIST_LENGTHS = (0, 4, 5, 8, 12, 14)
 MIN_IMAGE_SIDE_PX = 16
+_REFINE = {"apriltag": cv2.aruco.CORNER_REFINE_APRILTAG, "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
+           "none": cv2.aruco.CORNER_REFINE_NONE}
+MODE_PRESETS: dict[str, dict[str, float | int | str | bool]] = {
+    "accurate": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": False},
+    "fast": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": True},
+}
+ROI_MARGIN = 0.35
+"""ROI search: crop = candidate bounding box grown by this fraction of its size on every side."""
 
-# Corner offset (px) added to cv2.aruco's APRILTAG-refined corners to put them in OpenCV's pixel-centre
-# convention; measured against projected ground truth on pybullet renders (tests pin it).
-APRILTAG_REFINE_CORNER_OFFSET_PX = 0.0
+# cv2.aruco's AprilTag corner refinement (a port of the AprilTag library's quad fitting) reports corners
+# with (0, 0) at the top-left corner of the first pixel, like the library: subtract half a pixel to get
+# OpenCV's pixel-centre convention. Measured against projected ground truth on renders; tests pin it.
+APRILTAG_REFINE_CORNER_OFFSET_PX = -0.5
 
 
 @dataclass(frozen=True)
@@ -113,6 +122,16 @@ def to_gray(image: object, encoding: str | None = None) -> np.ndarray:
     return np.ascontiguousarray(gray)
 
 
+def _decoding_params() -> cv2.aruco.DetectorParameters:
+    params = cv2.aruco.DetectorParameters()
+    # Small tags (2-3 px per cell): read each bit from the middle half of its cell, on a finer
+    # resampling grid, instead of OpenCV's defaults (0.13 margin, 4 px per cell) that let the
+    # blurred neighbours flip bits. Found on renders of 30 mm tags at 1 m; no false positives seen.
+    params.perspectiveRemovePixelPerCell = 8
+    params.perspectiveRemoveIgnoredMarginPerCell = 0.25
+    return params
+
+
 def _pose_matrix(rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] = cv2.Rodrigues(rvec)[0]
@@ -128,23 +147,36 @@ class TagDetector:
     """
 
     def __init__(self, mode: str = "accurate", tag_size_m: float = 0.03, tag_sizes_m: Mapping[int, float] | None = None,
-                 ids: set[int] | frozenset[int] | None = None, max_reprojection_error_px: float = 3.0):
+                 ids: set[int] | frozenset[int] | None = None, max_reprojection_error_px: float = 3.0,
+                 upsample: int | None = None, quad_decimate: float | None = None, refine: str | None = None,
+                 roi: bool | None = None):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         sizes = dict(tag_sizes_m or {})
         for key, size in [("tag_size_m", tag_size_m), *((f"tag_sizes_m[{k}]", v) for k, v in sizes.items())]:
             if not (np.isfinite(size) and size > 0.0):
                 raise ValueError(f"{key} must be a positive length in metres, got {size}")
+        preset = MODE_PRESETS[mode]
         self.mode = mode
+        self.upsample = int(preset["upsample"] if upsample is None else upsample)
+        self.refine = str(preset["refine"] if refine is None else refine)
+        self.roi = bool(preset["roi"] if roi is None else roi)
+        quad_decimate = float(preset["quad_decimate"] if quad_decimate is None else quad_decimate)
+        if self.upsample < 1:
+            raise ValueError(f"upsample must be >= 1, got {self.upsample}")
+        if self.refine not in _REFINE:
+            raise ValueError(f"refine must be one of {tuple(_REFINE)}, got {self.refine!r}")
         self.tag_size_m = float(tag_size_m)
         self.tag_sizes_m = {int(k): float(v) for k, v in sizes.items()}
         self.ids = frozenset(ids) if ids is not None else None
         self.max_reprojection_error_px = float(max_reprojection_error_px)
-        params = cv2.aruco.DetectorParameters()
-        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_APRILTAG
-        if mode == "fast":
-            params.aprilTagQuadDecimate = 2.0
+        params = _decoding_params()
+        params.cornerRefinementMethod = _REFINE[self.refine]
+        params.aprilTagQuadDecimate = quad_decimate
         self._detector = cv2.aruco.ArucoDetector(aruco_dictionary(), params)
+        # ROI search: a cheap contour-based pass at native resolution proposes tags; the refined
+        # detector then runs on an upsampled crop around each one.
+        self._coarse = cv2.aruco.ArucoDetector(aruco_dictionary(), _decoding_params())
 
     def size_of(self, tag_id: int) -> float:
         return self.tag_sizes_m.get(tag_id, self.tag_size_m)
@@ -155,42 +187,94 @@ class TagDetector:
         ``K`` (3, 3) OpenCV camera matrix; ``dist`` OpenCV distortion coefficients (None = none)."""
         K_arr, d_arr = check_camera(K, dist)
         gray = to_gray(image, encoding)
-        corners_cv, ids, _ = self._detector.detectMarkers(gray)
-        if ids is None:
-            return []
+        found = self._find_roi(gray) if self.roi else self._find(gray, 0, 0)
         out = []
-        for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
-            tag_id = int(tag_id)
+        for tag_id, corners in found.items():
             if self.ids is not None and tag_id not in self.ids:
                 continue
-            corners = c.reshape(4, 2)[list(OPENCV_TO_TAG_CORNER_ORDER)].astype(float)
-            corners += APRILTAG_REFINE_CORNER_OFFSET_PX
             det = self._pose(tag_id, corners, K_arr, d_arr)
             if det is not None:
                 out.append(det)
         return sorted(out, key=lambda d: d.id)
 
+    def _find(self, gray: np.ndarray, x0: int, y0: int) -> dict[int, np.ndarray]:
+        """Tag id -> (4, 2) corners (package order, OpenCV convention) in the image ``gray`` was cut
+        from at offset (x0, y0)."""
+        u = self.upsample
+        if u > 1:
+            gray = cv2.resize(gray, None, fx=u, fy=u, interpolation=cv2.INTER_LINEAR)
+        corners_cv, ids, _ = self._detector.detectMarkers(gray)
+        if ids is None:
+            return {}
+        found: dict[int, np.ndarray] = {}
+        for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
+            corners = c.reshape(4, 2)[list(OPENCV_TO_TAG_CORNER_ORDER)].astype(float)
+            if self.refine == "apriltag":
+                corners += APRILTAG_REFINE_CORNER_OFFSET_PX
+            # cv2.resize keeps pixel centres aligned: x_up = u * x + (u - 1) / 2.
+            corners = (corners - (u - 1) / 2.0) / u + np.array([x0, y0], dtype=float)
+            # An id seen twice is ambiguous (two copies of one tag in view): keep neither.
+            if int(tag_id) in found:
+                found[int(tag_id)] = np.full((4, 2), np.nan)
+            else:
+                found[int(tag_id)] = corners
+        return {k: v for k, v in found.items() if np.all(np.isfinite(v))}
+
+    def _find_roi(self, gray: np.ndarray) -> dict[int, np.ndarray]:
+        corners_cv, ids, _ = self._coarse.detectMarkers(gray)
+        if ids is None:
+            return {}
+        h, w = gray.shape
+        found: dict[int, np.ndarray] = {}
+        for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
+            lo, hi = c.reshape(4, 2).min(axis=0), c.reshape(4, 2).max(axis=0)
+            grow = ROI_MARGIN * (hi - lo).max() + 4.0
+            x0, y0 = (int(max(0, np.floor(v - grow))) for v in lo)
+            x1, y1 = int(min(w, np.ceil(hi[0] + grow) + 1)), int(min(h, np.ceil(hi[1] + grow) + 1))
+            crop_found = self._find(gray[y0:y1, x0:x1], x0, y0)
+            if int(tag_id) in crop_found:
+                found[int(tag_id)] = crop_found[int(tag_id)]
+        return found
+
     def _pose(self, tag_id: int, corners: np.ndarray, K: np.ndarray, dist: np.ndarray) -> Detection | None:
         size = self.size_of(tag_id)
-        obj = tag_corners_tag(size)
-        # IPPE_SQUARE wants the corners in the order (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2).
-        ippe = [3, 2, 1, 0]
-        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj[ippe], corners[ippe], K, dist,
-                                                    flags=cv2.SOLVEPNP_IPPE_SQUARE)
-        if n == 0:
-            return None
-        best = int(np.argmin(np.asarray(errs).ravel()))
-        T = _pose_matrix(rvecs[best], tvecs[best])
-        err = float(np.asarray(errs).ravel()[best])
-        if not np.isfinite(err) or err > self.max_reprojection_error_px or T[2, 3] <= 0.0:
+        T, err = solve_tag_pose(corners, size, K, dist)
+        if T is None or err > self.max_reprojection_error_px or T[2, 3] <= 0.0:
             return None
         return Detection(id=tag_id, corners_px=corners, T_camera_tag=T, reprojection_error_px=err, tag_size_m=size)
+
+
+def solve_tag_pose(corners_px: np.ndarray, tag_size_m: float, K: np.ndarray,
+                   dist: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """(T_camera_tag, RMS reprojection error px) from (4, 2) corners in this package's order.
+
+    IPPE square is the accurate solver, but it returns a wrong pose (tens of px of reprojection error)
+    for an exactly fronto-parallel tag, which a top-down camera over an axis-aligned tag produces; SQPnP
+    is solved as well and the candidate with the smaller reprojection error wins.
+    """
+    obj = tag_corners_tag(tag_size_m)
+    # IPPE_SQUARE wants the corners in the order (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2).
+    ippe = [3, 2, 1, 0]
+    candidates: list[tuple[float, np.ndarray]] = []
+    for flag in (cv2.SOLVEPNP_IPPE_SQUARE, cv2.SOLVEPNP_SQPNP):
+        try:
+            n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj[ippe], corners_px[ippe], K, dist, flags=flag)
+        except cv2.error:
+            continue
+        for i in range(n):
+            err = float(np.asarray(errs).ravel()[i])
+            if np.isfinite(err):
+                candidates.append((err, _pose_matrix(rvecs[i], tvecs[i])))
+    if not candidates:
+        return None, float("inf")
+    err, T = min(candidates, key=lambda c: c[0])
+    return T, err
 
 
 def project_points(T_camera_frame: np.ndarray, points_frame: np.ndarray, K: np.ndarray,
                    dist: np.ndarray | None = None) -> np.ndarray:
     """Project (N, 3) points given in some frame into (N, 2) pixels (OpenCV convention)."""
-    rvec = cv2.Rodrigues(np.ascontiguousarray(T_camera_frame[:3, :3]))[0]
+    pts = np.asarray(points_frame, dtype=float) @ T_camera_frame[:3, :3].T + T_camera_frame[:3, 3]
     d = np.zeros(0) if dist is None else np.asarray(dist, dtype=float)
-    px, _ = cv2.projectPoints(np.asarray(points_frame, dtype=float), rvec, T_camera_frame[:3, 3].astype(float), K, d)
+    px, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), np.asarray(K, dtype=float), d)
     return px.reshape(-1, 2)

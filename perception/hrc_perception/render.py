@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pybullet as p
 
@@ -72,6 +73,24 @@ def intrinsics(camera: CameraSpec) -> np.ndarray:
     """OpenCV camera matrix of pybullet's ``computeProjectionMatrixFOV`` (pixel centres at integers)."""
     fy = camera.height / (2.0 * math.tan(math.radians(camera.fov_y_deg) / 2.0))
     return np.array([[fy, 0.0, camera.width / 2.0 - 0.5], [0.0, fy, camera.height / 2.0 - 0.5], [0.0, 0.0, 1.0]])
+
+
+RASTER_OFFSET_PX = (0.5, -0.5)
+"""Where TinyRenderer puts image content relative to an ideal pinhole camera with the ``intrinsics``
+below, in OpenCV pixels (x right, y down): it samples pixel (u, v) at (u - 0.5, v + 0.5), i.e. at a
+pixel corner. Measured on renders of large tags (edges fall between the expected pixel columns/rows)."""
+
+
+def projection_matrix(camera: CameraSpec, client: int, compensate_raster_offset: bool = True) -> tuple[float, ...]:
+    """pybullet projection for ``camera``; by default shifted so that renders match ``intrinsics`` exactly
+    (undoing ``RASTER_OFFSET_PX``), instead of being off by half a pixel in x and y."""
+    proj = list(p.computeProjectionMatrixFOV(fov=camera.fov_y_deg, aspect=camera.width / camera.height,
+                                             nearVal=camera.near_m, farVal=camera.far_m, physicsClientId=client))
+    if compensate_raster_offset:
+        # Column-major: entries 8 and 9 add a multiple of -z to clip x and y, i.e. shift NDC x and y.
+        proj[8] += 2.0 * RASTER_OFFSET_PX[0] / camera.width
+        proj[9] -= 2.0 * RASTER_OFFSET_PX[1] / camera.height
+    return tuple(proj)
 
 
 def view_matrix(camera: CameraSpec) -> tuple[float, ...]:
@@ -146,16 +165,23 @@ class TagScene:
         p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
                             physicsClientId=self.client)
 
-    def render(self, camera: CameraSpec) -> Render:
-        view = view_matrix(camera)
-        proj = p.computeProjectionMatrixFOV(fov=camera.fov_y_deg, aspect=camera.width / camera.height,
-                                            nearVal=camera.near_m, farVal=camera.far_m,
-                                            physicsClientId=self.client)
-        _, _, rgba, _, _ = p.getCameraImage(camera.width, camera.height, viewMatrix=view, projectionMatrix=proj,
+    def render(self, camera: CameraSpec, supersample: int = 1) -> Render:
+        """Render one frame. ``supersample`` > 1 renders s times larger and area-averages s x s blocks,
+        which anti-aliases edges like a real sensor integrating over its pixels (TinyRenderer samples
+        one point per pixel); the intrinsics of the result are still exactly ``intrinsics(camera)``."""
+        if supersample < 1:
+            raise ValueError(f"supersample must be >= 1, got {supersample}")
+        big = replace(camera, width=camera.width * supersample, height=camera.height * supersample)
+        view = view_matrix(big)
+        _, _, rgba, _, _ = p.getCameraImage(big.width, big.height, viewMatrix=view,
+                                            projectionMatrix=projection_matrix(big, self.client),
                                             renderer=p.ER_TINY_RENDERER, shadow=0,
                                             lightDirection=[0.3, -0.5, 1.0],
                                             physicsClientId=self.client)
-        rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3])
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(big.height, big.width, 4)[..., :3]
+        if supersample > 1:
+            rgb = cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
+        rgb = np.ascontiguousarray(rgb)
         T_world_camera = T_world_camera_from_view(view)
         T_camera_world = np.linalg.inv(T_world_camera)
         T_camera_tag = {b.tag_id: T_camera_world @ T_world_tag(b) for b in self.boxes if b.tag_id is not None}

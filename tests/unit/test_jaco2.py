@@ -34,9 +34,12 @@ def random_q(rng: np.random.Generator) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def bullet() -> Iterator[tuple[int, int]]:
+def bullet(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[int, int]]:
+    """pybullet client with the freshly generated URDF (the committed file is compared to it separately)."""
+    urdf = tmp_path_factory.mktemp("urdf") / "jaco2.urdf"
+    urdf.write_text(jaco2.urdf_text())
     cid = p.connect(p.DIRECT)
-    body = p.loadURDF(str(URDF_PATH), [0, 0, 0], useFixedBase=True, physicsClientId=cid)
+    body = p.loadURDF(str(urdf), [0, 0, 0], useFixedBase=True, physicsClientId=cid)
     yield cid, body
     p.disconnect(physicsClientId=cid)
 

@@ -3,7 +3,7 @@
 <!-- Kinova JACO2 j2n6s300 from its classic DH table; primitive shapes, plausible masses. -->
 <robot name="jaco2">
   <material name="jaco2_carbon"><color rgba="0.1 0.1 0.11 1"/></material>
-  <material name="jaco2_ring"><color rgba="0.32 0.32 0.34 1"/></material>
+  <material name="jaco2_ring"><color rgba="0.55 0.55 0.57 1"/></material>
   <material name="jaco2_finger"><color rgba="0.18 0.18 0.19 1"/></material>
   <link name="robot_base">
     <inertial>

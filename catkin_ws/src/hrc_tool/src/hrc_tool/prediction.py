@@ -92,6 +92,7 @@ class GoalPredictor:
         self.params = params
         self._goals = np.zeros((0, 3))
         self._log_prior = np.zeros(0)
+        self._seq = 0  # valid samples over the predictor's life (not reset with the reach)
         self.set_workpieces(wp_positions, log_prior)
 
     @property
@@ -120,7 +121,6 @@ class GoalPredictor:
         self._last_q: FloatArray | None = None
         self._slow_since: float | None = None
         self._rest_point: FloatArray | None = None
-        self._seq = 0
 
     def update(self, now: float, hand_xyz: FloatArray) -> Belief:
         """Fold in one hand sample taken at `now` (s); returns the belief after it."""

@@ -94,7 +94,7 @@ class RobotGoalNode:
         rospy.Subscriber("human/min_task_time", Float32MultiArray, self.on_min_task_time, queue_size=1)
         rospy.Subscriber("robot/goal_done", Int32, self.on_goal_done, queue_size=20)
         rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), self.on_timer)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), _guard(self.on_timer))
 
     def on_constraints(self, msg: Int32MultiArray) -> None:
         try:
@@ -203,7 +203,7 @@ class RobotStopNode:
         self.pub = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
         rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber(GOALS_TOPIC, PossibleGoals, self.on_goals, queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), self.on_timer)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), _guard(self.on_timer))
 
     def on_belief(self, msg: GoalBelief) -> None:
         try:
@@ -261,7 +261,7 @@ class RobotTwistNode:
         rospy.Subscriber(STOP_TOPIC, RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("robot/ee_pose", Pose, self.on_ee_pose, queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), self.on_timer)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), _guard(self.on_timer))
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
         try:
@@ -344,6 +344,19 @@ class RobotTwistNode:
         status.zero = bool(reason)
         status.reason = reason
         self.pub_status.publish(status)
+
+
+def _guard(callback):
+    """Timer callbacks: publishing races with shutdown; that is not an error."""
+
+    def wrapped(event) -> None:
+        try:
+            callback(event)
+        except rospy.ROSException:
+            if not rospy.is_shutdown():
+                raise
+
+    return wrapped
 
 
 def _run(name: str, cls: type) -> None:

@@ -21,7 +21,7 @@ w_z)`` of the EE origin, expressed in ``robot_base``, in m/s and rad/s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,7 +74,7 @@ class Jaco2Params:
     angular_speed_limit_rps: float = 1.07
     linear_accel_limit_mps2: float = 0.64
     angular_accel_limit_rps2: float = 2.75
-    joint_names: tuple[str, ...] = field(default=tuple(f"jaco2_joint_{i}" for i in range(1, 7)))
+    joint_names: tuple[str, ...] = tuple(f"jaco2_joint_{i}" for i in range(1, 7))
 
     @property
     def lower(self) -> FloatArray:
@@ -296,7 +296,7 @@ JOINT_EFFORT_NM = (30.5, 30.5, 30.5, 6.8, 6.8, 6.8)
 
 _MATERIALS = {
     "jaco2_carbon": (0.10, 0.10, 0.11, 1.0),
-    "jaco2_ring": (0.32, 0.32, 0.34, 1.0),
+    "jaco2_ring": (0.55, 0.55, 0.57, 1.0),
     "jaco2_finger": (0.18, 0.18, 0.19, 1.0),
 }
 
@@ -447,7 +447,8 @@ def urdf_text(arm: Jaco2Params = JACO2) -> str:
             f'  <joint name="{arm.joint_names[i]}" type="{kind}">\n'
             f'    <parent link="{names[i]}"/>\n    <child link="{names[i + 1]}"/>\n'
             f'    <origin xyz="{_fmt(*xyz)}" rpy="{_fmt(*rpy)}"/>\n    <axis xyz="0 0 {_fmt(row.sign)}"/>\n'
-            f'    <limit {limits}effort="{_fmt(JOINT_EFFORT_NM[i])}" velocity="{_fmt(arm.joint_speed_limit_rps[i])}"/>\n'
+            f'    <limit {limits}effort="{_fmt(JOINT_EFFORT_NM[i])}"'
+            f' velocity="{_fmt(arm.joint_speed_limit_rps[i])}"/>\n'
             f'    <dynamics damping="0.0" friction="0.0"/>\n  </joint>\n'
         )
         out.append(_link_xml(names[i + 1], link_shapes[i + 1], LINK_MASS_KG[i + 1]))

@@ -1,0 +1,95 @@
+"""Camera intrinsics from ROS ``camera_calibration`` YAML files (the format ``camera_info_manager`` reads).
+
+Keys used: ``image_width``, ``image_height``, ``camera_matrix`` and ``distortion_coefficients`` (each a
+``{rows, cols, data}`` mapping); ``distortion_model`` if present must be ``plumb_bob`` or
+``rational_polynomial`` (both are OpenCV's model). Other keys (``camera_name``, rectification and
+projection matrices) are ignored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from hrc_perception.detector import check_camera
+from hrc_perception.errors import PerceptionInputError
+
+OPENCV_DISTORTION_MODELS = ("plumb_bob", "rational_polynomial")
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """``K`` (3, 3) OpenCV camera matrix, ``dist`` OpenCV distortion coefficients, image size in pixels."""
+
+    width: int
+    height: int
+    K: np.ndarray
+    dist: np.ndarray
+
+    def check_image(self, image: np.ndarray) -> None:
+        """Raise PerceptionInputError if ``image`` does not have this camera's size."""
+        h, w = image.shape[:2]
+        if (w, h) != (self.width, self.height):
+            raise PerceptionInputError(f"image is {w}x{h} but the camera info is for {self.width}x{self.height}")
+
+    def to_yaml_dict(self, camera_name: str = "camera") -> dict:
+        return {
+            "image_width": self.width,
+            "image_height": self.height,
+            "camera_name": camera_name,
+            "camera_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in self.K.ravel()]},
+            "distortion_model": "plumb_bob",
+            "distortion_coefficients": {"rows": 1, "cols": int(self.dist.size),
+                                        "data": [float(v) for v in self.dist.ravel()]},
+        }
+
+
+def _matrix(doc: dict, key: str, source: str) -> np.ndarray:
+    entry = doc.get(key)
+    if not isinstance(entry, dict) or "data" not in entry:
+        raise PerceptionInputError(f"{source}: '{key}' missing or not a {{rows, cols, data}} mapping")
+    try:
+        data = np.asarray(entry["data"], dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise PerceptionInputError(f"{source}: '{key}.data' is not a list of numbers") from None
+    rows, cols = entry.get("rows"), entry.get("cols")
+    if isinstance(rows, int) and isinstance(cols, int) and rows * cols != data.size:
+        raise PerceptionInputError(f"{source}: '{key}' says {rows}x{cols} but has {data.size} values")
+    return data
+
+
+def camera_intrinsics_from_dict(doc: object, source: str = "camera info") -> CameraIntrinsics:
+    if not isinstance(doc, dict):
+        raise PerceptionInputError(f"{source}: expected a YAML mapping, got {type(doc).__name__}")
+    size = []
+    for key in ("image_width", "image_height"):
+        v = doc.get(key)
+        if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
+            raise PerceptionInputError(f"{source}: '{key}' must be a positive integer, got {v!r}")
+        size.append(v)
+    model = doc.get("distortion_model", "plumb_bob")
+    if model not in OPENCV_DISTORTION_MODELS:
+        raise PerceptionInputError(f"{source}: distortion_model {model!r} not supported; "
+                                   f"expected one of {OPENCV_DISTORTION_MODELS}")
+    K_data = _matrix(doc, "camera_matrix", source)
+    dist = _matrix(doc, "distortion_coefficients", source) if "distortion_coefficients" in doc else np.zeros(0)
+    try:
+        K, dist = check_camera(K_data, dist)
+    except PerceptionInputError as exc:
+        raise PerceptionInputError(f"{source}: {exc}") from None
+    return CameraIntrinsics(width=size[0], height=size[1], K=K, dist=dist)
+
+
+def load_camera_info_yaml(path: Path | str) -> CameraIntrinsics:
+    """Read a ROS camera_calibration YAML file; raises PerceptionInputError naming what is wrong."""
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise PerceptionInputError(f"cannot read camera info {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise PerceptionInputError(f"camera info {path} is not valid YAML: {exc}") from None
+    return camera_intrinsics_from_dict(doc, str(path))
