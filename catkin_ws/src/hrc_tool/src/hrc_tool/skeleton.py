@@ -94,10 +94,13 @@ SESSION_FORMAT_VERSION = 1
 DEFAULT_FRAME_ID = "tracker"
 TRACKER_RATE_HZ = 30.0
 
-_CSV_COLUMNS: tuple[str, ...] = ("time_s",) + tuple(
-    f"{name}_{suffix}" for name in JOINT_NAMES for suffix in ("x", "y", "z", "state")
+_CSV_COLUMNS: tuple[str, ...] = (
+    "time_s",
+    *(f"{name}_{suffix}" for name in JOINT_NAMES for suffix in ("x", "y", "z", "state")),
 )
-_NPZ_KEYS = ("format", "format_version", "frame_id", "joint_names", "times_s", "positions_m", "tracking", "metadata_json")
+_NPZ_KEYS = (
+    "format", "format_version", "frame_id", "joint_names", "times_s", "positions_m", "tracking", "metadata_json"
+)
 
 
 class SessionFileError(InputError):
@@ -121,7 +124,8 @@ def _check_arrays(times_s: np.ndarray, positions_m: np.ndarray, tracking: np.nda
     if tracking.shape != (n, N_JOINTS):
         raise InputError(f"skeleton session: tracking has shape {tracking.shape}, expected {(n, N_JOINTS)}")
     if not np.all(np.isfinite(times_s)):
-        raise InputError(f"skeleton session: times_s contains NaN/inf (first at frame {int(np.argmin(np.isfinite(times_s)))})")
+        first = int(np.argmin(np.isfinite(times_s)))
+        raise InputError(f"skeleton session: times_s contains NaN/inf (first at frame {first})")
     steps = np.diff(times_s)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
@@ -233,7 +237,10 @@ class SkeletonSession:
 
     @classmethod
     def from_frames(
-        cls, frames: Iterable[SkeletonFrame], frame_id: str = DEFAULT_FRAME_ID, metadata: Mapping[str, Any] | None = None
+        cls,
+        frames: Iterable[SkeletonFrame],
+        frame_id: str = DEFAULT_FRAME_ID,
+        metadata: Mapping[str, Any] | None = None,
     ) -> SkeletonSession:
         frames = list(frames)
         if not frames:
@@ -424,7 +431,9 @@ def _check_version(path: str | os.PathLike[str], version: Any) -> None:
     except (TypeError, ValueError) as exc:
         raise SessionFileError(f"{path}: format_version {version!r} is not an integer") from exc
     if v != SESSION_FORMAT_VERSION:
-        raise SessionFileError(f"{path}: format_version {v} is not supported (this reader knows {SESSION_FORMAT_VERSION})")
+        raise SessionFileError(
+            f"{path}: format_version {v} is not supported (this reader knows {SESSION_FORMAT_VERSION})"
+        )
 
 
 def _write_atomic(path: Path, data: bytes) -> Path:
