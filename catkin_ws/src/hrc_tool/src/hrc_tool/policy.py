@@ -106,16 +106,21 @@ class TwistPolicy:
         b = validation.probabilities(belief, n)
         possible = [validation.wp_index("possible goal", j, n) for j in possible]
 
-        # Best target per possible WP: O(total poses), then hypotheses only re-rank WPs.
+        # Best target per possible WP in one vectorised pass over all their poses (O(total
+        # poses)); the hypotheses then only re-rank WPs.
         best_cost = np.full(n, np.inf)
         best_pose: dict[int, int] = {}
-        for j in possible:
-            xyz, q = goal_poses[j]
-            if len(xyz) == 0:
-                continue
-            costs = self.target_costs(ee_xyz, ee_quat, xyz, q)
-            k = int(np.argmin(costs))
-            best_cost[j], best_pose[j] = float(costs[k]), k
+        wps = [j for j in possible if len(goal_poses[j][0])]
+        if wps:
+            counts = np.array([len(goal_poses[j][0]) for j in wps])
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            costs = self.target_costs(
+                ee_xyz, ee_quat, np.concatenate([goal_poses[j][0] for j in wps]), np.concatenate([goal_poses[j][1] for j in wps])
+            )
+            seg_min = np.minimum.reduceat(costs, starts)
+            for j, start, count, c in zip(wps, starts, counts, seg_min, strict=True):
+                best_cost[j] = float(c)
+                best_pose[j] = int(np.argmin(costs[start : start + count]))
         order = [int(j) for j in np.argsort(best_cost) if np.isfinite(best_cost[j])]
         values = np.full(n, np.inf)
         if not order:
