@@ -47,6 +47,7 @@ class Latest:
         self.value: Any = None
         self.stamp: float | None = None
         self.timeout_s = timeout_s
+        self.seq = 0  # sequence number carried by the input, where it has one
 
     def set(self, value: Any, now: float) -> None:
         self.value, self.stamp = value, now

@@ -24,8 +24,25 @@ GOALS_TOPIC = "robot/possible_goals"
 STOP_TOPIC = "robot/stop"
 
 
-def belief_array(msg: GoalBelief) -> np.ndarray:
-    return validation.probabilities(list(msg.probabilities))
+def subscribe_belief(node, timeout_s: float, then=None) -> Latest:
+    """The belief input shared by robot_goal, robot_stop and robot_twist: validated, stamped on
+    arrival (node.lock held), optionally followed by `then()`."""
+    latest = Latest(timeout_s)
+
+    def on_belief(msg: GoalBelief) -> None:
+        try:
+            probs = validation.probabilities(list(msg.probabilities))
+        except InputError as exc:
+            report(f"ignoring {BELIEF_TOPIC}: {exc}")
+            return
+        with node.lock:
+            latest.set(probs, rospy.get_time())
+            latest.seq = msg.hand_seq
+        if then is not None:
+            then()
+
+    rospy.Subscriber(BELIEF_TOPIC, GoalBelief, on_belief, queue_size=10, tcp_nodelay=True)
+    return latest
 
 
 class HumanGoalPredictionNode:
@@ -88,12 +105,11 @@ class RobotGoalNode:
         self.core: PossibleRobotGoals | None = None
         self.codes: np.ndarray | None = None
         self.t_min: np.ndarray | None = None
-        self.belief = Latest(param("belief_timeout_s", 0.5, positive=True))
+        self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True))
         self.pub = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, self.on_constraints, queue_size=1)
         rospy.Subscriber("human/min_task_time", Float32MultiArray, self.on_min_task_time, queue_size=1)
         rospy.Subscriber("robot/goal_done", Int32, self.on_goal_done, queue_size=20)
-        rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), _guard(self.on_timer))
 
     def on_constraints(self, msg: Int32MultiArray) -> None:
@@ -155,15 +171,6 @@ class RobotGoalNode:
             except InputError as exc:
                 report(f"ignoring robot/goal_done: {exc}")
 
-    def on_belief(self, msg: GoalBelief) -> None:
-        try:
-            probs = belief_array(msg)
-        except InputError as exc:
-            report(f"ignoring {BELIEF_TOPIC}: {exc}")
-            return
-        with self.lock:
-            self.belief.set(probs, rospy.get_time())
-
     def on_timer(self, _event) -> None:
         now = rospy.get_time()
         with self.lock:
@@ -197,22 +204,12 @@ class RobotStopNode:
         self.threshold = param("probability_threshold", 0.9)
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
-        self.belief = Latest(param("belief_timeout_s", 0.5, positive=True))
+        self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True))
         self.goals = Latest(param("goals_timeout_s", 0.5, positive=True))
         self.last: tuple[bool, str] | None = None
         self.pub = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
-        rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber(GOALS_TOPIC, PossibleGoals, self.on_goals, queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), _guard(self.on_timer))
-
-    def on_belief(self, msg: GoalBelief) -> None:
-        try:
-            probs = belief_array(msg)
-        except InputError as exc:
-            report(f"ignoring {BELIEF_TOPIC}: {exc}")
-            return
-        with self.lock:
-            self.belief.set(probs, rospy.get_time())
 
     def on_goals(self, msg: PossibleGoals) -> None:
         with self.lock:
@@ -247,11 +244,9 @@ class RobotTwistNode:
         self.rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
         self.ee = Latest(param("ee_pose_timeout_s", 0.2, positive=True))
-        self.belief = Latest(param("belief_timeout_s", 0.5, positive=True))
         self.goals = Latest(param("goals_timeout_s", 0.5, positive=True))
         self.stop = Latest(param("stop_timeout_s", 0.5, positive=True))
         self.goal_poses = Latest(None)
-        self.belief_seq = 0
         self.last_publish = -np.inf
         self.pub = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=10)
         self.pub_stamped = rospy.Publisher("robot/twist_stamped", TwistStamped, queue_size=10)
@@ -259,7 +254,7 @@ class RobotTwistNode:
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
         rospy.Subscriber(GOALS_TOPIC, PossibleGoals, self.on_goals, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber(STOP_TOPIC, RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
-        rospy.Subscriber(BELIEF_TOPIC, GoalBelief, self.on_belief, queue_size=10, tcp_nodelay=True)
+        self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True), then=self.cycle)
         rospy.Subscriber("robot/ee_pose", Pose, self.on_ee_pose, queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), _guard(self.on_timer))
 
@@ -279,17 +274,6 @@ class RobotTwistNode:
     def on_stop(self, msg: RobotStop) -> None:
         with self.lock:
             self.stop.set((bool(msg.stop), msg.reason), rospy.get_time())
-
-    def on_belief(self, msg: GoalBelief) -> None:
-        try:
-            probs = belief_array(msg)
-        except InputError as exc:
-            report(f"ignoring {BELIEF_TOPIC}: {exc}")
-            return
-        with self.lock:
-            self.belief.set(probs, rospy.get_time())
-            self.belief_seq = msg.hand_seq
-        self.cycle()
 
     def on_ee_pose(self, msg: Pose) -> None:
         try:
@@ -328,7 +312,7 @@ class RobotTwistNode:
                 except InputError as exc:
                     reason = f"invalid input: {exc}"
                     report(reason)
-            seq = self.belief_seq
+            seq = self.belief.seq
             self.last_publish = now
         stamp = rospy.Time.from_sec(now)
         self.pub.publish(Float64MultiArray(data=twist.tolist()))
