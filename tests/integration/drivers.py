@@ -154,6 +154,31 @@ def scenario_bad_input() -> dict:
         return {"marks": marks, **rec.data}
 
 
+def scenario_restart() -> dict:
+    """goal_done for WP 2, then robot_goal is killed (tool.launch respawns it)."""
+    import subprocess
+
+    rec = Recorder()
+    inputs = Inputs([2.0, 1.0, 1.0, 2.0], [0.45, -0.22, 0.30])
+    rec.wait_for("goals")
+    hand = convert.make_pose(inputs.scene.wp_positions()[3] + [0, 0, 0.085], np.array([0, 0, 0, 1.0]))
+    inputs.goal_done.publish(Int32(data=1))
+    marks = {}
+
+    def hold(seconds: float) -> None:
+        end = rospy.get_time() + seconds
+        while rospy.get_time() < end:
+            inputs.hand.publish(hand)
+            rospy.sleep(1 / 30)
+
+    hold(1.5)
+    marks["kill"] = rospy.get_time()
+    subprocess.run(["rosnode", "kill", "/robot_goal"], check=True, capture_output=True)
+    hold(8.0)
+    with rec.lock:
+        return {"marks": marks, **rec.data}
+
+
 if __name__ == "__main__":
     name, out = sys.argv[1], sys.argv[2]
     kwargs = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {}

@@ -76,3 +76,17 @@ def test_bad_inputs_are_logged_and_nothing_reached_is_lost(ros):
     # Nodes kept running: output continued throughout.
     twist_t = np.array([t for t, _ in r["twist"]])
     assert np.max(np.diff(twist_t[twist_t > m["valid"]])) < 0.1
+
+
+def test_robot_goal_restart_keeps_done_goals(ros):
+    ros.launch("hrc_tool", "tool.launch")
+    r = ros.drive("restart")
+    kill = r["marks"]["kill"]
+    before = [g for t, g in r["goals"] if kill - 1.0 < t < kill]
+    assert before and all(done[1] and 1 not in wps for wps, _, done in before)
+    # A gap while the node is down, then output again from the respawned node.
+    times = np.array([t for t, _ in r["goals"]])
+    assert np.max(np.diff(times[times > kill - 0.5])) > 0.3
+    restarted = [g for t, g in r["goals"] if t > kill + 1.0]
+    assert restarted, "robot_goal did not come back"
+    assert all(done[1] and 1 not in wps for wps, _, done in restarted)
