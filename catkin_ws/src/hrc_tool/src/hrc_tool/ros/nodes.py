@@ -113,23 +113,20 @@ class RobotGoalNode:
         self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), _guard(self.on_timer))
 
     def on_constraints(self, msg: Int32MultiArray) -> None:
-        try:
-            codes = validation.constraints(convert.int_array(msg))
-        except InputError as exc:
-            report(f"ignoring workpieces/constraints: {exc}")
-            return
-        with self.lock:
-            self.codes = codes
-            self._configure()
+        self._on_static("workpieces/constraints", "codes", lambda: validation.constraints(convert.int_array(msg)))
 
     def on_min_task_time(self, msg: Float32MultiArray) -> None:
+        self._on_static("human/min_task_time", "t_min", lambda: validation.min_task_times(convert.float_array(msg)))
+
+    def _on_static(self, topic: str, attr: str, parse) -> None:
+        """A latched task-definition input: validate, store, and (re)configure Algorithm I."""
         try:
-            t_min = validation.min_task_times(convert.float_array(msg))
+            value = parse()
         except InputError as exc:
-            report(f"ignoring human/min_task_time: {exc}")
+            report(f"ignoring {topic}: {exc}")
             return
         with self.lock:
-            self.t_min = t_min
+            setattr(self, attr, value)
             self._configure()
 
     def _configure(self) -> None:
