@@ -12,6 +12,8 @@ add_message_files(
   PossibleGoals.msg
   RobotStop.msg
   TwistStatus.msg
+  Skeleton.msg
+  HumanTask.msg
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 

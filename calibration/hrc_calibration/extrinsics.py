@@ -1,0 +1,181 @@
+"""Extrinsics YAML: one rigid transform ``T_parent_child`` per file (the calibration output format).
+
+File format (version 1)::
+
+    format: hrc_calibration.extrinsics
+    format_version: 1
+    parent_frame: robot_base                   # coordinates are expressed in this frame
+    child_frame: camera_color_optical_frame    # the frame whose pose this is
+    translation_m: [0.45, -1.0, 1.15]          # origin of child in parent, metres
+    rotation_xyzw: [x, y, z, w]                # orientation of child in parent, unit quaternion
+    method: sim_ground_truth                   # how it was obtained (free text)
+    residual: {translation_m: 0.0, rotation_deg: 0.0}   # optional, calibration spread
+
+``T_parent_child`` maps child coordinates into the parent frame: p_parent = T @ p_child.
+A camera's child frame is its *optical* frame (REP 103 optical: z forward, x right, y down), so
+the same transform turns a tag pose from ``cv2.solvePnP`` into a pose in ``robot_base``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike, NDArray
+
+FORMAT = "hrc_calibration.extrinsics"
+FORMAT_VERSION = 1
+FloatArray = NDArray[np.float64]
+
+
+class ExtrinsicsError(ValueError):
+    """Invalid extrinsics file or transform; the message names the file and field."""
+
+
+def quat_to_matrix(q_xyzw: ArrayLike) -> FloatArray:
+    x, y, z, w = np.asarray(q_xyzw, dtype=float) / np.linalg.norm(q_xyzw)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_to_quat(R: ArrayLike) -> FloatArray:
+    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
+    m = np.asarray(R, dtype=float)
+    tr = np.trace(m)
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def look_at_optical(eye_m: ArrayLike, target_m: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> FloatArray:
+    """(4, 4) pose of a camera optical frame at ``eye_m`` looking at ``target_m`` (x right, y down)."""
+    eye, target, up_v = (np.asarray(v, dtype=float) for v in (eye_m, target_m, up))
+    z = target - eye
+    if not np.all(np.isfinite(z)) or np.linalg.norm(z) < 1e-9:
+        raise ExtrinsicsError(f"look-at: eye {eye.tolist()} and target {target.tolist()} must differ")
+    z /= np.linalg.norm(z)
+    x = np.cross(z, up_v)
+    if np.linalg.norm(x) < 1e-9:
+        raise ExtrinsicsError("look-at: the viewing direction is parallel to the up vector")
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = eye
+    return T
+
+
+@dataclass(frozen=True)
+class Extrinsics:
+    parent_frame: str
+    child_frame: str
+    T_parent_child: FloatArray                      # (4, 4)
+    method: str = ""
+    residual: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def translation_m(self) -> FloatArray:
+        return self.T_parent_child[:3, 3].copy()
+
+    @property
+    def rotation_xyzw(self) -> FloatArray:
+        return matrix_to_quat(self.T_parent_child[:3, :3])
+
+    def to_dict(self) -> dict[str, Any]:
+        doc: dict[str, Any] = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "parent_frame": self.parent_frame,
+            "child_frame": self.child_frame,
+            "translation_m": [float(v) for v in self.translation_m],
+            "rotation_xyzw": [float(v) for v in self.rotation_xyzw],
+            "method": self.method,
+        }
+        if self.residual:
+            doc["residual"] = {k: float(v) for k, v in self.residual.items()}
+        return doc
+
+
+def check_transform(T: ArrayLike, name: str = "transform") -> FloatArray:
+    """A finite (4, 4) rigid transform (orthonormal rotation, det +1, last row 0 0 0 1)."""
+    M = np.asarray(T, dtype=float)
+    if M.shape != (4, 4) or not np.all(np.isfinite(M)):
+        raise ExtrinsicsError(f"{name}: expected a finite 4x4 matrix")
+    R = M[:3, :3]
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(M[3], [0, 0, 0, 1]):
+        raise ExtrinsicsError(f"{name}: not a rigid transform")
+    return M
+
+
+def extrinsics_from_dict(doc: Any, source: str = "extrinsics") -> Extrinsics:
+    if not isinstance(doc, dict):
+        raise ExtrinsicsError(f"{source}: expected a mapping at the top level")
+    if doc.get("format") != FORMAT:
+        raise ExtrinsicsError(f"{source}.format: expected {FORMAT!r}, got {doc.get('format')!r}")
+    if doc.get("format_version") != FORMAT_VERSION:
+        raise ExtrinsicsError(f"{source}.format_version: expected {FORMAT_VERSION}, got {doc.get('format_version')!r}")
+    frames = {}
+    for key in ("parent_frame", "child_frame"):
+        value = doc.get(key)
+        if not isinstance(value, str) or not value:
+            raise ExtrinsicsError(f"{source}.{key}: expected a frame name, got {value!r}")
+        frames[key] = value
+    vecs = {}
+    for key, n in (("translation_m", 3), ("rotation_xyzw", 4)):
+        try:
+            arr = np.asarray(doc.get(key), dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ExtrinsicsError(f"{source}.{key}: expected {n} numbers, got {doc.get(key)!r}") from exc
+        if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+            raise ExtrinsicsError(f"{source}.{key}: expected {n} finite numbers, got {doc.get(key)!r}")
+        vecs[key] = arr
+    norm = float(np.linalg.norm(vecs["rotation_xyzw"]))
+    if abs(norm - 1.0) > 1e-3:
+        raise ExtrinsicsError(f"{source}.rotation_xyzw: not a unit quaternion (norm {norm:.6f})")
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(vecs["rotation_xyzw"])
+    T[:3, 3] = vecs["translation_m"]
+    residual = doc.get("residual") or {}
+    if not isinstance(residual, dict):
+        raise ExtrinsicsError(f"{source}.residual: expected a mapping")
+    return Extrinsics(frames["parent_frame"], frames["child_frame"], T, str(doc.get("method", "")),
+                      {str(k): float(v) for k, v in residual.items()})
+
+
+def load_extrinsics(path: str | Path) -> Extrinsics:
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ExtrinsicsError(f"{path}: cannot read ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        raise ExtrinsicsError(f"{path}: not valid YAML ({exc})") from exc
+    return extrinsics_from_dict(doc, source=path.name)
+
+
+def save_extrinsics(ext: Extrinsics, path: str | Path, comment: str = "") -> Path:
+    path = Path(path)
+    check_transform(ext.T_parent_child, f"{path.name}: T_parent_child")
+    header = "".join(f"# {line}\n" for line in comment.splitlines()) if comment else ""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(header + yaml.safe_dump(ext.to_dict(), sort_keys=False))
+    tmp.replace(path)
+    return path
