@@ -6,9 +6,12 @@ Pixel coordinates follow OpenCV: the centre of the top-left pixel is (0, 0).
 
 Modes (measured on pybullet renders, see the package README / benchmark):
 - ``accurate``: AprilTag-style corner refinement on the full-resolution image, IPPE square PnP.
-- ``fast``: the same refinement with the quad search on a 2x decimated image (``aprilTagQuadDecimate=2``);
-  it is several times faster, the pose is only slightly worse because the edges are still refined
-  at full resolution, but the smallest tags it finds are twice as large in pixels.
+- ``fast``: a cheap contour-based pass at native resolution proposes tags, and the same refinement
+  runs only on upsampled crops around them (same pose accuracy, several times faster; it can miss
+  the smallest tags the full search finds). With ``track=True`` (the fast preset) the crops of the
+  previous frame's tags are searched first and the full-frame proposal pass runs only every
+  ``full_search_every`` frames or when a tracked tag is lost: static tags cost ~1.5 ms each per
+  frame, and a tag that enters the view is found within ``full_search_every`` frames.
 """
 
 from __future__ import annotations
@@ -32,8 +35,8 @@ MIN_IMAGE_SIDE_PX = 16
 _REFINE = {"apriltag": cv2.aruco.CORNER_REFINE_APRILTAG, "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
            "none": cv2.aruco.CORNER_REFINE_NONE}
 MODE_PRESETS: dict[str, dict[str, float | int | str | bool]] = {
-    "accurate": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": False},
-    "fast": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": True},
+    "accurate": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": False, "track": False},
+    "fast": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": True, "track": True},
 }
 ROI_MARGIN = 0.35
 """ROI search: crop = candidate bounding box grown by this fraction of its size on every side."""
@@ -149,7 +152,7 @@ class TagDetector:
     def __init__(self, mode: str = "accurate", tag_size_m: float = 0.03, tag_sizes_m: Mapping[int, float] | None = None,
                  ids: set[int] | frozenset[int] | None = None, max_reprojection_error_px: float = 3.0,
                  upsample: int | None = None, quad_decimate: float | None = None, refine: str | None = None,
-                 roi: bool | None = None):
+                 roi: bool | None = None, track: bool | None = None, full_search_every: int = 10):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         sizes = dict(tag_sizes_m or {})
@@ -161,6 +164,15 @@ class TagDetector:
         self.upsample = int(preset["upsample"] if upsample is None else upsample)
         self.refine = str(preset["refine"] if refine is None else refine)
         self.roi = bool(preset["roi"] if roi is None else roi)
+        self.track = bool(preset["track"] if track is None else track) and self.roi
+        if full_search_every < 1:
+            raise ValueError(f"full_search_every must be >= 1, got {full_search_every}")
+        self.full_search_every = int(full_search_every)
+        self._tracked: dict[int, np.ndarray] = {}   # tag id -> (4, 2) corners in the previous frame
+        self._tracked_shape: tuple[int, int] | None = None
+        self._frames_since_full = 0
+        self.last_search = "none"
+        """"full" or "tracked": how the last ``detect`` call searched (for benchmarks and logs)."""
         quad_decimate = float(preset["quad_decimate"] if quad_decimate is None else quad_decimate)
         if self.upsample < 1:
             raise ValueError(f"upsample must be >= 1, got {self.upsample}")
@@ -187,7 +199,7 @@ class TagDetector:
         ``K`` (3, 3) OpenCV camera matrix; ``dist`` OpenCV distortion coefficients (None = none)."""
         K_arr, d_arr = check_camera(K, dist)
         gray = to_gray(image, encoding)
-        found = self._find_roi(gray) if self.roi else self._find(gray, 0, 0)
+        found = self._search(gray)
         out = []
         for tag_id, corners in found.items():
             if self.ids is not None and tag_id not in self.ids:
@@ -195,7 +207,45 @@ class TagDetector:
             det = self._pose(tag_id, corners, K_arr, d_arr)
             if det is not None:
                 out.append(det)
+        if self.track:
+            self._tracked = {d.id: d.corners_px for d in out}
         return sorted(out, key=lambda d: d.id)
+
+    def reset_tracking(self) -> None:
+        """Forget the previous frame's tags: the next ``detect`` searches the whole image."""
+        self._tracked = {}
+        self._tracked_shape = None
+
+    def _search(self, gray: np.ndarray) -> dict[int, np.ndarray]:
+        if not self.roi:
+            self.last_search = "full"
+            return self._find(gray, 0, 0)
+        if self.track and self._tracked and self._tracked_shape == gray.shape \
+                and self._frames_since_full + 1 < self.full_search_every:
+            found = {}
+            for tag_id, corners in self._tracked.items():
+                crop_found = self._find_crop(gray, corners)
+                if tag_id in crop_found:
+                    found[tag_id] = crop_found[tag_id]
+            if len(found) == len(self._tracked):
+                self._frames_since_full += 1
+                self.last_search = "tracked"
+                return found
+        self._frames_since_full = 0
+        self._tracked_shape = gray.shape
+        self.last_search = "full"
+        return self._find_roi(gray)
+
+    def _find_crop(self, gray: np.ndarray, corners: np.ndarray) -> dict[int, np.ndarray]:
+        """Refined search in a crop around ``corners`` (4, 2), grown by ROI_MARGIN."""
+        h, w = gray.shape
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        grow = ROI_MARGIN * (hi - lo).max() + 4.0
+        x0, y0 = (int(max(0, np.floor(v - grow))) for v in lo)
+        x1, y1 = int(min(w, np.ceil(hi[0] + grow) + 1)), int(min(h, np.ceil(hi[1] + grow) + 1))
+        if x1 - x0 < 8 or y1 - y0 < 8:
+            return {}
+        return self._find(gray[y0:y1, x0:x1], x0, y0)
 
     def _find(self, gray: np.ndarray, x0: int, y0: int) -> dict[int, np.ndarray]:
         """Tag id -> (4, 2) corners (package order, OpenCV convention) in the image ``gray`` was cut
@@ -224,14 +274,11 @@ class TagDetector:
         corners_cv, ids, _ = self._coarse.detectMarkers(gray)
         if ids is None:
             return {}
-        h, w = gray.shape
         found: dict[int, np.ndarray] = {}
         for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
-            lo, hi = c.reshape(4, 2).min(axis=0), c.reshape(4, 2).max(axis=0)
-            grow = ROI_MARGIN * (hi - lo).max() + 4.0
-            x0, y0 = (int(max(0, np.floor(v - grow))) for v in lo)
-            x1, y1 = int(min(w, np.ceil(hi[0] + grow) + 1)), int(min(h, np.ceil(hi[1] + grow) + 1))
-            crop_found = self._find(gray[y0:y1, x0:x1], x0, y0)
+            if self.ids is not None and int(tag_id) not in self.ids:
+                continue
+            crop_found = self._find_crop(gray, c.reshape(4, 2).astype(float))
             if int(tag_id) in crop_found:
                 found[int(tag_id)] = crop_found[int(tag_id)]
         return found
