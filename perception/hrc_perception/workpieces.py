@@ -167,13 +167,14 @@ def planar_tag_pose(corners_px: np.ndarray, tag_size_m: float, plane_z_m: float,
 class WorkpieceEstimator:
     """Tag detections -> smoothed WP poses in robot_base, in scene order."""
 
-    def __init__(self, models: Sequence[WorkpieceModel], params: EstimatorParams = EstimatorParams()):
+    def __init__(self, models: Sequence[WorkpieceModel], params: EstimatorParams | None = None):
         if not models:
             raise ValueError("no workpieces")
         ids = [m.tag_id for m in models]
         if len(set(ids)) != len(ids):
             raise ValueError(f"duplicate tag ids {ids}")
         self.models = tuple(models)
+        params = EstimatorParams() if params is None else params
         self.params = params
         self._index = {m.tag_id: i for i, m in enumerate(self.models)}
         self._T_tag_wp = [np.linalg.inv(m.T_wp_tag) for m in self.models]

@@ -1,0 +1,23 @@
+# Parameters of the perception node (private namespace ~). Loaded by launch/perception.launch.
+mode: accurate            # accurate | fast (ROI tracking; see perception/README.md for speed and accuracy)
+full_search_every: 10     # fast mode: full-frame tag search every this many frames (frames)
+republish_m: 0.002        # re-publish /workpieces/poses when a WP estimate moved more than this, m
+republish_deg: 1.0        # ... or turned more than this, degrees
+status_rate_hz: 2.0       # /perception/status rate, Hz
+estimator:
+  window: 15              # measurements kept per WP for the running median (frames)
+  outlier_m: 0.01         # reject a measurement this far from the WP's estimate, m
+  outlier_deg: 5.0        # ... or turned this far from it, degrees
+  moved_after: 5          # this many rejections in a row: the WP was moved, restart its history (frames)
+  planar_prior: true      # WPs lie on the table: fit x, y, yaw in the known tag plane (see README)
+  plane_misfit_m: 0.004   # RMS misfit in the plane above which the 6-DOF tag pose is used instead, m
+  stale_after_s: 2.0      # a WP not seen for this long is reported stale (pose kept), s
+  tag_lift_m: 0.0         # tag face above the WP top face (sticker thickness), m
+goal_poses:
+  standoff_m: -1.0        # EE camera to WP top centre, m; < 0 = the scene's robot.photo_standoff_m
+  yaw_step_deg: 45.0      # camera yaw sweep about its optical axis, degrees
+  tilt_step_deg: 11.25    # tilt step about the WP x / y axes (pi/16 as moveit_simple_grasps), degrees
+  max_tilt_steps: 2       # tilts 0..max_tilt_steps * tilt_step_deg, both signs, both axes
+  yaw_weight: 0.1         # score penalty per pi of yaw away from the home EE yaw (unitless)
+  max_per_wp: 8           # reachable candidates kept per WP, best score first
+  ik_max_iter: 200        # JACO2 DLS IK iterations per candidate

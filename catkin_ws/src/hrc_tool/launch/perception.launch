@@ -1,0 +1,21 @@
+<launch>
+  <!-- perception: AprilTag detection on the world camera -> /workpieces/poses (latched, robot_base,
+       scene order), /workpieces/robot_goal_poses, /workpieces/constraints, markers, debug image.
+       See perception/README.md. -->
+  <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (WPs, tag ids and sizes, constraints)"/>
+  <arg name="extrinsics" default="$(find hrc_tool)/../../../calibration/extrinsics/sim_table1_camera.yaml"
+       doc="extrinsics YAML (hrc_calibration format): T_base_camera, parent robot_base, child = the image frame"/>
+  <arg name="image" default="/camera/color/image_raw" doc="colour image topic (rgb8/bgr8/mono8/rgba8/bgra8)"/>
+  <arg name="camera_info" default="/camera/color/camera_info" doc="CameraInfo topic of that image"/>
+  <arg name="mode" default="accurate" doc="detector mode: accurate or fast"/>
+  <arg name="config" default="$(find hrc_tool)/config/perception.yaml" doc="YAML with the node's parameters"/>
+  <arg name="output" default="log" doc="node output: log or screen"/>
+  <node pkg="hrc_tool" type="perception" name="perception" output="$(arg output)" respawn="true">
+    <rosparam command="load" file="$(arg config)"/>
+    <param name="scene" value="$(arg scene)"/>
+    <param name="extrinsics_file" value="$(arg extrinsics)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <remap from="camera/color/image_raw" to="$(arg image)"/>
+    <remap from="camera/color/camera_info" to="$(arg camera_info)"/>
+  </node>
+</launch>

@@ -1,0 +1,251 @@
+"""perception node: camera image + CameraInfo -> WP poses, robot goal poses and constraints.
+
+Thin wrapper around the ROS-free cores in ``perception/hrc_perception`` (TagDetector,
+WorkpieceEstimator, goal_poses). Topics, parameters and behaviour: perception/README.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+
+import cv2
+import numpy as np
+import rospy
+from geometry_msgs.msg import PoseArray
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Int32MultiArray, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
+from hrc_perception.debug_draw import draw_detections
+from hrc_perception.detector import MODES, TagDetector, check_camera
+from hrc_perception.errors import PerceptionInputError
+from hrc_perception.goal_poses import GoalPoseParams, jaco2_ik, reachable_goal_poses
+from hrc_perception.image import array_to_image_fields, image_to_array
+from hrc_perception.workpieces import (
+    EstimatorParams,
+    WorkpieceEstimator,
+    WorkpieceState,
+    models_from_scene,
+    quat_angle_deg,
+    quat_to_rotation,
+)
+from hrc_tool.msg import PoseArrays
+from hrc_tool.ros import convert
+from hrc_tool.ros.node_utils import load_params, param, report, warn
+from hrc_tool.scene import SceneError, load_scene
+from hrc_tool.sim import jaco2
+
+BASE_FRAME = "robot_base"
+
+
+def _fatal(message: str) -> SystemExit:
+    rospy.logfatal(f"{rospy.get_name()}: {message}")
+    return SystemExit(2)
+
+
+class PerceptionNode:
+    def __init__(self) -> None:
+        try:
+            self.scene = load_scene(param("scene", ""))
+        except SceneError as exc:
+            raise _fatal(str(exc)) from exc
+        try:
+            ext = load_extrinsics(param("extrinsics_file", ""))
+        except ExtrinsicsError as exc:
+            raise _fatal(f"extrinsics: {exc}") from exc
+        if ext.parent_frame != BASE_FRAME:
+            raise _fatal(f"extrinsics parent_frame is {ext.parent_frame!r}, expected {BASE_FRAME!r}")
+        self.T_base_camera = ext.T_parent_child
+        self.camera_frame = ext.child_frame
+        mode = param("mode", "accurate")
+        if mode not in MODES:
+            raise _fatal(f"~mode must be one of {MODES}, got {mode!r}")
+        self.est_params = load_params(EstimatorParams, "~estimator/")
+        self.goal_params = load_params(GoalPoseParams, "~goal_poses/")
+        if self.goal_params.standoff_m < 0:
+            self.goal_params = GoalPoseParams(**{**self.goal_params.__dict__, "standoff_m": self.scene.photo_standoff_m})
+        self.republish_m = float(param("republish_m", 0.002, positive=True))
+        self.republish_deg = float(param("republish_deg", 1.0, positive=True))
+        self.estimator = WorkpieceEstimator(models_from_scene(self.scene, self.est_params.tag_lift_m), self.est_params)
+        self.detector = TagDetector(mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
+                                    ids=self.estimator.tag_ids, full_search_every=int(param("full_search_every", 10, positive=True)))
+        self.labels = {m.tag_id: m.name for m in self.estimator.models}
+        self.q_home = self.scene.robot_home_joints_rad
+        self.R_home = jaco2.fk(self.q_home)[:3, :3]
+        self.ik = jaco2_ik(self.goal_params.ik_max_iter)
+
+        self.lock = threading.Lock()
+        self.camera: tuple[np.ndarray, np.ndarray, int, int] | None = None   # K, dist, width, height
+        self.published: list[tuple[np.ndarray, np.ndarray]] | None = None
+        self.last_error = ""
+        self.last_error_time = -math.inf
+        self.frames = 0
+        self.bad_frames = 0
+
+        latch = dict(queue_size=1, latch=True)
+        self.pub_poses = rospy.Publisher("workpieces/poses", PoseArray, **latch)
+        self.pub_goals = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
+        self.pub_constraints = rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch)
+        self.pub_status = rospy.Publisher("perception/status", String, queue_size=2)
+        self.pub_markers = rospy.Publisher("perception/markers", MarkerArray, queue_size=2)
+        self.pub_debug = rospy.Publisher("perception/debug_image", Image, queue_size=1)
+        # The paper defines the task precedence constraints in this module: straight from the scene.
+        self.pub_constraints.publish(Int32MultiArray(data=self.scene.constraints().tolist()))
+        rospy.Subscriber("camera/color/camera_info", CameraInfo, self.on_camera_info, queue_size=1)
+        # Newest image only: a 1920x1080 rgb8 frame is 6 MB, so the buffer must hold one whole frame.
+        rospy.Subscriber("camera/color/image_raw", Image, self.on_image, queue_size=1, buff_size=1 << 25)
+        self.status_timer = rospy.Timer(rospy.Duration(1.0 / float(param("status_rate_hz", 2.0, positive=True))),
+                                        self.on_status_timer)
+        rospy.loginfo(f"{rospy.get_name()}: scene {self.scene.name} ({self.scene.n_wp} WPs, tags "
+                      f"{[m.tag_id for m in self.estimator.models]}), mode {mode}, camera frame {self.camera_frame}, "
+                      f"T_base_camera t={self.T_base_camera[:3, 3].round(4).tolist()}")
+
+    # --- inputs ---------------------------------------------------------------------------------
+
+    def on_camera_info(self, msg: CameraInfo) -> None:
+        try:
+            if msg.width <= 0 or msg.height <= 0:
+                raise PerceptionInputError(f"size {msg.width}x{msg.height}")
+            K, dist = check_camera(list(msg.K), list(msg.D))
+        except PerceptionInputError as exc:
+            self._error(f"ignoring camera_info: {exc}")
+            return
+        with self.lock:
+            self.camera = (K, dist, int(msg.width), int(msg.height))
+
+    def on_image(self, msg: Image) -> None:
+        now = rospy.get_time()
+        with self.lock:
+            camera = self.camera
+        try:
+            if camera is None:
+                raise PerceptionInputError("no valid camera_info received yet")
+            K, dist, width, height = camera
+            image, encoding = image_to_array(msg)
+            if (msg.width, msg.height) != (width, height):
+                raise PerceptionInputError(f"image is {msg.width}x{msg.height} but camera_info is {width}x{height}")
+            if msg.header.frame_id and msg.header.frame_id != self.camera_frame:
+                warn(f"image frame_id {msg.header.frame_id!r} is not the calibrated {self.camera_frame!r}")
+            detections = self.detector.detect(image, K, dist, encoding=encoding)
+        except (PerceptionInputError, ValueError, cv2.error) as exc:
+            self.bad_frames += 1
+            self._error(f"ignoring image: {exc}; keeping the last WP poses")
+            self._publish_markers(self.estimator.states(now), now)
+            return
+        self.frames += 1
+        states = self.estimator.update(now, detections, K, dist, self.T_base_camera)
+        self._maybe_publish(states)
+        self._publish_markers(states, now)
+        if self.pub_debug.get_num_connections() > 0:
+            rgb = image if image.ndim == 3 else np.repeat(image[..., None], 3, axis=2)
+            if encoding in ("bgr8", "bgra8"):
+                rgb = rgb[..., 2::-1]
+            out = Image(**array_to_image_fields(draw_detections(np.ascontiguousarray(rgb[..., :3]), detections, K, dist,
+                                                                labels=self.labels), "rgb8"))
+            out.header = msg.header
+            self.pub_debug.publish(out)
+
+    def _error(self, message: str) -> None:
+        report(message)
+        with self.lock:
+            self.last_error, self.last_error_time = message, rospy.get_time()
+
+    # --- outputs --------------------------------------------------------------------------------
+
+    def _changed(self, states: list[WorkpieceState]) -> bool:
+        if self.published is None:
+            return True
+        return any(np.linalg.norm(s.position_m - p) > self.republish_m or quat_angle_deg(s.quat_xyzw, q) > self.republish_deg
+                   for s, (p, q) in zip(states, self.published, strict=True))
+
+    def _maybe_publish(self, states: list[WorkpieceState]) -> None:
+        missing = [s.name for s in states if not s.seen]
+        if missing:
+            # Never a made-up pose: nothing is published until every WP has been seen once.
+            warn(f"waiting for WPs never seen: {missing}; /workpieces/poses not published yet")
+            return
+        stale = [f"{s.name} ({s.age_s:.1f} s)" for s in states if s.stale]
+        if stale:
+            warn(f"WPs not seen recently, keeping their last poses: {', '.join(stale)}")
+        if not self._changed(states):
+            return
+        xyz = np.array([s.position_m for s in states])
+        quat = np.array([s.quat_xyzw for s in states])
+        msg = convert.make_pose_array(xyz, quat, BASE_FRAME)
+        msg.header.stamp = rospy.Time.now()
+        self.pub_poses.publish(msg)
+        self.published = [(s.position_m.copy(), s.quat_xyzw.copy()) for s in states]
+        goals = PoseArrays()
+        for s, wp in zip(states, self.scene.workpieces, strict=True):
+            T = np.eye(4)
+            T[:3, :3] = quat_to_rotation(s.quat_xyzw)
+            T[:3, 3] = s.position_m
+            cands = reachable_goal_poses(T, wp.size_m, self.goal_params, self.q_home, self.ik, self.R_home)
+            if not cands:
+                report(f"{wp.name}: no reachable photo goal pose (WP at {s.position_m.round(3).tolist()})")
+            arr = convert.make_pose_array(np.array([c.position_m for c in cands]).reshape(-1, 3),
+                                          np.array([c.quat_xyzw for c in cands]).reshape(-1, 4), BASE_FRAME)
+            arr.header.stamp = msg.header.stamp
+            goals.arrays.append(arr)
+        self.pub_goals.publish(goals)
+        rospy.loginfo(f"{rospy.get_name()}: published WP poses {xyz.round(4).tolist()} and "
+                      f"{[len(a.poses) for a in goals.arrays]} goal poses per WP")
+
+    def _publish_markers(self, states: list[WorkpieceState], now: float) -> None:
+        if self.pub_markers.get_num_connections() == 0:
+            return
+        out = MarkerArray()
+        stamp = rospy.Time.from_sec(now)
+        for i, (s, wp) in enumerate(zip(states, self.scene.workpieces, strict=True)):
+            for kind in ("box", "text"):
+                m = Marker()
+                m.header.frame_id, m.header.stamp = BASE_FRAME, stamp
+                m.ns, m.id = f"workpieces_{kind}", i
+                if not s.seen:
+                    m.action = Marker.DELETE
+                    out.markers.append(m)
+                    continue
+                m.action = Marker.ADD
+                m.pose = convert.make_pose(s.position_m, s.quat_xyzw)
+                colour = (0.9, 0.5, 0.1) if s.stale else (0.1, 0.8, 0.2)
+                m.color.r, m.color.g, m.color.b, m.color.a = *colour, 0.6 if kind == "box" else 1.0
+                if kind == "box":
+                    m.type = Marker.CUBE
+                    m.scale.x, m.scale.y, m.scale.z = map(float, wp.size_m)
+                else:
+                    m.type = Marker.TEXT_VIEW_FACING
+                    m.pose.position.z += float(wp.size_m[2]) + 0.03
+                    m.scale.z = 0.03
+                    m.text = f"{wp.name} ({s.age_s:.1f} s)" if s.stale else wp.name
+                out.markers.append(m)
+        self.pub_markers.publish(out)
+
+    def on_status_timer(self, _event: object) -> None:
+        now = rospy.get_time()
+        with self.lock:
+            last_error, err_t = self.last_error, self.last_error_time
+        states = self.estimator.states(now)
+        doc = {
+            "stamp": now,
+            "published": self.published is not None,
+            "frames": self.frames,
+            "bad_frames": self.bad_frames,
+            "last_error": last_error,
+            "last_error_age_s": None if not last_error else round(now - err_t, 3),
+            "workpieces": [
+                {"name": s.name, "tag_id": s.tag_id, "seen": s.seen, "stale": s.stale,
+                 "age_s": None if not s.seen else round(s.age_s, 3), "n_samples": s.n_samples, "method": s.method,
+                 "position_m": None if s.position_m is None else [round(float(v), 5) for v in s.position_m]}
+                for s in states
+            ],
+        }
+        self.pub_status.publish(String(data=json.dumps(doc)))
+
+
+def main_perception() -> None:
+    rospy.init_node("perception")
+    PerceptionNode()
+    rospy.spin()

@@ -1,0 +1,143 @@
+"""Candidate EE goal poses for the robot task "take WP photo", grasp-generator style (ROS-free).
+
+The paper took its robot goal poses from MoveIt simple grasps; moveit_simple_grasps sweeps an angle
+theta = i*pi/16 about the object's X and Y axes and scores each grasp (FACTS.md). The photo task has
+no grasp, so the same idea is applied to a camera: the EE camera (looking along EE +z) sits
+``standoff_m`` from the centre of the WP top face, on its optical axis, looking at it:
+
+    R_base_ee(yaw, axis, tilt) = R_base_wp * R_axis(tilt) * Rx(pi) * Rz(yaw)
+    p_base_ee = top_centre + standoff_m * R_base_wp * R_axis(tilt) * (0, 0, 1)
+
+Rx(pi) turns EE +z straight down; Rz(yaw) spins the camera about its optical axis (``yaw`` sweep);
+R_axis(tilt) (axis = WP x or y, tilt = i*pi/16 up to ``max_tilt_steps``, both signs) swings the
+camera over the WP top on a sphere. Score (higher = better): cos(tilt) for a straight view, minus
+``yaw_weight`` * |yaw - the home EE yaw| / pi so that candidates needing little wrist rotation come
+first. Each candidate is kept only if the JACO2 IK (``hrc_tool.sim.jaco2.ik``, seeded from the home
+joints, joints 2-3 within limits) reaches it; at most ``max_per_wp`` per WP, best first.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_perception.workpieces import quat_to_rotation, rotation_to_quat
+
+
+@dataclass(frozen=True)
+class GoalPoseParams:
+    standoff_m: float = 0.15            # EE camera to WP top centre, m (scene's robot.photo_standoff_m if < 0)
+    yaw_step_deg: float = 45.0          # sweep of the camera about its optical axis, degrees
+    tilt_step_deg: float = 11.25        # pi/16, as moveit_simple_grasps
+    max_tilt_steps: int = 2             # tilts i * step for i = 0..max_tilt_steps about WP x and y, both signs
+    yaw_weight: float = 0.1             # score penalty per pi of yaw away from the home EE yaw
+    max_per_wp: int = 8                 # keep at most this many reachable candidates per WP
+    ik_max_iter: int = 200              # DLS iterations per IK attempt
+
+    def __post_init__(self) -> None:
+        for name in ("yaw_step_deg", "tilt_step_deg"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0 < v <= 360):
+                raise ValueError(f"{name} must be in (0, 360] degrees, got {v!r}")
+        if int(self.max_tilt_steps) < 0 or int(self.max_per_wp) < 1 or int(self.ik_max_iter) < 1:
+            raise ValueError("max_tilt_steps must be >= 0, max_per_wp and ik_max_iter >= 1")
+        if not math.isfinite(self.standoff_m) or not math.isfinite(self.yaw_weight) or self.yaw_weight < 0:
+            raise ValueError("standoff_m must be finite, yaw_weight finite and >= 0")
+
+
+@dataclass(frozen=True)
+class GoalCandidate:
+    position_m: np.ndarray      # (3,) robot_base
+    quat_xyzw: np.ndarray       # (4,)
+    score: float
+    yaw_rad: float
+    tilt_axis: str              # "x", "y" or "" (straight down)
+    tilt_rad: float
+    joints_rad: np.ndarray | None = None   # IK solution, if checked
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def home_yaw_rad(R_base_ee_home: np.ndarray, wp_yaw_rad: float = 0.0) -> float:
+    """Yaw of the home EE orientation in this module's parameterisation, relative to a WP's yaw."""
+    R = (_rz(wp_yaw_rad) @ _rx(math.pi)).T @ R_base_ee_home
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+def photo_candidates(T_base_wp: np.ndarray, wp_size_m: Sequence[float], params: GoalPoseParams,
+                     home_yaw: float = 0.0) -> list[GoalCandidate]:
+    """All candidates for one WP (unfiltered), best score first. ``T_base_wp`` (4, 4): WP centre pose;
+    ``home_yaw``: home EE yaw relative to the WP (``home_yaw_rad``)."""
+    R_wp = T_base_wp[:3, :3]
+    top = T_base_wp[:3, 3] + R_wp @ np.array([0.0, 0.0, float(wp_size_m[2]) / 2.0])
+    n_yaw = max(1, int(round(360.0 / params.yaw_step_deg)))
+    yaws = [_wrap(math.radians(params.yaw_step_deg) * k) for k in range(n_yaw)]
+    tilts: list[tuple[str, float]] = [("", 0.0)]
+    for i in range(1, int(params.max_tilt_steps) + 1):
+        a = math.radians(params.tilt_step_deg) * i
+        if a >= math.pi / 2:
+            break
+        tilts += [("x", a), ("x", -a), ("y", a), ("y", -a)]
+    out = []
+    for axis, tilt in tilts:
+        R_tilt = {"": np.eye(3), "x": _rx(tilt), "y": _ry(tilt)}[axis]
+        R_frame = R_wp @ R_tilt
+        position = top + params.standoff_m * R_frame[:, 2]
+        for yaw in yaws:
+            R = R_frame @ _rx(math.pi) @ _rz(yaw)
+            score = math.cos(tilt) - params.yaw_weight * abs(_wrap(yaw - home_yaw)) / math.pi
+            out.append(GoalCandidate(position.copy(), rotation_to_quat(R), score, yaw, axis, tilt))
+    return sorted(out, key=lambda c: -c.score)
+
+
+IkFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, bool]]
+
+
+def jaco2_ik(max_iter: int = 200) -> IkFn:
+    """IK of the project's JACO2 model (``hrc_tool.sim.jaco2``): (T_base_ee, q_seed) -> (q, success)."""
+    from hrc_tool.sim import jaco2
+
+    def solve(T: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, bool]:
+        q, ok = jaco2.ik(T, q_seed, max_iter=max_iter)
+        return q, bool(ok and jaco2.within_limits(q))
+
+    return solve
+
+
+def reachable_goal_poses(T_base_wp: np.ndarray, wp_size_m: Sequence[float], params: GoalPoseParams,
+                         q_home: np.ndarray, ik: IkFn, R_base_ee_home: np.ndarray | None = None) -> list[GoalCandidate]:
+    """Candidates the arm reaches (IK from ``q_home``), best first, at most ``params.max_per_wp``."""
+    wp_yaw = math.atan2(T_base_wp[1, 0], T_base_wp[0, 0])
+    home = 0.0 if R_base_ee_home is None else home_yaw_rad(R_base_ee_home, wp_yaw)
+    kept = []
+    for cand in photo_candidates(T_base_wp, wp_size_m, params, home):
+        T = np.eye(4)
+        T[:3, :3] = quat_to_rotation(cand.quat_xyzw)
+        T[:3, 3] = cand.position_m
+        q, ok = ik(T, np.asarray(q_home, dtype=float))
+        if ok:
+            kept.append(GoalCandidate(cand.position_m, cand.quat_xyzw, cand.score, cand.yaw_rad, cand.tilt_axis,
+                                      cand.tilt_rad, q))
+            if len(kept) >= params.max_per_wp:
+                break
+    return kept
