@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Test driver for the perception node: plays rendered frames as a camera, records the outputs.
+
+Usage: perception_driver.py FRAMES.npz OUT.json
+FRAMES.npz holds ``full`` (H, W, 3) rgb8, ``masked`` (the same frame with the last WP's tag painted
+over) and ``K`` (3, 3). Phases (marks in the JSON, ROS time):
+  no_info  images without any CameraInfo               -> errors, nothing published
+  masked   valid info, last WP's tag hidden            -> nothing published (a WP never seen)
+  valid    full frames                                  -> poses published
+  garbage, encoding, zero_focal, size, empty           -> bad inputs, each logged; poses kept
+  recovered full frames again
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import PoseArray
+from rosgraph_msgs.msg import Log
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Int32MultiArray, String
+
+from hrc_perception.image import array_to_image_fields
+from hrc_tool.msg import PoseArrays
+
+RATE_HZ = 5.0
+
+
+def camera_info(K: np.ndarray, width: int, height: int) -> CameraInfo:
+    msg = CameraInfo()
+    msg.header.frame_id = "camera_color_optical_frame"
+    msg.width, msg.height = width, height
+    msg.distortion_model = "plumb_bob"
+    msg.D = [0.0] * 5
+    msg.K = [float(v) for v in K.ravel()]
+    msg.P = [float(K[0, 0]), 0.0, float(K[0, 2]), 0.0, 0.0, float(K[1, 1]), float(K[1, 2]), 0.0, 0.0, 0.0, 1.0, 0.0]
+    return msg
+
+
+def image(array: np.ndarray, encoding: str = "rgb8") -> Image:
+    msg = Image(**array_to_image_fields(array, encoding))
+    msg.header.frame_id = "camera_color_optical_frame"
+    return msg
+
+
+def main() -> None:
+    frames = np.load(sys.argv[1])
+    out_path = Path(sys.argv[2])
+    full, masked, K = frames["full"], frames["masked"], frames["K"]
+    h, w = full.shape[:2]
+    rospy.init_node("perception_driver")
+    lock = threading.Lock()
+    rec: dict[str, list] = {"poses": [], "goals": [], "constraints": [], "status": [], "errors": []}
+
+    def on(key, fn):
+        def cb(msg):
+            with lock:
+                rec[key].append([rospy.get_time(), fn(msg)])
+        return cb
+
+    rospy.Subscriber("workpieces/poses", PoseArray, on("poses", lambda m: [
+        [p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
+        for p in m.poses] + [m.header.frame_id]))
+    rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, on("goals", lambda m: [
+        [[p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
+         for p in a.poses] for a in m.arrays]))
+    rospy.Subscriber("workpieces/constraints", Int32MultiArray, on("constraints", lambda m: list(m.data)))
+    rospy.Subscriber("perception/status", String, on("status", lambda m: json.loads(m.data)))
+
+    def on_log(msg: Log) -> None:
+        if msg.level >= Log.ERROR:
+            with lock:
+                rec["errors"].append([rospy.get_time(), msg.name, msg.msg])
+
+    rospy.Subscriber("/rosout_agg", Log, on_log)
+    pub_img = rospy.Publisher("camera/color/image_raw", Image, queue_size=1)
+    pub_info = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=1)
+    # Wait for the node to subscribe.
+    deadline = rospy.get_time() + 30.0
+    while (pub_img.get_num_connections() == 0 or pub_info.get_num_connections() == 0) and rospy.get_time() < deadline:
+        rospy.sleep(0.1)
+    good_info = camera_info(K, w, h)
+    zero_info = camera_info(np.zeros((3, 3)), w, h)
+    marks: dict[str, float] = {}
+
+    def phase(name: str, duration_s: float, img: Image | None, info: CameraInfo | None) -> None:
+        marks[name] = rospy.get_time()
+        end = marks[name] + duration_s
+        rate = rospy.Rate(RATE_HZ)
+        while not rospy.is_shutdown() and rospy.get_time() < end:
+            if info is not None:
+                pub_info.publish(info)
+                rospy.sleep(0.02)
+            if img is not None:
+                pub_img.publish(img)
+            rate.sleep()
+        marks[name + "_end"] = rospy.get_time()
+
+    garbage = image(full)
+    garbage.data = b"\x01\x02\x03" * 100
+    wrong_encoding = image(full)
+    wrong_encoding.encoding = "32FC1"
+    small = image(np.ascontiguousarray(full[: h // 2, : w // 2]))
+    empty = Image(height=0, width=0, encoding="rgb8", step=0, data=b"")
+    phase("no_info", 1.5, image(full), None)
+    phase("masked", 3.0, image(masked), good_info)
+    phase("valid", 4.0, image(full), good_info)
+    phase("garbage", 1.5, garbage, good_info)
+    phase("encoding", 1.5, wrong_encoding, good_info)
+    phase("size", 1.5, small, good_info)
+    phase("empty", 1.5, empty, good_info)
+    phase("zero_focal", 1.5, image(full), zero_info)
+    phase("recovered", 2.0, image(full), good_info)
+    rospy.sleep(0.5)
+    with lock:
+        out_path.write_text(json.dumps({**rec, "marks": marks}))
+
+
+if __name__ == "__main__":
+    main()

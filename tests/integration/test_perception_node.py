@@ -1,0 +1,115 @@
+"""The perception node on a real roscore, fed rendered Table 1 frames by a test driver node."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from hrc_perception.detector import project_points
+from hrc_perception.render import TagScene
+from hrc_perception.scene_render import boxes_from_scene, camera_from_scene
+from hrc_perception.tags import PRINTED_PER_TAG_SIZE, tag_corners_tag
+from hrc_tool.scene import load_scene
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+SCENE = REPO / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
+EXTRINSICS = REPO / "calibration/extrinsics/sim_table1_camera.yaml"
+
+
+@pytest.fixture(scope="module")
+def frames(tmp_path_factory) -> Path:
+    """Table 1 at the scene camera's 1280x720, and the same frame with the last WP's tag painted over."""
+    tmp = tmp_path_factory.mktemp("perception_frames")
+    scene = load_scene(SCENE)
+    boxes = boxes_from_scene(scene)
+    with TagScene(boxes, tmp / "cache") as ts:
+        r = ts.render(camera_from_scene(scene), supersample=2)
+    last = boxes[-1]
+    printed = tag_corners_tag(last.tag_size_m * PRINTED_PER_TAG_SIZE * 1.1)
+    outline = project_points(r.T_camera_tag[last.tag_id], printed, r.K)
+    masked = r.rgb.copy()
+    cv2.fillConvexPoly(masked, np.round(outline).astype(np.int32), (140, 115, 90))
+    path = tmp / "frames.npz"
+    np.savez(path, full=r.rgb, masked=masked, K=r.K)
+    return path
+
+
+def _between(rows, t_a, t_b):
+    return [v for t, v in rows if t_a <= t < t_b]
+
+
+def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path):
+    ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}")
+    out = tmp_path / "perception.json"
+    done = subprocess.run([sys.executable, str(HERE / "perception_driver.py"), str(frames), str(out)], env=ros.env,
+                          capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, f"driver failed:\n{done.stdout}\n{done.stderr}"
+    r = json.loads(out.read_text())
+    m, errors = r["marks"], r["errors"]
+    scene = load_scene(SCENE)
+
+    def errors_in(phase):
+        return [msg for t, name, msg in errors if m[phase] <= t < m[phase + "_end"] + 0.3 and "perception" in name]
+
+    # Constraints straight from the scene, latched from the start.
+    assert r["constraints"] and r["constraints"][0][1] == scene.constraints().tolist()
+
+    # No CameraInfo, then a WP never seen: nothing published, and the status says which WP is missing.
+    assert any("camera_info" in e for e in errors_in("no_info"))
+    assert not [t for t, _ in r["poses"] if t < m["valid"]]
+    masked_status = _between(r["status"], m["masked"] + 1.0, m["masked_end"])
+    assert masked_status
+    assert [w["seen"] for w in masked_status[-1]["workpieces"]] == [True, True, True, False]
+    assert masked_status[-1]["workpieces"][3]["position_m"] is None
+
+    # Valid frames: poses in scene order within 3 mm of the ground truth, flat, in robot_base.
+    assert r["poses"], "no /workpieces/poses published"
+    t_first, first = r["poses"][0]
+    assert m["valid"] <= t_first < m["valid"] + 2.0
+    assert first[-1] == "robot_base"
+    poses = np.array(first[:-1])
+    gt = scene.wp_positions()
+    assert poses.shape == (4, 7)
+    err_mm = 1000.0 * np.linalg.norm(poses[:, :3] - gt, axis=1)
+    assert np.all(err_mm <= 3.0), err_mm
+    # WP frames unrotated (yaw 0 in the scene): quaternion ~ identity, up to sign.
+    assert np.all(np.abs(np.abs(poses[:, 6]) - 1.0) < 1e-3), poses[:, 3:]
+
+    # Goal poses: one non-empty array per WP, camera above its WP looking down at it.
+    assert r["goals"]
+    arrays = r["goals"][-1][1]
+    assert len(arrays) == 4
+    for wp, arr in zip(scene.workpieces, arrays, strict=True):
+        assert arr, f"no goal pose for {wp.name}"
+        x, y, z, qx, qy, qz, qw = arr[0]
+        assert abs(x - wp.position_m[0]) < 0.01 and abs(y - wp.position_m[1]) < 0.01
+        assert abs(z - (wp.top_m[2] + scene.photo_standoff_m)) < 0.01
+        ee_z_base_z = 1 - 2 * (qx * qx + qy * qy)   # z component of the EE z axis
+        assert ee_z_base_z < -0.99
+
+    # Each bad input is logged with a clear message ...
+    assert any("encoding" in e for e in errors_in("encoding"))
+    assert any("bytes" in e for e in errors_in("garbage"))
+    assert any("camera_info is 1280x720" in e for e in errors_in("size"))
+    assert any("empty" in e for e in errors_in("empty"))
+    assert any("focal length" in e for e in errors_in("zero_focal"))
+    # ... rate-limited (~7 bad frames per phase), and the poses published before are kept: nothing
+    # new on /workpieces/poses (it is latched), the status keeps all four seen with growing age.
+    assert len(errors_in("garbage")) <= 2
+    assert all(m["valid"] <= t < m["valid"] + 2.0 for t, _ in r["poses"][1:]), "poses re-published without a change"
+    bad_status = _between(r["status"], m["empty"], m["empty_end"])
+    assert bad_status and all(all(w["seen"] for w in s["workpieces"]) for s in bad_status)
+    assert bad_status[-1]["bad_frames"] > 20
+    assert all(w["age_s"] > 3.0 for w in bad_status[-1]["workpieces"])
+    assert all(w["stale"] for w in bad_status[-1]["workpieces"])
+    # The node kept running: good frames afterwards make the WPs fresh again.
+    late = _between(r["status"], m["recovered"] + 1.0, 1e12)
+    assert late and all(not w["stale"] and w["age_s"] < 1.0 for w in late[-1]["workpieces"])
+    np.testing.assert_allclose([w["position_m"] for w in late[-1]["workpieces"]], gt, atol=0.003)
