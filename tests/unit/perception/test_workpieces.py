@@ -1,0 +1,257 @@
+"""WorkpieceEstimator, Image conversion and photo goal poses on hand-computed inputs (no renders)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hrc_perception.detector import Detection, project_points
+from hrc_perception.errors import PerceptionInputError
+from hrc_perception.goal_poses import GoalPoseParams, jaco2_ik, photo_candidates, reachable_goal_poses
+from hrc_perception.image import array_to_image_fields, image_to_array
+from hrc_perception.render import CameraSpec, intrinsics
+from hrc_perception.tags import tag_corners_tag
+from hrc_perception.workpieces import (
+    EstimatorParams,
+    WorkpieceEstimator,
+    average_quat,
+    models_from_scene,
+    planar_tag_pose,
+    quat_angle_deg,
+    quat_to_rotation,
+    rotation_to_quat,
+)
+from hrc_tool.sim import jaco2
+
+K = intrinsics(CameraSpec(width=1280, height=720, fov_y_deg=45.0))
+TAG_M = 0.05
+WP_SIZE = (0.3, 0.07, 0.04)
+# Camera 1 m above the table origin looking straight down; optical x = base x, optical y = base -y.
+T_BASE_CAMERA = np.array([[1.0, 0, 0, 0], [0, -1.0, 0, 0], [0, 0, -1.0, 1.0], [0, 0, 0, 1.0]])
+
+
+def rz(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def scene_of(*xy_yaw_id):
+    wps = [SimpleNamespace(name=f"wp{i + 1}", size_m=np.array(WP_SIZE), position_m=np.array([x, y, 0.02]), yaw_rad=yaw,
+                           tag_id=tag, tag_size_m=TAG_M) for i, (x, y, yaw, tag) in enumerate(xy_yaw_id)]
+    return SimpleNamespace(workpieces=wps)
+
+
+def detection(tag_id: int, T_base_tag: np.ndarray, T_base_camera: np.ndarray = T_BASE_CAMERA,
+              pixel_noise: np.ndarray | None = None) -> Detection:
+    """A perfect detection of a tag at T_base_tag (the detector's output for an ideal image)."""
+    T_camera_tag = np.linalg.inv(T_base_camera) @ T_base_tag
+    corners = project_points(T_camera_tag, tag_corners_tag(TAG_M), K)
+    if pixel_noise is not None:
+        corners = corners + pixel_noise
+    return Detection(id=tag_id, corners_px=corners, T_camera_tag=T_camera_tag, reprojection_error_px=0.0, tag_size_m=TAG_M)
+
+
+def T_tag(x: float, y: float, z: float = 0.04, yaw: float = 0.0) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = rz(yaw)
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+# --- geometry ---------------------------------------------------------------------------------
+
+
+def test_quaternion_round_trip_and_average():
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        R = quat_to_rotation(q)
+        np.testing.assert_allclose(quat_to_rotation(rotation_to_quat(R)), R, atol=1e-9)
+    np.testing.assert_allclose(rotation_to_quat(np.diag([1.0, -1.0, -1.0])), [1.0, 0.0, 0.0, 0.0], atol=1e-12)
+    # Average of +-10 degrees about z (one of them sign-flipped) is the identity.
+    qa = rotation_to_quat(rz(math.radians(10)))
+    qb = -rotation_to_quat(rz(math.radians(-10)))
+    np.testing.assert_allclose(average_quat(np.array([qa, qb])), [0, 0, 0, 1], atol=1e-12)
+
+
+def test_planar_pose_recovers_a_hand_placed_tag_exactly():
+    T_true = T_tag(0.12, -0.07, 0.04, math.radians(30))
+    det = detection(5, T_true)
+    T, misfit = planar_tag_pose(det.corners_px, TAG_M, 0.04, K, np.zeros(0), T_BASE_CAMERA)
+    assert misfit < 1e-9
+    np.testing.assert_allclose(T, T_true, atol=1e-9)
+
+
+def test_planar_pose_misses_plane_behind_camera():
+    det = detection(5, T_tag(0.0, 0.0))
+    T, misfit = planar_tag_pose(det.corners_px, TAG_M, 1.5, K, np.zeros(0), T_BASE_CAMERA)
+    assert T is None and misfit == math.inf
+
+
+# --- estimator --------------------------------------------------------------------------------
+
+
+def test_wp_centre_is_half_its_height_below_the_tag_in_scene_order():
+    scene = scene_of((0.1, 0.2, 0.0, 7), (-0.1, 0.0, math.radians(90), 3))
+    for planar in (True, False):
+        est = WorkpieceEstimator(models_from_scene(scene), EstimatorParams(planar_prior=planar))
+        # Detections in id order (3 before 7) and one unknown tag: scene order and ids decide.
+        dets = [detection(3, T_tag(-0.1, 0.0, yaw=math.radians(90))), detection(7, T_tag(0.1, 0.2)),
+                detection(99, T_tag(0.0, -0.2))]
+        states = est.update(1.0, dets, K, None, T_BASE_CAMERA)
+        assert [s.name for s in states] == ["wp1", "wp2"]
+        np.testing.assert_allclose(states[0].position_m, [0.1, 0.2, 0.02], atol=1e-9)
+        np.testing.assert_allclose(states[1].position_m, [-0.1, 0.0, 0.02], atol=1e-9)
+        np.testing.assert_allclose(quat_to_rotation(states[1].quat_xyzw), rz(math.radians(90)), atol=1e-9)
+        assert [s.method for s in states] == (["planar"] * 2 if planar else ["6dof"] * 2)
+
+
+def test_never_seen_wp_has_no_pose_and_seen_one_ages():
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
+    states = est.states(0.0)
+    assert not any(s.seen for s in states) and all(s.position_m is None and s.age_s == math.inf for s in states)
+    est.update(10.0, [detection(1, T_tag(0.1, 0.2))], K, None, T_BASE_CAMERA)
+    s1, s2 = est.states(13.5)
+    assert s1.seen and s1.age_s == pytest.approx(3.5) and s1.stale          # stale_after_s = 2
+    assert not s2.seen and s2.position_m is None
+    assert not est.all_seen()
+    assert not est.states(11.0)[0].stale
+
+
+def test_smoothing_median_rejects_outliers_and_follows_a_moved_wp():
+    params = EstimatorParams(window=9, outlier_m=0.01, moved_after=3)
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1))), params)
+    rng = np.random.default_rng(1)
+    for k in range(9):
+        est.update(k, [detection(1, T_tag(0.1, 0.2), pixel_noise=rng.normal(0, 0.3, (4, 2)))], K, None, T_BASE_CAMERA)
+    (s,) = est.states(9.0)
+    assert np.linalg.norm(s.position_m - [0.1, 0.2, 0.02]) < 0.001
+    # Two wild measurements 5 cm away are rejected ...
+    for k in range(2):
+        (s,) = est.update(10.0 + k, [detection(1, T_tag(0.15, 0.2))], K, None, T_BASE_CAMERA)
+    assert np.linalg.norm(s.position_m - [0.1, 0.2, 0.02]) < 0.001
+    assert s.age_s == pytest.approx(3.0)  # rejected measurements do not refresh the age (last accepted at t=8)
+    # ... a third one in a row means the WP was moved: the history restarts there.
+    (s,) = est.update(12.0, [detection(1, T_tag(0.15, 0.2))], K, None, T_BASE_CAMERA)
+    np.testing.assert_allclose(s.position_m, [0.15, 0.2, 0.02], atol=1e-6)
+    assert s.n_samples == 1 and s.age_s == 0.0
+
+
+def test_wp_lifted_off_the_table_falls_back_to_the_6dof_pose():
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1))))
+    (s,) = est.update(0.0, [detection(1, T_tag(0.1, 0.2, z=0.14))], K, None, T_BASE_CAMERA)
+    assert s.method == "6dof"
+    np.testing.assert_allclose(s.position_m, [0.1, 0.2, 0.12], atol=1e-6)
+
+
+@pytest.mark.parametrize("change", [{"window": 0}, {"outlier_m": 0.0}, {"stale_after_s": -1.0}, {"tag_lift_m": math.nan}])
+def test_bad_estimator_params_are_refused(change):
+    with pytest.raises(ValueError):
+        EstimatorParams(**change)
+
+
+def test_duplicate_tag_ids_are_refused():
+    with pytest.raises(ValueError, match="duplicate"):
+        WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 1))))
+
+
+# --- sensor_msgs/Image conversion -------------------------------------------------------------
+
+
+def msg(**fields):
+    return SimpleNamespace(**fields)
+
+
+@pytest.mark.parametrize("encoding", ["rgb8", "bgr8", "mono8", "rgba8", "bgra8"])
+def test_image_round_trip_with_row_padding(encoding):
+    channels = {"mono8": 1, "rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4}[encoding]
+    rng = np.random.default_rng(2)
+    shape = (5, 7) if channels == 1 else (5, 7, channels)
+    a = rng.integers(0, 256, size=shape, dtype=np.uint8)
+    f = array_to_image_fields(a, encoding)
+    back, enc = image_to_array(msg(**f))
+    np.testing.assert_array_equal(back, a)
+    assert enc == encoding
+    # Each row padded with 3 bytes: the padding is dropped.
+    row = 7 * channels
+    padded = b"".join(f["data"][i * row:(i + 1) * row] + b"\xff\xff\xff" for i in range(5))
+    back, _ = image_to_array(msg(**{**f, "step": row + 3, "data": padded}))
+    np.testing.assert_array_equal(back, a)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"encoding": "16UC1"}, "encoding"),
+        ({"encoding": "yuv422"}, "encoding"),
+        ({"height": 0, "width": 0, "step": 0, "data": b""}, "empty"),
+        ({"step": 5}, "step"),
+        ({"data": b"\x00" * 10}, "bytes"),
+    ],
+)
+def test_bad_image_messages_raise_clear_errors(fields, message):
+    base = {"height": 4, "width": 6, "encoding": "rgb8", "step": 18, "data": b"\x00" * 72}
+    with pytest.raises(PerceptionInputError, match=message):
+        image_to_array(msg(**{**base, **fields}))
+
+
+def test_not_an_image_message():
+    with pytest.raises(PerceptionInputError, match="not an Image"):
+        image_to_array(object())
+
+
+# --- photo goal poses -------------------------------------------------------------------------
+
+
+def test_candidates_look_at_the_wp_top_from_the_standoff():
+    params = GoalPoseParams(standoff_m=0.15, yaw_step_deg=90.0, tilt_step_deg=11.25, max_tilt_steps=2)
+    T_wp = np.eye(4)
+    T_wp[:3, :3] = rz(math.radians(30))
+    T_wp[:3, 3] = [0.45, -0.1, 0.02]
+    cands = photo_candidates(T_wp, WP_SIZE, params)
+    assert len(cands) == 4 * (1 + 4 * 2)
+    top = np.array([0.45, -0.1, 0.04])
+    for c in cands:
+        R = quat_to_rotation(c.quat_xyzw)
+        to_top = top - c.position_m
+        assert np.linalg.norm(to_top) == pytest.approx(0.15)
+        np.testing.assert_allclose(R[:, 2], to_top / 0.15, atol=1e-12)   # EE +z (camera) points at the top centre
+        assert math.degrees(math.acos(min(1.0, -R[2, 2]))) == pytest.approx(math.degrees(c.tilt_rad) if c.tilt_axis else 0.0, abs=1e-9)
+    scores = [c.score for c in cands]
+    assert scores == sorted(scores, reverse=True)
+    straight = [c for c in cands if not c.tilt_axis]
+    assert all(c.score > max(d.score for d in cands if d.tilt_axis) for c in straight)
+    # Straight-down, yaw 0: the camera x axis is the WP x axis.
+    (c0,) = [c for c in straight if c.yaw_rad == 0.0]
+    np.testing.assert_allclose(quat_to_rotation(c0.quat_xyzw)[:, 0], T_wp[:3, 0], atol=1e-12)
+
+
+def test_reachable_goal_poses_are_reached_by_the_jaco2_and_far_wps_get_none():
+    q_home = np.radians([168.8, 184.3, 73.5, -23.5, 82.0, 145.3])
+    R_home = jaco2.fk(q_home)[:3, :3]
+    params = GoalPoseParams(max_per_wp=6)
+    T_wp = np.eye(4)
+    T_wp[:3, 3] = [0.45, 0.3, 0.02]
+    kept = reachable_goal_poses(T_wp, WP_SIZE, params, q_home, jaco2_ik(), R_home)
+    assert 1 <= len(kept) <= 6
+    for c in kept:
+        T = jaco2.fk(c.joints_rad)
+        np.testing.assert_allclose(T[:3, 3], c.position_m, atol=2e-4)
+        assert quat_angle_deg(rotation_to_quat(T[:3, :3]), c.quat_xyzw) < 0.1
+        assert jaco2.within_limits(c.joints_rad)
+    # Best first: straight down, at the home EE yaw (no wrist turn).
+    assert kept[0].tilt_axis == "" and kept[0].score == pytest.approx(1.0, abs=1e-3)
+    T_far = np.eye(4)
+    T_far[:3, 3] = [1.6, 0.0, 0.02]
+    assert reachable_goal_poses(T_far, WP_SIZE, GoalPoseParams(max_tilt_steps=0, yaw_step_deg=180.0), q_home,
+                                jaco2_ik(), R_home) == []
+
+
+@pytest.mark.parametrize("change", [{"yaw_step_deg": 0.0}, {"max_per_wp": 0}, {"yaw_weight": -1.0}])
+def test_bad_goal_params_are_refused(change):
+    with pytest.raises(ValueError):
+        GoalPoseParams(**change)
