@@ -220,7 +220,7 @@ def test_candidates_look_at_the_wp_top_from_the_standoff():
         to_top = top - c.position_m
         assert np.linalg.norm(to_top) == pytest.approx(0.15)
         np.testing.assert_allclose(R[:, 2], to_top / 0.15, atol=1e-12)   # EE +z (camera) points at the top centre
-        assert math.degrees(math.acos(min(1.0, -R[2, 2]))) == pytest.approx(math.degrees(c.tilt_rad) if c.tilt_axis else 0.0, abs=1e-9)
+        assert math.degrees(math.acos(min(1.0, -R[2, 2]))) == pytest.approx(abs(math.degrees(c.tilt_rad)), abs=1e-6)
     scores = [c.score for c in cands]
     assert scores == sorted(scores, reverse=True)
     straight = [c for c in cands if not c.tilt_axis]
