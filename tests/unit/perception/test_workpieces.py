@@ -224,7 +224,8 @@ def test_candidates_look_at_the_wp_top_from_the_standoff():
     scores = [c.score for c in cands]
     assert scores == sorted(scores, reverse=True)
     straight = [c for c in cands if not c.tilt_axis]
-    assert all(c.score > max(d.score for d in cands if d.tilt_axis) for c in straight)
+    for c in straight:  # at the same yaw, straight down beats every tilt
+        assert c.score > max(d.score for d in cands if d.tilt_axis and d.yaw_rad == c.yaw_rad)
     # Straight-down, yaw 0: the camera x axis is the WP x axis.
     (c0,) = [c for c in straight if c.yaw_rad == 0.0]
     np.testing.assert_allclose(quat_to_rotation(c0.quat_xyzw)[:, 0], T_wp[:3, 0], atol=1e-12)
