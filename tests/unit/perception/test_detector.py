@@ -334,3 +334,57 @@ def test_detect_tags_cli_reports_bad_image(tmp_path):
                          capture_output=True, text=True, env=env, timeout=60)
     assert out.returncode == 2
     assert "cannot read image" in json.loads(out.stdout)["images"][0]["error"]
+
+
+# --- fast mode: tracking from the previous frame ------------------------------------------------
+
+
+def test_tracking_reuses_previous_tags_and_matches_the_full_search(table1_render, tag_free_render):
+    r = table1_render
+    reference = TagDetector("fast", tag_size_m=TABLE1_TAG_M, track=False).detect(r.rgb, r.K)
+    tracker = TagDetector("fast", tag_size_m=TABLE1_TAG_M, full_search_every=3)
+    searches = []
+    for _ in range(4):
+        detections = tracker.detect(r.rgb, r.K)
+        searches.append(tracker.last_search)
+        assert [d.id for d in detections] == [d.id for d in reference]
+        for a, b in zip(detections, reference, strict=True):
+            np.testing.assert_allclose(a.corners_px, b.corners_px, atol=1e-9)
+    # A full search every third frame, the previous frame's crops in between.
+    assert searches == ["full", "tracked", "tracked", "full"]
+    # A tracked tag that disappears forces a full search in the same frame: nothing is invented.
+    assert tracker.detect(tag_free_render.rgb, r.K) == [] and tracker.last_search == "full"
+
+
+def test_tracking_off_in_accurate_mode(table1_render):
+    det = TagDetector("accurate", tag_size_m=TABLE1_TAG_M)
+    det.detect(table1_render.rgb, table1_render.K)
+    det.detect(table1_render.rgb, table1_render.K)
+    assert det.last_search == "full"
+
+
+def test_detect_tags_cli_scales_intrinsics_for_a_resized_image(table1_render, tmp_path):
+    r = table1_render
+    png = tmp_path / "half.png"
+    cv2.imwrite(str(png), cv2.resize(r.rgb[..., ::-1], (WIDTH * 2, HEIGHT * 2), interpolation=cv2.INTER_CUBIC))
+    info = tmp_path / "camera.yaml"
+    info.write_text(yaml.safe_dump(CameraIntrinsics(WIDTH, HEIGHT, r.K, r.dist).to_yaml_dict()))
+    env = {**os.environ, "PYTHONPATH": f"{REPO / 'perception'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    out = subprocess.run([sys.executable, str(REPO / "scripts" / "detect_tags"), str(png), "--camera-info", str(info),
+                          "--tag-size", str(TABLE1_TAG_M)], capture_output=True, text=True, env=env, timeout=60, check=True)
+    (image,) = json.loads(out.stdout)["images"]
+    assert image["intrinsics_scaled_by"] == 2.0
+    tags = {t["id"]: t for t in image["tags"]}
+    assert sorted(tags) == [1, 2, 3, 4]
+    for tag_id, tag in tags.items():
+        # Ground-truth corners in the 2x image (pixel centres at integers: x2 + 0.5 = 2 (x + 0.5)).
+        gt = 2.0 * (project_points(r.T_camera_tag[tag_id], tag_corners_tag(TABLE1_TAG_M), r.K) + 0.5) - 0.5
+        assert np.abs(np.array(tag["corners_px"]) - gt).max() < 1.0
+        # The interpolated image blurs the edges: depth is the weak axis (~0.5 % here).
+        assert np.linalg.norm(np.array(tag["position_m"]) - r.T_camera_tag[tag_id][:3, 3]) < 0.01
+    # Another aspect ratio is refused with both sizes named.
+    cv2.imwrite(str(png), np.zeros((HEIGHT, WIDTH // 2, 3), np.uint8))
+    out = subprocess.run([sys.executable, str(REPO / "scripts" / "detect_tags"), str(png), "--camera-info", str(info)],
+                         capture_output=True, text=True, env=env, timeout=60)
+    assert out.returncode == 2
+    assert "640x720" in json.loads(out.stdout)["images"][0]["error"]
