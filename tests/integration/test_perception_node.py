@@ -45,8 +45,9 @@ def _between(rows, t_a, t_b):
     return [v for t, v in rows if t_a <= t < t_b]
 
 
-def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path):
-    ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}")
+@pytest.mark.parametrize("mode", ["accurate", "fast"])
+def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode):
+    ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}", f"mode:={mode}")
     out = tmp_path / "perception.json"
     done = subprocess.run([sys.executable, str(HERE / "perception_driver.py"), str(frames), str(out)], env=ros.env,
                           capture_output=True, text=True, timeout=180)

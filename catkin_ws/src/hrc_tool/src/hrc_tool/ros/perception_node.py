@@ -6,6 +6,7 @@ WorkpieceEstimator, goal_poses). Topics, parameters and behaviour: perception/RE
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import threading
@@ -66,7 +67,7 @@ class PerceptionNode:
         self.est_params = load_params(EstimatorParams, "~estimator/")
         self.goal_params = load_params(GoalPoseParams, "~goal_poses/")
         if self.goal_params.standoff_m < 0:
-            self.goal_params = GoalPoseParams(**{**self.goal_params.__dict__, "standoff_m": self.scene.photo_standoff_m})
+            self.goal_params = dataclasses.replace(self.goal_params, standoff_m=self.scene.photo_standoff_m)
         self.republish_m = float(param("republish_m", 0.002, positive=True))
         self.republish_deg = float(param("republish_deg", 1.0, positive=True))
         self.estimator = WorkpieceEstimator(models_from_scene(self.scene, self.est_params.tag_lift_m), self.est_params)
