@@ -168,9 +168,6 @@ class PerceptionNode:
             # Never a made-up pose: nothing is published until every WP has been seen once.
             warn(f"waiting for WPs never seen: {missing}; /workpieces/poses not published yet")
             return
-        stale = [f"{s.name} ({s.age_s:.1f} s)" for s in states if s.stale]
-        if stale:
-            warn(f"WPs not seen recently, keeping their last poses: {', '.join(stale)}")
         if not self._changed(states):
             return
         xyz = np.array([s.position_m for s in states])
@@ -229,6 +226,10 @@ class PerceptionNode:
         with self.lock:
             last_error, err_t = self.last_error, self.last_error_time
         states = self.estimator.states(now)
+        # Checked here, not per image, so that it is reported also while every image is refused.
+        stale = [s.name for s in states if s.seen and s.stale]
+        if stale:  # names only, so that the rate limit of identical messages applies; ages in the status
+            warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {stale}")
         doc = {
             "stamp": now,
             "published": self.published is not None,
