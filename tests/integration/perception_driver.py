@@ -23,10 +23,10 @@ import rospy
 from geometry_msgs.msg import PoseArray
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image
-from std_msgs.msg import Int32MultiArray, String
+from std_msgs.msg import Int32MultiArray
 
 from hrc_perception.image import array_to_image_fields
-from hrc_tool.msg import PoseArrays
+from hrc_tool.msg import PerceptionStatus, PoseArrays
 
 RATE_HZ = 5.0
 
@@ -46,6 +46,19 @@ def image(array: np.ndarray, encoding: str = "rgb8") -> Image:
     msg = Image(**array_to_image_fields(array, encoding))
     msg.header.frame_id = "camera_color_optical_frame"
     return msg
+
+
+def status_dict(msg: PerceptionStatus) -> dict:
+    """The status message as plain data (None where the message says never seen / no error)."""
+    return {
+        "published": msg.published, "frames": msg.frames, "bad_frames": msg.bad_frames, "last_error": msg.last_error,
+        "workpieces": [
+            {"name": w.name, "tag_id": w.tag_id, "seen": w.seen, "stale": w.stale,
+             "age_s": w.age_s if w.seen else None, "n_samples": w.n_samples, "method": w.method,
+             "position_m": [w.position.x, w.position.y, w.position.z] if w.seen else None}
+            for w in msg.workpieces
+        ],
+    }
 
 
 def main() -> None:
@@ -70,7 +83,7 @@ def main() -> None:
         [[p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
          for p in a.poses] for a in m.arrays]))
     rospy.Subscriber("workpieces/constraints", Int32MultiArray, on("constraints", lambda m: list(m.data)))
-    rospy.Subscriber("perception/status", String, on("status", lambda m: json.loads(m.data)))
+    rospy.Subscriber("perception/status", PerceptionStatus, on("status", status_dict))
 
     def on_log(msg: Log) -> None:
         if msg.level >= Log.ERROR:

@@ -14,6 +14,8 @@ add_message_files(
   TwistStatus.msg
   Skeleton.msg
   HumanTask.msg
+  WorkpieceStatus.msg
+  PerceptionStatus.msg
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 

@@ -7,16 +7,15 @@ WorkpieceEstimator, goal_poses). Topics, parameters and behaviour: perception/RE
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import threading
 
 import cv2
 import numpy as np
 import rospy
-from geometry_msgs.msg import PoseArray
+from geometry_msgs.msg import Point, PoseArray
 from sensor_msgs.msg import CameraInfo, Image
-from std_msgs.msg import Int32MultiArray, String
+from std_msgs.msg import Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
@@ -33,7 +32,7 @@ from hrc_perception.workpieces import (
     quat_angle_deg,
     quat_to_rotation,
 )
-from hrc_tool.msg import PoseArrays
+from hrc_tool.msg import PerceptionStatus, PoseArrays, WorkpieceStatus
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import load_params, param, report, warn
 from hrc_tool.scene import SceneError, load_scene
@@ -90,7 +89,7 @@ class PerceptionNode:
         self.pub_poses = rospy.Publisher("workpieces/poses", PoseArray, **latch)
         self.pub_goals = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
         self.pub_constraints = rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch)
-        self.pub_status = rospy.Publisher("perception/status", String, queue_size=2)
+        self.pub_status = rospy.Publisher("perception/status", PerceptionStatus, queue_size=2)
         self.pub_markers = rospy.Publisher("perception/markers", MarkerArray, queue_size=2)
         self.pub_debug = rospy.Publisher("perception/debug_image", Image, queue_size=1)
         # The paper defines the task precedence constraints in this module: straight from the scene.
@@ -230,21 +229,16 @@ class PerceptionNode:
         stale = [s.name for s in states if s.seen and s.stale]
         if stale:  # names only, so that the rate limit of identical messages applies; ages in the status
             warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {stale}")
-        doc = {
-            "stamp": now,
-            "published": self.published is not None,
-            "frames": self.frames,
-            "bad_frames": self.bad_frames,
-            "last_error": last_error,
-            "last_error_age_s": None if not last_error else round(now - err_t, 3),
-            "workpieces": [
-                {"name": s.name, "tag_id": s.tag_id, "seen": s.seen, "stale": s.stale,
-                 "age_s": None if not s.seen else round(s.age_s, 3), "n_samples": s.n_samples, "method": s.method,
-                 "position_m": None if s.position_m is None else [round(float(v), 5) for v in s.position_m]}
-                for s in states
-            ],
-        }
-        self.pub_status.publish(String(data=json.dumps(doc)))
+        msg = PerceptionStatus(published=self.published is not None, frames=self.frames, bad_frames=self.bad_frames,
+                               last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0)
+        msg.header.stamp = rospy.Time.from_sec(now)
+        nan = float("nan")
+        for s in states:
+            xyz = (nan, nan, nan) if s.position_m is None else tuple(float(v) for v in s.position_m)
+            msg.workpieces.append(WorkpieceStatus(
+                name=s.name, tag_id=s.tag_id, seen=s.seen, stale=s.stale, age_s=float(s.age_s) if s.seen else -1.0,
+                n_samples=s.n_samples, method=s.method, position=Point(*xyz)))
+        self.pub_status.publish(msg)
 
 
 def main_perception() -> None:

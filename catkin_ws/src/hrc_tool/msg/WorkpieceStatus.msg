@@ -1,0 +1,9 @@
+# What perception knows of one WP (one entry per WP, scene order, in PerceptionStatus).
+string name
+int32 tag_id
+bool seen                   # detected at least once since start
+bool stale                  # seen, but not for longer than the node's stale_after_s
+float64 age_s               # s since last seen; -1 when never seen
+uint32 n_samples            # detections in the smoothing window
+string method               # "planar", "6dof", or "" (never seen)
+geometry_msgs/Point position   # smoothed WP centre, robot_base, m; NaN when never seen
