@@ -1,5 +1,6 @@
-"""Nodes of the kinematic stand-in station (scene statics, scripted human, kinematic robot,
-session monitor). They are replaced by perception, skeleton_playback and robot_sim."""
+"""Nodes of the kinematic stand-in station (scene statics, scripted human, kinematic robot).
+They are replaced by perception, skeleton_playback and robot_sim; session_monitor lives in
+session_nodes.py."""
 
 from __future__ import annotations
 
@@ -135,44 +136,3 @@ def main_kinematic_robot() -> None:
             rate.sleep()
         except rospy.ROSInterruptException:
             break
-
-
-def main_session_monitor() -> None:
-    """Prints who did what and when; ends the launch when human and robot are both done."""
-    rospy.init_node("session_monitor")
-    scene = _scene()
-    t0 = rospy.get_time()
-    log: list[tuple[float, str]] = []
-    human_done: set[int] = set()
-    robot_done: set[int] = set()
-    stop_time = [0.0, None]
-
-    def on_human(m: Int32) -> None:
-        human_done.add(m.data)
-        log.append((rospy.get_time() - t0, f"human finished {scene.workpieces[m.data].human_task} on {scene.workpieces[m.data].name}"))
-
-    def on_robot(m: Int32) -> None:
-        robot_done.add(m.data)
-        log.append((rospy.get_time() - t0, f"robot finished {scene.workpieces[m.data].robot_task} on {scene.workpieces[m.data].name}"))
-
-    def on_stop(m: RobotStop) -> None:
-        now = rospy.get_time()
-        if stop_time[1] is not None and len(robot_done) < scene.n_wp:
-            stop_time[0] += now - stop_time[1]
-        stop_time[1] = now if m.stop else None
-
-    rospy.Subscriber("human/task_done", Int32, on_human)
-    rospy.Subscriber("robot/goal_done", Int32, on_robot)
-    rospy.Subscriber("robot/stop", RobotStop, on_stop)
-    timeout = param("timeout_s", 300.0, positive=True)
-    rate = rospy.Rate(10)
-    while not rospy.is_shutdown() and rospy.get_time() - t0 < timeout:
-        if len(human_done) == scene.n_wp and len(robot_done) == scene.n_wp:
-            break
-        rate.sleep()
-    total = rospy.get_time() - t0
-    lines = [f"[{t:6.1f} s] {text}" for t, text in log]
-    ok = len(human_done) == scene.n_wp and len(robot_done) == scene.n_wp
-    lines.append(f"session {'complete' if ok else 'INCOMPLETE (timeout)'} after {total:.1f} s; robot held still (stop) {stop_time[0]:.1f} s")
-    rospy.loginfo("session summary:\n" + "\n".join(lines))
-    rospy.signal_shutdown("session finished")

@@ -1,0 +1,24 @@
+<launch>
+  <!-- Human motion tracking stand-in: skeleton_playback as a simulated participant (default) or
+       playing a recorded skeleton session. Publishes human/hand_pose (30 Hz), human/skeleton,
+       human/skeleton_markers, latched human/min_task_time; a participant also human/task_done,
+       human/task_events and sim/human/skeleton. See docs/human.md. -->
+  <arg name="mode" default="participant" doc="participant (reactive simulated human) or playback (recorded session)"/>
+  <arg name="session_file" default="" doc="playback: recorded skeleton session (.npz or .csv, hrc_tool.skeleton format v1)"/>
+  <arg name="seed" default="0" doc="participant: seed; participants differ by seed (order, speed, task times, handedness)"/>
+  <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (WPs, constraints, task times)"/>
+  <arg name="tracker_extrinsics" default="$(find hrc_tool)/../../../calibration/extrinsics/sim_tracker.yaml"
+       doc="T_robot_base_tracker, hrc_calibration extrinsics YAML"/>
+  <arg name="record_file" default="" doc="participant: save the session here (.npz or .csv) when done or on shutdown; empty = no"/>
+  <arg name="config" default="$(find hrc_tool)/config/human.yaml" doc="YAML with the node's parameters"/>
+  <arg name="output" default="screen" doc="node output: log or screen"/>
+  <node pkg="hrc_tool" type="skeleton_playback" name="skeleton_playback" output="$(arg output)">
+    <rosparam command="load" file="$(arg config)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="session_file" value="$(arg session_file)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="scene" value="$(arg scene)"/>
+    <param name="tracker_extrinsics" value="$(arg tracker_extrinsics)"/>
+    <param name="record_file" value="$(arg record_file)"/>
+  </node>
+</launch>

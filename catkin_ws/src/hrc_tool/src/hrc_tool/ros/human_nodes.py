@@ -1,0 +1,302 @@
+"""skeleton_playback: the human-motion-tracking stand-in (recorded sessions or a simulated participant).
+
+Thin node around hrc_tool.human_motion (see that module and docs/human.md): it loads the scene, the
+tracker extrinsics and a source, sleeps (sim-time aware) until the next tracker frame is due, and
+publishes what the source returns for each frame.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
+from std_msgs.msg import ColorRGBA, Float32MultiArray, Int32
+from visualization_msgs.msg import Marker, MarkerArray
+
+from hrc_tool.errors import InputError
+from hrc_tool.human_motion import (
+    BONES,
+    HumanFrame,
+    ParticipantSource,
+    PlaybackSource,
+    describe_participant,
+    make_participant,
+    participant_scene,
+    population_from_config,
+)
+from hrc_tool.msg import HumanTask, Skeleton
+from hrc_tool.participant import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
+from hrc_tool.ros import convert
+from hrc_tool.ros.node_utils import Latest, param, report, warn
+from hrc_tool.scene import SceneError, load_scene
+from hrc_tool.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED, SessionFileError, SkeletonSession
+
+BASE_FRAME = "robot_base"
+PUBLISHED_EVENTS = (REACH_STARTED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
+
+
+def _fatal(message: str) -> SystemExit:
+    rospy.logfatal(f"{rospy.get_name()}: {message}")
+    return SystemExit(2)
+
+
+def load_tracker_extrinsics(path: str) -> tuple[np.ndarray, str]:
+    """T_base_tracker (4, 4) and the tracker frame name from an hrc_calibration extrinsics YAML."""
+    from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics  # calibration/ is on PYTHONPATH
+
+    try:
+        ext = load_extrinsics(path)
+    except ExtrinsicsError as exc:
+        raise _fatal(f"~tracker_extrinsics: {exc}") from exc
+    if ext.parent_frame != BASE_FRAME:
+        raise _fatal(f"~tracker_extrinsics {path}: parent_frame is {ext.parent_frame!r}, expected {BASE_FRAME!r}")
+    return ext.T_parent_child, ext.child_frame
+
+
+def skeleton_msg(stamp: float, frame_id: str, body_id: str, positions: np.ndarray, tracking: np.ndarray) -> Skeleton:
+    msg = Skeleton()
+    msg.header.stamp = rospy.Time.from_sec(stamp)
+    msg.header.frame_id = frame_id
+    msg.body_id = body_id
+    msg.joint_names = list(JOINT_NAMES)
+    msg.positions = [Point(*map(float, p)) for p in positions]
+    msg.tracking_state = [int(s) for s in tracking]
+    return msg
+
+
+def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def skeleton_markers(frame: HumanFrame, stamp: rospy.Time, lifetime_s: float) -> MarkerArray:
+    """Joints (spheres), bones (lines) and the selected hand (bigger sphere), robot_base."""
+    joints = frame.joints_base
+    ok = np.all(np.isfinite(joints), axis=1)
+    markers = []
+    for mid, (ns, kind, scale, color) in enumerate((
+        ("joints", Marker.SPHERE_LIST, 0.04, _color(0.2, 0.6, 1.0)),
+        ("bones", Marker.LINE_LIST, 0.015, _color(0.9, 0.9, 0.9)),
+        ("closest_hand", Marker.SPHERE, 0.08, _color(1.0, 0.4, 0.0, 0.8)),
+    )):
+        m = Marker()
+        m.header.frame_id = BASE_FRAME
+        m.header.stamp = stamp
+        m.ns, m.id, m.type = ns, mid, kind
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = scale
+        m.color = color
+        m.lifetime = rospy.Duration(lifetime_s)
+        if ns == "joints":
+            m.points = [Point(*map(float, p)) for p in joints[ok]]
+        elif ns == "bones":
+            for a, b in BONES:
+                ia, ib = JOINT_INDEX[a], JOINT_INDEX[b]
+                if ok[ia] and ok[ib]:
+                    m.points.extend([Point(*map(float, joints[ia])), Point(*map(float, joints[ib]))])
+        elif frame.hand is not None:
+            m.pose.position = Point(*map(float, frame.hand.xyz_base))
+        else:
+            m.action = Marker.DELETE
+        markers.append(m)
+    return MarkerArray(markers=markers)
+
+
+class SkeletonPlaybackNode:
+    def __init__(self) -> None:
+        self.mode = param("mode", "participant")
+        if self.mode not in ("participant", "playback"):
+            raise _fatal(f"~mode must be 'participant' or 'playback', got {self.mode!r}")
+        try:
+            self.scene = load_scene(param("scene", ""))
+        except SceneError as exc:
+            raise _fatal(f"~scene: {exc}") from exc
+        self.T_base_tracker, self.tracker_frame = load_tracker_extrinsics(param("tracker_extrinsics", ""))
+        self.rate_hz = param("rate_hz", 30.0, positive=True)
+        self.robot_xyz = np.array(param("robot_xyz", [0.0, 0.0, 0.0]), dtype=float)
+        self.min_state = int(param("min_tracking_state", 1))
+        self.marker_every_n = max(int(param("marker_every_n", 3)), 0)
+        self.publish_sim_skeleton = bool(param("publish_sim_skeleton", True))
+        self.record_file = str(param("record_file", ""))
+        self.body_id = "participant"
+        self.lock = threading.Lock()
+        self.goal_done: list[int] = []
+        self.ee = Latest(timeout_s=param("ee_timeout_s", 0.5, positive=True))
+        self.n_frames = 0
+        self.n_no_hand = 0
+        self.saved = False
+        self.session: SkeletonSession | None = None
+        self.source: PlaybackSource | ParticipantSource | None = None
+
+        if self.mode == "playback":
+            path = str(param("session_file", ""))
+            try:
+                self.session = SkeletonSession.load(path)
+            except SessionFileError as exc:
+                raise _fatal(f"~session_file: {exc}") from exc
+            if self.session.frame_id != self.tracker_frame:
+                warn(f"session frame {self.session.frame_id!r} differs from the extrinsics' child frame "
+                     f"{self.tracker_frame!r}: using the extrinsics as T_base_{self.session.frame_id}")
+            self.tracker_frame = self.session.frame_id
+            self.body_id = str(self.session.metadata.get("body_id", Path(path).stem))
+        else:
+            self.seed = int(param("seed", 0))
+            try:
+                population = population_from_config(param("population", {}))
+                self.pscene = participant_scene(self.scene, self.T_base_tracker, self.tracker_frame, self.robot_xyz)
+                self.participant = make_participant(self.pscene, self.seed, population)
+            except InputError as exc:
+                raise _fatal(f"participant: {exc}") from exc
+            self.body_id = f"participant_{self.seed}"
+            rospy.loginfo(f"{rospy.get_name()}: participant seed {self.seed}: "
+                          f"{describe_participant(self.participant.params)}")
+            rospy.Subscriber("robot/goal_done", Int32, self.on_goal_done, queue_size=20)
+            rospy.Subscriber("robot/ee_pose", Pose, self.on_ee, queue_size=10, tcp_nodelay=True)
+
+        self.pub_skeleton = rospy.Publisher("human/skeleton", Skeleton, queue_size=10)
+        self.pub_markers = rospy.Publisher("human/skeleton_markers", MarkerArray, queue_size=2)
+        self.pub_hand = rospy.Publisher("human/hand_pose", Pose, queue_size=10, tcp_nodelay=True)
+        self.pub_hand_stamped = rospy.Publisher("human/hand_pose_stamped", PoseStamped, queue_size=10)
+        self.pub_sim = rospy.Publisher("sim/human/skeleton", Skeleton, queue_size=10)
+        self.pub_task_done = rospy.Publisher("human/task_done", Int32, queue_size=10)
+        self.pub_events = rospy.Publisher("human/task_events", HumanTask, queue_size=20)
+        if bool(param("publish_min_task_time", True)):
+            self.pub_tmin = rospy.Publisher("human/min_task_time", Float32MultiArray, queue_size=1, latch=True)
+            self.pub_tmin.publish(Float32MultiArray(data=self.scene.min_task_times().tolist()))
+        self._publish_tracker_tf()
+        rospy.on_shutdown(self.save_recording)
+
+    # --- inputs -------------------------------------------------------------------------------
+
+    def on_goal_done(self, msg: Int32) -> None:
+        if not 0 <= msg.data < self.scene.n_wp:
+            report(f"ignoring robot/goal_done {msg.data}: not a WP index (0..{self.scene.n_wp - 1})")
+            return
+        with self.lock:
+            self.goal_done.append(int(msg.data))
+
+    def on_ee(self, msg: Pose) -> None:
+        try:
+            xyz = convert.point_of(msg)
+        except InputError as exc:
+            report(f"ignoring robot/ee_pose: {exc}")
+            return
+        with self.lock:
+            self.ee.set(xyz, rospy.get_time())
+
+    # --- loop ---------------------------------------------------------------------------------
+
+    def run(self) -> None:
+        while not rospy.is_shutdown() and rospy.get_rostime().is_zero():  # sim time: wait for /clock
+            rospy.sleep(0.01)
+        start = rospy.get_time()
+        if self.session is not None:
+            self.source = PlaybackSource(self.session, self.T_base_tracker, start, self.robot_xyz, self.min_state)
+            rospy.loginfo(f"{rospy.get_name()}: playing {len(self.session)} frames "
+                          f"({self.session.duration_s:.1f} s) from t = {start:.3f} s")
+        else:
+            self.source = ParticipantSource(self.participant, start, self.rate_hz, self.min_state)
+        finished_logged = False
+        while not rospy.is_shutdown():
+            now = rospy.get_time()
+            for frame in self._step(now):
+                self.publish(frame)
+            if self.source.finished and not finished_logged:
+                finished_logged = True
+                rospy.loginfo(f"{rospy.get_name()}: {self.mode} finished after {self.n_frames} frames "
+                              f"({self.n_no_hand} without a usable hand)")
+                self.save_recording()
+            next_due = self.source.next_due_s
+            if next_due is None:  # playback over: keep the latched topics alive
+                rospy.spin()
+                return
+            try:
+                rospy.sleep(max(next_due - rospy.get_time(), 0.0) or 1e-4)
+            except rospy.ROSTimeMovedBackwardsException:
+                warn("clock moved backwards: playback re-seeks, a participant waits for time to catch up")
+            except rospy.ROSInterruptException:
+                return
+
+    def _step(self, now: float) -> list[HumanFrame]:
+        if isinstance(self.source, PlaybackSource):
+            return self.source.step(now)
+        assert isinstance(self.source, ParticipantSource)
+        with self.lock:
+            done, self.goal_done = self.goal_done, []
+            ee = self.ee.value if not self.ee.problem("robot/ee_pose", now) else None
+        return self.source.step(now, done, ee)
+
+    # --- outputs ------------------------------------------------------------------------------
+
+    def publish(self, frame: HumanFrame) -> None:
+        stamp = rospy.Time.from_sec(frame.time_s)
+        f = frame.frame
+        self.pub_skeleton.publish(skeleton_msg(frame.time_s, self.tracker_frame, self.body_id, f.positions_m, f.tracking))
+        if frame.hand is not None:
+            pose = convert.make_pose(frame.hand.xyz_base, frame.hand_quat)
+            self.pub_hand.publish(pose)
+            stamped = PoseStamped(pose=pose)
+            stamped.header.stamp = stamp
+            stamped.header.frame_id = BASE_FRAME
+            self.pub_hand_stamped.publish(stamped)
+        else:
+            self.n_no_hand += 1
+            warn(f"frame at {frame.time_s:.3f} s has no usable hand ({'; '.join(frame.problems)}): "
+                 "no human/hand_pose published for it")
+        if self.publish_sim_skeleton:
+            if frame.true_joints_base is not None:
+                truth = frame.true_joints_base
+                state = np.full(len(JOINT_NAMES), TRACKED)
+            else:
+                truth, state = frame.joints_base, f.tracking
+            self.pub_sim.publish(skeleton_msg(frame.time_s, BASE_FRAME, self.body_id, truth, state))
+        if self.marker_every_n and self.n_frames % self.marker_every_n == 0:
+            self.pub_markers.publish(skeleton_markers(frame, stamp, lifetime_s=self.marker_every_n / self.rate_hz * 3))
+        for event in frame.events:
+            if event.kind not in PUBLISHED_EVENTS:
+                continue
+            msg = HumanTask(wp=event.wp, event=event.kind)
+            msg.header.stamp = rospy.Time.from_sec(event.time_s)
+            msg.header.frame_id = BASE_FRAME
+            self.pub_events.publish(msg)
+            if event.kind in (TASK_STARTED, TASK_COMPLETED):
+                rospy.loginfo(f"{rospy.get_name()}: {event.kind} {self.scene.workpieces[event.wp].name} "
+                              f"({self.scene.workpieces[event.wp].human_task}) at {event.time_s:.2f} s")
+            if event.kind == TASK_COMPLETED:
+                self.pub_task_done.publish(Int32(data=event.wp))
+        self.n_frames += 1
+
+    def _publish_tracker_tf(self) -> None:
+        from hrc_tool.geometry import matrix_to_quat
+
+        t = TransformStamped()
+        t.header.stamp = rospy.Time.now()
+        t.header.frame_id = BASE_FRAME
+        t.child_frame_id = self.tracker_frame
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = map(
+            float, self.T_base_tracker[:3, 3])
+        q = matrix_to_quat(self.T_base_tracker[:3, :3])
+        t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = map(float, q)
+        self.tf = tf2_ros.StaticTransformBroadcaster()
+        self.tf.sendTransform(t)
+
+    def save_recording(self) -> None:
+        if self.saved or not self.record_file or self.mode != "participant" or self.source is None:
+            return
+        self.saved = True
+        try:
+            session = self.source.session({"body_id": self.body_id, "seed": self.seed, "scene": self.scene.name,
+                                           "participant": describe_participant(self.participant.params)})
+            path = session.save(self.record_file)
+        except (InputError, OSError) as exc:
+            report(f"cannot save the session to {self.record_file}: {exc}")
+            return
+        rospy.loginfo(f"{rospy.get_name()}: saved {len(session)} frames to {path}")
+
+
+def main_skeleton_playback() -> None:
+    rospy.init_node("skeleton_playback")
+    SkeletonPlaybackNode().run()

@@ -1,0 +1,96 @@
+"""session_monitor: logs a collaborative session, ends the launch when human and robot are both done,
+prints the summary (hrc_tool.session_log) and optionally writes it as JSON."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import rospy
+from geometry_msgs.msg import Pose
+from std_msgs.msg import Int32
+
+from hrc_tool.errors import InputError
+from hrc_tool.msg import HumanTask, RobotStop
+from hrc_tool.ros import convert
+from hrc_tool.ros.node_utils import param, report
+from hrc_tool.scene import SceneError, load_scene
+from hrc_tool.session_log import HUMAN_EVENTS, SessionLog
+
+
+class SessionMonitorNode:
+    def __init__(self) -> None:
+        try:
+            self.scene = load_scene(param("scene", ""))
+        except SceneError as exc:
+            rospy.logfatal(f"{rospy.get_name()}: ~scene: {exc}")
+            raise SystemExit(2) from exc
+        self.timeout_s = param("timeout_s", 600.0, positive=True)
+        self.summary_file = str(param("summary_file", ""))
+        self.lock = threading.Lock()
+        self.log: SessionLog | None = None
+
+    def _on(self, fn):
+        """Wrap a callback: drop input before the session started, report bad input, keep running."""
+        def cb(msg) -> None:
+            with self.lock:
+                if self.log is None:
+                    return
+                try:
+                    fn(msg, rospy.get_time())
+                except InputError as exc:
+                    report(f"ignoring input: {exc}")
+        return cb
+
+    def _human_event(self, msg: HumanTask, now: float) -> None:
+        if msg.event not in HUMAN_EVENTS:
+            return
+        stamp = msg.header.stamp.to_sec() or now
+        self.log.human_event(stamp, msg.event, msg.wp)
+
+    def run(self) -> None:
+        while not rospy.is_shutdown() and rospy.get_rostime().is_zero():  # sim time: wait for /clock
+            rospy.sleep(0.01)
+        t0 = rospy.get_time()
+        w = self.scene.workpieces
+        with self.lock:
+            self.log = SessionLog(self.scene.n_wp, t0, [x.name for x in w], [x.human_task for x in w],
+                                  [x.robot_task for x in w])
+        rospy.Subscriber("human/task_events", HumanTask, self._on(self._human_event), queue_size=50)
+        rospy.Subscriber("human/task_done", Int32, self._on(lambda m, now: self.log.human_event(now, "task_completed", m.data)),
+                         queue_size=20)
+        rospy.Subscriber("robot/goal_done", Int32, self._on(lambda m, now: self.log.robot_goal_done(now, m.data)),
+                         queue_size=20)
+        rospy.Subscriber("robot/stop", RobotStop, self._on(lambda m, now: self.log.robot_stop(now, bool(m.stop))),
+                         queue_size=20)
+        rospy.Subscriber("human/hand_pose", Pose, self._on(lambda m, now: self.log.hand(now, convert.point_of(m))),
+                         queue_size=20)
+        rospy.Subscriber("robot/ee_pose", Pose, self._on(lambda m, now: self.log.ee(now, convert.point_of(m))),
+                         queue_size=20)
+        rospy.loginfo(f"{rospy.get_name()}: session of {self.scene.name} started at t = {t0:.2f} s")
+        rate = rospy.Rate(10.0)
+        while not rospy.is_shutdown():
+            with self.lock:
+                if self.log.done or rospy.get_time() - t0 > self.timeout_s:
+                    break
+            try:
+                rate.sleep()
+            except rospy.ROSInterruptException:
+                break
+            except rospy.ROSTimeMovedBackwardsException:
+                continue
+        with self.lock:
+            summary = self.log.summary(rospy.get_time())
+        rospy.loginfo(f"{rospy.get_name()}: session summary\n{summary.table()}")
+        if self.summary_file:
+            try:
+                Path(self.summary_file).write_text(summary.to_json())
+                rospy.loginfo(f"{rospy.get_name()}: summary written to {self.summary_file}")
+            except OSError as exc:
+                report(f"cannot write ~summary_file {self.summary_file}: {exc}")
+        rospy.signal_shutdown("session finished" if summary.complete else "session timed out")
+
+
+def main_session_monitor() -> None:
+    rospy.init_node("session_monitor")
+    SessionMonitorNode().run()
