@@ -41,6 +41,7 @@ from hrc_tool.participant import (
     SimulatedParticipant,
     TaskTime,
     draw_participant_params,
+    run_until_done,
 )
 from hrc_tool.scene import Scene
 from hrc_tool.skeleton import (
@@ -368,3 +369,21 @@ class LockstepRobot:
     @property
     def finished(self) -> bool:
         return len(self.done) == len(self.wp_xyz)
+
+
+def scale_task_times(scene: ParticipantScene, factor: float) -> ParticipantScene:
+    """The scene with every task time (mean, spread and T_min) multiplied by `factor` (short test sessions)."""
+    if not (np.isfinite(factor) and factor > 0):
+        raise InputError(f"task time scale must be > 0, got {factor!r}")
+    return dataclasses.replace(scene, task_times=tuple(
+        TaskTime(t.mean_s * factor, t.sd_s * factor, t.min_s * factor) for t in scene.task_times))
+
+
+def record_lockstep(
+    scene: ParticipantScene, seed: int, max_duration_s: float = 600.0, population: ParticipantPopulation | None = None
+) -> tuple[SimulatedParticipant, LockstepRobot, list[ParticipantStep]]:
+    """Participant `seed` with a LockstepRobot from t = 0 at 30 Hz until the participant is done (or the limit)."""
+    participant = make_participant(scene, seed, population)
+    robot = LockstepRobot(scene.wp_xyz, scene.constraints)
+    steps = run_until_done(participant, max_duration_s=max_duration_s, rate_hz=TRACKER_RATE_HZ, robot=robot)
+    return participant, robot, steps

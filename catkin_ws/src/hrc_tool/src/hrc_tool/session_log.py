@@ -152,11 +152,11 @@ class SessionLog:
             raise InputError(f"session log: unknown human event {kind!r}; known are {HUMAN_EVENTS}")
         if kind in ("task_started", "task_completed"):
             validation.wp_index(f"human {kind}", wp, self.n_wp)
+            seen = self.human_start if kind == "task_started" else self.human_end
+            if wp in seen:  # the same completion arrives on human/task_done and human/task_events
+                return
+            seen[wp] = float(now)
         self.human_events.append((float(now), kind, int(wp)))
-        if kind == "task_started":
-            self.human_start.setdefault(wp, float(now))
-        elif kind == "task_completed":
-            self.human_end.setdefault(wp, float(now))
 
     def robot_goal_done(self, now: float, wp: int) -> None:
         self.robot_done.setdefault(validation.wp_index("goal_done", wp, self.n_wp), float(now))

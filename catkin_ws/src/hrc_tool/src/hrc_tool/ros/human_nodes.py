@@ -244,8 +244,7 @@ class SkeletonPlaybackNode:
             self.pub_hand_stamped.publish(stamped)
         else:
             self.n_no_hand += 1
-            warn(f"frame at {frame.time_s:.3f} s has no usable hand ({'; '.join(frame.problems)}): "
-                 "no human/hand_pose published for it")
+            warn(f"no usable hand ({'; '.join(frame.problems)}): human/hand_pose is not published for such frames")
         if self.publish_sim_skeleton:
             if frame.true_joints_base is not None:
                 truth = frame.true_joints_base
