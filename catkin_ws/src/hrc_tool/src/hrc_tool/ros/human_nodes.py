@@ -116,6 +116,7 @@ class SkeletonPlaybackNode:
             raise _fatal(f"~scene: {exc}") from exc
         self.T_base_tracker, self.tracker_frame = load_tracker_extrinsics(param("tracker_extrinsics", ""))
         self.rate_hz = param("rate_hz", 30.0, positive=True)
+        self.start_delay_s = float(param("start_delay_s", 1.0))
         self.robot_xyz = np.array(param("robot_xyz", [0.0, 0.0, 0.0]), dtype=float)
         self.min_state = int(param("min_tracking_state", 1))
         self.marker_every_n = max(int(param("marker_every_n", 3)), 0)
@@ -192,6 +193,8 @@ class SkeletonPlaybackNode:
     def run(self) -> None:
         while not rospy.is_shutdown() and rospy.get_rostime().is_zero():  # sim time: wait for /clock
             rospy.sleep(0.01)
+        if self.start_delay_s > 0:  # let subscribers connect: rospy drops messages published before that
+            rospy.sleep(self.start_delay_s)
         start = rospy.get_time()
         if self.session is not None:
             self.source = PlaybackSource(self.session, self.T_base_tracker, start, self.robot_xyz, self.min_state)
