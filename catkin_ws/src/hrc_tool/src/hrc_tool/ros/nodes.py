@@ -328,13 +328,16 @@ class RobotTwistNode:
 
 
 def _guard(callback):
-    """Timer callbacks: publishing races with shutdown; that is not an error."""
+    """Timer callbacks: publishing races with shutdown; that is not an error.
+
+    rospy closes the publishers in its shutdown hooks *before* `is_shutdown()` turns true, so the
+    test is `is_shutdown_requested()` (true from the start of the shutdown)."""
 
     def wrapped(event) -> None:
         try:
             callback(event)
         except rospy.ROSException:
-            if not rospy.is_shutdown():
+            if not rospy.core.is_shutdown_requested():
                 raise
 
     return wrapped
