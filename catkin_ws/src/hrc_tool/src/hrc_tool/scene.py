@@ -6,7 +6,7 @@ Errors name the offending field, e.g. "workpieces[2].constraint: 'robt' is not o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +63,15 @@ class Camera:
 
 
 @dataclass(frozen=True)
+class Randomisation:
+    """Per-trial jitter of the WP layout (scene ``randomise:`` block); applied by hrc_tool.sim.randomise."""
+
+    xy_jitter_m: float = 0.03       # uniform in [-j, j] on x and y of each WP centre
+    yaw_jitter_rad: float = 0.0     # uniform in [-j, j] on each WP yaw
+    min_gap_m: float = 0.01         # smallest allowed gap between the footprints of two WPs
+
+
+@dataclass(frozen=True)
 class Scene:
     name: str
     workpieces: tuple[Workpiece, ...]
@@ -72,6 +81,8 @@ class Scene:
     robot_home_joints_rad: FloatArray
     human_home_m: FloatArray
     photo_standoff_m: float
+    table_center_xy_m: FloatArray = field(default_factory=lambda: np.array([0.45, 0.0]))
+    randomisation: Randomisation = field(default_factory=Randomisation)
 
     @property
     def n_wp(self) -> int:
@@ -174,6 +185,8 @@ def parse_scene(data: Any, source: str = "scene") -> Scene:
     )
     robot = _get(data, "robot", source)
     human = _get(data, "human", source)
+    tw = f"{source}.table"
+    center = _vec(table, "center_xy_m", tw, n=2) if isinstance(table, dict) and "center_xy_m" in table else np.array([0.45, 0.0])
     return Scene(
         name=str(_get(data, "name", source)),
         workpieces=workpieces,
@@ -183,7 +196,27 @@ def parse_scene(data: Any, source: str = "scene") -> Scene:
         robot_home_joints_rad=np.deg2rad(_vec(robot, "home_joints_deg", f"{source}.robot", n=6)),
         human_home_m=_vec(human, "home_hand_m", f"{source}.human"),
         photo_standoff_m=_num(robot, "photo_standoff_m", f"{source}.robot", default=0.15),
+        table_center_xy_m=center,
+        randomisation=_randomisation(data.get("randomise", {}), f"{source}.randomise"),
     )
+
+
+def _randomisation(d: Any, where: str) -> Randomisation:
+    if not isinstance(d, dict):
+        raise SceneError(f"{where}: expected a mapping, got {d!r}")
+    unknown = sorted(set(d) - {"xy_jitter_m", "yaw_jitter_deg", "min_gap_m"})
+    if unknown:
+        raise SceneError(f"{where}.{unknown[0]}: unknown key (expected xy_jitter_m, yaw_jitter_deg, min_gap_m)")
+    base = Randomisation()
+    values = {
+        "xy_jitter_m": _num(d, "xy_jitter_m", where, positive=False, default=base.xy_jitter_m),
+        "yaw_jitter_deg": _num(d, "yaw_jitter_deg", where, positive=False, default=0.0),
+        "min_gap_m": _num(d, "min_gap_m", where, positive=False, default=base.min_gap_m),
+    }
+    for key, value in values.items():
+        if value < 0:
+            raise SceneError(f"{where}.{key}: must be >= 0, got {value}")
+    return Randomisation(values["xy_jitter_m"], float(np.deg2rad(values["yaw_jitter_deg"])), values["min_gap_m"])
 
 
 def load_scene(path: str | Path) -> Scene:

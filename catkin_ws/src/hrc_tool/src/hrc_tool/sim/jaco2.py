@@ -170,9 +170,13 @@ def clip_twist(twist: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
     return twist * scale
 
 
-def dls_velocity(q: FloatArray, twist: FloatArray, damping: float, arm: Jaco2Params = JACO2) -> FloatArray:
-    """Unclipped damped-least-squares joint velocity J^T (J J^T + damping^2 I)^-1 twist, rad/s, shape (6,)."""
-    jac = jacobian(q, arm)
+def dls_velocity(q: FloatArray, twist: FloatArray, damping: float, arm: Jaco2Params = JACO2,
+                 jac: FloatArray | None = None) -> FloatArray:
+    """Unclipped damped-least-squares joint velocity J^T (J J^T + damping^2 I)^-1 twist, rad/s, shape (6,).
+
+    ``jac`` (6, 6): the Jacobian at ``q`` if the caller has one (e.g. pybullet's); else ``jacobian(q)``.
+    """
+    jac = jacobian(q, arm) if jac is None else np.asarray(jac, dtype=float)
     twist = np.asarray(twist, dtype=float)
     return jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(6), twist)
 
@@ -191,19 +195,20 @@ class DlsStep:
 
 
 def dls_step(
-    q: FloatArray, twist: FloatArray, dt: float, damping: float = 0.02, arm: Jaco2Params = JACO2
+    q: FloatArray, twist: FloatArray, dt: float, damping: float = 0.02, arm: Jaco2Params = JACO2,
+    jac: FloatArray | None = None,
 ) -> DlsStep:
     """One damped-least-squares resolved-rate step towards the EE ``twist`` (m/s, rad/s, robot_base).
 
     The DLS joint velocity is scaled as a whole (direction preserved) so that every joint respects its
     speed limit and no limited joint crosses its position limit within ``dt`` (s). A joint at its limit
     stops only motions that push further into it. ``damping`` (dimensionless, mixes m and rad) trades
-    tracking accuracy for bounded velocities near singularities.
+    tracking accuracy for bounded velocities near singularities. ``jac``: see ``dls_velocity``.
     """
     q = _as_q(q)
     if not dt > 0.0:
         raise ValueError(f"dt must be > 0 s, got {dt}")
-    qdot = dls_velocity(q, twist, damping, arm)
+    qdot = dls_velocity(q, twist, damping, arm, jac)
     scale = 1.0
     speed = np.abs(qdot)
     over = speed > arm.speed_limit

@@ -1,0 +1,271 @@
+"""The station's pybullet world: table, tagged WPs, the JACO2, a posable human hand and forearm,
+renders of the fixed world camera and of the EE camera, ground truth.
+
+Frames: the pybullet world frame *is* ``robot_base`` (REP 103, z up, table top at the scene's
+``table.top_z_m``, robot base on it at the origin). Camera frames are optical (x right, y down,
+z forward). ``T_a_b`` maps coordinates in frame b into frame a.
+
+The arm is kinematic: joints are set with ``resetJointState`` (no dynamics step), which is exactly
+what a velocity-controlled arm with a good low-level controller looks like at 100 Hz. Every
+pybullet call passes this world's own client id.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from hrc_perception.render import (
+    TAG_LIFT_M,
+    BoxSpec,
+    CameraSpec,
+    T_world_camera_from_view,
+    T_world_tag,
+    intrinsics,
+    projection_matrix,
+    view_matrix,
+)
+from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
+from hrc_tool.geometry import FloatArray, matrix_to_quat, quat_to_matrix
+from hrc_tool.scene import Camera, Scene, Workpiece
+from hrc_tool.sim import jaco2
+
+EE_LINK = 6       # pybullet link index of ee_link (= its joint index)
+CAMERA_LINK = 7   # camera_link (optical frame of the EE camera)
+LINK_NAMES = tuple(f"jaco2_link_{i}" for i in range(1, 7)) + ("ee_link", "camera_link")
+HIDDEN_XYZ = (0.0, 0.0, -10.0)  # parking place of the human bodies when no skeleton is known
+WP_RGBA = (0.55, 0.45, 0.35, 1.0)
+TABLE_RGBA = (0.85, 0.85, 0.82, 1.0)
+SKIN_RGBA = (0.93, 0.76, 0.62, 1.0)
+SLEEVE_RGBA = (0.2, 0.35, 0.6, 1.0)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One rendered image: ``rgb`` (H, W, 3) uint8, ``K`` (3, 3) OpenCV intrinsics, camera pose."""
+
+    rgb: np.ndarray
+    K: FloatArray
+    T_world_camera: FloatArray
+
+
+def camera_spec(camera: Camera, near_m: float = 0.05, far_m: float = 5.0) -> CameraSpec:
+    """The renderer's camera for a scene camera (same intrinsics convention as hrc_perception)."""
+    return CameraSpec(width=camera.width, height=camera.height, fov_y_deg=camera.vfov_deg,
+                      eye_m=tuple(map(float, camera.position_m)), target_m=tuple(map(float, camera.target_m)),
+                      near_m=near_m, far_m=far_m)
+
+
+def optical_camera_spec(T_world_optical: FloatArray, width: int, height: int, fov_y_deg: float,
+                        near_m: float = 0.01, far_m: float = 3.0) -> CameraSpec:
+    """Camera looking along the optical z axis of ``T_world_optical`` with image y down (up = -y)."""
+    eye = T_world_optical[:3, 3]
+    return CameraSpec(width=width, height=height, fov_y_deg=fov_y_deg, eye_m=tuple(map(float, eye)),
+                      target_m=tuple(map(float, eye + T_world_optical[:3, 2])),
+                      up=tuple(map(float, -T_world_optical[:3, 1])), near_m=near_m, far_m=far_m)
+
+
+def wp_box(wp: Workpiece) -> BoxSpec:
+    return BoxSpec(center_xyz_m=tuple(map(float, wp.position_m)), size_xyz_m=tuple(map(float, wp.size_m)),
+                   yaw_rad=wp.yaw_rad, tag_id=wp.tag_id, tag_size_m=wp.tag_size_m, rgba=WP_RGBA)
+
+
+def _yaw_quat(yaw_rad: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
+
+
+def _pose_matrix(xyz, quat) -> FloatArray:
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(np.asarray(quat, dtype=float))
+    T[:3, 3] = xyz
+    return T
+
+
+class StationWorld:
+    """A pybullet client (DIRECT, or GUI with ``gui=True``) holding one scene. Use as a context manager."""
+
+    def __init__(self, scene: Scene, cache_dir: Path, gui: bool = False, tag_px_per_cell: int = 16):
+        self.scene = scene
+        self.cache_dir = Path(cache_dir)
+        self.cache_dir.mkdir(parents=True, exist_ok=True)
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        if self.client < 0:
+            raise RuntimeError("pybullet could not connect (GUI needs a display)")
+        try:
+            if gui:
+                p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=self.client)
+            self._build(tag_px_per_cell)
+        except Exception:
+            self.close()
+            raise
+
+    # --- construction ----------------------------------------------------------------------------
+
+    def _build(self, tag_px_per_cell: int) -> None:
+        s = self.scene
+        table_h = s.table_size_m[2]
+        self._box(np.array([s.table_center_xy_m[0], s.table_center_xy_m[1], s.table_top_z_m - table_h / 2.0]),
+                  s.table_size_m, 0.0, TABLE_RGBA)
+        self.wp_bodies = []
+        for wp in s.workpieces:
+            self.wp_bodies.append(self._box(wp.position_m, wp.size_m, wp.yaw_rad, WP_RGBA))
+            self._tag(wp, tag_px_per_cell)
+        urdf = self.cache_dir / "jaco2.urdf"
+        text = jaco2.urdf_text()
+        if not urdf.exists() or urdf.read_text() != text:
+            urdf.write_text(text)
+        self.robot = p.loadURDF(str(urdf), [0.0, 0.0, 0.0], useFixedBase=True, physicsClientId=self.client)
+        self.n_joints = 6
+        self.hand_radius_m = 0.045
+        self.forearm_radius_m = 0.035
+        hand = p.createVisualShape(p.GEOM_SPHERE, radius=self.hand_radius_m, rgbaColor=SKIN_RGBA,
+                                   specularColor=[0, 0, 0], physicsClientId=self.client)
+        self.hand_body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=hand, basePosition=HIDDEN_XYZ,
+                                           physicsClientId=self.client)
+        self._forearm_shapes: dict[int, int] = {}
+        self.forearm_body = -1
+        self._forearm_length_cm = -1
+        self.set_joints(s.robot_home_joints_rad)
+
+    def _box(self, center: FloatArray, size: FloatArray, yaw_rad: float, rgba) -> int:
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[float(v) / 2.0 for v in size], rgbaColor=rgba,
+                                  specularColor=[0, 0, 0], physicsClientId=self.client)
+        return p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=[float(v) for v in center],
+                                 baseOrientation=_yaw_quat(yaw_rad), physicsClientId=self.client)
+
+    def _tag(self, wp: Workpiece, px_per_cell: int) -> None:
+        # A thin OBJ quad with explicit UVs: a textured GEOM_BOX shows a magnified part of the texture.
+        obj, png = write_tag_quad(wp.tag_id, self.cache_dir, px_per_cell)
+        printed = wp.tag_size_m * PRINTED_PER_TAG_SIZE
+        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0],
+                                  physicsClientId=self.client)
+        T = self.T_world_tag(wp)
+        body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=T[:3, 3].tolist(),
+                                 baseOrientation=_yaw_quat(wp.yaw_rad), physicsClientId=self.client)
+        tex = p.loadTexture(str(png), physicsClientId=self.client)
+        p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
+                            physicsClientId=self.client)
+
+    # --- ground truth ----------------------------------------------------------------------------
+
+    def T_world_tag(self, wp: Workpiece) -> FloatArray:
+        """Tag frame (hrc_perception.tags convention) of a WP: on its top face, lifted by TAG_LIFT_M."""
+        return T_world_tag(wp_box(wp))
+
+    def wp_poses(self) -> tuple[FloatArray, FloatArray]:
+        """Ground-truth WP centres (n, 3) and orientations (n, 4) in robot_base, scene order."""
+        return self.scene.wp_positions(), self.scene.wp_quaternions()
+
+    # --- arm -------------------------------------------------------------------------------------
+
+    def set_joints(self, q: FloatArray) -> None:
+        for j in range(self.n_joints):
+            p.resetJointState(self.robot, j, float(q[j]), 0.0, physicsClientId=self.client)
+        self._q = np.array(q, dtype=float)
+
+    @property
+    def joints(self) -> FloatArray:
+        return self._q.copy()
+
+    def link_pose(self, link: int) -> FloatArray:
+        """``T_base_link`` of a URDF link frame (not its COM frame), 4x4."""
+        state = p.getLinkState(self.robot, link, computeForwardKinematics=True, physicsClientId=self.client)
+        return _pose_matrix(state[4], state[5])
+
+    def ee_pose(self) -> FloatArray:
+        """``T_base_ee`` (ee_link = EE camera optical frame), 4x4."""
+        return self.link_pose(EE_LINK)
+
+    def link_poses(self) -> dict[str, FloatArray]:
+        """``T_base_link`` of every arm link frame, by URDF link name."""
+        return {name: self.link_pose(i) for i, name in enumerate(LINK_NAMES)}
+
+    def jacobian(self, q: FloatArray) -> FloatArray:
+        """Geometric Jacobian of the ee_link origin (v then w, robot_base), shape (6, 6), from pybullet."""
+        zeros = [0.0] * self.n_joints
+        lin, ang = p.calculateJacobian(self.robot, EE_LINK, [0.0, 0.0, 0.0], [float(v) for v in q], zeros, zeros,
+                                       physicsClientId=self.client)
+        return np.vstack([np.asarray(lin), np.asarray(ang)])
+
+    # --- human -----------------------------------------------------------------------------------
+
+    def set_human(self, hand_xyz: FloatArray | None, elbow_xyz: FloatArray | None = None) -> None:
+        """Pose the hand sphere at ``hand_xyz`` and the forearm capsule from ``elbow_xyz`` to the hand
+        (robot_base, m); None hides them."""
+        if hand_xyz is None or not np.all(np.isfinite(hand_xyz)):
+            p.resetBasePositionAndOrientation(self.hand_body, HIDDEN_XYZ, (0, 0, 0, 1), physicsClientId=self.client)
+            self._place_forearm(None, None)
+            return
+        p.resetBasePositionAndOrientation(self.hand_body, [float(v) for v in hand_xyz], (0, 0, 0, 1),
+                                          physicsClientId=self.client)
+        ok = elbow_xyz is not None and np.all(np.isfinite(elbow_xyz))
+        self._place_forearm(np.asarray(elbow_xyz, dtype=float) if ok else None, np.asarray(hand_xyz, dtype=float))
+
+    def _place_forearm(self, elbow: FloatArray | None, hand: FloatArray | None) -> None:
+        if elbow is None or hand is None or np.linalg.norm(hand - elbow) < 0.02:
+            if self.forearm_body >= 0:
+                p.resetBasePositionAndOrientation(self.forearm_body, HIDDEN_XYZ, (0, 0, 0, 1), physicsClientId=self.client)
+            return
+        axis = hand - elbow
+        length_cm = max(2, int(round(float(np.linalg.norm(axis)) * 100)))
+        if length_cm != self._forearm_length_cm:
+            # Visual shapes cannot be resized: keep one body per length (cm) and swap it in.
+            if self.forearm_body >= 0:
+                p.resetBasePositionAndOrientation(self.forearm_body, HIDDEN_XYZ, (0, 0, 0, 1), physicsClientId=self.client)
+            if length_cm not in self._forearm_shapes:
+                vis = p.createVisualShape(p.GEOM_CAPSULE, radius=self.forearm_radius_m, length=length_cm / 100.0,
+                                          rgbaColor=SLEEVE_RGBA, specularColor=[0, 0, 0], physicsClientId=self.client)
+                self._forearm_shapes[length_cm] = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis,
+                                                                    basePosition=HIDDEN_XYZ, physicsClientId=self.client)
+            self.forearm_body = self._forearm_shapes[length_cm]
+            self._forearm_length_cm = length_cm
+        z = axis / np.linalg.norm(axis)
+        helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = np.cross(helper, z)
+        x /= np.linalg.norm(x)
+        R = np.column_stack([x, np.cross(z, x), z])
+        p.resetBasePositionAndOrientation(self.forearm_body, [float(v) for v in (elbow + hand) / 2.0],
+                                          [float(v) for v in matrix_to_quat(R)], physicsClientId=self.client)
+
+    # --- rendering -------------------------------------------------------------------------------
+
+    def render(self, camera: CameraSpec) -> Frame:
+        """TinyRenderer image of ``camera``; its intrinsics are exactly ``K`` (half-pixel shift undone)."""
+        view = view_matrix(camera)
+        _, _, rgba, _, _ = p.getCameraImage(camera.width, camera.height, viewMatrix=view,
+                                            projectionMatrix=projection_matrix(camera, self.client),
+                                            renderer=p.ER_TINY_RENDERER, shadow=0, lightDirection=[0.3, -0.5, 1.0],
+                                            physicsClientId=self.client)
+        rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3])
+        return Frame(rgb=rgb, K=intrinsics(camera), T_world_camera=T_world_camera_from_view(view))
+
+    def world_camera_pose(self) -> FloatArray:
+        """``T_base_camera`` of the fixed world camera's optical frame (ground truth), 4x4."""
+        return T_world_camera_from_view(view_matrix(camera_spec(self.scene.camera)))
+
+    def render_world_camera(self) -> Frame:
+        return self.render(camera_spec(self.scene.camera))
+
+    def render_ee_camera(self, width: int, height: int, fov_y_deg: float) -> Frame:
+        return self.render(optical_camera_spec(self.link_pose(CAMERA_LINK), width, height, fov_y_deg))
+
+    # --- lifetime --------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        if self.client >= 0 and p.isConnected(physicsClientId=self.client):
+            p.disconnect(physicsClientId=self.client)
+        self.client = -1
+
+    def __enter__(self) -> StationWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+__all__ = ["CAMERA_LINK", "EE_LINK", "LINK_NAMES", "TAG_LIFT_M", "Frame", "StationWorld", "camera_spec",
+           "optical_camera_spec", "wp_box"]
