@@ -1,0 +1,30 @@
+# Parameters of the simulated station's nodes (SI units). station.launch loads this file at the
+# launch namespace, so each block becomes the private parameters of the node of the same name.
+# scene, randomise_seed, real_time_factor and gui come from the launch args.
+robot_sim:
+  rate_hz: 100.0                 # Hz, control loop and sim-clock step (JACO2 DSP loop: 10 ms)
+  watchdog_s: 0.1                # s, no twist for longer -> the arm ramps to a stop (real driver: 100 Hz commands)
+  damping: 0.02                  # DLS damping of the resolved-rate control (dimensionless)
+  max_linear_mps: 0.2            # m/s, JACO2 Cartesian limit (settable 0.04-0.2)
+  max_angular_rps: 1.07          # rad/s, JACO2 (settable 0.16-1.07)
+  max_linear_accel_mps2: 0.64    # m/s^2, JACO2 controller
+  max_angular_accel_rps2: 2.75   # rad/s^2
+  reject_linear_mps: 2.0         # m/s, a twist faster than this is rejected (arm holds), not clipped
+  reject_angular_rps: 10.0       # rad/s
+  position_tolerance_m: 0.01     # m, EE camera within this of a goal pose of a possible WP -> take the photo
+  angle_tolerance_rad: 0.0873    # rad (5 deg)
+  hold_s: 1.0                    # s, "take WP photo": hold still this long, then capture and report
+  ee_camera_width: 320           # px, EE camera photo
+  ee_camera_height: 240          # px
+  ee_camera_vfov_deg: 60.0       # deg, vertical field of view
+  tf_rate_hz: 50.0               # Hz (sim time), TF of the arm links
+  play_sound: true               # play the completion chime where an audio device exists
+  world_camera_gt_frame: sim_camera_optical_frame   # static TF of the world camera's true pose (evaluation/RViz only)
+  cache_dir: ""                  # generated URDF, tag textures, WAV; "" = $ROS_HOME/hrc_tool_sim
+sim_camera:
+  rate_hz: 0.0                   # Hz (sim time); 0 = the scene's camera.rate_hz
+  width: 0                       # px; 0 = the scene's camera size (K is derived exactly from the projection)
+  height: 0                      # px
+  frame_id: camera_color_optical_frame
+  skeleton_timeout_s: 0.5        # s, no /sim/human/skeleton for longer -> no human drawn
+  cache_dir: ""

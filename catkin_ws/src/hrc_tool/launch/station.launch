@@ -1,0 +1,64 @@
+<launch>
+  <!-- The simulated station of SPEC section 4 on one machine: the pybullet JACO2 (robot_sim, owner
+       of the sim clock), the fixed world camera (sim_camera), WP statics, a human and the tool.
+       Ends by itself with a session summary when `monitor` is true. -->
+  <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (table1.yaml, row6.yaml, ...)"/>
+  <arg name="sim_config" default="$(find hrc_tool)/config/sim.yaml" doc="YAML with the station nodes' parameters"/>
+  <arg name="gui" default="false" doc="open the pybullet viewer (needs a display); headless by default"/>
+  <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 1 = live demo, &lt;= 0 = as fast as possible"/>
+  <arg name="randomise_seed" default="-1" doc="seed of the per-trial WP layout jitter (scene randomise block); -1 = layout as in the file"/>
+  <arg name="camera" default="true" doc="run the world camera node (needed by perception)"/>
+  <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
+  <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
+  <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
+  <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
+  <arg name="workpieces_source" default="oracle" doc="who publishes the tool's WP inputs: oracle (simulator layout, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
+  <arg name="human" default="scripted" doc="scripted (stand-in; ignores randomise_seed) | none"/>
+  <arg name="order" default="[0, 1, 2, 3]" doc="WP visit order of the scripted human (scene indices)"/>
+  <arg name="seed" default="0" doc="seed of the scripted human's task times and reach durations"/>
+  <arg name="task_time_scale" default="1.0" doc="scale of the scene's task times (1 = as in the scene)"/>
+  <arg name="monitor" default="true" doc="session_monitor ends the launch when human and robot are done"/>
+  <arg name="timeout" default="300" doc="session_monitor timeout, s of sim time"/>
+  <arg name="output" default="screen" doc="output of the station nodes: log or screen"/>
+
+  <param name="use_sim_time" value="true"/>
+  <rosparam command="load" file="$(arg sim_config)"/>
+
+  <node pkg="hrc_tool" type="robot_sim" name="robot_sim" output="$(arg output)" required="true">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="randomise_seed" value="$(arg randomise_seed)"/>
+    <param name="real_time_factor" value="$(arg real_time_factor)"/>
+    <param name="gui" value="$(arg gui)"/>
+  </node>
+  <node if="$(arg camera)" pkg="hrc_tool" type="sim_camera" name="sim_camera" output="$(arg output)" respawn="true">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="randomise_seed" value="$(arg randomise_seed)"/>
+    <param name="rate_hz" value="$(arg camera_rate)"/>
+    <param name="width" value="$(arg camera_width)"/>
+    <param name="height" value="$(arg camera_height)"/>
+  </node>
+
+  <include if="$(arg tool)" file="$(find hrc_tool)/launch/tool.launch">
+    <arg name="output" value="log"/>
+  </include>
+
+  <node if="$(eval workpieces_source == 'oracle')" pkg="hrc_tool" type="oracle_workpieces" name="oracle_workpieces" output="$(arg output)">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="randomise_seed" value="$(arg randomise_seed)"/>
+  </node>
+  <node if="$(eval workpieces_source == 'scene')" pkg="hrc_tool" type="scene_publisher" name="scene_publisher" output="$(arg output)">
+    <param name="scene" value="$(arg scene)"/>
+  </node>
+
+  <node if="$(eval human == 'scripted')" pkg="hrc_tool" type="scripted_human" name="scripted_human" output="$(arg output)">
+    <param name="scene" value="$(arg scene)"/>
+    <rosparam param="order" subst_value="true">$(arg order)</rosparam>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="task_time_scale" value="$(arg task_time_scale)"/>
+  </node>
+
+  <node if="$(arg monitor)" pkg="hrc_tool" type="session_monitor" name="session_monitor" output="screen" required="true">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="timeout_s" value="$(arg timeout)"/>
+  </node>
+</launch>

@@ -1,0 +1,339 @@
+"""Nodes of the simulated station: robot_sim (robot action module + sim clock), sim_camera (fixed world
+camera), oracle_workpieces (WP statics from the simulator's ground truth, a perception stand-in).
+
+robot_sim owns the clock: it advances sim time by one control period per step and publishes /clock,
+pacing itself against wall time by ``real_time_factor`` (<= 0: as fast as possible). It never reads
+rospy time for its own logic; message arrivals are stamped with its own sim time.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
+
+from hrc_tool.errors import InputError
+from hrc_tool.geometry import matrix_to_quat, quat_to_matrix
+from hrc_tool.goal_poses import photo_goal_poses
+from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
+from hrc_tool.ros import convert, sim_convert
+from hrc_tool.ros.node_utils import load_params, param, report, warn
+from hrc_tool.scene import Scene, SceneError
+from hrc_tool.sim import jaco2, layout, sound
+from hrc_tool.sim.arm import ArmController, ArmParams
+from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
+from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
+
+GT_WP_TOPIC = "sim/workpieces/poses"
+GT_SKELETON_TOPIC = "sim/human/skeleton"
+BASE_FRAME = "robot_base"
+
+
+def _cache_dir() -> Path:
+    default = Path(os.environ.get("ROS_HOME", Path.home() / ".ros")) / "hrc_tool_sim"
+    return Path(param("cache_dir", "") or default)
+
+
+def _station_scene() -> Scene:
+    path = param("scene", "")
+    seed = int(param("randomise_seed", -1))
+    try:
+        return layout.load_station_scene(path, seed)
+    except SceneError as exc:
+        rospy.logfatal(f"{rospy.get_name()}: {exc}")
+        raise SystemExit(2) from exc
+
+
+def _check_scene(scene: Scene) -> None:
+    for problem in layout.layout_problems(scene):
+        rospy.logerr(f"{rospy.get_name()}: scene {scene.name}: {problem}")
+    for u in layout.unreachable_workpieces(scene):
+        rospy.logerr(f"{rospy.get_name()}: scene {scene.name}: WP {u.wp} ({u.name}) is unreachable: {u.reason}")
+
+
+def _stamp(t_s: float) -> rospy.Time:
+    return rospy.Time.from_sec(t_s)
+
+
+class RobotSimNode:
+    def __init__(self) -> None:
+        self.arm_params = load_params(ArmParams)
+        self.photo_params = load_params(PhotoParams)
+        self.scene = _station_scene()
+        self.rtf = float(param("real_time_factor", 1.0))
+        self.tf_period_s = 1.0 / float(param("tf_rate_hz", 50.0, positive=True))
+        self.ee_cam = (int(param("ee_camera_width", 320, positive=True)), int(param("ee_camera_height", 240, positive=True)),
+                       float(param("ee_camera_vfov_deg", 60.0, positive=True)))
+        self.world_camera_frame = str(param("world_camera_gt_frame", "sim_camera_optical_frame"))
+        cache = _cache_dir()
+        self.world = StationWorld(self.scene, cache, gui=bool(param("gui", False)))
+        _check_scene(self.scene)
+        self.chime = sound.write_chime(cache)
+        self.player = sound.audio_player() if bool(param("play_sound", True)) else None
+        self.lock = threading.Lock()
+        self.sim_t = 0.0
+        self.arm = ArmController(self.arm_params, self.scene.robot_home_joints_rad, self.world.jacobian)
+        self.photo = PhotoTask(self.photo_params)
+        self.stop = False
+        self.possible: tuple[int, ...] = ()
+        self.goal_poses: list | None = None
+
+        self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.ee_pub = rospy.Publisher("robot/ee_pose", Pose, queue_size=10)
+        self.ee_stamped_pub = rospy.Publisher("robot/ee_pose_stamped", PoseStamped, queue_size=10)
+        self.joint_pub = rospy.Publisher("joint_states", JointState, queue_size=10)
+        self.done_pub = rospy.Publisher("robot/goal_done", Int32, queue_size=10)
+        self.photo_pub = rospy.Publisher("robot/ee_camera/image_raw", Image, queue_size=2)
+        self.photo_info_pub = rospy.Publisher("robot/ee_camera/camera_info", CameraInfo, queue_size=2)
+        self.gt_pub = rospy.Publisher(GT_WP_TOPIC, PoseArray, queue_size=1, latch=True)
+        self.tf = tf2_ros.TransformBroadcaster()
+        self.static_tf = tf2_ros.StaticTransformBroadcaster()
+        rospy.Subscriber("robot/twist", Float64MultiArray, self.on_twist, queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber("robot/stop", RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber("robot/possible_goals", PossibleGoals, self.on_possible, queue_size=10)
+        rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
+
+        self.gt_pub.publish(convert.make_pose_array(*self.world.wp_poses(), frame_id=BASE_FRAME))
+        self.static_tf.sendTransform(sim_convert.transform_stamped(self.world.world_camera_pose(), BASE_FRAME,
+                                                                   self.world_camera_frame, _stamp(0.0)))
+        rospy.loginfo(f"{rospy.get_name()}: scene {self.scene.name} ({self.scene.n_wp} WPs), real_time_factor "
+                      f"{self.rtf}, {self.arm_params}, {self.photo_params}, sound {'on' if self.player else 'off (no audio device)'}")
+
+    # --- inputs (stamped with the sim time at arrival) -------------------------------------------
+
+    def on_twist(self, msg: Float64MultiArray) -> None:
+        with self.lock:
+            try:
+                self.arm.set_command(self.sim_t, list(msg.data))
+            except InputError as exc:
+                report(f"rejecting robot/twist: {exc}: holding still")
+
+    def on_stop(self, msg: RobotStop) -> None:
+        with self.lock:
+            self.stop = bool(msg.stop)
+
+    def on_possible(self, msg: PossibleGoals) -> None:
+        with self.lock:
+            self.possible = tuple(int(j) for j in msg.wp_indices)
+
+    def on_goal_poses(self, msg: PoseArrays) -> None:
+        try:
+            poses = convert.pose_arrays_to_list(msg)
+        except InputError as exc:
+            report(f"ignoring workpieces/robot_goal_poses: {exc}: keeping the previous goal poses")
+            return
+        with self.lock:
+            self.goal_poses = poses
+        for j, (xyz, quat) in enumerate(poses):
+            ok = False
+            for p, q in zip(xyz, quat, strict=True):
+                T = np.eye(4)
+                T[:3, :3] = quat_to_matrix(q)
+                T[:3, 3] = p
+                if jaco2.ik(T, self.scene.robot_home_joints_rad, restarts=2)[1]:
+                    ok = True
+                    break
+            if not ok:
+                warn(f"robot goal poses of WP {j}: none reachable by the JACO2 (IK), its robot task cannot be done")
+
+    # --- loop ------------------------------------------------------------------------------------
+
+    def spin(self) -> None:
+        dt = self.arm_params.dt_s
+        wall0 = time.monotonic()
+        next_tf = 0.0
+        self._publish_state(self.sim_t, np.zeros(6), tf=True)
+        while not rospy.is_shutdown():
+            with self.lock:
+                now = self.sim_t
+                step = self.arm.step(now, stop=self.stop, hold=self.photo.holding)
+                self.world.set_joints(step.q)
+                T_ee = self.world.ee_pose()
+                done = self.photo.update(now + dt, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), self.possible, self.goal_poses)
+                self.sim_t = now + dt
+            t = self.sim_t
+            self.clock_pub.publish(Clock(clock=_stamp(t)))
+            publish_tf = t >= next_tf
+            if publish_tf:
+                next_tf = t + self.tf_period_s
+            self._publish_state(t, step.qdot_rps, publish_tf, T_ee)
+            if done >= 0:
+                self._photo_done(t, done)
+            if self.rtf > 0.0:
+                ahead = wall0 + t / self.rtf - time.monotonic()
+                if ahead > 0.0:
+                    time.sleep(ahead)
+                elif ahead < -0.5:
+                    wall0 -= ahead  # fell behind (e.g. a photo render): do not try to catch up with a burst
+
+    def _publish_state(self, t: float, qdot: np.ndarray, tf: bool, T_ee: np.ndarray | None = None) -> None:
+        stamp = _stamp(t)
+        if T_ee is None:
+            T_ee = self.world.ee_pose()
+        pose = convert.make_pose(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))
+        self.ee_pub.publish(pose)
+        out = PoseStamped(pose=pose)
+        out.header.stamp, out.header.frame_id = stamp, BASE_FRAME
+        self.ee_stamped_pub.publish(out)
+        js = JointState(name=list(jaco2.JACO2.joint_names), position=self.world.joints.tolist(), velocity=list(map(float, qdot)))
+        js.header.stamp = stamp
+        self.joint_pub.publish(js)
+        if tf:
+            poses = self.world.link_poses()
+            parents = [BASE_FRAME, *LINK_NAMES[:-1]]
+            T_prev = np.eye(4)
+            msgs = []
+            for parent, child in zip(parents, LINK_NAMES, strict=True):
+                T_child = poses[child]
+                msgs.append(sim_convert.transform_stamped(np.linalg.inv(T_prev) @ T_child, parent, child, stamp))
+                T_prev = T_child
+            self.tf.sendTransform(msgs)
+
+    def _photo_done(self, t: float, wp: int) -> None:
+        w, h, fov = self.ee_cam
+        frame = self.world.render_ee_camera(w, h, fov)
+        stamp = _stamp(t)
+        self.photo_pub.publish(sim_convert.image_msg(frame.rgb, "camera_link", stamp))
+        self.photo_info_pub.publish(sim_convert.camera_info_msg(frame.K, w, h, "camera_link", stamp))
+        self.done_pub.publish(Int32(data=wp))
+        sound.play(self.chime, self.player)
+        rospy.loginfo(f"{rospy.get_name()}: {self.scene.workpieces[wp].robot_task} of WP {wp} "
+                      f"({self.scene.workpieces[wp].name}) done at t = {t:.2f} s")
+
+    def close(self) -> None:
+        self.world.close()
+
+
+def main_robot_sim() -> None:
+    rospy.init_node("robot_sim")
+    node = RobotSimNode()
+    try:
+        node.spin()
+    finally:
+        node.close()
+
+
+# --- world camera ------------------------------------------------------------------------------
+
+
+def nearest_hand_and_elbow(msg: Skeleton) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Hand (and its elbow) closest to the robot base among the usable hands of a skeleton in robot_base."""
+    names = list(msg.joint_names)
+    best: tuple[float, np.ndarray, np.ndarray | None] | None = None
+    for side in ("right", "left"):
+        try:
+            i_hand, i_elbow = names.index(f"{side}_hand"), names.index(f"{side}_elbow")
+        except ValueError:
+            continue
+        if i_hand >= len(msg.positions) or (len(msg.tracking_state) > i_hand and msg.tracking_state[i_hand] == 0):
+            continue
+        hand = np.array([msg.positions[i_hand].x, msg.positions[i_hand].y, msg.positions[i_hand].z])
+        if not np.all(np.isfinite(hand)):
+            continue
+        e = msg.positions[i_elbow] if i_elbow < len(msg.positions) else None
+        elbow = None if e is None else np.array([e.x, e.y, e.z])
+        d = float(np.linalg.norm(hand))
+        if best is None or d < best[0]:
+            best = (d, hand, elbow)
+    return (None, None) if best is None else (best[1], best[2])
+
+
+class SimCameraNode:
+    def __init__(self) -> None:
+        self.scene = _station_scene()
+        cam = self.scene.camera
+        width, height = int(param("width", 0)), int(param("height", 0))
+        self.spec = camera_spec(cam)
+        if width > 0 and height > 0:
+            self.spec = replace(self.spec, width=width, height=height)
+        rate = float(param("rate_hz", 0.0)) or cam.rate_hz
+        self.rate_hz = rate
+        self.frame_id = str(param("frame_id", "camera_color_optical_frame"))
+        self.skeleton_timeout_s = float(param("skeleton_timeout_s", 0.5, positive=True))
+        self.world = StationWorld(self.scene, _cache_dir())
+        self.lock = threading.Lock()
+        self.q: np.ndarray | None = None
+        self.human: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+        self.human_t = -np.inf
+        self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)
+        self.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=2)
+        rospy.Subscriber("joint_states", JointState, self.on_joints, queue_size=1)
+        rospy.Subscriber(GT_SKELETON_TOPIC, Skeleton, self.on_skeleton, queue_size=1)
+        rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}")
+
+    def on_joints(self, msg: JointState) -> None:
+        q = np.asarray(msg.position, dtype=float)
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            report(f"ignoring joint_states: expected 6 finite positions, got {list(msg.position)}")
+            return
+        with self.lock:
+            self.q = q
+
+    def on_skeleton(self, msg: Skeleton) -> None:
+        if msg.header.frame_id != BASE_FRAME:
+            report(f"ignoring {GT_SKELETON_TOPIC}: frame_id {msg.header.frame_id!r}, expected {BASE_FRAME}")
+            return
+        hand, elbow = nearest_hand_and_elbow(msg)
+        with self.lock:
+            self.human, self.human_t = (hand, elbow), rospy.get_time()
+
+    def spin(self) -> None:
+        rate = rospy.Rate(self.rate_hz)
+        while not rospy.is_shutdown():
+            now = rospy.get_time()
+            with self.lock:
+                q = self.q
+                hand, elbow = self.human if now - self.human_t <= self.skeleton_timeout_s else (None, None)
+            if q is not None:
+                self.world.set_joints(q)
+            self.world.set_human(hand, elbow)
+            frame = self.world.render(self.spec)
+            stamp = _stamp(now)
+            self.image_pub.publish(sim_convert.image_msg(frame.rgb, self.frame_id, stamp))
+            self.info_pub.publish(sim_convert.camera_info_msg(frame.K, self.spec.width, self.spec.height, self.frame_id, stamp))
+            try:
+                rate.sleep()
+            except rospy.ROSInterruptException:
+                break
+
+
+def main_sim_camera() -> None:
+    rospy.init_node("sim_camera")
+    node = SimCameraNode()
+    try:
+        node.spin()
+    finally:
+        node.world.close()
+
+
+# --- oracle perception -------------------------------------------------------------------------
+
+
+def main_oracle_workpieces() -> None:
+    """The tool's latched WP inputs from the simulator's (possibly randomised) ground-truth layout:
+    a stand-in for perception that is exact. Never use it to evaluate perception."""
+    rospy.init_node("oracle_workpieces")
+    scene = _station_scene()
+    latch = dict(queue_size=1, latch=True)
+    wp_pub = rospy.Publisher("workpieces/poses", PoseArray, **latch)
+    goals_pub = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
+    codes_pub = rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch)
+    tmin_pub = rospy.Publisher("human/min_task_time", Float32MultiArray, **latch)
+    wp_pub.publish(convert.make_pose_array(scene.wp_positions(), scene.wp_quaternions()))
+    goals = PoseArrays()
+    goals.arrays = [convert.make_pose_array(*photo_goal_poses(w, scene.photo_standoff_m)) for w in scene.workpieces]
+    goals_pub.publish(goals)
+    codes_pub.publish(Int32MultiArray(data=scene.constraints().tolist()))
+    tmin_pub.publish(Float32MultiArray(data=scene.min_task_times().tolist()))
+    rospy.loginfo(f"{rospy.get_name()}: {scene.name}: {scene.n_wp} WPs from the simulator's layout")
+    rospy.spin()
