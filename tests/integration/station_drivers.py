@@ -1,0 +1,225 @@
+#!/usr/bin/env python3
+"""Scenario drivers for the station integration tests; each runs as its own rospy node on sim time.
+
+Usage: station_drivers.py SCENARIO OUT.json '{"kwarg": value}'. Waits for the station's /clock,
+publishes a scripted input, records what comes out (stamped with sim time), writes it as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rosgraph
+import rospy
+from geometry_msgs.msg import PoseArray, PoseStamped
+from rosgraph_msgs.msg import Log
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64MultiArray, Int32
+
+from hrc_tool.geometry import quat_angle, rotation_vector_between
+from hrc_tool.goal_poses import photo_goal_poses
+from hrc_tool.msg import PoseArrays, PossibleGoals
+from hrc_tool.ros import convert, sim_convert
+from hrc_tool.scene import load_scene
+
+SCENE = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
+
+
+def wait_for_sim_time(timeout_s: float = 30.0) -> None:
+    """use_sim_time must be set before init_node; then sim time must start moving."""
+    master = rosgraph.Master("/station_driver_probe")
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            if master.getParam("/use_sim_time"):
+                break
+        except Exception:  # noqa: BLE001 - param not set yet
+            pass
+        if time.monotonic() > deadline:
+            raise RuntimeError("/use_sim_time never became true")
+        time.sleep(0.1)
+    rospy.init_node("station_driver")
+    while rospy.get_time() <= 0.0:
+        if time.monotonic() > deadline:
+            raise RuntimeError("no /clock")
+        time.sleep(0.05)
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.ee: list[list[float]] = []
+        self.joints: list[list[float]] = []
+        self.done: list[list[float]] = []
+        self.errors: list[list] = []
+        self.latest_ee: np.ndarray | None = None
+        rospy.Subscriber("robot/ee_pose_stamped", PoseStamped, self._on_ee, queue_size=200)
+        rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=200)
+        rospy.Subscriber("robot/goal_done", Int32, self._on_done, queue_size=10)
+        self.photo_msgs: list[Image] = []
+        self.photo_K: np.ndarray | None = None
+        rospy.Subscriber("robot/ee_camera/image_raw", Image, self._on_photo, queue_size=5)
+        rospy.Subscriber("robot/ee_camera/camera_info", CameraInfo, self._on_photo_info, queue_size=5)
+        rospy.Subscriber("/rosout_agg", Log, self._on_log, queue_size=100)
+
+    def _on_ee(self, m: PoseStamped) -> None:
+        p, q = m.pose.position, m.pose.orientation
+        row = [m.header.stamp.to_sec(), p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+        with self.lock:
+            self.ee.append(row)
+            self.latest_ee = np.array(row[1:])
+
+    def _on_joints(self, m: JointState) -> None:
+        with self.lock:
+            self.joints.append([m.header.stamp.to_sec(), *m.position, *m.velocity])
+
+    def _on_done(self, m: Int32) -> None:
+        with self.lock:
+            self.done.append([rospy.get_time(), m.data])
+
+    def _on_photo(self, m: Image) -> None:
+        with self.lock:
+            self.photo_msgs.append(m)
+
+    def _on_photo_info(self, m: CameraInfo) -> None:
+        with self.lock:
+            self.photo_K = sim_convert.camera_matrix(m)
+
+    def _photos(self) -> list[dict]:
+        from hrc_perception.detector import TagDetector
+
+        out = []
+        for m in self.photo_msgs:
+            rgb = sim_convert.image_array(m)
+            ids = [d.id for d in TagDetector(mode="accurate", tag_size_m=0.05).detect(rgb, self.photo_K, encoding="rgb8")]
+            out.append({"t": m.header.stamp.to_sec(), "size": [m.width, m.height], "encoding": m.encoding, "tags": ids})
+        return out
+
+    def _on_log(self, m: Log) -> None:
+        if m.level >= Log.ERROR:
+            with self.lock:
+                self.errors.append([rospy.get_time(), m.name, m.msg])
+
+    def dump(self) -> dict:
+        with self.lock:
+            return {"ee": self.ee, "joints": self.joints, "done": self.done, "errors": self.errors, "photos": self._photos()}
+
+
+class TwistSource:
+    """Publishes ``self.twist`` every 10 ms of sim time while it is not None."""
+
+    def __init__(self) -> None:
+        self.pub = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=10, tcp_nodelay=True)
+        self.twist: list[float] | None = None
+        self.timer = rospy.Timer(rospy.Duration(0.01), self._tick)
+
+    def _tick(self, _event) -> None:
+        if self.twist is not None:
+            self.pub.publish(Float64MultiArray(data=list(self.twist)))
+
+
+def sleep_sim(duration_s: float) -> None:
+    end = rospy.get_time() + duration_s
+    while not rospy.is_shutdown() and rospy.get_time() < end:
+        time.sleep(0.002)
+
+
+def twist_phases() -> dict:
+    rec = Recorder()
+    src = TwistSource()
+    sleep_sim(0.5)
+    marks: dict[str, float] = {}
+    phases = [
+        ("constant", [0.04, 0.03, -0.02, 0.0, 0.0, 0.0], 2.0),
+        ("silence", None, 1.0),
+        ("excessive", [1.0, -0.4, 0.6, 0.0, 0.0, 3.0], 1.5),   # above the 0.2 m/s / 1.07 rad/s limits
+        ("silence2", None, 1.0),
+        ("nan", [float("nan"), 0.0, 0.0, 0.0, 0.0, 0.0], 1.0),
+        ("resume", [0.0, 0.0, 0.05, 0.0, 0.0, 0.0], 0.6),
+        ("oversized", [50.0, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0),
+    ]
+    for name, twist, duration in phases:
+        src.twist = twist
+        marks[name] = rospy.get_time()
+        sleep_sim(duration)
+        marks[name + "_end"] = rospy.get_time()
+    src.twist = None
+    sleep_sim(0.3)
+    return {**rec.dump(), "marks": marks, "phases": {n: t for n, t, _ in phases}}
+
+
+def photo_goal(wp: int = 1, after_s: float = 3.0) -> dict:
+    """Servo the EE to a photo goal pose of ``wp`` (the only possible goal), then stay there."""
+    scene = load_scene(SCENE)
+    rec = Recorder()
+    latch = dict(queue_size=1, latch=True)
+    goals_pub = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
+    possible_pub = rospy.Publisher("robot/possible_goals", PossibleGoals, queue_size=10)
+    msg = PoseArrays()
+    msg.arrays = [convert.make_pose_array(*photo_goal_poses(w, scene.photo_standoff_m)) for w in scene.workpieces]
+    goals_pub.publish(msg)
+    possible = [wp]
+    rospy.Timer(rospy.Duration(0.1), lambda _e: possible_pub.publish(PossibleGoals(wp_indices=possible)))
+    goal_xyz, goal_quat = photo_goal_poses(scene.workpieces[wp], scene.photo_standoff_m)
+    src = TwistSource()
+    t_first_done = None
+    deadline = rospy.get_time() + 25.0
+    while not rospy.is_shutdown() and rospy.get_time() < deadline:
+        with rec.lock:
+            ee = rec.latest_ee
+            n_done = len(rec.done)
+        if ee is not None:
+            k = int(np.argmin(quat_angle(goal_quat, ee[3:][None, :])))
+            v = 1.5 * (goal_xyz[k] - ee[:3])
+            w = 1.5 * rotation_vector_between(ee[3:], goal_quat[k])
+            src.twist = [*v, *w]
+        if n_done and t_first_done is None:
+            t_first_done = rospy.get_time()
+            possible = [wp, (wp + 1) % scene.n_wp]  # stays at the done WP: must not report it again
+        if t_first_done is not None and rospy.get_time() > t_first_done + after_s:
+            break
+        time.sleep(0.005)
+    src.twist = None
+    sleep_sim(0.2)
+    return {**rec.dump(), "goal_xyz": goal_xyz.tolist()}
+
+
+def camera_frames(n: int = 3) -> dict:
+    from hrc_perception.detector import TagDetector
+
+    gt = rospy.wait_for_message("sim/workpieces/poses", PoseArray, timeout=20.0)
+    frames = []
+    for _ in range(n):
+        img = rospy.wait_for_message("camera/color/image_raw", Image, timeout=20.0)
+        info = rospy.wait_for_message("camera/color/camera_info", CameraInfo, timeout=20.0)
+        rgb = sim_convert.image_array(img)
+        dets = TagDetector(mode="accurate", tag_size_m=0.05).detect(rgb, sim_convert.camera_matrix(info), encoding="rgb8")
+        frames.append({"stamp": img.header.stamp.to_sec(), "frame_id": img.header.frame_id, "size": [img.width, img.height],
+                       "K": list(info.K), "info_frame": info.header.frame_id, "tags": [d.id for d in dets]})
+    return {"frames": frames, "gt": [[p.position.x, p.position.y, p.position.z] for p in gt.poses]}
+
+
+def startup_errors(wait_s: float = 2.0) -> dict:
+    rec = Recorder()
+    sleep_sim(wait_s)
+    return rec.dump()
+
+
+SCENARIOS = {"twist_phases": twist_phases, "photo_goal": photo_goal, "camera_frames": camera_frames,
+             "startup_errors": startup_errors}
+
+
+def main() -> None:
+    scenario, out, kwargs = sys.argv[1], Path(sys.argv[2]), json.loads(sys.argv[3])
+    wait_for_sim_time()
+    result = SCENARIOS[scenario](**kwargs)
+    out.write_text(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,145 @@
+"""The simulated station on a real roscore: robot_sim on sim time, sim_camera, the full session.
+
+Each test launches station.launch with the parts it needs and drives it with
+tests/integration/station_drivers.py (its own rospy node on sim time).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+HERE = Path(__file__).resolve().parent
+SCENES = HERE.parents[1] / "catkin_ws/src/hrc_tool/config/scenes"
+ROBOT_ONLY = ("tool:=false", "camera:=false", "human:=none", "monitor:=false", "workpieces_source:=none", "output:=screen")
+
+
+def drive(ros, scenario: str, timeout_s: float = 60.0, **kwargs) -> dict:
+    out = ros.tmp / f"{scenario}.json"
+    cmd = [sys.executable, str(HERE / "station_drivers.py"), scenario, str(out), json.dumps(kwargs)]
+    done = subprocess.run(cmd, env=ros.env, capture_output=True, text=True, timeout=timeout_s)
+    if done.returncode != 0:
+        raise AssertionError(f"driver {scenario} failed:\n{done.stdout}\n{done.stderr}")
+    return json.loads(out.read_text())
+
+
+def window(rows: list, t0: float, t1: float) -> np.ndarray:
+    arr = np.array(rows)
+    return arr[(arr[:, 0] >= t0) & (arr[:, 0] <= t1)]
+
+
+def test_twist_execution_in_sim_time_limits_watchdog_and_bad_twists(ros) -> None:
+    ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, "real_time_factor:=1.0")
+    r = drive(ros, "twist_phases")
+    m, ee = r["marks"], r["ee"]
+
+    # Constant twist: after the acceleration ramp (0.05 m/s / 0.64 m/s^2 = 0.08 s), displacement = v dt in sim time.
+    seg = window(ee, m["constant"] + 0.4, m["constant_end"] - 0.05)
+    dt = seg[-1, 0] - seg[0, 0]
+    assert dt > 1.2
+    expected = np.array(r["phases"]["constant"][:3]) * dt
+    assert np.linalg.norm((seg[-1, 1:4] - seg[0, 1:4]) - expected) < 1e-3
+
+    # Watchdog: no twist for 0.1 s -> ramp to rest; still well before the silence ends.
+    rest = window(ee, m["silence"] + 0.35, m["silence_end"])
+    assert np.abs(rest[:, 1:4] - rest[0, 1:4]).max() < 1e-5
+    stopping = np.linalg.norm(rest[0, 1:4] - window(ee, m["silence"] - 0.02, m["silence"])[-1, 1:4])
+    assert stopping <= 0.054 * 0.1 + 0.054**2 / (2 * 0.64) + 0.054 * 0.05 + 1e-3  # |v| = 0.054 m/s, 50 ms delivery slack
+
+    # Excessive twist: clipped to 0.2 m/s (EE speed measured from poses in sim time), joint speeds within limits.
+    fast = window(ee, m["excessive"], m["excessive_end"])
+    speeds = np.linalg.norm(np.diff(fast[:, 1:4], axis=0), axis=1) / np.diff(fast[:, 0])
+    assert speeds.max() <= 0.2 * 1.03
+    assert speeds.max() > 0.15
+    joints = window(r["joints"], m["excessive"], m["excessive_end"])
+    limits = np.radians([36, 36, 36, 48, 48, 48])
+    assert np.all(np.abs(joints[:, 7:13]) <= limits + 1e-6)
+
+    # NaN and oversized twists: rejected, the arm holds, the error is logged and names the fault.
+    for phase in ("nan", "oversized"):
+        held = window(ee, m[phase] + 0.45, m[phase + "_end"])
+        assert np.abs(held[:, 1:4] - held[0, 1:4]).max() < 1e-5, phase
+    errors = [msg for _, name, msg in r["errors"] if "robot_sim" in name]
+    assert any("rejecting robot/twist" in e and "NaN" in e for e in errors)
+    assert any("exceeds the rejection bound" in e for e in errors)
+    # ... and the robot keeps working: a valid twist after the NaNs moves it again.
+    resumed = window(ee, m["resume"] + 0.3, m["resume_end"])
+    assert resumed[-1, 3] - resumed[0, 3] > 0.01
+
+
+def test_reaching_a_goal_pose_yields_exactly_one_goal_done_and_a_photo(ros) -> None:
+    ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, "real_time_factor:=2.0")
+    r = drive(ros, "photo_goal", wp=1, after_s=3.0)
+    assert [wp for _, wp in r["done"]] == [1]
+    ee = np.array(r["ee"])
+    t_done = r["done"][0][0]
+    near = ee[np.linalg.norm(ee[:, 1:4] - r["goal_xyz"][0], axis=1) < 0.01]
+    assert near.size and t_done - near[0, 0] >= 1.0 - 0.02, "the photo counts only after holding 1 s"
+    assert len(r["photos"]) == 1
+    photo = r["photos"][0]
+    assert photo["size"] == [320, 240] and photo["encoding"] == "rgb8"
+    assert photo["tags"] == [1], "the EE camera photo shows the WP's own tag"
+
+
+def test_world_camera_publishes_images_whose_tags_the_detector_reads(ros) -> None:
+    ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, "camera:=true", "camera_rate:=5", "real_time_factor:=1.0")
+    r = drive(ros, "camera_frames", n=3)
+    frames = r["frames"]
+    fy = 720 / (2 * np.tan(np.radians(22.5)))
+    for f in frames:
+        assert f["frame_id"] == f["info_frame"] == "camera_color_optical_frame"
+        assert f["size"] == [1280, 720]
+        assert np.allclose(f["K"], [fy, 0, 639.5, 0, fy, 359.5, 0, 0, 1])
+        assert f["tags"] == [0, 1, 2, 3]
+    stamps = [f["stamp"] for f in frames]
+    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False)), "stamped with advancing sim time"
+    assert np.allclose([g[1] for g in r["gt"]], [-0.3, -0.1, 0.1, 0.3])
+
+
+def _write_scene(tmp: Path, edit) -> Path:
+    data = yaml.safe_load((SCENES / "table1.yaml").read_text())
+    edit(data)
+    path = tmp / "scene.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_unreachable_wp_is_reported_at_start_up(ros) -> None:
+    def far(d):
+        d["table"]["size_m"] = [4.0, 2.0, 0.75]
+        d["workpieces"][3]["position_m"] = [1.6, 0.3, 0.02]
+
+    scene = _write_scene(ros.tmp, far)
+    ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, f"scene:={scene}")
+    drive(ros, "startup_errors", wait_s=0.5)
+    log = (ros.tmp / "roslaunch_0.log").read_text()
+    assert "WP 3 (wp4) is unreachable" in log
+
+
+def test_invalid_scene_stops_the_station_with_a_message_naming_the_field(ros) -> None:
+    scene = _write_scene(ros.tmp, lambda d: d["workpieces"][1]["tag"].pop("size_m"))
+    proc = ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, f"scene:={scene}")
+    deadline = time.monotonic() + 40.0
+    while proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert proc.poll() is not None, "robot_sim is required: a bad scene must end the launch"
+    assert "workpieces[1].tag.size_m: missing" in (ros.tmp / "roslaunch_0.log").read_text()
+
+
+@pytest.mark.timeout(120)
+def test_full_station_session_completes_with_one_photo_per_wp(ros) -> None:
+    proc = ros.launch("hrc_tool", "station.launch", "real_time_factor:=0", "camera_width:=320", "camera_height:=180")
+    deadline = time.monotonic() + 100.0
+    while proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.5)
+    log = (ros.tmp / "roslaunch_0.log").read_text()
+    assert "session complete" in log, log[-3000:]
+    for name in ("wp1", "wp2", "wp3", "wp4"):
+        assert log.count(f"robot finished take WP photo on {name}") == 1
