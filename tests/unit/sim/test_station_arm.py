@@ -14,10 +14,13 @@ import numpy as np
 import pytest
 
 from hrc_tool.errors import InputError
-from hrc_tool.geometry import matrix_to_quat, rotation_vector_between
+from hrc_tool.geometry import matrix_to_quat, quat_angle, rotation_vector_between
+from hrc_tool.goal_poses import photo_goal_poses
 from hrc_tool.scene import load_scene
 from hrc_tool.sim import jaco2
 from hrc_tool.sim.arm import ArmController, ArmParams
+from hrc_tool.sim.photo_task import PhotoParams
+from hrc_tool.sim.robot_action import RobotAction
 from hrc_tool.sim.world import StationWorld
 
 SCENE = Path(__file__).resolve().parents[3] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
@@ -152,3 +155,25 @@ def test_arm_params_reject_nonsense() -> None:
         ArmParams(watchdog_s=0.0)
     with pytest.raises(ValueError, match="damping"):
         ArmParams(damping=-1.0)
+
+
+def test_lockstep_robot_action_servoing_to_a_photo_pose_reports_that_wp_once(world: StationWorld) -> None:
+    """The robot_sim step function without ROS: servo to WP 3's photo pose, hold, exactly one done."""
+    scene = world.scene
+    goals = [photo_goal_poses(w, scene.photo_standoff_m) for w in scene.workpieces]
+    action = RobotAction(world, ArmParams(), PhotoParams(hold_s=0.5))
+    t, done, holds = 0.0, [], []
+    for _ in range(800):
+        T = world.ee_pose()
+        xyz, quat = goals[3]
+        k = int(np.argmin(quat_angle(quat, matrix_to_quat(T[:3, :3])[None, :])))
+        twist = np.concatenate([2.0 * (xyz[k] - T[:3, 3]), 2.0 * rotation_vector_between(matrix_to_quat(T[:3, :3]), quat[k])])
+        action.set_command(t, twist)
+        step = action.step(t, False, [3], goals)
+        t = step.t_s
+        holds.append(step.hold_reason)
+        if step.done_wp >= 0:
+            done.append((t, step.done_wp))
+    assert [wp for _, wp in done] == [3]
+    assert holds.count("photo") >= 50  # the arm was held for the 0.5 s photo, whatever the twist said
+    assert np.linalg.norm(world.ee_pose()[:3, 3] - goals[3][0][0]) < 0.01

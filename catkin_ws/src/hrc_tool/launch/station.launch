@@ -20,8 +20,10 @@
   <arg name="monitor" default="true" doc="session_monitor ends the launch when human and robot are done"/>
   <arg name="timeout" default="300" doc="session_monitor timeout, s of sim time"/>
   <arg name="output" default="screen" doc="output of the station nodes: log or screen"/>
+  <arg name="rviz" default="false" doc="open RViz with config/station.rviz (Debian package python3-rviz / rviz)"/>
 
   <param name="use_sim_time" value="true"/>
+  <param name="robot_description" textfile="$(find hrc_tool)/urdf/jaco2.urdf"/>
   <rosparam command="load" file="$(arg sim_config)"/>
 
   <node pkg="hrc_tool" type="robot_sim" name="robot_sim" output="$(arg output)" required="true">
@@ -61,4 +63,5 @@
     <param name="scene" value="$(arg scene)"/>
     <param name="timeout_s" value="$(arg timeout)"/>
   </node>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hrc_tool)/config/station.rviz"/>
 </launch>

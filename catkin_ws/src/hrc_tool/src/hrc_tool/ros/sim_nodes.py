@@ -21,6 +21,7 @@ from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_tool.errors import InputError
 from hrc_tool.geometry import matrix_to_quat, quat_to_matrix
@@ -30,12 +31,14 @@ from hrc_tool.ros import convert, sim_convert
 from hrc_tool.ros.node_utils import load_params, param, report, warn
 from hrc_tool.scene import Scene, SceneError
 from hrc_tool.sim import jaco2, layout, sound
-from hrc_tool.sim.arm import ArmController, ArmParams
-from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
+from hrc_tool.sim.arm import ArmParams
+from hrc_tool.sim.photo_task import PhotoParams
+from hrc_tool.sim.robot_action import RobotAction
 from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
 
 GT_WP_TOPIC = "sim/workpieces/poses"
 GT_SKELETON_TOPIC = "sim/human/skeleton"
+MARKER_TOPIC = "sim/markers"
 BASE_FRAME = "robot_base"
 
 
@@ -65,6 +68,31 @@ def _stamp(t_s: float) -> rospy.Time:
     return rospy.Time.from_sec(t_s)
 
 
+def wp_markers(scene: Scene) -> MarkerArray:
+    """Boxes and name labels of the WPs (true layout) and the table top, for RViz."""
+    out = MarkerArray()
+    for i, wp in enumerate(scene.workpieces):
+        box = Marker(type=Marker.CUBE, action=Marker.ADD, id=i, ns="workpieces")
+        box.pose = convert.make_pose(wp.position_m, wp.quaternion)
+        box.scale.x, box.scale.y, box.scale.z = map(float, wp.size_m)
+        box.color.r, box.color.g, box.color.b, box.color.a = 0.55, 0.45, 0.35, 1.0
+        label = Marker(type=Marker.TEXT_VIEW_FACING, action=Marker.ADD, id=i, ns="workpiece_names", text=f"{i}: {wp.name}")
+        label.pose = convert.make_pose(wp.top_m + [0.0, 0.0, 0.06], np.array([0.0, 0.0, 0.0, 1.0]))
+        label.scale.z = 0.04
+        label.color.r = label.color.g = label.color.b = label.color.a = 1.0
+        out.markers.extend([box, label])
+    table = Marker(type=Marker.CUBE, action=Marker.ADD, id=0, ns="table")
+    c = scene.table_center_xy_m
+    table.pose = convert.make_pose(np.array([c[0], c[1], scene.table_top_z_m - 0.01]), np.array([0.0, 0.0, 0.0, 1.0]))
+    table.scale.x, table.scale.y, table.scale.z = float(scene.table_size_m[0]), float(scene.table_size_m[1]), 0.02
+    table.color.r = table.color.g = table.color.b = 0.85
+    table.color.a = 1.0
+    out.markers.append(table)
+    for m in out.markers:
+        m.header.frame_id = BASE_FRAME
+    return out
+
+
 class RobotSimNode:
     def __init__(self) -> None:
         self.arm_params = load_params(ArmParams)
@@ -82,8 +110,7 @@ class RobotSimNode:
         self.player = sound.audio_player() if bool(param("play_sound", True)) else None
         self.lock = threading.Lock()
         self.sim_t = 0.0
-        self.arm = ArmController(self.arm_params, self.scene.robot_home_joints_rad, self.world.jacobian)
-        self.photo = PhotoTask(self.photo_params)
+        self.action = RobotAction(self.world, self.arm_params, self.photo_params)
         self.stop = False
         self.possible: tuple[int, ...] = ()
         self.goal_poses: list | None = None
@@ -104,6 +131,8 @@ class RobotSimNode:
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
 
         self.gt_pub.publish(convert.make_pose_array(*self.world.wp_poses(), frame_id=BASE_FRAME))
+        self.marker_pub = rospy.Publisher(MARKER_TOPIC, MarkerArray, queue_size=1, latch=True)
+        self.marker_pub.publish(wp_markers(self.scene))
         self.static_tf.sendTransform(sim_convert.transform_stamped(self.world.world_camera_pose(), BASE_FRAME,
                                                                    self.world_camera_frame, _stamp(0.0)))
         rospy.loginfo(f"{rospy.get_name()}: scene {self.scene.name} ({self.scene.n_wp} WPs), real_time_factor "
@@ -114,7 +143,7 @@ class RobotSimNode:
     def on_twist(self, msg: Float64MultiArray) -> None:
         with self.lock:
             try:
-                self.arm.set_command(self.sim_t, list(msg.data))
+                self.action.set_command(self.sim_t, list(msg.data))
             except InputError as exc:
                 report(f"rejecting robot/twist: {exc}: holding still")
 
@@ -149,26 +178,21 @@ class RobotSimNode:
     # --- loop ------------------------------------------------------------------------------------
 
     def spin(self) -> None:
-        dt = self.arm_params.dt_s
         wall0 = time.monotonic()
         next_tf = 0.0
         self._publish_state(self.sim_t, np.zeros(6), tf=True)
         while not rospy.is_shutdown():
             with self.lock:
-                now = self.sim_t
-                step = self.arm.step(now, stop=self.stop, hold=self.photo.holding)
-                self.world.set_joints(step.q)
-                T_ee = self.world.ee_pose()
-                done = self.photo.update(now + dt, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), self.possible, self.goal_poses)
-                self.sim_t = now + dt
+                step = self.action.step(self.sim_t, self.stop, self.possible, self.goal_poses)
+                self.sim_t = step.t_s
             t = self.sim_t
             self.clock_pub.publish(Clock(clock=_stamp(t)))
             publish_tf = t >= next_tf
             if publish_tf:
                 next_tf = t + self.tf_period_s
-            self._publish_state(t, step.qdot_rps, publish_tf, T_ee)
-            if done >= 0:
-                self._photo_done(t, done)
+            self._publish_state(t, step.qdot_rps, publish_tf, step.T_base_ee)
+            if step.done_wp >= 0:
+                self._photo_done(t, step.done_wp)
             if self.rtf > 0.0:
                 ahead = wall0 + t / self.rtf - time.monotonic()
                 if ahead > 0.0:
@@ -201,7 +225,7 @@ class RobotSimNode:
 
     def _photo_done(self, t: float, wp: int) -> None:
         w, h, fov = self.ee_cam
-        frame = self.world.render_ee_camera(w, h, fov)
+        frame = self.action.take_photo(w, h, fov)
         stamp = _stamp(t)
         self.photo_pub.publish(sim_convert.image_msg(frame.rgb, "camera_link", stamp))
         self.photo_info_pub.publish(sim_convert.camera_info_msg(frame.K, w, h, "camera_link", stamp))
@@ -289,8 +313,15 @@ class SimCameraNode:
 
     def spin(self) -> None:
         rate = rospy.Rate(self.rate_hz)
+        window_start, frames = rospy.get_time(), 0
         while not rospy.is_shutdown():
             now = rospy.get_time()
+            if now - window_start >= 10.0:
+                # Renders take wall time: faster than real time, fewer frames per sim second arrive.
+                rospy.loginfo(f"{rospy.get_name()}: delivered {frames / (now - window_start):.2f} Hz of sim time "
+                              f"(target {self.rate_hz} Hz)")
+                window_start, frames = now, 0
+            frames += 1
             with self.lock:
                 q = self.q
                 hand, elbow = self.human if now - self.human_t <= self.skeleton_timeout_s else (None, None)

@@ -1,0 +1,66 @@
+"""The paper's robot action module, simulated: one step function over the world, the twist executor
+and the photo task. The robot_sim node and a lockstep runner drive the same object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from hrc_tool.geometry import FloatArray, matrix_to_quat
+from hrc_tool.sim.arm import ArmController, ArmParams
+from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
+from hrc_tool.sim.world import StationWorld
+
+GoalPoses = Sequence[tuple[FloatArray, FloatArray]]
+
+
+@dataclass(frozen=True)
+class RobotActionStep:
+    """State after one step at time ``t_s``: joints (rad), joint velocities (rad/s), ``T_base_ee`` (4x4),
+    the WP whose photo completed in this step (-1 if none) and why the arm was held ('' if it was not)."""
+
+    t_s: float
+    q: FloatArray
+    qdot_rps: FloatArray
+    T_base_ee: FloatArray
+    done_wp: int
+    hold_reason: str
+
+    @property
+    def ee_xyz(self) -> FloatArray:
+        return self.T_base_ee[:3, 3]
+
+    @property
+    def ee_quat(self) -> FloatArray:
+        return matrix_to_quat(self.T_base_ee[:3, :3])
+
+
+class RobotAction:
+    def __init__(self, world: StationWorld, arm_params: ArmParams, photo_params: PhotoParams):
+        self.world = world
+        self.arm = ArmController(arm_params, world.scene.robot_home_joints_rad, world.jacobian)
+        self.photo = PhotoTask(photo_params)
+        world.set_joints(self.arm.q)
+
+    @property
+    def dt_s(self) -> float:
+        return self.arm.params.dt_s
+
+    def set_command(self, now: float, twist) -> FloatArray:
+        """Accept a twist at ``now`` (s); raises InputError for NaN / wrong length / absurd size (the arm
+        then holds)."""
+        return self.arm.set_command(now, twist)
+
+    def step(self, now: float, stop: bool, possible: Sequence[int], goal_poses: GoalPoses | None) -> RobotActionStep:
+        """Advance from ``now`` to ``now + dt_s``."""
+        s = self.arm.step(now, stop=stop, hold=self.photo.holding)
+        self.world.set_joints(s.q)
+        T_ee = self.world.ee_pose()
+        t = now + self.dt_s
+        done = self.photo.update(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), possible, goal_poses)
+        return RobotActionStep(t, s.q, s.qdot_rps, T_ee, done, s.hold_reason)
+
+    def take_photo(self, width: int, height: int, fov_y_deg: float):
+        """The EE camera image (hrc_tool.sim.world.Frame) of the current arm pose."""
+        return self.world.render_ee_camera(width, height, fov_y_deg)
