@@ -16,16 +16,17 @@ from pathlib import Path
 import numpy as np
 import rosgraph
 import rospy
-from geometry_msgs.msg import PoseArray, PoseStamped
+from geometry_msgs.msg import Point, PoseArray, PoseStamped
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray, Int32
 
 from hrc_tool.geometry import quat_angle, rotation_vector_between
 from hrc_tool.goal_poses import photo_goal_poses
-from hrc_tool.msg import PoseArrays, PossibleGoals
+from hrc_tool.msg import PoseArrays, PossibleGoals, Skeleton
 from hrc_tool.ros import convert, sim_convert
 from hrc_tool.scene import load_scene
+from hrc_tool.skeleton import JOINT_NAMES
 
 SCENE = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
 
@@ -189,19 +190,64 @@ def photo_goal(wp: int = 1, after_s: float = 3.0) -> dict:
     return {**rec.dump(), "goal_xyz": goal_xyz.tolist()}
 
 
-def camera_frames(n: int = 3) -> dict:
-    from hrc_perception.detector import TagDetector
+def skeleton_msg(hand_xyz: list[float], elbow_xyz: list[float]) -> Skeleton:
+    """A robot_base skeleton with only the right hand and elbow tracked."""
+    msg = Skeleton(body_id="sim", joint_names=list(JOINT_NAMES))
+    msg.header.frame_id = "robot_base"
+    nan = Point(float("nan"), float("nan"), float("nan"))
+    msg.positions = [nan] * len(JOINT_NAMES)
+    msg.tracking_state = [0] * len(JOINT_NAMES)
+    for name, xyz in (("right_hand", hand_xyz), ("right_elbow", elbow_xyz)):
+        i = JOINT_NAMES.index(name)
+        msg.positions[i] = Point(*xyz)
+        msg.tracking_state[i] = 2
+    return msg
+
+
+def camera_frames(n: int = 3, hand_xyz: list[float] | None = None, elbow_xyz: list[float] | None = None) -> dict:
+    """n frames without a human, then (if hand_xyz) n frames with a skeleton on /sim/human/skeleton.
+    Each frame: stamps, sizes, K, detected tags and the colour at the hand's projected pixel."""
+    from hrc_perception.detector import TagDetector, project_points
+    from hrc_perception.render import T_world_camera_from_view, view_matrix
+    from hrc_tool.sim.world import camera_spec
 
     gt = rospy.wait_for_message("sim/workpieces/poses", PoseArray, timeout=20.0)
-    frames = []
-    for _ in range(n):
-        img = rospy.wait_for_message("camera/color/image_raw", Image, timeout=20.0)
-        info = rospy.wait_for_message("camera/color/camera_info", CameraInfo, timeout=20.0)
-        rgb = sim_convert.image_array(img)
-        dets = TagDetector(mode="accurate", tag_size_m=0.05).detect(rgb, sim_convert.camera_matrix(info), encoding="rgb8")
-        frames.append({"stamp": img.header.stamp.to_sec(), "frame_id": img.header.frame_id, "size": [img.width, img.height],
-                       "K": list(info.K), "info_frame": info.header.frame_id, "tags": [d.id for d in dets]})
-    return {"frames": frames, "gt": [[p.position.x, p.position.y, p.position.z] for p in gt.poses]}
+    T_camera_base = np.linalg.inv(T_world_camera_from_view(view_matrix(camera_spec(load_scene(SCENE).camera))))
+    skel_pub = rospy.Publisher("sim/human/skeleton", Skeleton, queue_size=5)
+    human = {"on": False}
+
+    def tick(_e) -> None:
+        if human["on"]:
+            msg = skeleton_msg(hand_xyz, elbow_xyz)
+            msg.header.stamp = rospy.Time.now()
+            skel_pub.publish(msg)
+
+    rospy.Timer(rospy.Duration(1.0 / 30.0), tick)
+
+    def grab(count: int) -> list[dict]:
+        out = []
+        for _ in range(count):
+            img = rospy.wait_for_message("camera/color/image_raw", Image, timeout=20.0)
+            info = rospy.wait_for_message("camera/color/camera_info", CameraInfo, timeout=20.0)
+            rgb = sim_convert.image_array(img)
+            K = sim_convert.camera_matrix(info)
+            dets = TagDetector(mode="accurate", tag_size_m=0.05).detect(rgb, K, encoding="rgb8")
+            frame = {"stamp": img.header.stamp.to_sec(), "frame_id": img.header.frame_id, "size": [img.width, img.height],
+                     "K": list(info.K), "info_frame": info.header.frame_id, "tags": [d.id for d in dets]}
+            if hand_xyz is not None:
+                u, v = np.round(project_points(T_camera_base, np.array([hand_xyz]), K)[0]).astype(int)
+                frame["hand_px_rgb"] = rgb[v, u].tolist()
+            out.append(frame)
+        return out
+
+    frames = grab(n)
+    with_human: list[dict] = []
+    if hand_xyz is not None:
+        human["on"] = True
+        sleep_sim(0.5)
+        grab(1)  # a frame rendered before the first skeleton arrived may still be in flight
+        with_human = grab(n)
+    return {"frames": frames, "with_human": with_human, "gt": [[p.position.x, p.position.y, p.position.z] for p in gt.poses]}
 
 
 def startup_errors(wait_s: float = 2.0) -> dict:

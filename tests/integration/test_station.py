@@ -90,8 +90,8 @@ def test_reaching_a_goal_pose_yields_exactly_one_goal_done_and_a_photo(ros) -> N
 
 def test_world_camera_publishes_images_whose_tags_the_detector_reads(ros) -> None:
     ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, "camera:=true", "camera_rate:=5", "real_time_factor:=1.0")
-    r = drive(ros, "camera_frames", n=3)
-    frames = r["frames"]
+    r = drive(ros, "camera_frames", n=2, hand_xyz=[0.7, 0.0, 0.15], elbow_xyz=[0.95, -0.05, 0.25])
+    frames = r["frames"] + r["with_human"]
     fy = 720 / (2 * np.tan(np.radians(22.5)))
     for f in frames:
         assert f["frame_id"] == f["info_frame"] == "camera_color_optical_frame"
@@ -101,6 +101,11 @@ def test_world_camera_publishes_images_whose_tags_the_detector_reads(ros) -> Non
     stamps = [f["stamp"] for f in frames]
     assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False)), "stamped with advancing sim time"
     assert np.allclose([g[1] for g in r["gt"]], [-0.3, -0.1, 0.1, 0.3])
+    # The skeleton's hand is drawn (skin colour) where it projects; before the skeleton, the table is there.
+    table = np.array([f["hand_px_rgb"] for f in r["frames"]])
+    hand = np.array([f["hand_px_rgb"] for f in r["with_human"]])
+    assert np.all(np.abs(hand - table).sum(axis=1) > 60)
+    assert np.all(hand[:, 0] > hand[:, 2] + 30), "skin is redder than blue"
 
 
 def _write_scene(tmp: Path, edit) -> Path:
@@ -133,13 +138,16 @@ def test_invalid_scene_stops_the_station_with_a_message_naming_the_field(ros) ->
     assert "workpieces[1].tag.size_m: missing" in (ros.tmp / "roslaunch_0.log").read_text()
 
 
-@pytest.mark.timeout(120)
-def test_full_station_session_completes_with_one_photo_per_wp(ros) -> None:
-    proc = ros.launch("hrc_tool", "station.launch", "real_time_factor:=0", "camera_width:=320", "camera_height:=180")
-    deadline = time.monotonic() + 100.0
+@pytest.mark.timeout(150)
+@pytest.mark.parametrize("scene, seed", [("table1.yaml", -1), ("row6.yaml", 3)])
+def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, seed: int) -> None:
+    n_wp = len(yaml.safe_load((SCENES / scene).read_text())["workpieces"])
+    proc = ros.launch("hrc_tool", "station.launch", f"scene:={SCENES / scene}", f"randomise_seed:={seed}",
+                      "real_time_factor:=0", "camera_width:=320", "camera_height:=180")
+    deadline = time.monotonic() + 120.0
     while proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.5)
     log = (ros.tmp / "roslaunch_0.log").read_text()
     assert "session complete" in log, log[-3000:]
-    for name in ("wp1", "wp2", "wp3", "wp4"):
-        assert log.count(f"robot finished take WP photo on {name}") == 1
+    for i in range(n_wp):
+        assert log.count(f"robot finished take WP photo on wp{i + 1}") == 1

@@ -14,7 +14,7 @@
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
   <arg name="workpieces_source" default="oracle" doc="who publishes the tool's WP inputs: oracle (simulator layout, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
   <arg name="human" default="scripted" doc="scripted (stand-in; ignores randomise_seed) | none"/>
-  <arg name="order" default="[0, 1, 2, 3]" doc="WP visit order of the scripted human (scene indices)"/>
+  <arg name="order" default="" doc="WP visit order of the scripted human, e.g. [2, 0, 1, 3] (scene indices); empty = scene order, all WPs"/>
   <arg name="seed" default="0" doc="seed of the scripted human's task times and reach durations"/>
   <arg name="task_time_scale" default="1.0" doc="scale of the scene's task times (1 = as in the scene)"/>
   <arg name="monitor" default="true" doc="session_monitor ends the launch when human and robot are done"/>
@@ -54,7 +54,7 @@
 
   <node if="$(eval human == 'scripted')" pkg="hrc_tool" type="scripted_human" name="scripted_human" output="$(arg output)">
     <param name="scene" value="$(arg scene)"/>
-    <rosparam param="order" subst_value="true">$(arg order)</rosparam>
+    <rosparam if="$(eval order != '')" param="order" subst_value="true">$(arg order)</rosparam>
     <param name="seed" value="$(arg seed)"/>
     <param name="task_time_scale" value="$(arg task_time_scale)"/>
   </node>
