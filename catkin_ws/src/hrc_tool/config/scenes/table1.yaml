@@ -8,6 +8,7 @@ name: table1
 table:
   size_m: [1.4, 1.2, 0.75]        # x, y, z extents
   top_z_m: 0.0
+  center_xy_m: [0.45, 0.0]        # the robot stands near one edge, the human opposite
 robot:
   home_joints_deg: [168.8, 184.3, 73.5, -23.5, 82.0, 145.3]   # EE at (0.30, 0, 0.35), camera looking down
   photo_standoff_m: 0.15          # EE camera height above the WP top for "take WP photo"
@@ -20,6 +21,10 @@ camera:
   position_m: [0.45, -1.0, 1.15]  # ~1.5 m from the WP row, looking down at it from the side
   target_m: [0.45, 0.0, 0.0]
   rate_hz: 5.0
+randomise:                         # per-trial layout jitter, used when the station runs with randomise_seed >= 0
+  xy_jitter_m: 0.03                # uniform in [-0.03, 0.03] m on x and y of each WP centre
+  yaw_jitter_deg: 5.0              # uniform in [-5, 5] deg
+  min_gap_m: 0.02                  # smallest gap between two WP footprints, m
 workpieces:                        # scene order = index order on every WP topic
   - name: wp1
     size_m: [0.3, 0.07, 0.04]      # 0.3 m long across the row, 0.07 m wide, 0.04 m tall

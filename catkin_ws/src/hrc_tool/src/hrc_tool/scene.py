@@ -17,6 +17,9 @@ from hrc_tool.geometry import FloatArray, quat_from_rpy
 from hrc_tool.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
 
 CONSTRAINT_NAMES = {"robot": ROBOT_CONSTRAINT, "human": HUMAN_CONSTRAINT, "free": FREE_CONSTRAINT}
+DEFAULT_TABLE_CENTER_XY_M = (0.45, 0.0)
+"""Table centre (robot_base x, y, m) when a scene does not give ``table.center_xy_m``: the robot stands
+near one edge, the WPs in front of it."""
 
 
 class SceneError(ValueError):
@@ -81,7 +84,7 @@ class Scene:
     robot_home_joints_rad: FloatArray
     human_home_m: FloatArray
     photo_standoff_m: float
-    table_center_xy_m: FloatArray = field(default_factory=lambda: np.array([0.45, 0.0]))
+    table_center_xy_m: FloatArray = field(default_factory=lambda: np.array(DEFAULT_TABLE_CENTER_XY_M))
     randomisation: Randomisation = field(default_factory=Randomisation)
 
     @property
@@ -186,7 +189,7 @@ def parse_scene(data: Any, source: str = "scene") -> Scene:
     robot = _get(data, "robot", source)
     human = _get(data, "human", source)
     tw = f"{source}.table"
-    center = _vec(table, "center_xy_m", tw, n=2) if isinstance(table, dict) and "center_xy_m" in table else np.array([0.45, 0.0])
+    center = _vec(table, "center_xy_m", tw, n=2) if isinstance(table, dict) and "center_xy_m" in table else np.array(DEFAULT_TABLE_CENTER_XY_M)
     return Scene(
         name=str(_get(data, "name", source)),
         workpieces=workpieces,

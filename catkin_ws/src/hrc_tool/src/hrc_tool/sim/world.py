@@ -20,7 +20,6 @@ import numpy as np
 import pybullet as p
 
 from hrc_perception.render import (
-    TAG_LIFT_M,
     BoxSpec,
     CameraSpec,
     T_world_camera_from_view,
@@ -266,6 +265,3 @@ class StationWorld:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-
-__all__ = ["CAMERA_LINK", "EE_LINK", "LINK_NAMES", "TAG_LIFT_M", "Frame", "StationWorld", "camera_spec",
-           "optical_camera_spec", "wp_box"]
