@@ -161,6 +161,8 @@ class RobotSimNode:
         except InputError as exc:
             report(f"ignoring workpieces/robot_goal_poses: {exc}: keeping the previous goal poses")
             return
+        if len(poses) != self.scene.n_wp:
+            warn(f"workpieces/robot_goal_poses has {len(poses)} arrays but the scene has {self.scene.n_wp} WPs")
         with self.lock:
             self.goal_poses = poses
         for j, (xyz, quat) in enumerate(poses):
