@@ -138,16 +138,24 @@ def test_invalid_scene_stops_the_station_with_a_message_naming_the_field(ros) ->
     assert "workpieces[1].tag.size_m: missing" in (ros.tmp / "roslaunch_0.log").read_text()
 
 
-@pytest.mark.timeout(150)
-@pytest.mark.parametrize("scene, seed", [("table1.yaml", -1), ("row6.yaml", 3)])
-def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, seed: int) -> None:
-    n_wp = len(yaml.safe_load((SCENES / scene).read_text())["workpieces"])
+@pytest.mark.timeout(200)
+@pytest.mark.parametrize(("scene", "seed", "source", "camera"), [
+    # The main job's stack: WP poses from AprilTags in the rendered camera images, a simulated participant.
+    # Paced (1.5x real time, camera at 2 Hz): as fast as possible, the 1280x720 renders starve the tool of
+    # CPU on 2 cores, hand samples arrive in bursts and Algorithm I's timers are held for too long.
+    ("table1.yaml", -1, "perception", ("real_time_factor:=1.5", "camera_rate:=2", "camera_width:=1280", "camera_height:=720")),
+    # Six WPs in a randomised layout: nothing is fixed to four (WP poses from the simulator here).
+    ("row6.yaml", 3, "oracle", ("real_time_factor:=0", "camera_width:=320", "camera_height:=180")),
+])
+def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, seed: int, source: str, camera) -> None:
+    names = [w["name"] for w in yaml.safe_load((SCENES / scene).read_text())["workpieces"]]
     proc = ros.launch("hrc_tool", "station.launch", f"scene:={SCENES / scene}", f"randomise_seed:={seed}",
-                      "real_time_factor:=0", "camera_width:=320", "camera_height:=180")
-    deadline = time.monotonic() + 120.0
+                      f"workpieces_source:={source}", "human:=participant", "seed:=3", *camera)
+    deadline = time.monotonic() + 180.0
     while proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.5)
     log = (ros.tmp / "roslaunch_0.log").read_text()
     assert "session complete" in log, log[-3000:]
-    for i in range(n_wp):
-        assert log.count(f"robot finished take WP photo on wp{i + 1}") == 1
+    for name in names:
+        assert log.count(f"robot finished 'take WP photo' on {name}\n") == 1, name
+        assert log.count(f"on {name}\n") >= 3, f"{name}: human start + finish and the robot's photo"

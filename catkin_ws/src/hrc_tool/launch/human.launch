@@ -9,6 +9,7 @@
   <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (WPs, constraints, task times)"/>
   <arg name="tracker_extrinsics" default="$(find hrc_tool)/../../../calibration/extrinsics/sim_tracker.yaml"
        doc="T_robot_base_tracker, hrc_calibration extrinsics YAML"/>
+  <arg name="randomise_seed" default="-1" doc="participant: the station's WP layout seed (-1 = scene file as is)"/>
   <arg name="record_file" default="" doc="participant: save the session here (.npz or .csv) when done or on shutdown; empty = no"/>
   <arg name="config" default="$(find hrc_tool)/config/human.yaml" doc="YAML with the node's parameters"/>
   <arg name="output" default="screen" doc="node output: log or screen"/>
@@ -20,5 +21,6 @@
     <param name="scene" value="$(arg scene)"/>
     <param name="tracker_extrinsics" value="$(arg tracker_extrinsics)"/>
     <param name="record_file" value="$(arg record_file)"/>
+    <param name="randomise_seed" value="$(arg randomise_seed)"/>
   </node>
 </launch>

@@ -2,7 +2,11 @@
   <!-- The simulated station of SPEC section 4 on one machine: the pybullet JACO2 (robot_sim, owner
        of the sim clock), the fixed world camera (sim_camera), WP statics, a human and the tool.
        Ends by itself with a session summary when `monitor` is true. -->
-  <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (table1.yaml, row6.yaml, ...)"/>
+  <arg name="scene_name" default="table1" doc="scene of config/scenes/ (table1, row6, ...); picks the scene YAML and the camera extrinsics"/>
+  <arg name="scene" default="$(find hrc_tool)/config/scenes/$(arg scene_name).yaml" doc="scene YAML (overrides scene_name)"/>
+  <arg name="extrinsics" default="$(find hrc_tool)/../../../calibration/extrinsics/sim_$(arg scene_name)_camera.yaml"
+       doc="T_base_camera for perception (hrc_calibration extrinsics YAML; the sim camera's pose until you calibrate)"/>
+  <arg name="perception_mode" default="accurate" doc="perception detector mode: accurate | fast"/>
   <arg name="sim_config" default="$(find hrc_tool)/config/sim.yaml" doc="YAML with the station nodes' parameters"/>
   <arg name="gui" default="false" doc="open the pybullet viewer (needs a display); headless by default"/>
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 1 = live demo, &lt;= 0 = as fast as possible"/>
@@ -12,10 +16,13 @@
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
-  <arg name="workpieces_source" default="oracle" doc="who publishes the tool's WP inputs: oracle (simulator layout, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
-  <arg name="human" default="scripted" doc="scripted (stand-in; ignores randomise_seed) | none"/>
+  <arg name="workpieces_source" default="perception" doc="who publishes the tool's WP inputs: perception (AprilTags in the world camera images) | oracle (simulator ground truth, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
+  <arg name="human" default="participant" doc="participant (simulated, reactive) | playback (recorded session_file) | scripted (old stand-in; ignores randomise_seed) | none"/>
+  <arg name="session_file" default="" doc="human:=playback: recorded skeleton session (.npz/.csv)"/>
+  <arg name="record_file" default="" doc="human:=participant: save the participant's skeleton session here when done"/>
+  <arg name="summary_file" default="" doc="session_monitor: also write the summary as JSON here"/>
   <arg name="order" default="" doc="WP visit order of the scripted human, e.g. [2, 0, 1, 3] (scene indices); empty = scene order, all WPs"/>
-  <arg name="seed" default="0" doc="seed of the scripted human's task times and reach durations"/>
+  <arg name="seed" default="0" doc="seed of the human: participants differ by seed (order, speed, task times, handedness)"/>
   <arg name="task_time_scale" default="1.0" doc="scale of the scene's task times (1 = as in the scene)"/>
   <arg name="monitor" default="true" doc="session_monitor ends the launch when human and robot are done"/>
   <arg name="timeout" default="300" doc="session_monitor timeout, s of sim time"/>
@@ -52,6 +59,21 @@
     <param name="scene" value="$(arg scene)"/>
   </node>
 
+  <include if="$(eval workpieces_source == 'perception')" file="$(find hrc_tool)/launch/perception.launch">
+    <arg name="scene" value="$(arg scene)"/>
+    <arg name="extrinsics" value="$(arg extrinsics)"/>
+    <arg name="mode" value="$(arg perception_mode)"/>
+  </include>
+
+  <include if="$(eval human in ('participant', 'playback'))" file="$(find hrc_tool)/launch/human.launch">
+    <arg name="mode" value="$(arg human)"/>
+    <arg name="session_file" value="$(arg session_file)"/>
+    <arg name="record_file" value="$(arg record_file)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="scene" value="$(arg scene)"/>
+    <arg name="randomise_seed" value="$(arg randomise_seed)"/>
+    <arg name="output" value="$(arg output)"/>
+  </include>
   <node if="$(eval human == 'scripted')" pkg="hrc_tool" type="scripted_human" name="scripted_human" output="$(arg output)">
     <param name="scene" value="$(arg scene)"/>
     <rosparam if="$(eval order != '')" param="order" subst_value="true">$(arg order)</rosparam>
@@ -62,6 +84,7 @@
   <node if="$(arg monitor)" pkg="hrc_tool" type="session_monitor" name="session_monitor" output="screen" required="true">
     <param name="scene" value="$(arg scene)"/>
     <param name="timeout_s" value="$(arg timeout)"/>
+    <param name="summary_file" value="$(arg summary_file)"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hrc_tool)/config/station.rviz"/>
 </launch>

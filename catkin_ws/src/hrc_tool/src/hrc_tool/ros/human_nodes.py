@@ -32,7 +32,8 @@ from hrc_tool.msg import HumanTask, Skeleton
 from hrc_tool.participant import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import Latest, param, report, warn
-from hrc_tool.scene import SceneError, load_scene
+from hrc_tool.scene import SceneError
+from hrc_tool.sim.layout import load_station_scene
 from hrc_tool.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED, SessionFileError, SkeletonSession
 
 BASE_FRAME = "robot_base"
@@ -111,7 +112,8 @@ class SkeletonPlaybackNode:
         if self.mode not in ("participant", "playback"):
             raise _fatal(f"~mode must be 'participant' or 'playback', got {self.mode!r}")
         try:
-            self.scene = load_scene(param("scene", ""))
+            # The participant knows where the WPs really are: the station's (possibly randomised) layout.
+            self.scene = load_station_scene(param("scene", ""), int(param("randomise_seed", -1)))
         except SceneError as exc:
             raise _fatal(f"~scene: {exc}") from exc
         self.T_base_tracker, self.tracker_frame = load_tracker_extrinsics(param("tracker_extrinsics", ""))
