@@ -18,7 +18,6 @@ the same transform turns a tag pose from ``cv2.solvePnP`` into a pose in ``robot
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,9 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from hrc_tool.geometry import matrix_to_quat, quat_to_matrix
+from hrc_tool.yaml_io import read_yaml
+
 FORMAT = "hrc_calibration.extrinsics"
 FORMAT_VERSION = 1
 FloatArray = NDArray[np.float64]
@@ -34,36 +36,6 @@ FloatArray = NDArray[np.float64]
 
 class ExtrinsicsError(ValueError):
     """Invalid extrinsics file or transform; the message names the file and field."""
-
-
-def quat_to_matrix(q_xyzw: ArrayLike) -> FloatArray:
-    x, y, z, w = np.asarray(q_xyzw, dtype=float) / np.linalg.norm(q_xyzw)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def matrix_to_quat(R: ArrayLike) -> FloatArray:
-    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
-    m = np.asarray(R, dtype=float)
-    tr = np.trace(m)
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
 
 
 def look_at_optical(eye_m: ArrayLike, target_m: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> FloatArray:
@@ -151,7 +123,7 @@ def extrinsics_from_dict(doc: Any, source: str = "extrinsics") -> Extrinsics:
     if abs(norm - 1.0) > 1e-3:
         raise ExtrinsicsError(f"{source}.rotation_xyzw: not a unit quaternion (norm {norm:.6f})")
     T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(vecs["rotation_xyzw"])
+    T[:3, :3] = quat_to_matrix(vecs["rotation_xyzw"] / norm)
     T[:3, 3] = vecs["translation_m"]
     residual = doc.get("residual") or {}
     if not isinstance(residual, dict):
@@ -162,13 +134,7 @@ def extrinsics_from_dict(doc: Any, source: str = "extrinsics") -> Extrinsics:
 
 def load_extrinsics(path: str | Path) -> Extrinsics:
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ExtrinsicsError(f"{path}: cannot read ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise ExtrinsicsError(f"{path}: not valid YAML ({exc})") from exc
-    return extrinsics_from_dict(doc, source=path.name)
+    return extrinsics_from_dict(read_yaml(path, ExtrinsicsError), source=path.name)
 
 
 def save_extrinsics(ext: Extrinsics, path: str | Path, comment: str = "") -> Path:

@@ -36,21 +36,22 @@ class RosEnv:
         self.procs.append(proc)
         return proc
 
-    def drive(self, scenario: str, timeout_s: float = 120.0, **kwargs) -> dict:
-        """Run tests/integration/drivers.py SCENARIO as its own ROS node; returns its JSON."""
+    def drive(self, scenario: str, timeout_s: float = 120.0, script: str = "drivers.py", **kwargs) -> dict:
+        """Run tests/integration/SCRIPT SCENARIO as its own ROS node; returns its JSON."""
         out = self.tmp / f"{scenario}.json"
-        cmd = [sys.executable, str(HERE / "drivers.py"), scenario, str(out), json.dumps(kwargs)]
+        cmd = [sys.executable, str(HERE / script), scenario, str(out), json.dumps(kwargs)]
         done = subprocess.run(cmd, env=self.env, capture_output=True, text=True, timeout=timeout_s)
         if done.returncode != 0:
             raise AssertionError(f"driver {scenario} failed:\n{done.stdout}\n{done.stderr}")
         return json.loads(out.read_text())
 
 
-def _stop(proc: subprocess.Popen) -> None:
+def stop_process(proc: subprocess.Popen) -> None:
+    """SIGINT (a clean rospy/roslaunch shutdown), then kill after 15 s."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
         try:
-            proc.wait(timeout=10)
+            proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
@@ -77,7 +78,7 @@ def ros(tmp_path: Path):
         if probe.returncode == 0:
             break
         if time.monotonic() > deadline or core.poll() is not None:
-            _stop(core)
+            stop_process(core)
             raise RuntimeError(f"roscore did not start on port {port}: {(tmp_path / 'roscore.log').read_text()}")
         time.sleep(0.2)
     ros_env = RosEnv(env, tmp_path)
@@ -85,5 +86,5 @@ def ros(tmp_path: Path):
         yield ros_env
     finally:
         for proc in reversed(ros_env.procs):
-            _stop(proc)
-        _stop(core)
+            stop_process(proc)
+        stop_process(core)

@@ -4,7 +4,6 @@ a participant that waits for goal_done, recording + identical playback, same see
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 import time
@@ -13,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import stop_process
 
 from hrc_calibration.extrinsics import load_extrinsics
 from hrc_tool.skeleton import LEFT_HAND, RIGHT_HAND, SkeletonSession, transform_points
@@ -25,16 +25,6 @@ EXTRINSICS = ROOT / "calibration/extrinsics/sim_tracker.yaml"
 RECORDED = ROOT / "tests/data/participant_seed7_short.npz"
 T_BASE_TRACKER = load_extrinsics(EXTRINSICS).T_parent_child
 FAR_EE = [0.15, 0.0, 0.5]  # robot EE parked near its base, on no WP
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def record(ros, name: str, launch_args: list[str], timeout_s: float = 90.0, **kw) -> dict:
@@ -51,8 +41,8 @@ def record(ros, name: str, launch_args: list[str], timeout_s: float = 90.0, **kw
     try:
         driver.wait(timeout=timeout_s)
     finally:
-        _stop(driver)
-        _stop(launch)
+        stop_process(driver)
+        stop_process(launch)
     assert driver.returncode == 0, (ros.tmp / f"{name}_driver.log").read_text()
     return json.loads(out.read_text())
 

@@ -6,9 +6,6 @@ tests/integration/station_drivers.py (its own rospy node on sim time).
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -22,12 +19,7 @@ ROBOT_ONLY = ("tool:=false", "camera:=false", "human:=none", "monitor:=false", "
 
 
 def drive(ros, scenario: str, timeout_s: float = 60.0, **kwargs) -> dict:
-    out = ros.tmp / f"{scenario}.json"
-    cmd = [sys.executable, str(HERE / "station_drivers.py"), scenario, str(out), json.dumps(kwargs)]
-    done = subprocess.run(cmd, env=ros.env, capture_output=True, text=True, timeout=timeout_s)
-    if done.returncode != 0:
-        raise AssertionError(f"driver {scenario} failed:\n{done.stdout}\n{done.stderr}")
-    return json.loads(out.read_text())
+    return ros.drive(scenario, timeout_s, script="station_drivers.py", **kwargs)
 
 
 def window(rows: list, t0: float, t1: float) -> np.ndarray:

@@ -11,10 +11,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from hrc_tool.geometry import FloatArray, quat_from_rpy
 from hrc_tool.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
+from hrc_tool.yaml_io import read_yaml
 
 CONSTRAINT_NAMES = {"robot": ROBOT_CONSTRAINT, "human": HUMAN_CONSTRAINT, "free": FREE_CONSTRAINT}
 DEFAULT_TABLE_CENTER_XY_M = (0.45, 0.0)
@@ -224,10 +224,4 @@ def _randomisation(d: Any, where: str) -> Randomisation:
 
 def load_scene(path: str | Path) -> Scene:
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise SceneError(f"{path}: not valid YAML ({exc})") from exc
-    return parse_scene(data, source=path.name)
+    return parse_scene(read_yaml(path, SceneError), source=path.name)
