@@ -108,6 +108,15 @@ def _write_scene(tmp: Path, edit) -> Path:
     return path
 
 
+def test_gui_without_a_display_runs_headless(ros) -> None:
+    ros.env.pop("DISPLAY", None)
+    ros.env.pop("WAYLAND_DISPLAY", None)
+    proc = ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, "gui:=true")
+    drive(ros, "startup_errors", wait_s=0.5)  # sim time advances: robot_sim is up and stepping
+    assert proc.poll() is None
+    assert "gui:=true but no DISPLAY is set: running headless" in (ros.tmp / "roslaunch_0.log").read_text()
+
+
 def test_unreachable_wp_is_reported_at_start_up(ros) -> None:
     def far(d):
         d["table"]["size_m"] = [4.0, 2.0, 0.75]

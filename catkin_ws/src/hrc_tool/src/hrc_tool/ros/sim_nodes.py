@@ -104,7 +104,12 @@ class RobotSimNode:
                        float(param("ee_camera_vfov_deg", 60.0, positive=True)))
         self.world_camera_frame = str(param("world_camera_gt_frame", "sim_camera_optical_frame"))
         cache = _cache_dir()
-        self.world = StationWorld(self.scene, cache, gui=bool(param("gui", False)))
+        gui = bool(param("gui", False))
+        if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            # pybullet's GUI client aborts the whole process without a display: stay headless instead.
+            rospy.logerr(f"{rospy.get_name()}: gui:=true but no DISPLAY is set: running headless")
+            gui = False
+        self.world = StationWorld(self.scene, cache, gui=gui)
         _check_scene(self.scene)
         self.chime = sound.write_chime(cache)
         self.player = sound.audio_player() if bool(param("play_sound", True)) else None
