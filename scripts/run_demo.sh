@@ -10,4 +10,22 @@ set +u
 source "$ROOT/scripts/env.sh"
 set -u
 export ROS_MASTER_URI="${HRC_MASTER_URI:-http://127.0.0.1:11411}"
-exec roslaunch -p "${ROS_MASTER_URI##*:}" hrc_tool station.launch "$@"
+# The summary JSON tells whether the session completed (roslaunch's own exit status does not).
+summary=""
+for a in "$@"; do
+  case "$a" in summary_file:=*) summary="${a#summary_file:=}" ;; esac
+done
+extra=()
+if [ -z "$summary" ]; then
+  summary="$(mktemp --suffix=.json)"
+  extra=("summary_file:=$summary")
+fi
+status=0
+roslaunch -p "${ROS_MASTER_URI##*:}" hrc_tool station.launch "$@" "${extra[@]}" || status=$?
+# session_monitor ends the launch by exiting; roslaunch reports that as "REQUIRED process ... has died".
+if [ "$status" -eq 0 ] && ! python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["complete"] else 1)' "$summary" 2>/dev/null; then
+  echo "[run_demo] the session did not complete (see the summary above)" >&2
+  status=1
+fi
+echo "[run_demo] session over (the 'REQUIRED process has died' banner above is how roslaunch ends the launch); summary: $summary"
+exit "$status"
