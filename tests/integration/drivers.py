@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import Pose, PoseArray
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from rosgraph_msgs.msg import Log
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
@@ -177,6 +177,44 @@ def scenario_restart() -> dict:
     hold(8.0)
     with rec.lock:
         return {"marks": marks, **rec.data}
+
+
+def scenario_stamped_bursts(dwell_s: float = 4.5, t_min: float = 2.0, burst: int = 15) -> dict:
+    """A 30 Hz hand visiting WP 1, delivered as PoseStamped in bursts of `burst` samples (as from a
+    loaded machine), then one sample whose stamp goes back in time."""
+    rec = Recorder()
+    stamps: list[list[float]] = []
+    rospy.Subscriber("human/goal_belief", GoalBelief,
+                     lambda m: stamps.append([m.header.stamp.to_sec(), list(m.probabilities)]))
+    inputs = Inputs([t_min, 1.0, 1.0, t_min], [0.45, -0.22, 0.30])
+    pub = rospy.Publisher("human/hand_pose_stamped", PoseStamped, queue_size=100)
+    rec.wait_for("goals")
+    rospy.sleep(0.5)
+    track = visit_track(inputs.scene.wp_positions(), [(0, dwell_s)], inputs.scene.human_home_m,
+                        np.random.default_rng(3), work_jitter_m=0.0)
+    t0 = rospy.get_time() + 0.5
+    sent = []
+    samples = list(zip(track.times_s, track.measured_xyz, strict=True))
+    for k in range(0, len(samples), burst):
+        chunk = samples[k:k + burst]
+        rospy.sleep(max(0.0, t0 + chunk[-1][0] - rospy.get_time()))  # the whole chunk arrives at once
+        for t, xyz in chunk:
+            msg = PoseStamped()
+            msg.header.stamp = rospy.Time.from_sec(t0 + t)
+            msg.header.frame_id = "robot_base"
+            msg.pose = convert.make_pose(xyz, np.array([0.0, 0.0, 0.0, 1.0]))
+            pub.publish(msg)
+            sent.append(t0 + t)
+    rospy.sleep(0.3)
+    marks = {"stale": rospy.get_time()}
+    old = PoseStamped()
+    old.header.stamp = rospy.Time.from_sec(sent[-1] - 1.0)
+    old.pose = convert.make_pose(track.measured_xyz[-1], np.array([0.0, 0.0, 0.0, 1.0]))
+    pub.publish(old)
+    rospy.sleep(0.5)
+    arrival = next(seg.end_s for seg in track.segments if seg.kind == "reach" and seg.wp == 0)
+    with rec.lock:
+        return {"sent": sent, "belief_stamps": stamps, "arrival": t0 + arrival, "marks": marks, **rec.data}
 
 
 if __name__ == "__main__":

@@ -1,6 +1,11 @@
 """The four tool nodes on a real roscore, driven by scripted Table 1 scenarios."""
 
+from pathlib import Path
+
 import numpy as np
+import yaml
+
+TOOL_YAML = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/tool.yaml"
 
 
 def _between(rows, t_a, t_b):
@@ -90,3 +95,23 @@ def test_robot_goal_restart_keeps_done_goals(ros):
     restarted = [g for t, g in r["goals"] if t > kill + 1.0]
     assert restarted, "robot_goal did not come back"
     assert all(done[1] and 1 not in wps for wps, _, done in restarted)
+
+
+def test_stamped_hand_time_source_uses_the_tracker_stamps_of_bursty_samples(ros):
+    config = yaml.safe_load(TOOL_YAML.read_text())
+    config["human_goal_prediction"]["hand_time_source"] = "stamp"
+    path = ros.tmp / "tool.yaml"
+    path.write_text(yaml.safe_dump(config))
+    ros.launch("hrc_tool", "tool.launch", f"config:={path}")
+    r = ros.drive("stamped_bursts", dwell_s=4.5, t_min=2.0)
+    # Every sample was folded in at its own stamp (the belief carries it), none at its arrival time.
+    belief_stamps = [t for t, _ in r["belief_stamps"]]
+    assert np.allclose(belief_stamps, r["sent"], atol=1e-6)
+    # The predictor saw the real 30 Hz spacing: the dwell on WP 1 is recognised and frees it after T_min.
+    confident = [t for t, p in r["belief_stamps"] if p[0] > 0.9 and t > r["arrival"] - 1.0]
+    assert confident and confident[0] - r["arrival"] < 0.5
+    assert any(0 in wps for _, (wps, _, _) in r["goals"])
+    # A stamp that goes back in time is refused with an error, and nothing is published for it.
+    errors = [m for t, _, m in r["errors"] if t >= r["marks"]["stale"]]
+    assert any("not after the previous" in m for m in errors), errors
+    assert len(belief_stamps) == len(r["sent"])

@@ -11,6 +11,7 @@ human_goal_prediction:
   filter_window: 5           # samples, component-wise median of the hand position (1 = raw)
   speed_window_s: 0.2        # s, window of the hand speed estimate
   max_gap_s: 0.5             # s, a longer gap in hand samples starts a new reach
+  hand_time_source: receipt  # receipt (paper: human/hand_pose, timed on arrival) | stamp (human/hand_pose_stamped, header.stamp)
 robot_goal:
   rate_hz: 100.0             # Hz, Algorithm I cycle (delta t)
   probability_threshold: 0.9 # P^T

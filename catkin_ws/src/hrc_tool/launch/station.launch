@@ -16,6 +16,7 @@
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
+  <arg name="hand_time_source" default="receipt" doc="human_goal_prediction: receipt (paper: hand_pose timed on arrival) | stamp (hand_pose_stamped header stamps)"/>
   <arg name="workpieces_source" default="perception" doc="who publishes the tool's WP inputs: perception (AprilTags in the world camera images) | oracle (simulator ground truth, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
   <arg name="human" default="participant" doc="participant (simulated, reactive) | playback (recorded session_file) | scripted (old stand-in; ignores randomise_seed) | none"/>
   <arg name="session_file" default="" doc="human:=playback: recorded skeleton session (.npz/.csv)"/>
@@ -50,6 +51,7 @@
   <include if="$(arg tool)" file="$(find hrc_tool)/launch/tool.launch">
     <arg name="output" value="log"/>
   </include>
+  <param if="$(arg tool)" name="human_goal_prediction/hand_time_source" value="$(arg hand_time_source)"/>
 
   <node if="$(eval workpieces_source == 'oracle')" pkg="hrc_tool" type="oracle_workpieces" name="oracle_workpieces" output="$(arg output)">
     <param name="scene" value="$(arg scene)"/>

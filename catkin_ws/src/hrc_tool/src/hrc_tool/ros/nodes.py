@@ -6,7 +6,7 @@ import threading
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import Point, Pose, PoseArray, TwistStamped
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
 from hrc_tool import validation
@@ -51,9 +51,19 @@ class HumanGoalPredictionNode:
         self.lock = threading.Lock()
         self.predictor: GoalPredictor | None = None
         self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
+        # receipt (paper): human/hand_pose (Pose), timed on arrival. stamp: human/hand_pose_stamped, timed by
+        # header.stamp, so bursts from a loaded machine or network keep the tracker's real sample spacing.
+        self.time_source = str(param("hand_time_source", "receipt"))
+        if self.time_source not in ("receipt", "stamp"):
+            rospy.logfatal(f"{rospy.get_name()}: ~hand_time_source must be 'receipt' or 'stamp', got {self.time_source!r}")
+            raise SystemExit(2)
+        self.last_stamp: float | None = None
         rospy.Subscriber("workpieces/poses", PoseArray, self.on_workpieces, queue_size=1)
-        rospy.Subscriber("human/hand_pose", Pose, self.on_hand, queue_size=10, tcp_nodelay=True)
-        rospy.loginfo(f"{rospy.get_name()}: {self.params}")
+        if self.time_source == "receipt":
+            rospy.Subscriber("human/hand_pose", Pose, self.on_hand, queue_size=10, tcp_nodelay=True)
+        else:
+            rospy.Subscriber("human/hand_pose_stamped", PoseStamped, self.on_hand_stamped, queue_size=30, tcp_nodelay=True)
+        rospy.loginfo(f"{rospy.get_name()}: {self.params}, hand time source {self.time_source}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
         try:
@@ -68,8 +78,20 @@ class HumanGoalPredictionNode:
                 self.predictor.set_workpieces(xyz)
         rospy.loginfo(f"{rospy.get_name()}: {len(xyz)} workpieces")
 
-    def on_hand(self, msg: Pose) -> None:
-        now = rospy.get_time()
+    def on_hand_stamped(self, msg: PoseStamped) -> None:
+        stamp = msg.header.stamp.to_sec()
+        if stamp <= 0.0:
+            report("ignoring human/hand_pose_stamped: zero stamp (hand_time_source is 'stamp')")
+            return
+        with self.lock:
+            if self.last_stamp is not None and stamp <= self.last_stamp:
+                report(f"ignoring human/hand_pose_stamped: stamp {stamp:.3f} s not after the previous {self.last_stamp:.3f} s")
+                return
+            self.last_stamp = stamp
+        self.on_hand(msg.pose, stamp)
+
+    def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
+        now = rospy.get_time() if stamp is None else stamp
         try:
             q = msg.orientation
             if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):  # all-zero = "orientation unknown"
