@@ -256,7 +256,25 @@ def startup_errors(wait_s: float = 2.0) -> dict:
     return rec.dump()
 
 
-SCENARIOS = {"twist_phases": twist_phases, "photo_goal": photo_goal, "camera_frames": camera_frames,
+def wp_poses(timeout_s: float = 60.0) -> dict:
+    """The tool's /workpieces/poses (from perception) next to the simulator's ground truth."""
+    got: dict[str, list] = {}
+
+    def keep(key: str):
+        def cb(m: PoseArray) -> None:
+            got[key] = [[p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,
+                         p.orientation.z, p.orientation.w] for p in m.poses]
+        return cb
+
+    rospy.Subscriber("workpieces/poses", PoseArray, keep("perceived"))
+    rospy.Subscriber("sim/workpieces/poses", PoseArray, keep("truth"))
+    deadline = time.monotonic() + timeout_s
+    while not rospy.is_shutdown() and len(got) < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return got
+
+
+SCENARIOS = {"twist_phases": twist_phases, "wp_poses": wp_poses, "photo_goal": photo_goal, "camera_frames": camera_frames,
              "startup_errors": startup_errors}
 
 

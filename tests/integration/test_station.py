@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
+from hrc_tool.geometry import quat_angle
+
 HERE = Path(__file__).resolve().parent
 SCENES = HERE.parents[1] / "catkin_ws/src/hrc_tool/config/scenes"
 ROBOT_ONLY = ("tool:=false", "camera:=false", "human:=none", "monitor:=false", "workpieces_source:=none", "output:=screen")
@@ -106,6 +108,23 @@ def _write_scene(tmp: Path, edit) -> Path:
     path = tmp / "scene.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
+
+
+@pytest.mark.parametrize(("scene_name", "seed"), [("table1", -1), ("table1", 5), ("row6", 3)])
+def test_perceived_wp_poses_match_the_simulator_through_the_extrinsics_file(ros, scene_name: str, seed: int) -> None:
+    # sim_camera renders -> perception (tags, the committed extrinsics YAML) -> /workpieces/poses, against
+    # robot_sim's ground truth: checks the camera, extrinsics and tag conventions agree end to end.
+    ros.launch("hrc_tool", "station.launch", "tool:=false", "human:=none", "monitor:=false", "output:=screen",
+               f"scene_name:={scene_name}", f"randomise_seed:={seed}", "real_time_factor:=1.0")
+    r = drive(ros, "wp_poses", timeout_s=90.0)
+    assert set(r) == {"perceived", "truth"}, f"got only {sorted(r)}"
+    perceived, truth = np.array(r["perceived"]), np.array(r["truth"])
+    assert perceived.shape == truth.shape
+    errors_mm = 1000.0 * np.linalg.norm(perceived[:, :3] - truth[:, :3], axis=1)
+    print(f"WP position errors mm: {np.round(errors_mm, 2).tolist()}")
+    assert np.all(errors_mm < 3.0), errors_mm
+    yaw_err_deg = np.degrees([quat_angle(a, b) for a, b in zip(perceived[:, 3:], truth[:, 3:], strict=True)])
+    assert np.all(yaw_err_deg < 1.0), yaw_err_deg
 
 
 def test_gui_without_a_display_runs_headless(ros) -> None:
