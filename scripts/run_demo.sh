@@ -4,11 +4,7 @@
 # the tool) on a private roscore and print its summary. Extra args go to station.launch, e.g.
 # real_time_factor:=0 seed:=3 randomise_seed:=3 scene_name:=row6 gui:=true
 set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-"$ROOT/scripts/setup.sh"
-set +u
-source "$ROOT/scripts/env.sh"
-set -u
+source "$(dirname "${BASH_SOURCE[0]}")/prepare.sh"
 export ROS_MASTER_URI="${HRC_MASTER_URI:-http://127.0.0.1:11411}"
 # The summary JSON tells whether the session completed (roslaunch's own exit status does not).
 summary=""

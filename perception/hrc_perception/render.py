@@ -123,6 +123,40 @@ def _quat_xyzw_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
     return (0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
 
 
+def add_box(client: int, center, size, yaw_rad: float, rgba) -> int:
+    """A static visual box (``size`` = full extents, m) yawed about z; returns its body id."""
+    vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[float(v) / 2.0 for v in size], rgbaColor=rgba,
+                              specularColor=[0, 0, 0], physicsClientId=client)
+    return p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=[float(v) for v in center],
+                             baseOrientation=_quat_xyzw_yaw(yaw_rad), physicsClientId=client)
+
+
+def add_tag_quad(client: int, box: BoxSpec, cache_dir: Path, px_per_cell: int = 16) -> int:
+    """The tag of ``box`` as a textured OBJ quad at ``T_world_tag(box)``: a textured GEOM_BOX shows only a
+    magnified part of the texture, and one OBJ file per tag id keeps EGL from reusing the first texture."""
+    obj, png = write_tag_quad(box.tag_id, cache_dir, px_per_cell)
+    printed = box.tag_size_m * PRINTED_PER_TAG_SIZE
+    vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0], physicsClientId=client)
+    body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=T_world_tag(box)[:3, 3].tolist(),
+                             baseOrientation=_quat_xyzw_yaw(box.yaw_rad + box.tag_yaw_rad), physicsClientId=client)
+    tex = p.loadTexture(str(png), physicsClientId=client)
+    p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
+                        physicsClientId=client)
+    return body
+
+
+def render_rgb(client: int, camera: CameraSpec) -> tuple[np.ndarray, tuple[float, ...]]:
+    """TinyRenderer (H, W, 3) uint8 image of ``camera`` with intrinsics exactly ``intrinsics(camera)``,
+    and the view matrix used."""
+    view = view_matrix(camera)
+    _, _, rgba, _, _ = p.getCameraImage(camera.width, camera.height, viewMatrix=view,
+                                        projectionMatrix=projection_matrix(camera, client),
+                                        renderer=p.ER_TINY_RENDERER, shadow=0, lightDirection=[0.3, -0.5, 1.0],
+                                        physicsClientId=client)
+    rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3])
+    return rgb, view
+
+
 class TagScene:
     """A private DIRECT pybullet client holding a table, boxes and tag quads. Use as a context manager."""
 
@@ -136,34 +170,14 @@ class TagScene:
         self.client = p.connect(p.DIRECT)
         try:
             if table:
-                self._add_box((0.0, 0.0, -0.01), (3.0, 3.0, 0.02), 0.0, (0.85, 0.85, 0.82, 1.0))
+                add_box(self.client, (0.0, 0.0, -0.01), (3.0, 3.0, 0.02), 0.0, (0.85, 0.85, 0.82, 1.0))
             for box in self.boxes:
-                self._add_box(box.center_xyz_m, box.size_xyz_m, box.yaw_rad, box.rgba)
+                add_box(self.client, box.center_xyz_m, box.size_xyz_m, box.yaw_rad, box.rgba)
                 if box.tag_id is not None:
-                    self._add_tag(box)
+                    add_tag_quad(self.client, box, self.cache_dir, self.px_per_cell)
         except Exception:
             self.close()
             raise
-
-    def _add_box(self, center, size, yaw_rad, rgba) -> int:
-        half = [s / 2.0 for s in size]
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba, specularColor=[0, 0, 0],
-                                  physicsClientId=self.client)
-        return p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=center,
-                                 baseOrientation=_quat_xyzw_yaw(yaw_rad), physicsClientId=self.client)
-
-    def _add_tag(self, box: BoxSpec) -> None:
-        obj, png = write_tag_quad(box.tag_id, self.cache_dir, self.px_per_cell)
-        printed = box.tag_size_m * PRINTED_PER_TAG_SIZE
-        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0],
-                                  physicsClientId=self.client)
-        T = T_world_tag(box)
-        body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=T[:3, 3].tolist(),
-                                 baseOrientation=_quat_xyzw_yaw(box.yaw_rad + box.tag_yaw_rad),
-                                 physicsClientId=self.client)
-        tex = p.loadTexture(str(png), physicsClientId=self.client)
-        p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
-                            physicsClientId=self.client)
 
     def render(self, camera: CameraSpec, supersample: int = 1) -> Render:
         """Render one frame. ``supersample`` > 1 renders s times larger and area-averages s x s blocks,
@@ -172,13 +186,7 @@ class TagScene:
         if supersample < 1:
             raise ValueError(f"supersample must be >= 1, got {supersample}")
         big = replace(camera, width=camera.width * supersample, height=camera.height * supersample)
-        view = view_matrix(big)
-        _, _, rgba, _, _ = p.getCameraImage(big.width, big.height, viewMatrix=view,
-                                            projectionMatrix=projection_matrix(big, self.client),
-                                            renderer=p.ER_TINY_RENDERER, shadow=0,
-                                            lightDirection=[0.3, -0.5, 1.0],
-                                            physicsClientId=self.client)
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(big.height, big.width, 4)[..., :3]
+        rgb, view = render_rgb(self.client, big)
         if supersample > 1:
             rgb = cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
         rgb = np.ascontiguousarray(rgb)

@@ -38,6 +38,7 @@ import numpy as np
 
 from hrc_perception.detector import Detection
 from hrc_perception.tags import tag_corners_tag
+from hrc_tool.geometry import quat_angle, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,16 @@ class WorkpieceState:
     n_samples: int
     method: str                   # "planar", "6dof" or "" (never seen)
 
+    @property
+    def T_base_wp(self) -> np.ndarray:
+        """(4, 4) pose of the WP in robot_base (only for a WP that has been seen)."""
+        if self.position_m is None or self.quat_xyzw is None:
+            raise ValueError(f"{self.name}: never seen, no pose")
+        T = np.eye(4)
+        T[:3, :3] = quat_to_rotation(self.quat_xyzw)
+        T[:3, 3] = self.position_m
+        return T
+
 
 def models_from_scene(scene: Any, tag_lift_m: float = 0.0) -> list[WorkpieceModel]:
     """WP models in scene order from an ``hrc_tool.scene.Scene`` (duck-typed)."""
@@ -116,16 +127,12 @@ def rotation_to_quat(R: np.ndarray) -> np.ndarray:
 
 
 def quat_to_rotation(q: Sequence[float]) -> np.ndarray:
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    q = np.asarray(q, dtype=float)
+    return quat_to_matrix(q / np.linalg.norm(q))
 
 
 def quat_angle_deg(q_a: np.ndarray, q_b: np.ndarray) -> float:
-    return math.degrees(2.0 * math.acos(min(1.0, abs(float(np.dot(q_a, q_b))))))
+    return math.degrees(float(quat_angle(q_a, q_b)))
 
 
 def average_quat(quats: np.ndarray) -> np.ndarray:
@@ -250,3 +257,29 @@ class WorkpieceEstimator:
 
     def all_seen(self) -> bool:
         return all(e is not None for e in self._estimate)
+
+
+@dataclass
+class PublishGate:
+    """When the latched /workpieces/poses is (re)published: never before every WP has been seen once
+    (no made-up poses), then whenever an estimate moves more than ``republish_m`` or turns more than
+    ``republish_deg`` from what was last published."""
+
+    republish_m: float
+    republish_deg: float
+    published: list[tuple[np.ndarray, np.ndarray]] | None = None
+
+    @staticmethod
+    def never_seen(states: Sequence[WorkpieceState]) -> list[str]:
+        return [s.name for s in states if not s.seen]
+
+    def should_publish(self, states: Sequence[WorkpieceState]) -> bool:
+        """True (and remembered as published) when the poses of ``states`` are to be published now."""
+        if self.never_seen(states):
+            return False
+        if self.published is not None and not any(
+                np.linalg.norm(s.position_m - p) > self.republish_m or quat_angle_deg(s.quat_xyzw, q) > self.republish_deg
+                for s, (p, q) in zip(states, self.published, strict=True)):
+            return False
+        self.published = [(s.position_m.copy(), s.quat_xyzw.copy()) for s in states]
+        return True

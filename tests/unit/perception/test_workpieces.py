@@ -16,7 +16,9 @@ from hrc_perception.render import CameraSpec, intrinsics
 from hrc_perception.tags import tag_corners_tag
 from hrc_perception.workpieces import (
     EstimatorParams,
+    PublishGate,
     WorkpieceEstimator,
+    WorkpieceState,
     average_quat,
     models_from_scene,
     planar_tag_pose,
@@ -256,3 +258,31 @@ def test_reachable_goal_poses_are_reached_by_the_jaco2_and_far_wps_get_none():
 def test_bad_goal_params_are_refused(change):
     with pytest.raises(ValueError):
         GoalPoseParams(**change)
+
+
+def _state(name: str, xyz, yaw_deg: float = 0.0, seen: bool = True):
+    half = np.radians(yaw_deg) / 2.0
+    return WorkpieceState(name, 0, seen, np.array(xyz, float) if seen else None,
+                          np.array([0.0, 0.0, np.sin(half), np.cos(half)]) if seen else None,
+                          0.0 if seen else float("inf"), False, 1 if seen else 0, "planar" if seen else "")
+
+
+def test_publish_gate_waits_for_every_wp_then_republishes_only_on_change():
+    gate = PublishGate(republish_m=0.002, republish_deg=1.0)
+    a, b_unseen = _state("wp1", [0.45, -0.3, 0.02]), _state("wp2", None, seen=False)
+    assert gate.never_seen([a, b_unseen]) == ["wp2"]
+    assert not gate.should_publish([a, b_unseen]) and gate.published is None
+    b = _state("wp2", [0.45, -0.1, 0.02])
+    assert gate.should_publish([a, b])
+    assert not gate.should_publish([_state("wp1", [0.4515, -0.3, 0.02]), b])       # 1.5 mm < 2 mm
+    assert not gate.should_publish([a, _state("wp2", [0.45, -0.1, 0.02], 0.9)])      # 0.9 deg < 1 deg
+    assert gate.should_publish([a, _state("wp2", [0.45, -0.1, 0.02], 1.2)])          # 1.2 deg
+    assert gate.should_publish([_state("wp1", [0.45, -0.3, 0.0225]), _state("wp2", [0.45, -0.1, 0.02], 1.2)])  # 2.5 mm
+    np.testing.assert_allclose(gate.published[0][0], [0.45, -0.3, 0.0225])
+
+
+def test_state_pose_matrix():
+    s = _state("wp1", [0.45, -0.3, 0.02], 90.0)
+    np.testing.assert_allclose(s.T_base_wp, [[0, -1, 0, 0.45], [1, 0, 0, -0.3], [0, 0, 1, 0.02], [0, 0, 0, 1]], atol=1e-12)
+    with pytest.raises(ValueError, match="never seen"):
+        _ = _state("wp2", None, seen=False).T_base_wp

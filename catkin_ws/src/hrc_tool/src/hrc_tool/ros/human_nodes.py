@@ -31,7 +31,7 @@ from hrc_tool.human_motion import (
 from hrc_tool.msg import HumanTask, Skeleton
 from hrc_tool.participant import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import Latest, param, report, warn
+from hrc_tool.ros.node_utils import Latest, param, parsed, report, warn
 from hrc_tool.scene import SceneError
 from hrc_tool.sim.layout import load_station_scene
 from hrc_tool.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED, SessionFileError, SkeletonSession
@@ -182,10 +182,8 @@ class SkeletonPlaybackNode:
             self.goal_done.append(int(msg.data))
 
     def on_ee(self, msg: Pose) -> None:
-        try:
-            xyz = convert.point_of(msg)
-        except InputError as exc:
-            report(f"ignoring robot/ee_pose: {exc}")
+        xyz = parsed("robot/ee_pose", convert.point_of, msg)
+        if xyz is None:
             return
         with self.lock:
             self.ee.set(xyz, rospy.get_time())

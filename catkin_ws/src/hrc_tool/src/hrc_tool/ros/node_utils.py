@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any, TypeVar
 
 import rospy
+
+from hrc_tool.errors import InputError
 
 T = TypeVar("T")
 ERROR_PERIOD_S = 5.0
@@ -34,6 +37,15 @@ def param(name: str, default: Any, positive: bool = False) -> Any:
 def report(message: str) -> None:
     """One rosout error per distinct message every ERROR_PERIOD_S seconds."""
     rospy.logerr_throttle_identical(ERROR_PERIOD_S, f"{rospy.get_name()}: {message}")
+
+
+def parsed(topic: str, parse: Callable[..., T], *args: Any, then: str = "") -> T | None:
+    """``parse(*args)``; on an InputError, None after a rate-limited "ignoring TOPIC: why[: then]" error."""
+    try:
+        return parse(*args)
+    except InputError as exc:
+        report(f"ignoring {topic}: {exc}" + (f": {then}" if then else ""))
+        return None
 
 
 def warn(message: str) -> None:

@@ -17,7 +17,7 @@ from hrc_tool.prediction import GoalPredictor, PredictionParams
 from hrc_tool.robot_goals import PossibleRobotGoals, RobotGoalParams
 from hrc_tool.robot_stop import decide_stop
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import Latest, load_params, param, report, warn
+from hrc_tool.ros.node_utils import Latest, load_params, param, parsed, report, warn
 
 BELIEF_TOPIC = "human/goal_belief"
 GOALS_TOPIC = "robot/possible_goals"
@@ -30,10 +30,8 @@ def subscribe_belief(node, timeout_s: float, then=None) -> Latest:
     latest = Latest(timeout_s)
 
     def on_belief(msg: GoalBelief) -> None:
-        try:
-            probs = validation.probabilities(list(msg.probabilities))
-        except InputError as exc:
-            report(f"ignoring {BELIEF_TOPIC}: {exc}")
+        probs = parsed(BELIEF_TOPIC, validation.probabilities, list(msg.probabilities))
+        if probs is None:
             return
         with node.lock:
             latest.set(probs, rospy.get_time())
@@ -66,11 +64,10 @@ class HumanGoalPredictionNode:
         rospy.loginfo(f"{rospy.get_name()}: {self.params}, hand time source {self.time_source}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
-        try:
-            xyz, _ = convert.pose_array_to_arrays("workpieces/poses", msg)
-        except InputError as exc:
-            report(f"ignoring workpieces/poses: {exc}")
+        arrays = parsed("workpieces/poses", convert.pose_array_to_arrays, "workpieces/poses", msg)
+        if arrays is None:
             return
+        xyz = arrays[0]
         with self.lock:
             if self.predictor is None:
                 self.predictor = GoalPredictor(self.params, xyz)
@@ -142,10 +139,8 @@ class RobotGoalNode:
 
     def _on_static(self, topic: str, attr: str, parse) -> None:
         """A latched task-definition input: validate, store, and (re)configure Algorithm I."""
-        try:
-            value = parse()
-        except InputError as exc:
-            report(f"ignoring {topic}: {exc}")
+        value = parsed(topic, parse)
+        if value is None:
             return
         with self.lock:
             setattr(self, attr, value)
@@ -278,10 +273,8 @@ class RobotTwistNode:
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), _guard(self.on_timer))
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
-        try:
-            poses = convert.pose_arrays_to_list(msg)
-        except InputError as exc:
-            report(f"ignoring workpieces/robot_goal_poses: {exc}")
+        poses = parsed("workpieces/robot_goal_poses", convert.pose_arrays_to_list, msg)
+        if poses is None:
             return
         with self.lock:
             self.goal_poses.set(poses, rospy.get_time())
@@ -295,10 +288,8 @@ class RobotTwistNode:
             self.stop.set((bool(msg.stop), msg.reason), rospy.get_time())
 
     def on_ee_pose(self, msg: Pose) -> None:
-        try:
-            pose = convert.pose_to_arrays("robot/ee_pose", msg)
-        except InputError as exc:
-            report(f"ignoring robot/ee_pose: {exc}")
+        pose = parsed("robot/ee_pose", convert.pose_to_arrays, "robot/ee_pose", msg)
+        if pose is None:
             return
         with self.lock:
             self.ee.set(pose, rospy.get_time())

@@ -26,11 +26,10 @@ from hrc_perception.goal_poses import GoalPoseParams, jaco2_ik, reachable_goal_p
 from hrc_perception.image import array_to_image_fields, image_to_array
 from hrc_perception.workpieces import (
     EstimatorParams,
+    PublishGate,
     WorkpieceEstimator,
     WorkpieceState,
     models_from_scene,
-    quat_angle_deg,
-    quat_to_rotation,
 )
 from hrc_tool.msg import PerceptionStatus, PoseArrays, WorkpieceStatus
 from hrc_tool.ros import convert
@@ -67,8 +66,8 @@ class PerceptionNode:
         self.goal_params = load_params(GoalPoseParams, "~goal_poses/")
         if self.goal_params.standoff_m < 0:
             self.goal_params = dataclasses.replace(self.goal_params, standoff_m=self.scene.photo_standoff_m)
-        self.republish_m = float(param("republish_m", 0.002, positive=True))
-        self.republish_deg = float(param("republish_deg", 1.0, positive=True))
+        self.gate = PublishGate(float(param("republish_m", 0.002, positive=True)),
+                                float(param("republish_deg", 1.0, positive=True)))
         self.estimator = WorkpieceEstimator(models_from_scene(self.scene, self.est_params.tag_lift_m), self.est_params)
         self.detector = TagDetector(mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
                                     ids=self.estimator.tag_ids, full_search_every=int(param("full_search_every", 10, positive=True)))
@@ -79,7 +78,6 @@ class PerceptionNode:
 
         self.lock = threading.Lock()
         self.camera: tuple[np.ndarray, np.ndarray, int, int] | None = None   # K, dist, width, height
-        self.published: list[tuple[np.ndarray, np.ndarray]] | None = None
         self.last_error = ""
         self.last_error_time = -math.inf
         self.frames = 0
@@ -155,32 +153,21 @@ class PerceptionNode:
 
     # --- outputs --------------------------------------------------------------------------------
 
-    def _changed(self, states: list[WorkpieceState]) -> bool:
-        if self.published is None:
-            return True
-        return any(np.linalg.norm(s.position_m - p) > self.republish_m or quat_angle_deg(s.quat_xyzw, q) > self.republish_deg
-                   for s, (p, q) in zip(states, self.published, strict=True))
-
     def _maybe_publish(self, states: list[WorkpieceState]) -> None:
-        missing = [s.name for s in states if not s.seen]
+        missing = self.gate.never_seen(states)
         if missing:
-            # Never a made-up pose: nothing is published until every WP has been seen once.
             warn(f"waiting for WPs never seen: {missing}; /workpieces/poses not published yet")
             return
-        if not self._changed(states):
+        if not self.gate.should_publish(states):
             return
         xyz = np.array([s.position_m for s in states])
         quat = np.array([s.quat_xyzw for s in states])
         msg = convert.make_pose_array(xyz, quat, BASE_FRAME)
         msg.header.stamp = rospy.Time.now()
         self.pub_poses.publish(msg)
-        self.published = [(s.position_m.copy(), s.quat_xyzw.copy()) for s in states]
         goals = PoseArrays()
         for s, wp in zip(states, self.scene.workpieces, strict=True):
-            T = np.eye(4)
-            T[:3, :3] = quat_to_rotation(s.quat_xyzw)
-            T[:3, 3] = s.position_m
-            cands = reachable_goal_poses(T, wp.size_m, self.goal_params, self.q_home, self.ik, self.R_home)
+            cands = reachable_goal_poses(s.T_base_wp, wp.size_m, self.goal_params, self.q_home, self.ik, self.R_home)
             if not cands:
                 report(f"{wp.name}: no reachable photo goal pose (WP at {s.position_m.round(3).tolist()})")
             arr = convert.make_pose_array(np.array([c.position_m for c in cands]).reshape(-1, 3),
@@ -229,7 +216,7 @@ class PerceptionNode:
         stale = [s.name for s in states if s.seen and s.stale]
         if stale:  # names only, so that the rate limit of identical messages applies; ages in the status
             warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {stale}")
-        msg = PerceptionStatus(published=self.published is not None, frames=self.frames, bad_frames=self.bad_frames,
+        msg = PerceptionStatus(published=self.gate.published is not None, frames=self.frames, bad_frames=self.bad_frames,
                                last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0)
         msg.header.stamp = rospy.Time.from_sec(now)
         nan = float("nan")

@@ -28,7 +28,7 @@ from hrc_tool.geometry import matrix_to_quat, quat_to_matrix
 from hrc_tool.goal_poses import photo_goal_poses
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.ros import convert, sim_convert
-from hrc_tool.ros.node_utils import load_params, param, report, warn
+from hrc_tool.ros.node_utils import load_params, param, parsed, report, warn
 from hrc_tool.scene import Scene, SceneError
 from hrc_tool.sim import jaco2, layout, sound
 from hrc_tool.sim.arm import ArmParams
@@ -161,10 +161,8 @@ class RobotSimNode:
             self.possible = tuple(int(j) for j in msg.wp_indices)
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
-        try:
-            poses = convert.pose_arrays_to_list(msg)
-        except InputError as exc:
-            report(f"ignoring workpieces/robot_goal_poses: {exc}: keeping the previous goal poses")
+        poses = parsed("workpieces/robot_goal_poses", convert.pose_arrays_to_list, msg, then="keeping the previous goal poses")
+        if poses is None:
             return
         if len(poses) != self.scene.n_wp:
             warn(f"workpieces/robot_goal_poses has {len(poses)} arrays but the scene has {self.scene.n_wp} WPs")

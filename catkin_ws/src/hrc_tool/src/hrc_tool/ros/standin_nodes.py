@@ -11,12 +11,11 @@ import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_tool.errors import InputError
 from hrc_tool.geometry import quat_from_rpy
 from hrc_tool.goal_poses import photo_goal_poses
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import load_params, param, report
+from hrc_tool.ros.node_utils import load_params, param, parsed
 from hrc_tool.scene import SceneError, load_scene
 from hrc_tool.standins import KinematicArm, KinematicArmParams, ScriptedHuman
 
@@ -87,19 +86,15 @@ def main_kinematic_robot() -> None:
     state = {"stop": True, "possible": (), "goal_poses": None, "reported": set()}
 
     def on_twist(msg: Float64MultiArray) -> None:
-        try:
-            twist = convert.twist_from_float_array(msg)
-        except InputError as exc:
-            report(f"ignoring robot/twist: {exc}: holding still")
+        twist = parsed("robot/twist", convert.twist_from_float_array, msg, then="holding still")
+        if twist is None:
             return
         with lock:
             arm.set_command(rospy.get_time(), twist)
 
     def on_goal_poses(msg: PoseArrays) -> None:
-        try:
-            poses = convert.pose_arrays_to_list(msg)
-        except InputError as exc:
-            report(f"ignoring robot goal poses: {exc}")
+        poses = parsed("robot goal poses", convert.pose_arrays_to_list, msg)
+        if poses is None:
             return
         with lock:
             state["goal_poses"] = poses

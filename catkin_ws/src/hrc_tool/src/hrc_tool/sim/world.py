@@ -12,7 +12,6 @@ pybullet call passes this world's own client id.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,11 +23,12 @@ from hrc_perception.render import (
     CameraSpec,
     T_world_camera_from_view,
     T_world_tag,
+    add_box,
+    add_tag_quad,
     intrinsics,
-    projection_matrix,
+    render_rgb,
     view_matrix,
 )
-from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
 from hrc_tool.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_tool.scene import Camera, Scene, Workpiece
 from hrc_tool.sim import jaco2
@@ -73,10 +73,6 @@ def wp_box(wp: Workpiece) -> BoxSpec:
                    yaw_rad=wp.yaw_rad, tag_id=wp.tag_id, tag_size_m=wp.tag_size_m, rgba=WP_RGBA)
 
 
-def _yaw_quat(yaw_rad: float) -> tuple[float, float, float, float]:
-    return (0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
-
-
 def _pose_matrix(xyz, quat) -> FloatArray:
     T = np.eye(4)
     T[:3, :3] = quat_to_matrix(np.asarray(quat, dtype=float))
@@ -107,12 +103,12 @@ class StationWorld:
     def _build(self, tag_px_per_cell: int) -> None:
         s = self.scene
         table_h = s.table_size_m[2]
-        self._box(np.array([s.table_center_xy_m[0], s.table_center_xy_m[1], s.table_top_z_m - table_h / 2.0]),
-                  s.table_size_m, 0.0, TABLE_RGBA)
+        add_box(self.client, [s.table_center_xy_m[0], s.table_center_xy_m[1], s.table_top_z_m - table_h / 2.0],
+                s.table_size_m, 0.0, TABLE_RGBA)
         self.wp_bodies = []
         for wp in s.workpieces:
-            self.wp_bodies.append(self._box(wp.position_m, wp.size_m, wp.yaw_rad, WP_RGBA))
-            self._tag(wp, tag_px_per_cell)
+            self.wp_bodies.append(add_box(self.client, wp.position_m, wp.size_m, wp.yaw_rad, WP_RGBA))
+            add_tag_quad(self.client, wp_box(wp), self.cache_dir, tag_px_per_cell)
         urdf = self.cache_dir / "jaco2.urdf"
         text = jaco2.urdf_text()
         if not urdf.exists() or urdf.read_text() != text:
@@ -129,25 +125,6 @@ class StationWorld:
         self.forearm_body = -1
         self._forearm_length_cm = -1
         self.set_joints(s.robot_home_joints_rad)
-
-    def _box(self, center: FloatArray, size: FloatArray, yaw_rad: float, rgba) -> int:
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[float(v) / 2.0 for v in size], rgbaColor=rgba,
-                                  specularColor=[0, 0, 0], physicsClientId=self.client)
-        return p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=[float(v) for v in center],
-                                 baseOrientation=_yaw_quat(yaw_rad), physicsClientId=self.client)
-
-    def _tag(self, wp: Workpiece, px_per_cell: int) -> None:
-        # A thin OBJ quad with explicit UVs: a textured GEOM_BOX shows a magnified part of the texture.
-        obj, png = write_tag_quad(wp.tag_id, self.cache_dir, px_per_cell)
-        printed = wp.tag_size_m * PRINTED_PER_TAG_SIZE
-        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0],
-                                  physicsClientId=self.client)
-        T = self.T_world_tag(wp)
-        body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=T[:3, 3].tolist(),
-                                 baseOrientation=_yaw_quat(wp.yaw_rad), physicsClientId=self.client)
-        tex = p.loadTexture(str(png), physicsClientId=self.client)
-        p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
-                            physicsClientId=self.client)
 
     # --- ground truth ----------------------------------------------------------------------------
 
@@ -234,12 +211,7 @@ class StationWorld:
 
     def render(self, camera: CameraSpec) -> Frame:
         """TinyRenderer image of ``camera``; its intrinsics are exactly ``K`` (half-pixel shift undone)."""
-        view = view_matrix(camera)
-        _, _, rgba, _, _ = p.getCameraImage(camera.width, camera.height, viewMatrix=view,
-                                            projectionMatrix=projection_matrix(camera, self.client),
-                                            renderer=p.ER_TINY_RENDERER, shadow=0, lightDirection=[0.3, -0.5, 1.0],
-                                            physicsClientId=self.client)
-        rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3])
+        rgb, view = render_rgb(self.client, camera)
         return Frame(rgb=rgb, K=intrinsics(camera), T_world_camera=T_world_camera_from_view(view))
 
     def world_camera_pose(self) -> FloatArray:
