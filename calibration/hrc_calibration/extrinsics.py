@@ -24,10 +24,9 @@ from typing import Any
 
 import numpy as np
 import yaml
+from hrc_common.geometry import matrix_to_quat, quat_to_matrix
+from hrc_common.yaml_io import read_yaml
 from numpy.typing import ArrayLike, NDArray
-
-from hrc_tool.geometry import matrix_to_quat, quat_to_matrix
-from hrc_tool.yaml_io import read_yaml
 
 FORMAT = "hrc_calibration.extrinsics"
 FORMAT_VERSION = 1

@@ -35,10 +35,10 @@ from typing import Any
 
 import cv2
 import numpy as np
+from hrc_common.geometry import quat_angle, quat_to_matrix
 
 from hrc_perception.detector import Detection
 from hrc_perception.tags import tag_corners_tag
-from hrc_tool.geometry import quat_angle, quat_to_matrix
 
 
 @dataclass(frozen=True)

@@ -15,15 +15,15 @@ from pathlib import Path
 import numpy as np
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from hrc_common.geometry import quat_from_rpy
+from hrc_common.scene import load_scene
 from rosgraph_msgs.msg import Log
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_tool.geometry import quat_from_rpy
 from hrc_tool.goal_poses import photo_goal_poses
+from hrc_tool.human.tracks import visit_track
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
-from hrc_tool.scenario import visit_track
-from hrc_tool.scene import load_scene
 
 SCENE = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)

@@ -17,16 +17,16 @@ import numpy as np
 import rosgraph
 import rospy
 from geometry_msgs.msg import Point, PoseArray, PoseStamped
+from hrc_common.geometry import quat_angle, rotation_vector_between
+from hrc_common.scene import load_scene
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray, Int32
 
-from hrc_tool.geometry import quat_angle, rotation_vector_between
 from hrc_tool.goal_poses import photo_goal_poses
+from hrc_tool.human.skeleton import JOINT_NAMES
 from hrc_tool.msg import PoseArrays, PossibleGoals, Skeleton
 from hrc_tool.ros import convert, sim_convert
-from hrc_tool.scene import load_scene
-from hrc_tool.skeleton import JOINT_NAMES
 
 SCENE = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
 
@@ -208,7 +208,7 @@ def camera_frames(n: int = 3, hand_xyz: list[float] | None = None, elbow_xyz: li
     """n frames without a human, then (if hand_xyz) n frames with a skeleton on /sim/human/skeleton.
     Each frame: stamps, sizes, K, detected tags and the colour at the hand's projected pixel."""
     from hrc_perception.detector import TagDetector, project_points
-    from hrc_perception.render import T_world_camera_from_view, view_matrix
+    from hrc_tool.sim.render import T_world_camera_from_view, view_matrix
     from hrc_tool.sim.world import camera_spec
 
     gt = rospy.wait_for_message("sim/workpieces/poses", PoseArray, timeout=20.0)

@@ -10,12 +10,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from hrc_common.scene import load_scene
 
 from hrc_perception.detector import project_points
-from hrc_perception.render import TagScene
-from hrc_perception.scene_render import boxes_from_scene, camera_from_scene
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, tag_corners_tag
-from hrc_tool.scene import load_scene
+from hrc_tool.sim.render import TagScene
+from hrc_tool.sim.scene_render import boxes_from_scene, camera_from_scene
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]

@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
-from hrc_tool.geometry import quat_angle
+from hrc_common.geometry import quat_angle
 
 HERE = Path(__file__).resolve().parent
 SCENES = HERE.parents[1] / "catkin_ws/src/hrc_tool/config/scenes"

@@ -9,37 +9,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hrc_common.errors import InputError
+from hrc_common.geometry import invert_transform, quat_to_matrix, transform_points
+from hrc_common.scene import load_scene
+from hrc_common.validation import HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
 
 from hrc_calibration.extrinsics import load_extrinsics
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import quat_to_matrix
-from hrc_tool.human_motion import (
-    LockstepRobot,
-    ParticipantSource,
-    PlaybackSource,
-    forearm_quaternion,
-    make_participant,
-    participant_scene,
-    population_from_config,
-    process_frame,
-    record_lockstep,
-    scale_task_times,
-)
-from hrc_tool.participant import TASK_COMPLETED, TASK_STARTED, ParticipantPopulation, run_until_done
-from hrc_tool.scene import load_scene
-from hrc_tool.skeleton import (
-    JOINT_INDEX,
-    LEFT_HAND,
-    N_JOINTS,
-    NOT_TRACKED,
-    RIGHT_HAND,
-    TRACKED,
-    SkeletonFrame,
-    SkeletonSession,
-    invert_transform,
-    transform_points,
-)
-from hrc_tool.validation import HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
+from hrc_tool.experiment.lockstep import LockstepRobot, record_lockstep
+from hrc_tool.human.participant import run_until_done
+from hrc_tool.human.participant_params import TASK_COMPLETED, TASK_STARTED, ParticipantPopulation
+from hrc_tool.human.playback import ParticipantSource, PlaybackSource
+from hrc_tool.human.population import make_participant, participant_scene, population_from_config, scale_task_times
+from hrc_tool.human.session_file import SkeletonSession
+from hrc_tool.human.skeleton import JOINT_INDEX, LEFT_HAND, N_JOINTS, NOT_TRACKED, RIGHT_HAND, TRACKED, SkeletonFrame
+from hrc_tool.human.tracking import forearm_quaternion, process_frame
 
 ROOT = Path(__file__).resolve().parents[2]
 PKG = ROOT / "catkin_ws/src/hrc_tool"
@@ -252,13 +235,18 @@ def test_tracker_sees_the_participant_from_the_front() -> None:
 
 
 def test_committed_session_is_reproduced_by_the_recorder(tmp_path: Path) -> None:
-    """Regression: seed 7 with task times x0.1 regenerates tests/data/participant_seed7_short.npz exactly."""
+    """Regression: seed 7 with task times x0.1 regenerates tests/data/participant_seed7_short.npz.
+
+    Events (tracking states, frame count) must match exactly; positions and times within 1e-9 (m, s): numpy
+    does not promise bit-identical transcendental functions across CPUs (1.3e-15 m differences seen on
+    another machine), while any real change of the model moves positions by millimetres."""
     committed = SkeletonSession.load(RECORDED)
     participant, _, steps = record_lockstep(pscene(0.1), 7)
     regenerated = participant.session()
     assert steps[-1].finished
-    np.testing.assert_array_equal(regenerated.times_s, committed.times_s)
-    np.testing.assert_array_equal(regenerated.positions_m, committed.positions_m)
+    assert regenerated.positions_m.shape == committed.positions_m.shape
+    np.testing.assert_allclose(regenerated.times_s, committed.times_s, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(regenerated.positions_m, committed.positions_m, rtol=0.0, atol=1e-9)
     np.testing.assert_array_equal(regenerated.tracking, committed.tracking)
     assert committed.metadata["seed"] == 7
     path = regenerated.save(tmp_path / "again.csv")

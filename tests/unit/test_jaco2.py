@@ -9,12 +9,13 @@ from collections.abc import Iterator
 import numpy as np
 import pybullet as p
 import pytest
+from hrc_common.geometry import quat_to_matrix
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from hrc_tool.geometry import quat_to_matrix
-from hrc_tool.sim import jaco2
-from hrc_tool.sim.jaco2 import JACO2, clip_twist, dls_step, dls_velocity, fk, fk_all, ik, jacobian
+from hrc_tool.robot import jaco2
+from hrc_tool.robot.jaco2 import JACO2, clip_twist, dls_step, dls_velocity, fk, fk_all, ik, jacobian
+from hrc_tool.sim.urdf import urdf_text
 
 URDF_PATH = pathlib.Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/urdf/jaco2.urdf"
 EE_LINK, CAMERA_LINK = 6, 7  # pybullet link indices (= joint indices) of ee_link and camera_link
@@ -37,7 +38,7 @@ def random_q(rng: np.random.Generator) -> np.ndarray:
 def bullet(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[int, int]]:
     """pybullet client with the freshly generated URDF (the committed file is compared to it separately)."""
     urdf = tmp_path_factory.mktemp("urdf") / "jaco2.urdf"
-    urdf.write_text(jaco2.urdf_text())
+    urdf.write_text(urdf_text())
     cid = p.connect(p.DIRECT)
     body = p.loadURDF(str(urdf), [0, 0, 0], useFixedBase=True, physicsClientId=cid)
     yield cid, body
@@ -56,7 +57,7 @@ def bullet_link_pose(bullet: tuple[int, int], q: np.ndarray, link: int) -> np.nd
 
 
 def test_committed_urdf_is_generated_from_the_dh_table() -> None:
-    assert URDF_PATH.read_text() == jaco2.urdf_text(), "stale URDF: run scripts/make_jaco2_urdf"
+    assert URDF_PATH.read_text() == urdf_text(), "stale URDF: run scripts/make_jaco2_urdf"
 
 
 def test_urdf_joint_types_and_limits_in_pybullet(bullet: tuple[int, int]) -> None:

@@ -8,12 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hrc_common.errors import InputError
+from hrc_common.geometry import camera_looking_at, transform_points
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrc_tool.errors import InputError
-from hrc_tool.motion import TrackerNoise, min_jerk
-from hrc_tool.participant import (
+from hrc_tool.human.body import elbow_position
+from hrc_tool.human.motion import TrackerNoise, min_jerk
+from hrc_tool.human.participant import ParticipantStep, SimulatedParticipant, run_until_done
+from hrc_tool.human.participant_params import (
     FINISHED,
     HOME,
     IDLE,
@@ -24,23 +27,13 @@ from hrc_tool.participant import (
     WAIT_STARTED,
     ParticipantParams,
     ParticipantScene,
-    ParticipantStep,
-    SimulatedParticipant,
     TaskTime,
     draw_participant_params,
-    elbow_position,
     min_task_times,
-    run_until_done,
 )
-from hrc_tool.skeleton import (
-    JOINT_INDEX,
-    NOT_TRACKED,
-    PlaybackSchedule,
-    SkeletonSession,
-    camera_looking_at,
-    closest_hand,
-    transform_points,
-)
+from hrc_tool.human.playback import PlaybackSchedule
+from hrc_tool.human.session_file import SkeletonSession
+from hrc_tool.human.skeleton import JOINT_INDEX, NOT_TRACKED, closest_hand
 
 # Table 1-like station (robot_base, m): four WPs in a row, constraints robot, free, human, robot.
 WP_XYZ = np.array([[0.45, y, 0.035] for y in (-0.3, -0.1, 0.1, 0.3)])

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from hrc_common.errors import InputError
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrc_tool.errors import InputError
-from hrc_tool.robot_goals import PossibleRobotGoals, RobotGoalParams
+from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
 
 # Table 1: WP1 robot constraint, WP2 free, WP3 human constraint, WP4 robot constraint.
 TABLE1_CODES = np.array([1, 3, 2, 1])

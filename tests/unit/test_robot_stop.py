@@ -1,6 +1,6 @@
 """Robot stop: the cases of SPEC 3.3."""
 
-from hrc_tool.robot_stop import decide_stop
+from hrc_tool.tool.robot_stop import decide_stop
 
 
 def test_no_possible_goal_stops():

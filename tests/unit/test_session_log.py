@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 
 import pytest
+from hrc_common.errors import InputError
 
-from hrc_tool.errors import InputError
-from hrc_tool.session_log import SessionLog
+from hrc_tool.experiment.session_log import SessionLog
 
 
 def two_wp_session() -> SessionLog:

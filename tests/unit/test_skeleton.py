@@ -8,11 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hrc_common.errors import InputError
+from hrc_common.geometry import camera_looking_at, check_transform, transform_points
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrc_tool.errors import InputError
-from hrc_tool.skeleton import (
+from hrc_tool.human.playback import PlaybackSchedule, frames_due
+from hrc_tool.human.session_file import SessionFileError, SkeletonSession
+from hrc_tool.human.skeleton import (
     INFERRED,
     JOINT_INDEX,
     JOINT_NAMES,
@@ -21,17 +24,10 @@ from hrc_tool.skeleton import (
     NOT_TRACKED,
     RIGHT_HAND,
     TRACKED,
-    PlaybackSchedule,
-    SessionFileError,
     SkeletonFrame,
-    SkeletonSession,
-    camera_looking_at,
-    check_transform,
     closest_hand,
     frame_problems,
-    frames_due,
     select_closest_hand,
-    transform_points,
 )
 
 

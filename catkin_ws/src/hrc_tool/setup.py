@@ -2,4 +2,8 @@
 from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
-setup(**generate_distutils_setup(packages=["hrc_tool", "hrc_tool.ros", "hrc_tool.sim"], package_dir={"": "src"}))
+PACKAGES = [
+    "hrc_common",  # the shared layer (also pip-installable on its own: src/pyproject.toml)
+    "hrc_tool", "hrc_tool.tool", "hrc_tool.robot", "hrc_tool.human", "hrc_tool.sim", "hrc_tool.experiment", "hrc_tool.ros",
+]
+setup(**generate_distutils_setup(packages=PACKAGES, package_dir={"": "src"}))

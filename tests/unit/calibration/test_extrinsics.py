@@ -16,7 +16,7 @@ from hrc_calibration.extrinsics import (
     quat_to_matrix,
     save_extrinsics,
 )
-from hrc_perception.render import CameraSpec, T_world_camera_from_view, view_matrix
+from hrc_tool.sim.render import CameraSpec, T_world_camera_from_view, view_matrix
 
 
 def test_look_at_matches_pybullet_view_matrix():

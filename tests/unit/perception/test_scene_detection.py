@@ -9,14 +9,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from hrc_common.scene import load_scene
 
 from hrc_calibration.extrinsics import load_extrinsics
 from hrc_perception.detector import TagDetector, project_points
-from hrc_perception.render import TagScene
-from hrc_perception.scene_render import T_base_box, boxes_from_scene, camera_from_scene
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, tag_corners_tag
 from hrc_perception.workpieces import EstimatorParams, WorkpieceEstimator, models_from_scene, quat_to_rotation
-from hrc_tool.scene import load_scene
+from hrc_tool.sim.render import TagScene
+from hrc_tool.sim.scene_render import T_base_box, boxes_from_scene, camera_from_scene
 
 REPO = Path(__file__).resolve().parents[3]
 SCENE = load_scene(REPO / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml")

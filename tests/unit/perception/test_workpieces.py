@@ -10,9 +10,7 @@ import pytest
 
 from hrc_perception.detector import Detection, project_points
 from hrc_perception.errors import PerceptionInputError
-from hrc_perception.goal_poses import GoalPoseParams, jaco2_ik, photo_candidates, reachable_goal_poses
 from hrc_perception.image import array_to_image_fields, image_to_array
-from hrc_perception.render import CameraSpec, intrinsics
 from hrc_perception.tags import tag_corners_tag
 from hrc_perception.workpieces import (
     EstimatorParams,
@@ -26,7 +24,9 @@ from hrc_perception.workpieces import (
     quat_to_rotation,
     rotation_to_quat,
 )
-from hrc_tool.sim import jaco2
+from hrc_tool.robot import jaco2
+from hrc_tool.robot.goal_poses import GoalPoseParams, jaco2_ik, photo_candidates, reachable_goal_poses
+from hrc_tool.sim.render import CameraSpec, intrinsics
 
 K = intrinsics(CameraSpec(width=1280, height=720, fov_y_deg=45.0))
 TAG_M = 0.05

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hrc_common.errors import InputError
+from hrc_common.geometry import matrix_to_quat, quat_angle, rotation_vector_between
+from hrc_common.scene import load_scene
 
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import matrix_to_quat, quat_angle, rotation_vector_between
 from hrc_tool.goal_poses import photo_goal_poses
-from hrc_tool.scene import load_scene
-from hrc_tool.sim import jaco2
+from hrc_tool.robot import jaco2
 from hrc_tool.sim.arm import ArmController, ArmParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.robot_action import RobotAction

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hrc_common.scene import SceneError, load_scene, parse_scene
 
 from hrc_perception.detector import TagDetector, project_points
 from hrc_perception.tags import tag_corners_tag
 from hrc_tool.ros import sim_convert
-from hrc_tool.scene import SceneError, load_scene, parse_scene
 from hrc_tool.sim import layout
 from hrc_tool.sim.world import StationWorld, camera_spec
 

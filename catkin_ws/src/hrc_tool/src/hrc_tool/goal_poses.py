@@ -8,9 +8,8 @@ tilts and reachability filtering belongs to perception (issue 4).
 from __future__ import annotations
 
 import numpy as np
-
-from hrc_tool.geometry import FloatArray, quat_from_rpy
-from hrc_tool.scene import Workpiece
+from hrc_common.geometry import FloatArray, quat_from_rpy
+from hrc_common.scene import Workpiece
 
 
 def photo_goal_poses(wp: Workpiece, standoff_m: float, yaws_rad: tuple[float, ...] = (0.0, np.pi)) -> tuple[FloatArray, FloatArray]:

@@ -7,11 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Twist
+from hrc_common import validation
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32MultiArray
-
-from hrc_tool import validation
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import FloatArray
 
 
 def pose_to_arrays(name: str, msg: Pose) -> tuple[FloatArray, FloatArray]:

@@ -14,27 +14,21 @@ import numpy as np
 import rospy
 import tf2_ros
 from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
+from hrc_common.errors import InputError
+from hrc_common.scene import SceneError
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Int32
 from visualization_msgs.msg import Marker, MarkerArray
 
-from hrc_tool.errors import InputError
-from hrc_tool.human_motion import (
-    BONES,
-    HumanFrame,
-    ParticipantSource,
-    PlaybackSource,
-    describe_participant,
-    make_participant,
-    participant_scene,
-    population_from_config,
-)
+from hrc_tool.human.participant_params import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
+from hrc_tool.human.playback import ParticipantSource, PlaybackSource
+from hrc_tool.human.population import describe_participant, make_participant, participant_scene, population_from_config
+from hrc_tool.human.session_file import SessionFileError, SkeletonSession
+from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED
+from hrc_tool.human.tracking import BONES, HumanFrame
 from hrc_tool.msg import HumanTask, Skeleton
-from hrc_tool.participant import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import Latest, param, parsed, report, warn
-from hrc_tool.scene import SceneError
 from hrc_tool.sim.layout import load_station_scene
-from hrc_tool.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED, SessionFileError, SkeletonSession
 
 BASE_FRAME = "robot_base"
 PUBLISHED_EVENTS = (REACH_STARTED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
@@ -272,7 +266,7 @@ class SkeletonPlaybackNode:
         self.n_frames += 1
 
     def _publish_tracker_tf(self) -> None:
-        from hrc_tool.geometry import matrix_to_quat
+        from hrc_common.geometry import matrix_to_quat
 
         t = TransformStamped()
         t.header.stamp = rospy.Time.now()

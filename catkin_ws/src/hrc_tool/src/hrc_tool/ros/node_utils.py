@@ -7,8 +7,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import rospy
-
-from hrc_tool.errors import InputError
+from hrc_common.errors import InputError
 
 T = TypeVar("T")
 ERROR_PERIOD_S = 5.0

@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 import rospy
 from geometry_msgs.msg import Point, PoseArray
+from hrc_common.scene import SceneError, load_scene
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
@@ -22,7 +23,6 @@ from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
 from hrc_perception.debug_draw import draw_detections
 from hrc_perception.detector import MODES, TagDetector, check_camera
 from hrc_perception.errors import PerceptionInputError
-from hrc_perception.goal_poses import GoalPoseParams, jaco2_ik, reachable_goal_poses
 from hrc_perception.image import array_to_image_fields, image_to_array
 from hrc_perception.workpieces import (
     EstimatorParams,
@@ -32,10 +32,10 @@ from hrc_perception.workpieces import (
     models_from_scene,
 )
 from hrc_tool.msg import PerceptionStatus, PoseArrays, WorkpieceStatus
+from hrc_tool.robot import jaco2
+from hrc_tool.robot.goal_poses import GoalPoseParams, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import load_params, param, report, warn
-from hrc_tool.scene import SceneError, load_scene
-from hrc_tool.sim import jaco2
 
 BASE_FRAME = "robot_base"
 

@@ -18,19 +18,20 @@ import numpy as np
 import rospy
 import tf2_ros
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from hrc_common.errors import InputError
+from hrc_common.geometry import matrix_to_quat, quat_to_matrix
+from hrc_common.scene import Scene, SceneError
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import matrix_to_quat, quat_to_matrix
 from hrc_tool.goal_poses import photo_goal_poses
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
+from hrc_tool.robot import jaco2
 from hrc_tool.ros import convert, sim_convert
 from hrc_tool.ros.node_utils import load_params, param, parsed, report, warn
-from hrc_tool.scene import Scene, SceneError
-from hrc_tool.sim import jaco2, layout, sound
+from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.robot_action import RobotAction

@@ -24,10 +24,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
 
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import FloatArray
-from hrc_tool.sim import jaco2
+from hrc_tool.robot import jaco2
 
 JacobianFn = Callable[[FloatArray], FloatArray]
 

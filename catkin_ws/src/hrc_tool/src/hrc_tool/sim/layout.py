@@ -11,11 +11,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from hrc_common.geometry import FloatArray, quat_to_matrix
+from hrc_common.scene import Scene, SceneError, Workpiece, load_scene
 
-from hrc_tool.geometry import FloatArray, quat_to_matrix
 from hrc_tool.goal_poses import photo_goal_poses
-from hrc_tool.scene import Scene, SceneError, Workpiece, load_scene
-from hrc_tool.sim import jaco2
+from hrc_tool.robot import jaco2
 
 
 @dataclass(frozen=True)

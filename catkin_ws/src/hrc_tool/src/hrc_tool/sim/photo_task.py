@@ -15,8 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from hrc_tool.geometry import FloatArray, quat_angle
+from hrc_common.geometry import FloatArray, quat_angle
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from hrc_tool.geometry import FloatArray, matrix_to_quat
+from hrc_common.geometry import FloatArray, matrix_to_quat
+
 from hrc_tool.sim.arm import ArmController, ArmParams
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
 from hrc_tool.sim.world import StationWorld

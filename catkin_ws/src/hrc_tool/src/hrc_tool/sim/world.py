@@ -17,8 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
+from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
+from hrc_common.scene import Camera, Scene, Workpiece
 
-from hrc_perception.render import (
+from hrc_tool.sim.render import (
     BoxSpec,
     CameraSpec,
     T_world_camera_from_view,
@@ -29,9 +31,7 @@ from hrc_perception.render import (
     render_rgb,
     view_matrix,
 )
-from hrc_tool.geometry import FloatArray, matrix_to_quat, quat_to_matrix
-from hrc_tool.scene import Camera, Scene, Workpiece
-from hrc_tool.sim import jaco2
+from hrc_tool.sim.urdf import urdf_text
 
 EE_LINK = 6       # pybullet link index of ee_link (= its joint index)
 CAMERA_LINK = 7   # camera_link (optical frame of the EE camera)
@@ -110,7 +110,7 @@ class StationWorld:
             self.wp_bodies.append(add_box(self.client, wp.position_m, wp.size_m, wp.yaw_rad, WP_RGBA))
             add_tag_quad(self.client, wp_box(wp), self.cache_dir, tag_px_per_cell)
         urdf = self.cache_dir / "jaco2.urdf"
-        text = jaco2.urdf_text()
+        text = urdf_text()
         if not urdf.exists() or urdf.read_text() != text:
             urdf.write_text(text)
         self.robot = p.loadURDF(str(urdf), [0.0, 0.0, 0.0], useFixedBase=True, physicsClientId=self.client)

@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from hrc_common.geometry import FloatArray
 
-from hrc_tool.geometry import FloatArray
-from hrc_tool.motion import TrackerNoise, min_jerk
+from hrc_tool.human.motion import TrackerNoise, min_jerk
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from hrc_tool.geometry import FloatArray, quat_from_rpy
-from hrc_tool.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
-from hrc_tool.yaml_io import read_yaml
+from hrc_common.geometry import FloatArray, quat_from_rpy
+from hrc_common.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
+from hrc_common.yaml_io import read_yaml
 
 CONSTRAINT_NAMES = {"robot": ROBOT_CONSTRAINT, "human": HUMAN_CONSTRAINT, "free": FREE_CONSTRAINT}
 DEFAULT_TABLE_CENTER_XY_M = (0.45, 0.0)

@@ -19,10 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from hrc_tool import validation
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import FloatArray, quat_angle, rotation_vector_between
+from hrc_common import validation
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray, quat_angle, rotation_vector_between
 
 
 @dataclass(frozen=True)

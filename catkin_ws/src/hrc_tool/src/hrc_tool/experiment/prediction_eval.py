@@ -8,11 +8,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from hrc_common.geometry import FloatArray
 
-from hrc_tool.geometry import FloatArray
-from hrc_tool.motion import TrackerNoise
-from hrc_tool.prediction import GoalPredictor, PredictionParams
-from hrc_tool.scenario import HandTrack, visit_track
+from hrc_tool.human.motion import TrackerNoise
+from hrc_tool.human.tracks import HandTrack, visit_track
+from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
 
 TABLE1_WP_XYZ = np.array([[0.45, -0.3, 0.035], [0.45, -0.1, 0.035], [0.45, 0.1, 0.035], [0.45, 0.3, 0.035]])
 TABLE1_HOME_XYZ = np.array([0.9, 0.0, 0.15])

@@ -1,47 +1,4 @@
-"""Body-tracker skeletons: 15 landmarks per frame, recorded sessions, closest hand, playback timing.
-
-Frames
-------
-A frame holds the 15 landmarks of `JOINT_NAMES` (the OpenNI/NiTE set the paper used, REP 155-like
-snake_case names) in the tracker (camera) frame, metres, and one tracking state per joint:
-`NOT_TRACKED` 0, `INFERRED` 1 (the tracker guessed it), `TRACKED` 2 (Kinect v2 SDK semantics).
-A joint is *usable* when its state is at least the caller's `min_state` and its position is finite.
-Frames with unusable joints are kept (they carry the timing) but flagged: `frame_problems` says
-what is wrong, `closest_hand` returns None when neither hand is usable.
-
-Session files, format version 1
--------------------------------
-NPZ (`numpy.savez_compressed`, loaded with `allow_pickle=False`):
-
-====================  ===============  =====================================================
-key                   dtype, shape     content
-====================  ===============  =====================================================
-``format``            str, ()          ``"hrc_tool.skeleton_session"``
-``format_version``    int64, ()        1
-``frame_id``          str, ()          tracker frame the positions are expressed in
-``joint_names``       str, (15,)       must equal `JOINT_NAMES`, in this order
-``times_s``           float64, (n,)    delivery time of each frame, s, strictly increasing
-``positions_m``       float64, (n,15,3)  joint positions in ``frame_id``, m; NaN = no position
-``tracking``          int8, (n,15)     tracking state per joint: 0, 1 or 2
-``metadata_json``     str, ()          JSON object (seed, source, ...); "{}" when empty
-====================  ===============  =====================================================
-
-CSV (UTF-8): comment lines, one header row, then one row per frame::
-
-    # hrc_tool.skeleton_session
-    # format_version: 1
-    # frame_id: tracker
-    # frames: 1234
-    # metadata: {"seed": 3}
-    time_s,head_x,head_y,head_z,head_state,neck_x,...,right_foot_state
-    12.0,0.013,-0.41,1.52,2,...
-
-Floats are written with Python's shortest round-trip repr ("nan" for a missing position), so a
-CSV round trip is bit-exact. The ``frames`` line lets a reader detect a file cut at a row boundary.
-
-Times are the times at which the tracker *delivered* each frame (what playback stamps and
-publishes at); tracker latency is already inside them, the body pose shown is that much older.
-"""
+"""Recorded skeleton sessions: SkeletonSession and its NPZ/CSV files (format in hrc_tool.human.skeleton)."""
 
 from __future__ import annotations
 
@@ -56,48 +13,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
+from numpy.typing import NDArray
 
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import FloatArray
-
-JOINT_NAMES: tuple[str, ...] = (
-    "head",
-    "neck",
-    "torso",
-    "left_shoulder",
-    "left_elbow",
-    "left_hand",
-    "right_shoulder",
-    "right_elbow",
-    "right_hand",
-    "left_hip",
-    "left_knee",
-    "left_foot",
-    "right_hip",
-    "right_knee",
-    "right_foot",
-)
-N_JOINTS = len(JOINT_NAMES)
-JOINT_INDEX: Mapping[str, int] = {name: i for i, name in enumerate(JOINT_NAMES)}
-LEFT_HAND = JOINT_INDEX["left_hand"]
-RIGHT_HAND = JOINT_INDEX["right_hand"]
-HAND_JOINTS: Mapping[str, int] = {"left": LEFT_HAND, "right": RIGHT_HAND}
-
-NOT_TRACKED = 0
-INFERRED = 1
-TRACKED = 2
-TRACKING_STATES = (NOT_TRACKED, INFERRED, TRACKED)
+from hrc_tool.human.skeleton import DEFAULT_FRAME_ID, INFERRED, JOINT_NAMES, N_JOINTS, TRACKING_STATES, SkeletonFrame, _readonly
 
 SESSION_FORMAT = "hrc_tool.skeleton_session"
+
+
 SESSION_FORMAT_VERSION = 1
-DEFAULT_FRAME_ID = "tracker"
-TRACKER_RATE_HZ = 30.0
+
 
 _CSV_COLUMNS: tuple[str, ...] = (
     "time_s",
     *(f"{name}_{suffix}" for name in JOINT_NAMES for suffix in ("x", "y", "z", "state")),
 )
+
+
 _NPZ_KEYS = (
     "format", "format_version", "frame_id", "joint_names", "times_s", "positions_m", "tracking", "metadata_json"
 )
@@ -108,11 +41,6 @@ class SessionFileError(InputError):
 
     The message starts with the file path and names the fault.
     """
-
-
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr.setflags(write=False)
-    return arr
 
 
 def _check_arrays(times_s: np.ndarray, positions_m: np.ndarray, tracking: np.ndarray) -> None:
@@ -143,65 +71,6 @@ def _check_metadata(metadata: Mapping[str, Any]) -> dict[str, Any]:
         return dict(json.loads(json.dumps(dict(metadata), allow_nan=False)))
     except (TypeError, ValueError) as exc:
         raise InputError(f"skeleton session: metadata must be JSON-serialisable: {exc}") from exc
-
-
-@dataclass(frozen=True, eq=False)
-class SkeletonFrame:
-    """One tracker frame: positions (15, 3) in the tracker frame, m; tracking (15,) states; time, s."""
-
-    time_s: float
-    positions_m: FloatArray
-    tracking: NDArray[np.int8]
-
-    def __post_init__(self) -> None:
-        pos = _readonly(np.array(self.positions_m, dtype=np.float64))
-        state = _readonly(np.array(self.tracking, dtype=np.int8))
-        if pos.shape != (N_JOINTS, 3) or state.shape != (N_JOINTS,):
-            raise InputError(f"skeleton frame: expected positions {(N_JOINTS, 3)} and tracking {(N_JOINTS,)}, "
-                             f"got {pos.shape} and {state.shape}")
-        if not np.isfinite(self.time_s):
-            raise InputError("skeleton frame: time is not finite")
-        if not np.all(np.isin(state, TRACKING_STATES)):
-            raise InputError(f"skeleton frame: unknown tracking state in {state.tolist()}")
-        object.__setattr__(self, "time_s", float(self.time_s))
-        object.__setattr__(self, "positions_m", pos)
-        object.__setattr__(self, "tracking", state)
-
-    def usable(self, min_state: int = INFERRED) -> NDArray[np.bool_]:
-        """(15,) joints whose state is >= min_state and whose position is finite."""
-        return (self.tracking >= min_state) & np.all(np.isfinite(self.positions_m), axis=1)
-
-    def is_complete(self, min_state: int = INFERRED) -> bool:
-        return bool(np.all(self.usable(min_state)))
-
-    def joint(self, name: str) -> FloatArray:
-        return self.positions_m[JOINT_INDEX[name]]
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, SkeletonFrame):
-            return NotImplemented
-        return (
-            self.time_s == other.time_s
-            and np.array_equal(self.positions_m, other.positions_m, equal_nan=True)
-            and np.array_equal(self.tracking, other.tracking)
-        )
-
-    __hash__ = None  # type: ignore[assignment]
-
-
-def frame_problems(frame: SkeletonFrame, min_state: int = INFERRED) -> tuple[str, ...]:
-    """Human-readable reasons why a frame is not complete (empty tuple = every joint usable)."""
-    problems = []
-    finite = np.all(np.isfinite(frame.positions_m), axis=1)
-    low = frame.tracking < min_state
-    if np.all(low):
-        return ("no joint tracked (body lost)",)
-    if np.any(low):
-        problems.append("not tracked: " + ", ".join(JOINT_NAMES[i] for i in np.flatnonzero(low)))
-    bad_pos = ~finite & ~low
-    if np.any(bad_pos):
-        problems.append("NaN/inf position: " + ", ".join(JOINT_NAMES[i] for i in np.flatnonzero(bad_pos)))
-    return tuple(problems)
 
 
 @dataclass(frozen=True, eq=False)
@@ -442,154 +311,3 @@ def _write_atomic(path: Path, data: bytes) -> Path:
     tmp.write_bytes(data)
     os.replace(tmp, path)
     return path
-
-
-# --- geometry -----------------------------------------------------------------------------------
-
-
-def check_transform(name: str, T: ArrayLike) -> FloatArray:
-    """Validate a 4x4 homogeneous rigid transform (finite, orthonormal rotation, last row 0 0 0 1)."""
-    arr = np.asarray(T, dtype=float)
-    if arr.shape != (4, 4):
-        raise InputError(f"{name}: expected a 4x4 matrix, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name}: contains NaN or infinite values")
-    if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0]):
-        raise InputError(f"{name}: last row must be 0 0 0 1, got {arr[3].tolist()}")
-    r = arr[:3, :3]
-    if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
-        raise InputError(f"{name}: rotation part is not a proper rotation matrix")
-    return arr
-
-
-def transform_points(T_a_b: FloatArray, xyz_b: ArrayLike) -> FloatArray:
-    """Points (..., 3) given in frame b, expressed in frame a (NaN stays NaN)."""
-    xyz = np.asarray(xyz_b, dtype=float)
-    return xyz @ T_a_b[:3, :3].T + T_a_b[:3, 3]
-
-
-def invert_transform(T_a_b: FloatArray) -> FloatArray:
-    T_b_a = np.eye(4)
-    T_b_a[:3, :3] = T_a_b[:3, :3].T
-    T_b_a[:3, 3] = -T_a_b[:3, :3].T @ T_a_b[:3, 3]
-    return T_b_a
-
-
-def camera_looking_at(eye_xyz: ArrayLike, target_xyz: ArrayLike, up_xyz: ArrayLike = (0.0, 0.0, 1.0)) -> FloatArray:
-    """T_base_camera of an optical frame (z forward, x right, y down) at eye_xyz looking at target_xyz."""
-    eye = np.asarray(eye_xyz, dtype=float)
-    z = np.asarray(target_xyz, dtype=float) - eye
-    z /= np.linalg.norm(z)
-    x = np.cross(z, np.asarray(up_xyz, dtype=float))
-    if np.linalg.norm(x) < 1e-9:
-        raise InputError("camera_looking_at: view direction parallel to up")
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y, z])
-    T[:3, 3] = eye
-    return T
-
-
-@dataclass(frozen=True)
-class HandChoice:
-    side: str            # "left" or "right"
-    xyz_base: FloatArray  # (3,) hand position in robot_base, m
-    distance_m: float     # distance to the robot reference point, m
-
-
-def select_closest_hand(
-    frame: SkeletonFrame,
-    T_base_tracker: ArrayLike,
-    robot_xyz: ArrayLike = (0.0, 0.0, 0.0),
-    min_state: int = INFERRED,
-) -> HandChoice | None:
-    """The usable hand closest to robot_xyz (robot_base frame, m), as in the paper; None if no hand is usable.
-
-    min_state=INFERRED accepts the tracker's guessed joints; pass TRACKED to accept measured ones only.
-    Ties go to the right hand.
-    """
-    T = check_transform("T_base_tracker", T_base_tracker)
-    robot = np.asarray(robot_xyz, dtype=float)
-    usable = frame.usable(min_state)
-    best: HandChoice | None = None
-    for side in ("right", "left"):
-        j = HAND_JOINTS[side]
-        if not usable[j]:
-            continue
-        xyz = transform_points(T, frame.positions_m[j])
-        d = float(np.linalg.norm(xyz - robot))
-        if best is None or d < best.distance_m:
-            best = HandChoice(side, xyz, d)
-    return best
-
-
-def closest_hand(
-    frame: SkeletonFrame,
-    T_base_tracker: ArrayLike,
-    robot_xyz: ArrayLike = (0.0, 0.0, 0.0),
-    min_state: int = INFERRED,
-) -> FloatArray | None:
-    """Position (3,) in robot_base of the usable hand closest to the robot, or None (publish nothing)."""
-    choice = select_closest_hand(frame, T_base_tracker, robot_xyz, min_state)
-    return None if choice is None else choice.xyz_base
-
-
-# --- playback -----------------------------------------------------------------------------------
-
-
-class PlaybackSchedule:
-    """Which session frames are due at time `now`: frame i is due at start_time_s + (t_i - t_0).
-
-    The caller passes its own clock (wall or sim time); nothing here reads a clock. Each frame is
-    returned once. If `now` moves backwards (a restarted sim clock), the cursor re-seeks so that
-    frames scheduled after `now` become due again. `next_due_s` lets a node sleep until the
-    next frame instead of polling.
-    """
-
-    def __init__(self, session: SkeletonSession, start_time_s: float, tolerance_s: float = 1e-9):
-        if not np.isfinite(start_time_s):
-            raise InputError("playback: start time is not finite")
-        self.session = session
-        self.start_time_s = float(start_time_s)
-        self.tolerance_s = float(tolerance_s)
-        self.scheduled_s: FloatArray = _readonly(self.start_time_s + (session.times_s - session.times_s[0]))
-        self._next = 0
-        self._last_now: float | None = None
-
-    def due(self, now: float) -> NDArray[np.intp]:
-        """Indices (ascending) of the frames that became due since the previous call, up to `now`."""
-        if not np.isfinite(now):
-            raise InputError("playback: time is not finite")
-        if self._last_now is not None and now < self._last_now:
-            self._next = int(np.searchsorted(self.scheduled_s, now + self.tolerance_s, side="right"))
-            self._last_now = now
-            return np.zeros(0, dtype=np.intp)
-        self._last_now = now
-        end = int(np.searchsorted(self.scheduled_s, now + self.tolerance_s, side="right"))
-        out = np.arange(self._next, max(end, self._next), dtype=np.intp)
-        self._next = max(end, self._next)
-        return out
-
-    def due_frames(self, now: float) -> list[SkeletonFrame]:
-        """The due frames, re-stamped with their scheduled playback time."""
-        return [
-            SkeletonFrame(float(self.scheduled_s[i]), self.session.positions_m[i], self.session.tracking[i])
-            for i in self.due(now)
-        ]
-
-    @property
-    def next_due_s(self) -> float | None:
-        return None if self.finished else float(self.scheduled_s[self._next])
-
-    @property
-    def finished(self) -> bool:
-        return self._next >= len(self.session)
-
-
-def frames_due(session: SkeletonSession, start_time_s: float, after_s: float | None, now: float) -> NDArray[np.intp]:
-    """Stateless form: indices of frames scheduled in (after_s, now] (all up to now if after_s is None)."""
-    scheduled = start_time_s + (session.times_s - session.times_s[0])
-    lo = 0 if after_s is None else int(np.searchsorted(scheduled, after_s + 1e-9, side="right"))
-    hi = int(np.searchsorted(scheduled, now + 1e-9, side="right"))
-    return np.arange(lo, max(lo, hi), dtype=np.intp)

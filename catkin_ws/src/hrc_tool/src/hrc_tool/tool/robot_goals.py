@@ -15,11 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from hrc_tool import validation
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import FloatArray
-from hrc_tool.validation import FREE_CONSTRAINT, ROBOT_CONSTRAINT
+from hrc_common import validation
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
+from hrc_common.validation import FREE_CONSTRAINT, ROBOT_CONSTRAINT
 
 TIMER_CONTINUOUS = "continuous"
 TIMER_CUMULATIVE = "cumulative"

@@ -115,7 +115,7 @@ IkFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, bool]]
 
 def jaco2_ik(max_iter: int = 200) -> IkFn:
     """IK of the project's JACO2 model (``hrc_tool.sim.jaco2``): (T_base_ee, q_seed) -> (q, success)."""
-    from hrc_tool.sim import jaco2
+    from hrc_tool.robot import jaco2
 
     def solve(T: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, bool]:
         q, ok = jaco2.ik(T, q_seed, max_iter=max_iter)

@@ -7,17 +7,17 @@ import threading
 import numpy as np
 import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
+from hrc_common import validation
+from hrc_common.errors import InputError
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_tool import validation
-from hrc_tool.errors import InputError
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
-from hrc_tool.policy import PolicyParams, TwistPolicy
-from hrc_tool.prediction import GoalPredictor, PredictionParams
-from hrc_tool.robot_goals import PossibleRobotGoals, RobotGoalParams
-from hrc_tool.robot_stop import decide_stop
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import Latest, load_params, param, parsed, report, warn
+from hrc_tool.tool.policy import PolicyParams, TwistPolicy
+from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
+from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
+from hrc_tool.tool.robot_stop import decide_stop
 
 BELIEF_TOPIC = "human/goal_belief"
 GOALS_TOPIC = "robot/possible_goals"

@@ -26,10 +26,9 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from hrc_tool import validation
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import FloatArray
+from hrc_common import validation
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
 
 COST_LINEAR = "linear"
 COST_SQUARED = "squared"

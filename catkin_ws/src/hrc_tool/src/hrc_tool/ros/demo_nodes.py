@@ -9,15 +9,16 @@ import threading
 import numpy as np
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from hrc_common.geometry import quat_from_rpy
+from hrc_common.scene import SceneError, load_scene
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_tool.geometry import quat_from_rpy
 from hrc_tool.goal_poses import photo_goal_poses
+from hrc_tool.human.scripted import ScriptedHuman
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import load_params, param, parsed
-from hrc_tool.scene import SceneError, load_scene
-from hrc_tool.standins import KinematicArm, KinematicArmParams, ScriptedHuman
+from hrc_tool.sim.kinematic_arm import KinematicArm, KinematicArmParams
 
 
 def _scene():

@@ -10,8 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hrc_tool.errors import InputError
-from hrc_tool.geometry import FloatArray
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
 
 ROBOT_CONSTRAINT = 1
 HUMAN_CONSTRAINT = 2

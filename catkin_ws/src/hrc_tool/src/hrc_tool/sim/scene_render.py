@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from hrc_perception.render import BoxSpec, CameraSpec, yaw_matrix
+from hrc_tool.sim.render import BoxSpec, CameraSpec, yaw_matrix
 
 
 def boxes_from_scene(scene: Any, positions_m: Sequence[Sequence[float]] | None = None,

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from hrc_common.errors import InputError
 
 FloatArray = NDArray[np.float64]
 
@@ -104,3 +106,49 @@ def quat_from_rpy(roll: float, pitch: float, yaw: float) -> FloatArray:
         cr * cp * sy - sr * sp * cy,
         cr * cp * cy + sr * sp * sy,
     ])
+
+
+# Rigid transforms (4x4 homogeneous matrices T_a_b: coordinates in b -> coordinates in a) and look-at.
+
+def check_transform(name: str, T: ArrayLike) -> FloatArray:
+    """Validate a 4x4 homogeneous rigid transform (finite, orthonormal rotation, last row 0 0 0 1)."""
+    arr = np.asarray(T, dtype=float)
+    if arr.shape != (4, 4):
+        raise InputError(f"{name}: expected a 4x4 matrix, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: contains NaN or infinite values")
+    if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0]):
+        raise InputError(f"{name}: last row must be 0 0 0 1, got {arr[3].tolist()}")
+    r = arr[:3, :3]
+    if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
+        raise InputError(f"{name}: rotation part is not a proper rotation matrix")
+    return arr
+
+
+def transform_points(T_a_b: FloatArray, xyz_b: ArrayLike) -> FloatArray:
+    """Points (..., 3) given in frame b, expressed in frame a (NaN stays NaN)."""
+    xyz = np.asarray(xyz_b, dtype=float)
+    return xyz @ T_a_b[:3, :3].T + T_a_b[:3, 3]
+
+
+def invert_transform(T_a_b: FloatArray) -> FloatArray:
+    T_b_a = np.eye(4)
+    T_b_a[:3, :3] = T_a_b[:3, :3].T
+    T_b_a[:3, 3] = -T_a_b[:3, :3].T @ T_a_b[:3, 3]
+    return T_b_a
+
+
+def camera_looking_at(eye_xyz: ArrayLike, target_xyz: ArrayLike, up_xyz: ArrayLike = (0.0, 0.0, 1.0)) -> FloatArray:
+    """T_base_camera of an optical frame (z forward, x right, y down) at eye_xyz looking at target_xyz."""
+    eye = np.asarray(eye_xyz, dtype=float)
+    z = np.asarray(target_xyz, dtype=float) - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up_xyz, dtype=float))
+    if np.linalg.norm(x) < 1e-9:
+        raise InputError("camera_looking_at: view direction parallel to up")
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, y, z])
+    T[:3, 3] = eye
+    return T

@@ -1,0 +1,1 @@
+"""Evaluation: session logs and metrics, prediction scoring, lockstep runs."""

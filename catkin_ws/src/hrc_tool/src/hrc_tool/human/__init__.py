@@ -1,0 +1,1 @@
+"""Human side: skeleton frames, session files, playback, motion models, the simulated participant."""

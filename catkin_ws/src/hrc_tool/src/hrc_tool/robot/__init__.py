@@ -1,0 +1,1 @@
+"""The robot: JACO2 kinematics and the photo goal-pose generator."""

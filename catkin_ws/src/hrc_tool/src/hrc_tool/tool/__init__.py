@@ -1,0 +1,1 @@
+"""The tool's ROS-free cores: goal prediction, Algorithm I, robot stop, twist policy."""
