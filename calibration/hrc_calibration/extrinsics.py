@@ -24,9 +24,12 @@ from typing import Any
 
 import numpy as np
 import yaml
+from numpy.typing import ArrayLike, NDArray
+
+from hrc_common import geometry
+from hrc_common.errors import InputError
 from hrc_common.geometry import matrix_to_quat, quat_to_matrix
 from hrc_common.yaml_io import read_yaml
-from numpy.typing import ArrayLike, NDArray
 
 FORMAT = "hrc_calibration.extrinsics"
 FORMAT_VERSION = 1
@@ -86,14 +89,11 @@ class Extrinsics:
 
 
 def check_transform(T: ArrayLike, name: str = "transform") -> FloatArray:
-    """A finite (4, 4) rigid transform (orthonormal rotation, det +1, last row 0 0 0 1)."""
-    M = np.asarray(T, dtype=float)
-    if M.shape != (4, 4) or not np.all(np.isfinite(M)):
-        raise ExtrinsicsError(f"{name}: expected a finite 4x4 matrix")
-    R = M[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(M[3], [0, 0, 0, 1]):
-        raise ExtrinsicsError(f"{name}: not a rigid transform")
-    return M
+    """A finite (4, 4) rigid transform (``hrc_common.geometry.check_transform``), as an ExtrinsicsError if not."""
+    try:
+        return geometry.check_transform(name, T)
+    except InputError as exc:
+        raise ExtrinsicsError(str(exc)) from exc
 
 
 def extrinsics_from_dict(doc: Any, source: str = "extrinsics") -> Extrinsics:

@@ -35,8 +35,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-from hrc_common.geometry import quat_angle, quat_to_matrix
 
+from hrc_common.geometry import matrix_to_quat, quat_angle, quat_to_matrix
 from hrc_perception.detector import Detection
 from hrc_perception.tags import tag_corners_tag
 
@@ -95,7 +95,7 @@ class WorkpieceState:
         if self.position_m is None or self.quat_xyzw is None:
             raise ValueError(f"{self.name}: never seen, no pose")
         T = np.eye(4)
-        T[:3, :3] = quat_to_rotation(self.quat_xyzw)
+        T[:3, :3] = quat_to_matrix(self.quat_xyzw)
         T[:3, 3] = self.position_m
         return T
 
@@ -109,26 +109,6 @@ def models_from_scene(scene: Any, tag_lift_m: float = 0.0) -> list[WorkpieceMode
         models.append(WorkpieceModel(name=str(wp.name), tag_id=int(wp.tag_id), tag_size_m=float(wp.tag_size_m),
                                      T_wp_tag=T, top_z_m=float(wp.position_m[2]) + T[2, 3]))
     return models
-
-
-def rotation_to_quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (x, y, z, w), w >= 0."""
-    m = np.asarray(R, dtype=float)
-    # Via the symmetric 4x4 matrix (Bar-Itzhack): robust for every rotation, also near 180 degrees.
-    K = np.array([
-        [m[0, 0] - m[1, 1] - m[2, 2], m[1, 0] + m[0, 1], m[2, 0] + m[0, 2], m[2, 1] - m[1, 2]],
-        [m[1, 0] + m[0, 1], m[1, 1] - m[0, 0] - m[2, 2], m[2, 1] + m[1, 2], m[0, 2] - m[2, 0]],
-        [m[2, 0] + m[0, 2], m[2, 1] + m[1, 2], m[2, 2] - m[0, 0] - m[1, 1], m[1, 0] - m[0, 1]],
-        [m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], m[0, 0] + m[1, 1] + m[2, 2]],
-    ]) / 3.0
-    w, v = np.linalg.eigh(K)
-    q = v[:, int(np.argmax(w))]
-    return -q if q[3] < 0 else q
-
-
-def quat_to_rotation(q: Sequence[float]) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    return quat_to_matrix(q / np.linalg.norm(q))
 
 
 def quat_angle_deg(q_a: np.ndarray, q_b: np.ndarray) -> float:
@@ -224,7 +204,7 @@ class WorkpieceEstimator:
         return self.states(now)
 
     def _add(self, now: float, i: int, T_base_wp: np.ndarray, method: str) -> None:
-        pos, quat = T_base_wp[:3, 3].copy(), rotation_to_quat(T_base_wp[:3, :3])
+        pos, quat = T_base_wp[:3, 3].copy(), matrix_to_quat(T_base_wp[:3, :3])
         est = self._estimate[i]
         if est is not None:
             far = np.linalg.norm(pos - est[0]) > self.params.outlier_m or quat_angle_deg(quat, est[1]) > self.params.outlier_deg

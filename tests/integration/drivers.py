@@ -15,14 +15,14 @@ from pathlib import Path
 import numpy as np
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
-from hrc_common.geometry import quat_from_rpy
-from hrc_common.scene import load_scene
 from rosgraph_msgs.msg import Log
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_tool.goal_poses import photo_goal_poses
+from hrc_common.geometry import quat_from_rpy
+from hrc_common.scene import load_scene
 from hrc_tool.human.tracks import visit_track
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
+from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert
 
 SCENE = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
@@ -82,7 +82,7 @@ class Inputs:
         s = self.scene
         self.wp.publish(convert.make_pose_array(s.wp_positions(), s.wp_quaternions()))
         msg = PoseArrays()
-        msg.arrays = [convert.make_pose_array(*photo_goal_poses(w, s.photo_standoff_m)) for w in s.workpieces]
+        msg.arrays = [convert.make_pose_array(*candidate_arrays(c)) for c in scene_goal_poses(s)]
         self.goal_poses.publish(msg)
         self.constraints.publish(Int32MultiArray(data=s.constraints().tolist()))
         self.t_min.publish(Float32MultiArray(data=t_min))

@@ -17,15 +17,15 @@ import numpy as np
 import rosgraph
 import rospy
 from geometry_msgs.msg import Point, PoseArray, PoseStamped
-from hrc_common.geometry import quat_angle, rotation_vector_between
-from hrc_common.scene import load_scene
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray, Int32
 
-from hrc_tool.goal_poses import photo_goal_poses
+from hrc_common.geometry import quat_angle, rotation_vector_between
+from hrc_common.scene import load_scene
 from hrc_tool.human.skeleton import JOINT_NAMES
 from hrc_tool.msg import PoseArrays, PossibleGoals, Skeleton
+from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
 
 SCENE = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
@@ -162,11 +162,11 @@ def photo_goal(wp: int = 1, after_s: float = 3.0) -> dict:
     goals_pub = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
     possible_pub = rospy.Publisher("robot/possible_goals", PossibleGoals, queue_size=10)
     msg = PoseArrays()
-    msg.arrays = [convert.make_pose_array(*photo_goal_poses(w, scene.photo_standoff_m)) for w in scene.workpieces]
+    msg.arrays = [convert.make_pose_array(*candidate_arrays(c)) for c in scene_goal_poses(scene)]
     goals_pub.publish(msg)
     possible = [wp]
     rospy.Timer(rospy.Duration(0.1), lambda _e: possible_pub.publish(PossibleGoals(wp_indices=possible)))
-    goal_xyz, goal_quat = photo_goal_poses(scene.workpieces[wp], scene.photo_standoff_m)
+    goal_xyz, goal_quat = candidate_arrays(scene_goal_poses(scene)[wp])
     src = TwistSource()
     t_first_done = None
     deadline = rospy.get_time() + 25.0

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import yaml
 from conftest import stop_process
-from hrc_common.geometry import transform_points
 
 from hrc_calibration.extrinsics import load_extrinsics
+from hrc_common.geometry import transform_points
 from hrc_tool.human.session_file import SkeletonSession
 from hrc_tool.human.skeleton import LEFT_HAND, RIGHT_HAND
 

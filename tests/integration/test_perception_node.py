@@ -10,8 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from hrc_common.scene import load_scene
 
+from hrc_common.scene import load_scene
 from hrc_perception.detector import project_points
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, tag_corners_tag
 from hrc_tool.sim.render import TagScene

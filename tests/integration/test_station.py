@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
 from hrc_common.geometry import quat_angle
 
 HERE = Path(__file__).resolve().parent

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
+from hrc_calibration.extrinsics import load_extrinsics
 from hrc_common.errors import InputError
 from hrc_common.geometry import invert_transform, quat_to_matrix, transform_points
 from hrc_common.scene import load_scene
 from hrc_common.validation import HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
-
-from hrc_calibration.extrinsics import load_extrinsics
 from hrc_tool.experiment.lockstep import LockstepRobot, record_lockstep
 from hrc_tool.human.participant import run_until_done
 from hrc_tool.human.participant_params import TASK_COMPLETED, TASK_STARTED, ParticipantPopulation

@@ -9,10 +9,10 @@ from collections.abc import Iterator
 import numpy as np
 import pybullet as p
 import pytest
-from hrc_common.geometry import quat_to_matrix
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from hrc_common.geometry import quat_to_matrix
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.jaco2 import JACO2, clip_twist, dls_step, dls_velocity, fk, fk_all, ik, jacobian
 from hrc_tool.sim.urdf import urdf_text
@@ -192,10 +192,10 @@ def test_dls_step_never_exceeds_joint_limits_and_keeps_direction(
     q: np.ndarray, twist: np.ndarray, dt: float, damping: float
 ) -> None:
     step = dls_step(q, twist, dt, damping)
-    assert np.all(np.abs(step.qdot_rps) <= JACO2.speed_limit * (1 + 1e-9))
+    assert np.all(np.abs(step.qdot_radps) <= JACO2.speed_limit * (1 + 1e-9))
     assert jaco2.within_limits(step.q_next)
     assert 0.0 <= step.scale <= 1.0
-    np.testing.assert_allclose(step.qdot_rps, step.scale * dls_velocity(q, twist, damping), atol=1e-12)
+    np.testing.assert_allclose(step.qdot_radps, step.scale * dls_velocity(q, twist, damping), atol=1e-12)
 
 
 def test_dls_step_clips_an_excessive_twist_by_scaling_the_whole_vector() -> None:
@@ -204,8 +204,8 @@ def test_dls_step_clips_an_excessive_twist_by_scaling_the_whole_vector() -> None
     step = dls_step(q, twist, 0.01, 0.02)
     raw = dls_velocity(q, twist, 0.02)
     assert step.scale < 1.0
-    assert np.max(np.abs(step.qdot_rps) / JACO2.speed_limit) == pytest.approx(1.0)
-    cosine = float(step.qdot_rps @ raw) / (np.linalg.norm(step.qdot_rps) * np.linalg.norm(raw))
+    assert np.max(np.abs(step.qdot_radps) / JACO2.speed_limit) == pytest.approx(1.0)
+    cosine = float(step.qdot_radps @ raw) / (np.linalg.norm(step.qdot_radps) * np.linalg.norm(raw))
     assert cosine == pytest.approx(1.0, abs=1e-12)
 
 

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hrc_common.errors import InputError
-from hrc_common.geometry import camera_looking_at, transform_points
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hrc_common.errors import InputError
+from hrc_common.geometry import camera_looking_at, transform_points
 from hrc_tool.human.body import elbow_position
 from hrc_tool.human.motion import TrackerNoise, min_jerk
 from hrc_tool.human.participant import ParticipantStep, SimulatedParticipant, run_until_done

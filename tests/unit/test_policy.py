@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from hrc_common.errors import InputError
-from hrc_common.geometry import quat_from_rpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hrc_common.errors import InputError
+from hrc_common.geometry import quat_from_rpy
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy, huber
 
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)  # EE z axis pointing down

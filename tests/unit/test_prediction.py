@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from hrc_common.errors import InputError
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hrc_common.errors import InputError
 from hrc_tool.experiment.prediction_eval import TABLE1_WP_XYZ, run_track, score_track, table1_tracks
 from hrc_tool.human.motion import TrackerNoise
 from hrc_tool.human.tracks import visit_track

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from hrc_common.errors import InputError
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hrc_common.errors import InputError
 from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
 
 # Table 1: WP1 robot constraint, WP2 free, WP3 human constraint, WP4 robot constraint.

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from hrc_common.errors import InputError
 
+from hrc_common.errors import InputError
 from hrc_tool.experiment.session_log import SessionLog
 
 

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hrc_common.errors import InputError
-from hrc_common.geometry import camera_looking_at, check_transform, transform_points
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hrc_common.errors import InputError
+from hrc_common.geometry import camera_looking_at, check_transform, transform_points
 from hrc_tool.human.playback import PlaybackSchedule, frames_due
 from hrc_tool.human.session_file import SessionFileError, SkeletonSession
 from hrc_tool.human.skeleton import (

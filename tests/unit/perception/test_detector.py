@@ -18,11 +18,12 @@ import numpy as np
 import pupil_apriltags
 import pytest
 import yaml
+from box_layouts import random_boxes, row_of_boxes
 
 from hrc_perception.camera_info import CameraIntrinsics, camera_intrinsics_from_dict, load_camera_info_yaml
 from hrc_perception.detector import PerceptionInputError, TagDetector, project_points, solve_tag_pose
 from hrc_perception.tags import BLACK_CELLS, aruco_dictionary, official_tag_cells, tag_corners_tag, tag_image
-from hrc_tool.sim.render import BoxSpec, CameraSpec, TagScene, intrinsics, random_boxes, row_of_boxes
+from hrc_tool.sim.render import BoxSpec, CameraSpec, TagScene, intrinsics
 
 REPO = Path(__file__).resolve().parents[3]
 TABLE1_TAG_M = 0.03

@@ -9,12 +9,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from hrc_common.scene import load_scene
 
 from hrc_calibration.extrinsics import load_extrinsics
+from hrc_common.geometry import quat_to_matrix
+from hrc_common.scene import load_scene
 from hrc_perception.detector import TagDetector, project_points
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, tag_corners_tag
-from hrc_perception.workpieces import EstimatorParams, WorkpieceEstimator, models_from_scene, quat_to_rotation
+from hrc_perception.workpieces import EstimatorParams, WorkpieceEstimator, models_from_scene
 from hrc_tool.sim.render import TagScene
 from hrc_tool.sim.scene_render import T_base_box, boxes_from_scene, camera_from_scene
 
@@ -78,7 +79,7 @@ def wp_errors(states, boxes):
         assert s.seen, s.name
         T = T_base_box(b)
         pos.append(1000.0 * np.linalg.norm(s.position_m - T[:3, 3]))
-        rot.append(yaw_error_deg(quat_to_rotation(s.quat_xyzw), T[:3, :3]))
+        rot.append(yaw_error_deg(quat_to_matrix(s.quat_xyzw), T[:3, :3]))
     return np.array(pos), np.array(rot)
 
 

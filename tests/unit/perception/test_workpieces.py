@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from hrc_common.geometry import matrix_to_quat, quat_to_matrix
 from hrc_perception.detector import Detection, project_points
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.image import array_to_image_fields, image_to_array
@@ -21,8 +22,6 @@ from hrc_perception.workpieces import (
     models_from_scene,
     planar_tag_pose,
     quat_angle_deg,
-    quat_to_rotation,
-    rotation_to_quat,
 )
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, jaco2_ik, photo_candidates, reachable_goal_poses
@@ -71,12 +70,12 @@ def test_quaternion_round_trip_and_average():
     for _ in range(50):
         q = rng.normal(size=4)
         q /= np.linalg.norm(q)
-        R = quat_to_rotation(q)
-        np.testing.assert_allclose(quat_to_rotation(rotation_to_quat(R)), R, atol=1e-9)
-    np.testing.assert_allclose(rotation_to_quat(np.diag([1.0, -1.0, -1.0])), [1.0, 0.0, 0.0, 0.0], atol=1e-12)
+        R = quat_to_matrix(q)
+        np.testing.assert_allclose(quat_to_matrix(matrix_to_quat(R)), R, atol=1e-9)
+    np.testing.assert_allclose(matrix_to_quat(np.diag([1.0, -1.0, -1.0])), [1.0, 0.0, 0.0, 0.0], atol=1e-12)
     # Average of +-10 degrees about z (one of them sign-flipped) is the identity.
-    qa = rotation_to_quat(rz(math.radians(10)))
-    qb = -rotation_to_quat(rz(math.radians(-10)))
+    qa = matrix_to_quat(rz(math.radians(10)))
+    qb = -matrix_to_quat(rz(math.radians(-10)))
     np.testing.assert_allclose(average_quat(np.array([qa, qb])), [0, 0, 0, 1], atol=1e-12)
 
 
@@ -108,7 +107,7 @@ def test_wp_centre_is_half_its_height_below_the_tag_in_scene_order():
         assert [s.name for s in states] == ["wp1", "wp2"]
         np.testing.assert_allclose(states[0].position_m, [0.1, 0.2, 0.02], atol=1e-9)
         np.testing.assert_allclose(states[1].position_m, [-0.1, 0.0, 0.02], atol=1e-9)
-        np.testing.assert_allclose(quat_to_rotation(states[1].quat_xyzw), rz(math.radians(90)), atol=1e-9)
+        np.testing.assert_allclose(quat_to_matrix(states[1].quat_xyzw), rz(math.radians(90)), atol=1e-9)
         assert [s.method for s in states] == (["planar"] * 2 if planar else ["6dof"] * 2)
 
 
@@ -218,7 +217,7 @@ def test_candidates_look_at_the_wp_top_from_the_standoff():
     assert len(cands) == 4 * (1 + 4 * 2)
     top = np.array([0.45, -0.1, 0.04])
     for c in cands:
-        R = quat_to_rotation(c.quat_xyzw)
+        R = quat_to_matrix(c.quat_xyzw)
         to_top = top - c.position_m
         assert np.linalg.norm(to_top) == pytest.approx(0.15)
         np.testing.assert_allclose(R[:, 2], to_top / 0.15, atol=1e-12)   # EE +z (camera) points at the top centre
@@ -230,7 +229,7 @@ def test_candidates_look_at_the_wp_top_from_the_standoff():
         assert c.score > max(d.score for d in cands if d.tilt_axis and d.yaw_rad == c.yaw_rad)
     # Straight-down, yaw 0: the camera x axis is the WP x axis.
     (c0,) = [c for c in straight if c.yaw_rad == 0.0]
-    np.testing.assert_allclose(quat_to_rotation(c0.quat_xyzw)[:, 0], T_wp[:3, 0], atol=1e-12)
+    np.testing.assert_allclose(quat_to_matrix(c0.quat_xyzw)[:, 0], T_wp[:3, 0], atol=1e-12)
 
 
 def test_reachable_goal_poses_are_reached_by_the_jaco2_and_far_wps_get_none():
@@ -244,7 +243,7 @@ def test_reachable_goal_poses_are_reached_by_the_jaco2_and_far_wps_get_none():
     for c in kept:
         T = jaco2.fk(c.joints_rad)
         np.testing.assert_allclose(T[:3, 3], c.position_m, atol=2e-4)
-        assert quat_angle_deg(rotation_to_quat(T[:3, :3]), c.quat_xyzw) < 0.1
+        assert quat_angle_deg(matrix_to_quat(T[:3, :3]), c.quat_xyzw) < 0.1
         assert jaco2.within_limits(c.joints_rad)
     # Best first: straight down, at the home EE yaw (no wrist turn).
     assert kept[0].tilt_axis == "" and kept[0].score == pytest.approx(1.0, abs=1e-3)

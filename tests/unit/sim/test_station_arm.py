@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from hrc_common.errors import InputError
 from hrc_common.geometry import matrix_to_quat, quat_angle, rotation_vector_between
 from hrc_common.scene import load_scene
-
-from hrc_tool.goal_poses import photo_goal_poses
 from hrc_tool.robot import jaco2
+from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.sim.arm import ArmController, ArmParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.robot_action import RobotAction
@@ -160,7 +160,7 @@ def test_arm_params_reject_nonsense() -> None:
 def test_lockstep_robot_action_servoing_to_a_photo_pose_reports_that_wp_once(world: StationWorld) -> None:
     """The robot_sim step function without ROS: servo to WP 3's photo pose, hold, exactly one done."""
     scene = world.scene
-    goals = [photo_goal_poses(w, scene.photo_standoff_m) for w in scene.workpieces]
+    goals = [candidate_arrays(c) for c in scene_goal_poses(scene)]
     action = RobotAction(world, ArmParams(), PhotoParams(hold_s=0.5))
     t, done, holds = 0.0, [], []
     for _ in range(800):

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hrc_common.geometry import quat_from_rpy
 
+from hrc_common.geometry import quat_from_rpy
 from hrc_tool.sim import sound
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
 

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hrc_common.scene import SceneError, load_scene, parse_scene
 
+from hrc_common.scene import SceneError, load_scene, parse_scene
 from hrc_perception.detector import TagDetector, project_points
 from hrc_perception.tags import tag_corners_tag
 from hrc_tool.ros import sim_convert

@@ -6,11 +6,11 @@ robot_sim:
   watchdog_s: 0.1                # s, no twist for longer -> the arm ramps to a stop (real driver: 100 Hz commands)
   damping: 0.02                  # DLS damping of the resolved-rate control (dimensionless)
   max_linear_mps: 0.2            # m/s, JACO2 Cartesian limit (settable 0.04-0.2)
-  max_angular_rps: 1.07          # rad/s, JACO2 (settable 0.16-1.07)
+  max_angular_radps: 1.07          # rad/s, JACO2 (settable 0.16-1.07)
   max_linear_accel_mps2: 0.64    # m/s^2, JACO2 controller
-  max_angular_accel_rps2: 2.75   # rad/s^2
+  max_angular_accel_radps2: 2.75   # rad/s^2
   reject_linear_mps: 2.0         # m/s, a twist faster than this is rejected (arm holds), not clipped
-  reject_angular_rps: 10.0       # rad/s
+  reject_angular_radps: 10.0       # rad/s
   position_tolerance_m: 0.01     # m, EE camera within this of a goal pose of a possible WP -> take the photo
   angle_tolerance_rad: 0.0873    # rad (5 deg)
   hold_s: 1.0                    # s, "take WP photo": hold still this long, then capture and report

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -33,23 +35,65 @@ def quat_to_matrix(q: FloatArray) -> FloatArray:
 
 
 def matrix_to_quat(m: FloatArray) -> FloatArray:
-    """Unit quaternion (x, y, z, w), w >= 0, of one rotation matrix."""
+    """Unit quaternion (x, y, z, w), w >= 0, of one rotation matrix.
+
+    Via the symmetric 4x4 matrix of Bar-Itzhack (2000): the eigenvector of its largest eigenvalue is the
+    quaternion of the nearest rotation, so it is robust for every angle (also near 180 degrees) and for
+    slightly non-orthonormal input (PnP, accumulated products)."""
     m = np.asarray(m, dtype=float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    out = quat_normalize(np.array(q))
-    return out if out[3] >= 0 else -out
+    K = np.array([
+        [m[0, 0] - m[1, 1] - m[2, 2], m[1, 0] + m[0, 1], m[2, 0] + m[0, 2], m[2, 1] - m[1, 2]],
+        [m[1, 0] + m[0, 1], m[1, 1] - m[0, 0] - m[2, 2], m[2, 1] + m[1, 2], m[0, 2] - m[2, 0]],
+        [m[2, 0] + m[0, 2], m[2, 1] + m[1, 2], m[2, 2] - m[0, 0] - m[1, 1], m[1, 0] - m[0, 1]],
+        [m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], m[0, 0] + m[1, 1] + m[2, 2]],
+    ]) / 3.0
+    w, v = np.linalg.eigh(K)
+    q = v[:, int(np.argmax(w))]
+    q = q / np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def rot_x(angle_rad: float) -> FloatArray:
+    """Rotation matrix about x by ``angle_rad``."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle_rad: float) -> FloatArray:
+    """Rotation matrix about y by ``angle_rad``."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle_rad: float) -> FloatArray:
+    """Rotation matrix about z by ``angle_rad`` (a yaw)."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def pose_matrix(xyz: ArrayLike, quat_xyzw: ArrayLike) -> FloatArray:
+    """4x4 transform of a position and an (x, y, z, w) quaternion (normalised here)."""
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(quat_normalize(np.asarray(quat_xyzw, dtype=float)))
+    T[:3, 3] = np.asarray(xyz, dtype=float)
+    return T
+
+
+def limit_twist(twist: ArrayLike, max_linear_mps: float, max_angular_radps: float, jointly: bool) -> FloatArray:
+    """Cartesian speed limiting of a twist (vx vy vz wx wy wz; m/s, rad/s), the one definition of it.
+
+    ``jointly``: one scale for the whole twist, so that it keeps its 6-D direction (what the arm's
+    velocity driver does); otherwise the linear and the angular part are each scaled to their limit
+    (the tool's policy: a rotation at its limit does not slow the translation)."""
+    out = np.array(twist, dtype=float)
+    v_norm, w_norm = float(np.linalg.norm(out[:3])), float(np.linalg.norm(out[3:]))
+    v_scale = max_linear_mps / v_norm if v_norm > max_linear_mps else 1.0
+    w_scale = max_angular_radps / w_norm if w_norm > max_angular_radps else 1.0
+    if jointly:
+        return out * min(v_scale, w_scale)
+    out[:3] *= v_scale
+    out[3:] *= w_scale
+    return out
 
 
 def quat_angle(q_a: FloatArray, q_b: FloatArray) -> FloatArray:

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, quat_from_rpy
 from hrc_common.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
 from hrc_common.yaml_io import read_yaml
@@ -28,9 +29,27 @@ class SceneError(ValueError):
 
 @dataclass(frozen=True)
 class TaskTime:
+    """Duration of a human task, s: normal(mean_s, sd_s) truncated below at min_s, the WP's T_min for
+    Algorithm I (the human cannot finish faster). The one task-time distribution of the project: the
+    simulated participant and the scripted human both draw from it."""
+
     mean_s: float
-    std_s: float
-    min_s: float      # T_min for Algorithm I: the human cannot finish faster
+    sd_s: float
+    min_s: float
+
+    def __post_init__(self) -> None:
+        values = (self.mean_s, self.sd_s, self.min_s)
+        if not all(np.isfinite(v) for v in values) or self.mean_s <= 0 or self.sd_s < 0 or self.min_s < 0:
+            raise InputError(f"task time: need mean_s > 0, sd_s >= 0, min_s >= 0, got {values}")
+
+    def draw(self, rng: np.random.Generator, multiplier: float = 1.0) -> float:
+        """One task time, s; the multiplier scales mean and spread, the minimum stays (resampled below it)."""
+        mean, sd = self.mean_s * multiplier, self.sd_s * multiplier
+        for _ in range(64):
+            t = float(rng.normal(mean, sd)) if sd > 0 else mean
+            if t >= self.min_s:
+                return t
+        return max(self.min_s, mean)
 
 
 @dataclass(frozen=True)

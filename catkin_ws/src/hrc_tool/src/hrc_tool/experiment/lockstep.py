@@ -8,9 +8,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from hrc_common import validation
 from hrc_common.geometry import FloatArray
-
 from hrc_tool.human.participant import ParticipantStep, SimulatedParticipant, run_until_done
 from hrc_tool.human.participant_params import (
     TASK_COMPLETED,

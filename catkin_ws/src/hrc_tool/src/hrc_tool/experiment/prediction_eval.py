@@ -8,8 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hrc_common.geometry import FloatArray
 
+from hrc_common.geometry import FloatArray
 from hrc_tool.human.motion import TrackerNoise
 from hrc_tool.human.tracks import HandTrack, visit_track
 from hrc_tool.tool.prediction import GoalPredictor, PredictionParams

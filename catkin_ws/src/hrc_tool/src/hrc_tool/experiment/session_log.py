@@ -23,9 +23,10 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
+
 from hrc_common import validation
 from hrc_common.errors import InputError
-from numpy.typing import ArrayLike
 
 HUMAN_EVENTS = ("reach_started", "task_started", "task_completed", "wait_started", "finished")
 

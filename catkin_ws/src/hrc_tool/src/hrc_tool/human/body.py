@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
-
 from hrc_tool.human.participant_params import ParticipantParams, ParticipantScene
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 
@@ -22,8 +22,6 @@ _NEUTRAL = {  # joint: (forward, lateral (+ = body's right), height above floor)
     "left_foot": (0.05, -1.1, "foot_height_m"),
     "right_foot": (0.05, 1.1, "foot_height_m"),
 }
-
-
 _UPPER_BODY = ("head", "neck", "torso", "left_shoulder", "right_shoulder")
 
 

@@ -46,11 +46,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
+
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, invert_transform, transform_points
-from numpy.typing import ArrayLike
-
 from hrc_tool.human.body import _Body
 from hrc_tool.human.motion import min_jerk
 from hrc_tool.human.participant_params import (

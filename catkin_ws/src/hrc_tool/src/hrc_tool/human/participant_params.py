@@ -8,70 +8,26 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, check_transform
-
+from hrc_common.scene import TaskTime
 from hrc_tool.human.motion import TrackerNoise
 from hrc_tool.human.skeleton import DEFAULT_FRAME_ID
 
 IDLE = "idle"
-
-
 REACHING = "reaching"
-
-
 WORKING = "working"
-
-
 RETURNING = "returning"
-
-
 DONE = "done"
-
-
 REACH_STARTED = "reach_started"
-
-
 REACH_ABANDONED = "reach_abandoned"
-
-
 TASK_STARTED = "task_started"
-
-
 TASK_COMPLETED = "task_completed"
-
-
 WAIT_STARTED = "wait_started"
-
-
 FINISHED = "finished"
-
-
 HOME = -1  # target index of the home position
-
-
-@dataclass(frozen=True)
-class TaskTime:
-    """Duration of a human task, s: normal(mean_s, sd_s) truncated below at min_s (T_min of the WP)."""
-
-    mean_s: float
-    sd_s: float
-    min_s: float
-
-    def __post_init__(self) -> None:
-        values = (self.mean_s, self.sd_s, self.min_s)
-        if not all(np.isfinite(v) for v in values) or self.mean_s <= 0 or self.sd_s < 0 or self.min_s < 0:
-            raise InputError(f"task time: need mean_s > 0, sd_s >= 0, min_s >= 0, got {values}")
-
-    def draw(self, rng: np.random.Generator, multiplier: float = 1.0) -> float:
-        """One task time, s; the multiplier scales mean and spread, the minimum stays."""
-        mean, sd = self.mean_s * multiplier, self.sd_s * multiplier
-        for _ in range(64):
-            t = float(rng.normal(mean, sd)) if sd > 0 else mean
-            if t >= self.min_s:
-                return t
-        return max(self.min_s, mean)
 
 
 def min_task_times(task_times: Sequence[TaskTime]) -> FloatArray:

@@ -6,11 +6,11 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, check_transform
-from numpy.typing import ArrayLike, NDArray
-
 from hrc_tool.human.participant import SimulatedParticipant
 from hrc_tool.human.session_file import SkeletonSession, _readonly
 from hrc_tool.human.skeleton import INFERRED, TRACKER_RATE_HZ, SkeletonFrame

@@ -9,10 +9,10 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from hrc_common.errors import InputError
-from hrc_common.scene import Scene
 from numpy.typing import ArrayLike
 
+from hrc_common.errors import InputError
+from hrc_common.scene import Scene
 from hrc_tool.human.participant import SimulatedParticipant
 from hrc_tool.human.participant_params import (
     ParticipantParams,
@@ -33,8 +33,7 @@ def participant_scene(
     robot_xyz: ArrayLike = (0.0, 0.0, 0.0),
 ) -> ParticipantScene:
     """What the participant knows of a station scene: WP centres, constraints, task times, home, floor."""
-    times = tuple(TaskTime(w.human_task_time.mean_s, w.human_task_time.std_s, w.human_task_time.min_s)
-                  for w in scene.workpieces)
+    times = tuple(w.human_task_time for w in scene.workpieces)
     return ParticipantScene(
         wp_xyz=scene.wp_positions(),
         constraints=tuple(int(c) for c in scene.constraints()),

@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from hrc_common.geometry import FloatArray
 from hrc_common.scene import Scene
 from hrc_common.validation import HUMAN_CONSTRAINT
-
 from hrc_tool.human.motion import min_jerk
 
 
@@ -60,7 +60,7 @@ class ScriptedHuman:
                     events.append(("finished", -1))
                 else:
                     t = self.scene.workpieces[self.current].human_task_time
-                    dwell = max(t.min_s, float(self.rng.normal(t.mean_s, t.std_s))) * self.task_time_scale
+                    dwell = t.draw(self.rng) * self.task_time_scale
                     self._t_start, self._t_end, self.state = now, now + dwell, "work"
                     events.append(("start", self.current))
         elif self.state == "work" and now >= self._t_end:

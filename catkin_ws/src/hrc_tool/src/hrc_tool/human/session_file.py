@@ -13,24 +13,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray
 from numpy.typing import NDArray
 
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
 from hrc_tool.human.skeleton import DEFAULT_FRAME_ID, INFERRED, JOINT_NAMES, N_JOINTS, TRACKING_STATES, SkeletonFrame, _readonly
 
 SESSION_FORMAT = "hrc_tool.skeleton_session"
-
-
 SESSION_FORMAT_VERSION = 1
-
-
 _CSV_COLUMNS: tuple[str, ...] = (
     "time_s",
     *(f"{name}_{suffix}" for name in JOINT_NAMES for suffix in ("x", "y", "z", "state")),
 )
-
-
 _NPZ_KEYS = (
     "format", "format_version", "frame_id", "joint_names", "times_s", "positions_m", "tracking", "metadata_json"
 )

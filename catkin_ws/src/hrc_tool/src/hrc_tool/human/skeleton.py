@@ -49,9 +49,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, check_transform, transform_points
-from numpy.typing import ArrayLike, NDArray
 
 JOINT_NAMES: tuple[str, ...] = (
     "head",
@@ -70,38 +71,16 @@ JOINT_NAMES: tuple[str, ...] = (
     "right_knee",
     "right_foot",
 )
-
-
 N_JOINTS = len(JOINT_NAMES)
-
-
 JOINT_INDEX: Mapping[str, int] = {name: i for i, name in enumerate(JOINT_NAMES)}
-
-
 LEFT_HAND = JOINT_INDEX["left_hand"]
-
-
 RIGHT_HAND = JOINT_INDEX["right_hand"]
-
-
 HAND_JOINTS: Mapping[str, int] = {"left": LEFT_HAND, "right": RIGHT_HAND}
-
-
 NOT_TRACKED = 0
-
-
 INFERRED = 1
-
-
 TRACKED = 2
-
-
 TRACKING_STATES = (NOT_TRACKED, INFERRED, TRACKED)
-
-
 DEFAULT_FRAME_ID = "tracker"
-
-
 TRACKER_RATE_HZ = 30.0
 
 

@@ -23,9 +23,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hrc_common.geometry import FloatArray, matrix_to_quat, transform_points
 from numpy.typing import ArrayLike
 
+from hrc_common.geometry import FloatArray, matrix_to_quat, transform_points
 from hrc_tool.human.participant import ParticipantEvent
 from hrc_tool.human.skeleton import (
     INFERRED,
@@ -37,8 +37,6 @@ from hrc_tool.human.skeleton import (
 )
 
 IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
-
-
 BONES: tuple[tuple[str, str], ...] = (
     ("head", "neck"), ("neck", "torso"),
     ("neck", "left_shoulder"), ("left_shoulder", "left_elbow"), ("left_elbow", "left_hand"),

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hrc_common.geometry import FloatArray
 
+from hrc_common.geometry import FloatArray
 from hrc_tool.human.motion import TrackerNoise, min_jerk
 
 

@@ -12,8 +12,12 @@ Rx(pi) turns EE +z straight down; Rz(yaw) spins the camera about its optical axi
 R_axis(tilt) (axis = WP x or y, tilt = i*pi/16 up to ``max_tilt_steps``, both signs) swings the
 camera over the WP top on a sphere. Score (higher = better): cos(tilt) for a straight view, minus
 ``yaw_weight`` * |yaw - the home EE yaw| / pi so that candidates needing little wrist rotation come
-first. Each candidate is kept only if the JACO2 IK (``hrc_tool.sim.jaco2.ik``, seeded from the home
+first. Each candidate is kept only if the JACO2 IK (``hrc_tool.robot.jaco2.ik``, seeded from the home
 joints, joints 2-3 within limits) reaches it; at most ``max_per_wp`` per WP, best first.
+
+This is the project's one goal-pose generator: perception runs it on the perceived WP poses, the
+oracle and scene publishers and the layout reachability check on the scene's WP poses
+(``scene_goal_poses``), so every path gives the robot the same kind of targets.
 """
 
 from __future__ import annotations
@@ -24,7 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrc_perception.workpieces import quat_to_rotation, rotation_to_quat
+from hrc_common.geometry import FloatArray, matrix_to_quat, pose_matrix, quat_from_rpy, quat_to_matrix, rot_x, rot_y, rot_z
+from hrc_common.scene import Scene, Workpiece
+from hrc_tool.robot import jaco2
 
 
 @dataclass(frozen=True)
@@ -59,28 +65,13 @@ class GoalCandidate:
     joints_rad: np.ndarray | None = None   # IK solution, if checked
 
 
-def _rx(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _ry(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _rz(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def home_yaw_rad(R_base_ee_home: np.ndarray, wp_yaw_rad: float = 0.0) -> float:
     """Yaw of the home EE orientation in this module's parameterisation, relative to a WP's yaw."""
-    R = (_rz(wp_yaw_rad) @ _rx(math.pi)).T @ R_base_ee_home
+    R = (rot_z(wp_yaw_rad) @ rot_x(math.pi)).T @ R_base_ee_home
     return math.atan2(R[1, 0], R[0, 0])
 
 
@@ -100,13 +91,13 @@ def photo_candidates(T_base_wp: np.ndarray, wp_size_m: Sequence[float], params: 
         tilts += [("x", a), ("x", -a), ("y", a), ("y", -a)]
     out = []
     for axis, tilt in tilts:
-        R_tilt = {"": np.eye(3), "x": _rx(tilt), "y": _ry(tilt)}[axis]
+        R_tilt = {"": np.eye(3), "x": rot_x(tilt), "y": rot_y(tilt)}[axis]
         R_frame = R_wp @ R_tilt
         position = top + params.standoff_m * R_frame[:, 2]
         for yaw in yaws:
-            R = R_frame @ _rx(math.pi) @ _rz(yaw)
+            R = R_frame @ rot_x(math.pi) @ rot_z(yaw)
             score = math.cos(tilt) - params.yaw_weight * abs(_wrap(yaw - home_yaw)) / math.pi
-            out.append(GoalCandidate(position.copy(), rotation_to_quat(R), score, yaw, axis, tilt))
+            out.append(GoalCandidate(position.copy(), matrix_to_quat(R), score, yaw, axis, tilt))
     return sorted(out, key=lambda c: -c.score)
 
 
@@ -114,8 +105,7 @@ IkFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, bool]]
 
 
 def jaco2_ik(max_iter: int = 200) -> IkFn:
-    """IK of the project's JACO2 model (``hrc_tool.sim.jaco2``): (T_base_ee, q_seed) -> (q, success)."""
-    from hrc_tool.robot import jaco2
+    """IK of the project's JACO2 model (``hrc_tool.robot.jaco2``): (T_base_ee, q_seed) -> (q, success)."""
 
     def solve(T: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, bool]:
         q, ok = jaco2.ik(T, q_seed, max_iter=max_iter)
@@ -132,7 +122,7 @@ def reachable_goal_poses(T_base_wp: np.ndarray, wp_size_m: Sequence[float], para
     kept = []
     for cand in photo_candidates(T_base_wp, wp_size_m, params, home):
         T = np.eye(4)
-        T[:3, :3] = quat_to_rotation(cand.quat_xyzw)
+        T[:3, :3] = quat_to_matrix(cand.quat_xyzw)
         T[:3, 3] = cand.position_m
         q, ok = ik(T, np.asarray(q_home, dtype=float))
         if ok:
@@ -141,3 +131,30 @@ def reachable_goal_poses(T_base_wp: np.ndarray, wp_size_m: Sequence[float], para
             if len(kept) >= params.max_per_wp:
                 break
     return kept
+
+
+def workpiece_pose_matrix(wp: Workpiece) -> FloatArray:
+    """(4, 4) pose of a scene WP's centre in robot_base (position and yaw from the scene)."""
+    return pose_matrix(wp.position_m, quat_from_rpy(0.0, 0.0, wp.yaw_rad))
+
+
+def scene_goal_poses(scene: Scene, params: GoalPoseParams | None = None,
+                     T_base_wps: list[FloatArray] | None = None) -> list[list[GoalCandidate]]:
+    """Reachable photo goal poses of every WP of a scene, in scene order (each list best first).
+
+    ``params.standoff_m < 0`` (the default) means the scene's ``robot.photo_standoff_m``; ``T_base_wps``
+    replaces the scene's WP poses (perceived or randomised ones)."""
+    params = params or GoalPoseParams(standoff_m=-1.0)
+    if params.standoff_m < 0:
+        params = GoalPoseParams(**{**params.__dict__, "standoff_m": scene.photo_standoff_m})
+    q_home = np.asarray(scene.robot_home_joints_rad, dtype=float)
+    R_home = jaco2.fk(q_home)[:3, :3]
+    ik = jaco2_ik(params.ik_max_iter)
+    poses = T_base_wps if T_base_wps is not None else [workpiece_pose_matrix(w) for w in scene.workpieces]
+    return [reachable_goal_poses(T, wp.size_m, params, q_home, ik, R_home) for T, wp in zip(poses, scene.workpieces, strict=True)]
+
+
+def candidate_arrays(cands: Sequence[GoalCandidate]) -> tuple[FloatArray, FloatArray]:
+    """(k, 3) positions and (k, 4) quaternions (x, y, z, w) of candidates, for a PoseArray."""
+    return (np.array([c.position_m for c in cands], dtype=float).reshape(-1, 3),
+            np.array([c.quat_xyzw for c in cands], dtype=float).reshape(-1, 4))

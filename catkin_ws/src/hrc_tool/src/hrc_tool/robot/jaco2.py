@@ -24,8 +24,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from hrc_common.geometry import matrix_to_quat, rotation_vector_between
 from numpy.typing import NDArray
+
+from hrc_common.geometry import limit_twist, matrix_to_quat, rotation_vector_between
 
 FloatArray = NDArray[np.float64]
 
@@ -68,11 +69,11 @@ class Jaco2Params:
     dh: tuple[DhRow, ...] = _J2N6S300_DH
     joint_lower_rad: tuple[float, ...] = (-_INF, math.radians(47.0), math.radians(19.0), -_INF, -_INF, -_INF)
     joint_upper_rad: tuple[float, ...] = (_INF, math.radians(313.0), math.radians(341.0), _INF, _INF, _INF)
-    joint_speed_limit_rps: tuple[float, ...] = tuple(math.radians(v) for v in (36.0, 36.0, 36.0, 48.0, 48.0, 48.0))
+    joint_speed_limit_radps: tuple[float, ...] = tuple(math.radians(v) for v in (36.0, 36.0, 36.0, 48.0, 48.0, 48.0))
     linear_speed_limit_mps: float = 0.2
-    angular_speed_limit_rps: float = 1.07
+    angular_speed_limit_radps: float = 1.07
     linear_accel_limit_mps2: float = 0.64
-    angular_accel_limit_rps2: float = 2.75
+    angular_accel_limit_radps2: float = 2.75
     joint_names: tuple[str, ...] = tuple(f"jaco2_joint_{i}" for i in range(1, 7))
 
     @property
@@ -93,7 +94,7 @@ class Jaco2Params:
     @property
     def speed_limit(self) -> FloatArray:
         """Joint speed limits, rad/s, shape (6,)."""
-        return np.array(self.joint_speed_limit_rps)
+        return np.array(self.joint_speed_limit_radps)
 
 
 JACO2 = Jaco2Params()
@@ -159,14 +160,7 @@ def within_limits(q: FloatArray, arm: Jaco2Params = JACO2, tol_rad: float = 1e-9
 
 def clip_twist(twist: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
     """Scale the whole twist (m/s, rad/s) so that |v| and |w| respect the Cartesian limits; keeps its direction."""
-    twist = np.asarray(twist, dtype=float)
-    v_norm, w_norm = float(np.linalg.norm(twist[:3])), float(np.linalg.norm(twist[3:]))
-    scale = 1.0
-    if v_norm > arm.linear_speed_limit_mps:
-        scale = min(scale, arm.linear_speed_limit_mps / v_norm)
-    if w_norm > arm.angular_speed_limit_rps:
-        scale = min(scale, arm.angular_speed_limit_rps / w_norm)
-    return twist * scale
+    return limit_twist(twist, arm.linear_speed_limit_mps, arm.angular_speed_limit_radps, jointly=True)
 
 
 def dls_velocity(q: FloatArray, twist: FloatArray, damping: float, arm: Jaco2Params = JACO2,
@@ -184,12 +178,12 @@ def dls_velocity(q: FloatArray, twist: FloatArray, damping: float, arm: Jaco2Par
 class DlsStep:
     """Result of one resolved-rate step.
 
-    q_next: joint vector after ``dt`` (rad, shape (6,)); qdot_rps: commanded joint velocity (rad/s);
+    q_next: joint vector after ``dt`` (rad, shape (6,)); qdot_radps: commanded joint velocity (rad/s);
     scale: factor in [0, 1] applied to the DLS solution (1 = no limit was active).
     """
 
     q_next: FloatArray
-    qdot_rps: FloatArray
+    qdot_radps: FloatArray
     scale: float
 
 
@@ -223,7 +217,7 @@ def dls_step(
             scale *= max(0.0, q[i] - lower[i]) / -step[i]
         step = scale * qdot * dt
     qdot_out = scale * qdot
-    return DlsStep(q_next=q + qdot_out * dt, qdot_rps=qdot_out, scale=scale)
+    return DlsStep(q_next=q + qdot_out * dt, qdot_radps=qdot_out, scale=scale)
 
 
 def pose_error(T_base_target: FloatArray, T_base_current: FloatArray) -> FloatArray:

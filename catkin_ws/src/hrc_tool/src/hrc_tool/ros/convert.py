@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Twist
+from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32MultiArray
+
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
-from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32MultiArray
 
 
 def pose_to_arrays(name: str, msg: Pose) -> tuple[FloatArray, FloatArray]:

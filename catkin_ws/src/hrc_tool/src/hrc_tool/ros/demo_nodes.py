@@ -9,13 +9,13 @@ import threading
 import numpy as np
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
-from hrc_common.geometry import quat_from_rpy
-from hrc_common.scene import SceneError, load_scene
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_tool.goal_poses import photo_goal_poses
+from hrc_common.geometry import quat_from_rpy
+from hrc_common.scene import SceneError, load_scene
 from hrc_tool.human.scripted import ScriptedHuman
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
+from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import load_params, param, parsed
 from hrc_tool.sim.kinematic_arm import KinematicArm, KinematicArmParams
@@ -42,7 +42,7 @@ def main_scene_publisher() -> None:
     }
     pubs["wp"].publish(convert.make_pose_array(scene.wp_positions(), scene.wp_quaternions()))
     msg = PoseArrays()
-    msg.arrays = [convert.make_pose_array(*photo_goal_poses(w, scene.photo_standoff_m)) for w in scene.workpieces]
+    msg.arrays = [convert.make_pose_array(*candidate_arrays(c)) for c in scene_goal_poses(scene)]
     pubs["goals"].publish(msg)
     pubs["codes"].publish(Int32MultiArray(data=scene.constraints().tolist()))
     pubs["tmin"].publish(Float32MultiArray(data=scene.min_task_times().tolist()))

@@ -14,11 +14,11 @@ import numpy as np
 import rospy
 import tf2_ros
 from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
-from hrc_common.errors import InputError
-from hrc_common.scene import SceneError
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Int32
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hrc_common.errors import InputError
+from hrc_common.scene import SceneError
 from hrc_tool.human.participant_params import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
 from hrc_tool.human.playback import ParticipantSource, PlaybackSource
 from hrc_tool.human.population import describe_participant, make_participant, participant_scene, population_from_config

@@ -7,17 +7,36 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import rospy
+
 from hrc_common.errors import InputError
 
 T = TypeVar("T")
 ERROR_PERIOD_S = 5.0
 
 
+# Renamed user-facing parameters: old name -> new name. The old name still works, with a warning.
+# (rps read as revolutions per second; every angular rate is now *_radps.)
+DEPRECATED_PARAMS: dict[str, str] = {
+    "max_angular_rps": "max_angular_radps",
+    "max_angular_accel_rps2": "max_angular_accel_radps2",
+    "reject_angular_rps": "reject_angular_radps",
+}
+
+
+def get_param_with_alias(ns: str, name: str, default: Any) -> Any:
+    """Parameter ``ns + name``; if only its deprecated spelling is set, that one (with a warning)."""
+    old = {new: old for old, new in DEPRECATED_PARAMS.items()}.get(name)
+    if old is not None and not rospy.has_param(ns + name) and rospy.has_param(ns + old):
+        rospy.logwarn(f"{rospy.get_name()}: parameter {ns}{old} is deprecated, use {ns}{name}")
+        return rospy.get_param(ns + old)
+    return rospy.get_param(ns + name, default)
+
+
 def load_params(cls: type[T], ns: str = "~") -> T:
     """Build a core parameter dataclass from private ROS parameters (defaults = dataclass's)."""
     kwargs: dict[str, Any] = {}
     for field in dataclasses.fields(cls):  # type: ignore[arg-type]
-        kwargs[field.name] = rospy.get_param(ns + field.name, field.default)
+        kwargs[field.name] = get_param_with_alias(ns, field.name, field.default)
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:

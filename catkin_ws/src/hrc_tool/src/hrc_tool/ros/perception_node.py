@@ -14,12 +14,12 @@ import cv2
 import numpy as np
 import rospy
 from geometry_msgs.msg import Point, PoseArray
-from hrc_common.scene import SceneError, load_scene
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
+from hrc_common.scene import SceneError, load_scene
 from hrc_perception.debug_draw import draw_detections
 from hrc_perception.detector import MODES, TagDetector, check_camera
 from hrc_perception.errors import PerceptionInputError
@@ -33,7 +33,7 @@ from hrc_perception.workpieces import (
 )
 from hrc_tool.msg import PerceptionStatus, PoseArrays, WorkpieceStatus
 from hrc_tool.robot import jaco2
-from hrc_tool.robot.goal_poses import GoalPoseParams, jaco2_ik, reachable_goal_poses
+from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import load_params, param, report, warn
 
@@ -170,8 +170,7 @@ class PerceptionNode:
             cands = reachable_goal_poses(s.T_base_wp, wp.size_m, self.goal_params, self.q_home, self.ik, self.R_home)
             if not cands:
                 report(f"{wp.name}: no reachable photo goal pose (WP at {s.position_m.round(3).tolist()})")
-            arr = convert.make_pose_array(np.array([c.position_m for c in cands]).reshape(-1, 3),
-                                          np.array([c.quat_xyzw for c in cands]).reshape(-1, 4), BASE_FRAME)
+            arr = convert.make_pose_array(*candidate_arrays(cands), BASE_FRAME)
             arr.header.stamp = msg.header.stamp
             goals.arrays.append(arr)
         self.pub_goals.publish(goals)

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import rospy
 from geometry_msgs.msg import Pose
-from hrc_common.errors import InputError
-from hrc_common.scene import SceneError, load_scene
 from std_msgs.msg import Int32
 
+from hrc_common.errors import InputError
+from hrc_common.scene import SceneError, load_scene
 from hrc_tool.experiment.session_log import HUMAN_EVENTS, SessionLog
 from hrc_tool.msg import HumanTask, RobotStop
 from hrc_tool.ros import convert

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import Quaternion, Transform, TransformStamped, Vector3
+from sensor_msgs.msg import CameraInfo, Image
+
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat
-from sensor_msgs.msg import CameraInfo, Image
 
 _CHANNELS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
 

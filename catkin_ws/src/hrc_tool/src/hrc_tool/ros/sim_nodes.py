@@ -18,17 +18,17 @@ import numpy as np
 import rospy
 import tf2_ros
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
-from hrc_common.errors import InputError
-from hrc_common.geometry import matrix_to_quat, quat_to_matrix
-from hrc_common.scene import Scene, SceneError
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
-from hrc_tool.goal_poses import photo_goal_poses
+from hrc_common.errors import InputError
+from hrc_common.geometry import matrix_to_quat, quat_to_matrix
+from hrc_common.scene import Scene, SceneError
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot import jaco2
+from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
 from hrc_tool.ros.node_utils import load_params, param, parsed, report, warn
 from hrc_tool.sim import layout, sound
@@ -196,7 +196,7 @@ class RobotSimNode:
             publish_tf = t >= next_tf
             if publish_tf:
                 next_tf = t + self.tf_period_s
-            self._publish_state(t, step.qdot_rps, publish_tf, step.T_base_ee)
+            self._publish_state(t, step.qdot_radps, publish_tf, step.T_base_ee)
             if step.done_wp >= 0:
                 self._photo_done(t, step.done_wp)
             if self.rtf > 0.0:
@@ -368,7 +368,7 @@ def main_oracle_workpieces() -> None:
     tmin_pub = rospy.Publisher("human/min_task_time", Float32MultiArray, **latch)
     wp_pub.publish(convert.make_pose_array(scene.wp_positions(), scene.wp_quaternions()))
     goals = PoseArrays()
-    goals.arrays = [convert.make_pose_array(*photo_goal_poses(w, scene.photo_standoff_m)) for w in scene.workpieces]
+    goals.arrays = [convert.make_pose_array(*candidate_arrays(c)) for c in scene_goal_poses(scene)]
     goals_pub.publish(goals)
     codes_pub.publish(Int32MultiArray(data=scene.constraints().tolist()))
     tmin_pub.publish(Float32MultiArray(data=scene.min_task_times().tolist()))

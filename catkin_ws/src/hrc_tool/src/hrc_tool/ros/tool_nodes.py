@@ -7,10 +7,10 @@ import threading
 import numpy as np
 import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
-from hrc_common import validation
-from hrc_common.errors import InputError
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
+from hrc_common import validation
+from hrc_common.errors import InputError
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import Latest, load_params, param, parsed, report, warn

@@ -24,9 +24,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
-
 from hrc_tool.robot import jaco2
 
 JacobianFn = Callable[[FloatArray], FloatArray]
@@ -38,15 +38,15 @@ class ArmParams:
     watchdog_s: float = 0.1                # s, no command for longer -> target twist zero
     damping: float = 0.02                  # DLS damping (dimensionless; mixes m and rad)
     max_linear_mps: float = 0.2            # m/s, Cartesian limit (JACO2 settable 0.04-0.2)
-    max_angular_rps: float = 1.07          # rad/s (JACO2 settable 0.16-1.07)
+    max_angular_radps: float = 1.07          # rad/s (JACO2 settable 0.16-1.07)
     max_linear_accel_mps2: float = 0.64    # m/s^2, JACO2 controller
-    max_angular_accel_rps2: float = 2.75   # rad/s^2
+    max_angular_accel_radps2: float = 2.75   # rad/s^2
     reject_linear_mps: float = 2.0         # m/s, commands faster than this are rejected, not clipped
-    reject_angular_rps: float = 10.0       # rad/s
+    reject_angular_radps: float = 10.0       # rad/s
 
     def __post_init__(self) -> None:
-        for name in ("rate_hz", "watchdog_s", "max_linear_mps", "max_angular_rps", "max_linear_accel_mps2",
-                     "max_angular_accel_rps2", "reject_linear_mps", "reject_angular_rps"):
+        for name in ("rate_hz", "watchdog_s", "max_linear_mps", "max_angular_radps", "max_linear_accel_mps2",
+                     "max_angular_accel_radps2", "reject_linear_mps", "reject_angular_radps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -68,8 +68,8 @@ def validate_twist(values, params: ArmParams) -> FloatArray:
     v, w = float(np.linalg.norm(twist[:3])), float(np.linalg.norm(twist[3:]))
     if v > params.reject_linear_mps:
         raise InputError(f"twist: |v| = {v:.3g} m/s exceeds the rejection bound {params.reject_linear_mps} m/s")
-    if w > params.reject_angular_rps:
-        raise InputError(f"twist: |w| = {w:.3g} rad/s exceeds the rejection bound {params.reject_angular_rps} rad/s")
+    if w > params.reject_angular_radps:
+        raise InputError(f"twist: |w| = {w:.3g} rad/s exceeds the rejection bound {params.reject_angular_radps} rad/s")
     return twist
 
 
@@ -79,7 +79,7 @@ class ArmStep:
     why the target was zero ('' if it was the command), and the limit scale of the DLS step."""
 
     q: FloatArray
-    qdot_rps: FloatArray
+    qdot_radps: FloatArray
     ee_twist: FloatArray
     hold_reason: str
     scale: float
@@ -117,14 +117,14 @@ class ArmController:
 
     def _limits(self) -> jaco2.Jaco2Params:
         return replace(self.arm, linear_speed_limit_mps=self.params.max_linear_mps,
-                       angular_speed_limit_rps=self.params.max_angular_rps)
+                       angular_speed_limit_radps=self.params.max_angular_radps)
 
     def step(self, now: float, stop: bool = False, hold: bool = False) -> ArmStep:
         p = self.params
         dt = p.dt_s
         want, reason = self.target(now, stop, hold)
         twist = self.ee_twist.copy()
-        for part, amax in ((slice(0, 3), p.max_linear_accel_mps2), (slice(3, 6), p.max_angular_accel_rps2)):
+        for part, amax in ((slice(0, 3), p.max_linear_accel_mps2), (slice(3, 6), p.max_angular_accel_radps2)):
             change = want[part] - twist[part]
             size = float(np.linalg.norm(change))
             if size > amax * dt:
@@ -136,5 +136,5 @@ class ArmController:
         jac = self.jacobian_fn(self.q)
         res = jaco2.dls_step(self.q, twist, dt, p.damping, self.arm, jac=jac)
         self.q = res.q_next
-        self.ee_twist = jac @ res.qdot_rps
-        return ArmStep(self.q.copy(), res.qdot_rps, self.ee_twist.copy(), reason, res.scale)
+        self.ee_twist = jac @ res.qdot_radps
+        return ArmStep(self.q.copy(), res.qdot_radps, self.ee_twist.copy(), reason, res.scale)

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hrc_common.geometry import FloatArray, quat_angle, quat_from_rotation_vector, quat_multiply, quat_normalize
+
+from hrc_common.geometry import FloatArray, limit_twist, quat_angle, quat_from_rotation_vector, quat_multiply, quat_normalize
 
 
 @dataclass(frozen=True)
@@ -40,11 +41,9 @@ class KinematicArm:
     def step(self, now: float, dt: float, stop: bool) -> None:
         p = self.params
         target = self.command if (now - self.command_time <= p.watchdog_s and not stop) else np.zeros(6)
-        for part, vmax, amax in ((slice(0, 3), p.max_linear_mps, p.max_linear_accel_mps2), (slice(3, 6), p.max_angular_radps, p.max_angular_accel_radps2)):
+        target = limit_twist(target, p.max_linear_mps, p.max_angular_radps, jointly=False)
+        for part, amax in ((slice(0, 3), p.max_linear_accel_mps2), (slice(3, 6), p.max_angular_accel_radps2)):
             want = target[part]
-            norm = np.linalg.norm(want)
-            if norm > vmax:
-                want = want * (vmax / norm)
             change = want - self.velocity[part]
             step = np.linalg.norm(change)
             if step > amax * dt:

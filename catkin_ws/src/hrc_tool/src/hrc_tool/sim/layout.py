@@ -11,11 +11,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from hrc_common.geometry import FloatArray, quat_to_matrix
-from hrc_common.scene import Scene, SceneError, Workpiece, load_scene
 
-from hrc_tool.goal_poses import photo_goal_poses
-from hrc_tool.robot import jaco2
+from hrc_common.geometry import FloatArray
+from hrc_common.scene import Scene, SceneError, Workpiece, load_scene
+from hrc_tool.robot.goal_poses import scene_goal_poses
 
 
 @dataclass(frozen=True)
@@ -46,32 +45,18 @@ def footprint_gap_m(a: Workpiece, b: Workpiece) -> float:
     return float(best)
 
 
-def photo_pose_matrices(wp: Workpiece, standoff_m: float) -> list[FloatArray]:
-    xyz, quat = photo_goal_poses(wp, standoff_m)
-    out = []
-    for p, q in zip(xyz, quat, strict=True):
-        T = np.eye(4)
-        T[:3, :3] = quat_to_matrix(q)
-        T[:3, 3] = p
-        out.append(T)
-    return out
-
-
-def reachable_photo_pose(wp: Workpiece, scene: Scene, restarts: int = 4) -> FloatArray | None:
-    """Joint vector (rad) reaching one photo goal pose of ``wp``, or None if IK finds none."""
-    for T in photo_pose_matrices(wp, scene.photo_standoff_m):
-        q, ok = jaco2.ik(T, scene.robot_home_joints_rad, restarts=restarts, seed=0)
-        if ok:
-            return q
-    return None
+def reachable_photo_pose(wp: Workpiece, scene: Scene) -> FloatArray | None:
+    """Joint vector (rad) reaching the best photo goal pose of ``wp`` (the goal-pose generator's IK), or None."""
+    cands = scene_goal_poses(replace(scene, workpieces=(wp,)))[0]
+    return cands[0].joints_rad if cands else None
 
 
 def unreachable_workpieces(scene: Scene) -> list[Unreachable]:
     """WPs none of whose photo goal poses the JACO2 can reach (numeric IK from the home pose)."""
     return [
         Unreachable(i, wp.name, "no photo goal pose reachable by IK")
-        for i, wp in enumerate(scene.workpieces)
-        if reachable_photo_pose(wp, scene) is None
+        for i, (wp, cands) in enumerate(zip(scene.workpieces, scene_goal_poses(scene), strict=True))
+        if not cands
     ]
 
 

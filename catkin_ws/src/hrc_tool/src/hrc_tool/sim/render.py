@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 import pybullet as p
 
+from hrc_common.geometry import rot_z
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
 
 TAG_LIFT_M = 0.0005
@@ -107,14 +108,9 @@ def T_world_camera_from_view(view: Sequence[float]) -> np.ndarray:
     return np.linalg.inv(T_camera_world)
 
 
-def yaw_matrix(yaw_rad: float) -> np.ndarray:
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def T_world_tag(box: BoxSpec) -> np.ndarray:
     T = np.eye(4)
-    T[:3, :3] = yaw_matrix(box.yaw_rad + box.tag_yaw_rad)
+    T[:3, :3] = rot_z(box.yaw_rad + box.tag_yaw_rad)
     T[:3, 3] = np.array(box.center_xyz_m) + np.array([0.0, 0.0, box.size_xyz_m[2] / 2.0 + TAG_LIFT_M])
     return T
 
@@ -207,43 +203,3 @@ class TagScene:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def render_scene(boxes: Sequence[BoxSpec], camera: CameraSpec, cache_dir: Path) -> Render:
-    """Build the scene, render one frame, tear the client down."""
-    with TagScene(boxes, cache_dir) as scene:
-        return scene.render(camera)
-
-
-def row_of_boxes(n: int = 4, spacing_m: float = 0.15, tag_size_m: float = 0.03, first_tag_id: int = 0,
-                 size_xyz_m: tuple[float, float, float] = (0.04, 0.3, 0.07), y_m: float = 0.0) -> list[BoxSpec]:
-    """``n`` boxes side by side along world x, centred on x = 0, each with a tag on top."""
-    x0 = -spacing_m * (n - 1) / 2.0
-    return [
-        BoxSpec(center_xyz_m=(x0 + i * spacing_m, y_m, size_xyz_m[2] / 2.0), size_xyz_m=size_xyz_m,
-                tag_id=first_tag_id + i, tag_size_m=tag_size_m)
-        for i in range(n)
-    ]
-
-
-def random_boxes(rng: np.random.Generator, n: int = 6, tag_size_m: float = 0.03,
-                 size_xyz_m: tuple[float, float, float] = (0.04, 0.3, 0.07), extent_m: float = 0.35,
-                 min_gap_m: float = 0.1, tag_ids: Sequence[int] | None = None) -> list[BoxSpec]:
-    """``n`` boxes at random non-overlapping (by ``min_gap_m`` between centres) positions and yaws."""
-    ids = list(tag_ids) if tag_ids is not None else [int(i) for i in rng.choice(587, size=n, replace=False)]
-    centres: list[np.ndarray] = []
-    for _ in range(10000):
-        if len(centres) == n:
-            break
-        c = rng.uniform(-extent_m, extent_m, size=2)
-        if all(np.linalg.norm(c - o) >= min_gap_m for o in centres):
-            centres.append(c)
-    else:
-        raise ValueError("could not place the boxes; enlarge extent_m or lower min_gap_m")
-    if len(centres) < n:
-        raise ValueError("could not place the boxes; enlarge extent_m or lower min_gap_m")
-    return [
-        BoxSpec(center_xyz_m=(float(c[0]), float(c[1]), size_xyz_m[2] / 2.0), size_xyz_m=size_xyz_m,
-                yaw_rad=float(rng.uniform(-math.pi, math.pi)), tag_id=ids[i], tag_size_m=tag_size_m)
-        for i, c in enumerate(centres)
-    ]

@@ -8,7 +8,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from hrc_common.geometry import FloatArray, matrix_to_quat
-
 from hrc_tool.sim.arm import ArmController, ArmParams
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
 from hrc_tool.sim.world import StationWorld
@@ -23,7 +22,7 @@ class RobotActionStep:
 
     t_s: float
     q: FloatArray
-    qdot_rps: FloatArray
+    qdot_radps: FloatArray
     T_base_ee: FloatArray
     done_wp: int
     hold_reason: str
@@ -60,7 +59,7 @@ class RobotAction:
         T_ee = self.world.ee_pose()
         t = now + self.dt_s
         done = self.photo.update(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), possible, goal_poses)
-        return RobotActionStep(t, s.q, s.qdot_rps, T_ee, done, s.hold_reason)
+        return RobotActionStep(t, s.q, s.qdot_radps, T_ee, done, s.hold_reason)
 
     def take_photo(self, width: int, height: int, fov_y_deg: float):
         """The EE camera image (hrc_tool.sim.world.Frame) of the current arm pose."""

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from hrc_tool.sim.render import BoxSpec, CameraSpec, yaw_matrix
+from hrc_common.geometry import rot_z
+from hrc_tool.sim.render import BoxSpec, CameraSpec
 
 
 def boxes_from_scene(scene: Any, positions_m: Sequence[Sequence[float]] | None = None,
@@ -47,6 +48,6 @@ def camera_from_scene(scene: Any, width: int | None = None, height: int | None =
 def T_base_box(box: BoxSpec) -> np.ndarray:
     """(4, 4) ground-truth pose of a box centre (its WP frame) in the render world = robot_base."""
     T = np.eye(4)
-    T[:3, :3] = yaw_matrix(box.yaw_rad)
+    T[:3, :3] = rot_z(box.yaw_rad)
     T[:3, 3] = box.center_xyz_m
     return T

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from hrc_common.geometry import FloatArray
 
+from hrc_common.geometry import FloatArray, rot_x, rot_z
 from hrc_tool.robot.jaco2 import JACO2, DhRow, Jaco2Params
 
 BASE_HEIGHT_M = 0.15
@@ -174,7 +174,7 @@ def urdf_text(arm: Jaco2Params = JACO2) -> str:
             f'    <parent link="{names[i]}"/>\n    <child link="{names[i + 1]}"/>\n'
             f'    <origin xyz="{_fmt(*xyz)}" rpy="{_fmt(*rpy)}"/>\n    <axis xyz="0 0 {_fmt(row.sign)}"/>\n'
             f'    <limit {limits}effort="{_fmt(JOINT_EFFORT_NM[i])}"'
-            f' velocity="{_fmt(arm.joint_speed_limit_rps[i])}"/>\n'
+            f' velocity="{_fmt(arm.joint_speed_limit_radps[i])}"/>\n'
             f'    <dynamics damping="0.0" friction="0.0"/>\n  </joint>\n'
         )
         out.append(_link_xml(names[i + 1], link_shapes[i + 1], LINK_MASS_KG[i + 1]))
@@ -203,7 +203,7 @@ def _hand_shapes(row6: DhRow) -> list[_Cylinder | _Sphere]:
     """
     xyz, (roll, _, yaw) = _row_origin(row6)
     T_link6_ee = np.eye(4)
-    T_link6_ee[:3, :3] = _rz(yaw) @ _rx(roll)
+    T_link6_ee[:3, :3] = rot_z(yaw) @ rot_x(roll)
     T_link6_ee[:3, 3] = xyz
 
     def to_link6(p: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -218,13 +218,3 @@ def _hand_shapes(row6: DhRow) -> list[_Cylinder | _Sphere]:
         x, y = 0.026 * math.cos(ang), 0.026 * math.sin(ang)
         shapes.append(_Cylinder(to_link6((x, y, -0.07)), to_link6((x, y, -0.005)), 0.008, "jaco2_finger", 0.05))
     return shapes
-
-
-def _rz(angle: float) -> FloatArray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _rx(angle: float) -> FloatArray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])

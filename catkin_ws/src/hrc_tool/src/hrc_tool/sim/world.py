@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
+
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Camera, Scene, Workpiece
-
 from hrc_tool.sim.render import (
     BoxSpec,
     CameraSpec,

@@ -19,9 +19,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from hrc_common import validation
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray, quat_angle, rotation_vector_between
+from hrc_common.geometry import FloatArray, limit_twist, quat_angle, rotation_vector_between
 
 
 @dataclass(frozen=True)
@@ -80,13 +81,7 @@ class TwistPolicy:
         return np.concatenate([lin, ang])
 
     def limit(self, twist: FloatArray) -> FloatArray:
-        p = self.params
-        out = np.array(twist, dtype=float)
-        for part, limit in ((slice(0, 3), p.max_linear_mps), (slice(3, 6), p.max_angular_radps)):
-            norm = float(np.linalg.norm(out[part]))
-            if norm > limit:
-                out[part] *= limit / norm
-        return out
+        return limit_twist(twist, self.params.max_linear_mps, self.params.max_angular_radps, jointly=False)
 
     def compute(
         self,

@@ -26,6 +26,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray

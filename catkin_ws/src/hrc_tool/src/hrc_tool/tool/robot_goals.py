@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray

@@ -1,0 +1,169 @@
+"""The layering rule of the Python packages, checked on every import statement (imports inside functions too).
+
+Layers, lowest first; a module may import its own layer and the layers below, never above:
+
+    hrc_common                                    shared layer: geometry, errors, validation, YAML, scene
+    hrc_perception, hrc_calibration               import only hrc_common (they run on a real camera, without hrc_tool)
+    hrc_tool.tool | hrc_tool.robot |              the tool's cores; the robot's kinematics and goal poses; the human side;
+      hrc_tool.human | hrc_tool.baseline          the Algorithm 2 baseline (an alternative to the tool: same layer, same inputs).
+                                                  Siblings of this layer do not import each other.
+    hrc_tool.safety                               between the tool and the robot (may use tool, robot, human)
+    hrc_tool.sim                                  the station (may draw tags with hrc_perception, read extrinsics)
+    hrc_tool.experiment                           session logs, prediction scoring, lockstep runs
+    hrc_tool.ros                                  the node layer: may import anything
+
+Third-party rules: rospy and every ROS Python package (messages included) only in hrc_tool.ros; pybullet only in
+hrc_tool.sim (hrc_perception must import without it). Nodes, scripts and tests may import anything.
+"""
+
+from __future__ import annotations
+
+import ast
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SOURCE_ROOTS = (REPO / "catkin_ws/src/hrc_tool/src", REPO / "perception", REPO / "calibration")
+
+# layer name -> project layers it may import (besides itself)
+ALLOWED: dict[str, frozenset[str]] = {
+    "hrc_common": frozenset(),
+    "hrc_perception": frozenset({"hrc_common"}),
+    "hrc_calibration": frozenset({"hrc_common"}),
+    "hrc_tool": frozenset({"hrc_common"}),  # the package __init__
+    "hrc_tool.tool": frozenset({"hrc_common"}),
+    "hrc_tool.robot": frozenset({"hrc_common"}),
+    "hrc_tool.human": frozenset({"hrc_common"}),
+    "hrc_tool.baseline": frozenset({"hrc_common"}),
+    "hrc_tool.safety": frozenset({"hrc_common", "hrc_tool.tool", "hrc_tool.robot", "hrc_tool.human"}),
+    "hrc_tool.sim": frozenset({"hrc_common", "hrc_tool.tool", "hrc_tool.robot", "hrc_tool.human", "hrc_tool.baseline",
+                               "hrc_tool.safety", "hrc_perception", "hrc_calibration"}),
+    "hrc_tool.experiment": frozenset({"hrc_common", "hrc_tool.tool", "hrc_tool.robot", "hrc_tool.human", "hrc_tool.baseline",
+                                      "hrc_tool.safety", "hrc_tool.sim", "hrc_perception", "hrc_calibration"}),
+    "hrc_tool.ros": frozenset({"*"}),
+}
+ROS_PACKAGES = frozenset({"rospy", "rosbag", "roslaunch", "rosgraph", "rosnode", "rostopic", "rosparam", "rosservice", "genpy",
+                          "tf2_ros", "tf", "std_msgs", "geometry_msgs", "sensor_msgs", "visualization_msgs", "rosgraph_msgs",
+                          "tf2_msgs", "actionlib", "message_filters", "hrc_tool.msg"})
+THIRD_PARTY_OWNERS = {"pybullet": frozenset({"hrc_tool.sim"})}
+
+
+@dataclass(frozen=True)
+class Violation:
+    path: str
+    line: int
+    module: str
+    imported: str
+    why: str
+
+    def __str__(self) -> str:
+        return f"{self.path}:{self.line}: {self.module} imports {self.imported}: {self.why}"
+
+
+def layer_of(module: str) -> str | None:
+    """The layer a (project) module belongs to, or None for a module outside the project."""
+    parts = module.split(".")
+    if parts[0] in ("hrc_common", "hrc_perception", "hrc_calibration"):
+        return parts[0]
+    if parts[0] == "hrc_tool":
+        if len(parts) == 1:
+            return "hrc_tool"
+        if parts[1] == "msg":
+            return "hrc_tool.msg"
+        return f"hrc_tool.{parts[1]}" if f"hrc_tool.{parts[1]}" in ALLOWED else "hrc_tool"
+    return None
+
+
+def imported_modules(tree: ast.AST, module: str) -> list[tuple[int, str]]:
+    """(line, absolute module name) of every import in the tree, at any depth."""
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".")[: -node.level]
+                name = ".".join(base + ([node.module] if node.module else []))
+            else:
+                name = node.module or ""
+            out.append((node.lineno, name))
+            out += [(node.lineno, f"{name}.{a.name}") for a in node.names if f"{name}.{a.name}" == "hrc_tool.msg"]
+    return out
+
+
+def module_name(root: Path, path: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def check_tree(roots: tuple[Path, ...]) -> tuple[list[Violation], int]:
+    """Every violation of the rule in the packages under ``roots``, and the number of imports checked."""
+    violations, checked = [], 0
+    for root in roots:
+        for path in sorted(root.rglob("*.py")):
+            module = module_name(root, path)
+            layer = layer_of(module)
+            if layer is None:
+                continue
+            tree = ast.parse(path.read_text(), str(path))
+            is_package = path.name == "__init__.py"
+            for line, imported in imported_modules(tree, module + (".__init__" if is_package else "")):
+                checked += 1
+                rel = str(path.relative_to(root.parent) if root.parent in path.parents else path)
+                top = imported.split(".")[0]
+                target = layer_of(imported)
+                allowed = ALLOWED[layer]
+                if imported == "hrc_tool.msg" or imported.startswith("hrc_tool.msg.") or top in ROS_PACKAGES:
+                    if layer != "hrc_tool.ros":
+                        violations.append(Violation(rel, line, module, imported, "ROS imports belong in hrc_tool.ros"))
+                elif top in THIRD_PARTY_OWNERS:
+                    if layer not in THIRD_PARTY_OWNERS[top]:
+                        violations.append(Violation(rel, line, module, imported, f"{top} only in {sorted(THIRD_PARTY_OWNERS[top])}"))
+                elif target is not None and target != layer and "*" not in allowed and target not in allowed:
+                    violations.append(Violation(rel, line, module, imported, f"layer {layer} may import only {sorted(allowed)}"))
+    return violations, checked
+
+
+def test_the_project_follows_the_layering_rule() -> None:
+    violations, checked = check_tree(SOURCE_ROOTS)
+    assert checked > 300, f"only {checked} imports found: are the source roots right?"
+    assert violations == [], "\n".join(map(str, violations))
+
+
+def write(root: Path, rel: str, text: str) -> None:
+    path = root / rel
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    for parent in path.relative_to(root).parents:
+        init = root / parent / "__init__.py"
+        if parent != Path(".") and not init.exists():
+            init.write_text("")
+
+
+@pytest.mark.parametrize(
+    ("rel", "text", "why"),
+    [
+        ("hrc_perception/goal.py", "def f():\n    from hrc_tool.robot import jaco2\n", "layer hrc_perception may import only"),
+        ("hrc_tool/tool/policy.py", "from hrc_tool.sim.world import StationWorld\n", "layer hrc_tool.tool may import only"),
+        ("hrc_tool/human/x.py", "from hrc_tool.robot.jaco2 import fk\n", "layer hrc_tool.human may import only"),
+        ("hrc_common/g.py", "import hrc_tool\n", "layer hrc_common may import only"),
+        ("hrc_tool/sim/world.py", "from ..ros import tool_nodes\n", "layer hrc_tool.sim may import only"),
+        ("hrc_tool/experiment/log.py", "import rospy\n", "ROS imports belong in hrc_tool.ros"),
+        ("hrc_tool/tool/core.py", "from hrc_tool.msg import GoalBelief\n", "ROS imports belong in hrc_tool.ros"),
+        ("hrc_perception/render.py", "import pybullet as p\n", "pybullet only in"),
+    ],
+)
+def test_a_forbidden_import_is_reported(tmp_path: Path, rel: str, text: str, why: str) -> None:
+    write(tmp_path, rel, text)
+    violations, _ = check_tree((tmp_path,))
+    assert len(violations) == 1 and why in violations[0].why, violations
+
+
+def test_allowed_imports_are_not_reported(tmp_path: Path) -> None:
+    write(tmp_path, "hrc_tool/sim/world.py", "import pybullet\nfrom hrc_tool.robot import jaco2\nfrom hrc_perception.tags import x\n")
+    write(tmp_path, "hrc_tool/ros/nodes.py", "import rospy\nfrom hrc_tool.msg import GoalBelief\nfrom hrc_tool.sim import world\n")
+    write(tmp_path, "hrc_perception/detector.py", "import cv2\nfrom hrc_common.geometry import quat_to_matrix\nfrom . import tags\n")
+    violations, checked = check_tree((tmp_path,))
+    assert violations == [] and checked == 9
