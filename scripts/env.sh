@@ -11,8 +11,6 @@ else
 fi
 export PATH="$_hrc_root/.venv/bin:$PATH"
 export HRC_ROOT="$_hrc_root"
-# ROS-free packages kept outside the catkin workspace (perception/, calibration/).
-export PYTHONPATH="$_hrc_root/perception:$_hrc_root/calibration${PYTHONPATH:+:$PYTHONPATH}"
 # Loopback by default: the ROS 1 master and node APIs have no authentication.
 if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then
   export ROS_IP=127.0.0.1

@@ -3,7 +3,9 @@
 #   1. Debian's ROS 1 (Noetic-era) packages, unless /opt/ros/noetic already exists;
 #   2. a venv in .venv made from /usr/bin/python3 --system-site-packages (sees ROS and pip);
 #   3. the pinned pip requirements (requirements.txt);
-#   4. catkin_make of catkin_ws (messages, Python package, node relays).
+#   4. the project's ROS-free packages, editable: hrc_common (the shared layer), hrc_perception,
+#      hrc_calibration (no PYTHONPATH or sys.path edits anywhere);
+#   5. catkin_make of catkin_ws (messages, Python packages, node relays).
 # Safe to run again: each step is skipped when its result is already there.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -53,6 +55,20 @@ if [ "$(cat "$VENV/.requirements.sha256" 2>/dev/null)" != "$req_hash" ]; then
   echo "$req_hash" > "$VENV/.requirements.sha256"
 else
   log "pip requirements up to date"
+fi
+
+# The editable installs: one pip call so that hrc-perception's and hrc-calibration's dependency on
+# hrc-common resolves to the local copy; --no-index: every other dependency is already pinned above.
+EDITABLE=("$ROOT/catkin_ws/src/hrc_tool/src" "$ROOT/perception" "$ROOT/calibration")
+edit_hash="$(cat "${EDITABLE[@]/%//pyproject.toml}" | sha256sum | cut -d' ' -f1)"
+if [ "$(cat "$VENV/.editable.sha256" 2>/dev/null)" != "$edit_hash" ]; then
+  log "installing hrc_common, hrc_perception, hrc_calibration (editable)"
+  editable_args=()
+  for d in "${EDITABLE[@]}"; do editable_args+=(-e "$d"); done
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-index --no-build-isolation "${editable_args[@]}"
+  echo "$edit_hash" > "$VENV/.editable.sha256"
+else
+  log "project packages installed"
 fi
 
 log "catkin_make"

@@ -20,7 +20,7 @@ from hrc_tool.sim.scene_render import boxes_from_scene, camera_from_scene
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 SCENE = REPO / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml"
-EXTRINSICS = REPO / "calibration/extrinsics/sim_table1_camera.yaml"
+EXTRINSICS = REPO / "catkin_ws/src/hrc_tool/config/extrinsics/sim_table1_camera.yaml"
 
 
 @pytest.fixture(scope="module")

@@ -27,7 +27,7 @@ from hrc_tool.human.tracking import forearm_quaternion, process_frame
 ROOT = Path(__file__).resolve().parents[2]
 PKG = ROOT / "catkin_ws/src/hrc_tool"
 SCENE = load_scene(PKG / "config/scenes/table1.yaml")
-EXTRINSICS = load_extrinsics(ROOT / "calibration/extrinsics/sim_tracker.yaml")
+EXTRINSICS = load_extrinsics(ROOT / "catkin_ws/src/hrc_tool/config/extrinsics/sim_tracker.yaml")
 T_BASE_TRACKER = EXTRINSICS.T_parent_child
 RECORDED = ROOT / "tests/data/participant_seed7_short.npz"
 

@@ -24,4 +24,14 @@
   <exec_depend>rosbag</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>roslaunch</exec_depend>
+  <!-- Python libraries of the nodes (rosdep keys; scripts/setup.sh installs the pinned pip versions of
+       requirements.txt into the venv instead): -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <!-- pip only (no Debian package): pybullet (robot_sim, sim_camera), and the project's own ROS-free
+       distributions hrc-common (src/pyproject.toml), hrc-perception (perception/), hrc-calibration
+       (calibration/), installed editable by scripts/setup.sh. -->
 </package>

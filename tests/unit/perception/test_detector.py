@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -306,10 +305,9 @@ def test_detect_tags_cli_on_rendered_png(table1_render, tmp_path):
     cv2.imwrite(str(png), r.rgb[..., ::-1])
     info = tmp_path / "camera.yaml"
     info.write_text(yaml.safe_dump(CameraIntrinsics(WIDTH, HEIGHT, r.K, r.dist).to_yaml_dict()))
-    env = {**os.environ, "PYTHONPATH": f"{REPO / 'perception'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "detect_tags"), str(png), "--camera-info", str(info),
                           "--tag-size", str(TABLE1_TAG_M), "--mode", "accurate"],
-                         capture_output=True, text=True, env=env, timeout=60, check=True)
+                         capture_output=True, text=True, timeout=60, check=True)
     result = json.loads(out.stdout)
     (image,) = result["images"]
     tags = {t["id"]: t for t in image["tags"]}
@@ -330,9 +328,8 @@ def test_detect_tags_cli_reports_bad_image(tmp_path):
     info.write_text(yaml.safe_dump(CameraIntrinsics(64, 48, K_OK, np.zeros(5)).to_yaml_dict()))
     bad = tmp_path / "not_an_image.png"
     bad.write_bytes(b"garbage")
-    env = {**os.environ, "PYTHONPATH": f"{REPO / 'perception'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "detect_tags"), str(bad), "--camera-info", str(info)],
-                         capture_output=True, text=True, env=env, timeout=60)
+                         capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert "cannot read image" in json.loads(out.stdout)["images"][0]["error"]
 
@@ -370,9 +367,8 @@ def test_detect_tags_cli_scales_intrinsics_for_a_resized_image(table1_render, tm
     cv2.imwrite(str(png), cv2.resize(r.rgb[..., ::-1], (WIDTH * 2, HEIGHT * 2), interpolation=cv2.INTER_CUBIC))
     info = tmp_path / "camera.yaml"
     info.write_text(yaml.safe_dump(CameraIntrinsics(WIDTH, HEIGHT, r.K, r.dist).to_yaml_dict()))
-    env = {**os.environ, "PYTHONPATH": f"{REPO / 'perception'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "detect_tags"), str(png), "--camera-info", str(info),
-                          "--tag-size", str(TABLE1_TAG_M)], capture_output=True, text=True, env=env, timeout=60, check=True)
+                          "--tag-size", str(TABLE1_TAG_M)], capture_output=True, text=True, timeout=60, check=True)
     (image,) = json.loads(out.stdout)["images"]
     assert image["intrinsics_scaled_by"] == 2.0
     tags = {t["id"]: t for t in image["tags"]}
@@ -386,6 +382,6 @@ def test_detect_tags_cli_scales_intrinsics_for_a_resized_image(table1_render, tm
     # Another aspect ratio is refused with both sizes named.
     cv2.imwrite(str(png), np.zeros((HEIGHT, WIDTH // 2, 3), np.uint8))
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "detect_tags"), str(png), "--camera-info", str(info)],
-                         capture_output=True, text=True, env=env, timeout=60)
+                         capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert "640x720" in json.loads(out.stdout)["images"][0]["error"]

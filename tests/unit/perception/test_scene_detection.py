@@ -21,7 +21,7 @@ from hrc_tool.sim.scene_render import T_base_box, boxes_from_scene, camera_from_
 
 REPO = Path(__file__).resolve().parents[3]
 SCENE = load_scene(REPO / "catkin_ws/src/hrc_tool/config/scenes/table1.yaml")
-T_BASE_CAMERA = load_extrinsics(REPO / "calibration/extrinsics/sim_table1_camera.yaml").T_parent_child
+T_BASE_CAMERA = load_extrinsics(REPO / "catkin_ws/src/hrc_tool/config/extrinsics/sim_table1_camera.yaml").T_parent_child
 
 
 def yaw_error_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:

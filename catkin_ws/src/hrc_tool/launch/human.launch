@@ -7,7 +7,7 @@
   <arg name="session_file" default="" doc="playback: recorded skeleton session (.npz or .csv, hrc_tool.skeleton format v1)"/>
   <arg name="seed" default="0" doc="participant: seed; participants differ by seed (order, speed, task times, handedness)"/>
   <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (WPs, constraints, task times)"/>
-  <arg name="tracker_extrinsics" default="$(find hrc_tool)/../../../calibration/extrinsics/sim_tracker.yaml"
+  <arg name="tracker_extrinsics" default="$(find hrc_tool)/config/extrinsics/sim_tracker.yaml"
        doc="T_robot_base_tracker, hrc_calibration extrinsics YAML"/>
   <arg name="randomise_seed" default="-1" doc="participant: the station's WP layout seed (-1 = scene file as is)"/>
   <arg name="record_file" default="" doc="participant: save the session here (.npz or .csv) when done or on shutdown; empty = no"/>

@@ -3,7 +3,7 @@
        scene order), /workpieces/robot_goal_poses, /workpieces/constraints, markers, debug image.
        See perception/README.md. -->
   <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (WPs, tag ids and sizes, constraints)"/>
-  <arg name="extrinsics" default="$(find hrc_tool)/../../../calibration/extrinsics/sim_table1_camera.yaml"
+  <arg name="extrinsics" default="$(find hrc_tool)/config/extrinsics/sim_table1_camera.yaml"
        doc="extrinsics YAML (hrc_calibration format): T_base_camera, parent robot_base, child = the image frame"/>
   <arg name="image" default="/camera/color/image_raw" doc="colour image topic (rgb8/bgr8/mono8/rgba8/bgra8)"/>
   <arg name="camera_info" default="/camera/color/camera_info" doc="CameraInfo topic of that image"/>

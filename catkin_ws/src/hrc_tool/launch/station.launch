@@ -4,7 +4,7 @@
        Ends by itself with a session summary when `monitor` is true. -->
   <arg name="scene_name" default="table1" doc="scene of config/scenes/ (table1, row6, ...); picks the scene YAML and the camera extrinsics"/>
   <arg name="scene" default="$(find hrc_tool)/config/scenes/$(arg scene_name).yaml" doc="scene YAML (overrides scene_name)"/>
-  <arg name="extrinsics" default="$(find hrc_tool)/../../../calibration/extrinsics/sim_$(arg scene_name)_camera.yaml"
+  <arg name="extrinsics" default="$(find hrc_tool)/config/extrinsics/sim_$(arg scene_name)_camera.yaml"
        doc="T_base_camera for perception (hrc_calibration extrinsics YAML; the sim camera's pose until you calibrate)"/>
   <arg name="perception_mode" default="accurate" doc="perception detector mode: accurate | fast"/>
   <arg name="sim_config" default="$(find hrc_tool)/config/sim.yaml" doc="YAML with the station nodes' parameters"/>

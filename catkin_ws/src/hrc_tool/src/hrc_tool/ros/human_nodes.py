@@ -17,7 +17,9 @@ from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Int32
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
 from hrc_common.errors import InputError
+from hrc_common.geometry import matrix_to_quat
 from hrc_common.scene import SceneError
 from hrc_tool.human.participant_params import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
 from hrc_tool.human.playback import ParticipantSource, PlaybackSource
@@ -41,8 +43,6 @@ def _fatal(message: str) -> SystemExit:
 
 def load_tracker_extrinsics(path: str) -> tuple[np.ndarray, str]:
     """T_base_tracker (4, 4) and the tracker frame name from an hrc_calibration extrinsics YAML."""
-    from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics  # calibration/ is on PYTHONPATH
-
     try:
         ext = load_extrinsics(path)
     except ExtrinsicsError as exc:
@@ -266,8 +266,6 @@ class SkeletonPlaybackNode:
         self.n_frames += 1
 
     def _publish_tracker_tf(self) -> None:
-        from hrc_common.geometry import matrix_to_quat
-
         t = TransformStamped()
         t.header.stamp = rospy.Time.now()
         t.header.frame_id = BASE_FRAME
