@@ -4,4 +4,6 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/prepare.sh"
 cd "$ROOT"
 ruff check .
-python -m pytest "$@"
+mypy   # [tool.mypy] in pyproject.toml: every source tree, strict on hrc_common and the tool's cores
+# Hypothesis with a fixed seed and no example database, so that CI and local runs see the same examples.
+python -m pytest --hypothesis-profile=ci "$@"

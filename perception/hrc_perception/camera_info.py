@@ -10,10 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
+from numpy.typing import NDArray
 
+from hrc_common.geometry import FloatArray
 from hrc_perception.detector import check_camera
 from hrc_perception.errors import PerceptionInputError
 
@@ -26,16 +29,16 @@ class CameraIntrinsics:
 
     width: int
     height: int
-    K: np.ndarray
-    dist: np.ndarray
+    K: FloatArray
+    dist: FloatArray
 
-    def check_image(self, image: np.ndarray) -> None:
+    def check_image(self, image: NDArray[Any]) -> None:
         """Raise PerceptionInputError if ``image`` does not have this camera's size."""
         h, w = image.shape[:2]
         if (w, h) != (self.width, self.height):
             raise PerceptionInputError(f"image is {w}x{h} but the camera info is for {self.width}x{self.height}")
 
-    def to_yaml_dict(self, camera_name: str = "camera") -> dict:
+    def to_yaml_dict(self, camera_name: str = "camera") -> dict[str, Any]:
         return {
             "image_width": self.width,
             "image_height": self.height,
@@ -47,7 +50,7 @@ class CameraIntrinsics:
         }
 
 
-def _matrix(doc: dict, key: str, source: str) -> np.ndarray:
+def _matrix(doc: dict[Any, Any], key: str, source: str) -> FloatArray:
     entry = doc.get(key)
     if not isinstance(entry, dict) or "data" not in entry:
         raise PerceptionInputError(f"{source}: '{key}' missing or not a {{rows, cols, data}} mapping")

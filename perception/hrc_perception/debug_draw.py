@@ -6,12 +6,13 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from hrc_perception.detector import Detection, project_points
 
 
-def draw_detections(rgb: np.ndarray, detections: Sequence[Detection], K: np.ndarray, dist: np.ndarray | None = None,
-                    axis_m: float | None = None, labels: dict[int, str] | None = None) -> np.ndarray:
+def draw_detections(rgb: NDArray[np.uint8], detections: Sequence[Detection], K: ArrayLike, dist: ArrayLike | None = None,
+                    axis_m: float | None = None, labels: dict[int, str] | None = None) -> NDArray[np.uint8]:
     """Copy of ``rgb`` (H, W, 3) with each tag outlined (green), its first corner (bottom-left of the
     official image) marked red, its axes (x red, y green, z blue, ``axis_m`` long; default the tag
     size) and its id / label."""

@@ -18,10 +18,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import cast
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from hrc_common.geometry import FloatArray
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.tags import OPENCV_TO_TAG_CORNER_ORDER, aruco_dictionary, tag_corners_tag
 
@@ -58,13 +61,13 @@ class Detection:
     """
 
     id: int
-    corners_px: np.ndarray
-    T_camera_tag: np.ndarray
+    corners_px: FloatArray
+    T_camera_tag: FloatArray
     reprojection_error_px: float
     tag_size_m: float
 
 
-def check_camera(K: object, dist: object | None) -> tuple[np.ndarray, np.ndarray]:
+def check_camera(K: object, dist: object | None) -> tuple[FloatArray, FloatArray]:
     """Validated (3, 3) camera matrix and distortion vector as float64; raises PerceptionInputError."""
     try:
         K_arr = np.asarray(K, dtype=float)
@@ -96,7 +99,7 @@ def check_camera(K: object, dist: object | None) -> tuple[np.ndarray, np.ndarray
     return K_arr, d_arr
 
 
-def to_gray(image: object, encoding: str | None = None) -> np.ndarray:
+def to_gray(image: object, encoding: str | None = None) -> NDArray[np.uint8]:
     """Validated 8-bit grey image. ``encoding`` as in sensor_msgs/Image; None infers from the channel
     count (3 channels -> rgb8, 4 -> rgba8). Raises PerceptionInputError naming the problem."""
     if not isinstance(image, np.ndarray):
@@ -135,7 +138,7 @@ def _decoding_params() -> cv2.aruco.DetectorParameters:
     return params
 
 
-def _pose_matrix(rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
+def _pose_matrix(rvec: cv2.typing.MatLike, tvec: cv2.typing.MatLike) -> FloatArray:
     T = np.eye(4)
     T[:3, :3] = cv2.Rodrigues(rvec)[0]
     T[:3, 3] = tvec.ravel()
@@ -168,8 +171,8 @@ class TagDetector:
         if full_search_every < 1:
             raise ValueError(f"full_search_every must be >= 1, got {full_search_every}")
         self.full_search_every = int(full_search_every)
-        self._tracked: dict[int, np.ndarray] = {}   # tag id -> (4, 2) corners in the previous frame
-        self._tracked_shape: tuple[int, int] | None = None
+        self._tracked: dict[int, FloatArray] = {}   # tag id -> (4, 2) corners in the previous frame
+        self._tracked_shape: tuple[int, ...] | None = None
         self._frames_since_full = 0
         self.last_search = "none"
         """"full" or "tracked": how the last ``detect`` call searched (for benchmarks and logs)."""
@@ -193,7 +196,7 @@ class TagDetector:
     def size_of(self, tag_id: int) -> float:
         return self.tag_sizes_m.get(tag_id, self.tag_size_m)
 
-    def detect(self, image: np.ndarray, K: np.ndarray, dist: np.ndarray | None = None,
+    def detect(self, image: NDArray[np.uint8], K: FloatArray, dist: FloatArray | None = None,
                encoding: str | None = None) -> list[Detection]:
         """Detections sorted by id. ``image`` (H, W) or (H, W, C) uint8, see ``to_gray`` for ``encoding``;
         ``K`` (3, 3) OpenCV camera matrix; ``dist`` OpenCV distortion coefficients (None = none)."""
@@ -216,7 +219,7 @@ class TagDetector:
         self._tracked = {}
         self._tracked_shape = None
 
-    def _search(self, gray: np.ndarray) -> dict[int, np.ndarray]:
+    def _search(self, gray: NDArray[np.uint8]) -> dict[int, FloatArray]:
         if not self.roi:
             self.last_search = "full"
             return self._find(gray, 0, 0)
@@ -236,7 +239,7 @@ class TagDetector:
         self.last_search = "full"
         return self._find_roi(gray)
 
-    def _find_crop(self, gray: np.ndarray, corners: np.ndarray) -> dict[int, np.ndarray]:
+    def _find_crop(self, gray: NDArray[np.uint8], corners: FloatArray) -> dict[int, FloatArray]:
         """Refined search in a crop around ``corners`` (4, 2), grown by ROI_MARGIN."""
         h, w = gray.shape
         lo, hi = corners.min(axis=0), corners.max(axis=0)
@@ -247,7 +250,7 @@ class TagDetector:
             return {}
         return self._find(gray[y0:y1, x0:x1], x0, y0)
 
-    def _find(self, gray: np.ndarray, x0: int, y0: int) -> dict[int, np.ndarray]:
+    def _find(self, gray: cv2.typing.MatLike, x0: int, y0: int) -> dict[int, FloatArray]:
         """Tag id -> (4, 2) corners (package order, OpenCV convention) in the image ``gray`` was cut
         from at offset (x0, y0)."""
         u = self.upsample
@@ -256,7 +259,7 @@ class TagDetector:
         corners_cv, ids, _ = self._detector.detectMarkers(gray)
         if ids is None:
             return {}
-        found: dict[int, np.ndarray] = {}
+        found: dict[int, FloatArray] = {}
         for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
             corners = c.reshape(4, 2)[list(OPENCV_TO_TAG_CORNER_ORDER)].astype(float)
             if self.refine == "apriltag":
@@ -270,11 +273,11 @@ class TagDetector:
                 found[int(tag_id)] = corners
         return {k: v for k, v in found.items() if np.all(np.isfinite(v))}
 
-    def _find_roi(self, gray: np.ndarray) -> dict[int, np.ndarray]:
+    def _find_roi(self, gray: NDArray[np.uint8]) -> dict[int, FloatArray]:
         corners_cv, ids, _ = self._coarse.detectMarkers(gray)
         if ids is None:
             return {}
-        found: dict[int, np.ndarray] = {}
+        found: dict[int, FloatArray] = {}
         for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
             if self.ids is not None and int(tag_id) not in self.ids:
                 continue
@@ -283,7 +286,7 @@ class TagDetector:
                 found[int(tag_id)] = crop_found[int(tag_id)]
         return found
 
-    def _pose(self, tag_id: int, corners: np.ndarray, K: np.ndarray, dist: np.ndarray) -> Detection | None:
+    def _pose(self, tag_id: int, corners: FloatArray, K: FloatArray, dist: FloatArray) -> Detection | None:
         size = self.size_of(tag_id)
         T, err = solve_tag_pose(corners, size, K, dist)
         if T is None or err > self.max_reprojection_error_px or T[2, 3] <= 0.0:
@@ -291,8 +294,8 @@ class TagDetector:
         return Detection(id=tag_id, corners_px=corners, T_camera_tag=T, reprojection_error_px=err, tag_size_m=size)
 
 
-def solve_tag_pose(corners_px: np.ndarray, tag_size_m: float, K: np.ndarray,
-                   dist: np.ndarray) -> tuple[np.ndarray | None, float]:
+def solve_tag_pose(corners_px: FloatArray, tag_size_m: float, K: FloatArray,
+                   dist: FloatArray) -> tuple[FloatArray | None, float]:
     """(T_camera_tag, RMS reprojection error px) from (4, 2) corners in this package's order.
 
     IPPE square is the accurate solver, but it returns a wrong pose (tens of px of reprojection error)
@@ -302,7 +305,7 @@ def solve_tag_pose(corners_px: np.ndarray, tag_size_m: float, K: np.ndarray,
     obj = tag_corners_tag(tag_size_m)
     # IPPE_SQUARE wants the corners in the order (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2).
     ippe = [3, 2, 1, 0]
-    candidates: list[tuple[float, np.ndarray]] = []
+    candidates: list[tuple[float, FloatArray]] = []
     for flag in (cv2.SOLVEPNP_IPPE_SQUARE, cv2.SOLVEPNP_SQPNP):
         try:
             n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj[ippe], corners_px[ippe], K, dist, flags=flag)
@@ -318,10 +321,11 @@ def solve_tag_pose(corners_px: np.ndarray, tag_size_m: float, K: np.ndarray,
     return T, err
 
 
-def project_points(T_camera_frame: np.ndarray, points_frame: np.ndarray, K: np.ndarray,
-                   dist: np.ndarray | None = None) -> np.ndarray:
+def project_points(T_camera_frame: FloatArray, points_frame: ArrayLike, K: ArrayLike,
+                   dist: ArrayLike | None = None) -> FloatArray:
     """Project (N, 3) points given in some frame into (N, 2) pixels (OpenCV convention)."""
     pts = np.asarray(points_frame, dtype=float) @ T_camera_frame[:3, :3].T + T_camera_frame[:3, 3]
     d = np.zeros(0) if dist is None else np.asarray(dist, dtype=float)
     px, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), np.asarray(K, dtype=float), d)
-    return px.reshape(-1, 2)
+    # cv2's stubs type every output as integer|floating; projectPoints of float64 points returns float64.
+    return cast(FloatArray, px.reshape(-1, 2))

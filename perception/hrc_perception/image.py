@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hrc_perception.detector import ENCODINGS
 from hrc_perception.errors import PerceptionInputError
@@ -19,7 +20,7 @@ _ALIASES = {"8UC1": "mono8", "8UC3": "bgr8", "8UC4": "bgra8"}
 MAX_SIDE_PX = 16384
 
 
-def image_to_array(msg: Any) -> tuple[np.ndarray, str]:
+def image_to_array(msg: Any) -> tuple[NDArray[np.uint8], str]:
     """((H, W) or (H, W, C) uint8 array, encoding) of an Image message; the array is a copy."""
     try:
         height, width, step = int(msg.height), int(msg.width), int(msg.step)
@@ -46,7 +47,7 @@ def image_to_array(msg: Any) -> tuple[np.ndarray, str]:
     return np.ascontiguousarray(array), _ALIASES.get(encoding, encoding)
 
 
-def array_to_image_fields(array: np.ndarray, encoding: str) -> dict[str, Any]:
+def array_to_image_fields(array: NDArray[Any], encoding: str) -> dict[str, Any]:
     """Fields of a sensor_msgs/Image for a uint8 (H, W) / (H, W, C) array (no padding)."""
     if array.dtype != np.uint8 or array.ndim not in (2, 3):
         raise PerceptionInputError(f"expected an (H, W[, C]) uint8 array, got {array.dtype} {array.shape}")

@@ -21,6 +21,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
+
+from hrc_common.geometry import FloatArray
 
 TAG_FAMILY = "tag36h11"
 DATA_CELLS = 6
@@ -34,7 +37,7 @@ PRINTED_PER_TAG_SIZE = TOTAL_CELLS / BLACK_CELLS
 OPENCV_TO_TAG_CORNER_ORDER = (1, 0, 3, 2)
 
 
-def tag_corners_tag(tag_size_m: float) -> np.ndarray:
+def tag_corners_tag(tag_size_m: float) -> FloatArray:
     """Black-square corners in the tag frame, (4, 3) metres, in this package's corner order."""
     h = 0.5 * tag_size_m
     return np.array([[-h, -h, 0.0], [h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0]])
@@ -48,7 +51,7 @@ def num_tags() -> int:
     return int(aruco_dictionary().bytesList.shape[0])
 
 
-def official_tag_cells(tag_id: int) -> np.ndarray:
+def official_tag_cells(tag_id: int) -> NDArray[np.uint8]:
     """The official 10x10-cell tag image (white border included), uint8 0 = black, 255 = white."""
     n = num_tags()
     if not 0 <= tag_id < n:
@@ -58,7 +61,7 @@ def official_tag_cells(tag_id: int) -> np.ndarray:
     return np.pad(official, 1, constant_values=255).astype(np.uint8)
 
 
-def tag_image(tag_id: int, px_per_cell: int = 16) -> np.ndarray:
+def tag_image(tag_id: int, px_per_cell: int = 16) -> NDArray[np.uint8]:
     """Official tag image scaled up with sharp cell edges, (10*px_per_cell, 10*px_per_cell) uint8."""
     if px_per_cell < 1:
         raise ValueError(f"px_per_cell must be >= 1, got {px_per_cell}")

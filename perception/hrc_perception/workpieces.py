@@ -36,7 +36,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from hrc_common.geometry import matrix_to_quat, quat_angle, quat_to_matrix
+from hrc_common.geometry import FloatArray, matrix_to_quat, quat_angle, quat_to_matrix
 from hrc_perception.detector import Detection
 from hrc_perception.tags import tag_corners_tag
 
@@ -70,7 +70,7 @@ class WorkpieceModel:
     name: str
     tag_id: int
     tag_size_m: float
-    T_wp_tag: np.ndarray          # (4, 4)
+    T_wp_tag: FloatArray          # (4, 4)
     top_z_m: float                # height of the tag face in robot_base when the WP lies on the table
 
 
@@ -82,15 +82,15 @@ class WorkpieceState:
     name: str
     tag_id: int
     seen: bool
-    position_m: np.ndarray | None
-    quat_xyzw: np.ndarray | None
+    position_m: FloatArray | None
+    quat_xyzw: FloatArray | None
     age_s: float
     stale: bool
     n_samples: int
     method: str                   # "planar", "6dof" or "" (never seen)
 
     @property
-    def T_base_wp(self) -> np.ndarray:
+    def T_base_wp(self) -> FloatArray:
         """(4, 4) pose of the WP in robot_base (only for a WP that has been seen)."""
         if self.position_m is None or self.quat_xyzw is None:
             raise ValueError(f"{self.name}: never seen, no pose")
@@ -111,19 +111,19 @@ def models_from_scene(scene: Any, tag_lift_m: float = 0.0) -> list[WorkpieceMode
     return models
 
 
-def quat_angle_deg(q_a: np.ndarray, q_b: np.ndarray) -> float:
+def quat_angle_deg(q_a: FloatArray, q_b: FloatArray) -> float:
     return math.degrees(float(quat_angle(q_a, q_b)))
 
 
-def average_quat(quats: np.ndarray) -> np.ndarray:
+def average_quat(quats: FloatArray) -> FloatArray:
     """Average rotation of (n, 4) unit quaternions: principal eigenvector of sum q q^T (sign-free)."""
     w, v = np.linalg.eigh(quats.T @ quats)
     q = v[:, int(np.argmax(w))]
     return -q if q[3] < 0 else q
 
 
-def planar_tag_pose(corners_px: np.ndarray, tag_size_m: float, plane_z_m: float, K: np.ndarray, dist: np.ndarray,
-                    T_base_camera: np.ndarray) -> tuple[np.ndarray | None, float]:
+def planar_tag_pose(corners_px: FloatArray, tag_size_m: float, plane_z_m: float, K: FloatArray, dist: FloatArray,
+                    T_base_camera: FloatArray) -> tuple[FloatArray | None, float]:
     """(T_base_tag, RMS misfit m) for a tag lying face up in the plane z = ``plane_z_m`` of the base
     frame, from its (4, 2) corners (package order, OpenCV pixels). None if a corner ray misses the plane."""
     norm = cv2.undistortPoints(np.asarray(corners_px, dtype=np.float64).reshape(-1, 1, 2), K, dist).reshape(-1, 2)
@@ -166,12 +166,12 @@ class WorkpieceEstimator:
         self._index = {m.tag_id: i for i, m in enumerate(self.models)}
         self._T_tag_wp = [np.linalg.inv(m.T_wp_tag) for m in self.models]
         n = len(self.models)
-        self._pos: list[deque[np.ndarray]] = [deque(maxlen=int(params.window)) for _ in range(n)]
-        self._quat: list[deque[np.ndarray]] = [deque(maxlen=int(params.window)) for _ in range(n)]
+        self._pos: list[deque[FloatArray]] = [deque(maxlen=int(params.window)) for _ in range(n)]
+        self._quat: list[deque[FloatArray]] = [deque(maxlen=int(params.window)) for _ in range(n)]
         self._last_seen: list[float | None] = [None] * n
         self._rejected = [0] * n
         self._method = [""] * n
-        self._estimate: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
+        self._estimate: list[tuple[FloatArray, FloatArray] | None] = [None] * n
 
     @property
     def tag_ids(self) -> frozenset[int]:
@@ -180,8 +180,8 @@ class WorkpieceEstimator:
     def tag_sizes_m(self) -> dict[int, float]:
         return {m.tag_id: m.tag_size_m for m in self.models}
 
-    def measure(self, det: Detection, K: np.ndarray, dist: np.ndarray,
-                T_base_camera: np.ndarray) -> tuple[int, np.ndarray, str] | None:
+    def measure(self, det: Detection, K: FloatArray, dist: FloatArray,
+                T_base_camera: FloatArray) -> tuple[int, FloatArray, str] | None:
         """(WP index, T_base_wp (4, 4), method) for one detection, or None for a tag of no WP."""
         i = self._index.get(det.id)
         if i is None:
@@ -193,8 +193,8 @@ class WorkpieceEstimator:
                 return i, T_base_tag @ self._T_tag_wp[i], "planar"
         return i, T_base_camera @ det.T_camera_tag @ self._T_tag_wp[i], "6dof"
 
-    def update(self, now: float, detections: Iterable[Detection], K: np.ndarray, dist: np.ndarray | None,
-               T_base_camera: np.ndarray) -> list[WorkpieceState]:
+    def update(self, now: float, detections: Iterable[Detection], K: FloatArray, dist: FloatArray | None,
+               T_base_camera: FloatArray) -> list[WorkpieceState]:
         """Add one frame's detections (any order, unknown ids ignored); returns the states at ``now``."""
         d = np.zeros(0) if dist is None else np.asarray(dist, dtype=float)
         for det in detections:
@@ -203,7 +203,7 @@ class WorkpieceEstimator:
                 self._add(now, *m)
         return self.states(now)
 
-    def _add(self, now: float, i: int, T_base_wp: np.ndarray, method: str) -> None:
+    def _add(self, now: float, i: int, T_base_wp: FloatArray, method: str) -> None:
         pos, quat = T_base_wp[:3, 3].copy(), matrix_to_quat(T_base_wp[:3, :3])
         est = self._estimate[i]
         if est is not None:
@@ -247,7 +247,7 @@ class PublishGate:
 
     republish_m: float
     republish_deg: float
-    published: list[tuple[np.ndarray, np.ndarray]] | None = None
+    published: list[tuple[FloatArray, FloatArray]] | None = None
 
     @staticmethod
     def never_seen(states: Sequence[WorkpieceState]) -> list[str]:
@@ -257,9 +257,13 @@ class PublishGate:
         """True (and remembered as published) when the poses of ``states`` are to be published now."""
         if self.never_seen(states):
             return False
+        poses: list[tuple[FloatArray, FloatArray]] = []
+        for s in states:
+            assert s.position_m is not None and s.quat_xyzw is not None  # every state is seen here: it has a pose
+            poses.append((s.position_m, s.quat_xyzw))
         if self.published is not None and not any(
-                np.linalg.norm(s.position_m - p) > self.republish_m or quat_angle_deg(s.quat_xyzw, q) > self.republish_deg
-                for s, (p, q) in zip(states, self.published, strict=True)):
+                np.linalg.norm(pos - p) > self.republish_m or quat_angle_deg(quat, q) > self.republish_deg
+                for (pos, quat), (p, q) in zip(poses, self.published, strict=True)):
             return False
-        self.published = [(s.position_m.copy(), s.quat_xyzw.copy()) for s in states]
+        self.published = [(pos.copy(), quat.copy()) for pos, quat in poses]
         return True

@@ -57,30 +57,39 @@ def stop_process(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
+def _wait_for_master(env: dict[str, str], core: subprocess.Popen, timeout_s: float) -> bool:
+    """True once the master on env's ROS_MASTER_URI answers; False if roscore exits or time runs out."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and core.poll() is None:
+        if subprocess.run(["rosparam", "get", "/run_id"], env=env, capture_output=True).returncode == 0:
+            return True
+        time.sleep(0.2)
+    return False
+
+
 @pytest.fixture
 def ros(tmp_path: Path):
     if shutil.which("roscore") is None or shutil.which("roslaunch") is None:
         pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
-    port = _free_port()
-    env = dict(os.environ)
-    env.update(
-        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
-        ROS_IP="127.0.0.1",
-        ROS_LOG_DIR=str(tmp_path / "log"),
-        ROS_HOME=str(tmp_path / "home"),
-    )
-    env.pop("ROS_HOSTNAME", None)
-    core_log = open(tmp_path / "roscore.log", "w")
-    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=core_log, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 20.0
-    while True:
-        probe = subprocess.run(["rosparam", "get", "/run_id"], env=env, capture_output=True)
-        if probe.returncode == 0:
+    # A free port is only free until someone binds it: if roscore cannot take it (another test or
+    # process got it between the probe and the bind), try again on a new one.
+    for attempt in range(5):
+        port = _free_port()
+        env = dict(os.environ)
+        env.update(
+            ROS_MASTER_URI=f"http://127.0.0.1:{port}",
+            ROS_IP="127.0.0.1",
+            ROS_LOG_DIR=str(tmp_path / "log"),
+            ROS_HOME=str(tmp_path / "home"),
+        )
+        env.pop("ROS_HOSTNAME", None)
+        core_log_path = tmp_path / f"roscore_{attempt}.log"
+        core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=open(core_log_path, "w"), stderr=subprocess.STDOUT)
+        if _wait_for_master(env, core, 20.0):
             break
-        if time.monotonic() > deadline or core.poll() is not None:
-            stop_process(core)
-            raise RuntimeError(f"roscore did not start on port {port}: {(tmp_path / 'roscore.log').read_text()}")
-        time.sleep(0.2)
+        stop_process(core)
+    else:
+        raise RuntimeError(f"roscore did not start after 5 ports; last log: {core_log_path.read_text()}")
     ros_env = RosEnv(env, tmp_path)
     try:
         yield ros_env

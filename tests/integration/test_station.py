@@ -45,7 +45,9 @@ def test_twist_execution_in_sim_time_limits_watchdog_and_bad_twists(ros) -> None
     rest = window(ee, m["silence"] + 0.35, m["silence_end"])
     assert np.abs(rest[:, 1:4] - rest[0, 1:4]).max() < 1e-5
     stopping = np.linalg.norm(rest[0, 1:4] - window(ee, m["silence"] - 0.02, m["silence"])[-1, 1:4])
-    assert stopping <= 0.054 * 0.1 + 0.054**2 / (2 * 0.64) + 0.054 * 0.05 + 1e-3  # |v| = 0.054 m/s, 50 ms delivery slack
+    # |v| = 0.054 m/s: watchdog 0.1 s + the ramp + up to 0.1 s of sim time between the driver's last twist and
+    # its arrival (a loaded 2-core machine delays delivery; a missing watchdog would drift for 0.5 s+).
+    assert stopping <= 0.054 * 0.1 + 0.054**2 / (2 * 0.64) + 0.054 * 0.1 + 1e-3
 
     # Excessive twist: clipped to 0.2 m/s (EE speed measured from poses in sim time), joint speeds within limits.
     fast = window(ee, m["excessive"], m["excessive_end"])

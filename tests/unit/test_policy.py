@@ -54,9 +54,10 @@ def test_quadratic_region_slows_down_near_the_target():
 
 
 def test_hypothesis_without_a_target_weighs_as_standing_still():
-    # b(3) = 0.25 on the only possible WP: that hypothesis leaves the robot nothing to do.
+    # b(3) = 0.25 on the only possible WP: that hypothesis leaves the robot nothing to do (the paper's
+    # mixture; the default arrival commitment would descend at full quadratic-region speed here).
     ee = np.array(GOAL_POINTS[3]) + [0.0, 0.0, 0.03]
-    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, [0.25] * 4, [3], _goals(GOAL_POINTS))
+    result = TwistPolicy(PolicyParams(commit_radius_m=0.0)).compute(ee, DOWN, [0.25] * 4, [3], _goals(GOAL_POINTS))
     np.testing.assert_allclose(result.twist[:3], [0.0, 0.0, -0.75 * 0.2 * 0.03 / 0.075], atol=1e-12)
 
 
@@ -123,3 +124,29 @@ def test_twist_never_exceeds_its_limits(ee, q, b, possible, vmax, wmax):
     assert np.all(np.isfinite(twist))
     assert np.linalg.norm(twist[:3]) <= vmax + 1e-12
     assert np.linalg.norm(twist[3:]) <= wmax + 1e-12
+
+
+def test_near_its_target_the_robot_commits_instead_of_stalling_between_hypotheses():
+    """Uniform belief over 4 WPs, WPs 1 and 3 possible, EE 3 cm above WP 1's goal. Hypothesis "human -> WP 1"
+    (weight 1/4) pulls to WP 3; the rest to WP 1. The paper's mixture (commit_radius_m = 0) has its rest point
+    translation_switch_m * w / (1 - w) = 2.5 cm short of WP 1, so here (3 cm, quadratic region) it moves at
+    0.75 * 0.2 * 0.03 / 0.075 = 0.06 m/s down minus 0.25 * 0.2 m/s towards WP 3; committed, it descends to WP 1 alone."""
+    goals = _goals(GOAL_POINTS)
+    ee = np.array(GOAL_POINTS[1]) + [0.0, 0.0, 0.03]
+    belief = [0.25, 0.25, 0.25, 0.25]
+    committed = TwistPolicy(PolicyParams()).compute(ee, DOWN, belief, [1, 3], goals)
+    np.testing.assert_allclose(committed.twist[:3], [0.0, 0.0, -0.2 * 0.03 / 0.075], atol=1e-12)
+    paper = TwistPolicy(PolicyParams(commit_radius_m=0.0)).compute(ee, DOWN, belief, [1, 3], goals)
+    to_wp3 = np.array(GOAL_POINTS[3]) - ee
+    expected = 0.75 * np.array([0.0, 0.0, -0.2 * 0.03 / 0.075]) + 0.25 * 0.2 * to_wp3 / np.linalg.norm(to_wp3)
+    np.testing.assert_allclose(paper.twist[:3], expected, atol=1e-12)
+    # No commitment to a WP the human is at least as likely as not to be on: the mixture again.
+    likely_human = TwistPolicy(PolicyParams()).compute(ee, DOWN, [0.0, 0.5, 0.0, 0.5], [1, 3], goals)
+    assert not np.allclose(likely_human.twist[:3], committed.twist[:3])
+
+
+def test_commitment_parameters_are_validated():
+    with pytest.raises(ValueError, match="commit_radius_m"):
+        PolicyParams(commit_radius_m=-0.1)
+    with pytest.raises(ValueError, match="commit_max_probability"):
+        PolicyParams(commit_max_probability=0.0)

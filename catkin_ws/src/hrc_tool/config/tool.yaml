@@ -1,5 +1,6 @@
 # Parameters of the four tool nodes (SI units). tool.launch loads this file at the launch
 # namespace, so each block becomes the private parameters of the node of the same name.
+probability_threshold: 0.9   # P^T, set once for robot_goal and robot_stop (must be in (0, 1))
 human_goal_prediction:
   beta: 20.0                 # 1/m, rationality (chosen with scripts/tune_prediction)
   cost: linear               # linear = SPEC Eq. 1; squared = seed humpred.py (use beta 10)
@@ -14,12 +15,10 @@ human_goal_prediction:
   hand_time_source: receipt  # receipt (paper: human/hand_pose, timed on arrival) | stamp (human/hand_pose_stamped, header.stamp)
 robot_goal:
   rate_hz: 100.0             # Hz, Algorithm I cycle (delta t)
-  probability_threshold: 0.9 # P^T
   timer_mode: continuous     # continuous (paper: restart below P^T) | cumulative
   belief_timeout_s: 0.5      # s, older belief -> timers held
 robot_stop:
   rate_hz: 100.0             # Hz
-  probability_threshold: 0.9 # P^T, keep equal to robot_goal's
   belief_timeout_s: 0.5      # s, older belief -> stop
   goals_timeout_s: 0.5       # s, older possible goals -> stop
 robot_twist:
@@ -32,6 +31,8 @@ robot_twist:
   cruise_angular_radps: 0.6        # rad/s
   max_linear_mps: 0.2              # m/s, JACO2 Cartesian limit (settable 0.04-0.2)
   max_angular_radps: 1.07          # rad/s, JACO2 (settable 0.16-1.07)
+  commit_radius_m: 0.075           # m, within this of the best target descend to it alone (0 = paper's pure mixture)
+  commit_max_probability: 0.5      # ... unless P(human on that WP) is at least this
   ee_pose_timeout_s: 0.2           # s, older EE pose -> zero twist
   belief_timeout_s: 0.5            # s
   goals_timeout_s: 0.5             # s

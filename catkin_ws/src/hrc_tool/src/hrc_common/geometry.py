@@ -10,11 +10,14 @@ from numpy.typing import ArrayLike, NDArray
 from hrc_common.errors import InputError
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int32]
+BoolArray = NDArray[np.bool_]
 
 
 def quat_normalize(q: FloatArray) -> FloatArray:
     q = np.asarray(q, dtype=float)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    out: FloatArray = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return out
 
 
 def quat_to_matrix(q: FloatArray) -> FloatArray:
@@ -50,7 +53,8 @@ def matrix_to_quat(m: FloatArray) -> FloatArray:
     w, v = np.linalg.eigh(K)
     q = v[:, int(np.argmax(w))]
     q = q / np.linalg.norm(q)
-    return -q if q[3] < 0 else q
+    out: FloatArray = -q if q[3] < 0 else q
+    return out
 
 
 def rot_x(angle_rad: float) -> FloatArray:
@@ -99,7 +103,8 @@ def limit_twist(twist: ArrayLike, max_linear_mps: float, max_angular_radps: floa
 def quat_angle(q_a: FloatArray, q_b: FloatArray) -> FloatArray:
     """Rotation angle(s) in [0, pi] between unit quaternions (broadcasts over leading axes)."""
     dot = np.abs(np.sum(np.asarray(q_a) * np.asarray(q_b), axis=-1))
-    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    out: FloatArray = 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    return out
 
 
 def rotation_vector_between(q_from: FloatArray, q_to: FloatArray) -> FloatArray:
@@ -114,8 +119,10 @@ def rotation_vector_between(q_from: FloatArray, q_to: FloatArray) -> FloatArray:
         # Half-turn: axis from the symmetric part (any sign is a valid shortest way).
         b = (r_err + np.eye(3)) / 2.0
         axis = b[int(np.argmax(np.diag(b)))]
-        return angle * axis / np.linalg.norm(axis)
-    return angle * axis_raw / (2.0 * np.sin(angle))
+        half_turn: FloatArray = angle * axis / np.linalg.norm(axis)
+        return half_turn
+    out: FloatArray = angle * axis_raw / (2.0 * np.sin(angle))
+    return out
 
 
 def quat_from_rotation_vector(e: FloatArray) -> FloatArray:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray, quat_from_rpy
+from hrc_common.geometry import FloatArray, IntArray, quat_from_rpy
 from hrc_common.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
 from hrc_common.yaml_io import read_yaml
 
@@ -71,7 +71,8 @@ class Workpiece:
 
     @property
     def top_m(self) -> FloatArray:
-        return self.position_m + np.array([0.0, 0.0, self.size_m[2] / 2.0])
+        top: FloatArray = self.position_m + np.array([0.0, 0.0, self.size_m[2] / 2.0])
+        return top
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,7 @@ class Scene:
     def wp_quaternions(self) -> FloatArray:
         return np.array([w.quaternion for w in self.workpieces])
 
-    def constraints(self) -> np.ndarray:
+    def constraints(self) -> IntArray:
         return np.array([w.constraint for w in self.workpieces], dtype=np.int32)
 
     def min_task_times(self) -> FloatArray:

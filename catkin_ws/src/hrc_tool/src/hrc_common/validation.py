@@ -7,21 +7,33 @@ InputError with a message that names the input and the fault.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from enum import IntEnum
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray
+from hrc_common.geometry import FloatArray, IntArray
 
-ROBOT_CONSTRAINT = 1
-HUMAN_CONSTRAINT = 2
-FREE_CONSTRAINT = 3
-CONSTRAINT_CODES = (ROBOT_CONSTRAINT, HUMAN_CONSTRAINT, FREE_CONSTRAINT)
+
+class Constraint(IntEnum):
+    """Task precedence constraint codes of /workpieces/constraints (SPEC 2; the seed authors' codes)."""
+
+    ROBOT = 1   # the robot's task on this WP waits for the human's (Algorithm I may free it)
+    HUMAN = 2   # the human's task waits for the robot's
+    FREE = 3    # no precedence
+
+
+ROBOT_CONSTRAINT = Constraint.ROBOT
+HUMAN_CONSTRAINT = Constraint.HUMAN
+FREE_CONSTRAINT = Constraint.FREE
+CONSTRAINT_CODES = tuple(int(c) for c in Constraint)
+DEFAULT_PROBABILITY_THRESHOLD = 0.9   # P^T of the paper, shared by robot_goal and robot_stop
 
 QUATERNION_NORM_TOLERANCE = 1e-2
 
 
-def finite_array(name: str, values: Sequence[float] | FloatArray, shape: tuple[int, ...] | None = None) -> FloatArray:
+def finite_array(name: str, values: ArrayLike, shape: tuple[int, ...] | None = None) -> FloatArray:
     arr = np.asarray(values, dtype=float)
     if shape is not None and arr.shape != shape:
         raise InputError(f"{name}: expected shape {shape}, got {arr.shape}")
@@ -53,7 +65,7 @@ def poses(name: str, xyz: FloatArray, quat: FloatArray, allow_empty: bool = Fals
     return xyz, quat / norms[:, None]
 
 
-def constraints(codes: Sequence[int], n_wp: int | None = None) -> np.ndarray:
+def constraints(codes: ArrayLike, n_wp: int | None = None) -> IntArray:
     arr = np.asarray(codes)
     if arr.ndim != 1 or arr.size == 0:
         raise InputError("constraints: expected a non-empty 1-D array of codes")
@@ -65,7 +77,7 @@ def constraints(codes: Sequence[int], n_wp: int | None = None) -> np.ndarray:
     return arr.astype(np.int32)
 
 
-def min_task_times(times_s: Sequence[float], n_wp: int | None = None) -> FloatArray:
+def min_task_times(times_s: ArrayLike, n_wp: int | None = None) -> FloatArray:
     arr = finite_array("min_task_time", times_s)
     if arr.ndim != 1 or arr.size == 0:
         raise InputError("min_task_time: expected a non-empty 1-D array")
@@ -91,3 +103,14 @@ def wp_index(name: str, index: int, n_wp: int) -> int:
     if not 0 <= int(index) < n_wp:
         raise InputError(f"{name}: index {index} out of range 0..{n_wp - 1}")
     return int(index)
+
+
+def probability_threshold(value: object) -> float:
+    """P^T as a float in (0, 1); the one check used by robot_goal and robot_stop."""
+    try:
+        p = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"probability_threshold: expected a number in (0, 1), got {value!r}") from exc
+    if not (np.isfinite(p) and 0.0 < p < 1.0):
+        raise InputError(f"probability_threshold must be in (0, 1), got {value!r}")
+    return p

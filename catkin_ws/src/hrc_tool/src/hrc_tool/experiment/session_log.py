@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from hrc_common import validation
 from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
 
 HUMAN_EVENTS = ("reach_started", "task_started", "task_completed", "wait_started", "finished")
 
@@ -142,7 +143,7 @@ class SessionLog:
         self.robot_done: dict[int, float] = {}
         self._stop_since: float | None = None
         self.stop_intervals: list[tuple[float, float]] = []
-        self._ee: tuple[float, np.ndarray] | None = None
+        self._ee: tuple[float, FloatArray] | None = None
         self.distances: list[float] = []
 
     # --- inputs -----------------------------------------------------------------------------
@@ -169,10 +170,10 @@ class SessionLog:
             self._stop_since = None
 
     def ee(self, now: float, xyz: ArrayLike) -> None:
-        self._ee = (float(now), validation.position("EE position", xyz))
+        self._ee = (float(now), validation.position("EE position", np.asarray(xyz, dtype=float)))
 
     def hand(self, now: float, xyz: ArrayLike) -> None:
-        hand = validation.position("hand position", xyz)
+        hand = validation.position("hand position", np.asarray(xyz, dtype=float))
         if self._ee is None or now - self._ee[0] > self.ee_timeout_s or self.done:
             return
         self.distances.append(float(np.linalg.norm(hand - self._ee[1])))

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import NDArray
 
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
@@ -25,11 +28,12 @@ _NEUTRAL = {  # joint: (forward, lateral (+ = body's right), height above floor)
 _UPPER_BODY = ("head", "neck", "torso", "left_shoulder", "right_shoulder")
 
 
-def _rotate(v: FloatArray, axis: FloatArray, angle: FloatArray) -> FloatArray:
+def _rotate(v: FloatArray, axis: FloatArray, angle: NDArray[np.floating[Any]]) -> FloatArray:
     """Rodrigues rotation of vectors v (..., 3) about a unit axis (3,) by angle(s) (...,) or scalar."""
     c = np.cos(angle)[..., None]
     s = np.sin(angle)[..., None]
-    return v * c + np.cross(axis, v) * s + axis * (v @ axis)[..., None] * (1.0 - c)
+    rotated: FloatArray = v * c + np.cross(axis, v) * s + axis * (v @ axis)[..., None] * (1.0 - c)
+    return rotated
 
 
 def elbow_position(
@@ -47,7 +51,7 @@ def elbow_position(
     d = float(np.clip(dist, abs(upper_m - fore_m) + 1e-9, upper_m + fore_m))
     along = (upper_m**2 - fore_m**2 + d**2) / (2.0 * d)
     radius = float(np.sqrt(max(upper_m**2 - along**2, 0.0)))
-    p = pole - (pole @ u) * u
+    p: NDArray[np.floating[Any]] = pole - (pole @ u) * u
     if np.linalg.norm(p) < 1e-9:
         p = np.cross(u, [0.0, 0.0, 1.0]) if abs(u[2]) < 0.99 else np.cross(u, [1.0, 0.0, 0.0])
     return shoulder + along * u + radius * p / np.linalg.norm(p)

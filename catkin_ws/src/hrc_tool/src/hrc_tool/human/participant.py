@@ -46,7 +46,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from hrc_common import validation
 from hrc_common.errors import InputError
@@ -154,7 +154,7 @@ class SimulatedParticipant:
         self._history: deque[tuple[float, FloatArray]] = deque()
         self._times: list[float] = []
         self._positions: list[FloatArray] = []
-        self._tracking: list[np.ndarray] = []
+        self._tracking: list[NDArray[np.int8]] = []
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -190,7 +190,7 @@ class SimulatedParticipant:
             raise InputError("participant: time is not finite")
         if self._last_now is not None and now <= self._last_now:
             raise InputError(f"participant: time must increase (got {now!r} after {self._last_now!r})")
-        ee = None if robot_ee_xyz is None else validation.position("robot EE position", robot_ee_xyz)
+        ee = None if robot_ee_xyz is None else validation.position("robot EE position", np.asarray(robot_ee_xyz, dtype=float))
         for wp in goal_done:
             self.robot_done[validation.wp_index("goal_done", wp, self.scene.n_wp)] = True
         if self._idle_until is None:
@@ -310,7 +310,8 @@ class SimulatedParticipant:
         if self._reach is None:
             return self._hand.copy()
         r = self._reach
-        return min_jerk(r.from_xyz, r.to_xyz, r.duration_s, np.array([now - r.start_s]))[0]
+        hand: FloatArray = min_jerk(r.from_xyz, r.to_xyz, r.duration_s, np.array([now - r.start_s]))[0]
+        return hand
 
     def _observe(self, now: float, joints_base: FloatArray) -> SkeletonFrame:
         """The tracker's frame delivered at `now`: the body `latency_s` ago, noisy, maybe with dropouts."""

@@ -12,8 +12,8 @@ from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, check_transform
 from hrc_tool.human.participant import SimulatedParticipant
-from hrc_tool.human.session_file import SkeletonSession, _readonly
-from hrc_tool.human.skeleton import INFERRED, TRACKER_RATE_HZ, SkeletonFrame
+from hrc_tool.human.session_file import SkeletonSession
+from hrc_tool.human.skeleton import INFERRED, TRACKER_RATE_HZ, SkeletonFrame, _readonly
 from hrc_tool.human.tracking import HumanFrame, process_frame
 
 
@@ -87,7 +87,7 @@ class PlaybackSource:
     ):
         self.session = session
         self.T_base_tracker = check_transform("T_base_tracker", T_base_tracker)
-        self.robot_xyz = validation.position("robot position", robot_xyz)
+        self.robot_xyz = validation.position("robot position", np.asarray(robot_xyz, dtype=float))
         self.min_state = int(min_state)
         self.schedule = PlaybackSchedule(session, start_time_s)
 

@@ -12,13 +12,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from hrc_common.errors import InputError
-from hrc_common.scene import Scene
+from hrc_common.scene import Scene, TaskTime
 from hrc_tool.human.participant import SimulatedParticipant
 from hrc_tool.human.participant_params import (
     ParticipantParams,
     ParticipantPopulation,
     ParticipantScene,
-    TaskTime,
     draw_participant_params,
 )
 from hrc_tool.human.skeleton import (
@@ -46,7 +45,7 @@ def participant_scene(
     )
 
 
-def _build(cls: type, data: Any, where: str) -> Any:
+def _build(cls: Any, data: Any, where: str) -> Any:
     """A frozen dataclass from a YAML mapping; unknown keys are errors, missing keys keep the defaults."""
     if not isinstance(data, Mapping):
         raise InputError(f"{where}: expected a mapping, got {data!r}")
@@ -74,7 +73,8 @@ def _build(cls: type, data: Any, where: str) -> Any:
 
 def population_from_config(config: Mapping[str, Any] | None) -> ParticipantPopulation:
     """ParticipantPopulation from the `population` mapping of config/human.yaml (keys as the dataclass fields)."""
-    return _build(ParticipantPopulation, dict(config or {}), "population")
+    population: ParticipantPopulation = _build(ParticipantPopulation, dict(config or {}), "population")
+    return population
 
 
 def make_participant(scene: ParticipantScene, seed: int, population: ParticipantPopulation | None = None

@@ -10,7 +10,7 @@ import zipfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,7 +37,7 @@ class SessionFileError(InputError):
     """
 
 
-def _check_arrays(times_s: np.ndarray, positions_m: np.ndarray, tracking: np.ndarray) -> None:
+def _check_arrays(times_s: FloatArray, positions_m: FloatArray, tracking: NDArray[np.integer[Any]]) -> None:
     if times_s.ndim != 1 or times_s.size == 0:
         raise InputError(f"skeleton session: times_s must be a non-empty 1-D array, got shape {times_s.shape}")
     n = times_s.size
@@ -131,11 +131,13 @@ class SkeletonSession:
 
     def usable(self, min_state: int = INFERRED) -> NDArray[np.bool_]:
         """(n, 15) joints with state >= min_state and a finite position."""
-        return (self.tracking >= min_state) & np.all(np.isfinite(self.positions_m), axis=2)
+        usable: NDArray[np.bool_] = (self.tracking >= min_state) & np.all(np.isfinite(self.positions_m), axis=2)
+        return usable
 
     def complete_frames(self, min_state: int = INFERRED) -> NDArray[np.bool_]:
         """(n,) frames in which every joint is usable; the others are flagged, not dropped."""
-        return np.all(self.usable(min_state), axis=1)
+        complete: NDArray[np.bool_] = np.all(self.usable(min_state), axis=1)
+        return complete
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SkeletonSession):
@@ -283,7 +285,8 @@ class SkeletonSession:
             except ValueError as exc:
                 raise SessionFileError(f"{path}: line {line_no}: {exc}") from exc
         try:
-            return cls(times, positions, tracking, header["frame_id"], metadata)
+            # int64 on purpose: __post_init__ range-checks the codes while converting them to int8.
+            return cls(times, positions, cast(NDArray[np.int8], tracking), header["frame_id"], metadata)
         except InputError as exc:
             raise SessionFileError(f"{path}: {exc}") from exc
 

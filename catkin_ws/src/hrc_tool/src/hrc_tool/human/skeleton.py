@@ -47,6 +47,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -84,7 +85,10 @@ DEFAULT_FRAME_ID = "tracker"
 TRACKER_RATE_HZ = 30.0
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
+_ArrayT = TypeVar("_ArrayT", bound=NDArray[np.generic])
+
+
+def _readonly(arr: _ArrayT) -> _ArrayT:
     arr.setflags(write=False)
     return arr
 
@@ -113,13 +117,15 @@ class SkeletonFrame:
 
     def usable(self, min_state: int = INFERRED) -> NDArray[np.bool_]:
         """(15,) joints whose state is >= min_state and whose position is finite."""
-        return (self.tracking >= min_state) & np.all(np.isfinite(self.positions_m), axis=1)
+        usable: NDArray[np.bool_] = (self.tracking >= min_state) & np.all(np.isfinite(self.positions_m), axis=1)
+        return usable
 
     def is_complete(self, min_state: int = INFERRED) -> bool:
         return bool(np.all(self.usable(min_state)))
 
     def joint(self, name: str) -> FloatArray:
-        return self.positions_m[JOINT_INDEX[name]]
+        xyz: FloatArray = self.positions_m[JOINT_INDEX[name]]
+        return xyz
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SkeletonFrame):

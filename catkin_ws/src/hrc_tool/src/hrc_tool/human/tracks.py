@@ -7,8 +7,10 @@ stand-in for the human until the simulated participant exists.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hrc_common.geometry import FloatArray
 from hrc_tool.human.motion import TrackerNoise, min_jerk
@@ -27,12 +29,13 @@ class HandTrack:
     times_s: FloatArray        # (n,)
     true_xyz: FloatArray       # (n, 3) noise-free hand
     measured_xyz: FloatArray   # (n, 3) with tracker noise
-    delivered: np.ndarray      # (n,) bool: sample reached the tool (not dropped)
+    delivered: NDArray[np.bool_]  # (n,) bool: sample reached the tool (not dropped)
     segments: tuple[Segment, ...]
 
 
 def work_point(wp_xyz: FloatArray, offset_xyz: FloatArray) -> FloatArray:
-    return np.asarray(wp_xyz, dtype=float) + np.asarray(offset_xyz, dtype=float)
+    point: FloatArray = np.asarray(wp_xyz, dtype=float) + np.asarray(offset_xyz, dtype=float)
+    return point
 
 
 def visit_track(
@@ -52,7 +55,7 @@ def visit_track(
     The working hand stands `hover_m` above the WP centre, displaced by up to `work_jitter_m`.
     """
     wp_xyz = np.asarray(wp_xyz, dtype=float)
-    times: list[FloatArray] = []
+    times: list[NDArray[np.floating[Any]]] = []
     points: list[FloatArray] = []
     segments: list[Segment] = []
     dt = 1.0 / rate_hz

@@ -56,26 +56,26 @@ class GoalPoseParams:
 
 @dataclass(frozen=True)
 class GoalCandidate:
-    position_m: np.ndarray      # (3,) robot_base
-    quat_xyzw: np.ndarray       # (4,)
+    position_m: FloatArray      # (3,) robot_base
+    quat_xyzw: FloatArray       # (4,)
     score: float
     yaw_rad: float
     tilt_axis: str              # "x", "y" or "" (straight down)
     tilt_rad: float
-    joints_rad: np.ndarray | None = None   # IK solution, if checked
+    joints_rad: FloatArray | None = None   # IK solution, if checked
 
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def home_yaw_rad(R_base_ee_home: np.ndarray, wp_yaw_rad: float = 0.0) -> float:
+def home_yaw_rad(R_base_ee_home: FloatArray, wp_yaw_rad: float = 0.0) -> float:
     """Yaw of the home EE orientation in this module's parameterisation, relative to a WP's yaw."""
     R = (rot_z(wp_yaw_rad) @ rot_x(math.pi)).T @ R_base_ee_home
     return math.atan2(R[1, 0], R[0, 0])
 
 
-def photo_candidates(T_base_wp: np.ndarray, wp_size_m: Sequence[float], params: GoalPoseParams,
+def photo_candidates(T_base_wp: FloatArray, wp_size_m: Sequence[float] | FloatArray, params: GoalPoseParams,
                      home_yaw: float = 0.0) -> list[GoalCandidate]:
     """All candidates for one WP (unfiltered), best score first. ``T_base_wp`` (4, 4): WP centre pose;
     ``home_yaw``: home EE yaw relative to the WP (``home_yaw_rad``)."""
@@ -101,21 +101,21 @@ def photo_candidates(T_base_wp: np.ndarray, wp_size_m: Sequence[float], params: 
     return sorted(out, key=lambda c: -c.score)
 
 
-IkFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, bool]]
+IkFn = Callable[[FloatArray, FloatArray], tuple[FloatArray, bool]]
 
 
 def jaco2_ik(max_iter: int = 200) -> IkFn:
     """IK of the project's JACO2 model (``hrc_tool.robot.jaco2``): (T_base_ee, q_seed) -> (q, success)."""
 
-    def solve(T: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, bool]:
+    def solve(T: FloatArray, q_seed: FloatArray) -> tuple[FloatArray, bool]:
         q, ok = jaco2.ik(T, q_seed, max_iter=max_iter)
         return q, bool(ok and jaco2.within_limits(q))
 
     return solve
 
 
-def reachable_goal_poses(T_base_wp: np.ndarray, wp_size_m: Sequence[float], params: GoalPoseParams,
-                         q_home: np.ndarray, ik: IkFn, R_base_ee_home: np.ndarray | None = None) -> list[GoalCandidate]:
+def reachable_goal_poses(T_base_wp: FloatArray, wp_size_m: Sequence[float] | FloatArray, params: GoalPoseParams,
+                         q_home: FloatArray, ik: IkFn, R_base_ee_home: FloatArray | None = None) -> list[GoalCandidate]:
     """Candidates the arm reaches (IK from ``q_home``), best first, at most ``params.max_per_wp``."""
     wp_yaw = math.atan2(T_base_wp[1, 0], T_base_wp[0, 0])
     home = 0.0 if R_base_ee_home is None else home_yaw_rad(R_base_ee_home, wp_yaw)

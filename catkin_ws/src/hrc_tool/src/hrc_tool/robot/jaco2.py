@@ -132,7 +132,8 @@ def fk_all(q: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
 
 def fk(q: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:
     """``T_base_ee``: pose of ee_link in robot_base, 4x4 homogeneous (metres)."""
-    return fk_all(q, arm)[6]
+    T_base_ee: FloatArray = fk_all(q, arm)[6]
+    return T_base_ee
 
 
 def jacobian(q: FloatArray, arm: Jaco2Params = JACO2) -> FloatArray:

@@ -5,8 +5,11 @@ Validation is delegated to hrc_tool.validation, shared with the lockstep and rep
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Twist
+from numpy.typing import NDArray
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32MultiArray
 
 from hrc_common import validation
@@ -30,13 +33,13 @@ def pose_array_to_arrays(name: str, msg: PoseArray, allow_empty: bool = False) -
     return validation.poses(name, xyz, quat, allow_empty=allow_empty)
 
 
-def pose_arrays_to_list(msg) -> list[tuple[FloatArray, FloatArray]]:  # hrc_tool/PoseArrays
+def pose_arrays_to_list(msg: Any) -> list[tuple[FloatArray, FloatArray]]:  # hrc_tool/PoseArrays
     if len(msg.arrays) == 0:
         raise InputError("robot goal poses: no PoseArray in the message")
     return [pose_array_to_arrays(f"robot goal poses[{j}]", arr, allow_empty=True) for j, arr in enumerate(msg.arrays)]
 
 
-def int_array(msg: Int32MultiArray) -> np.ndarray:
+def int_array(msg: Int32MultiArray) -> NDArray[np.int64]:
     return np.asarray(msg.data, dtype=np.int64)
 
 

@@ -5,14 +5,15 @@ session_nodes.py."""
 from __future__ import annotations
 
 import threading
+from typing import Any
 
 import numpy as np
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_common.geometry import quat_from_rpy
-from hrc_common.scene import SceneError, load_scene
+from hrc_common.geometry import FloatArray, quat_from_rpy
+from hrc_common.scene import Scene, SceneError, load_scene
 from hrc_tool.human.scripted import ScriptedHuman
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
@@ -21,7 +22,7 @@ from hrc_tool.ros.node_utils import load_params, param, parsed
 from hrc_tool.sim.kinematic_arm import KinematicArm, KinematicArmParams
 
 
-def _scene():
+def _scene() -> Scene:
     path = param("scene", "")
     try:
         return load_scene(path)
@@ -57,7 +58,7 @@ def main_scripted_human() -> None:
     human = ScriptedHuman(scene, list(order), np.random.default_rng(param("seed", 0)), task_time_scale=param("task_time_scale", 1.0))
     lock = threading.Lock()
     robot_done: set[int] = set()
-    ee: list = [None]
+    ee: list[FloatArray | None] = [None]
     hand = rospy.Publisher("human/hand_pose", Pose, queue_size=10)
     done_pub = rospy.Publisher("human/task_done", Int32, queue_size=10)
     rospy.Subscriber("robot/goal_done", Int32, lambda m: robot_done.add(int(m.data)))
@@ -84,7 +85,7 @@ def main_kinematic_robot() -> None:
     start = np.array(param("start_xyz", [0.25, 0.0, 0.35]), dtype=float)
     arm = KinematicArm(params, start, quat_from_rpy(np.pi, 0.0, 0.0))
     lock = threading.Lock()
-    state = {"stop": True, "possible": (), "goal_poses": None, "reported": set()}
+    state: dict[str, Any] = {"stop": True, "possible": (), "goal_poses": None, "reported": set()}
 
     def on_twist(msg: Float64MultiArray) -> None:
         twist = parsed("robot/twist", convert.twist_from_float_array, msg, then="holding still")

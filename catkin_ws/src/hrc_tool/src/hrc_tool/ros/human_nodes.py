@@ -9,17 +9,19 @@ from __future__ import annotations
 
 import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rospy
 import tf2_ros
 from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
+from numpy.typing import NDArray
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Int32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
 from hrc_common.errors import InputError
-from hrc_common.geometry import matrix_to_quat
+from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError
 from hrc_tool.human.participant_params import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
 from hrc_tool.human.playback import ParticipantSource, PlaybackSource
@@ -41,7 +43,7 @@ def _fatal(message: str) -> SystemExit:
     return SystemExit(2)
 
 
-def load_tracker_extrinsics(path: str) -> tuple[np.ndarray, str]:
+def load_tracker_extrinsics(path: str) -> tuple[FloatArray, str]:
     """T_base_tracker (4, 4) and the tracker frame name from an hrc_calibration extrinsics YAML."""
     try:
         ext = load_extrinsics(path)
@@ -52,7 +54,8 @@ def load_tracker_extrinsics(path: str) -> tuple[np.ndarray, str]:
     return ext.T_parent_child, ext.child_frame
 
 
-def skeleton_msg(stamp: float, frame_id: str, body_id: str, positions: np.ndarray, tracking: np.ndarray) -> Skeleton:
+def skeleton_msg(stamp: float, frame_id: str, body_id: str, positions: FloatArray,
+                 tracking: NDArray[np.integer[Any]]) -> Skeleton:
     msg = Skeleton()
     msg.header.stamp = rospy.Time.from_sec(stamp)
     msg.header.frame_id = frame_id
@@ -245,7 +248,7 @@ class SkeletonPlaybackNode:
         if self.publish_sim_skeleton:
             if frame.true_joints_base is not None:
                 truth = frame.true_joints_base
-                state = np.full(len(JOINT_NAMES), TRACKED)
+                state: NDArray[np.integer[Any]] = np.full(len(JOINT_NAMES), TRACKED)
             else:
                 truth, state = frame.joints_base, f.tracking
             self.pub_sim.publish(skeleton_msg(frame.time_s, BASE_FRAME, self.body_id, truth, state))
@@ -281,6 +284,7 @@ class SkeletonPlaybackNode:
         if self.saved or not self.record_file or self.mode != "participant" or self.source is None:
             return
         self.saved = True
+        assert isinstance(self.source, ParticipantSource)  # participant mode: run() made a ParticipantSource
         try:
             session = self.source.session({"body_id": self.body_id, "seed": self.seed, "scene": self.scene.name,
                                            "participant": describe_participant(self.participant.params)})

@@ -8,6 +8,7 @@ from typing import Any, TypeVar
 
 import rospy
 
+from hrc_common import validation
 from hrc_common.errors import InputError
 
 T = TypeVar("T")
@@ -40,6 +41,31 @@ def load_params(cls: type[T], ns: str = "~") -> T:
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:
+        rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
+        raise SystemExit(2) from exc
+
+
+BASE_FRAME_DEFAULT = "robot_base"
+
+
+def base_frame() -> str:
+    """The robot base frame (REP 103): ``~base_frame``, else the global ``/base_frame``, else robot_base."""
+    return str(rospy.get_param("~base_frame", rospy.get_param("/base_frame", BASE_FRAME_DEFAULT)))
+
+
+def probability_threshold() -> float:
+    """P^T, set once for robot_goal and robot_stop: the launch namespace's ``probability_threshold``
+    (tool.yaml's top level). A node's own ``~probability_threshold`` (the old per-node spelling) still
+    works, with a warning; an invalid value is fatal."""
+    if rospy.has_param("~probability_threshold"):
+        rospy.logwarn(f"{rospy.get_name()}: ~probability_threshold is deprecated: set probability_threshold once "
+                      "for the tool (tool.yaml top level)")
+        value = rospy.get_param("~probability_threshold")
+    else:
+        value = rospy.get_param("probability_threshold", validation.DEFAULT_PROBABILITY_THRESHOLD)
+    try:
+        return validation.probability_threshold(value)
+    except InputError as exc:
         rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
         raise SystemExit(2) from exc
 

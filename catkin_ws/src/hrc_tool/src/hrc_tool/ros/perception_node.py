@@ -19,6 +19,7 @@ from std_msgs.msg import Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
+from hrc_common.geometry import FloatArray
 from hrc_common.scene import SceneError, load_scene
 from hrc_perception.debug_draw import draw_detections
 from hrc_perception.detector import MODES, TagDetector, check_camera
@@ -77,7 +78,7 @@ class PerceptionNode:
         self.ik = jaco2_ik(self.goal_params.ik_max_iter)
 
         self.lock = threading.Lock()
-        self.camera: tuple[np.ndarray, np.ndarray, int, int] | None = None   # K, dist, width, height
+        self.camera: tuple[FloatArray, FloatArray, int, int] | None = None   # K, dist, width, height
         self.last_error = ""
         self.last_error_time = -math.inf
         self.frames = 0
@@ -169,6 +170,7 @@ class PerceptionNode:
         for s, wp in zip(states, self.scene.workpieces, strict=True):
             cands = reachable_goal_poses(s.T_base_wp, wp.size_m, self.goal_params, self.q_home, self.ik, self.R_home)
             if not cands:
+                assert s.position_m is not None  # s.T_base_wp above raises for a WP without a pose
                 report(f"{wp.name}: no reachable photo goal pose (WP at {s.position_m.round(3).tolist()})")
             arr = convert.make_pose_array(*candidate_arrays(cands), BASE_FRAME)
             arr.header.stamp = msg.header.stamp
@@ -192,6 +194,7 @@ class PerceptionNode:
                     out.markers.append(m)
                     continue
                 m.action = Marker.ADD
+                assert s.position_m is not None and s.quat_xyzw is not None  # a seen WP has a pose
                 m.pose = convert.make_pose(s.position_m, s.quat_xyzw)
                 colour = (0.9, 0.5, 0.1) if s.stale else (0.1, 0.8, 0.2)
                 m.color.r, m.color.g, m.color.b, m.color.a = *colour, 0.6 if kind == "box" else 1.0

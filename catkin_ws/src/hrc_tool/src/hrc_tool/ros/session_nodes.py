@@ -4,7 +4,9 @@ prints the summary (hrc_tool.session_log) and optionally writes it as JSON."""
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import rospy
 from geometry_msgs.msg import Pose
@@ -30,9 +32,9 @@ class SessionMonitorNode:
         self.lock = threading.Lock()
         self.log: SessionLog | None = None
 
-    def _on(self, fn):
+    def _on(self, fn: Callable[[Any, float], None]) -> Callable[[Any], None]:
         """Wrap a callback: drop input before the session started, report bad input, keep running."""
-        def cb(msg) -> None:
+        def cb(msg: Any) -> None:
             with self.lock:
                 if self.log is None:
                     return
@@ -46,6 +48,7 @@ class SessionMonitorNode:
         if msg.event not in HUMAN_EVENTS:
             return
         stamp = msg.header.stamp.to_sec() or now
+        assert self.log is not None  # called through _on, which drops input until the session started
         self.log.human_event(stamp, msg.event, msg.wp)
 
     def run(self) -> None:
@@ -54,18 +57,18 @@ class SessionMonitorNode:
         t0 = rospy.get_time()
         w = self.scene.workpieces
         with self.lock:
-            self.log = SessionLog(self.scene.n_wp, t0, [x.name for x in w], [x.human_task for x in w],
-                                  [x.robot_task for x in w])
+            self.log = log = SessionLog(self.scene.n_wp, t0, [x.name for x in w], [x.human_task for x in w],
+                                        [x.robot_task for x in w])
         rospy.Subscriber("human/task_events", HumanTask, self._on(self._human_event), queue_size=50)
-        rospy.Subscriber("human/task_done", Int32, self._on(lambda m, now: self.log.human_event(now, "task_completed", m.data)),
+        rospy.Subscriber("human/task_done", Int32, self._on(lambda m, now: log.human_event(now, "task_completed", m.data)),
                          queue_size=20)
-        rospy.Subscriber("robot/goal_done", Int32, self._on(lambda m, now: self.log.robot_goal_done(now, m.data)),
+        rospy.Subscriber("robot/goal_done", Int32, self._on(lambda m, now: log.robot_goal_done(now, m.data)),
                          queue_size=20)
-        rospy.Subscriber("robot/stop", RobotStop, self._on(lambda m, now: self.log.robot_stop(now, bool(m.stop))),
+        rospy.Subscriber("robot/stop", RobotStop, self._on(lambda m, now: log.robot_stop(now, bool(m.stop))),
                          queue_size=20)
-        rospy.Subscriber("human/hand_pose", Pose, self._on(lambda m, now: self.log.hand(now, convert.point_of(m))),
+        rospy.Subscriber("human/hand_pose", Pose, self._on(lambda m, now: log.hand(now, convert.point_of(m))),
                          queue_size=20)
-        rospy.Subscriber("robot/ee_pose", Pose, self._on(lambda m, now: self.log.ee(now, convert.point_of(m))),
+        rospy.Subscriber("robot/ee_pose", Pose, self._on(lambda m, now: log.ee(now, convert.point_of(m))),
                          queue_size=20)
         rospy.loginfo(f"{rospy.get_name()}: session of {self.scene.name} started at t = {t0:.2f} s")
         rate = rospy.Rate(10.0)

@@ -6,8 +6,11 @@ FACTS.md).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from geometry_msgs.msg import Quaternion, Transform, TransformStamped, Vector3
+from numpy.typing import ArrayLike, NDArray
 from sensor_msgs.msg import CameraInfo, Image
 
 from hrc_common.errors import InputError
@@ -16,7 +19,7 @@ from hrc_common.geometry import FloatArray, matrix_to_quat
 _CHANNELS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
 
 
-def image_msg(rgb: np.ndarray, frame_id: str, stamp=None) -> Image:
+def image_msg(rgb: ArrayLike, frame_id: str, stamp: Any = None) -> Image:
     """sensor_msgs/Image (rgb8) from an (H, W, 3) uint8 array."""
     rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
     if rgb.ndim != 3 or rgb.shape[2] != 3:
@@ -29,7 +32,7 @@ def image_msg(rgb: np.ndarray, frame_id: str, stamp=None) -> Image:
     return msg
 
 
-def image_array(msg: Image) -> np.ndarray:
+def image_array(msg: Image) -> NDArray[np.uint8]:
     """(H, W, C) uint8 array of an rgb8/bgr8/mono8 Image (rows may be padded: ``step``)."""
     channels = _CHANNELS.get(msg.encoding)
     if channels is None:
@@ -40,7 +43,7 @@ def image_array(msg: Image) -> np.ndarray:
     return rows[:, : msg.width * channels].reshape(msg.height, msg.width, channels).copy()
 
 
-def camera_info_msg(K: FloatArray, width: int, height: int, frame_id: str, stamp=None) -> CameraInfo:
+def camera_info_msg(K: FloatArray, width: int, height: int, frame_id: str, stamp: Any = None) -> CameraInfo:
     """Ideal pinhole CameraInfo (plumb_bob, zero distortion, R = I, P = [K | 0])."""
     msg = CameraInfo(width=int(width), height=int(height), distortion_model="plumb_bob")
     msg.D = [0.0] * 5
@@ -59,7 +62,7 @@ def camera_matrix(msg: CameraInfo) -> FloatArray:
     return np.asarray(msg.K, dtype=float).reshape(3, 3)
 
 
-def transform_stamped(T_parent_child: FloatArray, parent: str, child: str, stamp=None) -> TransformStamped:
+def transform_stamped(T_parent_child: FloatArray, parent: str, child: str, stamp: Any = None) -> TransformStamped:
     msg = TransformStamped()
     msg.header.frame_id = parent
     msg.child_frame_id = child

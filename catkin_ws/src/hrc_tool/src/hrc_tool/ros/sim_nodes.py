@@ -24,7 +24,7 @@ from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32Multi
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_common.errors import InputError
-from hrc_common.geometry import matrix_to_quat, quat_to_matrix
+from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot import jaco2
@@ -119,7 +119,7 @@ class RobotSimNode:
         self.action = RobotAction(self.world, self.arm_params, self.photo_params)
         self.stop = False
         self.possible: tuple[int, ...] = ()
-        self.goal_poses: list | None = None
+        self.goal_poses: list[tuple[FloatArray, FloatArray]] | None = None
 
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
         self.ee_pub = rospy.Publisher("robot/ee_pose", Pose, queue_size=10)
@@ -206,7 +206,7 @@ class RobotSimNode:
                 elif ahead < -0.5:
                     wall0 -= ahead  # fell behind (e.g. a photo render): do not try to catch up with a burst
 
-    def _publish_state(self, t: float, qdot: np.ndarray, tf: bool, T_ee: np.ndarray | None = None) -> None:
+    def _publish_state(self, t: float, qdot: FloatArray, tf: bool, T_ee: FloatArray | None = None) -> None:
         stamp = _stamp(t)
         if T_ee is None:
             T_ee = self.world.ee_pose()
@@ -256,10 +256,10 @@ def main_robot_sim() -> None:
 # --- world camera ------------------------------------------------------------------------------
 
 
-def nearest_hand_and_elbow(msg: Skeleton) -> tuple[np.ndarray | None, np.ndarray | None]:
+def nearest_hand_and_elbow(msg: Skeleton) -> tuple[FloatArray | None, FloatArray | None]:
     """Hand (and its elbow) closest to the robot base among the usable hands of a skeleton in robot_base."""
     names = list(msg.joint_names)
-    best: tuple[float, np.ndarray, np.ndarray | None] | None = None
+    best: tuple[float, FloatArray, FloatArray | None] | None = None
     for side in ("right", "left"):
         try:
             i_hand, i_elbow = names.index(f"{side}_hand"), names.index(f"{side}_elbow")
@@ -292,8 +292,8 @@ class SimCameraNode:
         self.skeleton_timeout_s = float(param("skeleton_timeout_s", 0.5, positive=True))
         self.world = StationWorld(self.scene, _cache_dir())
         self.lock = threading.Lock()
-        self.q: np.ndarray | None = None
-        self.human: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+        self.q: FloatArray | None = None
+        self.human: tuple[FloatArray | None, FloatArray | None] = (None, None)
         self.human_t = -np.inf
         self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)
         self.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=2)

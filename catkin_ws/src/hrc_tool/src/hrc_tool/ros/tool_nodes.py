@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import threading
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import rospy
@@ -11,9 +14,10 @@ from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32Multi
 
 from hrc_common import validation
 from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray, IntArray
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import Latest, load_params, param, parsed, report, warn
+from hrc_tool.ros.node_utils import Latest, base_frame, load_params, param, parsed, probability_threshold, report, warn
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy
 from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
 from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
@@ -24,7 +28,7 @@ GOALS_TOPIC = "robot/possible_goals"
 STOP_TOPIC = "robot/stop"
 
 
-def subscribe_belief(node, timeout_s: float, then=None) -> Latest:
+def subscribe_belief(node: Any, timeout_s: float, then: Callable[[], None] | None = None) -> Latest:
     """The belief input shared by robot_goal, robot_stop and robot_twist: validated, stamped on
     arrival (node.lock held), optionally followed by `then()`."""
     latest = Latest(timeout_s)
@@ -45,6 +49,7 @@ def subscribe_belief(node, timeout_s: float, then=None) -> Latest:
 
 class HumanGoalPredictionNode:
     def __init__(self) -> None:
+        self.base_frame = base_frame()
         self.params = load_params(PredictionParams)
         self.lock = threading.Lock()
         self.predictor: GoalPredictor | None = None
@@ -104,7 +109,7 @@ class HumanGoalPredictionNode:
             belief = self.predictor.update(now, hand)
         out = GoalBelief()
         out.header.stamp = rospy.Time.from_sec(now)
-        out.header.frame_id = "robot_base"
+        out.header.frame_id = self.base_frame
         out.probabilities = belief.probabilities.tolist()
         out.most_likely = belief.most_likely
         out.hand_seq = belief.hand_seq
@@ -118,12 +123,12 @@ class RobotGoalNode:
     through the parameter server (~state)."""
 
     def __init__(self) -> None:
-        self.params = load_params(RobotGoalParams)
+        self.params = dataclasses.replace(load_params(RobotGoalParams), probability_threshold=probability_threshold())
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
         self.core: PossibleRobotGoals | None = None
-        self.codes: np.ndarray | None = None
-        self.t_min: np.ndarray | None = None
+        self.codes: IntArray | None = None
+        self.t_min: FloatArray | None = None
         self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True))
         self.pub = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, self.on_constraints, queue_size=1)
@@ -137,7 +142,7 @@ class RobotGoalNode:
     def on_min_task_time(self, msg: Float32MultiArray) -> None:
         self._on_static("human/min_task_time", "t_min", lambda: validation.min_task_times(convert.float_array(msg)))
 
-    def _on_static(self, topic: str, attr: str, parse) -> None:
+    def _on_static(self, topic: str, attr: str, parse: Callable[[], Any]) -> None:
         """A latched task-definition input: validate, store, and (re)configure Algorithm I."""
         value = parsed(topic, parse)
         if value is None:
@@ -160,6 +165,7 @@ class RobotGoalNode:
             self._save()
 
     def _restore(self) -> None:
+        assert self.core is not None and self.codes is not None  # called by _configure once both are set
         saved = rospy.get_param("~state", None)
         if not saved or list(saved.get("codes", [])) != self.codes.tolist():
             return
@@ -169,6 +175,7 @@ class RobotGoalNode:
         rospy.logwarn(f"{rospy.get_name()}: restored state after restart: done {saved.get('done')}, freed {saved.get('freed')}")
 
     def _save(self) -> None:
+        assert self.core is not None and self.codes is not None  # called only once configured
         state = self.core.state()
         freed = [int(j) for j in np.flatnonzero((self.codes == validation.ROBOT_CONSTRAINT) & (state.constraints != validation.ROBOT_CONSTRAINT))]
         rospy.set_param("~state", {"codes": self.codes.tolist(), "done": [int(j) for j in np.flatnonzero(state.done)], "freed": freed})
@@ -185,7 +192,7 @@ class RobotGoalNode:
             except InputError as exc:
                 report(f"ignoring robot/goal_done: {exc}")
 
-    def on_timer(self, _event) -> None:
+    def on_timer(self, _event: Any) -> None:
         now = rospy.get_time()
         with self.lock:
             if self.core is None:
@@ -215,7 +222,7 @@ class RobotGoalNode:
 
 class RobotStopNode:
     def __init__(self) -> None:
-        self.threshold = param("probability_threshold", 0.9)
+        self.threshold = probability_threshold()
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
         self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True))
@@ -229,7 +236,7 @@ class RobotStopNode:
         with self.lock:
             self.goals.set(tuple(msg.wp_indices), rospy.get_time())
 
-    def on_timer(self, _event) -> None:
+    def on_timer(self, _event: Any) -> None:
         now = rospy.get_time()
         with self.lock:
             problem = self.goals.problem("possible robot goals", now) or self.belief.problem("human goal belief", now)
@@ -254,6 +261,7 @@ class RobotTwistNode:
     """Publishes on every EE pose and belief message, and at `rate_hz` when neither arrives."""
 
     def __init__(self) -> None:
+        self.base_frame = base_frame()
         self.policy = TwistPolicy(load_params(PolicyParams))
         self.rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
@@ -295,13 +303,14 @@ class RobotTwistNode:
             self.ee.set(pose, rospy.get_time())
         self.cycle()
 
-    def on_timer(self, _event) -> None:
+    def on_timer(self, _event: Any) -> None:
         if rospy.get_time() - self.last_publish >= 0.9 / self.rate_hz:
             self.cycle()
 
     def cycle(self) -> None:
         now = rospy.get_time()
-        twist, target, reason = np.zeros(6), -1, ""
+        twist: FloatArray = np.zeros(6)
+        target, reason = -1, ""
         with self.lock:
             reason = (
                 self.ee.problem("robot/ee_pose", now)
@@ -328,7 +337,7 @@ class RobotTwistNode:
         self.pub.publish(Float64MultiArray(data=twist.tolist()))
         stamped = TwistStamped()
         stamped.header.stamp = stamp
-        stamped.header.frame_id = "robot_base"
+        stamped.header.frame_id = self.base_frame
         stamped.twist = convert.make_twist(twist)
         self.pub_stamped.publish(stamped)
         status = TwistStatus()
@@ -340,13 +349,13 @@ class RobotTwistNode:
         self.pub_status.publish(status)
 
 
-def _guard(callback):
+def _guard(callback: Callable[[Any], None]) -> Callable[[Any], None]:
     """Timer callbacks: publishing races with shutdown; that is not an error.
 
     rospy closes the publishers in its shutdown hooks *before* `is_shutdown()` turns true, so the
     test is `is_shutdown_requested()` (true from the start of the shutdown)."""
 
-    def wrapped(event) -> None:
+    def wrapped(event: Any) -> None:
         try:
             callback(event)
         except rospy.ROSException:

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
@@ -58,7 +59,7 @@ class ArmParams:
         return 1.0 / self.rate_hz
 
 
-def validate_twist(values, params: ArmParams) -> FloatArray:
+def validate_twist(values: ArrayLike, params: ArmParams) -> FloatArray:
     """The twist as a (6,) array, or InputError naming the fault."""
     twist = np.asarray(values, dtype=float)
     if twist.shape != (6,):
@@ -91,11 +92,11 @@ class ArmController:
         self.arm = arm
         self.jacobian_fn = jacobian_fn
         self.q = np.array(q0, dtype=float)
-        self.ee_twist = np.zeros(6)
-        self.command = np.zeros(6)
+        self.ee_twist: FloatArray = np.zeros(6)
+        self.command: FloatArray = np.zeros(6)
         self.command_time = -np.inf
 
-    def set_command(self, now: float, values) -> FloatArray:
+    def set_command(self, now: float, values: ArrayLike) -> FloatArray:
         """Accept a twist command at ``now``; raises InputError (and forgets the previous command, so the
         arm does not keep executing an old one) when it is invalid."""
         try:

@@ -28,8 +28,8 @@ class KinematicArm:
         self.params = params
         self.xyz = np.asarray(xyz, dtype=float).copy()
         self.quat = quat_normalize(quat)
-        self.velocity = np.zeros(6)
-        self.command = np.zeros(6)
+        self.velocity: FloatArray = np.zeros(6)
+        self.command: FloatArray = np.zeros(6)
         self.command_time = -np.inf
         self.at_goal_since: float | None = None
         self.at_goal_wp = -1

@@ -29,7 +29,8 @@ def footprint_corners(wp: Workpiece) -> FloatArray:
     c, s = np.cos(wp.yaw_rad), np.sin(wp.yaw_rad)
     hx, hy = wp.size_m[0] / 2.0, wp.size_m[1] / 2.0
     local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-    return local @ np.array([[c, s], [-s, c]]) + wp.position_m[:2]
+    corners: FloatArray = local @ np.array([[c, s], [-s, c]]) + wp.position_m[:2]
+    return corners
 
 
 def footprint_gap_m(a: Workpiece, b: Workpiece) -> float:

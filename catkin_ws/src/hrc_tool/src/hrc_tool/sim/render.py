@@ -10,15 +10,17 @@ Every pybullet call passes the client id of a private ``p.DIRECT`` connection; n
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import cast
 
 import cv2
 import numpy as np
 import pybullet as p
+from numpy.typing import NDArray
 
-from hrc_common.geometry import rot_z
+from hrc_common.geometry import FloatArray, rot_z
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
 
 TAG_LIFT_M = 0.0005
@@ -62,15 +64,15 @@ class Render:
     ``T_camera_tag`` tag id -> (4, 4) pose of the tag in the camera optical frame;
     ``T_world_camera`` (4, 4)."""
 
-    rgb: np.ndarray
-    K: np.ndarray
-    dist: np.ndarray
-    T_camera_tag: dict[int, np.ndarray]
-    T_world_camera: np.ndarray
+    rgb: NDArray[np.uint8]
+    K: FloatArray
+    dist: FloatArray
+    T_camera_tag: dict[int, FloatArray]
+    T_world_camera: FloatArray
     tag_sizes_m: dict[int, float] = field(default_factory=dict)
 
 
-def intrinsics(camera: CameraSpec) -> np.ndarray:
+def intrinsics(camera: CameraSpec) -> FloatArray:
     """OpenCV camera matrix of pybullet's ``computeProjectionMatrixFOV`` (pixel centres at integers)."""
     fy = camera.height / (2.0 * math.tan(math.radians(camera.fov_y_deg) / 2.0))
     return np.array([[fy, 0.0, camera.width / 2.0 - 0.5], [0.0, fy, camera.height / 2.0 - 0.5], [0.0, 0.0, 1.0]])
@@ -101,14 +103,14 @@ def view_matrix(camera: CameraSpec) -> tuple[float, ...]:
     )
 
 
-def T_world_camera_from_view(view: Sequence[float]) -> np.ndarray:
+def T_world_camera_from_view(view: Sequence[float]) -> FloatArray:
     """Camera optical frame pose in the world from a column-major pybullet view matrix."""
     T_glcam_world = np.asarray(view, dtype=float).reshape(4, 4).T
     T_camera_world = np.diag([1.0, -1.0, -1.0, 1.0]) @ T_glcam_world
     return np.linalg.inv(T_camera_world)
 
 
-def T_world_tag(box: BoxSpec) -> np.ndarray:
+def T_world_tag(box: BoxSpec) -> FloatArray:
     T = np.eye(4)
     T[:3, :3] = rot_z(box.yaw_rad + box.tag_yaw_rad)
     T[:3, 3] = np.array(box.center_xyz_m) + np.array([0.0, 0.0, box.size_xyz_m[2] / 2.0 + TAG_LIFT_M])
@@ -119,29 +121,33 @@ def _quat_xyzw_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
     return (0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
 
 
-def add_box(client: int, center, size, yaw_rad: float, rgba) -> int:
+def add_box(client: int, center: Iterable[float], size: Iterable[float], yaw_rad: float,
+            rgba: Sequence[float]) -> int:
     """A static visual box (``size`` = full extents, m) yawed about z; returns its body id."""
     vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[float(v) / 2.0 for v in size], rgbaColor=rgba,
                               specularColor=[0, 0, 0], physicsClientId=client)
-    return p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=[float(v) for v in center],
-                             baseOrientation=_quat_xyzw_yaw(yaw_rad), physicsClientId=client)
+    body: int = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=[float(v) for v in center],
+                                  baseOrientation=_quat_xyzw_yaw(yaw_rad), physicsClientId=client)
+    return body
 
 
 def add_tag_quad(client: int, box: BoxSpec, cache_dir: Path, px_per_cell: int = 16) -> int:
     """The tag of ``box`` as a textured OBJ quad at ``T_world_tag(box)``: a textured GEOM_BOX shows only a
     magnified part of the texture, and one OBJ file per tag id keeps EGL from reusing the first texture."""
+    if box.tag_id is None:
+        raise TypeError("add_tag_quad: the box has no tag (tag_id is None)")
     obj, png = write_tag_quad(box.tag_id, cache_dir, px_per_cell)
     printed = box.tag_size_m * PRINTED_PER_TAG_SIZE
     vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0], physicsClientId=client)
-    body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=T_world_tag(box)[:3, 3].tolist(),
-                             baseOrientation=_quat_xyzw_yaw(box.yaw_rad + box.tag_yaw_rad), physicsClientId=client)
+    body: int = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=T_world_tag(box)[:3, 3].tolist(),
+                                  baseOrientation=_quat_xyzw_yaw(box.yaw_rad + box.tag_yaw_rad), physicsClientId=client)
     tex = p.loadTexture(str(png), physicsClientId=client)
     p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
                         physicsClientId=client)
     return body
 
 
-def render_rgb(client: int, camera: CameraSpec) -> tuple[np.ndarray, tuple[float, ...]]:
+def render_rgb(client: int, camera: CameraSpec) -> tuple[NDArray[np.uint8], tuple[float, ...]]:
     """TinyRenderer (H, W, 3) uint8 image of ``camera`` with intrinsics exactly ``intrinsics(camera)``,
     and the view matrix used."""
     view = view_matrix(camera)
@@ -184,7 +190,8 @@ class TagScene:
         big = replace(camera, width=camera.width * supersample, height=camera.height * supersample)
         rgb, view = render_rgb(self.client, big)
         if supersample > 1:
-            rgb = cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
+            # cv2's stubs type the result as MatLike; resizing a uint8 image gives uint8.
+            rgb = cast(NDArray[np.uint8], cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA))
         rgb = np.ascontiguousarray(rgb)
         T_world_camera = T_world_camera_from_view(view)
         T_camera_world = np.linalg.inv(T_world_camera)

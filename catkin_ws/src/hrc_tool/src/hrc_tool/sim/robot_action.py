@@ -7,10 +7,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from numpy.typing import ArrayLike
+
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_tool.sim.arm import ArmController, ArmParams
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
-from hrc_tool.sim.world import StationWorld
+from hrc_tool.sim.world import Frame, StationWorld
 
 GoalPoses = Sequence[tuple[FloatArray, FloatArray]]
 
@@ -47,7 +49,7 @@ class RobotAction:
     def dt_s(self) -> float:
         return self.arm.params.dt_s
 
-    def set_command(self, now: float, twist) -> FloatArray:
+    def set_command(self, now: float, twist: ArrayLike) -> FloatArray:
         """Accept a twist at ``now`` (s); raises InputError for NaN / wrong length / absurd size (the arm
         then holds)."""
         return self.arm.set_command(now, twist)
@@ -61,6 +63,6 @@ class RobotAction:
         done = self.photo.update(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), possible, goal_poses)
         return RobotActionStep(t, s.q, s.qdot_radps, T_ee, done, s.hold_reason)
 
-    def take_photo(self, width: int, height: int, fov_y_deg: float):
+    def take_photo(self, width: int, height: int, fov_y_deg: float) -> Frame:
         """The EE camera image (hrc_tool.sim.world.Frame) of the current arm pose."""
         return self.world.render_ee_camera(width, height, fov_y_deg)

@@ -13,8 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from hrc_common.geometry import rot_z
+from hrc_common.geometry import FloatArray, rot_z
 from hrc_tool.sim.render import BoxSpec, CameraSpec
+
+
+def _xyz(v: Sequence[float] | FloatArray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def boxes_from_scene(scene: Any, positions_m: Sequence[Sequence[float]] | None = None,
@@ -24,7 +28,7 @@ def boxes_from_scene(scene: Any, positions_m: Sequence[Sequence[float]] | None =
     for i, wp in enumerate(scene.workpieces):
         pos = wp.position_m if positions_m is None else positions_m[i]
         yaw = wp.yaw_rad if yaws_rad is None else yaws_rad[i]
-        boxes.append(BoxSpec(center_xyz_m=tuple(float(v) for v in pos), size_xyz_m=tuple(float(v) for v in wp.size_m),
+        boxes.append(BoxSpec(center_xyz_m=_xyz(pos), size_xyz_m=_xyz(wp.size_m),
                              yaw_rad=float(yaw), tag_id=int(wp.tag_id), tag_size_m=float(wp.tag_size_m)))
     return boxes
 
@@ -34,7 +38,7 @@ def camera_from_scene(scene: Any, width: int | None = None, height: int | None =
     """The scene's world camera (optionally at another resolution, same vertical FOV, or another eye)."""
     cam = scene.camera
     spec = CameraSpec(width=int(cam.width), height=int(cam.height), fov_y_deg=float(cam.vfov_deg),
-                      eye_m=tuple(float(v) for v in cam.position_m), target_m=tuple(float(v) for v in cam.target_m))
+                      eye_m=_xyz(cam.position_m), target_m=_xyz(cam.target_m))
     changes: dict[str, Any] = {}
     if width is not None:
         changes["width"] = int(width)
@@ -45,7 +49,7 @@ def camera_from_scene(scene: Any, width: int | None = None, height: int | None =
     return replace(spec, **changes)
 
 
-def T_base_box(box: BoxSpec) -> np.ndarray:
+def T_base_box(box: BoxSpec) -> FloatArray:
     """(4, 4) ground-truth pose of a box centre (its WP frame) in the render world = robot_base."""
     T = np.eye(4)
     T[:3, :3] = rot_z(box.yaw_rad)

@@ -13,19 +13,21 @@ import wave
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 SAMPLE_RATE_HZ = 22050
 
 
 def chime_samples(duration_s: float = 0.35, tones_hz: tuple[float, float] = (880.0, 1320.0),
-                  sample_rate_hz: int = SAMPLE_RATE_HZ) -> np.ndarray:
+                  sample_rate_hz: int = SAMPLE_RATE_HZ) -> NDArray[np.int16]:
     """Two rising tones with a short fade in/out, int16 mono samples."""
     n = int(round(duration_s * sample_rate_hz))
     t = np.arange(n) / sample_rate_hz
     freq = np.where(t < duration_s / 2.0, tones_hz[0], tones_hz[1])
     phase = 2.0 * np.pi * np.cumsum(freq) / sample_rate_hz
     envelope = np.minimum(1.0, np.minimum(t, duration_s - t) / 0.02)
-    return np.round(0.4 * 32767 * envelope * np.sin(phase)).astype(np.int16)
+    samples: NDArray[np.int16] = np.round(0.4 * 32767 * envelope * np.sin(phase)).astype(np.int16)
+    return samples
 
 
 def write_chime(cache_dir: Path, name: str = "goal_done.wav") -> Path:

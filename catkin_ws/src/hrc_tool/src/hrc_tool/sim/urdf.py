@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -93,7 +94,8 @@ def _inertial_xml(shapes: list[_Cylinder | _Sphere], mass: float, com_at_origin:
             uu = np.outer(u, u)
             inertia = m * (3 * s.radius**2 + length**2) / 12.0 * (np.eye(3) - uu) + 0.5 * m * s.radius**2 * uu
             parts.append((m, mid, inertia))
-    com = np.zeros(3) if com_at_origin else sum(m * c for m, c, _ in parts) / mass
+    # sum() is typed "array | Literal[0]" (0 only for no shapes; every link has some), so it is an array here.
+    com = np.zeros(3) if com_at_origin else cast(FloatArray, sum(m * c for m, c, _ in parts)) / mass
     inertia = np.zeros((3, 3))
     for m, c, i_c in parts:
         r = c - com

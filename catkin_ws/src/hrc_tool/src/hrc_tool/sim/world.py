@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
+from numpy.typing import ArrayLike, NDArray
 
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Camera, Scene, Workpiece
@@ -43,11 +44,15 @@ SKIN_RGBA = (0.93, 0.76, 0.62, 1.0)
 SLEEVE_RGBA = (0.2, 0.35, 0.6, 1.0)
 
 
+def _xyz(v: FloatArray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
 @dataclass(frozen=True)
 class Frame:
     """One rendered image: ``rgb`` (H, W, 3) uint8, ``K`` (3, 3) OpenCV intrinsics, camera pose."""
 
-    rgb: np.ndarray
+    rgb: NDArray[np.uint8]
     K: FloatArray
     T_world_camera: FloatArray
 
@@ -55,7 +60,7 @@ class Frame:
 def camera_spec(camera: Camera, near_m: float = 0.05, far_m: float = 5.0) -> CameraSpec:
     """The renderer's camera for a scene camera (same intrinsics convention as hrc_perception)."""
     return CameraSpec(width=camera.width, height=camera.height, fov_y_deg=camera.vfov_deg,
-                      eye_m=tuple(map(float, camera.position_m)), target_m=tuple(map(float, camera.target_m)),
+                      eye_m=_xyz(camera.position_m), target_m=_xyz(camera.target_m),
                       near_m=near_m, far_m=far_m)
 
 
@@ -63,17 +68,17 @@ def optical_camera_spec(T_world_optical: FloatArray, width: int, height: int, fo
                         near_m: float = 0.01, far_m: float = 3.0) -> CameraSpec:
     """Camera looking along the optical z axis of ``T_world_optical`` with image y down (up = -y)."""
     eye = T_world_optical[:3, 3]
-    return CameraSpec(width=width, height=height, fov_y_deg=fov_y_deg, eye_m=tuple(map(float, eye)),
-                      target_m=tuple(map(float, eye + T_world_optical[:3, 2])),
-                      up=tuple(map(float, -T_world_optical[:3, 1])), near_m=near_m, far_m=far_m)
+    return CameraSpec(width=width, height=height, fov_y_deg=fov_y_deg, eye_m=_xyz(eye),
+                      target_m=_xyz(eye + T_world_optical[:3, 2]),
+                      up=_xyz(-T_world_optical[:3, 1]), near_m=near_m, far_m=far_m)
 
 
 def wp_box(wp: Workpiece) -> BoxSpec:
-    return BoxSpec(center_xyz_m=tuple(map(float, wp.position_m)), size_xyz_m=tuple(map(float, wp.size_m)),
+    return BoxSpec(center_xyz_m=_xyz(wp.position_m), size_xyz_m=_xyz(wp.size_m),
                    yaw_rad=wp.yaw_rad, tag_id=wp.tag_id, tag_size_m=wp.tag_size_m, rgba=WP_RGBA)
 
 
-def _pose_matrix(xyz, quat) -> FloatArray:
+def _pose_matrix(xyz: ArrayLike, quat: ArrayLike) -> FloatArray:
     T = np.eye(4)
     T[:3, :3] = quat_to_matrix(np.asarray(quat, dtype=float))
     T[:3, 3] = xyz

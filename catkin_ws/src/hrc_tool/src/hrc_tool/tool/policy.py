@@ -35,11 +35,26 @@ class PolicyParams:
     cruise_angular_radps: float = 0.6
     max_linear_mps: float = 0.2                  # JACO2 Cartesian limits (settable 0.04-0.2 m/s)
     max_angular_radps: float = 1.07              # (settable 0.16-1.07 rad/s)
+    # Arrival commitment (beyond the paper; 0 = the paper's pure belief-weighted mixture): within this
+    # distance of the best target, and while the human is not the more likely one to be on its WP
+    # (P < commit_max_probability), the robot descends to that target alone. The pure mixture has an
+    # equilibrium short of the target whenever some weight pulls elsewhere: with weight w away, it
+    # stops at translation_switch_m * w / (1 - w) (1.5 cm for w = 1/6, measured), outside the 1 cm photo
+    # tolerance, and the session never ends.
+    commit_radius_m: float = 0.075
+    commit_max_probability: float = 0.5
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value}")
+            if name == "commit_radius_m":
+                ok = np.isfinite(value) and value >= 0
+            elif name == "commit_max_probability":
+                ok = np.isfinite(value) and 0 < value <= 1
+            else:
+                ok = np.isfinite(value) and value > 0
+            if not ok:
+                raise ValueError(f"{name} must be a positive number (commit_radius_m >= 0, commit_max_probability in (0, 1]), "
+                                 f"got {value}")
 
 
 @dataclass(frozen=True)
@@ -130,8 +145,11 @@ class TwistPolicy:
 
         # Hypotheses g != first all choose `first`; hypothesis g == first chooses `second`.
         b_first = float(b[first])
-        twist = (1.0 - b_first) * descent_to(first)
-        if second >= 0:
+        xyz_first = goal_poses[first][0][best_pose[first]]
+        committed = (self.params.commit_radius_m > 0 and b_first < self.params.commit_max_probability
+                     and float(np.linalg.norm(xyz_first - ee_xyz)) <= self.params.commit_radius_m)
+        twist = (1.0 if committed else 1.0 - b_first) * descent_to(first)
+        if second >= 0 and not committed:
             twist += b_first * descent_to(second)
         most_likely = int(np.argmax(b))
         target = (second if most_likely == first else first)

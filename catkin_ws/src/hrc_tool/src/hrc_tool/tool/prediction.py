@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -31,8 +32,14 @@ from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
 
-COST_LINEAR = "linear"
-COST_SQUARED = "squared"
+
+class CostModel(StrEnum):
+    LINEAR = "linear"     # SPEC Eq. 1 (plus the optional MaxEnt time cost)
+    SQUARED = "squared"   # the seed authors' humpred.py
+
+
+COST_LINEAR = CostModel.LINEAR
+COST_SQUARED = CostModel.SQUARED
 
 
 @dataclass(frozen=True)
@@ -49,8 +56,9 @@ class PredictionParams:
     max_gap_s: float = 0.5            # a longer gap between samples starts a new reach
 
     def __post_init__(self) -> None:
-        if self.cost not in (COST_LINEAR, COST_SQUARED):
+        if self.cost not in tuple(CostModel):
             raise ValueError(f"cost must be '{COST_LINEAR}' or '{COST_SQUARED}', got {self.cost!r}")
+        object.__setattr__(self, "cost", CostModel(self.cost))
         for name in ("beta", "goal_radius_m", "rest_speed_mps", "leave_radius_m", "speed_window_s", "max_gap_s"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -88,10 +96,10 @@ def log_normalize(log_w: FloatArray) -> FloatArray:
 class GoalPredictor:
     """Belief over which WP the human hand is heading to / working on. One `update` per sample."""
 
-    def __init__(self, params: PredictionParams, wp_positions: FloatArray, log_prior: FloatArray | None = None):
+    def __init__(self, params: PredictionParams, wp_positions: FloatArray, log_prior: FloatArray | None = None) -> None:
         self.params = params
-        self._goals = np.zeros((0, 3))
-        self._log_prior = np.zeros(0)
+        self._goals: FloatArray = np.zeros((0, 3))
+        self._log_prior: FloatArray = np.zeros(0)
         self._seq = 0  # valid samples over the predictor's life (not reset with the reach)
         self.set_workpieces(wp_positions, log_prior)
 
@@ -104,7 +112,7 @@ class GoalPredictor:
         if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
             raise InputError(f"workpiece positions: expected shape (N>0, 3), got {goals.shape}")
         if log_prior is None:
-            prior = np.full(goals.shape[0], -np.log(goals.shape[0]))
+            prior: FloatArray = np.full(goals.shape[0], -np.log(goals.shape[0]))
         else:
             prior = validation.finite_array("log prior", log_prior, (goals.shape[0],))
         changed_count = goals.shape[0] != self._goals.shape[0]
@@ -142,7 +150,7 @@ class GoalPredictor:
             self._last_q = q
             self._last_time = now
             new_reach = True
-        dt = max(0.0, now - float(self._last_time))
+        dt = max(0.0, now - (now if self._last_time is None else self._last_time))
         assert self._last_q is not None
         speed = self._speed(now, q)
         slow = speed < p.rest_speed_mps

@@ -13,47 +13,55 @@ spent above P^T. P exactly equal to P^T neither starts nor stops a timer (Algori
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from hrc_common import validation
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray
+from hrc_common.geometry import BoolArray, FloatArray, IntArray
 from hrc_common.validation import FREE_CONSTRAINT, ROBOT_CONSTRAINT
 
-TIMER_CONTINUOUS = "continuous"
-TIMER_CUMULATIVE = "cumulative"
+
+class TimerMode(StrEnum):
+    CONTINUOUS = "continuous"   # the paper: restart from zero when P drops below P^T
+    CUMULATIVE = "cumulative"   # add up all time above P^T
+
+
+TIMER_CONTINUOUS = TimerMode.CONTINUOUS
+TIMER_CUMULATIVE = TimerMode.CUMULATIVE
 
 
 @dataclass(frozen=True)
 class RobotGoalParams:
-    probability_threshold: float = 0.9    # P^T
-    timer_mode: str = TIMER_CONTINUOUS    # "continuous" (paper) or "cumulative"
+    probability_threshold: float = validation.DEFAULT_PROBABILITY_THRESHOLD   # P^T
+    timer_mode: str = TimerMode.CONTINUOUS    # a TimerMode value: "continuous" (paper) or "cumulative"
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.probability_threshold < 1.0:
-            raise ValueError(f"probability_threshold must be in (0, 1), got {self.probability_threshold}")
-        if self.timer_mode not in (TIMER_CONTINUOUS, TIMER_CUMULATIVE):
+        validation.probability_threshold(self.probability_threshold)
+        if self.timer_mode not in tuple(TimerMode):
             raise ValueError(f"timer_mode must be '{TIMER_CONTINUOUS}' or '{TIMER_CUMULATIVE}', got {self.timer_mode!r}")
+        object.__setattr__(self, "timer_mode", TimerMode(self.timer_mode))
 
 
 @dataclass(frozen=True)
 class GoalState:
     possible: tuple[int, ...]     # WP indices, scene order
-    constraints: np.ndarray       # current TPC per WP
+    constraints: IntArray         # current TPC per WP
     timers_s: FloatArray          # timer per WP (0 where none runs)
-    done: np.ndarray              # bool per WP
+    done: BoolArray               # bool per WP
     all_done: bool
 
 
 class PossibleRobotGoals:
     """Algorithm I. Feed `step(now, probabilities)` every cycle and `goal_done(wp)` on events."""
 
-    def __init__(self, params: RobotGoalParams, constraints: np.ndarray, min_task_time_s: FloatArray):
+    def __init__(self, params: RobotGoalParams, constraints: ArrayLike, min_task_time_s: ArrayLike) -> None:
         self.params = params
         self._reset(validation.constraints(constraints), min_task_time_s)
 
-    def _reset(self, constraints: np.ndarray, min_task_time_s: FloatArray) -> None:
+    def _reset(self, constraints: IntArray, min_task_time_s: ArrayLike) -> None:
         self._initial = constraints
         self._t_min = validation.min_task_times(min_task_time_s, self._initial.size)
         self._tpc = self._initial.copy()
@@ -66,7 +74,7 @@ class PossibleRobotGoals:
     def n_wp(self) -> int:
         return int(self._initial.size)
 
-    def configure(self, constraints: np.ndarray, min_task_time_s: FloatArray | None = None) -> bool:
+    def configure(self, constraints: ArrayLike, min_task_time_s: ArrayLike | None = None) -> bool:
         """Apply a (re)published task definition. Returns True if it changed and state was reset.
 
         The same codes again (a latched topic re-sent, a node restart) keep every timer, freed
@@ -80,7 +88,7 @@ class PossibleRobotGoals:
         self._reset(codes, t_min)
         return True
 
-    def set_min_task_times(self, min_task_time_s: FloatArray) -> None:
+    def set_min_task_times(self, min_task_time_s: ArrayLike) -> None:
         self._t_min = validation.min_task_times(min_task_time_s, self.n_wp)
 
     def goal_done(self, wp: int) -> bool:

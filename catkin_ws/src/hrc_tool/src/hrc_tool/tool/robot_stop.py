@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrc_common.geometry import FloatArray
+from hrc_common.validation import DEFAULT_PROBABILITY_THRESHOLD
 
 
 @dataclass(frozen=True)
@@ -20,7 +21,8 @@ class StopDecision:
     reason: str
 
 
-def decide_stop(possible: tuple[int, ...] | list[int], probabilities: FloatArray, threshold: float = 0.9) -> StopDecision:
+def decide_stop(possible: tuple[int, ...] | list[int], probabilities: FloatArray,
+                threshold: float = DEFAULT_PROBABILITY_THRESHOLD) -> StopDecision:
     if len(possible) == 0:
         return StopDecision(True, "no possible robot goal")
     if len(possible) == 1:
