@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import cast
+from typing import Literal, cast
 
 import cv2
 import numpy as np
@@ -28,7 +28,8 @@ from hrc_common.geometry import FloatArray
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.tags import OPENCV_TO_TAG_CORNER_ORDER, aruco_dictionary, tag_corners_tag
 
-MODES = ("accurate", "fast")
+DetectorMode = Literal["accurate", "fast"]
+MODES: tuple[DetectorMode, ...] = ("accurate", "fast")
 ENCODINGS = ("mono8", "rgb8", "bgr8", "rgba8", "bgra8")
 _CHANNELS = {"mono8": 1, "rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4}
 _TO_GRAY = {"rgb8": cv2.COLOR_RGB2GRAY, "bgr8": cv2.COLOR_BGR2GRAY, "rgba8": cv2.COLOR_RGBA2GRAY,
@@ -152,7 +153,7 @@ class TagDetector:
     ``ids``: if given, tags with other ids are dropped (they may belong to something else).
     """
 
-    def __init__(self, mode: str = "accurate", tag_size_m: float = 0.03, tag_sizes_m: Mapping[int, float] | None = None,
+    def __init__(self, mode: DetectorMode = "accurate", tag_size_m: float = 0.03, tag_sizes_m: Mapping[int, float] | None = None,
                  ids: set[int] | frozenset[int] | None = None, max_reprojection_error_px: float = 3.0,
                  upsample: int | None = None, quad_decimate: float | None = None, refine: str | None = None,
                  roi: bool | None = None, track: bool | None = None, full_search_every: int = 10):

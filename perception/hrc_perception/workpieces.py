@@ -101,7 +101,7 @@ class WorkpieceState:
 
 
 def models_from_scene(scene: Any, tag_lift_m: float = 0.0) -> list[WorkpieceModel]:
-    """WP models in scene order from an ``hrc_tool.scene.Scene`` (duck-typed)."""
+    """WP models in scene order from an ``hrc_common.scene.Scene`` (duck-typed)."""
     models = []
     for wp in scene.workpieces:
         T = np.eye(4)

@@ -1,4 +1,4 @@
-"""JACO2 kinematics (hrc_tool.sim.jaco2) against hand derivations, pybullet and finite differences."""
+"""JACO2 kinematics (hrc_tool.robot.jaco2) and the URDF written from it (hrc_tool.sim.urdf) against hand derivations, pybullet and finite differences."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ start_delay_s: 1.0             # s (sim time), wait before the first frame so th
 ee_timeout_s: 0.5              # s, an older robot/ee_pose counts as unknown (robot on no WP)
 
 # Simulated participants (mode participant). Each seed draws one participant from this population;
-# keys are the fields of hrc_tool.participant.ParticipantPopulation / ParticipantParams / TrackerNoise.
+# keys are the fields of hrc_tool.human.participant_params.ParticipantPopulation / ParticipantParams / hrc_tool.human.motion.TrackerNoise.
 population:
   speed_factor_range: [0.8, 1.25]     # reach speed multiplier, uniform (1 = reach durations below)
   left_handed_probability: 0.1        # working hand = left with this probability

@@ -1,10 +1,10 @@
 <launch>
-  <!-- Main job until the pybullet station lands: the tool plus kinematic stand-ins (scene statics,
-       a kinematic EE that integrates the twist) and a simulated participant (skeleton_playback,
-       human.launch) that reaches, works, waits on the constraints and announces its tasks.
-       Ends by itself with a session summary (session_monitor). -->
+  <!-- The light variant of the station, without pybullet or a camera: the tool, the scene's WP
+       statics (scene_publisher), a kinematic EE that integrates the twist (kinematic_robot), and a
+       human: the simulated participant (skeleton_playback, human.launch) or the scripted human. The
+       human node owns human/min_task_time. Ends by itself with a session summary (session_monitor). -->
   <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML"/>
-  <arg name="human" default="participant" doc="participant (skeleton_playback, simulated participant) or scripted (old stand-in)"/>
+  <arg name="human" default="participant" doc="participant (skeleton_playback, simulated participant) or scripted (scripted_human: fixed order, no reaction to the robot)"/>
   <arg name="seed" default="0" doc="seed of the participant (or of the scripted human's task times)"/>
   <arg name="record_file" default="" doc="participant: save its skeleton session here (.npz/.csv); empty = no"/>
   <arg name="summary_file" default="" doc="write the session summary as JSON here; empty = no"/>

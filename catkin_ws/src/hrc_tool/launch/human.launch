@@ -4,7 +4,7 @@
        human/skeleton_markers, latched human/min_task_time; a participant also human/task_done,
        human/task_events and sim/human/skeleton. See docs/human.md. -->
   <arg name="mode" default="participant" doc="participant (reactive simulated human) or playback (recorded session)"/>
-  <arg name="session_file" default="" doc="playback: recorded skeleton session (.npz or .csv, hrc_tool.skeleton format v1)"/>
+  <arg name="session_file" default="" doc="playback: recorded skeleton session (.npz or .csv, hrc_tool.human.skeleton format v1)"/>
   <arg name="seed" default="0" doc="participant: seed; participants differ by seed (order, speed, task times, handedness)"/>
   <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (WPs, constraints, task times)"/>
   <arg name="tracker_extrinsics" default="$(find hrc_tool)/config/extrinsics/sim_tracker.yaml"

@@ -18,7 +18,7 @@
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
   <arg name="hand_time_source" default="receipt" doc="human_goal_prediction: receipt (paper: hand_pose timed on arrival) | stamp (hand_pose_stamped header stamps)"/>
   <arg name="workpieces_source" default="perception" doc="who publishes the tool's WP inputs: perception (AprilTags in the world camera images) | oracle (simulator ground truth, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
-  <arg name="human" default="participant" doc="participant (simulated, reactive) | playback (recorded session_file) | scripted (old stand-in; ignores randomise_seed) | none"/>
+  <arg name="human" default="participant" doc="participant (simulated, reactive) | playback (recorded session_file) | scripted (scripted_human; ignores randomise_seed) | none (then the oracle/scene WP source publishes human/min_task_time)"/>
   <arg name="session_file" default="" doc="human:=playback: recorded skeleton session (.npz/.csv)"/>
   <arg name="record_file" default="" doc="human:=participant: save the participant's skeleton session here when done"/>
   <arg name="summary_file" default="" doc="session_monitor: also write the summary as JSON here"/>
@@ -55,10 +55,12 @@
 
   <node if="$(eval workpieces_source == 'oracle')" pkg="hrc_tool" type="oracle_workpieces" name="oracle_workpieces" output="$(arg output)">
     <param name="scene" value="$(arg scene)"/>
+    <param name="publish_min_task_time" value="$(eval human == 'none')"/>
     <param name="randomise_seed" value="$(arg randomise_seed)"/>
   </node>
   <node if="$(eval workpieces_source == 'scene')" pkg="hrc_tool" type="scene_publisher" name="scene_publisher" output="$(arg output)">
     <param name="scene" value="$(arg scene)"/>
+    <param name="publish_min_task_time" value="$(eval human == 'none')"/>
   </node>
 
   <include if="$(eval workpieces_source == 'perception')" file="$(find hrc_tool)/launch/perception.launch">

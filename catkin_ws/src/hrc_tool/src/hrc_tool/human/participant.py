@@ -18,7 +18,7 @@ State machine (`state` in each step's output)::
   of `robot_near_radius_m` x `robot_near_height_m` above the WP centre). The pick follows the
   participant's order preference, with probability `order_noise` a random free WP instead. If no
   WP is free the hand goes home and waits there; the choice is re-made every step.
-* reaching: a minimum-jerk path (hrc_tool.motion.min_jerk) from the current hand position to a
+* reaching: a minimum-jerk path (hrc_tool.human.motion.min_jerk) from the current hand position to a
   work point `hover_m` above the WP centre (plus a small random offset). Its duration grows with
   distance and is scaled by the participant's speed factor, clipped to `reach_duration_s`.
 * On arrival the WP is checked again: if the robot is now on it the participant withdraws home

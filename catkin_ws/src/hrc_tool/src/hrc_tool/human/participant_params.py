@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -16,17 +17,36 @@ from hrc_common.scene import TaskTime
 from hrc_tool.human.motion import TrackerNoise
 from hrc_tool.human.skeleton import DEFAULT_FRAME_ID
 
-IDLE = "idle"
-REACHING = "reaching"
-WORKING = "working"
-RETURNING = "returning"
-DONE = "done"
-REACH_STARTED = "reach_started"
-REACH_ABANDONED = "reach_abandoned"
-TASK_STARTED = "task_started"
-TASK_COMPLETED = "task_completed"
-WAIT_STARTED = "wait_started"
-FINISHED = "finished"
+
+class ParticipantState(StrEnum):
+    """State of the participant's state machine (hrc_tool.human.participant)."""
+
+    IDLE = "idle"
+    REACHING = "reaching"
+    WORKING = "working"
+    RETURNING = "returning"
+    DONE = "done"
+
+
+class ParticipantEventKind(StrEnum):
+    """Events of a participant step; the strings are what /human/task_events and session logs carry."""
+
+    REACH_STARTED = "reach_started"
+    REACH_ABANDONED = "reach_abandoned"
+    TASK_STARTED = "task_started"
+    TASK_COMPLETED = "task_completed"
+    WAIT_STARTED = "wait_started"
+    FINISHED = "finished"
+
+
+IDLE, REACHING, WORKING, RETURNING, DONE = (ParticipantState.IDLE, ParticipantState.REACHING, ParticipantState.WORKING,
+                                            ParticipantState.RETURNING, ParticipantState.DONE)
+REACH_STARTED = ParticipantEventKind.REACH_STARTED
+REACH_ABANDONED = ParticipantEventKind.REACH_ABANDONED
+TASK_STARTED = ParticipantEventKind.TASK_STARTED
+TASK_COMPLETED = ParticipantEventKind.TASK_COMPLETED
+WAIT_STARTED = ParticipantEventKind.WAIT_STARTED
+FINISHED = ParticipantEventKind.FINISHED
 HOME = -1  # target index of the home position
 
 

@@ -1,7 +1,7 @@
 """Scripted hand scenarios: a visit sequence of WPs turned into a timed 30 Hz hand track.
 
-Used to measure the predictor (scripts/tune_prediction), by the tests, and by the scripted
-stand-in for the human until the simulated participant exists.
+Used to measure the predictor (scripts/tune_prediction, hrc_tool.experiment.prediction_eval) and by
+the tests; `work_point` (where on a WP the hand works) is shared with the simulated participant.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Messages <-> plain arrays. No rospy here: only message classes, so tests can use it directly.
 
-Validation is delegated to hrc_tool.validation, shared with the lockstep and replay paths.
+Validation is delegated to hrc_common.validation, shared with the lockstep and replay paths.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32MultiArray
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
+from hrc_tool.ros.node_utils import BASE_FRAME_DEFAULT
 
 
 def pose_to_arrays(name: str, msg: Pose) -> tuple[FloatArray, FloatArray]:
@@ -51,7 +52,7 @@ def make_pose(xyz: FloatArray, quat: FloatArray) -> Pose:
     return Pose(position=Point(*map(float, xyz)), orientation=Quaternion(*map(float, quat)))
 
 
-def make_pose_array(xyz: FloatArray, quat: FloatArray, frame_id: str = "robot_base") -> PoseArray:
+def make_pose_array(xyz: FloatArray, quat: FloatArray, frame_id: str = BASE_FRAME_DEFAULT) -> PoseArray:
     msg = PoseArray()
     msg.header.frame_id = frame_id
     msg.poses = [make_pose(p, q) for p, q in zip(xyz, quat, strict=True)]

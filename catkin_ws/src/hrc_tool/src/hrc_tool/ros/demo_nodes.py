@@ -18,7 +18,7 @@ from hrc_tool.human.scripted import ScriptedHuman
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import load_params, param, parsed
+from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed
 from hrc_tool.sim.kinematic_arm import KinematicArm, KinematicArmParams
 
 
@@ -39,14 +39,18 @@ def main_scene_publisher() -> None:
         "wp": rospy.Publisher("workpieces/poses", PoseArray, **latch),
         "goals": rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch),
         "codes": rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch),
-        "tmin": rospy.Publisher("human/min_task_time", Float32MultiArray, **latch),
     }
+    # One owner per topic: human/min_task_time belongs to the human side (skeleton_playback or
+    # scripted_human, which know the task-time scale). Only a tool-only setup without one asks for it here.
+    if bool(param("publish_min_task_time", False)):
+        pubs["tmin"] = rospy.Publisher("human/min_task_time", Float32MultiArray, **latch)
     pubs["wp"].publish(convert.make_pose_array(scene.wp_positions(), scene.wp_quaternions()))
     msg = PoseArrays()
     msg.arrays = [convert.make_pose_array(*candidate_arrays(c)) for c in scene_goal_poses(scene)]
     pubs["goals"].publish(msg)
     pubs["codes"].publish(Int32MultiArray(data=scene.constraints().tolist()))
-    pubs["tmin"].publish(Float32MultiArray(data=scene.min_task_times().tolist()))
+    if "tmin" in pubs:
+        pubs["tmin"].publish(Float32MultiArray(data=scene.min_task_times().tolist()))
     rospy.loginfo(f"scene_publisher: {scene.name}: {scene.n_wp} WPs, constraints {scene.constraints().tolist()}")
     rospy.spin()
 
@@ -61,6 +65,9 @@ def main_scripted_human() -> None:
     ee: list[FloatArray | None] = [None]
     hand = rospy.Publisher("human/hand_pose", Pose, queue_size=10)
     done_pub = rospy.Publisher("human/task_done", Int32, queue_size=10)
+    # The human side owns T_min (scaled like the task times it draws).
+    tmin_pub = rospy.Publisher("human/min_task_time", Float32MultiArray, queue_size=1, latch=True)
+    tmin_pub.publish(Float32MultiArray(data=(scene.min_task_times() * float(human.task_time_scale)).tolist()))
     rospy.Subscriber("robot/goal_done", Int32, lambda m: robot_done.add(int(m.data)))
     rospy.Subscriber("robot/ee_pose", Pose, lambda m: ee.__setitem__(0, np.array([m.position.x, m.position.y, m.position.z])))
     rate = rospy.Rate(param("rate_hz", 30.0, positive=True))
@@ -124,7 +131,7 @@ def main_kinematic_robot() -> None:
         ee_pub.publish(pose)
         out = PoseStamped(pose=pose)
         out.header.stamp = rospy.Time.from_sec(now)
-        out.header.frame_id = "robot_base"
+        out.header.frame_id = base_frame()
         ee_stamped.publish(out)
         if done >= 0:
             rospy.loginfo(f"kinematic_robot: photo of WP {done} taken")

@@ -1,6 +1,6 @@
 """skeleton_playback: the human-motion-tracking stand-in (recorded sessions or a simulated participant).
 
-Thin node around hrc_tool.human_motion (see that module and docs/human.md): it loads the scene, the
+Thin node around hrc_tool.human (playback, tracking, participant; see those modules and docs/human.md): it loads the scene, the
 tracker extrinsics and a source, sleeps (sim-time aware) until the next tracker frame is due, and
 publishes what the source returns for each frame.
 """
@@ -31,10 +31,9 @@ from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED
 from hrc_tool.human.tracking import BONES, HumanFrame
 from hrc_tool.msg import HumanTask, Skeleton
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import Latest, param, parsed, report, warn
+from hrc_tool.ros.node_utils import Latest, base_frame, param, parsed, report, warn
 from hrc_tool.sim.layout import load_station_scene
 
-BASE_FRAME = "robot_base"
 PUBLISHED_EVENTS = (REACH_STARTED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
 
 
@@ -49,8 +48,8 @@ def load_tracker_extrinsics(path: str) -> tuple[FloatArray, str]:
         ext = load_extrinsics(path)
     except ExtrinsicsError as exc:
         raise _fatal(f"~tracker_extrinsics: {exc}") from exc
-    if ext.parent_frame != BASE_FRAME:
-        raise _fatal(f"~tracker_extrinsics {path}: parent_frame is {ext.parent_frame!r}, expected {BASE_FRAME!r}")
+    if ext.parent_frame != base_frame():
+        raise _fatal(f"~tracker_extrinsics {path}: parent_frame is {ext.parent_frame!r}, expected {base_frame()!r}")
     return ext.T_parent_child, ext.child_frame
 
 
@@ -81,7 +80,7 @@ def skeleton_markers(frame: HumanFrame, stamp: rospy.Time, lifetime_s: float) ->
         ("closest_hand", Marker.SPHERE, 0.08, _color(1.0, 0.4, 0.0, 0.8)),
     )):
         m = Marker()
-        m.header.frame_id = BASE_FRAME
+        m.header.frame_id = base_frame()
         m.header.stamp = stamp
         m.ns, m.id, m.type = ns, mid, kind
         m.pose.orientation.w = 1.0
@@ -240,7 +239,7 @@ class SkeletonPlaybackNode:
             self.pub_hand.publish(pose)
             stamped = PoseStamped(pose=pose)
             stamped.header.stamp = stamp
-            stamped.header.frame_id = BASE_FRAME
+            stamped.header.frame_id = base_frame()
             self.pub_hand_stamped.publish(stamped)
         else:
             self.n_no_hand += 1
@@ -251,7 +250,7 @@ class SkeletonPlaybackNode:
                 state: NDArray[np.integer[Any]] = np.full(len(JOINT_NAMES), TRACKED)
             else:
                 truth, state = frame.joints_base, f.tracking
-            self.pub_sim.publish(skeleton_msg(frame.time_s, BASE_FRAME, self.body_id, truth, state))
+            self.pub_sim.publish(skeleton_msg(frame.time_s, base_frame(), self.body_id, truth, state))
         if self.marker_every_n and self.n_frames % self.marker_every_n == 0:
             self.pub_markers.publish(skeleton_markers(frame, stamp, lifetime_s=self.marker_every_n / self.rate_hz * 3))
         for event in frame.events:
@@ -259,7 +258,7 @@ class SkeletonPlaybackNode:
                 continue
             msg = HumanTask(wp=event.wp, event=event.kind)
             msg.header.stamp = rospy.Time.from_sec(event.time_s)
-            msg.header.frame_id = BASE_FRAME
+            msg.header.frame_id = base_frame()
             self.pub_events.publish(msg)
             if event.kind in (TASK_STARTED, TASK_COMPLETED):
                 rospy.loginfo(f"{rospy.get_name()}: {event.kind} {self.scene.workpieces[event.wp].name} "
@@ -271,7 +270,7 @@ class SkeletonPlaybackNode:
     def _publish_tracker_tf(self) -> None:
         t = TransformStamped()
         t.header.stamp = rospy.Time.now()
-        t.header.frame_id = BASE_FRAME
+        t.header.frame_id = base_frame()
         t.child_frame_id = self.tracker_frame
         t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = map(
             float, self.T_base_tracker[:3, 3])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -48,8 +49,10 @@ def load_params(cls: type[T], ns: str = "~") -> T:
 BASE_FRAME_DEFAULT = "robot_base"
 
 
+@functools.cache
 def base_frame() -> str:
-    """The robot base frame (REP 103): ``~base_frame``, else the global ``/base_frame``, else robot_base."""
+    """The robot base frame (REP 103): ``~base_frame``, else the global ``/base_frame``, else robot_base.
+    Read once per process (after ``rospy.init_node``), so that 100 Hz loops do not ask the master."""
     return str(rospy.get_param("~base_frame", rospy.get_param("/base_frame", BASE_FRAME_DEFAULT)))
 
 

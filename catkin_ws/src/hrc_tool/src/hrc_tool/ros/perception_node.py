@@ -36,9 +36,7 @@ from hrc_tool.msg import PerceptionStatus, PoseArrays, WorkpieceStatus
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import load_params, param, report, warn
-
-BASE_FRAME = "robot_base"
+from hrc_tool.ros.node_utils import base_frame, load_params, param, report, warn
 
 
 def _fatal(message: str) -> SystemExit:
@@ -56,8 +54,8 @@ class PerceptionNode:
             ext = load_extrinsics(param("extrinsics_file", ""))
         except ExtrinsicsError as exc:
             raise _fatal(f"extrinsics: {exc}") from exc
-        if ext.parent_frame != BASE_FRAME:
-            raise _fatal(f"extrinsics parent_frame is {ext.parent_frame!r}, expected {BASE_FRAME!r}")
+        if ext.parent_frame != base_frame():
+            raise _fatal(f"extrinsics parent_frame is {ext.parent_frame!r}, expected {base_frame()!r}")
         self.T_base_camera = ext.T_parent_child
         self.camera_frame = ext.child_frame
         mode = param("mode", "accurate")
@@ -163,7 +161,7 @@ class PerceptionNode:
             return
         xyz = np.array([s.position_m for s in states])
         quat = np.array([s.quat_xyzw for s in states])
-        msg = convert.make_pose_array(xyz, quat, BASE_FRAME)
+        msg = convert.make_pose_array(xyz, quat, base_frame())
         msg.header.stamp = rospy.Time.now()
         self.pub_poses.publish(msg)
         goals = PoseArrays()
@@ -172,7 +170,7 @@ class PerceptionNode:
             if not cands:
                 assert s.position_m is not None  # s.T_base_wp above raises for a WP without a pose
                 report(f"{wp.name}: no reachable photo goal pose (WP at {s.position_m.round(3).tolist()})")
-            arr = convert.make_pose_array(*candidate_arrays(cands), BASE_FRAME)
+            arr = convert.make_pose_array(*candidate_arrays(cands), base_frame())
             arr.header.stamp = msg.header.stamp
             goals.arrays.append(arr)
         self.pub_goals.publish(goals)
@@ -187,7 +185,7 @@ class PerceptionNode:
         for i, (s, wp) in enumerate(zip(states, self.scene.workpieces, strict=True)):
             for kind in ("box", "text"):
                 m = Marker()
-                m.header.frame_id, m.header.stamp = BASE_FRAME, stamp
+                m.header.frame_id, m.header.stamp = base_frame(), stamp
                 m.ns, m.id = f"workpieces_{kind}", i
                 if not s.seen:
                     m.action = Marker.DELETE

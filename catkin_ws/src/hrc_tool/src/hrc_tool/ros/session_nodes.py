@@ -1,5 +1,5 @@
 """session_monitor: logs a collaborative session, ends the launch when human and robot are both done,
-prints the summary (hrc_tool.session_log) and optionally writes it as JSON."""
+prints the summary (hrc_tool.experiment.session_log) and optionally writes it as JSON."""
 
 from __future__ import annotations
 

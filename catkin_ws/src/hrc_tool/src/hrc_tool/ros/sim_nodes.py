@@ -30,7 +30,7 @@ from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
-from hrc_tool.ros.node_utils import load_params, param, parsed, report, warn
+from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, report, warn
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.photo_task import PhotoParams
@@ -40,7 +40,6 @@ from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
 GT_WP_TOPIC = "sim/workpieces/poses"
 GT_SKELETON_TOPIC = "sim/human/skeleton"
 MARKER_TOPIC = "sim/markers"
-BASE_FRAME = "robot_base"
 
 
 def _cache_dir() -> Path:
@@ -90,7 +89,7 @@ def wp_markers(scene: Scene) -> MarkerArray:
     table.color.a = 1.0
     out.markers.append(table)
     for m in out.markers:
-        m.header.frame_id = BASE_FRAME
+        m.header.frame_id = base_frame()
     return out
 
 
@@ -136,10 +135,10 @@ class RobotSimNode:
         rospy.Subscriber("robot/possible_goals", PossibleGoals, self.on_possible, queue_size=10)
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
 
-        self.gt_pub.publish(convert.make_pose_array(*self.world.wp_poses(), frame_id=BASE_FRAME))
+        self.gt_pub.publish(convert.make_pose_array(*self.world.wp_poses(), frame_id=base_frame()))
         self.marker_pub = rospy.Publisher(MARKER_TOPIC, MarkerArray, queue_size=1, latch=True)
         self.marker_pub.publish(wp_markers(self.scene))
-        self.static_tf.sendTransform(sim_convert.transform_stamped(self.world.world_camera_pose(), BASE_FRAME,
+        self.static_tf.sendTransform(sim_convert.transform_stamped(self.world.world_camera_pose(), base_frame(),
                                                                    self.world_camera_frame, _stamp(0.0)))
         rospy.loginfo(f"{rospy.get_name()}: scene {self.scene.name} ({self.scene.n_wp} WPs), real_time_factor "
                       f"{self.rtf}, {self.arm_params}, {self.photo_params}, sound {'on' if self.player else 'off (no audio device)'}")
@@ -213,14 +212,14 @@ class RobotSimNode:
         pose = convert.make_pose(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))
         self.ee_pub.publish(pose)
         out = PoseStamped(pose=pose)
-        out.header.stamp, out.header.frame_id = stamp, BASE_FRAME
+        out.header.stamp, out.header.frame_id = stamp, base_frame()
         self.ee_stamped_pub.publish(out)
         js = JointState(name=list(jaco2.JACO2.joint_names), position=self.world.joints.tolist(), velocity=list(map(float, qdot)))
         js.header.stamp = stamp
         self.joint_pub.publish(js)
         if tf:
             poses = self.world.link_poses()
-            parents = [BASE_FRAME, *LINK_NAMES[:-1]]
+            parents = [base_frame(), *LINK_NAMES[:-1]]
             T_prev = np.eye(4)
             msgs = []
             for parent, child in zip(parents, LINK_NAMES, strict=True):
@@ -310,8 +309,8 @@ class SimCameraNode:
             self.q = q
 
     def on_skeleton(self, msg: Skeleton) -> None:
-        if msg.header.frame_id != BASE_FRAME:
-            report(f"ignoring {GT_SKELETON_TOPIC}: frame_id {msg.header.frame_id!r}, expected {BASE_FRAME}")
+        if msg.header.frame_id != base_frame():
+            report(f"ignoring {GT_SKELETON_TOPIC}: frame_id {msg.header.frame_id!r}, expected {base_frame()}")
             return
         hand, elbow = nearest_hand_and_elbow(msg)
         with self.lock:
@@ -365,12 +364,15 @@ def main_oracle_workpieces() -> None:
     wp_pub = rospy.Publisher("workpieces/poses", PoseArray, **latch)
     goals_pub = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
     codes_pub = rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch)
-    tmin_pub = rospy.Publisher("human/min_task_time", Float32MultiArray, **latch)
     wp_pub.publish(convert.make_pose_array(scene.wp_positions(), scene.wp_quaternions()))
     goals = PoseArrays()
     goals.arrays = [convert.make_pose_array(*candidate_arrays(c)) for c in scene_goal_poses(scene)]
     goals_pub.publish(goals)
     codes_pub.publish(Int32MultiArray(data=scene.constraints().tolist()))
-    tmin_pub.publish(Float32MultiArray(data=scene.min_task_times().tolist()))
+    # human/min_task_time belongs to the human side (skeleton_playback / scripted_human); only a setup
+    # without one asks for it here (one owner per topic).
+    if bool(param("publish_min_task_time", False)):
+        tmin_pub = rospy.Publisher("human/min_task_time", Float32MultiArray, **latch)
+        tmin_pub.publish(Float32MultiArray(data=scene.min_task_times().tolist()))
     rospy.loginfo(f"{rospy.get_name()}: {scene.name}: {scene.n_wp} WPs from the simulator's layout")
     rospy.spin()

@@ -10,7 +10,7 @@ Per control step (``dt``, 10 ms at 100 Hz):
    stopping is a ramp, as on the real controller);
 4. damped-least-squares resolved rate on the Jacobian supplied by the caller (pybullet's, in the
    station) gives joint velocities, scaled as a whole to respect joint speed and position limits
-   (``hrc_tool.sim.jaco2.dls_step``);
+   (``hrc_tool.robot.jaco2.dls_step``);
 5. joints are integrated kinematically; the achieved EE twist ``J qdot`` becomes the new state.
 
 Commands are validated before acceptance: NaN/inf, a wrong length, or a norm above the

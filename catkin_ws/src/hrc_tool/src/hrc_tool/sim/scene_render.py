@@ -1,4 +1,4 @@
-"""Renders of a tool scene (``hrc_tool.scene.Scene``) with the test renderer, for tests and benchmarks.
+"""Renders of a tool scene (``hrc_common.scene.Scene``) with the test renderer, for tests and benchmarks.
 
 The render's world frame is ``robot_base`` (the scene's frame). Scenes are duck-typed: anything with
 ``workpieces`` (``position_m``, ``size_m``, ``yaw_rad``, ``tag_id``, ``tag_size_m``) and ``camera``
