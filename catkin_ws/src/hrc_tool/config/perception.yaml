@@ -17,7 +17,8 @@ goal_poses:
   standoff_m: -1.0        # EE camera to WP top centre, m; < 0 = the scene's robot.photo_standoff_m
   yaw_step_deg: 45.0      # camera yaw sweep about its optical axis, degrees
   tilt_step_deg: 11.25    # tilt step about the WP x / y axes (pi/16 as moveit_simple_grasps), degrees
-  max_tilt_steps: 2       # tilts 0..max_tilt_steps * tilt_step_deg, both signs, both axes
+  max_tilt_steps: 0       # tilts 0..max_tilt_steps * tilt_step_deg, both signs, both axes; 0 = straight down
+                          # (tilted views trap the station's arm near the wrist singularity: README)
   yaw_weight: 0.1         # score penalty per pi of yaw away from the home EE yaw (unitless)
   max_per_wp: 8           # reachable candidates kept per WP, best score first
   ik_max_iter: 200        # JACO2 DLS IK iterations per candidate

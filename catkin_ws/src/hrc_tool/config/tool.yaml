@@ -1,5 +1,7 @@
-# Parameters of the four tool nodes (SI units). tool.launch loads this file at the launch
-# namespace, so each block becomes the private parameters of the node of the same name.
+# The default profile: parameters of the four tool nodes (SI units). tool.launch loads this file at the
+# launch namespace, so each block becomes the private parameters of the node of the same name (and the
+# single-process node `tool` reads the same blocks). config/tool_paper.yaml is the paper profile; the README
+# compares the two and says why the default departs where it does.
 probability_threshold: 0.9   # P^T, set once for robot_goal and robot_stop (must be in (0, 1))
 human_goal_prediction:
   beta: 20.0                 # 1/m, rationality (chosen with scripts/tune_prediction)
@@ -33,6 +35,7 @@ robot_twist:
   max_angular_radps: 1.07          # rad/s, JACO2 (settable 0.16-1.07)
   commit_radius_m: 0.075           # m, within this of the best target descend to it alone (0 = paper's pure mixture)
   commit_max_probability: 0.5      # ... unless P(human on that WP) is at least this
+  hold_without_target: true        # most likely hypothesis leaves no target -> zero twist (paper: false, creeps on)
   ee_pose_timeout_s: 0.2           # s, older EE pose -> zero twist
   belief_timeout_s: 0.5            # s
   goals_timeout_s: 0.5             # s

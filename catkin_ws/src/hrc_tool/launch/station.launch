@@ -16,6 +16,8 @@
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
+  <arg name="tool_profile" default="default" doc="tool parameters: default (config/tool.yaml) | paper (config/tool_paper.yaml)"/>
+  <arg name="single_process" default="false" doc="the tool as one node (ToolCore) instead of the paper's four nodes"/>
   <arg name="hand_time_source" default="receipt" doc="human_goal_prediction: receipt (paper: hand_pose timed on arrival) | stamp (hand_pose_stamped header stamps)"/>
   <arg name="workpieces_source" default="perception" doc="who publishes the tool's WP inputs: perception (AprilTags in the world camera images) | oracle (simulator ground truth, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
   <arg name="human" default="participant" doc="participant (simulated, reactive) | playback (recorded session_file) | scripted (scripted_human; ignores randomise_seed) | none (then the oracle/scene WP source publishes human/min_task_time)"/>
@@ -50,6 +52,8 @@
 
   <include if="$(arg tool)" file="$(find hrc_tool)/launch/tool.launch">
     <arg name="output" value="log"/>
+    <arg name="profile" value="$(arg tool_profile)"/>
+    <arg name="single_process" value="$(arg single_process)"/>
   </include>
   <param if="$(arg tool)" name="human_goal_prediction/hand_time_source" value="$(arg hand_time_source)"/>
 

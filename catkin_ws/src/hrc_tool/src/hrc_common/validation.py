@@ -6,7 +6,6 @@ InputError with a message that names the input and the fault.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from enum import IntEnum
 
 import numpy as np
@@ -42,7 +41,7 @@ def finite_array(name: str, values: ArrayLike, shape: tuple[int, ...] | None = N
     return arr
 
 
-def position(name: str, xyz: Sequence[float] | FloatArray) -> FloatArray:
+def position(name: str, xyz: ArrayLike) -> FloatArray:
     return finite_array(name, xyz, (3,))
 
 
@@ -88,7 +87,7 @@ def min_task_times(times_s: ArrayLike, n_wp: int | None = None) -> FloatArray:
     return arr
 
 
-def probabilities(p: Sequence[float] | FloatArray, n_wp: int | None = None) -> FloatArray:
+def probabilities(p: ArrayLike, n_wp: int | None = None) -> FloatArray:
     arr = finite_array("goal probabilities", p)
     if arr.ndim != 1 or arr.size == 0:
         raise InputError("goal probabilities: expected a non-empty 1-D array")

@@ -38,7 +38,10 @@ class GoalPoseParams:
     standoff_m: float = 0.15            # EE camera to WP top centre, m (scene's robot.photo_standoff_m if < 0)
     yaw_step_deg: float = 45.0          # sweep of the camera about its optical axis, degrees
     tilt_step_deg: float = 11.25        # pi/16, as moveit_simple_grasps
-    max_tilt_steps: int = 2             # tilts i * step for i = 0..max_tilt_steps about WP x and y, both signs
+    # Tilts i * step for i = 0..max_tilt_steps about WP x and y, both signs. 0 = straight down only: with
+    # tilts (2) the station's resolved-rate arm got trapped near the JACO2 wrist singularity on row6 in 8 of
+    # 8 lockstep sessions (straight down: 16 of 16 complete, Table 1 and row6; scripts/compare_goal_poses).
+    max_tilt_steps: int = 0
     yaw_weight: float = 0.1             # score penalty per pi of yaw away from the home EE yaw
     max_per_wp: int = 8                 # keep at most this many reachable candidates per WP
     ik_max_iter: int = 200              # DLS iterations per IK attempt

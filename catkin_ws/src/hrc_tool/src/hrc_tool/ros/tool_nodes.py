@@ -1,8 +1,12 @@
-"""The four tool nodes: parameter loading, message conversion, one core call, publishing."""
+"""The tool's nodes: thin drivers of ``hrc_tool.tool.core`` (time-stamp arrivals, call, publish).
+
+The paper's graph (the default): human_goal_prediction -> robot_goal, robot_stop, robot_twist, each
+node owning one step of the core. The single-process ``tool`` node runs the whole ``ToolCore`` with
+the same topics (``tool.launch single_process:=true``): no transport hops between the steps.
+"""
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -12,295 +16,366 @@ import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_common import validation
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray, IntArray
+from hrc_common.geometry import FloatArray
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import Latest, base_frame, load_params, param, parsed, probability_threshold, report, warn
-from hrc_tool.tool.policy import PolicyParams, TwistPolicy
-from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
-from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
-from hrc_tool.tool.robot_stop import decide_stop
+from hrc_tool.ros.node_utils import base_frame, load_params, param, probability_threshold, report, warn
+from hrc_tool.tool.core import (
+    BeliefOut,
+    GoalsOut,
+    GoalStep,
+    GoalStepParams,
+    PredictionStep,
+    StopOut,
+    StopStep,
+    StopStepParams,
+    ToolCore,
+    ToolInputs,
+    ToolParams,
+    TwistOut,
+    TwistStep,
+    TwistStepParams,
+)
+from hrc_tool.tool.policy import PolicyParams
+from hrc_tool.tool.prediction import PredictionParams
+from hrc_tool.tool.robot_goals import RobotGoalParams
 
 BELIEF_TOPIC = "human/goal_belief"
 GOALS_TOPIC = "robot/possible_goals"
 STOP_TOPIC = "robot/stop"
+STATE_PARAM = "~state"
 
 
-def subscribe_belief(node: Any, timeout_s: float, then: Callable[[], None] | None = None) -> Latest:
-    """The belief input shared by robot_goal, robot_stop and robot_twist: validated, stamped on
-    arrival (node.lock held), optionally followed by `then()`."""
-    latest = Latest(timeout_s)
+# --- shared plumbing -------------------------------------------------------------------------
 
-    def on_belief(msg: GoalBelief) -> None:
-        probs = parsed(BELIEF_TOPIC, validation.probabilities, list(msg.probabilities))
-        if probs is None:
-            return
-        with node.lock:
-            latest.set(probs, rospy.get_time())
-            latest.seq = msg.hand_seq
-        if then is not None:
-            then()
 
-    rospy.Subscriber(BELIEF_TOPIC, GoalBelief, on_belief, queue_size=10, tcp_nodelay=True)
-    return latest
+def publish(pub: rospy.Publisher, msg: Any) -> None:
+    """Publish, except while rospy shuts down: it closes publishers in its shutdown hooks *before*
+    ``is_shutdown()`` turns true, and a callback racing with that is not an error."""
+    try:
+        pub.publish(msg)
+    except rospy.ROSException:
+        if not rospy.core.is_shutdown_requested():
+            raise
+
+
+def guarded(callback: Callable[..., None]) -> Callable[..., None]:
+    """A subscriber/timer callback that ends quietly when it races with shutdown."""
+
+    def wrapped(*args: Any) -> None:
+        try:
+            callback(*args)
+        except rospy.ROSException:
+            if not rospy.core.is_shutdown_requested():
+                raise
+
+    return wrapped
+
+
+def log_problem(why: str) -> None:
+    if why:
+        report(why)
+
+
+def hand_xyz(topic: str, msg: Pose) -> FloatArray:
+    """The hand position of a Pose; its orientation is checked unless it is all zero ("unknown")."""
+    q = msg.orientation
+    if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):
+        convert.pose_to_arrays(topic, msg)
+    return convert.point_of(msg)
+
+
+def belief_msg(out: BeliefOut, frame: str) -> GoalBelief:
+    msg = GoalBelief()
+    msg.header.stamp = rospy.Time.from_sec(out.time_s)
+    msg.header.frame_id = frame
+    msg.probabilities = out.probabilities.tolist()
+    msg.most_likely = out.most_likely
+    msg.hand_seq = out.hand_seq
+    msg.new_reach = out.new_reach
+    msg.start_point = Point(*map(float, out.start_point))
+    return msg
+
+
+def goals_msg(out: GoalsOut, now: float) -> PossibleGoals:
+    msg = PossibleGoals()
+    msg.header.stamp = rospy.Time.from_sec(now)
+    msg.wp_indices = list(out.possible)
+    msg.constraints = out.constraints.tolist()
+    msg.timers_s = out.timers_s.tolist()
+    msg.done = out.done.tolist()
+    msg.all_done = out.all_done
+    return msg
+
+
+def stop_msg(out: StopOut, now: float) -> RobotStop:
+    msg = RobotStop()
+    msg.header.stamp = rospy.Time.from_sec(now)
+    msg.stop = out.stop
+    msg.reason = out.reason
+    return msg
+
+
+class TwistPublisher:
+    """robot/twist (Float64MultiArray), its REP 147 twin robot/twist_stamped, and robot_twist/status."""
+
+    def __init__(self) -> None:
+        self.frame = base_frame()
+        self.pub = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=10)
+        self.pub_stamped = rospy.Publisher("robot/twist_stamped", TwistStamped, queue_size=10)
+        self.pub_status = rospy.Publisher("robot_twist/status", TwistStatus, queue_size=10)
+
+    def publish(self, out: TwistOut, now: float) -> None:
+        stamp = rospy.Time.from_sec(now)
+        publish(self.pub, Float64MultiArray(data=out.twist.tolist()))
+        stamped = TwistStamped()
+        stamped.header.stamp = stamp
+        stamped.header.frame_id = self.frame
+        stamped.twist = convert.make_twist(out.twist)
+        publish(self.pub_stamped, stamped)
+        status = TwistStatus()
+        status.header.stamp = stamp
+        status.belief_hand_seq = out.belief_seq
+        status.target_wp = out.target_wp
+        status.zero = out.zero
+        status.reason = out.reason
+        publish(self.pub_status, status)
+
+
+def load_tool_params() -> ToolParams:
+    """The four nodes' parameter blocks as one ToolParams, for the single-process node: tool.launch loads
+    the same YAML at the launch namespace, so the blocks are human_goal_prediction/..., robot_goal/...
+    relative to this node's namespace, exactly where the four nodes find them as private parameters."""
+    def block(name: str) -> str:
+        return f"{name}/"
+
+    return ToolParams(
+        prediction=load_params(PredictionParams, block("human_goal_prediction")),
+        hand_time_source=str(rospy.get_param(block("human_goal_prediction") + "hand_time_source", "receipt")),
+        goal=GoalStepParams(RobotGoalParams(probability_threshold(), load_params(RobotGoalParams, block("robot_goal")).timer_mode),
+                            float(rospy.get_param(block("robot_goal") + "belief_timeout_s", 0.5))),
+        stop=StopStepParams(probability_threshold(), float(rospy.get_param(block("robot_stop") + "belief_timeout_s", 0.5)),
+                            float(rospy.get_param(block("robot_stop") + "goals_timeout_s", 0.5))),
+        twist=TwistStepParams(load_params(PolicyParams, block("robot_twist")),
+                              **{k: float(rospy.get_param(block("robot_twist") + k, d)) for k, d in (
+                                  ("ee_pose_timeout_s", 0.2), ("belief_timeout_s", 0.5), ("goals_timeout_s", 0.5),
+                                  ("stop_timeout_s", 0.5))}),
+    )
+
+
+def _fatal(message: str) -> SystemExit:
+    rospy.logfatal(f"{rospy.get_name()}: {message}")
+    return SystemExit(2)
+
+
+# --- the paper's four nodes ------------------------------------------------------------------
 
 
 class HumanGoalPredictionNode:
     def __init__(self) -> None:
-        self.base_frame = base_frame()
-        self.params = load_params(PredictionParams)
-        self.lock = threading.Lock()
-        self.predictor: GoalPredictor | None = None
-        self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
+        self.frame = base_frame()
+        params = load_params(PredictionParams)
         # receipt (paper): human/hand_pose (Pose), timed on arrival. stamp: human/hand_pose_stamped, timed by
         # header.stamp, so bursts from a loaded machine or network keep the tracker's real sample spacing.
-        self.time_source = str(param("hand_time_source", "receipt"))
-        if self.time_source not in ("receipt", "stamp"):
-            rospy.logfatal(f"{rospy.get_name()}: ~hand_time_source must be 'receipt' or 'stamp', got {self.time_source!r}")
-            raise SystemExit(2)
-        self.last_stamp: float | None = None
-        rospy.Subscriber("workpieces/poses", PoseArray, self.on_workpieces, queue_size=1)
-        if self.time_source == "receipt":
-            rospy.Subscriber("human/hand_pose", Pose, self.on_hand, queue_size=10, tcp_nodelay=True)
+        time_source = str(param("hand_time_source", "receipt"))
+        try:
+            self.step = PredictionStep(params, time_source)
+        except ValueError as exc:
+            raise _fatal(f"~hand_time_source: {exc}") from exc
+        self.lock = threading.Lock()
+        self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
+        rospy.Subscriber("workpieces/poses", PoseArray, guarded(self.on_workpieces), queue_size=1)
+        if time_source == "receipt":
+            rospy.Subscriber("human/hand_pose", Pose, guarded(self.on_hand), queue_size=10, tcp_nodelay=True)
         else:
-            rospy.Subscriber("human/hand_pose_stamped", PoseStamped, self.on_hand_stamped, queue_size=30, tcp_nodelay=True)
-        rospy.loginfo(f"{rospy.get_name()}: {self.params}, hand time source {self.time_source}")
+            rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(self.on_hand_stamped), queue_size=30,
+                             tcp_nodelay=True)
+        rospy.loginfo(f"{rospy.get_name()}: {params}, hand time source {time_source}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
-        arrays = parsed("workpieces/poses", convert.pose_array_to_arrays, "workpieces/poses", msg)
-        if arrays is None:
-            return
-        xyz = arrays[0]
-        with self.lock:
-            if self.predictor is None:
-                self.predictor = GoalPredictor(self.params, xyz)
-            else:
-                self.predictor.set_workpieces(xyz)
-        rospy.loginfo(f"{rospy.get_name()}: {len(xyz)} workpieces")
-
-    def on_hand_stamped(self, msg: PoseStamped) -> None:
-        stamp = msg.header.stamp.to_sec()
-        if stamp <= 0.0:
-            report("ignoring human/hand_pose_stamped: zero stamp (hand_time_source is 'stamp')")
+        try:
+            xyz = convert.pose_array_to_arrays("workpieces/poses", msg)[0]
+        except InputError as exc:
+            report(f"ignoring workpieces/poses: {exc}")
             return
         with self.lock:
-            if self.last_stamp is not None and stamp <= self.last_stamp:
-                report(f"ignoring human/hand_pose_stamped: stamp {stamp:.3f} s not after the previous {self.last_stamp:.3f} s")
-                return
-            self.last_stamp = stamp
-        self.on_hand(msg.pose, stamp)
+            why = self.step.workpieces(xyz)
+        log_problem(why)
+        if not why:
+            rospy.loginfo(f"{rospy.get_name()}: {len(xyz)} workpieces")
 
     def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
-        now = rospy.get_time() if stamp is None else stamp
+        now = rospy.get_time()
         try:
-            q = msg.orientation
-            if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):  # all-zero = "orientation unknown"
-                convert.pose_to_arrays("human/hand_pose", msg)
-            hand = convert.point_of(msg)
+            xyz = hand_xyz("human/hand_pose", msg)
         except InputError as exc:
             report(f"ignoring human/hand_pose: {exc}")
             return
         with self.lock:
-            if self.predictor is None:
-                warn("no workpieces/poses yet: cannot predict")
-                return
-            belief = self.predictor.update(now, hand)
-        out = GoalBelief()
-        out.header.stamp = rospy.Time.from_sec(now)
-        out.header.frame_id = self.base_frame
-        out.probabilities = belief.probabilities.tolist()
-        out.most_likely = belief.most_likely
-        out.hand_seq = belief.hand_seq
-        out.new_reach = belief.new_reach
-        out.start_point = Point(*map(float, belief.start_point))
-        self.pub.publish(out)
+            out, why = self.step.hand(now, xyz, stamp)
+        if out is None:
+            (warn if why.startswith("no workpieces") else report)(why)
+            return
+        publish(self.pub, belief_msg(out, self.frame))
+
+    def on_hand_stamped(self, msg: PoseStamped) -> None:
+        self.on_hand(msg.pose, msg.header.stamp.to_sec())
+
+
+def subscribe_belief(lock: threading.Lock, feed: Callable[[float, list[float], int], str],
+                     then: Callable[[], None] | None = None) -> None:
+    """The belief input of robot_goal, robot_stop and robot_twist: stamped on arrival, validated by the step."""
+
+    def on_belief(msg: GoalBelief) -> None:
+        with lock:
+            why = feed(rospy.get_time(), list(msg.probabilities), int(msg.hand_seq))
+        log_problem(why)
+        if then is not None and not why:
+            then()
+
+    rospy.Subscriber(BELIEF_TOPIC, GoalBelief, guarded(on_belief), queue_size=10, tcp_nodelay=True)
 
 
 class RobotGoalNode:
-    """Algorithm I at `rate_hz`; done goals and freed constraints survive a node restart
-    through the parameter server (~state)."""
+    """Algorithm I. Done goals and freed constraints are kept across a node restart through the
+    parameter server (``~state``), restored when the same task definition arrives again."""
 
     def __init__(self) -> None:
-        self.params = dataclasses.replace(load_params(RobotGoalParams), probability_threshold=probability_threshold())
+        algorithm = load_params(RobotGoalParams)
+        params = GoalStepParams(RobotGoalParams(probability_threshold(), algorithm.timer_mode),
+                                param("belief_timeout_s", 0.5, positive=True))
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
-        self.core: PossibleRobotGoals | None = None
-        self.codes: IntArray | None = None
-        self.t_min: FloatArray | None = None
-        self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True))
+        self.step = GoalStep(params)
+        saved = rospy.get_param(STATE_PARAM, None)
+        if saved:
+            self.step.restore(saved)
+            rospy.logwarn(f"{rospy.get_name()}: restart: will restore done {saved.get('done')}, freed {saved.get('freed')} "
+                          "when the same constraints arrive")
         self.pub = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)
-        rospy.Subscriber("workpieces/constraints", Int32MultiArray, self.on_constraints, queue_size=1)
-        rospy.Subscriber("human/min_task_time", Float32MultiArray, self.on_min_task_time, queue_size=1)
-        rospy.Subscriber("robot/goal_done", Int32, self.on_goal_done, queue_size=20)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), _guard(self.on_timer))
+        subscribe_belief(self.lock, lambda now, p, _seq: self.step.belief_in(now, p))
+        rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
+        rospy.Subscriber("human/min_task_time", Float32MultiArray, guarded(self.on_min_task_time), queue_size=1)
+        rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
 
     def on_constraints(self, msg: Int32MultiArray) -> None:
-        self._on_static("workpieces/constraints", "codes", lambda: validation.constraints(convert.int_array(msg)))
-
-    def on_min_task_time(self, msg: Float32MultiArray) -> None:
-        self._on_static("human/min_task_time", "t_min", lambda: validation.min_task_times(convert.float_array(msg)))
-
-    def _on_static(self, topic: str, attr: str, parse: Callable[[], Any]) -> None:
-        """A latched task-definition input: validate, store, and (re)configure Algorithm I."""
-        value = parsed(topic, parse)
-        if value is None:
-            return
         with self.lock:
-            setattr(self, attr, value)
-            self._configure()
-
-    def _configure(self) -> None:
-        if self.codes is None or self.t_min is None:
-            return
-        if self.codes.size != self.t_min.size:
-            report(f"constraints has {self.codes.size} entries but min_task_time {self.t_min.size}: waiting for a match")
-            return
-        if self.core is None:
-            self.core = PossibleRobotGoals(self.params, self.codes, self.t_min)
-            self._restore()
-        elif self.core.configure(self.codes, self.t_min):
-            rospy.logwarn(f"{rospy.get_name()}: new task definition {self.codes.tolist()}: state reset")
+            log_problem(self.step.constraints(convert.int_array(msg)))
             self._save()
 
-    def _restore(self) -> None:
-        assert self.core is not None and self.codes is not None  # called by _configure once both are set
-        saved = rospy.get_param("~state", None)
-        if not saved or list(saved.get("codes", [])) != self.codes.tolist():
-            return
-        for j in saved.get("done", []):
-            self.core.goal_done(int(j))
-        self.core.free(saved.get("freed", []))
-        rospy.logwarn(f"{rospy.get_name()}: restored state after restart: done {saved.get('done')}, freed {saved.get('freed')}")
-
-    def _save(self) -> None:
-        assert self.core is not None and self.codes is not None  # called only once configured
-        state = self.core.state()
-        freed = [int(j) for j in np.flatnonzero((self.codes == validation.ROBOT_CONSTRAINT) & (state.constraints != validation.ROBOT_CONSTRAINT))]
-        rospy.set_param("~state", {"codes": self.codes.tolist(), "done": [int(j) for j in np.flatnonzero(state.done)], "freed": freed})
+    def on_min_task_time(self, msg: Float32MultiArray) -> None:
+        with self.lock:
+            log_problem(self.step.min_task_time(convert.float_array(msg)))
+            self._save()
 
     def on_goal_done(self, msg: Int32) -> None:
         with self.lock:
-            if self.core is None:
-                report(f"robot/goal_done {msg.data} before constraints and min_task_time: ignored")
-                return
-            try:
-                if self.core.goal_done(msg.data):
-                    rospy.loginfo(f"{rospy.get_name()}: robot goal on WP {msg.data} done")
-                    self._save()
-            except InputError as exc:
-                report(f"ignoring robot/goal_done: {exc}")
+            result = self.step.goal_done(int(msg.data))
+            if result.accepted:
+                self._save()
+        if result.error:
+            rospy.logerr(f"{rospy.get_name()}: {result.error}") if result.violation else report(result.error)
+        if result.accepted:
+            rospy.loginfo(f"{rospy.get_name()}: robot goal on WP {msg.data} done")
+        elif not self.step.configured and not result.error:
+            rospy.logwarn(f"{rospy.get_name()}: robot/goal_done {msg.data} before the task definition: kept, applied when "
+                          "constraints and min_task_time arrive")
+
+    def _save(self) -> None:
+        state = self.step.saved_state()
+        if state is not None:
+            rospy.set_param(STATE_PARAM, state)
 
     def on_timer(self, _event: Any) -> None:
         now = rospy.get_time()
         with self.lock:
-            if self.core is None:
-                warn("waiting for workpieces/constraints and human/min_task_time")
-                return
-            before = self.core.state().constraints
-            problem = self.belief.problem("human goal belief", now)
-            if not problem and self.belief.value.size != self.core.n_wp:
-                problem = f"belief has {self.belief.value.size} WPs, constraints {self.core.n_wp}"
-            if problem:
-                warn(f"{problem}: Algorithm I timers held")
-                state = self.core.hold(now)
-            else:
-                state = self.core.step(now, self.belief.value)
-            if not np.array_equal(before, state.constraints):
-                rospy.loginfo(f"{rospy.get_name()}: constraints now {state.constraints.tolist()}")
+            out = self.step.cycle(now)
+            if out is not None and out.freed:
                 self._save()
-        out = PossibleGoals()
-        out.header.stamp = rospy.Time.from_sec(now)
-        out.wp_indices = list(state.possible)
-        out.constraints = state.constraints.tolist()
-        out.timers_s = state.timers_s.tolist()
-        out.done = state.done.tolist()
-        out.all_done = state.all_done
-        self.pub.publish(out)
+        if out is None:
+            warn("waiting for workpieces/constraints and human/min_task_time")
+            return
+        if out.held:
+            warn(f"{out.held}: Algorithm I timers held")
+        if out.freed:
+            rospy.loginfo(f"{rospy.get_name()}: constraints now {out.constraints.tolist()}")
+        publish(self.pub, goals_msg(out, now))
 
 
 class RobotStopNode:
     def __init__(self) -> None:
-        self.threshold = probability_threshold()
+        params = StopStepParams(probability_threshold(), param("belief_timeout_s", 0.5, positive=True),
+                                param("goals_timeout_s", 0.5, positive=True))
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
-        self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True))
-        self.goals = Latest(param("goals_timeout_s", 0.5, positive=True))
+        self.step = StopStep(params)
         self.last: tuple[bool, str] | None = None
         self.pub = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
-        rospy.Subscriber(GOALS_TOPIC, PossibleGoals, self.on_goals, queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), _guard(self.on_timer))
+        subscribe_belief(self.lock, lambda now, p, _seq: self.step.belief_in(now, p))
+        rospy.Subscriber(GOALS_TOPIC, PossibleGoals, guarded(self.on_goals), queue_size=10, tcp_nodelay=True)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
 
     def on_goals(self, msg: PossibleGoals) -> None:
         with self.lock:
-            self.goals.set(tuple(msg.wp_indices), rospy.get_time())
+            self.step.goals_in(rospy.get_time(), msg.wp_indices)
 
     def on_timer(self, _event: Any) -> None:
         now = rospy.get_time()
         with self.lock:
-            problem = self.goals.problem("possible robot goals", now) or self.belief.problem("human goal belief", now)
-            if problem:
-                stop, reason = True, problem
-            elif any(not 0 <= j < self.belief.value.size for j in self.goals.value):
-                stop, reason = True, f"possible goals {list(self.goals.value)} do not fit a belief over {self.belief.value.size} WPs"
-            else:
-                decision = decide_stop(self.goals.value, self.belief.value, self.threshold)
-                stop, reason = decision.stop, decision.reason
-        if (stop, reason) != self.last:
-            rospy.loginfo(f"{rospy.get_name()}: stop={stop} {reason}")
-            self.last = (stop, reason)
-        out = RobotStop()
-        out.header.stamp = rospy.Time.from_sec(now)
-        out.stop = stop
-        out.reason = reason
-        self.pub.publish(out)
+            out = self.step.cycle(now)
+        if (out.stop, out.reason) != self.last:
+            rospy.loginfo(f"{rospy.get_name()}: stop={out.stop} {out.reason}")
+            self.last = (out.stop, out.reason)
+        publish(self.pub, stop_msg(out, now))
 
 
 class RobotTwistNode:
-    """Publishes on every EE pose and belief message, and at `rate_hz` when neither arrives."""
+    """Publishes on every EE pose and belief message, and at ``rate_hz`` when neither arrives."""
 
     def __init__(self) -> None:
-        self.base_frame = base_frame()
-        self.policy = TwistPolicy(load_params(PolicyParams))
+        params = TwistStepParams(load_params(PolicyParams), param("ee_pose_timeout_s", 0.2, positive=True),
+                                 param("belief_timeout_s", 0.5, positive=True), param("goals_timeout_s", 0.5, positive=True),
+                                 param("stop_timeout_s", 0.5, positive=True))
         self.rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
-        self.ee = Latest(param("ee_pose_timeout_s", 0.2, positive=True))
-        self.goals = Latest(param("goals_timeout_s", 0.5, positive=True))
-        self.stop = Latest(param("stop_timeout_s", 0.5, positive=True))
-        self.goal_poses = Latest(None)
+        self.step = TwistStep(params)
+        self.out = TwistPublisher()
         self.last_publish = -np.inf
-        self.pub = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=10)
-        self.pub_stamped = rospy.Publisher("robot/twist_stamped", TwistStamped, queue_size=10)
-        self.pub_status = rospy.Publisher("robot_twist/status", TwistStatus, queue_size=10)
-        rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
-        rospy.Subscriber(GOALS_TOPIC, PossibleGoals, self.on_goals, queue_size=10, tcp_nodelay=True)
-        rospy.Subscriber(STOP_TOPIC, RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
-        self.belief = subscribe_belief(self, param("belief_timeout_s", 0.5, positive=True), then=self.cycle)
-        rospy.Subscriber("robot/ee_pose", Pose, self.on_ee_pose, queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), _guard(self.on_timer))
+        rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, guarded(self.on_goal_poses), queue_size=1)
+        rospy.Subscriber(GOALS_TOPIC, PossibleGoals, guarded(self.on_goals), queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber(STOP_TOPIC, RobotStop, guarded(self.on_stop), queue_size=10, tcp_nodelay=True)
+        subscribe_belief(self.lock, self.step.belief_in, then=self.cycle)
+        rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
-        poses = parsed("workpieces/robot_goal_poses", convert.pose_arrays_to_list, msg)
-        if poses is None:
+        try:
+            poses = convert.pose_arrays_to_list(msg)
+        except InputError as exc:
+            report(f"ignoring workpieces/robot_goal_poses: {exc}")
             return
         with self.lock:
-            self.goal_poses.set(poses, rospy.get_time())
+            log_problem(self.step.goal_poses_in(rospy.get_time(), poses))
 
     def on_goals(self, msg: PossibleGoals) -> None:
         with self.lock:
-            self.goals.set(tuple(msg.wp_indices), rospy.get_time())
+            self.step.goals_in(rospy.get_time(), msg.wp_indices)
 
     def on_stop(self, msg: RobotStop) -> None:
         with self.lock:
-            self.stop.set((bool(msg.stop), msg.reason), rospy.get_time())
+            self.step.stop_in(rospy.get_time(), bool(msg.stop), msg.reason)
 
     def on_ee_pose(self, msg: Pose) -> None:
-        pose = parsed("robot/ee_pose", convert.pose_to_arrays, "robot/ee_pose", msg)
-        if pose is None:
+        try:
+            xyz, quat = convert.pose_to_arrays("robot/ee_pose", msg)
+        except InputError as exc:
+            report(f"ignoring robot/ee_pose: {exc}")
             return
         with self.lock:
-            self.ee.set(pose, rospy.get_time())
+            why = self.step.ee_pose(rospy.get_time(), xyz, quat)
+        log_problem(why)
         self.cycle()
 
     def on_timer(self, _event: Any) -> None:
@@ -309,60 +384,138 @@ class RobotTwistNode:
 
     def cycle(self) -> None:
         now = rospy.get_time()
-        twist: FloatArray = np.zeros(6)
-        target, reason = -1, ""
         with self.lock:
-            reason = (
-                self.ee.problem("robot/ee_pose", now)
-                or self.goal_poses.problem("robot goal poses", now)
-                or self.goals.problem("possible robot goals", now)
-                or self.belief.problem("human goal belief", now)
-                or self.stop.problem("robot stop", now)
-            )
-            if not reason and self.stop.value[0]:
-                reason = f"stopped: {self.stop.value[1]}"
-            if not reason:
-                try:
-                    (xyz, quat), poses = self.ee.value, self.goal_poses.value
-                    result = self.policy.compute(xyz, quat, self.belief.value, self.goals.value, poses)
-                    twist, target = result.twist, result.target_wp
-                    if target < 0:
-                        reason = "no allowed target"
-                except InputError as exc:
-                    reason = f"invalid input: {exc}"
-                    report(reason)
-            seq = self.belief.seq
+            out, why = self.step.cycle(now)
             self.last_publish = now
-        stamp = rospy.Time.from_sec(now)
-        self.pub.publish(Float64MultiArray(data=twist.tolist()))
-        stamped = TwistStamped()
-        stamped.header.stamp = stamp
-        stamped.header.frame_id = self.base_frame
-        stamped.twist = convert.make_twist(twist)
-        self.pub_stamped.publish(stamped)
-        status = TwistStatus()
-        status.header.stamp = stamp
-        status.belief_hand_seq = seq
-        status.target_wp = target
-        status.zero = bool(reason)
-        status.reason = reason
-        self.pub_status.publish(status)
+        log_problem(why)
+        self.out.publish(out, now)
 
 
-def _guard(callback: Callable[[Any], None]) -> Callable[[Any], None]:
-    """Timer callbacks: publishing races with shutdown; that is not an error.
+# --- the single-process node -----------------------------------------------------------------
 
-    rospy closes the publishers in its shutdown hooks *before* `is_shutdown()` turns true, so the
-    test is `is_shutdown_requested()` (true from the start of the shutdown)."""
 
-    def wrapped(event: Any) -> None:
+class ToolNode:
+    """All four steps in one process (``ToolCore``), the same topics as the four nodes.
+
+    A hand sample runs prediction and the twist at once (as the four-node graph does on each belief);
+    an EE pose runs the twist; the ``rate_hz`` timer runs the whole step (Algorithm I, stop, twist) and
+    publishes possible goals and stop. Parameters: the four nodes' blocks under this node's name."""
+
+    def __init__(self) -> None:
+        params = load_tool_params()
+        self.rate_hz = float(rospy.get_param("robot_goal/rate_hz", 100.0))
+        self.frame = base_frame()
+        self.lock = threading.Lock()
+        self.core = ToolCore(params)
+        saved = rospy.get_param(STATE_PARAM, None)
+        if saved:
+            self.core.goal.restore(saved)
+        self.pending = ToolInputs()
+        self.pub_belief = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
+        self.pub_goals = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)
+        self.pub_stop = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
+        self.out = TwistPublisher()
+        self.last_stop: tuple[bool, str] | None = None
+        rospy.Subscriber("workpieces/poses", PoseArray, guarded(self.on_workpieces), queue_size=1)
+        rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, guarded(self.on_goal_poses), queue_size=1)
+        rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
+        rospy.Subscriber("human/min_task_time", Float32MultiArray, guarded(self.on_min_task_time), queue_size=1)
+        rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
+        if params.hand_time_source == "receipt":
+            rospy.Subscriber("human/hand_pose", Pose, guarded(self.on_hand), queue_size=10, tcp_nodelay=True)
+        else:
+            rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(self.on_hand_stamped), queue_size=30,
+                             tcp_nodelay=True)
+        rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
+        rospy.loginfo(f"{rospy.get_name()}: single-process tool, {params}")
+
+    def on_workpieces(self, msg: PoseArray) -> None:
         try:
-            callback(event)
-        except rospy.ROSException:
-            if not rospy.core.is_shutdown_requested():
-                raise
+            xyz = convert.pose_array_to_arrays("workpieces/poses", msg)[0]
+        except InputError as exc:
+            report(f"ignoring workpieces/poses: {exc}")
+            return
+        with self.lock:
+            self.pending.workpieces_xyz = xyz
 
-    return wrapped
+    def on_goal_poses(self, msg: PoseArrays) -> None:
+        try:
+            poses = convert.pose_arrays_to_list(msg)
+        except InputError as exc:
+            report(f"ignoring workpieces/robot_goal_poses: {exc}")
+            return
+        with self.lock:
+            self.pending.goal_poses = poses
+
+    def on_constraints(self, msg: Int32MultiArray) -> None:
+        with self.lock:
+            self.pending.constraints = convert.int_array(msg)
+
+    def on_min_task_time(self, msg: Float32MultiArray) -> None:
+        with self.lock:
+            self.pending.min_task_time_s = convert.float_array(msg)
+
+    def on_goal_done(self, msg: Int32) -> None:
+        with self.lock:
+            self.pending.goal_done.append(int(msg.data))
+
+    def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
+        try:
+            xyz = hand_xyz("human/hand_pose", msg)
+        except InputError as exc:
+            report(f"ignoring human/hand_pose: {exc}")
+            return
+        with self.lock:
+            self.pending.hands.append((xyz, stamp))
+        self.run(full=False)
+
+    def on_hand_stamped(self, msg: PoseStamped) -> None:
+        self.on_hand(msg.pose, msg.header.stamp.to_sec())
+
+    def on_ee_pose(self, msg: Pose) -> None:
+        try:
+            pose = convert.pose_to_arrays("robot/ee_pose", msg)
+        except InputError as exc:
+            report(f"ignoring robot/ee_pose: {exc}")
+            return
+        with self.lock:
+            self.pending.ee_pose = pose
+        self.run(full=False)
+
+    def on_timer(self, _event: Any) -> None:
+        self.run(full=True)
+
+    def run(self, full: bool) -> None:
+        now = rospy.get_time()
+        with self.lock:
+            inputs, self.pending = self.pending, ToolInputs()
+            out = self.core.step(now, inputs, full=full)
+            if out.goal_done_recorded or (out.goals is not None and out.goals.freed):
+                state = self.core.goal.saved_state()
+                if state is not None:
+                    rospy.set_param(STATE_PARAM, state)
+        for why in out.errors:
+            rospy.logerr(f"{rospy.get_name()}: {why}") if "violation" in why else report(why)
+        for belief in out.beliefs:
+            publish(self.pub_belief, belief_msg(belief, self.frame))
+        if full:
+            if out.goals is None:
+                warn("waiting for workpieces/constraints and human/min_task_time")
+            else:
+                if out.goals.held:
+                    warn(f"{out.goals.held}: Algorithm I timers held")
+                if out.goals.freed:
+                    rospy.loginfo(f"{rospy.get_name()}: constraints now {out.goals.constraints.tolist()}")
+                publish(self.pub_goals, goals_msg(out.goals, now))
+            if (out.stop.stop, out.stop.reason) != self.last_stop:
+                rospy.loginfo(f"{rospy.get_name()}: stop={out.stop.stop} {out.stop.reason}")
+                self.last_stop = (out.stop.stop, out.stop.reason)
+            publish(self.pub_stop, stop_msg(out.stop, now))
+        self.out.publish(out.twist, now)
+
+
+# --- entry points ----------------------------------------------------------------------------
 
 
 def _run(name: str, cls: type) -> None:
@@ -385,3 +538,7 @@ def main_robot_stop() -> None:
 
 def main_robot_twist() -> None:
     _run("robot_twist", RobotTwistNode)
+
+
+def main_tool() -> None:
+    _run("tool", ToolNode)

@@ -43,10 +43,16 @@ class PolicyParams:
     # tolerance, and the session never ends.
     commit_radius_m: float = 0.075
     commit_max_probability: float = 0.5
+    # When the most likely hypothesis leaves the robot no target (its WP is the only possible one), hold
+    # still (default: never creep towards the WP the human most likely works on) or, as the paper's
+    # formula does, move under the other hypotheses' weight (False). The status says which.
+    hold_without_target: bool = True
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if name == "commit_radius_m":
+            if name == "hold_without_target":
+                ok = isinstance(value, bool)
+            elif name == "commit_radius_m":
                 ok = np.isfinite(value) and value >= 0
             elif name == "commit_max_probability":
                 ok = np.isfinite(value) and 0 < value <= 1
@@ -62,6 +68,7 @@ class TwistResult:
     twist: FloatArray        # (6,) vx vy vz wx wy wz, robot_base
     target_wp: int           # WP of the target under the most likely hypothesis (-1 none)
     values: FloatArray       # (N,) V_{g_h}(x) per hypothesis (inf where no target)
+    heading_wp: int = -1     # WP the twist descends to with the most weight (-1 none)
 
 
 def huber(d: FloatArray, switch: float) -> FloatArray:
@@ -153,6 +160,7 @@ class TwistPolicy:
             twist += b_first * descent_to(second)
         most_likely = int(np.argmax(b))
         target = (second if most_likely == first else first)
+        heading = first if (committed or 1.0 - b_first >= b_first or second < 0) else second
         if not np.all(np.isfinite(twist)):
             raise InputError("robot_twist: computed a non-finite twist")
-        return TwistResult(self.limit(twist), target, values)
+        return TwistResult(self.limit(twist), target, values, heading)

@@ -1,0 +1,46 @@
+# The paper profile: the tool exactly as the seed paper (Pulikottil et al.) describes it; where the paper
+# is silent, as the authors' own code (repository terrinbabu/ROS, FACTS.md) does; where both are silent,
+# the project's choice, marked "(ours)". Load it with `roslaunch hrc_tool tool.launch profile:=paper`.
+# Same keys as config/tool.yaml (the default profile); README "Two profiles" compares them.
+probability_threshold: 0.9   # P^T: Algorithm I line 2 "P^T(G^h) <- 0.9"; Sec. 2.2 "(set at 0.9)"
+human_goal_prediction:
+  cost: linear               # Sec. 2.1, Eq. 1: MaxEnt IOC after Dragan & Srinivasa [21], C = beta x path length
+  beta: 10.0                 # 1/m; paper silent; authors' humpred.py: cost = 10 x Euclidean distance
+  time_cost_mps: 0.0         # m/s; Eq. 1 has no time term (kappa = 0: exactly the observed path length)
+  filter_window: 1           # samples; paper silent; humpred.py uses each raw hand sample (no filter)
+  max_gap_s: 0.5             # s; humpred.py restarts the prediction when the hand is lost (NaN) = a gap
+  goal_radius_m: 0.15        # m; unused with time_cost_mps 0 (the at-goal test only feeds the time term)
+  rest_speed_mps: 0.12       # m/s; Eq. 1 "from the initial position p0" of the reach: paper and humpred.py
+  rest_time_s: 0.2           # s;   silent on when a reach starts; SPEC 3.1 requires re-anchoring S: (ours)
+  leave_radius_m: 0.05       # m;   the default profile's rule, unchanged
+  speed_window_s: 0.2        # s;   (ours, as above)
+  hand_time_source: receipt  # humpred.py subscribes to a geometry_msgs/Pose and uses it on arrival
+robot_goal:
+  rate_hz: 100.0             # Hz; delta t of Algorithm I; paper silent: (ours, SPEC 3.2 default)
+  timer_mode: continuous     # Algorithm I lines 9-11 "Timer start" / "Timer stop"; Sec. 2.2 "The timer stops
+                             # once P is lower than the threshold": restart from zero at the next rise
+  belief_timeout_s: 0.5      # s; paper silent: (ours) a stale belief holds the timers
+robot_stop:
+  rate_hz: 100.0             # Hz; (ours)
+  belief_timeout_s: 0.5      # s; (ours) missing/stale inputs stop the robot
+  goals_timeout_s: 0.5       # s; (ours)
+  # The rule itself is SPEC 3.3 / the authors' pomdp_stop.cpp: stop when no possible goal, or when the
+  # only one left is the human's most likely WP with P > P^T. It has no parameters.
+robot_twist:
+  rate_hz: 100.0                   # Hz; (ours)
+  translation_switch_m: 0.075      # m; authors' itia_hindsight_assistance_policy Huber translation switch
+  rotation_switch_rad: 0.0436332   # rad; same file: pi/72
+  translation_cost: 15.0           # same file: robot translation cost multiplier
+  rotation_cost: 0.15              # same file: robot rotation cost multiplier
+  cruise_linear_mps: 0.2           # m/s; paper silent: the JACO2 limit (ours)
+  cruise_angular_radps: 0.6        # rad/s; (ours)
+  max_linear_mps: 0.2              # m/s; JACO2 Cartesian limit (Kinova spec, settable 0.04-0.2)
+  max_angular_radps: 1.07          # rad/s; JACO2 (settable 0.16-1.07)
+  commit_radius_m: 0.03            # m; the authors' robot switched to a planned move within 0.03 m of the target
+  commit_max_probability: 0.5      # (ours) no commitment to a WP the human is as likely as not to be on
+  hold_without_target: false       # SPEC 3.4 formula: a hypothesis without a target contributes zero, the
+                                   # others still move the robot
+  ee_pose_timeout_s: 0.2           # s; (ours) stale EE pose -> zero twist
+  belief_timeout_s: 0.5            # s; (ours)
+  goals_timeout_s: 0.5             # s; (ours)
+  stop_timeout_s: 0.5              # s; (ours)

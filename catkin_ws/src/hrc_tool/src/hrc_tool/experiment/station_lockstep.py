@@ -1,0 +1,123 @@
+"""The whole station in one process, stepped in lockstep (SPEC 6): participant -> tracker -> ToolCore ->
+RobotAction (pybullet JACO2, photo task), 100 Hz of sim time, no ROS, deterministic for a seed.
+
+What the live graph adds and this does not: transport delays and the camera/perception path (the WP
+poses here are the scene's, as the oracle publishes them). It runs the tool's exact core, so it is the
+fast path for experiments and for reproducing a live session's decisions.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hrc_common.geometry import FloatArray, matrix_to_quat
+from hrc_common.scene import Scene
+from hrc_tool.experiment.session_log import SessionLog, SessionSummary
+from hrc_tool.human.participant_params import ParticipantPopulation
+from hrc_tool.human.population import make_participant, participant_scene
+from hrc_tool.human.skeleton import TRACKER_RATE_HZ
+from hrc_tool.human.tracking import process_frame
+from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, scene_goal_poses
+from hrc_tool.sim.arm import ArmParams
+from hrc_tool.sim.photo_task import PhotoParams
+from hrc_tool.sim.robot_action import RobotAction
+from hrc_tool.sim.world import StationWorld
+from hrc_tool.tool.core import ToolCore, ToolInputs, ToolOutputs, ToolParams
+
+
+@dataclass
+class LockstepResult:
+    completed: bool
+    end_s: float
+    robot_done: list[tuple[int, float]]          # (WP, sim time) of each goal_done
+    human_events: list[tuple[float, str, int]]   # (time, kind, WP)
+    summary: SessionSummary | None
+    last: ToolOutputs | None = None
+    # every trace_every_s: t, possible goals, stop, twist status reason, twist target, EE xyz, twist, joints
+    trace: list[tuple[float, tuple[int, ...], bool, str, int, FloatArray, FloatArray, FloatArray]] = field(default_factory=list)
+
+
+def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams | None = None,
+                         max_duration_s: float = 300.0, population: ParticipantPopulation | None = None,
+                         trace_every_s: float = 0.0, cache_dir: Path | None = None,
+                         goal_params: GoalPoseParams | None = None) -> LockstepResult:
+    """One session of the participant ``seed`` with the tool on ``scene`` (already randomised if wanted)."""
+    tool = tool or ToolParams()
+    tmp = None
+    if cache_dir is None:
+        tmp = tempfile.TemporaryDirectory()
+        cache_dir = Path(tmp.name)
+    world = StationWorld(scene, cache_dir)
+    try:
+        return _run(scene, seed, T_base_tracker, tool, max_duration_s, population, trace_every_s, world, goal_params)
+    finally:
+        world.close()
+        if tmp is not None:
+            tmp.cleanup()
+
+
+def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, max_duration_s: float,
+         population: ParticipantPopulation | None, trace_every_s: float, world: StationWorld,
+         goal_params: GoalPoseParams | None) -> LockstepResult:
+    action = RobotAction(world, ArmParams(), PhotoParams())
+    core = ToolCore(tool)
+    pscene = participant_scene(scene, T_base_tracker)
+    participant = make_participant(pscene, seed, population)
+    goal_poses = [candidate_arrays(c) for c in scene_goal_poses(scene, goal_params)]
+    log = SessionLog(scene.n_wp, 0.0, [w.name for w in scene.workpieces], [w.human_task for w in scene.workpieces],
+                     [w.robot_task for w in scene.workpieces])
+    t, frame_dt = 0.0, 1.0 / TRACKER_RATE_HZ
+    next_frame = frame_dt
+    T_ee = world.ee_pose()
+    statics = ToolInputs(workpieces_xyz=scene.wp_positions(), goal_poses=goal_poses, constraints=scene.constraints(),
+                         min_task_time_s=np.array([tt.min_s for tt in pscene.task_times]),
+                         ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3])))
+    out = core.step(t, statics)
+    robot_done: list[tuple[int, float]] = []
+    human_events: list[tuple[float, str, int]] = []
+    new_done: list[int] = []
+    human_done_for_participant: list[int] = []
+    human_finished = False
+    trace = []
+    next_trace = 0.0
+    while t < max_duration_s:
+        hands: list[tuple[FloatArray, float | None]] = []
+        if t + 1e-9 >= next_frame:
+            step = participant.step(next_frame, human_done_for_participant, T_ee[:3, 3])
+            human_done_for_participant = []
+            for e in step.events:
+                human_events.append((e.time_s, str(e.kind), e.wp))
+                log.human_event(e.time_s, str(e.kind), e.wp)
+            _, hand, _, _ = process_frame(step.frame, T_base_tracker)
+            if hand is not None:
+                hands.append((hand.xyz_base, None))
+                log.hand(t, hand.xyz_base)
+            human_finished = human_finished or step.finished
+            next_frame += frame_dt
+        out = core.step(t, ToolInputs(hands=hands, goal_done=new_done, ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))))
+        new_done = []
+        action.set_command(t, out.twist.twist)
+        assert out.goals is not None
+        astep = action.step(t, out.stop.stop, out.goals.possible, goal_poses)
+        log.robot_stop(t, out.stop.stop)
+        log.ee(t, astep.ee_xyz)
+        if trace_every_s > 0 and t >= next_trace:
+            trace.append((t, out.goals.possible, out.stop.stop, out.twist.reason, out.twist.target_wp, T_ee[:3, 3].copy(),
+                          out.twist.twist.copy(), astep.q.copy()))
+            next_trace += trace_every_s
+        t = astep.t_s
+        T_ee = astep.T_base_ee
+        if astep.done_wp >= 0:
+            robot_done.append((astep.done_wp, t))
+            log.robot_goal_done(t, astep.done_wp)
+            new_done.append(astep.done_wp)
+            human_done_for_participant.append(astep.done_wp)
+        if human_finished and len(robot_done) == scene.n_wp:
+            break
+    completed = human_finished and len(robot_done) == scene.n_wp
+    summary = log.summary(t) if completed else None
+    return LockstepResult(completed, t, robot_done, human_events, summary, out, trace)

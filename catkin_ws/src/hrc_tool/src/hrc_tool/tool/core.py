@@ -1,0 +1,569 @@
+"""The tool's per-cycle rules in one ROS-free place (SPEC 6): ``ToolCore.step(now, inputs) -> outputs``.
+
+The four cores (prediction, Algorithm I, stop, policy) say *what* to compute; the steps here say *when*
+and *with which inputs*: every input is validated once, stamped with its arrival time, and judged fresh
+or stale; a stale or invalid input holds the robot still (stop, zero twist) and holds Algorithm I's
+timers; a ``stop`` zeroes the twist; the state that must survive a node restart (done goals, freed
+constraints) can be saved and restored. Four step objects map one-to-one onto the paper's four nodes:
+
+    PredictionStep   human_goal_prediction   hand samples + WP poses      -> belief
+    GoalStep         robot_goal              belief + constraints + T_min -> possible goals (Algorithm I)
+    StopStep         robot_stop              belief + possible goals      -> stop
+    TwistStep        robot_twist             everything above + EE pose   -> twist and its status
+
+A node owns one step and only time-stamps arrivals, calls it and publishes what it returns; the
+single-process ``tool`` node, the lockstep runners and bag replay drive all four through ``ToolCore``.
+Bad input never raises out of a step: it is refused with a message (``Refused``) that the caller logs,
+and the step keeps what it had.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from hrc_common import validation
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray, IntArray
+from hrc_tool.tool.policy import PolicyParams, TwistPolicy
+from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
+from hrc_tool.tool.robot_goals import GoalState, PossibleRobotGoals, RobotGoalParams
+from hrc_tool.tool.robot_stop import decide_stop
+
+T = TypeVar("T")
+GoalPoses = list[tuple[FloatArray, FloatArray]]
+
+
+class Refused(str):
+    """Why an input was not taken (a non-empty message naming the input); '' = taken."""
+
+
+def _attempt(topic: str, fn: Callable[[], T]) -> tuple[T | None, str]:
+    try:
+        return fn(), ""
+    except InputError as exc:
+        return None, f"ignoring {topic}: {exc}"
+
+
+@dataclass
+class Stamped(Generic[T]):
+    """The latest value of one input and when it arrived (s, the caller's clock)."""
+
+    timeout_s: float | None
+    value: T | None = None
+    t_s: float | None = None
+
+    def set(self, value: T, now: float) -> None:
+        self.value, self.t_s = value, now
+
+    def clear(self) -> None:
+        self.value, self.t_s = None, None
+
+    def problem(self, name: str, now: float) -> str:
+        """'' if usable at ``now``, else why not (missing / stale)."""
+        if self.value is None or self.t_s is None:
+            return f"no {name} yet"
+        if self.timeout_s is not None and now - self.t_s > self.timeout_s:
+            return f"{name} stale ({now - self.t_s:.2f} s old > {self.timeout_s} s)"
+        return ""
+
+
+# --- human_goal_prediction -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BeliefOut:
+    time_s: float                 # time of the hand sample (arrival or tracker stamp)
+    probabilities: FloatArray     # (N,), scene order
+    most_likely: int
+    hand_seq: int
+    new_reach: bool
+    start_point: FloatArray       # (3,)
+
+
+class PredictionStep:
+    """Belief over the human's goal from the hand samples (``hand_time_source`` decides their time)."""
+
+    def __init__(self, params: PredictionParams, hand_time_source: str = "receipt") -> None:
+        if hand_time_source not in ("receipt", "stamp"):
+            raise ValueError(f"hand_time_source must be 'receipt' or 'stamp', got {hand_time_source!r}")
+        self.params = params
+        self.hand_time_source = hand_time_source
+        self.predictor: GoalPredictor | None = None
+        self.last_stamp: float | None = None
+
+    @property
+    def n_wp(self) -> int:
+        return 0 if self.predictor is None else self.predictor.n_goals
+
+    def workpieces(self, wp_xyz: ArrayLike) -> str:
+        def apply() -> None:
+            xyz = validation.finite_array("workpieces/poses", wp_xyz)
+            if self.predictor is None:
+                self.predictor = GoalPredictor(self.params, xyz)
+            else:
+                self.predictor.set_workpieces(xyz)
+
+        return _attempt("workpieces/poses", apply)[1]
+
+    def hand(self, now: float, hand_xyz: ArrayLike, stamp_s: float | None = None) -> tuple[BeliefOut | None, str]:
+        """One hand sample that arrived at ``now`` (tracker stamp ``stamp_s`` with 'stamp' timing).
+        Returns the new belief, or None and why not."""
+        t = now
+        if self.hand_time_source == "stamp":
+            if stamp_s is None or not np.isfinite(stamp_s) or stamp_s <= 0.0:
+                return None, "ignoring human/hand_pose_stamped: zero or missing stamp (hand_time_source is 'stamp')"
+            if self.last_stamp is not None and stamp_s <= self.last_stamp:
+                return None, (f"ignoring human/hand_pose_stamped: stamp {stamp_s:.3f} s not after the previous "
+                              f"{self.last_stamp:.3f} s")
+            t = stamp_s
+        if self.predictor is None:
+            return None, "no workpieces/poses yet: cannot predict"
+        predictor = self.predictor
+        belief, why = _attempt("human/hand_pose", lambda: predictor.update(t, validation.position("hand position", hand_xyz)))
+        if belief is None:
+            return None, why
+        if self.hand_time_source == "stamp":
+            self.last_stamp = t
+        return BeliefOut(t, belief.probabilities, belief.most_likely, belief.hand_seq, belief.new_reach, belief.start_point), ""
+
+
+# --- robot_goal (Algorithm I) ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GoalStepParams:
+    algorithm: RobotGoalParams = field(default_factory=RobotGoalParams)
+    belief_timeout_s: float = 0.5
+
+
+@dataclass(frozen=True)
+class GoalsOut:
+    possible: tuple[int, ...]
+    constraints: IntArray
+    timers_s: FloatArray
+    done: np.ndarray[Any, np.dtype[np.bool_]]
+    all_done: bool
+    held: str                 # '' or why the timers were held this cycle (stale / invalid belief)
+    freed: tuple[int, ...]    # WPs whose robot constraint was freed in this cycle
+
+
+@dataclass(frozen=True)
+class GoalDoneResult:
+    accepted: bool            # recorded now (False: a repeat, or kept until the task definition arrives)
+    error: str                # '' or what is wrong (out of range, or a robot-constraint violation)
+    violation: bool           # the robot reported a goal on a WP still under robot constraint
+
+
+class GoalStep:
+    """Algorithm I with its inputs: constraints and T_min (latched), goal_done events, the belief.
+
+    * Nothing is decided before both constraints and T_min have arrived with matching lengths.
+    * A ``goal_done`` that arrives before them is kept and applied when they arrive.
+    * A ``goal_done`` for a WP whose TPC is still a robot constraint is recorded (the photo was taken:
+      nothing already done is lost) and reported as a violation, counted in ``violations``.
+    * A stale belief, or one over another number of WPs, holds the timers (neither advance nor reset).
+    * ``saved_state()`` / ``restore()``: done goals and freed constraints, for a node restart with
+      the same task definition.
+    """
+
+    def __init__(self, params: GoalStepParams) -> None:
+        self.params = params
+        self.core: PossibleRobotGoals | None = None
+        self.codes: IntArray | None = None
+        self.t_min: FloatArray | None = None
+        self.belief: Stamped[FloatArray] = Stamped(params.belief_timeout_s)
+        self.pending_done: list[int] = []
+        self.violations = 0
+        self._restore_state: dict[str, Any] | None = None
+
+    # inputs
+    def constraints(self, codes: ArrayLike) -> str:
+        value, why = _attempt("workpieces/constraints", lambda: validation.constraints(codes))
+        if value is not None:
+            self.codes = value
+            why = self._configure()
+        return why
+
+    def min_task_time(self, t_min_s: ArrayLike) -> str:
+        value, why = _attempt("human/min_task_time", lambda: validation.min_task_times(t_min_s))
+        if value is not None:
+            self.t_min = value
+            why = self._configure()
+        return why
+
+    def belief_in(self, now: float, probabilities: ArrayLike) -> str:
+        value, why = _attempt("human/goal_belief", lambda: validation.probabilities(probabilities))
+        if value is not None:
+            self.belief.set(value, now)
+        return why
+
+    def goal_done(self, wp: int) -> GoalDoneResult:
+        if self.core is None:
+            if not isinstance(wp, int | np.integer) or wp < 0:
+                return GoalDoneResult(False, f"ignoring robot/goal_done {wp}: not a WP index", False)
+            self.pending_done.append(int(wp))
+            return GoalDoneResult(False, "", False)
+        core = self.core
+        try:
+            index = validation.wp_index("robot/goal_done", wp, core.n_wp)
+        except InputError as exc:
+            return GoalDoneResult(False, f"ignoring robot/goal_done: {exc}", False)
+        violation = bool(core.state().constraints[index] == validation.ROBOT_CONSTRAINT)
+        accepted = core.goal_done(index)
+        error = ""
+        if violation and accepted:
+            self.violations += 1
+            error = (f"robot/goal_done {index}: the robot goal on WP {index} was performed while its TPC is still a "
+                     f"robot constraint (violation {self.violations}; recorded as done)")
+        return GoalDoneResult(accepted, error, violation and accepted)
+
+    def _configure(self) -> str:
+        if self.codes is None or self.t_min is None:
+            return ""
+        if self.codes.size != self.t_min.size:
+            return f"constraints has {self.codes.size} entries but min_task_time {self.t_min.size}: waiting for a match"
+        if self.core is None:
+            self.core = PossibleRobotGoals(self.params.algorithm, self.codes, self.t_min)
+            if self._restore_state is not None:
+                self._apply_restore(self._restore_state)
+        else:
+            self.core.configure(self.codes, self.t_min)
+        pending, self.pending_done = self.pending_done, []
+        errors = [r.error for r in (self.goal_done(j) for j in pending) if r.error]
+        return "; ".join(errors)
+
+    @property
+    def configured(self) -> bool:
+        return self.core is not None
+
+    # cycle
+    def cycle(self, now: float) -> GoalsOut | None:
+        """One Algorithm I cycle at ``now``; None until the task definition is complete."""
+        if self.core is None:
+            return None
+        before = self.core.state().constraints
+        held = self.belief.problem("human goal belief", now)
+        if not held and self.belief.value is not None and self.belief.value.size != self.core.n_wp:
+            held = f"belief has {self.belief.value.size} WPs, constraints {self.core.n_wp}"
+        if held or self.belief.value is None:
+            state = self.core.hold(now)
+        else:
+            state = self.core.step(now, self.belief.value)
+        freed = tuple(int(j) for j in np.flatnonzero((before == validation.ROBOT_CONSTRAINT)
+                                                      & (state.constraints != validation.ROBOT_CONSTRAINT)))
+        return self._out(state, held, freed)
+
+    @staticmethod
+    def _out(state: GoalState, held: str, freed: tuple[int, ...]) -> GoalsOut:
+        return GoalsOut(state.possible, state.constraints, state.timers_s, state.done, state.all_done, held, freed)
+
+    # restart state
+    def saved_state(self) -> dict[str, Any] | None:
+        if self.core is None or self.codes is None:
+            return None
+        state = self.core.state()
+        freed = np.flatnonzero((self.codes == validation.ROBOT_CONSTRAINT) & (state.constraints != validation.ROBOT_CONSTRAINT))
+        return {"codes": self.codes.tolist(), "done": [int(j) for j in np.flatnonzero(state.done)], "freed": [int(j) for j in freed]}
+
+    def restore(self, saved: dict[str, Any] | None) -> None:
+        """Apply a saved state when (or as soon as) the same task definition is configured."""
+        if not saved:
+            return
+        self._restore_state = dict(saved)
+        if self.core is not None:
+            self._apply_restore(self._restore_state)
+
+    def _apply_restore(self, saved: dict[str, Any]) -> None:
+        assert self.core is not None and self.codes is not None
+        self._restore_state = None
+        if list(saved.get("codes", [])) != self.codes.tolist():
+            return
+        for j in saved.get("done", []):
+            self.core.goal_done(int(j))
+        self.core.free([int(j) for j in saved.get("freed", [])])
+
+
+# --- robot_stop ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StopStepParams:
+    probability_threshold: float = validation.DEFAULT_PROBABILITY_THRESHOLD
+    belief_timeout_s: float = 0.5
+    goals_timeout_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        validation.probability_threshold(self.probability_threshold)
+
+
+@dataclass(frozen=True)
+class StopOut:
+    stop: bool
+    reason: str
+
+
+class StopStep:
+    """SPEC 3.3 plus safety: stop when no possible goal, or the only one is the human's likely WP (P > P^T),
+    and whenever an input is missing, stale or inconsistent."""
+
+    def __init__(self, params: StopStepParams) -> None:
+        self.params = params
+        self.belief: Stamped[FloatArray] = Stamped(params.belief_timeout_s)
+        self.goals: Stamped[tuple[int, ...]] = Stamped(params.goals_timeout_s)
+
+    def belief_in(self, now: float, probabilities: ArrayLike) -> str:
+        value, why = _attempt("human/goal_belief", lambda: validation.probabilities(probabilities))
+        if value is not None:
+            self.belief.set(value, now)
+        return why
+
+    def goals_in(self, now: float, possible: Sequence[int]) -> str:
+        self.goals.set(tuple(int(j) for j in possible), now)
+        return ""
+
+    def cycle(self, now: float) -> StopOut:
+        problem = self.goals.problem("possible robot goals", now) or self.belief.problem("human goal belief", now)
+        if problem:
+            return StopOut(True, problem)
+        assert self.goals.value is not None and self.belief.value is not None
+        if any(not 0 <= j < self.belief.value.size for j in self.goals.value):
+            return StopOut(True, f"possible goals {list(self.goals.value)} do not fit a belief over {self.belief.value.size} WPs")
+        decision = decide_stop(self.goals.value, self.belief.value, self.params.probability_threshold)
+        return StopOut(decision.stop, decision.reason)
+
+
+# --- robot_twist -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TwistStepParams:
+    policy: PolicyParams = field(default_factory=PolicyParams)
+    ee_pose_timeout_s: float = 0.2
+    belief_timeout_s: float = 0.5
+    goals_timeout_s: float = 0.5
+    stop_timeout_s: float = 0.5
+
+
+@dataclass(frozen=True)
+class TwistOut:
+    twist: FloatArray       # (6,), zero whenever ``zero``
+    target_wp: int          # the WP the twist heads for (-1 when zero)
+    zero: bool
+    reason: str             # why it is zero ('' otherwise)
+    belief_seq: int         # hand_seq of the belief used
+
+
+NO_TARGET = "no allowed target under the most likely hypothesis"
+
+
+class TwistStep:
+    """The QMDP twist with its gates: zero while stopped, while any input is missing/stale/invalid,
+    and when the twist would have no target; the status always says what the twist does."""
+
+    def __init__(self, params: TwistStepParams) -> None:
+        self.params = params
+        self.policy = TwistPolicy(params.policy)
+        self.ee: Stamped[tuple[FloatArray, FloatArray]] = Stamped(params.ee_pose_timeout_s)
+        self.goal_poses: Stamped[GoalPoses] = Stamped(None)
+        self.goals: Stamped[tuple[int, ...]] = Stamped(params.goals_timeout_s)
+        self.stop: Stamped[tuple[bool, str]] = Stamped(params.stop_timeout_s)
+        self.belief: Stamped[FloatArray] = Stamped(params.belief_timeout_s)
+        self.belief_seq = 0
+
+    def ee_pose(self, now: float, xyz: ArrayLike, quat: ArrayLike) -> str:
+        def parse() -> tuple[FloatArray, FloatArray]:
+            p, q = validation.poses("robot/ee_pose", np.asarray(xyz, dtype=float)[None, :], np.asarray(quat, dtype=float)[None, :])
+            return p[0], q[0]
+
+        value, why = _attempt("robot/ee_pose", parse)
+        if value is not None:
+            self.ee.set(value, now)
+        return why
+
+    def goal_poses_in(self, now: float, poses: GoalPoses) -> str:
+        def parse() -> GoalPoses:
+            return [validation.poses(f"robot goal poses[{i}]", xyz, q, allow_empty=True) for i, (xyz, q) in enumerate(poses)]
+
+        value, why = _attempt("workpieces/robot_goal_poses", parse)
+        if value is not None:
+            self.goal_poses.set(value, now)
+        return why
+
+    def goals_in(self, now: float, possible: Sequence[int]) -> str:
+        self.goals.set(tuple(int(j) for j in possible), now)
+        return ""
+
+    def stop_in(self, now: float, stop: bool, reason: str = "") -> str:
+        self.stop.set((bool(stop), str(reason)), now)
+        return ""
+
+    def belief_in(self, now: float, probabilities: ArrayLike, seq: int = 0) -> str:
+        value, why = _attempt("human/goal_belief", lambda: validation.probabilities(probabilities))
+        if value is not None:
+            self.belief.set(value, now)
+            self.belief_seq = int(seq)
+        return why
+
+    def cycle(self, now: float) -> tuple[TwistOut, str]:
+        """The twist at ``now`` and an error to log ('' if none)."""
+        reason = (self.ee.problem("robot/ee_pose", now) or self.goal_poses.problem("robot goal poses", now)
+                  or self.goals.problem("possible robot goals", now) or self.belief.problem("human goal belief", now)
+                  or self.stop.problem("robot stop", now))
+        seq = self.belief_seq
+        if reason:
+            return TwistOut(np.zeros(6), -1, True, reason, seq), ""
+        assert self.stop.value is not None and self.ee.value is not None and self.goal_poses.value is not None
+        assert self.belief.value is not None and self.goals.value is not None
+        if self.stop.value[0]:
+            return TwistOut(np.zeros(6), -1, True, f"stopped: {self.stop.value[1]}", seq), ""
+        xyz, quat = self.ee.value
+        try:
+            result = self.policy.compute(xyz, quat, self.belief.value, self.goals.value, self.goal_poses.value)
+        except InputError as exc:
+            reason = f"invalid input: {exc}"
+            return TwistOut(np.zeros(6), -1, True, reason, seq), reason
+        if result.target_wp >= 0:
+            return TwistOut(result.twist, result.target_wp, False, "", seq), ""
+        if self.params.policy.hold_without_target or result.heading_wp < 0 or not np.any(result.twist):
+            return TwistOut(np.zeros(6), -1, True, NO_TARGET, seq), ""
+        # The paper's formula: the other hypotheses still pull towards their target; say which.
+        return TwistOut(result.twist, result.heading_wp, False, "", seq), ""
+
+
+# --- the whole tool --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ToolParams:
+    prediction: PredictionParams = field(default_factory=PredictionParams)
+    hand_time_source: str = "receipt"
+    goal: GoalStepParams = field(default_factory=GoalStepParams)
+    stop: StopStepParams = field(default_factory=StopStepParams)
+    twist: TwistStepParams = field(default_factory=TwistStepParams)
+
+    @classmethod
+    def from_config(cls, config: dict[str, Any]) -> ToolParams:
+        """From a tool.yaml-shaped mapping (blocks per node, ``probability_threshold`` at the top);
+        unknown keys are an error naming them."""
+        def build(kind: type[T], block: dict[str, Any], where: str, skip: tuple[str, ...] = ()) -> T:
+            names = {f for f in kind.__dataclass_fields__}  # type: ignore[attr-defined]
+            unknown = sorted(set(block) - names - set(skip))
+            if unknown:
+                raise ValueError(f"{where}: unknown parameter(s) {unknown}")
+            return kind(**{k: v for k, v in block.items() if k in names})
+
+        threshold = validation.probability_threshold(config.get("probability_threshold", validation.DEFAULT_PROBABILITY_THRESHOLD))
+        pred = dict(config.get("human_goal_prediction") or {})
+        hand_time_source = str(pred.pop("hand_time_source", "receipt"))
+        goal = dict(config.get("robot_goal") or {})
+        stop = dict(config.get("robot_stop") or {})
+        twist = dict(config.get("robot_twist") or {})
+        timeouts = ("ee_pose_timeout_s", "belief_timeout_s", "goals_timeout_s", "stop_timeout_s")
+        return cls(
+            prediction=build(PredictionParams, pred, "human_goal_prediction"),
+            hand_time_source=hand_time_source,
+            goal=GoalStepParams(
+                build(RobotGoalParams, {**{k: v for k, v in goal.items() if k not in ("rate_hz", "belief_timeout_s")},
+                                        "probability_threshold": threshold}, "robot_goal"),
+                float(goal.get("belief_timeout_s", 0.5))),
+            stop=StopStepParams(threshold, float(stop.get("belief_timeout_s", 0.5)), float(stop.get("goals_timeout_s", 0.5))),
+            twist=TwistStepParams(build(PolicyParams, {k: v for k, v in twist.items() if k not in timeouts + ("rate_hz",)},
+                                        "robot_twist"),
+                                  **{k: float(twist[k]) for k in timeouts if k in twist}),
+        )
+
+
+@dataclass
+class ToolInputs:
+    """What arrived since the previous step, all at ``now`` (hand samples may carry tracker stamps)."""
+
+    workpieces_xyz: FloatArray | None = None
+    goal_poses: GoalPoses | None = None
+    constraints: ArrayLike | None = None
+    min_task_time_s: ArrayLike | None = None
+    goal_done: list[int] = field(default_factory=list)
+    hands: list[tuple[FloatArray, float | None]] = field(default_factory=list)   # (xyz, stamp or None)
+    ee_pose: tuple[FloatArray, FloatArray] | None = None
+
+
+@dataclass(frozen=True)
+class ToolOutputs:
+    beliefs: list[BeliefOut]
+    goals: GoalsOut | None
+    stop: StopOut
+    twist: TwistOut
+    errors: list[str]            # refused inputs and violations, to log (rate-limited by the caller)
+    goal_done_recorded: list[int]
+
+
+class ToolCore:
+    """The four steps wired as the paper's graph, in one process and one call per cycle.
+
+    Order inside ``step`` follows the data: inputs -> prediction (each hand sample) -> Algorithm I ->
+    stop -> twist, all at the same ``now``; so a lockstep run sees no transport delay, and the live
+    graph differs from it by at most one cycle of each node."""
+
+    def __init__(self, params: ToolParams) -> None:
+        self.params = params
+        self.prediction = PredictionStep(params.prediction, params.hand_time_source)
+        self.goal = GoalStep(params.goal)
+        self.stop = StopStep(params.stop)
+        self.twist = TwistStep(params.twist)
+        self.last_stop = StopOut(True, "no cycle yet")
+
+    def step(self, now: float, inputs: ToolInputs | None = None, full: bool = True) -> ToolOutputs:
+        """Apply ``inputs`` (arrived at ``now``) and run the cycle. ``full=False`` runs prediction and the
+        twist only (what a new hand sample or EE pose triggers between two Algorithm I cycles); Algorithm I
+        and stop then keep their last outputs (``goals`` is None, ``stop`` the last decision)."""
+        inputs = inputs or ToolInputs()
+        errors: list[str] = []
+
+        def note(why: str) -> None:
+            if why:
+                errors.append(why)
+
+        if inputs.workpieces_xyz is not None:
+            note(self.prediction.workpieces(inputs.workpieces_xyz))
+        if inputs.goal_poses is not None:
+            note(self.twist.goal_poses_in(now, inputs.goal_poses))
+        if inputs.constraints is not None:
+            note(self.goal.constraints(inputs.constraints))
+        if inputs.min_task_time_s is not None:
+            note(self.goal.min_task_time(inputs.min_task_time_s))
+        recorded = []
+        for wp in inputs.goal_done:
+            result = self.goal.goal_done(wp)
+            note(result.error)
+            if result.accepted:
+                recorded.append(int(wp))
+        if inputs.ee_pose is not None:
+            note(self.twist.ee_pose(now, *inputs.ee_pose))
+        beliefs = []
+        for xyz, stamp in inputs.hands:
+            belief, why = self.prediction.hand(now, xyz, stamp)
+            note(why)
+            if belief is not None:
+                beliefs.append(belief)
+                self.feed_belief(now, belief)
+        goals = None
+        if full:
+            goals = self.goal.cycle(now)
+            if goals is not None:
+                self.stop.goals_in(now, goals.possible)
+                self.twist.goals_in(now, goals.possible)
+            self.last_stop = self.stop.cycle(now)
+            self.twist.stop_in(now, self.last_stop.stop, self.last_stop.reason)
+        stop = self.last_stop
+        twist, why = self.twist.cycle(now)
+        note(why)
+        return ToolOutputs(beliefs, goals, stop, twist, errors, recorded)
+
+    def feed_belief(self, now: float, belief: BeliefOut) -> None:
+        self.goal.belief_in(now, belief.probabilities)
+        self.stop.belief_in(now, belief.probabilities)
+        self.twist.belief_in(now, belief.probabilities, belief.hand_seq)

@@ -1,0 +1,197 @@
+"""ToolCore: the per-cycle rules of the tool (freshness, gating, consistency, restart), hand-computed cases."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from hrc_common.geometry import quat_from_rpy
+from hrc_tool.tool.core import (
+    NO_TARGET,
+    BeliefOut,
+    GoalStep,
+    GoalStepParams,
+    ToolCore,
+    ToolInputs,
+    ToolParams,
+    TwistStep,
+    TwistStepParams,
+)
+from hrc_tool.tool.policy import PolicyParams
+from hrc_tool.tool.robot_goals import RobotGoalParams
+
+CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
+DOWN = quat_from_rpy(np.pi, 0.0, 0.0)
+WP_XYZ = np.array([[0.45, -0.3, 0.035], [0.45, -0.1, 0.035], [0.45, 0.1, 0.035], [0.45, 0.3, 0.035]])
+GOALS = [(np.array([p + [0.0, 0.0, 0.15]]), np.array([DOWN])) for p in WP_XYZ]
+DT = 1.0 / 64.0   # exact in binary: timer sums are exact
+
+
+def belief(t: float, p: list[float], seq: int = 1) -> BeliefOut:
+    probs = np.array(p, dtype=float)
+    return BeliefOut(t, probs, int(np.argmax(probs)), seq, False, np.zeros(3))
+
+
+def statics(constraints=(1, 3, 2, 1), t_min=(1.0, 1.0, 1.0, 1.0)) -> ToolInputs:
+    return ToolInputs(workpieces_xyz=WP_XYZ, goal_poses=GOALS, constraints=list(constraints), min_task_time_s=list(t_min),
+                      ee_pose=(np.array([0.3, 0.0, 0.4]), DOWN))
+
+
+def test_both_profiles_load_and_differ_where_documented() -> None:
+    default = ToolParams.from_config(yaml.safe_load((CONFIG / "tool.yaml").read_text()))
+    paper = ToolParams.from_config(yaml.safe_load((CONFIG / "tool_paper.yaml").read_text()))
+    assert default.goal.algorithm.probability_threshold == paper.goal.algorithm.probability_threshold == 0.9
+    assert paper.stop.probability_threshold == 0.9 and paper.goal.algorithm.timer_mode == "continuous"
+    assert paper.prediction.beta == 10.0 and paper.prediction.time_cost_mps == 0.0 and paper.prediction.filter_window == 1
+    assert paper.hand_time_source == "receipt"
+    assert paper.twist.policy.commit_radius_m == 0.03 and paper.twist.policy.hold_without_target is False
+    assert default.prediction.beta == 20.0 and default.twist.policy.hold_without_target is True
+
+
+def test_an_unknown_key_in_a_profile_is_an_error_naming_it() -> None:
+    config = yaml.safe_load((CONFIG / "tool.yaml").read_text())
+    config["robot_twist"]["max_linear_mps_typo"] = 0.1
+    with pytest.raises(ValueError, match="max_linear_mps_typo"):
+        ToolParams.from_config(config)
+    config = yaml.safe_load((CONFIG / "tool.yaml").read_text())
+    config["probability_threshold"] = 1.5
+    with pytest.raises(ValueError, match="probability_threshold"):
+        ToolParams.from_config(config)
+
+
+def test_algorithm_i_through_the_core_frees_the_constraint_after_t_min() -> None:
+    """P(WP 0) = 0.95 from t = 0; T_min = 1 s; cycles every 1/64 s: the timer starts at the first cycle
+    above P^T and exceeds 1 s at the 65th cycle after it (65/64 s > 1 s, 64/64 s is not)."""
+    core = ToolCore(ToolParams())
+    core.step(0.0, statics())
+    frees = []
+    for k in range(80):
+        t = k * DT
+        core.feed_belief(t, belief(t, [0.95, 0.02, 0.02, 0.01]))
+        out = core.step(t)
+        assert out.goals is not None
+        if out.goals.freed:
+            frees.append((k, out.goals.freed))
+    assert frees == [(65, (0,))]
+
+
+def test_a_stale_belief_holds_the_timers_and_stops_the_robot() -> None:
+    core = ToolCore(ToolParams())
+    core.step(0.0, statics())
+    for k in range(32):                      # 0.5 s above P^T
+        core.feed_belief(k * DT, belief(k * DT, [0.95, 0.02, 0.02, 0.01]))
+        core.step(k * DT)
+    out = core.step(31 * DT + 0.6)           # no belief for 0.6 s > 0.5 s timeout
+    assert out.goals is not None and out.goals.held.startswith("human goal belief stale")
+    assert out.goals.timers_s[0] == pytest.approx(31 * DT)
+    assert out.stop.stop and "stale" in out.stop.reason
+    assert out.twist.zero and not np.any(out.twist.twist)
+
+
+def test_stop_means_zero_twist_and_the_status_says_so() -> None:
+    core = ToolCore(ToolParams())
+    core.step(0.0, statics(constraints=(1, 1, 1, 1)))      # nothing possible -> stop
+    core.feed_belief(0.01, belief(0.01, [0.25, 0.25, 0.25, 0.25]))
+    out = core.step(0.01)
+    assert out.stop.stop and out.stop.reason == "no possible robot goal"
+    assert out.twist.zero and out.twist.reason == "stopped: no possible robot goal" and out.twist.target_wp == -1
+    assert not np.any(out.twist.twist)
+
+
+def test_no_target_under_the_most_likely_hypothesis_holds_in_the_default_and_moves_in_the_paper_profile() -> None:
+    """Only WP 1 possible, P(WP 1) = 0.6: not stopped (P <= P^T), but the most likely hypothesis leaves
+    no target. Default: zero twist, status 'no allowed target'. Paper: the 0.4 weight of the other
+    hypotheses moves the robot towards WP 1, and the status names WP 1."""
+    inputs = statics(constraints=(1, 3, 1, 1))
+    results = {}
+    for name, hold in (("default", True), ("paper", False)):
+        core = ToolCore(ToolParams(twist=TwistStepParams(PolicyParams(hold_without_target=hold))))
+        core.step(0.0, inputs)
+        core.feed_belief(0.01, belief(0.01, [0.2, 0.6, 0.1, 0.1]))
+        results[name] = core.step(0.01)
+    d = results["default"]
+    assert not d.stop.stop and d.twist.zero and d.twist.reason == NO_TARGET and not np.any(d.twist.twist)
+    p = results["paper"]
+    assert not p.twist.zero and p.twist.target_wp == 1
+    to_wp1 = GOALS[1][0][0] - np.array([0.3, 0.0, 0.4])
+    np.testing.assert_allclose(p.twist.twist[:3], 0.4 * 0.2 * to_wp1 / np.linalg.norm(to_wp1), atol=1e-12)
+
+
+def test_twist_status_and_twist_always_agree() -> None:
+    rng = np.random.default_rng(3)
+    step = TwistStep(TwistStepParams())
+    step.goal_poses_in(0.0, GOALS)
+    for k in range(300):
+        t = 0.01 * k
+        step.ee_pose(t, rng.uniform([0.2, -0.4, 0.1], [0.6, 0.4, 0.5]), DOWN)
+        step.goals_in(t, tuple(int(j) for j in np.flatnonzero(rng.random(4) < 0.5)))
+        step.stop_in(t, bool(rng.random() < 0.2), "test")
+        step.belief_in(t, rng.dirichlet(np.ones(4)), k)
+        out, _ = step.cycle(t)
+        assert out.zero == (not np.any(out.twist))
+        assert out.zero == bool(out.reason)
+        assert (out.target_wp >= 0) == (not out.zero)
+
+
+def test_goal_done_before_the_task_definition_is_kept_and_applied() -> None:
+    step = GoalStep(GoalStepParams())
+    assert step.goal_done(1).accepted is False and step.pending_done == [1]
+    step.constraints([1, 3, 2, 1])
+    assert step.cycle(0.0) is None           # T_min still missing
+    assert step.min_task_time([1.0, 1.0, 1.0, 1.0]) == ""
+    out = step.cycle(0.0)
+    assert out is not None and out.done.tolist() == [False, True, False, False] and 1 not in out.possible
+
+
+def test_goal_done_on_a_robot_constraint_wp_is_a_counted_violation_and_still_recorded() -> None:
+    step = GoalStep(GoalStepParams())
+    step.constraints([1, 3, 2, 1])
+    step.min_task_time([1.0, 1.0, 1.0, 1.0])
+    result = step.goal_done(0)
+    assert result.violation and result.accepted and "robot constraint" in result.error and step.violations == 1
+    assert step.goal_done(0).violation is False            # a repeat is not a second violation
+    assert step.goal_done(1).error == ""                    # a free WP is fine
+    out = step.cycle(0.0)
+    assert out is not None and out.done.tolist() == [True, True, False, False]
+    assert "out of range" in step.goal_done(7).error
+
+
+def test_restart_state_is_restored_for_the_same_constraints_only() -> None:
+    step = GoalStep(GoalStepParams(RobotGoalParams(), belief_timeout_s=10.0))
+    step.constraints([1, 3, 2, 1])
+    step.min_task_time([0.1, 1.0, 1.0, 1.0])
+    for k in range(12):
+        step.belief_in(k * DT, [0.97, 0.01, 0.01, 0.01])
+        step.cycle(k * DT)
+    step.goal_done(1)
+    saved = step.saved_state()
+    assert saved == {"codes": [1, 3, 2, 1], "done": [1], "freed": [0]}
+    again = GoalStep(GoalStepParams())
+    again.restore(saved)
+    again.constraints([1, 3, 2, 1])
+    again.min_task_time([0.1, 1.0, 1.0, 1.0])
+    out = again.cycle(0.0)
+    assert out is not None and out.constraints.tolist() == [3, 3, 2, 1] and out.done.tolist() == [False, True, False, False]
+    other = GoalStep(GoalStepParams())
+    other.restore(saved)
+    other.constraints([1, 1, 2, 1])
+    other.min_task_time([0.1, 1.0, 1.0, 1.0])
+    out = other.cycle(0.0)
+    assert out is not None and out.constraints.tolist() == [1, 1, 2, 1] and not out.done.any()
+
+
+def test_bad_inputs_are_refused_with_a_message_and_nothing_already_done_is_lost() -> None:
+    core = ToolCore(ToolParams())
+    core.step(0.0, statics())
+    core.step(0.01, ToolInputs(goal_done=[1]))
+    out = core.step(0.02, ToolInputs(constraints=[1, 9, 2, 1], min_task_time_s=[np.nan, 1, 1, 1],
+                                     hands=[(np.array([np.nan, 0.0, 0.0]), None)], goal_poses=[(np.zeros((1, 3)), np.zeros((1, 4)))],
+                                     ee_pose=(np.array([0.3, 0.0, 0.4]), np.array([0.0, 0.0, 0.0, 2.0]))))
+    text = " | ".join(out.errors)
+    for topic in ("workpieces/constraints", "human/min_task_time", "human/hand_pose", "workpieces/robot_goal_poses", "robot/ee_pose"):
+        assert f"ignoring {topic}" in text, topic
+    assert out.goals is not None and out.goals.done.tolist() == [False, True, False, False]
+    assert out.goals.constraints.tolist() == [1, 3, 2, 1]
