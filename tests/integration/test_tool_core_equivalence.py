@@ -1,5 +1,5 @@
-"""The same recorded input stream through the paper's four live nodes (on a roscore, sim time) and through
-ToolCore in lockstep gives the same possible-goal timeline and the same twists.
+"""The same recorded input stream through the paper's four live nodes (on a roscore, sim time), through the
+single-process tool node, and through ToolCore in lockstep gives the same possible-goal timeline and twists.
 
 Both paths run the default profile with tracker-stamped hand timing, so the beliefs are computed from
 identical inputs; what may differ is only *when* each node's 100 Hz cycle sees them (timer phases,
@@ -19,12 +19,15 @@ from tool_stream import changes, lockstep_timeline, make_stream, save, tool_conf
 
 HERE = Path(__file__).resolve().parent
 EVENT_SLACK_S = 0.012
-STREAMS = [("table1", -1, 0), ("table1", -1, 1), ("table1", 2, 2), ("row6", 3, 3)]
+# (scene, layout seed, participant seed, single_process): the paper's four nodes on four streams, and the
+# single-process node on one.
+STREAMS = [("table1", -1, 0, False), ("table1", -1, 1, False), ("table1", 2, 2, False), ("row6", 3, 3, False),
+           ("row6", 3, 3, True)]
 
 
 @pytest.mark.timeout(240)
-@pytest.mark.parametrize(("scene", "layout", "seed"), STREAMS)
-def test_four_live_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: int, seed: int) -> None:
+@pytest.mark.parametrize(("scene", "layout", "seed", "single"), STREAMS)
+def test_live_tool_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: int, seed: int, single: bool) -> None:
     stream = make_stream(scene, layout, seed)
     lock = lockstep_timeline(stream)
     lock_changes = changes(lock["goals"])
@@ -34,7 +37,7 @@ def test_four_live_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: in
     config = ros.tmp / "tool.yaml"
     config.write_text(yaml.safe_dump(tool_config()))
     subprocess.run(["rosparam", "set", "/use_sim_time", "true"], env=ros.env, check=True)
-    ros.launch("hrc_tool", "tool.launch", f"config:={config}")
+    ros.launch("hrc_tool", "tool.launch", f"config:={config}", f"single_process:={str(single).lower()}")
     out = ros.tmp / "live.json"
     subprocess.run([sys.executable, str(HERE / "core_stream_driver.py"), str(path), str(out), "0.5"], env=ros.env,
                    check=True, timeout=200)

@@ -155,7 +155,7 @@ def test_goal_done_on_a_robot_constraint_wp_is_a_counted_violation_and_still_rec
     assert step.goal_done(0).violation is False            # a repeat is not a second violation
     assert step.goal_done(1).error == ""                    # a free WP is fine
     out = step.cycle(0.0)
-    assert out is not None and out.done.tolist() == [True, True, False, False]
+    assert out is not None and out.done.tolist() == [True, True, False, False] and out.violations == 1
     assert "out of range" in step.goal_done(7).error
 
 

@@ -106,6 +106,7 @@ def goals_msg(out: GoalsOut, now: float) -> PossibleGoals:
     msg.timers_s = out.timers_s.tolist()
     msg.done = out.done.tolist()
     msg.all_done = out.all_done
+    msg.violations = out.violations
     return msg
 
 
@@ -495,6 +496,7 @@ class ToolNode:
                 state = self.core.goal.saved_state()
                 if state is not None:
                     rospy.set_param(STATE_PARAM, state)
+        self.out.publish(out.twist, now)   # first: the latency that matters is hand -> twist
         for why in out.errors:
             rospy.logerr(f"{rospy.get_name()}: {why}") if "violation" in why else report(why)
         for belief in out.beliefs:
@@ -512,7 +514,6 @@ class ToolNode:
                 rospy.loginfo(f"{rospy.get_name()}: stop={out.stop.stop} {out.stop.reason}")
                 self.last_stop = (out.stop.stop, out.stop.reason)
             publish(self.pub_stop, stop_msg(out.stop, now))
-        self.out.publish(out.twist, now)
 
 
 # --- entry points ----------------------------------------------------------------------------

@@ -31,7 +31,7 @@ from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, IntArray
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy
 from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
-from hrc_tool.tool.robot_goals import GoalState, PossibleRobotGoals, RobotGoalParams
+from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
 from hrc_tool.tool.robot_stop import decide_stop
 
 T = TypeVar("T")
@@ -150,6 +150,7 @@ class GoalsOut:
     all_done: bool
     held: str                 # '' or why the timers were held this cycle (stale / invalid belief)
     freed: tuple[int, ...]    # WPs whose robot constraint was freed in this cycle
+    violations: int = 0       # goal_done reports so far on a WP still under robot constraint
 
 
 @dataclass(frozen=True)
@@ -256,11 +257,8 @@ class GoalStep:
             state = self.core.step(now, self.belief.value)
         freed = tuple(int(j) for j in np.flatnonzero((before == validation.ROBOT_CONSTRAINT)
                                                       & (state.constraints != validation.ROBOT_CONSTRAINT)))
-        return self._out(state, held, freed)
-
-    @staticmethod
-    def _out(state: GoalState, held: str, freed: tuple[int, ...]) -> GoalsOut:
-        return GoalsOut(state.possible, state.constraints, state.timers_s, state.done, state.all_done, held, freed)
+        return GoalsOut(state.possible, state.constraints, state.timers_s, state.done, state.all_done, held, freed,
+                        self.violations)
 
     # restart state
     def saved_state(self) -> dict[str, Any] | None:
