@@ -23,6 +23,7 @@ from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError
+from hrc_common.stamped import Stamped
 from hrc_tool.human.participant_params import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
 from hrc_tool.human.playback import ParticipantSource, PlaybackSource
 from hrc_tool.human.population import describe_participant, make_participant, participant_scene, population_from_config
@@ -31,7 +32,7 @@ from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED
 from hrc_tool.human.tracking import BONES, HumanFrame
 from hrc_tool.msg import HumanTask, Skeleton
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import Latest, base_frame, param, parsed, report, warn
+from hrc_tool.ros.node_utils import base_frame, param, parsed, report, warn
 from hrc_tool.sim.layout import load_station_scene
 
 PUBLISHED_EVENTS = (REACH_STARTED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
@@ -123,7 +124,7 @@ class SkeletonPlaybackNode:
         self.body_id = "participant"
         self.lock = threading.Lock()
         self.goal_done: list[int] = []
-        self.ee = Latest(timeout_s=param("ee_timeout_s", 0.5, positive=True))
+        self.ee: Stamped[FloatArray] = Stamped(timeout_s=param("ee_timeout_s", 0.5, positive=True))
         self.n_frames = 0
         self.n_no_hand = 0
         self.saved = False

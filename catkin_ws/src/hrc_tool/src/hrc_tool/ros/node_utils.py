@@ -97,27 +97,3 @@ def parsed(topic: str, parse: Callable[..., T], *args: Any, then: str = "") -> T
 
 def warn(message: str) -> None:
     rospy.logwarn_throttle_identical(ERROR_PERIOD_S, f"{rospy.get_name()}: {message}")
-
-
-class Latest:
-    """Most recent value of an input and when (ROS time, s) it arrived."""
-
-    def __init__(self, timeout_s: float | None):
-        self.value: Any = None
-        self.stamp: float | None = None
-        self.timeout_s = timeout_s
-        self.seq = 0  # sequence number carried by the input, where it has one
-
-    def set(self, value: Any, now: float) -> None:
-        self.value, self.stamp = value, now
-
-    def clear(self) -> None:
-        self.value, self.stamp = None, None
-
-    def problem(self, name: str, now: float) -> str:
-        """'' if usable, else why not (missing / stale)."""
-        if self.value is None or self.stamp is None:
-            return f"no {name} yet"
-        if self.timeout_s is not None and now - self.stamp > self.timeout_s:
-            return f"{name} stale ({now - self.stamp:.2f} s old > {self.timeout_s} s)"
-        return ""

@@ -16,11 +16,10 @@ import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import base_frame, load_params, param, probability_threshold, report, warn
+from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, probability_threshold, report, warn
 from hrc_tool.tool.core import (
     BeliefOut,
     GoalsOut,
@@ -84,6 +83,15 @@ def hand_xyz(topic: str, msg: Pose) -> FloatArray:
     if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):
         convert.pose_to_arrays(topic, msg)
     return convert.point_of(msg)
+
+
+def subscribe_hand(time_source: str, on_hand: Callable[[Pose], None], on_stamped: Callable[[PoseStamped], None]) -> None:
+    """receipt (paper): human/hand_pose (Pose), timed on arrival. stamp: human/hand_pose_stamped, timed by its
+    header.stamp, so that bursts from a loaded machine or network keep the tracker's real sample spacing."""
+    if time_source == "receipt":
+        rospy.Subscriber("human/hand_pose", Pose, guarded(on_hand), queue_size=10, tcp_nodelay=True)
+    else:
+        rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(on_stamped), queue_size=30, tcp_nodelay=True)
 
 
 def belief_msg(out: BeliefOut, frame: str) -> GoalBelief:
@@ -187,18 +195,12 @@ class HumanGoalPredictionNode:
         self.lock = threading.Lock()
         self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
         rospy.Subscriber("workpieces/poses", PoseArray, guarded(self.on_workpieces), queue_size=1)
-        if time_source == "receipt":
-            rospy.Subscriber("human/hand_pose", Pose, guarded(self.on_hand), queue_size=10, tcp_nodelay=True)
-        else:
-            rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(self.on_hand_stamped), queue_size=30,
-                             tcp_nodelay=True)
+        subscribe_hand(time_source, self.on_hand, self.on_hand_stamped)
         rospy.loginfo(f"{rospy.get_name()}: {params}, hand time source {time_source}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
-        try:
-            xyz = convert.pose_array_to_arrays("workpieces/poses", msg)[0]
-        except InputError as exc:
-            report(f"ignoring workpieces/poses: {exc}")
+        xyz = parsed("workpieces/poses", lambda: convert.pose_array_to_arrays("workpieces/poses", msg)[0])
+        if xyz is None:
             return
         with self.lock:
             why = self.step.workpieces(xyz)
@@ -208,10 +210,8 @@ class HumanGoalPredictionNode:
 
     def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
         now = rospy.get_time()
-        try:
-            xyz = hand_xyz("human/hand_pose", msg)
-        except InputError as exc:
-            report(f"ignoring human/hand_pose: {exc}")
+        xyz = parsed("human/hand_pose", lambda: hand_xyz("human/hand_pose", msg))
+        if xyz is None:
             return
         with self.lock:
             out, why = self.step.hand(now, xyz, stamp)
@@ -352,10 +352,8 @@ class RobotTwistNode:
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
-        try:
-            poses = convert.pose_arrays_to_list(msg)
-        except InputError as exc:
-            report(f"ignoring workpieces/robot_goal_poses: {exc}")
+        poses = parsed("workpieces/robot_goal_poses", lambda: convert.pose_arrays_to_list(msg))
+        if poses is None:
             return
         with self.lock:
             log_problem(self.step.goal_poses_in(rospy.get_time(), poses))
@@ -369,11 +367,10 @@ class RobotTwistNode:
             self.step.stop_in(rospy.get_time(), bool(msg.stop), msg.reason)
 
     def on_ee_pose(self, msg: Pose) -> None:
-        try:
-            xyz, quat = convert.pose_to_arrays("robot/ee_pose", msg)
-        except InputError as exc:
-            report(f"ignoring robot/ee_pose: {exc}")
+        parsed_value = parsed("robot/ee_pose", lambda: convert.pose_to_arrays("robot/ee_pose", msg))
+        if parsed_value is None:
             return
+        xyz, quat = parsed_value
         with self.lock:
             why = self.step.ee_pose(rospy.get_time(), xyz, quat)
         log_problem(why)
@@ -422,29 +419,21 @@ class ToolNode:
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
         rospy.Subscriber("human/min_task_time", Float32MultiArray, guarded(self.on_min_task_time), queue_size=1)
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
-        if params.hand_time_source == "receipt":
-            rospy.Subscriber("human/hand_pose", Pose, guarded(self.on_hand), queue_size=10, tcp_nodelay=True)
-        else:
-            rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(self.on_hand_stamped), queue_size=30,
-                             tcp_nodelay=True)
+        subscribe_hand(params.hand_time_source, self.on_hand, self.on_hand_stamped)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
         rospy.loginfo(f"{rospy.get_name()}: single-process tool, {params}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
-        try:
-            xyz = convert.pose_array_to_arrays("workpieces/poses", msg)[0]
-        except InputError as exc:
-            report(f"ignoring workpieces/poses: {exc}")
+        xyz = parsed("workpieces/poses", lambda: convert.pose_array_to_arrays("workpieces/poses", msg)[0])
+        if xyz is None:
             return
         with self.lock:
             self.pending.workpieces_xyz = xyz
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
-        try:
-            poses = convert.pose_arrays_to_list(msg)
-        except InputError as exc:
-            report(f"ignoring workpieces/robot_goal_poses: {exc}")
+        poses = parsed("workpieces/robot_goal_poses", lambda: convert.pose_arrays_to_list(msg))
+        if poses is None:
             return
         with self.lock:
             self.pending.goal_poses = poses
@@ -462,10 +451,8 @@ class ToolNode:
             self.pending.goal_done.append(int(msg.data))
 
     def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
-        try:
-            xyz = hand_xyz("human/hand_pose", msg)
-        except InputError as exc:
-            report(f"ignoring human/hand_pose: {exc}")
+        xyz = parsed("human/hand_pose", lambda: hand_xyz("human/hand_pose", msg))
+        if xyz is None:
             return
         with self.lock:
             self.pending.hands.append((xyz, stamp))
@@ -475,10 +462,8 @@ class ToolNode:
         self.on_hand(msg.pose, msg.header.stamp.to_sec())
 
     def on_ee_pose(self, msg: Pose) -> None:
-        try:
-            pose = convert.pose_to_arrays("robot/ee_pose", msg)
-        except InputError as exc:
-            report(f"ignoring robot/ee_pose: {exc}")
+        pose = parsed("robot/ee_pose", lambda: convert.pose_to_arrays("robot/ee_pose", msg))
+        if pose is None:
             return
         with self.lock:
             self.pending.ee_pose = pose

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Generic, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, IntArray
+from hrc_common.stamped import Stamped
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy
 from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
 from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
@@ -47,29 +48,6 @@ def _attempt(topic: str, fn: Callable[[], T]) -> tuple[T | None, str]:
         return fn(), ""
     except InputError as exc:
         return None, f"ignoring {topic}: {exc}"
-
-
-@dataclass
-class Stamped(Generic[T]):
-    """The latest value of one input and when it arrived (s, the caller's clock)."""
-
-    timeout_s: float | None
-    value: T | None = None
-    t_s: float | None = None
-
-    def set(self, value: T, now: float) -> None:
-        self.value, self.t_s = value, now
-
-    def clear(self) -> None:
-        self.value, self.t_s = None, None
-
-    def problem(self, name: str, now: float) -> str:
-        """'' if usable at ``now``, else why not (missing / stale)."""
-        if self.value is None or self.t_s is None:
-            return f"no {name} yet"
-        if self.timeout_s is not None and now - self.t_s > self.timeout_s:
-            return f"{name} stale ({now - self.t_s:.2f} s old > {self.timeout_s} s)"
-        return ""
 
 
 # --- human_goal_prediction -------------------------------------------------------------------
