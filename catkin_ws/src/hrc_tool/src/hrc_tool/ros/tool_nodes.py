@@ -395,9 +395,10 @@ class RobotTwistNode:
 class ToolNode:
     """All four steps in one process (``ToolCore``), the same topics as the four nodes.
 
-    A hand sample runs prediction and the twist at once (as the four-node graph does on each belief);
-    an EE pose runs the twist; the ``rate_hz`` timer runs the whole step (Algorithm I, stop, twist) and
-    publishes possible goals and stop. Parameters: the four nodes' blocks under this node's name."""
+    A hand sample runs prediction and the twist at once (as the four-node graph does on each belief); an
+    EE pose runs the twist; the ``rate_hz`` timer runs Algorithm I and stop (publishing possible goals and
+    stop) and the twist unless one was computed within 0.9 cycle (as robot_twist's timer). Parameters: the
+    four nodes' blocks, read where they sit (the launch namespace)."""
 
     def __init__(self) -> None:
         params = load_tool_params()
@@ -414,6 +415,7 @@ class ToolNode:
         self.pub_stop = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
         self.out = TwistPublisher()
         self.last_stop: tuple[bool, str] | None = None
+        self.last_twist_s = -np.inf
         rospy.Subscriber("workpieces/poses", PoseArray, guarded(self.on_workpieces), queue_size=1)
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, guarded(self.on_goal_poses), queue_size=1)
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
@@ -476,12 +478,18 @@ class ToolNode:
         now = rospy.get_time()
         with self.lock:
             inputs, self.pending = self.pending, ToolInputs()
-            out = self.core.step(now, inputs, full=full)
+            # The timer's cycle computes a twist only when no hand sample or EE pose has in the last 0.9
+            # cycle (as robot_twist's timer): the twist stays >= rate_hz without doubling the work.
+            twist = not full or now - self.last_twist_s >= 0.9 / self.rate_hz
+            out = self.core.step(now, inputs, full=full, twist=twist)
+            if twist:
+                self.last_twist_s = now
             if out.goal_done_recorded or (out.goals is not None and out.goals.freed):
                 state = self.core.goal.saved_state()
                 if state is not None:
                     rospy.set_param(STATE_PARAM, state)
-        self.out.publish(out.twist, now)   # first: the latency that matters is hand -> twist
+        if twist:
+            self.out.publish(out.twist, now)   # first: the latency that matters is hand -> twist
         for why in out.errors:
             rospy.logerr(f"{rospy.get_name()}: {why}") if "violation" in why else report(why)
         for belief in out.beliefs:

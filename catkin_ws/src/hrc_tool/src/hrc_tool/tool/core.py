@@ -491,11 +491,14 @@ class ToolCore:
         self.stop = StopStep(params.stop)
         self.twist = TwistStep(params.twist)
         self.last_stop = StopOut(True, "no cycle yet")
+        self.last_twist = TwistOut(np.zeros(6), -1, True, "no cycle yet", 0)
 
-    def step(self, now: float, inputs: ToolInputs | None = None, full: bool = True) -> ToolOutputs:
+    def step(self, now: float, inputs: ToolInputs | None = None, full: bool = True, twist: bool = True) -> ToolOutputs:
         """Apply ``inputs`` (arrived at ``now``) and run the cycle. ``full=False`` runs prediction and the
         twist only (what a new hand sample or EE pose triggers between two Algorithm I cycles); Algorithm I
-        and stop then keep their last outputs (``goals`` is None, ``stop`` the last decision)."""
+        and stop then keep their last outputs (``goals`` is None, ``stop`` the last decision).
+        ``twist=False`` skips the twist (``twist`` is then the last one computed), for a cycle that only
+        needs Algorithm I and stop because a fresh twist was just computed."""
         inputs = inputs or ToolInputs()
         errors: list[str] = []
 
@@ -535,9 +538,10 @@ class ToolCore:
             self.last_stop = self.stop.cycle(now)
             self.twist.stop_in(now, self.last_stop.stop, self.last_stop.reason)
         stop = self.last_stop
-        twist, why = self.twist.cycle(now)
-        note(why)
-        return ToolOutputs(beliefs, goals, stop, twist, errors, recorded)
+        if twist:
+            self.last_twist, why = self.twist.cycle(now)
+            note(why)
+        return ToolOutputs(beliefs, goals, stop, self.last_twist, errors, recorded)
 
     def feed_belief(self, now: float, belief: BeliefOut) -> None:
         self.goal.belief_in(now, belief.probabilities)
