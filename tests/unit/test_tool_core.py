@@ -124,6 +124,7 @@ def test_twist_status_and_twist_always_agree() -> None:
     rng = np.random.default_rng(3)
     step = TwistStep(TwistStepParams())
     step.goal_poses_in(0.0, GOALS)
+    moving = 0
     for k in range(300):
         t = 0.01 * k
         step.ee_pose(t, rng.uniform([0.2, -0.4, 0.1], [0.6, 0.4, 0.5]), DOWN)
@@ -134,6 +135,8 @@ def test_twist_status_and_twist_always_agree() -> None:
         assert out.zero == (not np.any(out.twist))
         assert out.zero == bool(out.reason)
         assert (out.target_wp >= 0) == (not out.zero)
+        moving += not out.zero
+    assert 30 < moving < 270, "both moving and zero twists must occur, or the check is vacuous"
 
 
 def test_goal_done_before_the_task_definition_is_kept_and_applied() -> None:

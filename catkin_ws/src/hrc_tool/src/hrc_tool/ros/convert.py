@@ -68,3 +68,12 @@ def make_twist(twist: FloatArray) -> Twist:
 
 def twist_from_float_array(msg: Float64MultiArray) -> FloatArray:
     return validation.finite_array("twist", list(msg.data), (6,))
+
+
+def hand_position(name: str, msg: Pose) -> FloatArray:
+    """The hand position of a Pose; its orientation is validated unless it is all zero ("unknown", what a
+    tracker without hand orientation sends)."""
+    q = msg.orientation
+    if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):
+        pose_to_arrays(name, msg)
+    return point_of(msg)

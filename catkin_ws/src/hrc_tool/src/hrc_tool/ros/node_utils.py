@@ -97,3 +97,26 @@ def parsed(topic: str, parse: Callable[..., T], *args: Any, then: str = "") -> T
 
 def warn(message: str) -> None:
     rospy.logwarn_throttle_identical(ERROR_PERIOD_S, f"{rospy.get_name()}: {message}")
+
+
+def publish(pub: rospy.Publisher, msg: Any) -> None:
+    """Publish, except while rospy shuts down: it closes publishers in its shutdown hooks *before*
+    ``is_shutdown()`` turns true, and a callback racing with that is not an error."""
+    try:
+        pub.publish(msg)
+    except rospy.ROSException:
+        if not rospy.core.is_shutdown_requested():
+            raise
+
+
+def guarded(callback: Callable[..., None]) -> Callable[..., None]:
+    """A subscriber/timer callback that ends quietly when it races with shutdown."""
+
+    def wrapped(*args: Any) -> None:
+        try:
+            callback(*args)
+        except rospy.ROSException:
+            if not rospy.core.is_shutdown_requested():
+                raise
+
+    return wrapped

@@ -16,10 +16,19 @@ import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_common.geometry import FloatArray
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, probability_threshold, report, warn
+from hrc_tool.ros.node_utils import (
+    base_frame,
+    guarded,
+    load_params,
+    param,
+    parsed,
+    probability_threshold,
+    publish,
+    report,
+    warn,
+)
 from hrc_tool.tool.core import (
     BeliefOut,
     GoalsOut,
@@ -49,40 +58,9 @@ STATE_PARAM = "~state"
 # --- shared plumbing -------------------------------------------------------------------------
 
 
-def publish(pub: rospy.Publisher, msg: Any) -> None:
-    """Publish, except while rospy shuts down: it closes publishers in its shutdown hooks *before*
-    ``is_shutdown()`` turns true, and a callback racing with that is not an error."""
-    try:
-        pub.publish(msg)
-    except rospy.ROSException:
-        if not rospy.core.is_shutdown_requested():
-            raise
-
-
-def guarded(callback: Callable[..., None]) -> Callable[..., None]:
-    """A subscriber/timer callback that ends quietly when it races with shutdown."""
-
-    def wrapped(*args: Any) -> None:
-        try:
-            callback(*args)
-        except rospy.ROSException:
-            if not rospy.core.is_shutdown_requested():
-                raise
-
-    return wrapped
-
-
 def log_problem(why: str) -> None:
     if why:
         report(why)
-
-
-def hand_xyz(topic: str, msg: Pose) -> FloatArray:
-    """The hand position of a Pose; its orientation is checked unless it is all zero ("unknown")."""
-    q = msg.orientation
-    if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):
-        convert.pose_to_arrays(topic, msg)
-    return convert.point_of(msg)
 
 
 def subscribe_hand(time_source: str, on_hand: Callable[[Pose], None], on_stamped: Callable[[PoseStamped], None]) -> None:
@@ -152,25 +130,21 @@ class TwistPublisher:
         publish(self.pub_status, status)
 
 
+TOOL_BLOCKS = ("human_goal_prediction", "robot_goal", "robot_stop", "robot_twist")
+
+
 def load_tool_params() -> ToolParams:
     """The four nodes' parameter blocks as one ToolParams, for the single-process node: tool.launch loads
-    the same YAML at the launch namespace, so the blocks are human_goal_prediction/..., robot_goal/...
-    relative to this node's namespace, exactly where the four nodes find them as private parameters."""
-    def block(name: str) -> str:
-        return f"{name}/"
-
-    return ToolParams(
-        prediction=load_params(PredictionParams, block("human_goal_prediction")),
-        hand_time_source=str(rospy.get_param(block("human_goal_prediction") + "hand_time_source", "receipt")),
-        goal=GoalStepParams(RobotGoalParams(probability_threshold(), load_params(RobotGoalParams, block("robot_goal")).timer_mode),
-                            float(rospy.get_param(block("robot_goal") + "belief_timeout_s", 0.5))),
-        stop=StopStepParams(probability_threshold(), float(rospy.get_param(block("robot_stop") + "belief_timeout_s", 0.5)),
-                            float(rospy.get_param(block("robot_stop") + "goals_timeout_s", 0.5))),
-        twist=TwistStepParams(load_params(PolicyParams, block("robot_twist")),
-                              **{k: float(rospy.get_param(block("robot_twist") + k, d)) for k, d in (
-                                  ("ee_pose_timeout_s", 0.2), ("belief_timeout_s", 0.5), ("goals_timeout_s", 0.5),
-                                  ("stop_timeout_s", 0.5))}),
-    )
+    the same YAML at the launch namespace, so the blocks sit relative to this node's namespace, exactly
+    where the four nodes find them as private parameters. Built by the same ``ToolParams.from_config``
+    as a lockstep run from tool.yaml; an unknown or invalid key is fatal."""
+    config: dict[str, Any] = {name: dict(rospy.get_param(name, {})) for name in TOOL_BLOCKS}
+    config["robot_goal"].pop(STATE_PARAM.lstrip("~"), None)   # robot_goal's saved restart state, not a parameter
+    config["probability_threshold"] = probability_threshold()
+    try:
+        return ToolParams.from_config(config)
+    except ValueError as exc:
+        raise _fatal(f"invalid parameter: {exc}") from exc
 
 
 def _fatal(message: str) -> SystemExit:
@@ -210,7 +184,7 @@ class HumanGoalPredictionNode:
 
     def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
         now = rospy.get_time()
-        xyz = parsed("human/hand_pose", lambda: hand_xyz("human/hand_pose", msg))
+        xyz = parsed("human/hand_pose", lambda: convert.hand_position("human/hand_pose", msg))
         if xyz is None:
             return
         with self.lock:
@@ -453,7 +427,7 @@ class ToolNode:
             self.pending.goal_done.append(int(msg.data))
 
     def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
-        xyz = parsed("human/hand_pose", lambda: hand_xyz("human/hand_pose", msg))
+        xyz = parsed("human/hand_pose", lambda: convert.hand_position("human/hand_pose", msg))
         if xyz is None:
             return
         with self.lock:
