@@ -16,7 +16,7 @@ TWO_GOALS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
 
 def _raw(**kw):
     """Spec formula without filtering or dwell cost, for pencil-and-paper checks."""
-    return PredictionParams(time_cost_mps=0.0, filter_window=1, **kw)
+    return PredictionParams.paper(**kw)
 
 
 def test_first_sample_gives_the_uniform_prior():
@@ -47,7 +47,7 @@ def test_two_goal_squared_seed_variant_by_hand():
 def test_dwell_time_cost_by_hand():
     # Hand sits still at g0 from t = 0: S = Q, so only the time cost speaks.
     # After 1 s, g1 has paid beta * kappa * 1 s = 2 * 0.5 = 1 more: P0 = 1 / (1 + e^-1).
-    params = PredictionParams(beta=2.0, time_cost_mps=0.5, filter_window=1, rest_time_s=0.0)
+    params = PredictionParams.paper(beta=2.0, time_cost_mps=0.5, rest_time_s=0.0)
     predictor = GoalPredictor(params, TWO_GOALS)
     belief = None
     for k in range(11):
@@ -62,7 +62,8 @@ def test_dwell_time_cost_by_hand():
     st.floats(0.1, 100.0),
 )
 def test_probabilities_sum_to_one_and_stay_finite(points, cost, beta):
-    predictor = GoalPredictor(PredictionParams(beta=beta, cost=cost), TABLE1_WP_XYZ)
+    params = PredictionParams(beta=beta) if cost == "linear" else PredictionParams.paper(beta=beta, cost=cost)
+    predictor = GoalPredictor(params, TABLE1_WP_XYZ)
     for k, xyz in enumerate(points):
         belief = predictor.update(0.033 * k, np.array(xyz))
         assert np.all(np.isfinite(belief.probabilities))
@@ -89,7 +90,7 @@ def _middle_of_row_track():
 def test_pure_path_length_cost_cannot_recognise_a_hand_resting_mid_row():
     # The reason for the dwell time cost: with kappa = 0 the WP beyond gains as much progress.
     track = _middle_of_row_track()
-    times, probs = run_track(PredictionParams(time_cost_mps=0.0), TABLE1_WP_XYZ, track)
+    times, probs = run_track(PredictionParams.paper(beta=20.0), TABLE1_WP_XYZ, track)
     dwell = next(s for s in track.segments if s.kind == "dwell" and s.wp == 1)
     during = (times > dwell.start_s + 0.5) & (times < dwell.end_s)
     assert np.max(probs[during, 1]) < 0.6
@@ -131,3 +132,88 @@ def test_leaving_a_rest_re_anchors_the_start_point():
     assert belief.new_reach
     np.testing.assert_allclose(belief.start_point, rest, atol=1e-9)
     assert belief.probabilities[0] < 0.9
+
+
+# --- the default profile's recursive filter (carry_belief) -----------------------------------------
+
+REST_0 = TABLE1_WP_XYZ[0] + [0, 0, 0.085]
+
+
+def _dwell(predictor, t0, t1, xyz, rate_hz=30.0):
+    out = []
+    for t in np.arange(t0, t1, 1.0 / rate_hz):
+        out.append((float(t), predictor.update(float(t), xyz)))
+    return out
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(*[st.floats(-1.0, 1.0)] * 3), min_size=2, max_size=20), st.floats(1.0, 60.0))
+def test_recursive_filter_without_additions_is_eq1(points, beta):
+    # Folding beta * (d(Q_prev) - d(Q)) in sample by sample telescopes to Eq. 1's beta (|S-g| - |Q-g|).
+    plain = dict(beta=beta, time_cost_mps=0.0, filter_window=1, leave_radius_m=1e3)
+    eq1 = GoalPredictor(PredictionParams.paper(**plain), TABLE1_WP_XYZ)
+    rec = GoalPredictor(PredictionParams.paper(**plain, carry_belief=True, none_prior=0.0), TABLE1_WP_XYZ)
+    for k, xyz in enumerate(points):
+        a, b = eq1.update(0.05 * k, np.array(xyz)), rec.update(0.05 * k, np.array(xyz))
+        np.testing.assert_allclose(b.log_probabilities, a.log_probabilities, atol=1e-7)
+
+
+def test_a_tracking_gap_during_a_dwell_keeps_the_belief():
+    # Issue 11: a 0.6 s gap (max_gap_s 0.5) used to start a new reach with a uniform belief, which
+    # restarted Algorithm I's continuous timer.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    before = _dwell(predictor, 0.0, 3.0, REST_0)
+    assert before[-1][1].probabilities[0] > 0.9
+    after = _dwell(predictor, 3.6, 5.0, REST_0)
+    assert all(b.probabilities[0] > 0.9 for _, b in after)
+    assert not any(b.new_reach for _, b in after)
+    paper = GoalPredictor(PredictionParams.paper(), TABLE1_WP_XYZ)
+    _dwell(paper, 0.0, 3.0, REST_0)
+    assert _dwell(paper, 3.6, 3.7, REST_0)[0][1].new_reach  # the paper profile restarts (humpred.py)
+
+
+def test_working_motion_over_the_wp_keeps_the_belief():
+    # Screw to screw: 8 cm along the 0.3 m WP at 0.2 m/s and back, twice; no new reach, P stays up.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    _dwell(predictor, 0.0, 2.0, REST_0)
+    t, pos, seen = 2.0, REST_0, []
+    for _ in range(2):
+        for target in (REST_0 + [0.08, 0, 0], REST_0):
+            for k in range(1, 13):   # 0.4 s at 30 Hz
+                t += 1 / 30
+                seen.append(predictor.update(t, pos + (target - pos) * k / 12))
+            seen += [b for _, b in _dwell(predictor, t + 1 / 30, t + 1.0, target)]
+            t, pos = t + 1.0, target
+    assert not any(b.new_reach for b in seen)
+    assert min(b.probabilities[0] for b in seen) > 0.9
+
+
+def test_a_burst_of_samples_keeps_the_belief():
+    # Samples timed on arrival under CPU load: 0.3 s of nothing, then 9 samples within 1 ms, repeatedly.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    _dwell(predictor, 0.0, 2.0, REST_0)
+    rng = np.random.default_rng(3)
+    t, seen = 2.0, []
+    for _ in range(10):
+        t += 0.3
+        for k in range(9):
+            seen.append(predictor.update(t + 1e-4 * k, REST_0 + rng.normal(0.0, 0.01, 3)))
+    assert min(b.probabilities[0] for b in seen) > 0.9
+
+
+@pytest.mark.parametrize("rate_hz", [20.0, 30.0])
+def test_the_tracker_rate_does_not_change_the_arrival_latency_much(rate_hz):
+    track = visit_track(TABLE1_WP_XYZ, [(0, 3.0), (1, 6.0)], TABLE1_WP_XYZ[0] + [0, 0, 0.085],
+                        np.random.default_rng(0), work_jitter_m=0.0, rate_hz=rate_hz)
+    times, probs = run_track(PredictionParams(), TABLE1_WP_XYZ, track)
+    score = score_track(track, times, probs)
+    assert score.latencies_s[1] <= 0.5 and score.held_fraction[1] > 0.9
+
+
+def test_wp_regions_follow_the_yaw():
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ[:1], wp_yaw=np.array([np.pi / 2]))
+    # yaw 90 deg: the 0.3 m long axis now runs along y; 0.1 m along y from the centre is inside the region.
+    inside = predictor.region_points(TABLE1_WP_XYZ[0] + [0.0, 0.1, 0.0])
+    np.testing.assert_allclose(inside[0], TABLE1_WP_XYZ[0] + [0.0, 0.1, 0.0], atol=1e-12)
+    outside = predictor.region_points(TABLE1_WP_XYZ[0] + [0.1, 0.0, 0.0])
+    np.testing.assert_allclose(outside[0], TABLE1_WP_XYZ[0] + [0.035, 0.0, 0.0], atol=1e-12)

@@ -48,7 +48,8 @@ def test_both_profiles_load_and_differ_where_documented() -> None:
     assert paper.prediction.beta == 10.0 and paper.prediction.time_cost_mps == 0.0 and paper.prediction.filter_window == 1
     assert paper.hand_time_source == "receipt"
     assert paper.twist.policy.commit_radius_m == 0.03 and paper.twist.policy.hold_without_target is False
-    assert default.prediction.beta == 20.0 and default.twist.policy.hold_without_target is True
+    assert default.prediction.beta == 40.0 and default.prediction.carry_belief and not paper.prediction.carry_belief
+    assert default.twist.policy.hold_without_target is True
 
 
 def test_an_unknown_key_in_a_profile_is_an_error_naming_it() -> None:

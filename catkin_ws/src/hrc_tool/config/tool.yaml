@@ -4,16 +4,28 @@
 # compares the two and says why the default departs where it does.
 probability_threshold: 0.9   # P^T, set once for robot_goal and robot_stop (must be in (0, 1))
 human_goal_prediction:
-  beta: 20.0                 # 1/m, rationality (chosen with scripts/tune_prediction)
-  cost: linear               # linear = SPEC Eq. 1; squared = seed humpred.py (use beta 10)
+  # Chosen on real Kinect v2 reaches (scripts/eval_prediction, actor A only) and checked on our simulated
+  # sessions (scripts/tune_prediction); README "Prediction on real reaches".
+  beta: 40.0                 # 1/m, rationality
+  cost: linear               # linear = SPEC Eq. 1; squared = seed humpred.py (use beta 10, carry_belief false)
+  carry_belief: true         # fold the evidence in sample by sample; keep it over tracking gaps (false = Eq. 1 from S)
+  switch_rate_hz: 0.5        # 1/s, hazard of the human changing goal (bounds how sure the belief gets)
+  heading_sd_rad: 0.2618     # rad (15 deg), heading term: hand displacement since S vs goal direction; 0 = off
+  heading_outlier: 0.03      # heading likelihood floor: a hand heading to none of the WPs favours none
+  curvature_bias_rad: 0.0    # rad, a person's initial heading minus goal direction seen from above (+ CCW)
+  heading_min_m: 0.01        # m, heading term off until the hand is this far from S ...
+  heading_full_m: 0.03       # m, ... and at full weight from here
+  goal_half_extent_m: [0.15, 0.035]  # m, WP region (half length along / across its yaw): the paper's 0.3 x 0.07 m boxes
   time_cost_mps: 0.6         # m/s, dwell evidence kappa; 0 = pure path-length cost
-  goal_radius_m: 0.15        # m, hand within this of its nearest WP is "at" that WP
+  goal_radius_m: 0.15        # m, hand within this of its nearest WP region is "at" that WP
+  work_speed_mps: 0.2        # m/s, at a WP and slower than this = working on it (dwell evidence)
   rest_speed_mps: 0.12       # m/s, filtered hand speed below this = slow / resting
   rest_time_s: 0.2           # s, slow this long = resting
-  leave_radius_m: 0.05       # m, leaving the rest point by this much = new reach (re-anchor S)
-  filter_window: 5           # samples, component-wise median of the hand position (1 = raw)
+  leave_radius_m: 0.05       # m, leaving the rest point by this much = new reach (not while over the same WP)
+  filter_window: 3           # samples, component-wise median of the hand position (1 = raw)
   speed_window_s: 0.2        # s, window of the hand speed estimate
-  max_gap_s: 0.5             # s, a longer gap in hand samples starts a new reach
+  max_gap_s: 0.5             # s, a longer gap in hand samples restarts the filter (and, without carry_belief, the reach)
+  max_step_s: 0.1            # s, a longer sample interval counts as this much for the hazard and dwell evidence
   hand_time_source: receipt  # receipt (paper: human/hand_pose, timed on arrival) | stamp (human/hand_pose_stamped, header.stamp)
 robot_goal:
   rate_hz: 100.0             # Hz, Algorithm I cycle (delta t)

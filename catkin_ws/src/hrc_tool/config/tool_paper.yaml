@@ -14,6 +14,10 @@ human_goal_prediction:
   rest_time_s: 0.2           # s;   silent on when a reach starts; SPEC 3.1 requires re-anchoring S: (ours)
   leave_radius_m: 0.05       # m;   the default profile's rule, unchanged
   speed_window_s: 0.2        # s;   (ours, as above)
+  carry_belief: false        # Eq. 1 evaluated from the reach's start S (ours: the recursive filter)
+  switch_rate_hz: 0.0        # 1/s; Eq. 1 has no goal switching (ours)
+  heading_sd_rad: 0.0        # rad; Eq. 1 has no heading term (0 = off)
+  goal_half_extent_m: [0.0, 0.0]  # m; Eq. 1's goals are points (the WP poses)
   hand_time_source: receipt  # humpred.py subscribes to a geometry_msgs/Pose and uses it on arrival
 robot_goal:
   rate_hz: 100.0             # Hz; delta t of Algorithm I; paper silent: (ours, SPEC 3.2 default)

@@ -57,6 +57,13 @@ def matrix_to_quat(m: FloatArray) -> FloatArray:
     return out
 
 
+def yaw_of_quats(quats_xyzw: ArrayLike) -> FloatArray:
+    """(N,) yaw (rotation about z, rad) of the x axis of each (N, 4) x, y, z, w quaternion."""
+    q = np.atleast_2d(np.asarray(quats_xyzw, dtype=float))
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.asarray(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
 def rot_x(angle_rad: float) -> FloatArray:
     """Rotation matrix about x by ``angle_rad``."""
     c, s = math.cos(angle_rad), math.sin(angle_rad)

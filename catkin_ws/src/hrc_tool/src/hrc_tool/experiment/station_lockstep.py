@@ -73,7 +73,8 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
     t, frame_dt = 0.0, 1.0 / TRACKER_RATE_HZ
     next_frame = frame_dt
     T_ee = world.ee_pose()
-    statics = ToolInputs(workpieces_xyz=scene.wp_positions(), goal_poses=goal_poses, constraints=scene.constraints(),
+    statics = ToolInputs(workpieces_xyz=scene.wp_positions(), workpieces_yaw=np.array([w.yaw_rad for w in scene.workpieces]),
+                         goal_poses=goal_poses, constraints=scene.constraints(),
                          min_task_time_s=np.array([tt.min_s for tt in pscene.task_times]),
                          ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3])))
     out = core.step(t, statics)

@@ -16,6 +16,7 @@ import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
+from hrc_common.geometry import yaw_of_quats
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import (
@@ -173,11 +174,12 @@ class HumanGoalPredictionNode:
         rospy.loginfo(f"{rospy.get_name()}: {params}, hand time source {time_source}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
-        xyz = parsed("workpieces/poses", lambda: convert.pose_array_to_arrays("workpieces/poses", msg)[0])
-        if xyz is None:
+        arrays = parsed("workpieces/poses", lambda: convert.pose_array_to_arrays("workpieces/poses", msg))
+        if arrays is None:
             return
+        xyz, quat = arrays
         with self.lock:
-            why = self.step.workpieces(xyz)
+            why = self.step.workpieces(xyz, yaw_of_quats(quat))
         log_problem(why)
         if not why:
             rospy.loginfo(f"{rospy.get_name()}: {len(xyz)} workpieces")
@@ -401,11 +403,12 @@ class ToolNode:
         rospy.loginfo(f"{rospy.get_name()}: single-process tool, {params}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
-        xyz = parsed("workpieces/poses", lambda: convert.pose_array_to_arrays("workpieces/poses", msg)[0])
-        if xyz is None:
+        arrays = parsed("workpieces/poses", lambda: convert.pose_array_to_arrays("workpieces/poses", msg))
+        if arrays is None:
             return
         with self.lock:
-            self.pending.workpieces_xyz = xyz
+            self.pending.workpieces_xyz, quat = arrays
+            self.pending.workpieces_yaw = yaw_of_quats(quat)
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
         poses = parsed("workpieces/robot_goal_poses", lambda: convert.pose_arrays_to_list(msg))

@@ -78,13 +78,15 @@ class PredictionStep:
     def n_wp(self) -> int:
         return 0 if self.predictor is None else self.predictor.n_goals
 
-    def workpieces(self, wp_xyz: ArrayLike) -> str:
+    def workpieces(self, wp_xyz: ArrayLike, wp_yaw: ArrayLike | None = None) -> str:
+        """WP centres (N, 3) and optional yaws (N,) rad (orient the WP regions; 0 without them)."""
         def apply() -> None:
             xyz = validation.finite_array("workpieces/poses", wp_xyz)
+            yaw = None if wp_yaw is None else np.asarray(wp_yaw, dtype=float)
             if self.predictor is None:
-                self.predictor = GoalPredictor(self.params, xyz)
+                self.predictor = GoalPredictor(self.params, xyz, wp_yaw=yaw)
             else:
-                self.predictor.set_workpieces(xyz)
+                self.predictor.set_workpieces(xyz, wp_yaw=yaw)
 
         return _attempt("workpieces/poses", apply)[1]
 
@@ -459,6 +461,7 @@ class ToolInputs:
     """What arrived since the previous step, all at ``now`` (hand samples may carry tracker stamps)."""
 
     workpieces_xyz: FloatArray | None = None
+    workpieces_yaw: FloatArray | None = None   # (N,) rad, with workpieces_xyz
     goal_poses: GoalPoses | None = None
     constraints: ArrayLike | None = None
     min_task_time_s: ArrayLike | None = None
@@ -507,7 +510,7 @@ class ToolCore:
                 errors.append(why)
 
         if inputs.workpieces_xyz is not None:
-            note(self.prediction.workpieces(inputs.workpieces_xyz))
+            note(self.prediction.workpieces(inputs.workpieces_xyz, inputs.workpieces_yaw))
         if inputs.goal_poses is not None:
             note(self.twist.goal_poses_in(now, inputs.goal_poses))
         if inputs.constraints is not None:

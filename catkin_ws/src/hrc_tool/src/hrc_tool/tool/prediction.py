@@ -18,6 +18,21 @@ both the failure at kappa = 0 and the fix).
 The start point S is re-anchored when a new reach begins: the hand has rested (filtered speed
 below rest_speed for rest_time) and then leaves the rest point by more than leave_radius.
 The seed authors' squared variant (humpred.py: beta = 10, costs squared) is cost="squared".
+
+With ``carry_belief`` (the default profile) the same linear evidence is folded in recursively, sample
+by sample: log P(g) += beta * (d_g(Q_prev) - d_g(Q)) (which telescopes to Eq. 1's beta(|S-g| - |Q-g|)),
+plus kappa * beta * dt for the WP the hand is working on, with three additions measured on real Kinect
+reaches (scripts/eval_prediction, tuned on actor A of the public dataset only):
+  * goals are WP *regions* (the WP footprint, ``goal_half_extent_m`` along and across its yaw), so a
+    working hand that moves screw to screw over one WP neither loses progress nor re-anchors;
+  * a goal-switch rate (``switch_rate_hz``, a hidden-Markov goal that may change) bounds how sure the
+    belief gets, so a wrong early guess recovers, and the belief carries over new reaches and
+    tracking gaps instead of restarting from the prior (which cut the continuous timer);
+  * a heading term: the direction of the hand's displacement since S against the direction to each
+    goal, with the systematic curvature of human reaches (``curvature_bias_rad``: real right-arm
+    reaches start ~20 deg clockwise, seen from above, of the goal direction and bend towards it).
+    Path length alone separates two goals in nearly the same direction only to second order.
+Parameters are in seconds and metres, so 20 Hz and 30 Hz trackers give the same belief per second.
 """
 
 from __future__ import annotations
@@ -38,22 +53,34 @@ class CostModel(StrEnum):
     SQUARED = "squared"   # the seed authors' humpred.py
 
 
+FOOTPRINT_MARGIN_M = 0.01  # working motion: the hand stays over the WP's footprint up to this much past its edge
 COST_LINEAR = CostModel.LINEAR
 COST_SQUARED = CostModel.SQUARED
 
 
 @dataclass(frozen=True)
 class PredictionParams:
-    beta: float = 20.0                # rationality, 1/m
+    beta: float = 40.0                # rationality, 1/m
     cost: str = COST_LINEAR           # "linear" (Eq. 1) or "squared" (seed humpred.py)
     time_cost_mps: float = 0.6        # kappa: path length (m) worth one second away from the goal
     goal_radius_m: float = 0.15       # hand within this of its nearest WP counts as "at" it
     rest_speed_mps: float = 0.12      # filtered hand speed below this = slow / resting
     rest_time_s: float = 0.2          # slow for this long = resting (enables re-anchoring)
     leave_radius_m: float = 0.05      # leaving the rest point by this much starts a new reach
-    filter_window: int = 5            # samples in the component-wise median filter (1 = raw)
+    filter_window: int = 3            # samples in the component-wise median filter (1 = raw)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
-    max_gap_s: float = 0.5            # a longer gap between samples starts a new reach
+    max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the filter restarts)
+    carry_belief: bool = True         # fold evidence in recursively and keep it over reaches and gaps
+    switch_rate_hz: float = 0.5       # goal-switch hazard, 1/s (carry_belief only; 0 = never)
+    heading_sd_rad: float = 0.2618    # heading-term spread, rad (15 deg; carry_belief only; 0 = off)
+    curvature_bias_rad: float = 0.0   # initial heading minus goal direction, rad, seen from above (+ = CCW)
+    none_prior: float = 0.2           # prior of "none of the WPs" (carry_belief only; 0 = no such hypothesis)
+    heading_outlier: float = 0.03     # heading likelihood floor (share of headings that go to no WP)
+    heading_min_m: float = 0.01       # heading term off until the hand is this far from S (xy), m
+    heading_full_m: float = 0.03      # ... and at full weight from this far, m
+    goal_half_extent_m: tuple[float, float] = (0.15, 0.035)  # WP region: half length along / across its yaw, m
+    work_speed_mps: float = 0.2       # inside a WP region and slower than this = working on it (0: rest_speed)
+    max_step_s: float = 0.1           # longer sample intervals count as this much for hazard and dwell, s
 
     def __post_init__(self) -> None:
         if self.cost not in tuple(CostModel):
@@ -67,6 +94,33 @@ class PredictionParams:
             raise ValueError(f"time_cost_mps must be >= 0, got {self.time_cost_mps}")
         if self.rest_time_s < 0 or int(self.filter_window) < 1:
             raise ValueError("rest_time_s must be >= 0 and filter_window >= 1")
+        object.__setattr__(self, "goal_half_extent_m", tuple(float(v) for v in self.goal_half_extent_m))
+        if not 0 <= self.none_prior < 1:
+            raise ValueError(f"none_prior must be in [0, 1), got {self.none_prior}")
+        if not 0 < self.heading_outlier <= 1:
+            raise ValueError(f"heading_outlier must be in (0, 1], got {self.heading_outlier}")
+        for name in ("switch_rate_hz", "heading_sd_rad", "work_speed_mps", "heading_min_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be >= 0, got {value}")
+        if len(self.goal_half_extent_m) != 2 or not all(np.isfinite(v) and v >= 0 for v in self.goal_half_extent_m):
+            raise ValueError(f"goal_half_extent_m must be two numbers >= 0, got {self.goal_half_extent_m}")
+        if not np.isfinite(self.curvature_bias_rad) or abs(self.curvature_bias_rad) > np.pi / 2:
+            raise ValueError(f"curvature_bias_rad must be within [-pi/2, pi/2], got {self.curvature_bias_rad}")
+        if not (self.heading_full_m > self.heading_min_m and self.max_step_s > 0):
+            raise ValueError("heading_full_m must exceed heading_min_m and max_step_s must be > 0")
+        if self.carry_belief and self.cost != COST_LINEAR:
+            raise ValueError("carry_belief needs cost 'linear' (the squared form is not recursive)")
+
+
+    @classmethod
+    def paper(cls, **overrides: object) -> PredictionParams:
+        """Eq. 1 as the paper states it (config/tool_paper.yaml): beta 10 (humpred.py), no time cost, raw
+        hand, evaluated from the reach's start S, point goals; ``overrides`` on top (e.g. cost="squared")."""
+        values: dict[str, object] = dict(beta=10.0, time_cost_mps=0.0, filter_window=1, carry_belief=False,
+                                         switch_rate_hz=0.0, heading_sd_rad=0.0, goal_half_extent_m=(0.0, 0.0))
+        values.update(overrides)
+        return cls(**values)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -96,18 +150,25 @@ def log_normalize(log_w: FloatArray) -> FloatArray:
 class GoalPredictor:
     """Belief over which WP the human hand is heading to / working on. One `update` per sample."""
 
-    def __init__(self, params: PredictionParams, wp_positions: FloatArray, log_prior: FloatArray | None = None) -> None:
+    def __init__(self, params: PredictionParams, wp_positions: FloatArray, log_prior: FloatArray | None = None,
+                 wp_yaw: FloatArray | None = None) -> None:
         self.params = params
         self._goals: FloatArray = np.zeros((0, 3))
         self._log_prior: FloatArray = np.zeros(0)
+        self._axes: FloatArray = np.zeros((0, 2, 2))
         self._seq = 0  # valid samples over the predictor's life (not reset with the reach)
-        self.set_workpieces(wp_positions, log_prior)
+        self._log_belief: FloatArray | None = None   # carry_belief: the recursive belief (without heading)
+        self._last_dist: FloatArray | None = None
+        self._last_q: FloatArray | None = None
+        self.set_workpieces(wp_positions, log_prior, wp_yaw)
 
     @property
     def n_goals(self) -> int:
         return int(self._goals.shape[0])
 
-    def set_workpieces(self, wp_positions: FloatArray, log_prior: FloatArray | None = None) -> None:
+    def set_workpieces(self, wp_positions: FloatArray, log_prior: FloatArray | None = None,
+                       wp_yaw: FloatArray | None = None) -> None:
+        """WP centres (N, 3) in the hand's frame (z up), optional log prior and WP yaws (N,) rad."""
         goals = validation.finite_array("workpiece positions", wp_positions)
         if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
             raise InputError(f"workpiece positions: expected shape (N>0, 3), got {goals.shape}")
@@ -115,20 +176,46 @@ class GoalPredictor:
             prior: FloatArray = np.full(goals.shape[0], -np.log(goals.shape[0]))
         else:
             prior = validation.finite_array("log prior", log_prior, (goals.shape[0],))
+        yaw = np.zeros(goals.shape[0]) if wp_yaw is None else validation.finite_array("workpiece yaws", wp_yaw, (goals.shape[0],))
         changed_count = goals.shape[0] != self._goals.shape[0]
         self._goals = goals.copy()
         self._log_prior = log_normalize(prior)
+        c, s = np.cos(yaw), np.sin(yaw)
+        self._axes = np.stack([np.stack([c, s], axis=1), np.stack([-s, c], axis=1)], axis=1)  # (N, 2 axes, xy)
         if changed_count:
             self.reset()
+        elif self._log_belief is not None and self._last_q is not None:
+            self._last_dist = self._region_distance(self._last_q)  # moved WPs: no spurious progress
 
     def reset(self) -> None:
         self._reach: _Reach | None = None
         self._raw: deque[FloatArray] = deque(maxlen=int(self.params.filter_window))
         self._track: deque[tuple[float, FloatArray]] = deque()
         self._last_time: float | None = None
-        self._last_q: FloatArray | None = None
+        self._last_q = None
         self._slow_since: float | None = None
         self._rest_point: FloatArray | None = None
+        self._rest_goal: int = -1
+        self._log_belief = None   # carry_belief: the recursive belief (without heading)
+        self._last_dist = None
+
+    def region_points(self, q: FloatArray) -> FloatArray:
+        """(N, 3): the point of each WP region nearest to q (the WP centre for point goals)."""
+        hx, hy = self.params.goal_half_extent_m
+        rel = q[:2] - self._goals[:, :2]
+        local = np.einsum("nab,nb->na", self._axes, rel)
+        local = np.clip(local, [-hx, -hy], [hx, hy])
+        out = self._goals.copy()
+        out[:, :2] += np.einsum("nab,na->nb", self._axes, local)
+        return out
+
+    def _in_footprint(self, q: FloatArray, wp: int) -> bool:
+        """The hand is over WP ``wp``'s footprint (xy, within FOOTPRINT_MARGIN_M of its edge)."""
+        gap = self.region_points(q)[wp, :2] - q[:2]
+        return bool(np.linalg.norm(gap) <= FOOTPRINT_MARGIN_M)
+
+    def _region_distance(self, q: FloatArray) -> FloatArray:
+        return np.asarray(np.linalg.norm(self.region_points(q) - q, axis=1))
 
     def update(self, now: float, hand_xyz: FloatArray) -> Belief:
         """Fold in one hand sample taken at `now` (s); returns the belief after it."""
@@ -137,10 +224,13 @@ class GoalPredictor:
             raise InputError("prediction: time is not finite")
         p = self.params
         new_reach = False
-        if self._last_time is not None and (now < self._last_time or now - self._last_time > p.max_gap_s):
+        if self._last_time is not None and now < self._last_time:
+            self.reset()  # time went backwards: a new session (or a bag looping)
+        if self._last_time is not None and now - self._last_time > p.max_gap_s:
             self._raw.clear()
             self._track.clear()
-            self._reach = None
+            if not p.carry_belief:
+                self._reach = None
         self._raw.append(raw)
         q = np.median(np.asarray(self._raw), axis=0) if len(self._raw) > 1 else raw
         if self._reach is None:
@@ -154,33 +244,42 @@ class GoalPredictor:
         assert self._last_q is not None
         speed = self._speed(now, q)
         slow = speed < p.rest_speed_mps
+        dist_q = self._region_distance(q) if p.carry_belief else np.linalg.norm(self._goals - q, axis=1)
+        nearest = int(np.argmin(dist_q))
+        in_region = dist_q[nearest] < p.goal_radius_m
 
         # Rest detection and re-anchoring of the start point S.
         if self._rest_point is not None:
             if np.linalg.norm(q - self._rest_point) > p.leave_radius_m:
-                self._reach = _Reach(start=self._rest_point.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
-                self._rest_point = None
-                self._slow_since = None
-                new_reach = True
+                if p.carry_belief and self._rest_goal >= 0 and self._in_footprint(q, self._rest_goal):
+                    self._rest_point = q.copy()  # working motion over the same WP: not a new reach
+                else:
+                    self._reach = _Reach(start=self._rest_point.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
+                    self._rest_point = None
+                    self._slow_since = None
+                    self._log_belief = None  # a new reach = a new choice of goal: evidence from S, as Eq. 1
+                    new_reach = True
             else:
                 self._rest_point += 0.05 * (q - self._rest_point)
         elif slow:
             self._slow_since = now if self._slow_since is None else self._slow_since
             if now - self._slow_since >= p.rest_time_s:
                 self._rest_point = q.copy()
+                self._rest_goal = nearest if in_region else -1
         else:
             self._slow_since = None
 
         reach = self._reach
         reach.path_length_m += float(np.linalg.norm(q - self._last_q))
-        dist_q = np.linalg.norm(self._goals - q, axis=1)
+        working_speed = p.work_speed_mps if (p.carry_belief and p.work_speed_mps > 0) else p.rest_speed_mps
         at_goal = np.zeros(self.n_goals, dtype=bool)
-        nearest = int(np.argmin(dist_q))
-        if slow and dist_q[nearest] < p.goal_radius_m:
+        if speed < working_speed and in_region:
             at_goal[nearest] = True
-        reach.time_away_s = reach.time_away_s + np.where(at_goal, 0.0, dt)
-
-        log_p = self._log_posterior(q, dist_q)
+        if p.carry_belief:
+            log_p = self._recursive(q, dist_q, at_goal, min(dt, p.max_step_s))
+        else:
+            reach.time_away_s = reach.time_away_s + np.where(at_goal, 0.0, dt)
+            log_p = self._log_posterior(q, dist_q)
         self._last_q = q
         self._last_time = now
         self._seq += 1
@@ -204,6 +303,63 @@ class GoalPredictor:
         if now - t0 <= 0:
             return 0.0
         return float(np.linalg.norm(q - q0) / (now - t0))
+
+    def _recursive(self, q: FloatArray, dist_q: FloatArray, at_goal: FloatArray, dt: float) -> FloatArray:
+        """carry_belief: fold this sample's evidence into the running belief; returns it with the heading term.
+
+        The running belief has one hypothesis more than there are WPs: "none of them" (the hand going home
+        or to a tool), prior ``none_prior``, which gains no progress, no dwell and only the heading floor.
+        Its mass is spread evenly over the WPs in the output: "don't know" rather than a confident wrong WP."""
+        p = self.params
+        n = self.n_goals
+        prior = self._log_prior_ext()
+        if self._log_belief is None or self._last_dist is None:
+            self._log_belief = prior.copy()
+            self._last_dist = dist_q
+        log_b = self._log_belief
+        if p.switch_rate_hz > 0 and dt > 0:
+            mix = 1.0 - float(np.exp(-p.switch_rate_hz * dt))
+            log_b = np.logaddexp(np.log1p(-mix) + log_b, np.log(mix) + prior)
+        evidence = np.zeros(n + 1)
+        evidence[:n] = p.beta * (self._last_dist - dist_q) + p.beta * p.time_cost_mps * dt * at_goal
+        self._log_belief = log_normalize(log_b + evidence)
+        self._last_dist = dist_q
+        out = self._log_belief
+        if p.heading_sd_rad > 0:
+            heading = np.zeros(n + 1)
+            heading[:n], heading[n] = self._heading(q)
+            out = log_normalize(out + heading)
+        if p.none_prior <= 0:
+            return out[:n]
+        return log_normalize(np.logaddexp(out[:n], out[n] - np.log(n)))
+
+    def _log_prior_ext(self) -> FloatArray:
+        """The WP prior with the "none" hypothesis appended (log; -inf share for none_prior 0)."""
+        none = self.params.none_prior
+        if none <= 0:
+            return np.append(self._log_prior, -np.inf)
+        return np.append(self._log_prior + np.log1p(-none), np.log(none))
+
+    def _heading(self, q: FloatArray) -> tuple[FloatArray, float]:
+        """Log-likelihood of the displacement direction since S for each goal and for "none" (0 near S)."""
+        p = self.params
+        assert self._reach is not None
+        start = self._reach.start
+        disp = (q - start)[:2]
+        moved = float(np.linalg.norm(disp))
+        if moved <= p.heading_min_m:
+            return np.zeros(self.n_goals), 0.0
+        to_goal = (self.region_points(q) - start)[:, :2]
+        span = np.linalg.norm(to_goal, axis=1)
+        cross = to_goal[:, 0] * disp[1] - to_goal[:, 1] * disp[0]
+        angle = np.arctan2(cross, to_goal @ disp)          # goal direction -> hand direction, CCW +
+        expected = p.curvature_bias_rad * (1.0 - np.clip(moved / np.maximum(span, 1e-6), 0.0, 1.0))
+        weight = min(1.0, (moved - p.heading_min_m) / (p.heading_full_m - p.heading_min_m))
+        err = np.angle(np.exp(1j * (angle - expected)))
+        # A robust likelihood: Gaussian in the heading error, mixed with a uniform outlier share, so a
+        # hand heading to none of the WPs (home, a tool) favours none of them.
+        fit = np.logaddexp(-0.5 * (err / p.heading_sd_rad) ** 2, np.log(p.heading_outlier))
+        return np.asarray(weight * fit), weight * float(np.log(p.heading_outlier))
 
     def _log_posterior(self, q: FloatArray, dist_q: FloatArray) -> FloatArray:
         p = self.params
