@@ -199,3 +199,57 @@ def test_bad_inputs_are_refused_with_a_message_and_nothing_already_done_is_lost(
         assert f"ignoring {topic}" in text, topic
     assert out.goals is not None and out.goals.done.tolist() == [False, True, False, False]
     assert out.goals.constraints.tolist() == [1, 3, 2, 1]
+
+
+def _dwell_then_leave(core: ToolCore, dwell_s: float, until_s: float) -> list:
+    """P(WP 0) = 0.95 for dwell_s (T_min 1 s... set by the caller), then the belief moves to WP 2."""
+    outs = []
+    for k in range(int(until_s / DT)):
+        t = k * DT
+        p = [0.95, 0.02, 0.02, 0.01] if t < dwell_s else [0.02, 0.02, 0.95, 0.01]
+        core.feed_belief(t, belief(t, p))
+        outs.append((t, core.step(t)))
+    return outs
+
+
+def test_a_robot_constraint_left_before_t_min_is_reported_as_stalled_once() -> None:
+    # T_min 4 s on WP 0, the human stays 2 s (timer 2 s >= 1 s of presence) and leaves: after
+    # stall_after_s = 3 s without the timer advancing, WP 0 is stalled, reported once, still a robot TPC.
+    params = ToolParams(goal=GoalStepParams(stall_after_s=3.0))
+    core = ToolCore(params)
+    core.step(0.0, statics(t_min=(4.0, 1.0, 1.0, 4.0)))
+    outs = _dwell_then_leave(core, 2.0, 6.0)
+    reports = [(t, o.goals.new_stalled) for t, o in outs if o.goals.new_stalled]
+    assert len(reports) == 1
+    t_report, texts = reports[0]
+    assert 2.0 + 3.0 - DT <= t_report <= 2.0 + 3.0 + 2 * DT
+    assert texts[0].startswith("WP 0: robot constraint not freed") and "T_min 4.0 s" in texts[0]
+    last = outs[-1][1].goals
+    assert last.stalled == (0,) and last.constraints[0] == 1 and 0 not in last.possible
+    # WP 3 (robot TPC too) never had the human: not stalled, only waiting.
+    assert 3 not in last.stalled
+
+
+def test_task_done_frees_a_stalled_constraint_only_when_accepted() -> None:
+    for accept in (False, True):
+        core = ToolCore(ToolParams(goal=GoalStepParams(stall_after_s=3.0, accept_task_done=accept)))
+        core.step(0.0, statics(t_min=(4.0, 1.0, 1.0, 4.0)))
+        _dwell_then_leave(core, 2.0, 6.0)
+        out = core.step(6.0, ToolInputs(task_done=[0]))
+        assert out.goals is not None
+        assert (0 in out.goals.possible) == accept
+        said = [e for e in out.errors if "task_done" in e]   # logged either way: freed, or refused and why
+        assert len(said) == 1 and ("robot constraint freed" in said[0]) == accept
+        if accept:
+            assert core.goal.saved_state()["freed"] == [0]   # survives a restart
+
+
+def test_ready_only_with_every_input() -> None:
+    core = ToolCore(ToolParams())
+    out = core.step(0.0, ToolInputs(workpieces_xyz=WP_XYZ, constraints=[1, 3, 2, 1], min_task_time_s=[1.0] * 4))
+    assert out.twist.waiting   # no goal poses, EE pose nor belief yet
+    core.feed_belief(0.01, belief(0.01, [0.25] * 4))
+    out = core.step(0.01, ToolInputs(goal_poses=GOALS, ee_pose=(np.array([0.3, 0.0, 0.4]), DOWN)))
+    assert out.twist.waiting == ""
+    out = core.step(0.8)   # inputs now stale
+    assert "stale" in out.twist.waiting

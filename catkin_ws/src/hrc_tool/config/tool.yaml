@@ -31,6 +31,9 @@ robot_goal:
   rate_hz: 100.0             # Hz, Algorithm I cycle (delta t)
   timer_mode: continuous     # continuous (paper: restart below P^T) | cumulative
   belief_timeout_s: 0.5      # s, older belief -> timers held
+  stall_after_s: 10.0        # s, report a robot constraint the human left before T_min after this (status + rosout)
+  stall_min_dwell_s: 1.0     # s, ... when the human's presence had counted at least this much of T_min
+  accept_task_done: false    # human/task_done (std_msgs/Int32 WP) frees a robot constraint: a recovery, not in the paper
 robot_stop:
   rate_hz: 100.0             # Hz
   belief_timeout_s: 0.5      # s, older belief -> stop

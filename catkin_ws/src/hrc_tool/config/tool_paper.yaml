@@ -24,6 +24,9 @@ robot_goal:
   timer_mode: continuous     # Algorithm I lines 9-11 "Timer start" / "Timer stop"; Sec. 2.2 "The timer stops
                              # once P is lower than the threshold": restart from zero at the next rise
   belief_timeout_s: 0.5      # s; paper silent: (ours) a stale belief holds the timers
+  stall_after_s: 10.0        # s; (ours) only reports a constraint Algorithm I will wait on; changes nothing
+  stall_min_dwell_s: 1.0     # s; (ours) as above
+  accept_task_done: false    # Algorithm I frees robot constraints by T_min only
 robot_stop:
   rate_hz: 100.0             # Hz; (ours)
   belief_timeout_s: 0.5      # s; (ours) missing/stale inputs stop the robot

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
-from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
+from std_msgs.msg import Bool, Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
 from hrc_common.geometry import yaw_of_quats
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
@@ -94,6 +94,7 @@ def goals_msg(out: GoalsOut, now: float) -> PossibleGoals:
     msg.done = out.done.tolist()
     msg.all_done = out.all_done
     msg.violations = out.violations
+    msg.stalled = list(out.stalled)
     return msg
 
 
@@ -113,8 +114,30 @@ class TwistPublisher:
         self.pub = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=10)
         self.pub_stamped = rospy.Publisher("robot/twist_stamped", TwistStamped, queue_size=10)
         self.pub_status = rospy.Publisher("robot_twist/status", TwistStatus, queue_size=10)
+        # tool/ready: true while the tool has every input fresh (the operator's "go" for the human).
+        self.pub_ready = rospy.Publisher(READY_TOPIC, Bool, queue_size=1, latch=True)
+        self.ready: bool | None = None
+        self.ready_since: float | None = None
+
+    def publish_ready(self, out: TwistOut, now: float) -> None:
+        """Latch tool/ready on every change; ready again only after READY_HOLD_S of every input (no flapping)."""
+        if out.waiting:
+            self.ready_since = None
+            ready = False
+        else:
+            self.ready_since = now if self.ready_since is None else self.ready_since
+            ready = bool(self.ready) or now - self.ready_since >= READY_HOLD_S
+        if ready == self.ready:
+            return
+        if ready:
+            rospy.loginfo(f"{rospy.get_name()}: tool ready (every input present)")
+        elif self.ready is not None:
+            warn(f"tool not ready: {out.waiting}")
+        self.ready = ready
+        publish(self.pub_ready, Bool(data=ready))
 
     def publish(self, out: TwistOut, now: float) -> None:
+        self.publish_ready(out, now)
         stamp = rospy.Time.from_sec(now)
         publish(self.pub, Float64MultiArray(data=out.twist.tolist()))
         stamped = TwistStamped()
@@ -129,6 +152,10 @@ class TwistPublisher:
         status.zero = out.zero
         status.reason = out.reason
         publish(self.pub_status, status)
+
+
+READY_TOPIC = "tool/ready"
+READY_HOLD_S = 0.5   # every input present this long before tool/ready turns true
 
 
 TOOL_BLOCKS = ("human_goal_prediction", "robot_goal", "robot_stop", "robot_twist")
@@ -221,7 +248,8 @@ class RobotGoalNode:
     def __init__(self) -> None:
         algorithm = load_params(RobotGoalParams)
         params = GoalStepParams(RobotGoalParams(probability_threshold(), algorithm.timer_mode),
-                                param("belief_timeout_s", 0.5, positive=True))
+                                param("belief_timeout_s", 0.5, positive=True), param("stall_after_s", 10.0, positive=True),
+                                param("stall_min_dwell_s", 1.0, positive=True), bool(param("accept_task_done", False)))
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
         self.step = GoalStep(params)
@@ -235,7 +263,17 @@ class RobotGoalNode:
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
         rospy.Subscriber("human/min_task_time", Float32MultiArray, guarded(self.on_min_task_time), queue_size=1)
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
+        rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
+
+    def on_task_done(self, msg: Int32) -> None:
+        with self.lock:
+            why = self.step.task_done(int(msg.data))
+            self._save()
+        if why.startswith("human/task_done"):
+            rospy.logwarn(f"{rospy.get_name()}: {why}")
+        else:
+            report(why)
 
     def on_constraints(self, msg: Int32MultiArray) -> None:
         with self.lock:
@@ -278,6 +316,8 @@ class RobotGoalNode:
             warn(f"{out.held}: Algorithm I timers held")
         if out.freed:
             rospy.loginfo(f"{rospy.get_name()}: constraints now {out.constraints.tolist()}")
+        for why in out.new_stalled:
+            rospy.logerr(f"{rospy.get_name()}: {why}")
         publish(self.pub, goals_msg(out, now))
 
 
@@ -397,6 +437,7 @@ class ToolNode:
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
         rospy.Subscriber("human/min_task_time", Float32MultiArray, guarded(self.on_min_task_time), queue_size=1)
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
+        rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         subscribe_hand(params.hand_time_source, self.on_hand, self.on_hand_stamped)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
@@ -424,6 +465,10 @@ class ToolNode:
     def on_min_task_time(self, msg: Float32MultiArray) -> None:
         with self.lock:
             self.pending.min_task_time_s = convert.float_array(msg)
+
+    def on_task_done(self, msg: Int32) -> None:
+        with self.lock:
+            self.pending.task_done.append(int(msg.data))
 
     def on_goal_done(self, msg: Int32) -> None:
         with self.lock:
@@ -479,6 +524,8 @@ class ToolNode:
                     warn(f"{out.goals.held}: Algorithm I timers held")
                 if out.goals.freed:
                     rospy.loginfo(f"{rospy.get_name()}: constraints now {out.goals.constraints.tolist()}")
+                for why in out.goals.new_stalled:
+                    rospy.logerr(f"{rospy.get_name()}: {why}")
                 publish(self.pub_goals, goals_msg(out.goals, now))
             if (out.stop.stop, out.stop.reason) != self.last_stop:
                 rospy.loginfo(f"{rospy.get_name()}: stop={out.stop.stop} {out.stop.reason}")

@@ -119,6 +119,16 @@ class PredictionStep:
 class GoalStepParams:
     algorithm: RobotGoalParams = field(default_factory=RobotGoalParams)
     belief_timeout_s: float = 0.5
+    stall_after_s: float = 10.0       # report a robot constraint the human left before T_min after this, s
+    stall_min_dwell_s: float = 1.0    # ... if the human's presence counted at least this much of T_min, s
+    accept_task_done: bool = False    # human/task_done frees a robot constraint (recovery; not in the paper)
+
+
+GOAL_STEP_KEYS = ("belief_timeout_s", "stall_after_s", "stall_min_dwell_s", "accept_task_done")
+
+
+def _goal_step_values(block: dict[str, Any]) -> dict[str, Any]:
+    return {k: (bool(block[k]) if k == "accept_task_done" else float(block[k])) for k in GOAL_STEP_KEYS if k in block}
 
 
 @dataclass(frozen=True)
@@ -131,6 +141,8 @@ class GoalsOut:
     held: str                 # '' or why the timers were held this cycle (stale / invalid belief)
     freed: tuple[int, ...]    # WPs whose robot constraint was freed in this cycle
     violations: int = 0       # goal_done reports so far on a WP still under robot constraint
+    stalled: tuple[int, ...] = ()       # robot constraints the human left before T_min (Algorithm I waits)
+    new_stalled: tuple[str, ...] = ()   # what to report (rosout) for WPs that stalled in this cycle
 
 
 @dataclass(frozen=True)
@@ -161,6 +173,7 @@ class GoalStep:
         self.pending_done: list[int] = []
         self.violations = 0
         self._restore_state: dict[str, Any] | None = None
+        self._reported_stalls: set[int] = set()
 
     # inputs
     def constraints(self, codes: ArrayLike) -> str:
@@ -237,8 +250,30 @@ class GoalStep:
             state = self.core.step(now, self.belief.value)
         freed = tuple(int(j) for j in np.flatnonzero((before == validation.ROBOT_CONSTRAINT)
                                                       & (state.constraints != validation.ROBOT_CONSTRAINT)))
+        p = self.params
+        stalled = self.core.stalled(now, p.stall_after_s, p.stall_min_dwell_s)
+        news = []
+        for j in stalled:
+            if j not in self._reported_stalls:
+                news.append(
+                    f"WP {j}: robot constraint not freed: the human's presence counted {self.core.counted_s(j):.1f} s "
+                    f"of T_min {float(self.t_min[j]) if self.t_min is not None else float('nan'):.1f} s and nothing for "
+                    f"{p.stall_after_s:.0f} s; Algorithm I waits ({'send human/task_done ' + str(j) if p.accept_task_done else 'recovery: accept_task_done + human/task_done, or timer_mode cumulative'})")
+        self._reported_stalls = set(stalled)
         return GoalsOut(state.possible, state.constraints, state.timers_s, state.done, state.all_done, held, freed,
-                        self.violations)
+                        self.violations, stalled, tuple(news))
+
+    def task_done(self, wp: int) -> str:
+        """human/task_done: with accept_task_done, frees ``wp``'s robot constraint; returns what to log."""
+        if not self.params.accept_task_done:
+            return f"ignoring human/task_done {wp}: accept_task_done is false (the paper frees constraints by T_min only)"
+        if self.core is None:
+            return f"ignoring human/task_done {wp}: no task definition yet"
+        try:
+            freed = self.core.free_by_evidence(wp)
+        except InputError as exc:
+            return f"ignoring human/task_done: {exc}"
+        return f"human/task_done {wp}: robot constraint freed" if freed else f"human/task_done {wp}: not a robot constraint"
 
     # restart state
     def saved_state(self) -> dict[str, Any] | None:
@@ -334,6 +369,7 @@ class TwistOut:
     zero: bool
     reason: str             # why it is zero ('' otherwise)
     belief_seq: int         # hand_seq of the belief used
+    waiting: str = ""       # the missing or stale input the tool waits for ('' = it has every input: ready)
 
 
 NO_TARGET = "no allowed target under the most likely hypothesis"
@@ -394,7 +430,7 @@ class TwistStep:
                   or self.stop.problem("robot stop", now))
         seq = self.belief_seq
         if reason:
-            return TwistOut(np.zeros(6), -1, True, reason, seq), ""
+            return TwistOut(np.zeros(6), -1, True, reason, seq, waiting=reason), ""
         assert self.stop.value is not None and self.ee.value is not None and self.goal_poses.value is not None
         assert self.belief.value is not None and self.goals.value is not None
         if self.stop.value[0]:
@@ -446,9 +482,9 @@ class ToolParams:
             prediction=build(PredictionParams, pred, "human_goal_prediction"),
             hand_time_source=hand_time_source,
             goal=GoalStepParams(
-                build(RobotGoalParams, {**{k: v for k, v in goal.items() if k not in ("rate_hz", "belief_timeout_s")},
+                build(RobotGoalParams, {**{k: v for k, v in goal.items() if k not in ("rate_hz",) + GOAL_STEP_KEYS},
                                         "probability_threshold": threshold}, "robot_goal"),
-                float(goal.get("belief_timeout_s", 0.5))),
+                **_goal_step_values(goal)),
             stop=StopStepParams(threshold, float(stop.get("belief_timeout_s", 0.5)), float(stop.get("goals_timeout_s", 0.5))),
             twist=TwistStepParams(build(PolicyParams, {k: v for k, v in twist.items() if k not in timeouts + ("rate_hz",)},
                                         "robot_twist"),
@@ -466,6 +502,7 @@ class ToolInputs:
     constraints: ArrayLike | None = None
     min_task_time_s: ArrayLike | None = None
     goal_done: list[int] = field(default_factory=list)
+    task_done: list[int] = field(default_factory=list)   # human/task_done (used with accept_task_done)
     hands: list[tuple[FloatArray, float | None]] = field(default_factory=list)   # (xyz, stamp or None)
     ee_pose: tuple[FloatArray, FloatArray] | None = None
 
@@ -523,6 +560,8 @@ class ToolCore:
             note(result.error)
             if result.accepted:
                 recorded.append(int(wp))
+        for wp in inputs.task_done:
+            note(self.goal.task_done(wp))
         if inputs.ee_pose is not None:
             note(self.twist.ee_pose(now, *inputs.ee_pose))
         beliefs = []

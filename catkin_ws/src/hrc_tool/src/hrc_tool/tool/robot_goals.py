@@ -69,6 +69,8 @@ class PossibleRobotGoals:
         self._running = np.zeros(self._initial.size, dtype=bool)
         self._done = np.zeros(self._initial.size, dtype=bool)
         self._last_step: float | None = None
+        self._counted = np.zeros(self._initial.size)          # longest timer value reached so far, s
+        self._idle_since = np.full(self._initial.size, np.nan)  # when the timer last stopped advancing
 
     @property
     def n_wp(self) -> int:
@@ -103,6 +105,30 @@ class PossibleRobotGoals:
         for wp in wps:
             self._tpc[validation.wp_index("freed constraint", wp, self.n_wp)] = FREE_CONSTRAINT
 
+    def free_by_evidence(self, wp: int) -> bool:
+        """Free ``wp``'s robot constraint on outside evidence that the human task is done (not in the
+        paper: the recovery a node offers only when configured to). Returns False if it was not robot."""
+        wp = validation.wp_index("task_done", wp, self.n_wp)
+        if self._tpc[wp] != ROBOT_CONSTRAINT:
+            return False
+        self._tpc[wp] = FREE_CONSTRAINT
+        self._running[wp] = False
+        return True
+
+    def stalled(self, now: float, after_s: float, min_dwell_s: float) -> tuple[int, ...]:
+        """Robot-constraint WPs the human worked on (timer reached min_dwell_s) and then left before T_min:
+        the timer has not advanced for after_s. Algorithm I alone would wait for them for ever."""
+        out = []
+        for j in np.flatnonzero(self._tpc == ROBOT_CONSTRAINT):
+            idle = self._idle_since[j]
+            if not self._running[j] and self._counted[j] >= min_dwell_s and np.isfinite(idle) and now - idle >= after_s:
+                out.append(int(j))
+        return tuple(out)
+
+    def counted_s(self, wp: int) -> float:
+        """The longest the timer of ``wp`` has run (s): how much of T_min the human's presence counted."""
+        return float(self._counted[validation.wp_index("wp", wp, self.n_wp)])
+
     def step(self, now: float, probabilities: FloatArray) -> GoalState:
         if not np.isfinite(now):
             raise InputError("robot_goal: time is not finite")
@@ -125,6 +151,11 @@ class PossibleRobotGoals:
             if self._timers[j] > self._t_min[j]:
                 self._tpc[j] = FREE_CONSTRAINT
                 self._running[j] = False
+            self._counted[j] = max(self._counted[j], self._timers[j])
+            if self._running[j]:
+                self._idle_since[j] = np.nan
+            elif np.isnan(self._idle_since[j]):
+                self._idle_since[j] = now
         return self.state()
 
     def hold(self, now: float) -> GoalState:
