@@ -49,8 +49,8 @@ def main() -> None:
 
     rospy.Subscriber("human/hand_pose", Pose, on_hand, queue_size=100, tcp_nodelay=True)
     rospy.Subscriber("human/hand_pose_stamped", PoseStamped, rec("hand_stamped", lambda m: [
-        m.header.stamp.to_sec(), m.header.frame_id, m.pose.position.x, m.pose.position.y, m.pose.position.z]),
-        queue_size=100)
+        m.header.stamp.to_sec(), m.header.frame_id, m.pose.position.x, m.pose.position.y, m.pose.position.z,
+        rospy.get_time()]), queue_size=100)  # last: receipt time
     rospy.Subscriber("human/skeleton", Skeleton, rec("skeleton", lambda m: [
         m.header.stamp.to_sec(), m.header.frame_id, len(m.positions), list(m.tracking_state)]), queue_size=100)
     rospy.Subscriber("sim/human/skeleton", Skeleton, rec("sim_skeleton", lambda m: [

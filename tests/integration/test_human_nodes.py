@@ -164,3 +164,22 @@ def test_same_seed_same_hand_poses(ros) -> None:
     a, b, c = (np.array(r["hand"])[:75, 1:8] for r in runs)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+def test_hard_participant_at_20_hz_gaps_and_bursts_keep_their_stamps(ros, tmp_path: Path) -> None:
+    config = yaml.safe_load((PKG / "config/human.yaml").read_text())
+    config["hard"]["base"]["hard"].update(gap_rate_per_s=0.4, burst_rate_per_s=0.4)  # several of each in ~20 s
+    path = tmp_path / "human_hard.yaml"
+    path.write_text(yaml.safe_dump(config))
+    got = record(ros, "hard", ["seed:=2", "difficulty:=hard", "rate_hz:=20", f"config:={path}"],
+                 ee_xyz=FAR_EE, n_hand=360, max_s=60.0)
+    stamped = np.array([[h[0], h[5]] for h in got["hand_stamped"]])  # (stamp, receipt)
+    stamps, receipt = stamped[:, 0], stamped[:, 1]
+    steps = np.diff(stamps)
+    np.testing.assert_allclose(steps / 0.05, np.round(steps / 0.05), atol=0.02)  # on the 20 Hz grid
+    assert np.all(steps > 0)
+    silent = steps[steps > 0.05 + 1e-3] - 0.05                         # time without a hand pose sample
+    assert np.any((silent >= 0.3 - 1e-3) & (silent <= 1.0 + 1e-3))     # a tracking gap
+    # a burst: consecutive samples received together (< 15 ms apart) whose stamps span >= 0.1 s
+    clump = [i for i in range(3, len(stamps)) if receipt[i] - receipt[i - 3] < 0.015 and stamps[i] - stamps[i - 3] >= 0.15 - 1e-3]
+    assert clump, "no clump of samples delivered together with their own stamps"

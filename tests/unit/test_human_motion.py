@@ -251,3 +251,56 @@ def test_committed_session_is_reproduced_by_the_recorder(tmp_path: Path) -> None
     assert committed.metadata["seed"] == 7
     path = regenerated.save(tmp_path / "again.csv")
     assert dataclasses.replace(SkeletonSession.load(path), metadata={}) == dataclasses.replace(regenerated, metadata={})
+
+
+# --- the hard participant's reach shape and smooth tracker noise ----------------------------------
+
+
+def test_skewed_fraction_is_min_jerk_at_order_4_and_peaks_where_asked() -> None:
+    from hrc_tool.human.motion import min_jerk_fraction, skewed_fraction
+
+    tau = np.linspace(0.0, 1.0, 201)
+    np.testing.assert_allclose(skewed_fraction(tau, 0.5, 4.0), min_jerk_fraction(tau), atol=1e-5)
+    for peak, order in ((0.45, 5.0), (0.38, 3.0), (0.6, 4.0)):
+        s = skewed_fraction(tau, peak, order)
+        assert s[0] == 0.0 and s[-1] == pytest.approx(1.0) and np.all(np.diff(s) >= 0)
+        speed = np.diff(s)
+        assert (np.argmax(speed) + 0.5) / 200 == pytest.approx(peak, abs=0.01)
+    with pytest.raises(ValueError):
+        skewed_fraction(tau, 1.0, 4.0)
+
+
+def test_reach_shape_ends_exactly_and_bows_sideways_and_up() -> None:
+    from hrc_tool.human.motion import ReachShape, min_jerk
+
+    start, end = np.array([0.9, 0.0, 0.15]), np.array([0.45, -0.3, 0.1])
+    shape = ReachShape(bow_m=0.05, lift_m=0.03, peak_fraction=0.45, order=5.0)
+    t = np.linspace(0.0, 1.5, 301)
+    xyz = shape.positions(start, end, 1.5, t)
+    np.testing.assert_allclose(xyz[0], start, atol=1e-12)
+    np.testing.assert_allclose(xyz[-1], end, atol=1e-12)
+    chord = end - start
+    u = chord / np.linalg.norm(chord)
+    rel = xyz - start
+    perp = rel - np.outer(rel @ u, u)
+    assert np.linalg.norm(perp, axis=1).max() == pytest.approx(np.hypot(0.05, 0.03 * np.linalg.norm(
+        np.cross(u, np.cross([0, 0, 1.0], u)))), rel=0.02)
+    path = np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum()
+    assert 0.9 < np.linalg.norm(chord) / path < 0.99
+    np.testing.assert_allclose(ReachShape().positions(start, end, 1.5, t), min_jerk(start, end, 1.5, t), atol=1e-5)
+
+
+def test_smooth_noise_has_its_sd_and_correlation_time() -> None:
+    from hrc_tool.human.motion import SmoothNoise
+
+    rng = np.random.default_rng(0)
+    noise = SmoothNoise(0.002, 0.2, 15)
+    dt = 0.05
+    x = np.array([noise.sample(rng, k * dt) for k in range(4000)])   # (T, 15, 3)
+    assert np.std(x) == pytest.approx(0.002, rel=0.1)
+    a = x[:-1].ravel()
+    b = x[1:].ravel()
+    assert np.corrcoef(a, b)[0, 1] == pytest.approx(np.exp(-dt / 0.2), abs=0.03)
+    again = SmoothNoise(0.002, 0.2, 15)
+    rng2 = np.random.default_rng(0)
+    np.testing.assert_array_equal(np.array([again.sample(rng2, k * dt) for k in range(10)]), x[:10])

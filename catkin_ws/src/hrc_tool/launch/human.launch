@@ -9,6 +9,8 @@
   <arg name="scene" default="$(find hrc_tool)/config/scenes/table1.yaml" doc="scene YAML (WPs, constraints, task times)"/>
   <arg name="tracker_extrinsics" default="$(find hrc_tool)/config/extrinsics/sim_tracker.yaml"
        doc="T_robot_base_tracker, hrc_calibration extrinsics YAML"/>
+  <arg name="difficulty" default="" doc="participant: clean (default participant) | hard (gaps, bursts, work motion, dataset-shaped reaches; config hard:); empty = config's (clean)"/>
+  <arg name="rate_hz" default="" doc="participant: tracker frame rate, Hz (30 Kinect v2, 20 as the Kinect dataset); empty = config's (30)"/>
   <arg name="randomise_seed" default="-1" doc="participant: the station's WP layout seed (-1 = scene file as is)"/>
   <arg name="record_file" default="" doc="participant: save the session here (.npz or .csv) when done or on shutdown; empty = no"/>
   <arg name="config" default="$(find hrc_tool)/config/human.yaml" doc="YAML with the node's parameters"/>
@@ -18,6 +20,8 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="session_file" value="$(arg session_file)"/>
     <param name="seed" value="$(arg seed)"/>
+    <param if="$(eval difficulty != '')" name="difficulty" value="$(arg difficulty)"/>
+    <param if="$(eval rate_hz != '')" name="rate_hz" type="double" value="$(arg rate_hz)"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="tracker_extrinsics" value="$(arg tracker_extrinsics)"/>
     <param name="record_file" value="$(arg record_file)"/>

@@ -31,6 +31,14 @@ as the tracker latency, with Kinect-like noise, per-joint and whole-body dropout
 and skeleton in robot_base at `now`, the state and the events of this step. `session()` returns
 every emitted frame as a `SkeletonSession`, which plays back to the same frames.
 
+Hard mode (`params.hard.enabled`, hrc_tool.human.participant_params.HardParams): reaches are bowed,
+lifted and skewed (`ReachShape`), the hand goes screw to screw over the WP while working, the tracker
+noise is correlated (`SmoothNoise`), whole-body tracking gaps of several frames happen at a seeded rate,
+and bursts hold frames back (`ParticipantStep.held`; `ParticipantSource` delivers them in a clump with
+their own stamps). Everything the hard mode draws comes from a second Generator (`hard_rng`), so the
+clean participant's stream, and its sessions, are unchanged, and a hard participant makes the same
+choices (WP order, task times) as the clean one of the same seed.
+
 Body model: the participant stands opposite the robot, `stand_back_m` behind its home hand,
 facing the robot base; the working hand is the dominant one. When the hand is out of the arm's
 reach the upper body leans (rotates about the hip centre) toward it; elbows come from two-bone
@@ -52,7 +60,7 @@ from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, invert_transform, transform_points
 from hrc_tool.human.body import _Body
-from hrc_tool.human.motion import min_jerk
+from hrc_tool.human.motion import ReachShape, SmoothNoise, min_jerk
 from hrc_tool.human.participant_params import (
     DONE,
     FINISHED,
@@ -100,6 +108,8 @@ class ParticipantStep:
     state: str                    # IDLE, REACHING, WORKING, RETURNING, DONE
     target_wp: int                # WP the hand is reaching for / working on, HOME otherwise
     events: tuple[ParticipantEvent, ...]
+    held: bool = False            # hard mode burst: deliver this frame later, with the next one not held
+    gap: bool = False             # hard mode tracking gap: the frame carries no tracked joint
 
     @property
     def finished(self) -> bool:
@@ -114,6 +124,15 @@ class _Reach:
     from_xyz: FloatArray
     to_xyz: FloatArray
     final: bool = False  # the last return home
+    shape: ReachShape | None = None  # hard mode: curved, skewed reach (None = minimum jerk, straight)
+
+
+@dataclass(frozen=True)
+class _Move:
+    start_s: float
+    duration_s: float
+    from_xyz: FloatArray
+    to_xyz: FloatArray
 
 
 class SimulatedParticipant:
@@ -123,7 +142,8 @@ class SimulatedParticipant:
     work points, task times, WP choice noise, tracker noise), in a fixed order per step.
     """
 
-    def __init__(self, scene: ParticipantScene, params: ParticipantParams, rng: np.random.Generator):
+    def __init__(self, scene: ParticipantScene, params: ParticipantParams, rng: np.random.Generator,
+                 hard_rng: np.random.Generator | None = None):
         n = scene.n_wp
         if params.task_time_multipliers and len(params.task_time_multipliers) != n:
             raise InputError(f"participant: {len(params.task_time_multipliers)} task-time multipliers for {n} WPs")
@@ -155,6 +175,18 @@ class SimulatedParticipant:
         self._times: list[float] = []
         self._positions: list[FloatArray] = []
         self._tracking: list[NDArray[np.int8]] = []
+        self._hard = params.hard if params.hard.enabled else None
+        self._hard_rng = (hard_rng if hard_rng is not None else rng.spawn(1)[0]) if self._hard is not None else None
+        self._smooth = (SmoothNoise(params.hard.smooth_noise_sigma_m, params.hard.smooth_noise_tau_s,
+                                    len(self._body.joints(self._hand))) if self._hard is not None else None)
+        self._work_points: FloatArray | None = None  # hard mode: the screw points of the WP being reached / worked
+        self._work_moves: list[_Move] = []
+        self._gap_frames_left = 0
+        self._burst_until: float | None = None
+        self._prev_frame_s: float | None = None
+        self._frame_flags = (False, False)  # (held, gap) of the last frame
+        self.gaps: list[tuple[float, int]] = []   # hard mode: (start time s, frames) of each tracking gap
+        self.bursts: list[tuple[float, float]] = []  # hard mode: (start s, end s) of each burst
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -204,6 +236,7 @@ class SimulatedParticipant:
         hand = self._hand_at(now)
         joints = self._body.joints(hand)
         frame = self._observe(now, joints)
+        held, gap = self._frame_flags
         if self.state == REACHING and self._reach is not None:
             target = self._reach.target
         else:
@@ -217,6 +250,8 @@ class SimulatedParticipant:
             state=self.state,
             target_wp=target,
             events=tuple(events),
+            held=held,
+            gap=gap,
         )
 
     def _transition(self, now: float, ee: FloatArray | None, events: list[ParticipantEvent]) -> bool:
@@ -247,7 +282,10 @@ class SimulatedParticipant:
                 times = self.scene.task_times[reach.target]
                 self._task_end_s = now + times.draw(self._rng, self._multipliers[reach.target])
                 events.append(ParticipantEvent(TASK_STARTED, reach.target, now))
+                if self._hard is not None:
+                    self._plan_work_moves(now)
             else:
+                self._work_points = None
                 events.append(ParticipantEvent(REACH_ABANDONED, reach.target, now))
                 self._start_reach(now, HOME, events)
             return True
@@ -255,6 +293,9 @@ class SimulatedParticipant:
             if now < self._task_end_s:
                 return False
             wp = self._working_wp
+            if self._work_moves:
+                self._hand = self._work_hand(now)
+                self._work_moves, self._work_points = [], None
             self.human_done[wp] = True
             self.completed_tasks.append(TaskRecord(wp, self._task_start_s, now))
             events.append(ParticipantEvent(TASK_COMPLETED, wp, now))
@@ -298,20 +339,121 @@ class SimulatedParticipant:
         else:
             offset = np.array([*self._rng.uniform(-p.work_jitter_m, p.work_jitter_m, 2), p.hover_m])
             to_xyz = work_point(self.scene.wp_xyz[target], offset)
+            if self._hard is not None:
+                self._work_points = self._plan_work_points(target, offset)
+                to_xyz = self._work_points[0].copy()
         distance = float(np.linalg.norm(to_xyz - self._hand))
         duration = (p.reach_base_s + p.reach_s_per_m * distance) / p.speed_factor
         duration *= float(np.exp(self._rng.normal(0.0, p.reach_jitter)))
         duration = float(np.clip(duration, *p.reach_duration_s))
-        self._reach = _Reach(target, now, duration, self._hand.copy(), to_xyz, final)
+        shape = self._reach_shape(distance) if self._hard is not None else None
+        self._reach = _Reach(target, now, duration, self._hand.copy(), to_xyz, final, shape)
         self.state = RETURNING if target == HOME else REACHING
         events.append(ParticipantEvent(REACH_STARTED, target, now))
 
     def _hand_at(self, now: float) -> FloatArray:
         if self._reach is None:
+            if self._work_moves and self.state == WORKING:
+                return self._work_hand(now)
             return self._hand.copy()
         r = self._reach
+        if r.shape is not None:
+            curved: FloatArray = r.shape.positions(r.from_xyz, r.to_xyz, r.duration_s, np.array([now - r.start_s]))[0]
+            return curved
         hand: FloatArray = min_jerk(r.from_xyz, r.to_xyz, r.duration_s, np.array([now - r.start_s]))[0]
         return hand
+
+    # --- hard mode ----------------------------------------------------------------------------
+
+    def wp_footprint(self, wp: int) -> tuple[FloatArray, FloatArray, float, float]:
+        """(centre xy, unit long axis xy, half length, half width) of WP `wp`'s footprint, m."""
+        if self.scene.wp_size_m is None:
+            raise InputError("participant: the hard mode's work motion needs the WP sizes (ParticipantScene.wp_size_m)")
+        sx, sy = (float(v) for v in self.scene.wp_size_m[wp][:2])
+        assert self.scene.wp_yaw_rad is not None
+        yaw = float(self.scene.wp_yaw_rad[wp])
+        x_axis = np.array([np.cos(yaw), np.sin(yaw)])
+        axis = x_axis if sx >= sy else np.array([-x_axis[1], x_axis[0]])
+        return self.scene.wp_xyz[wp][:2].copy(), axis, max(sx, sy) / 2.0, min(sx, sy) / 2.0
+
+    def _plan_work_points(self, wp: int, offset: FloatArray) -> FloatArray:
+        """(work_points, 3) screw points on a line along the WP's long axis, inside its footprint."""
+        h = self._hard
+        assert h is not None and self._hard_rng is not None
+        rng = self._hard_rng
+        centre, axis, half_length, half_width = self.wp_footprint(wp)
+        length_room = max(half_length - h.work_edge_margin_m, 0.0)
+        width_room = max(half_width - h.work_edge_margin_m, 0.0)
+        travel = min(float(rng.uniform(*h.work_travel_m)), 2.0 * length_room)
+        middle = float(rng.uniform(-1.0, 1.0)) * (length_room - travel / 2.0)
+        normal = np.array([-axis[1], axis[0]])
+        across = float(np.clip(offset[:2] @ normal, -width_room, width_room))
+        along = middle + travel * (np.linspace(-0.5, 0.5, h.work_points) if h.work_points > 1 else np.zeros(1))
+        if rng.random() < 0.5:
+            along = along[::-1]
+        xy = centre[None, :] + along[:, None] * axis[None, :] + across * normal[None, :]
+        z = np.full(h.work_points, self.scene.wp_xyz[wp][2] + self.params.hover_m)
+        points: FloatArray = np.column_stack([xy, z])
+        return points
+
+    def _plan_work_moves(self, now: float) -> None:
+        """Screw to screw: the task time split evenly over the points, a minimum-jerk move between two."""
+        h = self._hard
+        assert h is not None and self._hard_rng is not None and self._work_points is not None
+        points = self._work_points
+        per_point = (self._task_end_s - now) / len(points)
+        self._work_moves = []
+        for i in range(1, len(points)):
+            move_s = min(float(self._hard_rng.uniform(*h.work_move_s)), 0.6 * per_point)
+            start = now + i * per_point - move_s
+            self._work_moves.append(_Move(start, move_s, points[i - 1], points[i]))
+
+    def _work_hand(self, now: float) -> FloatArray:
+        assert self._work_points is not None
+        hand = self._work_points[0]
+        for move in self._work_moves:
+            if now < move.start_s:
+                break
+            hand = min_jerk(move.from_xyz, move.to_xyz, move.duration_s, np.array([now - move.start_s]))[0]
+        out: FloatArray = np.array(hand, dtype=float)
+        return out
+
+    def _reach_shape(self, distance: float) -> ReachShape:
+        h = self._hard
+        assert h is not None and self._hard_rng is not None
+        rng = self._hard_rng
+        bow = float(rng.uniform(*h.reach_bow_ratio)) * distance * (1.0 if rng.random() < 0.5 else -1.0)
+        lift = float(rng.uniform(*h.reach_lift_m))
+        peak = float(rng.uniform(*h.reach_peak_fraction))
+        return ReachShape(bow, lift, peak, h.reach_profile_order)
+
+    def _hard_flags(self, now: float) -> tuple[bool, bool]:
+        """(held, gap) of the frame at `now` (hard mode): in a burst / in a tracking gap."""
+        h = self._hard
+        assert h is not None and self._hard_rng is not None
+        rng = self._hard_rng
+        dt = None if self._prev_frame_s is None else now - self._prev_frame_s
+        self._prev_frame_s = now
+        gap_draw, burst_draw = rng.random(), rng.random()
+        previous_gap = self._frame_flags[1]  # a new gap starts only after a tracked frame (gaps do not merge)
+        if (self._gap_frames_left == 0 and not previous_gap and dt is not None
+                and gap_draw < -np.expm1(-h.gap_rate_per_s * dt)):
+            duration = float(rng.uniform(*h.gap_duration_s))
+            self._gap_frames_left = max(1, int(round(duration / dt)))
+            self.gaps.append((now, self._gap_frames_left))
+        gap = self._gap_frames_left > 0
+        if gap:
+            self._gap_frames_left -= 1
+        if self._burst_until is None and dt is not None and burst_draw < -np.expm1(-h.burst_rate_per_s * dt):
+            self._burst_until = now + float(rng.uniform(*h.burst_hold_s))
+            self.bursts.append((now, self._burst_until))
+        held = False
+        if self._burst_until is not None:
+            if now < self._burst_until and self.state != DONE:
+                held = True
+            else:
+                self._burst_until = None
+        return held, gap
 
     def _observe(self, now: float, joints_base: FloatArray) -> SkeletonFrame:
         """The tracker's frame delivered at `now`: the body `latency_s` ago, noisy, maybe with dropouts."""
@@ -320,8 +462,14 @@ class SimulatedParticipant:
         while len(self._history) > 1 and self._history[1][0] <= cutoff:
             self._history.popleft()
         seen = transform_points(self._T_tracker_base, self._history[0][1])
+        if self._smooth is not None:
+            assert self._hard_rng is not None
+            seen = seen + self._smooth.sample(self._hard_rng, now)
         noisy, delivered = self.params.noise.apply(self._rng, seen)
         body_lost = self._rng.random() < self.params.frame_dropout_probability
+        if self._hard is not None:
+            self._frame_flags = self._hard_flags(now)
+            body_lost = body_lost or self._frame_flags[1]
         if body_lost:
             delivered[:] = False
         tracking = np.where(delivered, TRACKED, NOT_TRACKED).astype(np.int8)

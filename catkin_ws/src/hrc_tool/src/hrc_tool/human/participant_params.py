@@ -73,6 +73,8 @@ class ParticipantScene:
     robot_xyz: FloatArray = field(default_factory=lambda: np.zeros(3))
     floor_z_m: float = -0.9
     frame_id: str = DEFAULT_FRAME_ID
+    wp_size_m: FloatArray | None = None  # (N, 3) WP box extents (x, y, z in the WP frame); the hard mode's work motion
+    wp_yaw_rad: FloatArray | None = None  # (N,) WP yaw about z; None = 0
 
     def __post_init__(self) -> None:
         wp = validation.finite_array("workpiece positions", self.wp_xyz)
@@ -89,6 +91,16 @@ class ParticipantScene:
         object.__setattr__(self, "home_hand_xyz", validation.position("home hand position", self.home_hand_xyz).copy())
         object.__setattr__(self, "T_base_tracker", check_transform("T_base_tracker", self.T_base_tracker).copy())
         object.__setattr__(self, "robot_xyz", validation.position("robot position", self.robot_xyz).copy())
+        if self.wp_size_m is not None:
+            size = validation.finite_array("workpiece sizes", self.wp_size_m)
+            if size.shape != wp.shape or np.any(size <= 0):
+                raise InputError(f"workpiece sizes: expected positive (N={wp.shape[0]}, 3), got {size.shape}")
+            object.__setattr__(self, "wp_size_m", size.copy())
+        yaw = np.zeros(wp.shape[0]) if self.wp_yaw_rad is None else validation.finite_array("workpiece yaws",
+                                                                                               self.wp_yaw_rad)
+        if yaw.shape != (wp.shape[0],):
+            raise InputError(f"workpiece yaws: expected shape ({wp.shape[0]},), got {yaw.shape}")
+        object.__setattr__(self, "wp_yaw_rad", np.array(yaw, dtype=float))
 
     @property
     def n_wp(self) -> int:
@@ -124,6 +136,65 @@ class BodyParams:
             raise ValueError("body.reach_margin must be <= 1")
 
 
+def _check_range(name: str, value: tuple[float, float], low: float = 0.0) -> None:
+    if len(value) != 2 or not (np.isfinite(value[0]) and np.isfinite(value[1]) and low <= value[0] <= value[1]):
+        raise ValueError(f"hard.{name} must be [lo, hi] with {low:g} <= lo <= hi, got {value}")
+
+
+@dataclass(frozen=True)
+class HardParams:
+    """The hard participant's extras (docs/realism.md). Off (`enabled` false) they change nothing: the
+    participant is bit for bit the clean one. Times s, lengths m, rates 1/s; [lo, hi] are uniform ranges.
+
+    Tracking gaps: no usable frame (whole body lost) for a run of frames lasting gap_duration_s, starting
+    at gap_rate_per_s (Poisson, any state, dwells included). Bursts: from a burst start (burst_rate_per_s)
+    the frames of the next burst_hold_s are held back and delivered in one clump, with their own stamps,
+    together with the first frame after it. Work motion: while working, the hand goes screw to screw
+    through work_points points on a line along the WP's long axis, work_travel_m end to end, each move
+    taking work_move_s (minimum jerk), all inside the WP's footprint shrunk by work_edge_margin_m. Reaches:
+    bowed sideways by reach_bow_ratio x their length (random side), lifted by reach_lift_m at mid-path,
+    speed profile tau^a (1 - tau)^b with a + b = reach_profile_order peaking at reach_peak_fraction.
+    Tracker noise: Ornstein-Uhlenbeck per joint and axis (smooth_noise_sigma_m, smooth_noise_tau_s) on top
+    of the population's (white) TrackerNoise.
+    """
+
+    enabled: bool = False
+    gap_rate_per_s: float = 0.0
+    gap_duration_s: tuple[float, float] = (0.3, 1.0)
+    burst_rate_per_s: float = 0.0
+    burst_hold_s: tuple[float, float] = (0.1, 0.4)
+    work_travel_m: tuple[float, float] = (0.05, 0.15)
+    work_points: int = 4
+    work_move_s: tuple[float, float] = (0.4, 0.8)
+    work_edge_margin_m: float = 0.02
+    reach_bow_ratio: tuple[float, float] = (0.0, 0.0)
+    reach_lift_m: tuple[float, float] = (0.0, 0.0)
+    reach_peak_fraction: tuple[float, float] = (0.5, 0.5)
+    reach_profile_order: float = 4.0
+    smooth_noise_sigma_m: float = 0.0
+    smooth_noise_tau_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("gap_rate_per_s", "burst_rate_per_s", "work_edge_margin_m", "smooth_noise_sigma_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"hard.{name} must be >= 0, got {value}")
+        for name in ("reach_profile_order", "smooth_noise_tau_s"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"hard.{name} must be > 0, got {value}")
+        for name in ("gap_duration_s", "burst_hold_s", "work_travel_m", "work_move_s", "reach_bow_ratio",
+                     "reach_lift_m"):
+            _check_range(name, getattr(self, name))
+        _check_range("reach_peak_fraction", self.reach_peak_fraction)
+        if not (0 < self.reach_peak_fraction[0] and self.reach_peak_fraction[1] < 1):
+            raise ValueError(f"hard.reach_peak_fraction must be inside (0, 1), got {self.reach_peak_fraction}")
+        if isinstance(self.work_points, bool) or not isinstance(self.work_points, int) or self.work_points < 1:
+            raise ValueError(f"hard.work_points must be an integer >= 1, got {self.work_points!r}")
+        if self.work_move_s[0] <= 0 or self.gap_duration_s[0] <= 0 or self.burst_hold_s[0] <= 0:
+            raise ValueError("hard: work_move_s, gap_duration_s and burst_hold_s must be > 0")
+
+
 @dataclass(frozen=True)
 class ParticipantParams:
     """One participant's behaviour. Times s, lengths m, probabilities in [0, 1].
@@ -150,6 +221,7 @@ class ParticipantParams:
     robot_near_radius_m: float = 0.10  # robot EE this close (horizontally) to a WP centre ...
     robot_near_height_m: float = 0.45  # ... and at most this high above it = robot on the WP
     body: BodyParams = field(default_factory=BodyParams)
+    hard: HardParams = field(default_factory=HardParams)
 
     def __post_init__(self) -> None:
         lo, hi = self.reach_duration_s

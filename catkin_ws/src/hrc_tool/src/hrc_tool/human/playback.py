@@ -125,6 +125,7 @@ class ParticipantSource:
         self.min_state = int(min_state)
         self._k = 0
         self._pending: list[int] = []  # goal_done reports not yet given to a frame
+        self._held: list[HumanFrame] = []  # hard mode burst: frames held back, delivered with the next one
 
     @property
     def next_due_s(self) -> float:
@@ -137,7 +138,11 @@ class ParticipantSource:
     def step(
         self, now: float, goal_done: Iterable[int] = (), robot_ee_xyz: ArrayLike | None = None
     ) -> list[HumanFrame]:
-        """Every frame due by `now` (usually one; several after a stall). Time going backwards yields nothing."""
+        """Every frame due by `now` (usually one; several after a stall). Time going backwards yields nothing.
+
+        A frame the participant holds (hard mode burst) is kept back and returned, with its own stamp,
+        together with the first frame not held: a clump of frames delivered at once.
+        """
         if not np.isfinite(now):
             raise InputError("participant source: time is not finite")
         self._pending.extend(goal_done)
@@ -149,8 +154,14 @@ class ParticipantSource:
             self._k += 1
             joints, hand, quat, problems = process_frame(step.frame, scene.T_base_tracker, scene.robot_xyz,
                                                          self.min_state)
-            out.append(HumanFrame(step.frame, joints, hand, quat, problems, step.true_joints_xyz, step.events,
-                                  step.state))
+            frame = HumanFrame(step.frame, joints, hand, quat, problems, step.true_joints_xyz, step.events,
+                               step.state)
+            if step.held and not step.finished:
+                self._held.append(frame)
+                continue
+            out.extend(self._held)
+            self._held = []
+            out.append(frame)
         return out
 
     def session(self, metadata: Mapping[str, Any] | None = None) -> SkeletonSession:

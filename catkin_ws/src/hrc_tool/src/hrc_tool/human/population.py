@@ -15,6 +15,7 @@ from hrc_common.errors import InputError
 from hrc_common.scene import Scene, TaskTime
 from hrc_tool.human.participant import SimulatedParticipant
 from hrc_tool.human.participant_params import (
+    HardParams,
     ParticipantParams,
     ParticipantPopulation,
     ParticipantScene,
@@ -42,6 +43,8 @@ def participant_scene(
         robot_xyz=np.asarray(robot_xyz, dtype=float),
         floor_z_m=float(scene.table_top_z_m - scene.table_size_m[2]),
         frame_id=frame_id,
+        wp_size_m=np.array([w.size_m for w in scene.workpieces], dtype=float),
+        wp_yaw_rad=np.array([w.yaw_rad for w in scene.workpieces], dtype=float),
     )
 
 
@@ -71,20 +74,90 @@ def _build(cls: Any, data: Any, where: str) -> Any:
         raise InputError(f"{where}: {exc}") from exc
 
 
-def population_from_config(config: Mapping[str, Any] | None) -> ParticipantPopulation:
-    """ParticipantPopulation from the `population` mapping of config/human.yaml (keys as the dataclass fields)."""
-    population: ParticipantPopulation = _build(ParticipantPopulation, dict(config or {}), "population")
+DIFFICULTIES = ("clean", "hard")
+
+# The hard participant (config/human.yaml `hard:` holds the same values, with units; a test keeps them
+# equal): population keys laid over `population` when skeleton_playback's ~difficulty is hard. Reach
+# timing and shape and the tracker noise are fitted to the Kinect reaches of Intent_Traj_Prediction
+# (scripts/realism_check --data, docs/realism.md).
+HARD_PRESET: dict[str, Any] = {
+    "noise": {                          # white part of the tracker noise: small, no outliers
+        "sigma_m": 0.001,
+        "outlier_probability": 0.0,
+        "outlier_sigma_m": 0.15,
+        "dropout_probability": 0.01,
+    },
+    "base": {
+        "reach_duration_s": [0.6, 3.0],  # s, clip
+        "reach_base_s": 0.70,            # s, duration = (base + per_m * distance) / speed_factor ...
+        "reach_s_per_m": 2.57,           # s/m
+        "reach_jitter": 0.2,             # ... times exp(N(0, jitter))
+        "hard": {
+            "enabled": True,
+            "gap_rate_per_s": 0.1,            # 1/s, tracking gaps start at this rate (Poisson), dwells included
+            "gap_duration_s": [0.3, 1.0],     # s, no tracked frame for this long
+            "burst_rate_per_s": 0.1,          # 1/s, bursts start at this rate
+            "burst_hold_s": [0.1, 0.4],       # s, frames held back this long, then delivered in one clump
+            "work_travel_m": [0.05, 0.15],    # m, hand travel over the WP while working (end to end)
+            "work_points": 4,                 # screw points on a line along the WP's long axis
+            "work_move_s": [0.4, 0.8],        # s, one screw-to-screw move (minimum jerk)
+            "work_edge_margin_m": 0.02,       # m, the hand stays this far inside the WP footprint
+            "reach_bow_ratio": [0.05, 0.25],   # sideways bow at mid-reach / reach length, random side
+            "reach_lift_m": [0.01, 0.05],     # m, lift at mid-reach
+            "reach_peak_fraction": [0.38, 0.52],  # time of peak speed / duration
+            "reach_profile_order": 5.0,       # a + b of the speed profile tau^a (1 - tau)^b (4 = minimum jerk)
+            "smooth_noise_sigma_m": 0.002,    # m, correlated tracker noise per joint and axis ...
+            "smooth_noise_tau_s": 0.2,        # s, ... and its correlation time
+        },
+    },
+}
+
+
+def _merged(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def population_from_config(config: Mapping[str, Any] | None, difficulty: str = "clean",
+                           hard: Mapping[str, Any] | None = None) -> ParticipantPopulation:
+    """ParticipantPopulation from the `population` mapping of config/human.yaml (keys as the dataclass fields).
+
+    difficulty "hard" lays HARD_PRESET and then `hard` (the YAML's `hard:` overrides, same keys) over it.
+    """
+    if difficulty not in DIFFICULTIES:
+        raise InputError(f"difficulty must be one of {DIFFICULTIES}, got {difficulty!r}")
+    merged = dict(config or {})
+    if difficulty == "hard":
+        merged = _merged(_merged(merged, HARD_PRESET), dict(hard or {}))
+    population: ParticipantPopulation = _build(ParticipantPopulation, merged, "population")
     return population
+
+
+def hard_population(population: ParticipantPopulation | None = None) -> ParticipantPopulation:
+    """`population` (default: the built-in one) with HARD_PRESET laid over it."""
+    pop = population or ParticipantPopulation()
+    noise = _build(type(pop.noise), _merged(dataclasses.asdict(pop.noise), HARD_PRESET["noise"]), "hard.noise")
+    base_over = {k: v for k, v in HARD_PRESET["base"].items() if k != "hard"}
+    hard = _build(HardParams, HARD_PRESET["base"]["hard"], "hard.base.hard")
+    base = _build(ParticipantParams, base_over, "hard.base")
+    return dataclasses.replace(pop, noise=noise, base=dataclasses.replace(
+        pop.base, hard=hard, **{k: getattr(base, k) for k in base_over}))
 
 
 def make_participant(scene: ParticipantScene, seed: int, population: ParticipantPopulation | None = None
                      ) -> SimulatedParticipant:
-    """Participant number `seed`: its parameters and its behaviour come from two independent child streams."""
+    """Participant number `seed`: its parameters, its behaviour and (hard mode) its extras come from three
+    independent child streams of the seed (the first two are those of a clean participant)."""
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"participant seed must be a non-negative integer, got {seed!r}")
-    params_seq, run_seq = np.random.SeedSequence(int(seed)).spawn(2)
+    params_seq, run_seq, hard_seq = np.random.SeedSequence(int(seed)).spawn(3)
     params = draw_participant_params(np.random.default_rng(params_seq), scene.n_wp, population)
-    return SimulatedParticipant(scene, params, np.random.default_rng(run_seq))
+    return SimulatedParticipant(scene, params, np.random.default_rng(run_seq), np.random.default_rng(hard_seq))
 
 
 def describe_participant(params: ParticipantParams) -> dict[str, Any]:

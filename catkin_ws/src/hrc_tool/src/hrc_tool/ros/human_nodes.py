@@ -144,15 +144,16 @@ class SkeletonPlaybackNode:
             self.body_id = str(self.session.metadata.get("body_id", Path(path).stem))
         else:
             self.seed = int(param("seed", 0))
+            self.difficulty = str(param("difficulty", "clean"))
             try:
-                population = population_from_config(param("population", {}))
+                population = population_from_config(param("population", {}), self.difficulty, param("hard", {}))
                 self.pscene = participant_scene(self.scene, self.T_base_tracker, self.tracker_frame, self.robot_xyz)
                 self.participant = make_participant(self.pscene, self.seed, population)
             except InputError as exc:
                 raise _fatal(f"participant: {exc}") from exc
             self.body_id = f"participant_{self.seed}"
-            rospy.loginfo(f"{rospy.get_name()}: participant seed {self.seed}: "
-                          f"{describe_participant(self.participant.params)}")
+            rospy.loginfo(f"{rospy.get_name()}: participant seed {self.seed} ({self.difficulty}, "
+                          f"{self.rate_hz:g} Hz): {describe_participant(self.participant.params)}")
             rospy.Subscriber("robot/goal_done", Int32, self.on_goal_done, queue_size=20)
             rospy.Subscriber("robot/ee_pose", Pose, self.on_ee, queue_size=10, tcp_nodelay=True)
 
@@ -287,6 +288,7 @@ class SkeletonPlaybackNode:
         assert isinstance(self.source, ParticipantSource)  # participant mode: run() made a ParticipantSource
         try:
             session = self.source.session({"body_id": self.body_id, "seed": self.seed, "scene": self.scene.name,
+                                           "difficulty": self.difficulty, "rate_hz": self.rate_hz,
                                            "participant": describe_participant(self.participant.params)})
             path = session.save(self.record_file)
         except (InputError, OSError) as exc:
