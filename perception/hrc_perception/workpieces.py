@@ -23,6 +23,9 @@ eigenvector of sum q q^T) of their quaternions. A measurement farther than ``out
 WP is taken to have been moved and its history restarts from the new measurements.
 A WP never seen has no pose at all (``seen`` false); a WP seen before keeps its last estimate and
 reports its age (s since the last accepted measurement) and ``stale`` when older than ``stale_after_s``.
+``restore`` seeds estimates from before a restart (``restored`` true, no history): the first accepted
+measurement replaces such an estimate, and one farther than the outlier limits replaces it after
+``moved_after`` in a row, as for a moved WP.
 """
 
 from __future__ import annotations
@@ -87,7 +90,9 @@ class WorkpieceState:
     age_s: float
     stale: bool
     n_samples: int
-    method: str                   # "planar", "6dof" or "" (never seen)
+    method: str                   # "planar", "6dof", "restored" or "" (never seen)
+    restored: bool = False        # the pose is the one restored from before a restart (not measured since)
+    detected_age_s: float = math.inf   # s since the tag was last detected, accepted or not (inf: never)
 
     @property
     def T_base_wp(self) -> FloatArray:
@@ -169,6 +174,8 @@ class WorkpieceEstimator:
         self._pos: list[deque[FloatArray]] = [deque(maxlen=int(params.window)) for _ in range(n)]
         self._quat: list[deque[FloatArray]] = [deque(maxlen=int(params.window)) for _ in range(n)]
         self._last_seen: list[float | None] = [None] * n
+        self._last_detected: list[float | None] = [None] * n
+        self._restored = [False] * n
         self._rejected = [0] * n
         self._method = [""] * n
         self._estimate: list[tuple[FloatArray, FloatArray] | None] = [None] * n
@@ -203,8 +210,28 @@ class WorkpieceEstimator:
                 self._add(now, *m)
         return self.states(now)
 
+    def restore(self, i: int, position_m: FloatArray, quat_xyzw: FloatArray, last_seen_s: float) -> None:
+        """Seed WP ``i`` with a pose from before a restart, last accepted at ``last_seen_s`` (same clock
+        as ``now``). Only for a WP without an estimate; its history stays empty (n_samples 0)."""
+        if self._estimate[i] is not None:
+            raise ValueError(f"{self.models[i].name}: already has an estimate, not restoring over it")
+        pos, quat = np.asarray(position_m, dtype=float).reshape(3), np.asarray(quat_xyzw, dtype=float).reshape(4)
+        norm = float(np.linalg.norm(quat))
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)) and abs(norm - 1.0) < 1e-3
+                and math.isfinite(last_seen_s)):
+            raise ValueError(f"{self.models[i].name}: invalid restored pose {pos.tolist()} {quat.tolist()} at {last_seen_s}")
+        self._estimate[i] = (pos.copy(), quat / norm)
+        self._last_seen[i] = float(last_seen_s)
+        self._method[i] = "restored"
+        self._restored[i] = True
+
+    def last_seen(self, i: int) -> float | None:
+        """Time of the last accepted (or restored) measurement of WP ``i``; None if it has none."""
+        return self._last_seen[i]
+
     def _add(self, now: float, i: int, T_base_wp: FloatArray, method: str) -> None:
         pos, quat = T_base_wp[:3, 3].copy(), matrix_to_quat(T_base_wp[:3, :3])
+        self._last_detected[i] = now
         est = self._estimate[i]
         if est is not None:
             far = np.linalg.norm(pos - est[0]) > self.params.outlier_m or quat_angle_deg(quat, est[1]) > self.params.outlier_deg
@@ -221,6 +248,7 @@ class WorkpieceEstimator:
         self._quat[i].append(quat)
         self._last_seen[i] = now
         self._method[i] = method
+        self._restored[i] = False
         self._estimate[i] = (np.median(np.array(self._pos[i]), axis=0), average_quat(np.array(self._quat[i])))
 
     def states(self, now: float) -> list[WorkpieceState]:
@@ -231,8 +259,10 @@ class WorkpieceEstimator:
                 out.append(WorkpieceState(m.name, m.tag_id, False, None, None, math.inf, True, 0, ""))
                 continue
             age = max(0.0, now - seen_at)
+            det_at = self._last_detected[i]
             out.append(WorkpieceState(m.name, m.tag_id, True, est[0].copy(), est[1].copy(), age,
-                                      age > self.params.stale_after_s, len(self._pos[i]), self._method[i]))
+                                      age > self.params.stale_after_s, len(self._pos[i]), self._method[i],
+                                      self._restored[i], math.inf if det_at is None else max(0.0, now - det_at)))
         return out
 
     def all_seen(self) -> bool:

@@ -52,9 +52,11 @@ def status_dict(msg: PerceptionStatus) -> dict:
     """The status message as plain data (None where the message says never seen / no error)."""
     return {
         "published": msg.published, "frames": msg.frames, "bad_frames": msg.bad_frames, "last_error": msg.last_error,
+        "last_frame_age_s": msg.last_frame_age_s if msg.last_frame_age_s >= 0 else None,
         "workpieces": [
             {"name": w.name, "tag_id": w.tag_id, "seen": w.seen, "stale": w.stale,
              "age_s": w.age_s if w.seen else None, "n_samples": w.n_samples, "method": w.method,
+             "restored": w.restored, "stale_cause": w.stale_cause,
              "position_m": [w.position.x, w.position.y, w.position.z] if w.seen else None}
             for w in msg.workpieces
         ],

@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
+import xmlrpc.client
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+import rosgraph
+import yaml
+from conftest import stop_process
 
 from hrc_common.scene import load_scene
 from hrc_perception.detector import project_points
@@ -114,3 +121,81 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     late = _between(r["status"], m["recovered"] + 1.0, 1e12)
     assert late and all(not w["stale"] and w["age_s"] < 1.0 for w in late[-1]["workpieces"])
     np.testing.assert_allclose([w["position_m"] for w in late[-1]["workpieces"]], gt, atol=0.003)
+
+
+# --- crash recovery -----------------------------------------------------------------------------
+
+ROW6 = REPO / "catkin_ws/src/hrc_tool/config/scenes/row6.yaml"
+ROW6_EXTRINSICS = REPO / "catkin_ws/src/hrc_tool/config/extrinsics/sim_row6_camera.yaml"
+
+
+def _perception_pid(ros, timeout_s: float = 30.0, not_pid: int | None = None) -> int:
+    """pid of the running /perception node (asked through its own XML-RPC API), once it is not ``not_pid``."""
+    master = rosgraph.Master("/test_perception_restart", master_uri=ros.env["ROS_MASTER_URI"])
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            code, _, pid = xmlrpc.client.ServerProxy(master.lookupNode("/perception")).getPid("/test")
+            if code == 1 and pid != not_pid:
+                return int(pid)
+        except (rosgraph.MasterError, OSError, xmlrpc.client.Error):
+            pass
+        time.sleep(0.2)
+    raise AssertionError(f"no /perception node (other than pid {not_pid}) within {timeout_s} s")
+
+
+def _rosparam(ros, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["rosparam", *args], env=ros.env, capture_output=True, text=True, timeout=30)
+
+
+def test_perception_restores_its_poses_after_kill_9_and_not_for_another_scene(ros, frames, tmp_path):
+    launch = ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}")
+    first = _drive(ros, "publish", frames)
+    assert first["poses"] and first["goals"], "the first perception never published"
+    poses, goals = first["poses"][-1][1], first["goals"][-1][1]
+    assert len(poses) == 4 and all(goals)
+    stored = yaml.safe_load(_rosparam(ros, "get", "/perception/restart_state").stdout)
+    assert stored["scene"] == "table1" and stored["names"] == ["wp1", "wp2", "wp3", "wp4"]
+
+    # kill -9: no shutdown hook runs; roslaunch respawns the node, which must re-publish the poses
+    # (latched) before it sees any image (the listener sends none).
+    pid = _perception_pid(ros)
+    os.kill(pid, signal.SIGKILL)
+    _perception_pid(ros, not_pid=pid)
+    second = _drive(ros, "listen", frames)
+    assert second["images_sent"] == 0
+    assert second["poses"], "the respawned perception did not re-publish /workpieces/poses"
+    np.testing.assert_allclose(second["poses"][0][1], poses, atol=1e-9)
+    assert len(second["goals"][0][1]) == 4
+    for a, b in zip(second["goals"][0][1], goals, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    status = [st for _, st in second["status"]]
+    assert status and all(s["frames"] == 0 and s["published"] for s in status)
+    last = status[-1]["workpieces"]
+    assert all(w["restored"] and w["seen"] and w["method"] == "restored" for w in last)
+    # No image for > stale_after_s (2 s): stale, and the status says why.
+    assert all(w["stale"] and w["stale_cause"] == "no frames" for w in last), last
+
+    # A clean shutdown (SIGINT, as roslaunch ends a session) forgets the poses.
+    stop_process(launch)
+    assert _rosparam(ros, "get", "/perception/restart_state").returncode != 0, "poses kept after a clean shutdown"
+
+    # A record of another scene (left by a crashed table1 session) is not used by a row6 perception.
+    record = tmp_path / "record.yaml"
+    record.write_text(yaml.safe_dump({"restart_state": stored}))
+    assert _rosparam(ros, "load", str(record), "/perception").returncode == 0
+    ros.launch("hrc_tool", "perception.launch", f"scene:={ROW6}", f"extrinsics:={ROW6_EXTRINSICS}")
+    _perception_pid(ros)
+    third = _drive(ros, "listen", frames)
+    assert not third["poses"] and not third["goals"]
+    assert third["status"] and not any(st["published"] or any(w["seen"] for w in st["workpieces"])
+                                       for _, st in third["status"])
+    assert _rosparam(ros, "get", "/perception/restart_state").returncode != 0, "other scene's record not deleted"
+
+
+def _drive(ros, scenario: str, frames: Path) -> dict:
+    out = ros.tmp / f"restart_{scenario}_{len(list(ros.tmp.glob('restart_*.json')))}.json"
+    done = subprocess.run([sys.executable, str(HERE / "perception_restart_driver.py"), scenario, str(out), str(frames)],
+                          env=ros.env, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, f"driver {scenario} failed:\n{done.stdout}\n{done.stderr}"
+    return json.loads(out.read_text())

@@ -4,6 +4,11 @@ full_search_every: 10     # fast mode: full-frame tag search every this many fra
 republish_m: 0.002        # re-publish /workpieces/poses when a WP estimate moved more than this, m
 republish_deg: 1.0        # ... or turned more than this, degrees
 status_rate_hz: 2.0       # /perception/status rate, Hz
+persist_poses: true       # keep the last published WP poses on the parameter server (~restart_state) so that a
+                          # node respawned after a crash re-publishes them at once; cleared on a clean shutdown
+diagnosis:                # why a WP is stale (/perception/status stale_cause, rosout warning; see perception/README.md)
+  min_frames: 3           # fewer images processed than this within estimator/stale_after_s = "frames too slow" (frames)
+  image_margin_px: 2.0    # a tag corner (last pose) closer than this to the image border = "outside the image", px
 estimator:
   window: 15              # measurements kept per WP for the running median (frames)
   outlier_m: 0.01         # reject a measurement this far from the WP's estimate, m

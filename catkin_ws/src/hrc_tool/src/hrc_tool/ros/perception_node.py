@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
+import time
 
 import cv2
 import numpy as np
@@ -24,7 +25,9 @@ from hrc_common.scene import SceneError, load_scene
 from hrc_perception.debug_draw import draw_detections
 from hrc_perception.detector import MODES, TagDetector, check_camera
 from hrc_perception.errors import PerceptionInputError
+from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image
 from hrc_perception.image import array_to_image_fields, image_to_array
+from hrc_perception.restart import parse_restart_state, restart_state, scene_key
 from hrc_perception.workpieces import (
     EstimatorParams,
     PublishGate,
@@ -37,6 +40,8 @@ from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import base_frame, load_params, param, report, warn
+
+RESTART_STATE_PARAM = "~restart_state"   # the last published WP poses, kept across a crash (not a parameter)
 
 
 def _fatal(message: str) -> SystemExit:
@@ -62,6 +67,8 @@ class PerceptionNode:
         if mode not in MODES:
             raise _fatal(f"~mode must be one of {MODES}, got {mode!r}")
         self.est_params = load_params(EstimatorParams, "~estimator/")
+        self.health_params = load_params(HealthParams, "~diagnosis/")
+        self.persist_poses = bool(param("persist_poses", True))
         self.goal_params = load_params(GoalPoseParams, "~goal_poses/")
         if self.goal_params.standoff_m < 0:
             self.goal_params = dataclasses.replace(self.goal_params, standoff_m=self.scene.photo_standoff_m)
@@ -81,6 +88,12 @@ class PerceptionNode:
         self.last_error_time = -math.inf
         self.frames = 0
         self.bad_frames = 0
+        self.frame_log = FrameLog(max(10.0, 2.0 * self.est_params.stale_after_s))
+        self.key = scene_key(self.scene.name, [m.name for m in self.estimator.models],
+                             [m.tag_id for m in self.estimator.models])
+        self.published_stamp = -math.inf
+        self.stored: tuple[float, tuple[float, ...]] | None = None   # (published stamp, last-seen times) stored
+        self.stored_at = -math.inf
 
         latch = dict(queue_size=1, latch=True)
         self.pub_poses = rospy.Publisher("workpieces/poses", PoseArray, **latch)
@@ -91,6 +104,11 @@ class PerceptionNode:
         self.pub_debug = rospy.Publisher("perception/debug_image", Image, queue_size=1)
         # The paper defines the task precedence constraints in this module: straight from the scene.
         self.pub_constraints.publish(Int32MultiArray(data=self.scene.constraints().tolist()))
+        if self.persist_poses:
+            self._restore()
+            rospy.core.add_preshutdown_hook(self._on_shutdown)
+        elif rospy.has_param(RESTART_STATE_PARAM):
+            rospy.delete_param(RESTART_STATE_PARAM)
         rospy.Subscriber("camera/color/camera_info", CameraInfo, self.on_camera_info, queue_size=1)
         # Newest image only: a 1920x1080 rgb8 frame is 6 MB, so the buffer must hold one whole frame.
         rospy.Subscriber("camera/color/image_raw", Image, self.on_image, queue_size=1, buff_size=1 << 25)
@@ -99,6 +117,62 @@ class PerceptionNode:
         rospy.loginfo(f"{rospy.get_name()}: scene {self.scene.name} ({self.scene.n_wp} WPs, tags "
                       f"{[m.tag_id for m in self.estimator.models]}), mode {mode}, camera frame {self.camera_frame}, "
                       f"T_base_camera t={self.T_base_camera[:3, 3].round(4).tolist()}")
+
+    # --- restart --------------------------------------------------------------------------------
+
+    def _restore(self) -> None:
+        """Poses published before a crash of this node (``~restart_state``), if they are of this scene:
+        seed the estimator with them and publish them (latched) at once, without waiting to see every WP."""
+        if not rospy.has_param(RESTART_STATE_PARAM):
+            return
+        saved = rospy.get_param(RESTART_STATE_PARAM)
+        if rospy.get_param("/use_sim_time", False):
+            deadline = time.monotonic() + 5.0   # sim time reads 0 until the first /clock
+            while rospy.get_time() == 0.0 and time.monotonic() < deadline and not rospy.is_shutdown():
+                time.sleep(0.01)
+        now = rospy.get_time()
+        poses, why = parse_restart_state(saved, self.key, now)
+        if poses is None:
+            rospy.logwarn(f"{rospy.get_name()}: not restoring the stored WP poses ({why}); deleting them")
+            rospy.delete_param(RESTART_STATE_PARAM)
+            return
+        with self.lock:
+            for i, r in enumerate(poses):
+                self.estimator.restore(i, r.position_m, r.quat_xyzw, r.last_seen_s)
+            states = self.estimator.states(now)
+        rospy.logwarn(f"{rospy.get_name()}: restart: restored the WP poses published before it "
+                      f"(published at t = {float(saved['stamp_s']):.2f} s) and re-published them; they are replaced "
+                      "as the tags are seen again")
+        self._maybe_publish(states)
+
+    def _store(self, now: float) -> None:
+        """Store the poses last published (``self.gate.published``, stamped ``self.published_stamp``)
+        with the WPs' current last-seen times. Call with ``self.lock`` held."""
+        published = self.gate.published
+        if published is None:
+            return
+        last_seen = [self.estimator.last_seen(i) for i in range(len(published))]
+        seen = [self.published_stamp if t is None else t for t in last_seen]
+        record = restart_state(self.key, np.array([p for p, _ in published]), np.array([q for _, q in published]),
+                               seen, self.published_stamp)
+        try:
+            rospy.set_param(RESTART_STATE_PARAM, record)
+        except Exception as exc:  # the master is unreachable: the poses are published anyway
+            report(f"could not store the WP poses for a restart: {exc}")
+            return
+        self.stored = (self.published_stamp, tuple(seen))
+        self.stored_at = now
+
+    def _on_shutdown(self, reason: str) -> None:
+        """A clean shutdown (signal, rosnode kill) ends the session: forget the stored poses. A crash
+        (kill -9, which runs no hook; an exception, reason 'atexit') keeps them for the respawned node."""
+        if reason == "atexit":
+            return
+        try:
+            if rospy.has_param(RESTART_STATE_PARAM):
+                rospy.delete_param(RESTART_STATE_PARAM)
+        except Exception:  # the master went down first: nothing left to clear
+            pass
 
     # --- inputs ---------------------------------------------------------------------------------
 
@@ -117,6 +191,7 @@ class PerceptionNode:
         now = rospy.get_time()
         with self.lock:
             camera = self.camera
+            self.frame_log.received(now)
         try:
             if camera is None:
                 raise PerceptionInputError("no valid camera_info received yet")
@@ -130,10 +205,14 @@ class PerceptionNode:
         except (PerceptionInputError, ValueError, cv2.error) as exc:
             self.bad_frames += 1
             self._error(f"ignoring image: {exc}; keeping the last WP poses")
-            self._publish_markers(self.estimator.states(now), now)
+            with self.lock:
+                states = self.estimator.states(now)
+            self._publish_markers(states, now)
             return
         self.frames += 1
-        states = self.estimator.update(now, detections, K, dist, self.T_base_camera)
+        with self.lock:
+            self.frame_log.processed(now, {d.id for d in detections if d.id in self.estimator.tag_ids})
+            states = self.estimator.update(now, detections, K, dist, self.T_base_camera)
         self._maybe_publish(states)
         self._publish_markers(states, now)
         if self.pub_debug.get_num_connections() > 0:
@@ -164,6 +243,10 @@ class PerceptionNode:
         msg = convert.make_pose_array(xyz, quat, base_frame())
         msg.header.stamp = rospy.Time.now()
         self.pub_poses.publish(msg)
+        if self.persist_poses:
+            with self.lock:
+                self.published_stamp = msg.header.stamp.to_sec()
+                self._store(self.published_stamp)
         goals = PoseArrays()
         for s, wp in zip(states, self.scene.workpieces, strict=True):
             cands = reachable_goal_poses(s.T_base_wp, wp.size_m, self.goal_params, self.q_home, self.ik, self.R_home)
@@ -174,8 +257,10 @@ class PerceptionNode:
             arr.header.stamp = msg.header.stamp
             goals.arrays.append(arr)
         self.pub_goals.publish(goals)
+        restored = [s.name for s in states if s.restored]
         rospy.loginfo(f"{rospy.get_name()}: published WP poses {xyz.round(4).tolist()} and "
-                      f"{[len(a.poses) for a in goals.arrays]} goal poses per WP")
+                      f"{[len(a.poses) for a in goals.arrays]} goal poses per WP"
+                      + (f" (restored from before restart: {restored})" if restored else ""))
 
     def _publish_markers(self, states: list[WorkpieceState], now: float) -> None:
         if self.pub_markers.get_num_connections() == 0:
@@ -207,24 +292,52 @@ class PerceptionNode:
                 out.markers.append(m)
         self.pub_markers.publish(out)
 
+    def stale_causes(self, now: float, states: list[WorkpieceState]) -> list[str]:
+        """Per WP (scene order): why it is stale (``hrc_perception.health``), "" if it is not stale or
+        never seen. Call with ``self.lock`` held."""
+        window = self.est_params.stale_after_s
+        out = []
+        for s, model in zip(states, self.estimator.models, strict=True):
+            if not (s.seen and s.stale):
+                out.append("")
+                continue
+            in_image = True   # unknown without a CameraInfo: the frame checks decide then
+            if self.camera is not None:
+                K, dist, width, height = self.camera
+                in_image = tag_in_image(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist,
+                                        width, height, self.health_params.image_margin_px)
+            out.append(stale_cause(now, window, self.frame_log, s.tag_id, in_image, s.detected_age_s,
+                                   self.health_params.min_frames))
+        return out
+
     def on_status_timer(self, _event: object) -> None:
         now = rospy.get_time()
         with self.lock:
             last_error, err_t = self.last_error, self.last_error_time
-        states = self.estimator.states(now)
+            states = self.estimator.states(now)
+            causes = self.stale_causes(now, states)
+            last_frame = self.frame_log.last_processed()
+            if self.persist_poses and self.stored is not None and now - self.stored_at >= 1.0:
+                # Refresh the stored last-seen times (at most 1 Hz), so that a restarted node's ages are right.
+                seen = tuple(t if t is not None else self.published_stamp
+                             for t in (self.estimator.last_seen(i) for i in range(len(states))))
+                if (self.published_stamp, seen) != self.stored:
+                    self._store(now)
         # Checked here, not per image, so that it is reported also while every image is refused.
-        stale = [s.name for s in states if s.seen and s.stale]
-        if stale:  # names only, so that the rate limit of identical messages applies; ages in the status
-            warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {stale}")
+        stale = [f"{s.name}: {c}" + (" [restored from before restart]" if s.restored else "")
+                 for s, c in zip(states, causes, strict=True) if c]
+        if stale:  # names and causes only, so that the rate limit of identical messages applies; ages in the status
+            warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {'; '.join(stale)}")
         msg = PerceptionStatus(published=self.gate.published is not None, frames=self.frames, bad_frames=self.bad_frames,
+                               last_frame_age_s=-1.0 if last_frame is None else max(0.0, now - last_frame),
                                last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0)
         msg.header.stamp = rospy.Time.from_sec(now)
         nan = float("nan")
-        for s in states:
+        for s, cause in zip(states, causes, strict=True):
             xyz = (nan, nan, nan) if s.position_m is None else tuple(float(v) for v in s.position_m)
             msg.workpieces.append(WorkpieceStatus(
                 name=s.name, tag_id=s.tag_id, seen=s.seen, stale=s.stale, age_s=float(s.age_s) if s.seen else -1.0,
-                n_samples=s.n_samples, method=s.method, position=Point(*xyz)))
+                n_samples=s.n_samples, method=s.method, restored=s.restored, stale_cause=cause, position=Point(*xyz)))
         self.pub_status.publish(msg)
 
 

@@ -1,0 +1,135 @@
+"""Why a WP is stale: what a real deployment can tell from its own inputs (ROS-free core).
+
+A WP is stale when no measurement of it was accepted for ``stale_after_s``. The causes, checked in
+this order over the window (now - ``stale_after_s``, now]:
+
+- ``no frames``: no camera image arrived at all in the window (camera or driver down, topic remapped).
+- ``frames refused``: images arrived, none was usable (bad encoding/size/CameraInfo: see last_error).
+- ``frames too slow``: fewer than ``min_frames`` images were processed in the window: too few looks
+  to blame the scene (camera rate too low, or the node cannot keep up and drops frames). Within the
+  first window after the first image (a node just started) the count asked for is scaled down.
+- ``outside the image``: the WP's last pose puts its tag (partly) outside the image or behind the
+  camera (WP moved out of view, or wrong extrinsics).
+- ``detected but rejected (moved?)``: the tag was detected, but every measurement was rejected as an
+  outlier against the kept estimate (the WP is being moved or held up; after ``moved_after``
+  rejections in a row the estimator takes the new place).
+- ``not detected (occluded or blurred?)``: the tag should be in the image, other tags were detected
+  in the window, this one not: something stands between it and the camera (an arm, a hand), or the
+  view of it is degraded (motion blur, glare, too steep).
+- ``no tag detected at all (all occluded, camera blocked or dark?)``: the tag should be in the
+  image, but no tag at all was detected in the window.
+
+Sim ground truth (which body covers the tag) is not used here: it is not available on a real camera.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_common.geometry import FloatArray
+from hrc_perception.detector import project_points
+from hrc_perception.tags import tag_corners_tag
+
+NO_FRAMES = "no frames"
+FRAMES_REFUSED = "frames refused"
+FRAMES_TOO_SLOW = "frames too slow"
+OUTSIDE_IMAGE = "outside the image"
+REJECTED = "detected but rejected (moved?)"
+NOT_DETECTED = "not detected (occluded or blurred?)"
+NO_TAGS = "no tag detected at all (all occluded, camera blocked or dark?)"
+CAUSES = (NO_FRAMES, FRAMES_REFUSED, FRAMES_TOO_SLOW, OUTSIDE_IMAGE, REJECTED, NOT_DETECTED, NO_TAGS)
+
+
+@dataclass(frozen=True)
+class HealthParams:
+    min_frames: int = 3             # fewer processed frames than this within stale_after_s = "frames too slow"
+    image_margin_px: float = 2.0    # a tag corner closer than this to the image border counts as outside, px
+
+    def __post_init__(self) -> None:
+        if int(self.min_frames) < 1:
+            raise ValueError(f"min_frames must be >= 1, got {self.min_frames!r}")
+        if not (isinstance(self.image_margin_px, int | float) and math.isfinite(self.image_margin_px)
+                and self.image_margin_px >= 0):
+            raise ValueError(f"image_margin_px must be a number >= 0, got {self.image_margin_px!r}")
+
+
+def tag_in_image(T_base_wp: FloatArray, T_wp_tag: FloatArray, tag_size_m: float, T_base_camera: FloatArray,
+                 K: FloatArray, dist: FloatArray | None, width: int, height: int, margin_px: float = 0.0) -> bool:
+    """True if the four corners of the tag of a WP at ``T_base_wp`` are in front of the camera and
+    project inside the ``width`` x ``height`` image, at least ``margin_px`` from its border."""
+    T_camera_tag = np.linalg.inv(T_base_camera) @ T_base_wp @ T_wp_tag
+    corners = tag_corners_tag(tag_size_m)
+    z = corners @ T_camera_tag[:3, :3].T[:, 2] + T_camera_tag[2, 3]
+    if np.any(z <= 1e-6):
+        return False
+    px = project_points(T_camera_tag, corners, K, dist)
+    m = float(margin_px)
+    return bool(np.all((px[:, 0] >= m - 0.5) & (px[:, 0] <= width - 0.5 - m)
+                       & (px[:, 1] >= m - 0.5) & (px[:, 1] <= height - 0.5 - m)))
+
+
+class FrameLog:
+    """Arrival times of camera images and, for the processed ones, which tag ids were detected.
+    Keeps ``horizon_s`` of history (at least the stale window)."""
+
+    def __init__(self, horizon_s: float):
+        self.horizon_s = float(horizon_s)
+        self.first_received: float | None = None
+        self._received: deque[float] = deque()
+        self._processed: deque[tuple[float, frozenset[int]]] = deque()
+
+    def received(self, t: float) -> None:
+        """An image arrived at ``t`` (usable or not)."""
+        if self.first_received is None:
+            self.first_received = t
+        self._received.append(t)
+        self._trim(t)
+
+    def processed(self, t: float, detected_ids: frozenset[int] | set[int]) -> None:
+        """An image arriving at ``t`` was processed; ``detected_ids``: the tags found in it."""
+        self._processed.append((t, frozenset(detected_ids)))
+        self._trim(t)
+
+    def _trim(self, now: float) -> None:
+        old = now - self.horizon_s
+        while self._received and self._received[0] < old:
+            self._received.popleft()
+        while self._processed and self._processed[0][0] < old:
+            self._processed.popleft()
+
+    def n_received(self, since: float) -> int:
+        return sum(1 for t in self._received if t > since)
+
+    def processed_since(self, since: float) -> list[frozenset[int]]:
+        return [ids for t, ids in self._processed if t > since]
+
+    def last_processed(self) -> float | None:
+        return self._processed[-1][0] if self._processed else None
+
+
+def stale_cause(now: float, window_s: float, log: FrameLog, tag_id: int, in_image: bool,
+                detected_age_s: float, min_frames: int) -> str:
+    """The cause (one of ``CAUSES``) why the WP with ``tag_id`` has had no accepted measurement for
+    ``window_s``. ``in_image``: its last pose projects inside the image (``tag_in_image``);
+    ``detected_age_s``: s since its tag was last detected (accepted or not; inf if never)."""
+    since = now - window_s
+    if log.n_received(since) == 0:
+        return NO_FRAMES
+    frames = log.processed_since(since)
+    if not frames:
+        return FRAMES_REFUSED
+    assert log.first_received is not None  # an image arrived in the window
+    covered = min(1.0, max(0.0, now - log.first_received) / window_s) if window_s > 0 else 1.0
+    if len(frames) < max(1, math.floor(int(min_frames) * covered)):
+        return FRAMES_TOO_SLOW
+    if not in_image:
+        return OUTSIDE_IMAGE
+    if detected_age_s <= window_s or any(tag_id in ids for ids in frames):
+        return REJECTED
+    if any(ids - {tag_id} for ids in frames):
+        return NOT_DETECTED
+    return NO_TAGS

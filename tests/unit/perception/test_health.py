@@ -1,0 +1,178 @@
+"""Why a WP is stale (hrc_perception.health), the restart record (hrc_perception.restart) and the
+estimator's restore, on hand-computed cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_workpieces import T_BASE_CAMERA, K, T_tag, detection, scene_of
+
+from hrc_perception.health import (
+    FRAMES_REFUSED,
+    FRAMES_TOO_SLOW,
+    NO_FRAMES,
+    NO_TAGS,
+    NOT_DETECTED,
+    OUTSIDE_IMAGE,
+    REJECTED,
+    FrameLog,
+    HealthParams,
+    stale_cause,
+    tag_in_image,
+)
+from hrc_perception.restart import VERSION, parse_restart_state, restart_state, scene_key
+from hrc_perception.workpieces import WorkpieceEstimator, models_from_scene
+
+# A 100 x 100 px camera, f = 100 px, principal point (49.5, 49.5): at 1 m one pixel is 1 cm.
+K100 = np.array([[100.0, 0.0, 49.5], [0.0, 100.0, 49.5], [0.0, 0.0, 1.0]])
+T_WP_TAG = np.eye(4)
+
+
+def wp_at(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+@pytest.mark.parametrize(("xyz", "inside"), [
+    ((0.0, 0.0, 1.0), True),       # centre: corners at 49.5 +- 2.5 px
+    ((0.47, 0.0, 1.0), True),      # right corners at 49.5 + 47 + 2.5 = 99.0 px <= 99.5
+    ((0.48, 0.0, 1.0), False),     # right corners at 100.0 px: past the last pixel's edge (99.5)
+    ((0.0, -0.47, 1.0), True),     # top corners at 0.0 px >= -0.5
+    ((0.0, -0.48, 1.0), False),    # top corners at -1.0 px
+    ((0.0, 0.0, -1.0), False),     # behind the camera (would project inside, mirrored)
+    ((2.0, 0.0, 1.0), False),      # far outside
+])
+def test_tag_in_image_by_its_corners(xyz, inside):
+    # Camera = base frame (optical axes), tag face-on 1 m in front: the 50 mm tag spans 5 px.
+    assert tag_in_image(wp_at(*xyz), T_WP_TAG, 0.05, np.eye(4), K100, None, 100, 100) is inside
+
+
+def test_tag_in_image_margin():
+    # Right corners at 99.0 px: 0.5 px inside the border; a 2 px margin puts them outside.
+    assert tag_in_image(wp_at(0.47, 0.0, 1.0), T_WP_TAG, 0.05, np.eye(4), K100, None, 100, 100, margin_px=0.4)
+    assert not tag_in_image(wp_at(0.47, 0.0, 1.0), T_WP_TAG, 0.05, np.eye(4), K100, None, 100, 100, margin_px=2.0)
+
+
+def log_of(received, processed) -> FrameLog:
+    log = FrameLog(horizon_s=10.0)
+    for t in received:
+        log.received(t)
+    for t, ids in processed:
+        log.processed(t, ids)
+    return log
+
+
+# Now t = 10 s, window 2 s: frames at t > 8 count. Tag 1 is the stale WP's, tag 0 another WP's.
+@pytest.mark.parametrize(("received", "processed", "in_image", "detected_age_s", "cause"), [
+    ([], [], True, math.inf, NO_FRAMES),                                           # nothing at all
+    ([7.0, 7.9], [(7.0, {0, 1}), (7.9, {0, 1})], True, 2.1, NO_FRAMES),             # only before the window
+    ([8.5, 9.0, 9.5], [], True, 3.0, FRAMES_REFUSED),                                # images, none usable
+    ([5.0, 8.5, 9.5], [(8.5, {0}), (9.5, {0})], True, 3.0, FRAMES_TOO_SLOW),         # 2 < min_frames 3
+    ([8.5, 9.0, 9.5], [(8.5, {0}), (9.0, {0}), (9.5, {0})], False, 3.0, OUTSIDE_IMAGE),
+    ([8.5, 9.0, 9.5], [(8.5, {0, 1}), (9.0, {0, 1}), (9.5, {0, 1})], True, 0.5, REJECTED),  # seen, not accepted
+    ([8.5, 9.0, 9.5], [(8.5, {0}), (9.0, {0}), (9.5, {0})], True, 3.0, NOT_DETECTED),  # others seen: occluded
+    ([8.5, 9.0, 9.5], [(8.5, set()), (9.0, set()), (9.5, {0})], True, 3.0, NOT_DETECTED),
+    ([8.5, 9.0, 9.5], [(8.5, set()), (9.0, set()), (9.5, set())], True, 3.0, NO_TAGS),  # no tag at all
+    ([8.5, 9.0, 9.5], [(8.5, {1}), (9.0, set()), (9.5, set())], True, math.inf, REJECTED),
+])
+def test_stale_cause_hand_computed(received, processed, in_image, detected_age_s, cause):
+    log = log_of(received, processed)
+    assert stale_cause(10.0, 2.0, log, 1, in_image, detected_age_s, min_frames=3) == cause
+
+
+def test_frames_too_slow_asks_for_fewer_frames_while_the_node_has_just_started():
+    # First image at t = 9.4: 0.6 s of a 2 s window covered, floor(3 * 0.3) = 0 -> one frame is enough.
+    log = log_of([9.4], [(9.4, {0})])
+    assert stale_cause(10.0, 2.0, log, 1, True, math.inf, 3) == NOT_DETECTED
+    # First image at t = 8.4 (1.6 s covered): floor(3 * 0.8) = 2 frames needed.
+    log = log_of([8.4], [(8.4, {0})])
+    assert stale_cause(10.0, 2.0, log, 1, True, math.inf, 3) == FRAMES_TOO_SLOW
+    log.received(9.0)
+    log.processed(9.0, {0})
+    assert stale_cause(10.0, 2.0, log, 1, True, math.inf, 3) == NOT_DETECTED
+
+
+def test_frame_log_forgets_beyond_its_horizon_and_frame_checks_come_first():
+    log = log_of([0.0, 1.0, 10.5], [(0.0, {0}), (1.0, {0}), (10.5, {0})])
+    assert log.n_received(-1.0) == 2 and len(log.processed_since(-1.0)) == 2   # t = 0 dropped at t = 10.5
+    assert log.last_processed() == 10.5
+    # A WP outside the image, but the frames themselves are the problem: the frame cause wins.
+    assert stale_cause(20.0, 2.0, log, 1, False, math.inf, 3) == NO_FRAMES
+
+
+@pytest.mark.parametrize("change", [{"min_frames": 0}, {"image_margin_px": -1.0}, {"image_margin_px": math.nan}])
+def test_bad_health_params_are_refused(change):
+    with pytest.raises(ValueError):
+        HealthParams(**change)
+
+
+# --- restart record ---------------------------------------------------------------------------
+
+KEY = scene_key("table1", ["wp1", "wp2"], [0, 1])
+POS = np.array([[0.45, -0.3, 0.02], [0.45, -0.1, 0.02]])
+QUAT = np.array([[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, math.sin(0.1), math.cos(0.1)]])
+
+
+def test_restart_record_round_trip():
+    rec = restart_state(KEY, POS, QUAT, [4.0, 5.0], 5.5)
+    assert rec["version"] == VERSION and all(isinstance(v, float) for v in rec["positions_m"][0])
+    poses, why = parse_restart_state(rec, KEY, now=6.0)
+    assert why == "" and poses is not None
+    assert [p.name for p in poses] == ["wp1", "wp2"] and [p.last_seen_s for p in poses] == [4.0, 5.0]
+    np.testing.assert_array_equal([p.position_m for p in poses], POS)
+    np.testing.assert_allclose([p.quat_xyzw for p in poses], QUAT, atol=1e-15)
+
+
+@pytest.mark.parametrize(("mutate", "why"), [
+    (lambda r: r.update(scene="row6"), "scene"),
+    (lambda r: r.update(names=["wp1", "wpX"]), "names"),
+    (lambda r: r.update(tag_ids=[0, 7]), "tag_ids"),
+    (lambda r: r.update(version=0), "version"),
+    (lambda r: r.update(stamp_s=60.0), "later than now"),
+    (lambda r: r.update(last_seen_s=[4.0, 61.0]), "later than now"),
+    (lambda r: r.update(positions_m=[[0.0, 0.0, 0.0]]), "shapes"),
+    (lambda r: r.update(quats_xyzw=[[0.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0]]), "norms"),
+    (lambda r: r.update(positions_m=[[math.nan, 0.0, 0.0], [0.0, 0.0, 0.0]]), "NaN"),
+    (lambda r: r.pop("stamp_s"), "malformed"),
+])
+def test_restart_record_of_another_scene_or_session_is_not_used(mutate, why):
+    rec = restart_state(KEY, POS, QUAT, [4.0, 5.0], 5.5)
+    mutate(rec)
+    poses, reason = parse_restart_state(rec, KEY, now=10.0)
+    assert poses is None and why in reason
+    assert parse_restart_state("junk", KEY, 10.0)[0] is None
+
+
+def test_estimator_restore_then_first_measurement_replaces_it_and_far_ones_count_as_moved():
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
+    est.restore(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.0, 1.0], last_seen_s=3.0)
+    est.restore(1, [0.1, -0.2, 0.02], [0.0, 0.0, 0.0, 1.0], last_seen_s=4.0)
+    s1, s2 = est.states(5.5)
+    assert s1.seen and s1.restored and s1.method == "restored" and s1.n_samples == 0
+    assert s1.age_s == pytest.approx(2.5) and s1.stale and s2.age_s == pytest.approx(1.5) and not s2.stale
+    assert s1.detected_age_s == math.inf
+    with pytest.raises(ValueError):
+        est.restore(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.0, 1.0], 3.0)
+    # WP1 seen where it was (3 mm off): accepted, fresh, no longer restored. WP2 seen 5 cm away: rejected
+    # moved_after - 1 = 4 times (restored pose kept, detected but not accepted), the 5th replaces it.
+    s1, s2 = est.update(6.0, [detection(1, T_tag(0.103, 0.2)), detection(2, T_tag(0.15, -0.2))], K, None, T_BASE_CAMERA)
+    assert not s1.restored and s1.method == "planar" and s1.age_s == 0.0
+    np.testing.assert_allclose(s1.position_m, [0.103, 0.2, 0.02], atol=1e-6)
+    for k in range(1, 4):
+        s1, s2 = est.update(6.0 + k, [detection(2, T_tag(0.15, -0.2))], K, None, T_BASE_CAMERA)
+    assert s2.restored and s2.detected_age_s == 0.0 and s2.age_s == pytest.approx(5.0)
+    np.testing.assert_allclose(s2.position_m, [0.1, -0.2, 0.02])
+    s1, s2 = est.update(10.0, [detection(2, T_tag(0.15, -0.2))], K, None, T_BASE_CAMERA)
+    assert not s2.restored and s2.age_s == 0.0
+    np.testing.assert_allclose(s2.position_m, [0.15, -0.2, 0.02], atol=1e-6)
+
+
+def test_estimator_refuses_an_invalid_restored_pose():
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1))))
+    with pytest.raises(ValueError):
+        est.restore(0, [0.1, math.nan, 0.02], [0.0, 0.0, 0.0, 1.0], 1.0)
+    with pytest.raises(ValueError):
+        est.restore(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.5, 0.5], 1.0)
