@@ -253,3 +253,23 @@ def test_ready_only_with_every_input() -> None:
     assert out.twist.waiting == ""
     out = core.step(0.8)   # inputs now stale
     assert "stale" in out.twist.waiting
+
+
+def test_a_robot_constraint_never_recognised_is_reported_once_the_human_is_idle() -> None:
+    # Table 1 codes, T_min 2 s, stall_after_s 3 s. The robot's free WP 1 is done; WPs 0 and 3 (robot TPC)
+    # remain, so it has no possible goal. While the human is seen working on WP 2 (P > P^T) nothing is
+    # reported; once no WP is above P^T for 3 + 2 s, WPs 0 and 3 are reported (never recognised).
+    core = ToolCore(ToolParams(goal=GoalStepParams(stall_after_s=3.0)))
+    core.step(0.0, ToolInputs(**{**statics(t_min=(2.0, 1.0, 1.0, 2.0)).__dict__, "goal_done": [1]}))
+    core.step(0.0, ToolInputs(goal_done=[2]))
+    reports = []
+    for k in range(int(20.0 / DT)):
+        t = k * DT
+        p = [0.02, 0.02, 0.95, 0.01] if t < 8.0 else [0.25, 0.25, 0.25, 0.25]
+        core.feed_belief(t, belief(t, p))
+        out = core.step(t)
+        assert out.goals is not None
+        reports += [(t, why) for why in out.goals.new_stalled]
+    assert [why.split(":")[0] for _, why in reports] == ["WP 0", "WP 3"]
+    assert all("never recognised" in why for _, why in reports)
+    assert 8.0 + 5.0 - DT <= reports[0][0] <= 8.0 + 5.0 + 2 * DT

@@ -43,3 +43,46 @@ def test_the_same_seed_gives_the_same_session(tmp_path: Path) -> None:
     a = run_station_lockstep(scene, 3, TRACKER, max_duration_s=200.0, cache_dir=tmp_path / "a")
     b = run_station_lockstep(scene, 3, TRACKER, max_duration_s=200.0, cache_dir=tmp_path / "b")
     assert a.completed and a.robot_done == b.robot_done and a.human_events == b.human_events and a.end_s == b.end_s
+
+
+def _constraints_honoured(scene, r) -> None:
+    human_start = {wp: t for t, kind, wp in r.human_events if kind == "task_started"}
+    for wp, t in r.robot_done:
+        code = scene.workpieces[wp].constraint
+        if code == validation.ROBOT_CONSTRAINT:
+            assert t > human_start[wp] + scene.workpieces[wp].human_task_time.min_s, (wp, t)
+        if code == validation.HUMAN_CONSTRAINT:
+            assert human_start[wp] > t, (wp, t)
+
+
+def test_hard_participant_sessions_complete_with_the_constraints_kept_and_no_false_stall(tmp_path: Path) -> None:
+    """The short version of scripts/robustness_sessions: the hard participant (tracking gaps, bursts,
+    working motion, real-shaped reaches) at 20 and 30 Hz on randomised Table 1 and row6 layouts."""
+    from hrc_tool.human.population import hard_population
+
+    for scene_name, seed, rate in (("table1", 0, 20.0), ("row6", 1, 30.0)):
+        scene = load_station_scene(CONFIG / f"scenes/{scene_name}.yaml", seed)
+        r = run_station_lockstep(scene, seed, TRACKER, max_duration_s=250.0, population=hard_population(),
+                                 rate_hz=rate, cache_dir=tmp_path)
+        assert r.completed, (scene_name, seed)
+        assert r.last is not None and r.last.goals is not None and r.last.goals.violations == 0
+        assert r.stalls == [], r.stalls
+        _constraints_honoured(scene, r)
+
+
+def test_the_paper_profile_waits_and_says_why(tmp_path: Path) -> None:
+    """Eq. 1 as written never holds P > P^T on a dwell: the robot constraints are never freed. Algorithm I
+    then must report them as stalled (rosout + PossibleGoals.stalled) instead of waiting silently."""
+    import yaml
+
+    from hrc_tool.tool.core import ToolParams
+
+    paper = ToolParams.from_config(yaml.safe_load((CONFIG / "tool_paper.yaml").read_text()))
+    scene = load_station_scene(CONFIG / "scenes/table1.yaml", -1)
+    r = run_station_lockstep(scene, 0, TRACKER, paper, max_duration_s=120.0, cache_dir=tmp_path)
+    assert not r.completed
+    robot_wps = {j for j, w in enumerate(scene.workpieces) if w.constraint == validation.ROBOT_CONSTRAINT}
+    assert {int(why.split(":")[0].split()[1]) for _, why in r.stalls} == robot_wps
+    # Still listed at the end unless the human was seen on it again since (then its timer ran).
+    assert r.last is not None and r.last.goals is not None and r.last.goals.stalled
+    assert set(r.last.goals.stalled) <= robot_wps

@@ -24,7 +24,7 @@ human_goal_prediction:
   leave_radius_m: 0.05       # m, leaving the rest point by this much = new reach (not while over the same WP)
   filter_window: 3           # samples, component-wise median of the hand position (1 = raw)
   speed_window_s: 0.2        # s, window of the hand speed estimate
-  max_gap_s: 0.5             # s, a longer gap in hand samples restarts the filter (and, without carry_belief, the reach)
+  max_gap_s: 0.5             # s, a longer gap in hand samples restarts the speed estimate (and, without carry_belief, the reach)
   max_step_s: 0.1            # s, a longer sample interval counts as this much for the hazard and dwell evidence
   hand_time_source: receipt  # receipt (paper: human/hand_pose, timed on arrival) | stamp (human/hand_pose_stamped, header.stamp)
 robot_goal:

@@ -16,7 +16,7 @@ import numpy as np
 
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import Scene
-from hrc_tool.experiment.session_log import SessionLog, SessionSummary
+from hrc_tool.experiment.session_log import HUMAN_EVENTS, SessionLog, SessionSummary
 from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.human.population import make_participant, participant_scene
 from hrc_tool.human.skeleton import TRACKER_RATE_HZ
@@ -37,6 +37,7 @@ class LockstepResult:
     human_events: list[tuple[float, str, int]]   # (time, kind, WP)
     summary: SessionSummary | None
     last: ToolOutputs | None = None
+    stalls: list[tuple[float, str]] = field(default_factory=list)   # (time, report) of each stalled constraint
     # every trace_every_s: t, possible goals, stop, twist status reason, twist target, EE xyz, twist, joints
     trace: list[tuple[float, tuple[int, ...], bool, str, int, FloatArray, FloatArray, FloatArray]] = field(default_factory=list)
 
@@ -44,8 +45,10 @@ class LockstepResult:
 def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams | None = None,
                          max_duration_s: float = 300.0, population: ParticipantPopulation | None = None,
                          trace_every_s: float = 0.0, cache_dir: Path | None = None,
-                         goal_params: GoalPoseParams | None = None) -> LockstepResult:
-    """One session of the participant ``seed`` with the tool on ``scene`` (already randomised if wanted)."""
+                         goal_params: GoalPoseParams | None = None, rate_hz: float = TRACKER_RATE_HZ) -> LockstepResult:
+    """One session of the participant ``seed`` with the tool on ``scene`` (already randomised if wanted),
+    its tracker at ``rate_hz``. Frames a hard participant holds (bursts) reach the tool in one clump with
+    their capture stamps, as skeleton_playback delivers them."""
     tool = tool or ToolParams()
     tmp = None
     if cache_dir is None:
@@ -53,7 +56,8 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
         cache_dir = Path(tmp.name)
     world = StationWorld(scene, cache_dir)
     try:
-        return _run(scene, seed, T_base_tracker, tool, max_duration_s, population, trace_every_s, world, goal_params)
+        return _run(scene, seed, T_base_tracker, tool, max_duration_s, population, trace_every_s, world, goal_params,
+                    rate_hz)
     finally:
         world.close()
         if tmp is not None:
@@ -62,7 +66,7 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
 
 def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, max_duration_s: float,
          population: ParticipantPopulation | None, trace_every_s: float, world: StationWorld,
-         goal_params: GoalPoseParams | None) -> LockstepResult:
+         goal_params: GoalPoseParams | None, rate_hz: float) -> LockstepResult:
     action = RobotAction(world, ArmParams(), PhotoParams())
     core = ToolCore(tool)
     pscene = participant_scene(scene, T_base_tracker)
@@ -70,7 +74,8 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
     goal_poses = [candidate_arrays(c) for c in scene_goal_poses(scene, goal_params)]
     log = SessionLog(scene.n_wp, 0.0, [w.name for w in scene.workpieces], [w.human_task for w in scene.workpieces],
                      [w.robot_task for w in scene.workpieces])
-    t, frame_dt = 0.0, 1.0 / TRACKER_RATE_HZ
+    t, frame_dt = 0.0, 1.0 / rate_hz
+    held: list[tuple[FloatArray, float | None]] = []
     next_frame = frame_dt
     T_ee = world.ee_pose()
     statics = ToolInputs(workpieces_xyz=scene.wp_positions(), workpieces_yaw=np.array([w.yaw_rad for w in scene.workpieces]),
@@ -84,6 +89,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
     human_done_for_participant: list[int] = []
     human_finished = False
     trace = []
+    stalls: list[tuple[float, str]] = []
     next_trace = 0.0
     while t < max_duration_s:
         hands: list[tuple[FloatArray, float | None]] = []
@@ -92,17 +98,21 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
             human_done_for_participant = []
             for e in step.events:
                 human_events.append((e.time_s, str(e.kind), e.wp))
-                log.human_event(e.time_s, str(e.kind), e.wp)
+                if str(e.kind) in HUMAN_EVENTS:   # as session_monitor: e.g. reach_abandoned is not a log event
+                    log.human_event(e.time_s, str(e.kind), e.wp)
             _, hand, _, _ = process_frame(step.frame, T_base_tracker)
             if hand is not None:
-                hands.append((hand.xyz_base, None))
+                (held if step.held and not step.finished else hands).append((hand.xyz_base, float(next_frame)))
                 log.hand(t, hand.xyz_base)
+            if hands and held:
+                hands, held = held + hands, []
             human_finished = human_finished or step.finished
             next_frame += frame_dt
         out = core.step(t, ToolInputs(hands=hands, goal_done=new_done, ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))))
         new_done = []
         action.set_command(t, out.twist.twist)
         assert out.goals is not None
+        stalls += [(t, why) for why in out.goals.new_stalled]
         astep = action.step(t, out.stop.stop, out.goals.possible, goal_poses)
         log.robot_stop(t, out.stop.stop)
         log.ee(t, astep.ee_xyz)
@@ -121,4 +131,4 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
             break
     completed = human_finished and len(robot_done) == scene.n_wp
     summary = log.summary(t) if completed else None
-    return LockstepResult(completed, t, robot_done, human_events, summary, out, trace)
+    return LockstepResult(completed, t, robot_done, human_events, summary, out, trace=trace, stalls=stalls)

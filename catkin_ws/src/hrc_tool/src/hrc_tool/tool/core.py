@@ -251,14 +251,23 @@ class GoalStep:
         freed = tuple(int(j) for j in np.flatnonzero((before == validation.ROBOT_CONSTRAINT)
                                                       & (state.constraints != validation.ROBOT_CONSTRAINT)))
         p = self.params
-        stalled = self.core.stalled(now, p.stall_after_s, p.stall_min_dwell_s)
+        # Once reported, a WP stays stalled until its timer runs again or its constraint is freed.
+        running = self.core.running()
+        self._reported_stalls = {j for j in self._reported_stalls
+                                 if state.constraints[j] == validation.ROBOT_CONSTRAINT and not running[j]}
+        stalled = tuple(sorted(set(self.core.stalled(now, p.stall_after_s, p.stall_min_dwell_s)) | self._reported_stalls))
         news = []
         for j in stalled:
             if j not in self._reported_stalls:
-                news.append(
-                    f"WP {j}: robot constraint not freed: the human's presence counted {self.core.counted_s(j):.1f} s "
-                    f"of T_min {float(self.t_min[j]) if self.t_min is not None else float('nan'):.1f} s and nothing for "
-                    f"{p.stall_after_s:.0f} s; Algorithm I waits ({'send human/task_done ' + str(j) if p.accept_task_done else 'recovery: accept_task_done + human/task_done, or timer_mode cumulative'})")
+                t_min = float(self.t_min[j]) if self.t_min is not None else float("nan")
+                counted = self.core.counted_s(j)
+                how = (f"the human's presence counted {counted:.1f} s of T_min {t_min:.1f} s, then nothing for "
+                       f"{p.stall_after_s:.0f} s" if counted >= p.stall_min_dwell_s else
+                       f"the human's presence was never recognised (P never above P^T for {p.stall_min_dwell_s:g} s; "
+                       f"T_min {t_min:.1f} s) and the robot has nothing else to do")
+                fix = (f"send human/task_done {j}" if p.accept_task_done
+                       else "recovery: accept_task_done + human/task_done, or timer_mode cumulative")
+                news.append(f"WP {j}: robot constraint not freed: {how}; Algorithm I waits ({fix})")
         self._reported_stalls = set(stalled)
         return GoalsOut(state.possible, state.constraints, state.timers_s, state.done, state.all_done, held, freed,
                         self.violations, stalled, tuple(news))
@@ -443,7 +452,10 @@ class TwistStep:
             return TwistOut(np.zeros(6), -1, True, reason, seq), reason
         if result.target_wp >= 0:
             return TwistOut(result.twist, result.target_wp, False, "", seq), ""
-        if self.params.policy.hold_without_target or result.heading_wp < 0 or not np.any(result.twist):
+        # Hold only while the most likely hypothesis is believed (P >= commit_max_probability): a human
+        # whose WP is merely the least unlikely one (e.g. resting at home) must not hold the robot for ever.
+        believed = float(np.max(self.belief.value)) >= self.params.policy.commit_max_probability
+        if (self.params.policy.hold_without_target and believed) or result.heading_wp < 0 or not np.any(result.twist):
             return TwistOut(np.zeros(6), -1, True, NO_TARGET, seq), ""
         # The paper's formula: the other hypotheses still pull towards their target; say which.
         return TwistOut(result.twist, result.heading_wp, False, "", seq), ""

@@ -43,9 +43,10 @@ class PolicyParams:
     # tolerance, and the session never ends.
     commit_radius_m: float = 0.075
     commit_max_probability: float = 0.5
-    # When the most likely hypothesis leaves the robot no target (its WP is the only possible one), hold
-    # still (default: never creep towards the WP the human most likely works on) or, as the paper's
-    # formula does, move under the other hypotheses' weight (False). The status says which.
+    # When the most likely hypothesis leaves the robot no target (its WP is the only possible one) and is
+    # believed (P >= commit_max_probability), hold still (default: never creep towards the WP the human
+    # most likely works on) or, as the paper's formula does, move under the other hypotheses' weight
+    # (False). The status says which.
     hold_without_target: bool = True
 
     def __post_init__(self) -> None:

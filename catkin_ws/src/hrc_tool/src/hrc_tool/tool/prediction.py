@@ -69,7 +69,7 @@ class PredictionParams:
     leave_radius_m: float = 0.05      # leaving the rest point by this much starts a new reach
     filter_window: int = 3            # samples in the component-wise median filter (1 = raw)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
-    max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the filter restarts)
+    max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the speed estimate restarts)
     carry_belief: bool = True         # fold evidence in recursively and keep it over reaches and gaps
     switch_rate_hz: float = 0.5       # goal-switch hazard, 1/s (carry_belief only; 0 = never)
     heading_sd_rad: float = 0.2618    # heading-term spread, rad (15 deg; carry_belief only; 0 = off)
@@ -227,10 +227,12 @@ class GoalPredictor:
         if self._last_time is not None and now < self._last_time:
             self.reset()  # time went backwards: a new session (or a bag looping)
         if self._last_time is not None and now - self._last_time > p.max_gap_s:
-            self._raw.clear()
             self._track.clear()
             if not p.carry_belief:
+                self._raw.clear()
                 self._reach = None
+            # carry_belief keeps the median filter's samples over the gap: the first sample after it (a
+            # tracker re-acquiring the body is often wrong) is outvoted by the last ones before it.
         self._raw.append(raw)
         q = np.median(np.asarray(self._raw), axis=0) if len(self._raw) > 1 else raw
         if self._reach is None:
@@ -276,7 +278,8 @@ class GoalPredictor:
         if speed < working_speed and in_region:
             at_goal[nearest] = True
         if p.carry_belief:
-            log_p = self._recursive(q, dist_q, at_goal, min(dt, p.max_step_s))
+            resting_away = slow and self._rest_point is not None and self._rest_goal < 0
+            log_p = self._recursive(q, dist_q, at_goal, min(dt, p.max_step_s), resting_away)
         else:
             reach.time_away_s = reach.time_away_s + np.where(at_goal, 0.0, dt)
             log_p = self._log_posterior(q, dist_q)
@@ -304,7 +307,8 @@ class GoalPredictor:
             return 0.0
         return float(np.linalg.norm(q - q0) / (now - t0))
 
-    def _recursive(self, q: FloatArray, dist_q: FloatArray, at_goal: FloatArray, dt: float) -> FloatArray:
+    def _recursive(self, q: FloatArray, dist_q: FloatArray, at_goal: FloatArray, dt: float,
+                   resting_away: bool = False) -> FloatArray:
         """carry_belief: fold this sample's evidence into the running belief; returns it with the heading term.
 
         The running belief has one hypothesis more than there are WPs: "none of them" (the hand going home
@@ -325,7 +329,9 @@ class GoalPredictor:
         self._log_belief = log_normalize(log_b + evidence)
         self._last_dist = dist_q
         out = self._log_belief
-        if p.heading_sd_rad > 0:
+        if p.heading_sd_rad > 0 and not resting_away:
+            # The heading is a cue of a reach in progress or ended at a WP: for a hand resting away from
+            # every WP (home) it is old news, and the belief should relax to the prior.
             heading = np.zeros(n + 1)
             heading[:n], heading[n] = self._heading(q)
             out = log_normalize(out + heading)

@@ -71,6 +71,8 @@ class PossibleRobotGoals:
         self._last_step: float | None = None
         self._counted = np.zeros(self._initial.size)          # longest timer value reached so far, s
         self._idle_since = np.full(self._initial.size, np.nan)  # when the timer last stopped advancing
+        self._last_confident = -np.inf   # last step with some WP above P^T (the human seen working)
+        self._first_step: float | None = None
 
     @property
     def n_wp(self) -> int:
@@ -116,14 +118,26 @@ class PossibleRobotGoals:
         return True
 
     def stalled(self, now: float, after_s: float, min_dwell_s: float) -> tuple[int, ...]:
-        """Robot-constraint WPs the human worked on (timer reached min_dwell_s) and then left before T_min:
-        the timer has not advanced for after_s. Algorithm I alone would wait for them for ever."""
-        out = []
-        for j in np.flatnonzero(self._tpc == ROBOT_CONSTRAINT):
-            idle = self._idle_since[j]
-            if not self._running[j] and self._counted[j] >= min_dwell_s and np.isfinite(idle) and now - idle >= after_s:
-                out.append(int(j))
+        """Robot-constraint WPs Algorithm I alone would wait for, for ever (as far as it can tell):
+        * the human worked on it (its timer reached min_dwell_s) and then left before T_min: the timer has
+          not advanced for after_s; or
+        * the robot has nothing else left (no possible goal), and for after_s plus the longest T_min among
+          them no robot-constraint timer advanced and the human was not seen working anywhere (no WP with
+          P above P^T): the human is idle or gone, and its presence on them was never recognised."""
+        robot = [int(j) for j in np.flatnonzero(self._tpc == ROBOT_CONSTRAINT)]
+        idle = {j: (now - self._idle_since[j]) if (not self._running[j] and np.isfinite(self._idle_since[j])) else 0.0
+                for j in robot}
+        out = [j for j in robot if self._counted[j] >= min_dwell_s and idle[j] >= after_s]
+        if robot and not self.state().possible and not np.all(self._done):
+            longest = after_s + max(float(self._t_min[j]) for j in robot)
+            human_idle = self._first_step is not None and now - max(self._last_confident, self._first_step) >= longest
+            if human_idle and all(idle[j] >= longest for j in robot):
+                out = robot
         return tuple(out)
+
+    def running(self) -> BoolArray:
+        """Per WP: its Algorithm I timer is running (P above P^T under a robot constraint)."""
+        return self._running.copy()
 
     def counted_s(self, wp: int) -> float:
         """The longest the timer of ``wp`` has run (s): how much of T_min the human's presence counted."""
@@ -136,6 +150,9 @@ class PossibleRobotGoals:
         dt = 0.0 if self._last_step is None else max(0.0, now - self._last_step)
         self._last_step = now
         threshold = self.params.probability_threshold
+        self._first_step = now if self._first_step is None else self._first_step
+        if np.any(probs > threshold):
+            self._last_confident = now
         for j in np.flatnonzero(self._tpc == ROBOT_CONSTRAINT):
             if probs[j] > threshold:
                 if self._running[j]:
