@@ -9,6 +9,7 @@ marker_every_n: 3              # publish human/skeleton_markers every n-th frame
 publish_sim_skeleton: true     # publish sim/human/skeleton (robot_base, noise-free in participant mode)
 publish_min_task_time: true    # publish the latched human/min_task_time (T_min per WP, from the scene)
 start_delay_s: 1.0             # s (sim time), wait before the first frame so that subscribers are connected
+wait_for_tool: false           # start only once tool/ready is true (station.launch sets it when the tool runs)
 ee_timeout_s: 0.5              # s, an older robot/ee_pose counts as unknown (robot on no WP)
 
 # Simulated participants (mode participant). Each seed draws one participant from this population;

@@ -13,6 +13,7 @@
   <arg name="rate_hz" default="" doc="participant: tracker frame rate, Hz (30 Kinect v2, 20 as the Kinect dataset); empty = config's (30)"/>
   <arg name="randomise_seed" default="-1" doc="participant: the station's WP layout seed (-1 = scene file as is)"/>
   <arg name="record_file" default="" doc="participant: save the session here (.npz or .csv) when done or on shutdown; empty = no"/>
+  <arg name="wait_for_tool" default="false" doc="participant: start only once tool/ready (std_msgs/Bool, latched by robot_twist / tool) is true"/>
   <arg name="config" default="$(find hrc_tool)/config/human.yaml" doc="YAML with the node's parameters"/>
   <arg name="output" default="screen" doc="node output: log or screen"/>
   <node pkg="hrc_tool" type="skeleton_playback" name="skeleton_playback" output="$(arg output)">
@@ -26,5 +27,6 @@
     <param name="tracker_extrinsics" value="$(arg tracker_extrinsics)"/>
     <param name="record_file" value="$(arg record_file)"/>
     <param name="randomise_seed" value="$(arg randomise_seed)"/>
+    <param name="wait_for_tool" value="$(arg wait_for_tool)"/>
   </node>
 </launch>

@@ -26,6 +26,9 @@
   <arg name="summary_file" default="" doc="session_monitor: also write the summary as JSON here"/>
   <arg name="order" default="" doc="WP visit order of the scripted human, e.g. [2, 0, 1, 3] (scene indices); empty = scene order, all WPs"/>
   <arg name="seed" default="0" doc="seed of the human: participants differ by seed (order, speed, task times, handedness)"/>
+  <arg name="difficulty" default="" doc="human:=participant: clean | hard (tracking gaps, bursts, working motion, real-shaped reaches); empty = config/human.yaml's (clean)"/>
+  <arg name="tracker_rate" default="" doc="human:=participant: tracker frame rate, Hz (30 Kinect v2 | 20); empty = config/human.yaml's (30)"/>
+  <arg name="wait_for_tool" default="$(arg tool)" doc="human:=participant: the participant starts only once tool/ready is true (the operator's go)"/>
   <arg name="task_time_scale" default="1.0" doc="scale of the scene's task times (1 = as in the scene)"/>
   <arg name="monitor" default="true" doc="session_monitor ends the launch when human and robot are done"/>
   <arg name="timeout" default="300" doc="session_monitor timeout, s of sim time"/>
@@ -80,6 +83,9 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="scene" value="$(arg scene)"/>
     <arg name="randomise_seed" value="$(arg randomise_seed)"/>
+    <arg name="difficulty" value="$(arg difficulty)"/>
+    <arg name="rate_hz" value="$(arg tracker_rate)"/>
+    <arg name="wait_for_tool" value="$(arg wait_for_tool)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
   <node if="$(eval human == 'scripted')" pkg="hrc_tool" type="scripted_human" name="scripted_human" output="$(arg output)">

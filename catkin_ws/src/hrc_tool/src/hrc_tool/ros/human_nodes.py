@@ -7,6 +7,8 @@ publishes what the source returns for each frame.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import threading
 from pathlib import Path
 from typing import Any
@@ -16,7 +18,7 @@ import rospy
 import tf2_ros
 from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
 from numpy.typing import NDArray
-from std_msgs.msg import ColorRGBA, Float32MultiArray, Int32
+from std_msgs.msg import Bool, ColorRGBA, Float32MultiArray, Int32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
@@ -116,6 +118,11 @@ class SkeletonPlaybackNode:
         self.T_base_tracker, self.tracker_frame = load_tracker_extrinsics(param("tracker_extrinsics", ""))
         self.rate_hz = param("rate_hz", 30.0, positive=True)
         self.start_delay_s = float(param("start_delay_s", 1.0))
+        # As a participant waits for the operator's "go": start only once the tool has every input.
+        self.wait_for_tool = bool(param("wait_for_tool", False))
+        self.tool_ready = threading.Event()
+        if self.wait_for_tool:
+            rospy.Subscriber("tool/ready", Bool, lambda m: self.tool_ready.set() if m.data else None, queue_size=1)
         self.robot_xyz = np.array(param("robot_xyz", [0.0, 0.0, 0.0]), dtype=float)
         self.min_state = int(param("min_tracking_state", 1))
         self.marker_every_n = max(int(param("marker_every_n", 3)), 0)
@@ -188,11 +195,35 @@ class SkeletonPlaybackNode:
 
     # --- loop ---------------------------------------------------------------------------------
 
+    def _wait_for_tool(self) -> None:
+        """Hold at home (publishing the resting body, so the tool gets hand samples) until tool/ready."""
+        rospy.loginfo(f"{rospy.get_name()}: waiting for tool/ready before the participant starts")
+        assert self.participant is not None
+        t0 = rospy.get_time()
+        last_note = t0
+        # The participant's first frame (idle at home), from a copy so the real one starts fresh after.
+        probe = ParticipantSource(copy.deepcopy(self.participant), t0, self.rate_hz, self.min_state).step(t0)
+        rest = dataclasses.replace(probe[0], events=()) if probe else None
+        period = 1.0 / self.rate_hz
+        while not rospy.is_shutdown() and not self.tool_ready.is_set():
+            now = rospy.get_time()
+            if rest is not None:
+                f = rest.frame
+                self.publish(dataclasses.replace(rest, frame=dataclasses.replace(f, time_s=now)))
+            if now - last_note >= 10.0:
+                rospy.logwarn(f"{rospy.get_name()}: still waiting for tool/ready after {now - t0:.0f} s "
+                              "(robot_twist logs which input it lacks)")
+                last_note = now
+            rospy.sleep(period)
+        rospy.loginfo(f"{rospy.get_name()}: tool ready after {rospy.get_time() - t0:.1f} s: participant starts")
+
     def run(self) -> None:
         while not rospy.is_shutdown() and rospy.get_rostime().is_zero():  # sim time: wait for /clock
             rospy.sleep(0.01)
         if self.start_delay_s > 0:  # let subscribers connect: rospy drops messages published before that
             rospy.sleep(self.start_delay_s)
+        if self.wait_for_tool and self.mode == "participant":
+            self._wait_for_tool()
         start = rospy.get_time()
         if self.session is not None:
             self.source = PlaybackSource(self.session, self.T_base_tracker, start, self.robot_xyz, self.min_state)
