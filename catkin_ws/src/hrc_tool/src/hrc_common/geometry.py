@@ -115,21 +115,25 @@ def quat_angle(q_a: FloatArray, q_b: FloatArray) -> FloatArray:
 
 
 def rotation_vector_between(q_from: FloatArray, q_to: FloatArray) -> FloatArray:
-    """Rotation vector e (base frame) with exp([e]) R_from = R_to: the way to turn to q_to."""
-    r_err = quat_to_matrix(q_to) @ quat_to_matrix(q_from).T
-    cos_angle = np.clip((np.trace(r_err) - 1.0) / 2.0, -1.0, 1.0)
-    angle = float(np.arccos(cos_angle))
-    axis_raw = np.array([r_err[2, 1] - r_err[1, 2], r_err[0, 2] - r_err[2, 0], r_err[1, 0] - r_err[0, 1]])
-    if angle < 1e-9:
+    """Rotation vector e (base frame) with exp([e]) R_from = R_to: the way to turn to q_to.
+
+    From the error quaternion q_to * conj(q_from) in scalar arithmetic (this sits on the twist's hot
+    path; it agrees with the matrix log map it replaced, tests/unit/test_geometry.py)."""
+    x1, y1, z1, w1 = (float(v) for v in q_from)
+    x2, y2, z2, w2 = (float(v) for v in q_to)
+    n1 = math.sqrt(x1 * x1 + y1 * y1 + z1 * z1 + w1 * w1)
+    n2 = math.sqrt(x2 * x2 + y2 * y2 + z2 * z2 + w2 * w2)
+    w = (w2 * w1 + x2 * x1 + y2 * y1 + z2 * z1) / (n1 * n2)
+    x = (-w2 * x1 + x2 * w1 - y2 * z1 + z2 * y1) / (n1 * n2)
+    y = (-w2 * y1 + y2 * w1 - z2 * x1 + x2 * z1) / (n1 * n2)
+    z = (-w2 * z1 + z2 * w1 - x2 * y1 + y2 * x1) / (n1 * n2)
+    if w < 0.0:  # the shorter way round
+        w, x, y, z = -w, -x, -y, -z
+    sin_half = math.sqrt(x * x + y * y + z * z)
+    if sin_half < 1e-12:
         return np.zeros(3)
-    if np.pi - angle < 1e-6:
-        # Half-turn: axis from the symmetric part (any sign is a valid shortest way).
-        b = (r_err + np.eye(3)) / 2.0
-        axis = b[int(np.argmax(np.diag(b)))]
-        half_turn: FloatArray = angle * axis / np.linalg.norm(axis)
-        return half_turn
-    out: FloatArray = angle * axis_raw / (2.0 * np.sin(angle))
-    return out
+    scale = 2.0 * math.atan2(sin_half, w) / sin_half
+    return np.array([scale * x, scale * y, scale * z])
 
 
 def quat_from_rotation_vector(e: FloatArray) -> FloatArray:
