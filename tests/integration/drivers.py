@@ -217,6 +217,52 @@ def scenario_stamped_bursts(dwell_s: float = 4.5, t_min: float = 2.0, burst: int
         return {"sent": sent, "belief_stamps": stamps, "arrival": t0 + arrival, "marks": marks, **rec.data}
 
 
+def kill_9(node: str) -> int:
+    """SIGKILL the node's process (PID through its XML-RPC API, as scripts/crash_sessions does)."""
+    import os
+    import signal
+    import xmlrpc.client
+
+    import rosgraph.masterapi
+
+    uri = rosgraph.masterapi.Master(rospy.get_name()).lookupNode(node)
+    pid = int(xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())[2])
+    os.kill(pid, signal.SIGKILL)
+    return pid
+
+
+def scenario_kill_9_mid_dwell(node: str = "/human_goal_prediction", t_min: float = 5.0, before_s: float = 2.5,
+                              after_s: float = 7.0) -> dict:
+    """The hand rests on WP 1 (robot constraint, T_min `t_min`); after `before_s` `node` is killed with
+    SIGKILL (tool.launch respawns it) while the hand stays; records robot_goal's timers."""
+    rec = Recorder()
+    timers: list = []
+    rospy.Subscriber("robot/possible_goals", PossibleGoals,
+                     lambda m: timers.append([rospy.get_time(), list(m.timers_s), list(m.constraints)]))
+    inputs = Inputs([t_min, 1.0, 1.0, t_min], [0.45, -0.22, 0.30])
+    rec.wait_for("goals")
+    rec.wait_for("status")
+    hand = convert.make_pose(inputs.scene.wp_positions()[0] + [0, 0, 0.085], np.array([0, 0, 0, 1.0]))
+    rng = np.random.default_rng(5)
+    marks = {}
+
+    def hold(seconds: float) -> None:
+        end = rospy.get_time() + seconds
+        while rospy.get_time() < end:
+            hand.position.x = float(inputs.scene.wp_positions()[0][0] + rng.normal(0.0, 0.003))
+            inputs.hand.publish(hand)
+            rospy.sleep(1 / 30)
+
+    marks["start"] = rospy.get_time()
+    hold(before_s)
+    marks["kill"] = rospy.get_time()
+    marks["pid"] = kill_9(node)
+    hold(after_s)
+    marks["end"] = rospy.get_time()
+    with rec.lock:
+        return {"marks": marks, "timers": list(timers), **rec.data}
+
+
 if __name__ == "__main__":
     name, out = sys.argv[1], sys.argv[2]
     kwargs = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {}

@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 TOOL_YAML = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/tool.yaml"
@@ -97,6 +98,30 @@ def test_robot_goal_restart_keeps_done_goals(ros):
     restarted = [g for t, g in r["goals"] if t > kill + 1.0]
     assert restarted, "robot_goal did not come back"
     assert all(done[1] and 1 not in wps for wps, _, done in restarted)
+
+
+@pytest.mark.parametrize("node", ["/human_goal_prediction", "/robot_goal"])
+def test_kill_9_mid_dwell_neither_restarts_nor_shortens_the_algorithm_i_timer(ros, node):
+    """The hand rests on WP 1 (robot constraint, T_min 5 s); after 2.5 s `node` gets SIGKILL and respawns.
+    A respawned prediction starts from the prior, but publishes only after its warm-up, and robot_goal
+    holds its timers meanwhile; a respawned robot_goal restores its saved timers. Either way the timer goes
+    on (never restarted) and WP 1 is freed after T_min of counted time, not before."""
+    ros.launch("hrc_tool", "tool.launch")
+    r = ros.drive("kill_9_mid_dwell", node=node, t_min=5.0, before_s=2.5, after_s=7.0)
+    m = r["marks"]
+    kill = m["kill"]
+    before = [tm[0] for t, tm, codes in r["timers"] if kill - 0.3 < t < kill and codes[0] == 1]
+    assert before and before[-1] > 1.5, "the timer of WP 1 did not run before the kill"
+    after = [(t, tm[0], codes[0]) for t, tm, codes in r["timers"] if t > kill]
+    running = [tm for _, tm, code in after if code == 1]
+    assert running and min(running) >= before[-1] - 0.6, f"timer restarted: {before[-1]:.2f} -> {min(running):.2f} s"
+    freed = [t for t, _, code in after if code != 1]
+    assert freed, "WP 1 was never freed"
+    # Never before T_min of the hand's presence; the time the node was down is not counted (<= 4 s later).
+    assert 5.0 <= freed[0] - m["start"] < 5.0 + 4.0
+    if node == "/human_goal_prediction":
+        beliefs = [probs for t, probs in r["belief"] if t > kill]
+        assert beliefs and beliefs[0][0] > 0.9, f"the respawned prediction's first belief: {beliefs[:1]}"
 
 
 def test_stamped_hand_time_source_uses_the_tracker_stamps_of_bursty_samples(ros):

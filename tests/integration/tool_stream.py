@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from hrc_calibration.extrinsics import load_extrinsics
-from hrc_common.geometry import quat_from_rpy
+from hrc_common.geometry import quat_from_rpy, yaw_of_quats
 from hrc_tool.experiment.lockstep import record_lockstep
 from hrc_tool.human.population import participant_scene, scale_task_times
 from hrc_tool.human.tracking import process_frame
@@ -100,7 +100,7 @@ def _replay(core: ToolCore, stream: dict[str, Any], extra_done=None):
     done = sorted(stream["goal_done"])
     k_hand, k_done = 0, 0
     n = int(round(stream["end_s"] / CYCLE_S))
-    statics = ToolInputs(workpieces_xyz=np.array(stream["wp_xyz"]),
+    statics = ToolInputs(workpieces_xyz=np.array(stream["wp_xyz"]), workpieces_yaw=yaw_of_quats(np.array(stream["wp_quat"])),
                          goal_poses=[(np.array(x), np.array(q)) for x, q in stream["goal_poses"]],
                          constraints=stream["constraints"], min_task_time_s=stream["t_min"])
     core.step(0.0, statics)

@@ -187,6 +187,42 @@ def test_restart_state_is_restored_for_the_same_constraints_only() -> None:
     assert out is not None and out.constraints.tolist() == [1, 1, 2, 1] and not out.done.any()
 
 
+def test_restart_timers_go_on_from_the_saved_values_and_restart_below_the_threshold() -> None:
+    """A restarted robot_goal restores its Algorithm I timers (saved_timers) instead of starting T_min over:
+    the first cycle after the restart counts nothing (the downtime is not counted), then the timer goes on."""
+    step = GoalStep(GoalStepParams(RobotGoalParams(), belief_timeout_s=10.0))
+    step.constraints([1, 3, 2, 1])
+    step.min_task_time([1.0, 1.0, 1.0, 1.0])
+    for k in range(33):
+        step.belief_in(k * DT, [0.97, 0.01, 0.01, 0.01])
+        out = step.cycle(k * DT)
+    assert out is not None and out.timers_s[0] == 32 * DT
+    saved = {**(step.saved_state() or {}), **(step.saved_timers() or {})}
+    assert saved["timers"][0] == 32 * DT and saved["running"] == [True, False, False, False]
+    again = GoalStep(GoalStepParams(RobotGoalParams(), belief_timeout_s=10.0))
+    again.restore(saved)
+    again.constraints([1, 3, 2, 1])
+    again.min_task_time([1.0, 1.0, 1.0, 1.0])
+    t0 = 100.0
+    frees = []
+    for k in range(40):
+        again.belief_in(t0 + k * DT, [0.97, 0.01, 0.01, 0.01])
+        out = again.cycle(t0 + k * DT)
+        assert out is not None
+        if k == 0:
+            assert out.timers_s[0] == 32 * DT       # restored, nothing counted for the downtime
+        if 0 in out.possible:
+            frees.append(k)
+    assert frees and frees[0] == 33                 # 32 + 33 = 65 cycles of 1/64 s > T_min, as without a restart
+    other = GoalStep(GoalStepParams(RobotGoalParams(), belief_timeout_s=10.0))
+    other.restore(saved)
+    other.constraints([1, 3, 2, 1])
+    other.min_task_time([1.0, 1.0, 1.0, 1.0])
+    other.belief_in(t0, [0.5, 0.3, 0.1, 0.1])
+    out = other.cycle(t0)
+    assert out is not None and out.timers_s[0] == 0.0   # below P^T after the restart: restarts as usual
+
+
 def test_bad_inputs_are_refused_with_a_message_and_nothing_already_done_is_lost() -> None:
     core = ToolCore(ToolParams())
     core.step(0.0, statics())

@@ -27,6 +27,10 @@ human_goal_prediction:
   max_gap_s: 0.5             # s, a longer gap in hand samples restarts the speed estimate (and, without carry_belief, the reach)
   max_step_s: 0.1            # s, a longer sample interval counts as this much for the hazard and dwell evidence
   hand_time_source: receipt  # receipt (paper: human/hand_pose, timed on arrival) | stamp (human/hand_pose_stamped, header.stamp)
+  restart_warmup_s: 0.3      # s, after a respawn no belief until this much hand-sample time is folded in and some WP is
+                             # above P^T (robot_goal holds its timers meanwhile: the prior's near-uniform first beliefs
+                             # would restart them); 0 = at once
+  restart_warmup_max_s: 1.0  # s, ... or this much, whatever the belief (a hand on no WP)
 robot_goal:
   rate_hz: 100.0             # Hz, Algorithm I cycle (delta t)
   timer_mode: continuous     # continuous (paper: restart below P^T) | cumulative

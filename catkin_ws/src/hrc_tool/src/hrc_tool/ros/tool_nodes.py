@@ -168,6 +168,7 @@ def load_tool_params() -> ToolParams:
     as a lockstep run from tool.yaml; an unknown or invalid key is fatal."""
     config: dict[str, Any] = {name: dict(rospy.get_param(name, {})) for name in TOOL_BLOCKS}
     config["robot_goal"].pop(STATE_PARAM.lstrip("~"), None)   # robot_goal's saved restart state, not a parameter
+    config["human_goal_prediction"].pop(INSTANCE_PARAM.lstrip("~"), None)   # the four-node prediction's restart mark
     config["probability_threshold"] = probability_threshold()
     try:
         return ToolParams.from_config(config)
@@ -180,13 +181,89 @@ def _fatal(message: str) -> SystemExit:
     return SystemExit(2)
 
 
+class GoalStateSaver:
+    """robot_goal's restart state on the parameter server (``~state``): done goals and freed constraints
+    on every change, and Algorithm I's timers (``saved_timers``) whenever a timer starts or restarts and
+    every ``TIMER_SAVE_PERIOD_S`` while one runs, so that a respawned node goes on counting T_min instead
+    of starting over (the human may leave before a second T_min: the constraint would stall). A saved
+    timer is never ahead of the real one (a restart costs at most the period plus the downtime)."""
+
+    def __init__(self, step: GoalStep) -> None:
+        self.step = step
+        self.saved_running: list[bool] | None = None
+        self.saved_timers: list[float] = []
+        self.saved_at = -np.inf
+        self.seq = 0            # records in the order the step's lock made them ...
+        self.stored_seq = 0     # ... stored in that order: an older one never overwrites a newer one
+        self.store_lock = threading.Lock()
+
+    def state(self, now: float, force: bool = False) -> tuple[int, dict[str, Any]] | None:
+        """Under the step's lock: the record to store now (numbered), or None if nothing needs saving."""
+        timers = self.step.saved_timers()
+        state = self.step.saved_state()
+        if timers is None or state is None:
+            return None
+        running, values = timers["running"], timers["timers"]
+        restarted = self.saved_running is not None and any(t < s - 1e-9 for t, s in zip(values, self.saved_timers, strict=False))
+        due = any(running) and now - self.saved_at >= TIMER_SAVE_PERIOD_S
+        if not (force or running != self.saved_running or restarted or due):
+            return None
+        self.saved_running, self.saved_timers, self.saved_at = running, values, now
+        self.seq += 1
+        return self.seq, {**state, **timers}
+
+    def store(self, record: tuple[int, dict[str, Any]] | None) -> None:
+        """Outside the step's lock (one call to the master); skips a record older than one already stored."""
+        if record is None:
+            return
+        with self.store_lock:
+            if record[0] > self.stored_seq:
+                rospy.set_param(STATE_PARAM, record[1])
+                self.stored_seq = record[0]
+
+
+TIMER_SAVE_PERIOD_S = 0.1   # s of node time, Algorithm I timers saved at least this often while one runs (one
+                            # set_param to the master, outside the lock; measured: a 0.5 s lag lost a session)
+
+
+INSTANCE_PARAM = "~instance"   # the master's run id, set by a node that started under it (not a parameter)
+
+
+def is_respawn() -> bool:
+    """True if this node already ran under this master's run (a respawn after a crash or a kill). Marks
+    ``~instance`` with the run id, so that the next start of the node knows."""
+    run_id = str(rospy.get_param("/run_id", ""))
+    before = rospy.get_param(INSTANCE_PARAM, None)
+    rospy.set_param(INSTANCE_PARAM, run_id)
+    return before is not None and str(before) == run_id
+
+
 # --- the paper's four nodes ------------------------------------------------------------------
 
 
 class HumanGoalPredictionNode:
+    """The belief per hand sample. After a respawn (the node ran before under this master) the predictor
+    starts from the prior, and its first beliefs are near uniform: in the paper's continuous timer mode
+    they would restart robot_goal's timer of the WP the human is working on (who may then leave before a
+    second T_min: the constraint stalls). So a respawned node publishes no belief until it has folded in
+    ``~restart_warmup_s`` of hand samples (sample time) and the belief is decided (some WP above P^T), or
+    ``~restart_warmup_max_s`` have passed (a hand on no WP); meanwhile the consumers see a stale belief:
+    robot_goal holds its timers, robot_stop stops, the twist is zero. ``restart_warmup_s`` 0 = at once."""
+
     def __init__(self) -> None:
         self.frame = base_frame()
         params = load_params(PredictionParams)
+        warmup_s = float(param("restart_warmup_s", 0.3))
+        warmup_max_s = float(param("restart_warmup_max_s", 1.0))
+        if not (np.isfinite(warmup_s) and np.isfinite(warmup_max_s) and 0.0 <= warmup_s <= warmup_max_s):
+            raise _fatal(f"need 0 <= ~restart_warmup_s <= ~restart_warmup_max_s, got {warmup_s!r}, {warmup_max_s!r}")
+        self.warmup_s = warmup_s if is_respawn() else 0.0
+        self.warmup_max_s = warmup_max_s
+        self.threshold = probability_threshold()
+        self.first_sample_s: float | None = None
+        if self.warmup_s > 0.0:
+            rospy.logwarn(f"{rospy.get_name()}: restart: no belief until {self.warmup_s:g} s of hand samples are folded in "
+                          f"and some WP is above P^T {self.threshold:g} (at most {self.warmup_max_s:g} s)")
         # receipt (paper): human/hand_pose (Pose), timed on arrival. stamp: human/hand_pose_stamped, timed by
         # header.stamp, so bursts from a loaded machine or network keep the tracker's real sample spacing.
         time_source = str(param("hand_time_source", "receipt"))
@@ -221,6 +298,14 @@ class HumanGoalPredictionNode:
         if out is None:
             (warn if why.startswith("no workpieces") else report)(why)
             return
+        if self.warmup_s > 0.0:
+            self.first_sample_s = out.time_s if self.first_sample_s is None else self.first_sample_s
+            folded = out.time_s - self.first_sample_s
+            if folded < self.warmup_s or (folded < self.warmup_max_s and np.max(out.probabilities) <= self.threshold):
+                return
+            rospy.loginfo(f"{rospy.get_name()}: restart: publishing again after {out.time_s - self.first_sample_s:.2f} s "
+                          f"of hand samples (P = {np.round(out.probabilities, 3).tolist()})")
+            self.warmup_s = 0.0
         publish(self.pub, belief_msg(out, self.frame))
 
     def on_hand_stamped(self, msg: PoseStamped) -> None:
@@ -253,11 +338,13 @@ class RobotGoalNode:
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
         self.step = GoalStep(params)
+        self.saver = GoalStateSaver(self.step)
         saved = rospy.get_param(STATE_PARAM, None)
         if saved:
             self.step.restore(saved)
-            rospy.logwarn(f"{rospy.get_name()}: restart: will restore done {saved.get('done')}, freed {saved.get('freed')} "
-                          "when the same constraints arrive")
+            timers = {j: round(t, 2) for j, t in enumerate(saved.get("timers", [])) if t > 0}
+            rospy.logwarn(f"{rospy.get_name()}: restart: will restore done {saved.get('done')}, freed {saved.get('freed')}, "
+                          f"timers {timers} s when the same constraints arrive")
         self.pub = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)
         subscribe_belief(self.lock, lambda now, p, _seq: self.step.belief_in(now, p))
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
@@ -269,7 +356,8 @@ class RobotGoalNode:
     def on_task_done(self, msg: Int32) -> None:
         with self.lock:
             why = self.step.task_done(int(msg.data))
-            self._save()
+            record = self.saver.state(rospy.get_time(), force=True)
+        self.saver.store(record)
         if why.startswith("human/task_done"):
             rospy.logwarn(f"{rospy.get_name()}: {why}")
         else:
@@ -278,18 +366,20 @@ class RobotGoalNode:
     def on_constraints(self, msg: Int32MultiArray) -> None:
         with self.lock:
             log_problem(self.step.constraints(convert.int_array(msg)))
-            self._save()
+            record = self.saver.state(rospy.get_time(), force=True)
+        self.saver.store(record)
 
     def on_min_task_time(self, msg: Float32MultiArray) -> None:
         with self.lock:
             log_problem(self.step.min_task_time(convert.float_array(msg)))
-            self._save()
+            record = self.saver.state(rospy.get_time(), force=True)
+        self.saver.store(record)
 
     def on_goal_done(self, msg: Int32) -> None:
         with self.lock:
             result = self.step.goal_done(int(msg.data))
-            if result.accepted:
-                self._save()
+            record = self.saver.state(rospy.get_time(), force=True) if result.accepted else None
+        self.saver.store(record)
         if result.error:
             rospy.logerr(f"{rospy.get_name()}: {result.error}") if result.violation else report(result.error)
         if result.accepted:
@@ -298,17 +388,12 @@ class RobotGoalNode:
             rospy.logwarn(f"{rospy.get_name()}: robot/goal_done {msg.data} before the task definition: kept, applied when "
                           "constraints and min_task_time arrive")
 
-    def _save(self) -> None:
-        state = self.step.saved_state()
-        if state is not None:
-            rospy.set_param(STATE_PARAM, state)
-
     def on_timer(self, _event: Any) -> None:
         now = rospy.get_time()
         with self.lock:
             out = self.step.cycle(now)
-            if out is not None and out.freed:
-                self._save()
+            record = None if out is None else self.saver.state(now, force=bool(out.freed))
+        self.saver.store(record)
         if out is None:
             warn("waiting for workpieces/constraints and human/min_task_time")
             return
@@ -422,6 +507,7 @@ class ToolNode:
         self.frame = base_frame()
         self.lock = threading.Lock()
         self.core = ToolCore(params)
+        self.saver = GoalStateSaver(self.core.goal)
         saved = rospy.get_param(STATE_PARAM, None)
         if saved:
             self.core.goal.restore(saved)
@@ -506,12 +592,11 @@ class ToolNode:
             out = self.core.step(now, inputs, full=full, twist=twist)
             if twist:
                 self.last_twist_s = now
-            if out.goal_done_recorded or (out.goals is not None and out.goals.freed):
-                state = self.core.goal.saved_state()
-                if state is not None:
-                    rospy.set_param(STATE_PARAM, state)
+            force = bool(out.goal_done_recorded or (out.goals is not None and out.goals.freed))
+            record = self.saver.state(now, force=force) if (full or force) else None
         if twist:
             self.out.publish(out.twist, now)   # first: the latency that matters is hand -> twist
+        self.saver.store(record)
         for why in out.errors:
             rospy.logerr(f"{rospy.get_name()}: {why}") if "violation" in why else report(why)
         for belief in out.beliefs:

@@ -161,7 +161,7 @@ class GoalStep:
       nothing already done is lost) and reported as a violation, counted in ``violations``.
     * A stale belief, or one over another number of WPs, holds the timers (neither advance nor reset).
     * ``saved_state()`` / ``restore()``: done goals and freed constraints, for a node restart with
-      the same task definition.
+      the same task definition; ``saved_timers()`` adds the timers, so that a restart does not start T_min over.
     """
 
     def __init__(self, params: GoalStepParams) -> None:
@@ -292,6 +292,14 @@ class GoalStep:
         freed = np.flatnonzero((self.codes == validation.ROBOT_CONSTRAINT) & (state.constraints != validation.ROBOT_CONSTRAINT))
         return {"codes": self.codes.tolist(), "done": [int(j) for j in np.flatnonzero(state.done)], "freed": [int(j) for j in freed]}
 
+    def saved_timers(self) -> dict[str, Any] | None:
+        """Algorithm I's timers (s) and running flags, to save next to ``saved_state()`` so that a restarted
+        node goes on counting instead of starting T_min over (``restore`` applies both)."""
+        if self.core is None or self.codes is None:
+            return None
+        timers, running = self.core.timer_state()
+        return {"codes": self.codes.tolist(), "timers": [float(t) for t in timers], "running": [bool(r) for r in running]}
+
     def restore(self, saved: dict[str, Any] | None) -> None:
         """Apply a saved state when (or as soon as) the same task definition is configured."""
         if not saved:
@@ -308,6 +316,11 @@ class GoalStep:
         for j in saved.get("done", []):
             self.core.goal_done(int(j))
         self.core.free([int(j) for j in saved.get("freed", [])])
+        if "timers" in saved and "running" in saved:
+            try:
+                self.core.restore_timers(saved["timers"], saved["running"])
+            except (InputError, TypeError, ValueError):
+                pass   # a malformed saved record: the timers start over (never earlier than the paper's)
 
 
 # --- robot_stop ------------------------------------------------------------------------------
@@ -486,6 +499,8 @@ class ToolParams:
         threshold = validation.probability_threshold(config.get("probability_threshold", validation.DEFAULT_PROBABILITY_THRESHOLD))
         pred = dict(config.get("human_goal_prediction") or {})
         hand_time_source = str(pred.pop("hand_time_source", "receipt"))
+        for key in ("restart_warmup_s", "restart_warmup_max_s"):
+            pred.pop(key, None)   # the four-node prediction's respawn warm-up (a node concern)
         goal = dict(config.get("robot_goal") or {})
         stop = dict(config.get("robot_stop") or {})
         twist = dict(config.get("robot_twist") or {})

@@ -107,6 +107,24 @@ class PossibleRobotGoals:
         for wp in wps:
             self._tpc[validation.wp_index("freed constraint", wp, self.n_wp)] = FREE_CONSTRAINT
 
+    def timer_state(self) -> tuple[FloatArray, BoolArray]:
+        """The timers (s) and which of them run: what a restarted node needs to go on counting."""
+        return self._timers.copy(), self._running.copy()
+
+    def restore_timers(self, timers_s: ArrayLike, running: ArrayLike) -> None:
+        """Go on from saved timers (a node restart): for every WP still under a robot constraint, its timer
+        and whether it ran. A running timer continues as after a held cycle (the time the node was down is
+        not counted); the next step below P^T restarts it as usual."""
+        timers = validation.finite_array("saved timers", timers_s).reshape(-1)
+        flags = np.asarray(running, dtype=bool).reshape(-1)
+        if timers.size != self.n_wp or flags.size != self.n_wp or np.any(timers < 0.0):
+            raise InputError(f"saved timers: {timers.size} timers / {flags.size} flags for {self.n_wp} WPs (or negative)")
+        robot = self._tpc == ROBOT_CONSTRAINT
+        self._timers[robot] = timers[robot]
+        self._running[robot] = flags[robot]
+        np.maximum(self._counted, self._timers, out=self._counted)
+        self._last_step = None
+
     def free_by_evidence(self, wp: int) -> bool:
         """Free ``wp``'s robot constraint on outside evidence that the human task is done (not in the
         paper: the recovery a node offers only when configured to). Returns False if it was not robot."""
