@@ -18,6 +18,8 @@ human_goal_prediction:
   switch_rate_hz: 0.0        # 1/s; Eq. 1 has no goal switching (ours)
   heading_sd_rad: 0.0        # rad; Eq. 1 has no heading term (0 = off)
   goal_half_extent_m: [0.0, 0.0]  # m; Eq. 1's goals are points (the WP poses)
+  restart_warmup_s: 0.3      # s; paper and humpred.py silent on node restarts: (ours, as the default profile)
+  restart_warmup_max_s: 1.0  # s; (ours)
   hand_time_source: receipt  # humpred.py subscribes to a geometry_msgs/Pose and uses it on arrival
 robot_goal:
   rate_hz: 100.0             # Hz; delta t of Algorithm I; paper silent: (ours, SPEC 3.2 default)
