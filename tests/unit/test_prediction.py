@@ -117,7 +117,10 @@ def test_table1_sessions_with_tracker_noise_meet_the_arrival_requirement():
     assert np.median(latencies) <= 0.5
     assert np.percentile(latencies, 90) <= 1.0
     assert min(held) > 0.75 and np.median(held) > 0.9
-    assert false_s / reach_s < 0.15
+    # 0.25: measured 0.21 with the default 5-sample median (3 samples gave 0.15 but let a two-sample tracker
+    # glitch re-anchor a dwell and stall a whole session; README "Prediction"). Mostly the origin WP's P
+    # while the filtered hand still sits over its footprint, and returns home along a WP's long axis.
+    assert false_s / reach_s < 0.25
 
 
 def test_leaving_a_rest_re_anchors_the_start_point():
@@ -217,3 +220,17 @@ def test_wp_regions_follow_the_yaw():
     np.testing.assert_allclose(inside[0], TABLE1_WP_XYZ[0] + [0.0, 0.1, 0.0], atol=1e-12)
     outside = predictor.region_points(TABLE1_WP_XYZ[0] + [0.1, 0.0, 0.0])
     np.testing.assert_allclose(outside[0], TABLE1_WP_XYZ[0] + [0.035, 0.0, 0.0], atol=1e-12)
+
+
+def test_bursts_after_gaps_longer_than_max_gap_keep_the_belief():
+    # Receipt timing on a starved machine (the station as fast as possible): nothing for 0.6 s (> max_gap_s),
+    # then 9 samples within 1 ms. The speed estimate must not read the clump as fast motion.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    _dwell(predictor, 0.0, 2.0, REST_0)
+    rng = np.random.default_rng(4)
+    t, seen = 2.0, []
+    for _ in range(20):
+        t += 0.6
+        for k in range(9):
+            seen.append(predictor.update(t + 1e-4 * k, REST_0 + rng.normal(0.0, 0.01, 3)))
+    assert min(b.probabilities[0] for b in seen) > 0.9

@@ -67,7 +67,7 @@ class PredictionParams:
     rest_speed_mps: float = 0.12      # filtered hand speed below this = slow / resting
     rest_time_s: float = 0.2          # slow for this long = resting (enables re-anchoring)
     leave_radius_m: float = 0.05      # leaving the rest point by this much starts a new reach
-    filter_window: int = 3            # samples in the component-wise median filter (1 = raw)
+    filter_window: int = 5            # samples in the component-wise median filter (1 = raw)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
     max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the speed estimate restarts)
     carry_belief: bool = True         # fold evidence in recursively and keep it over reaches and gaps
