@@ -191,14 +191,17 @@ def test_working_motion_over_the_wp_keeps_the_belief():
     assert min(b.probabilities[0] for b in seen) > 0.9
 
 
-def test_a_burst_of_samples_keeps_the_belief():
-    # Samples timed on arrival under CPU load: 0.3 s of nothing, then 9 samples within 1 ms, repeatedly.
+@pytest.mark.parametrize(("gap_s", "bursts", "seed"), [(0.3, 10, 3), (0.6, 20, 4)])
+def test_bursts_of_samples_keep_the_belief(gap_s, bursts, seed):
+    # Samples timed on arrival under CPU load (the station as fast as possible): nothing for gap_s (0.6 s is
+    # longer than max_gap_s), then 9 samples within 1 ms, repeatedly. The speed estimate must not read the
+    # clump as fast motion.
     predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
     _dwell(predictor, 0.0, 2.0, REST_0)
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(seed)
     t, seen = 2.0, []
-    for _ in range(10):
-        t += 0.3
+    for _ in range(bursts):
+        t += gap_s
         for k in range(9):
             seen.append(predictor.update(t + 1e-4 * k, REST_0 + rng.normal(0.0, 0.01, 3)))
     assert min(b.probabilities[0] for b in seen) > 0.9
@@ -221,16 +224,3 @@ def test_wp_regions_follow_the_yaw():
     outside = predictor.region_points(TABLE1_WP_XYZ[0] + [0.1, 0.0, 0.0])
     np.testing.assert_allclose(outside[0], TABLE1_WP_XYZ[0] + [0.035, 0.0, 0.0], atol=1e-12)
 
-
-def test_bursts_after_gaps_longer_than_max_gap_keep_the_belief():
-    # Receipt timing on a starved machine (the station as fast as possible): nothing for 0.6 s (> max_gap_s),
-    # then 9 samples within 1 ms. The speed estimate must not read the clump as fast motion.
-    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
-    _dwell(predictor, 0.0, 2.0, REST_0)
-    rng = np.random.default_rng(4)
-    t, seen = 2.0, []
-    for _ in range(20):
-        t += 0.6
-        for k in range(9):
-            seen.append(predictor.update(t + 1e-4 * k, REST_0 + rng.normal(0.0, 0.01, 3)))
-    assert min(b.probabilities[0] for b in seen) > 0.9
