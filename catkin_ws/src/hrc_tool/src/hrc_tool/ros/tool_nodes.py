@@ -350,7 +350,8 @@ class RobotGoalNode:
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
         rospy.Subscriber("human/min_task_time", Float32MultiArray, guarded(self.on_min_task_time), queue_size=1)
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
-        rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
+        if params.accept_task_done:  # the participant always reports task_done; only a configured recovery listens
+            rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
 
     def on_task_done(self, msg: Int32) -> None:
@@ -523,7 +524,8 @@ class ToolNode:
         rospy.Subscriber("workpieces/constraints", Int32MultiArray, guarded(self.on_constraints), queue_size=1)
         rospy.Subscriber("human/min_task_time", Float32MultiArray, guarded(self.on_min_task_time), queue_size=1)
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
-        rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
+        if params.goal.accept_task_done:  # the participant always reports task_done; only a configured recovery listens
+            rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         subscribe_hand(params.hand_time_source, self.on_hand, self.on_hand_stamped)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
