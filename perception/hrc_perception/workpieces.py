@@ -90,9 +90,10 @@ class WorkpieceState:
     age_s: float
     stale: bool
     n_samples: int
-    method: str                   # "planar", "6dof", "restored" or "" (never seen)
+    method: str                   # "planar", "6dof", "restored", "nominal" or "" (never seen)
     restored: bool = False        # the pose is the one restored from before a restart (not measured since)
     detected_age_s: float = math.inf   # s since the tag was last detected, accepted or not (inf: never)
+    nominal: bool = False         # the pose is the scene file's, assumed for a tag never detected (not measured)
 
     @property
     def T_base_wp(self) -> FloatArray:
@@ -176,6 +177,7 @@ class WorkpieceEstimator:
         self._last_seen: list[float | None] = [None] * n
         self._last_detected: list[float | None] = [None] * n
         self._restored = [False] * n
+        self._nominal = [False] * n
         self._rejected = [0] * n
         self._method = [""] * n
         self._estimate: list[tuple[FloatArray, FloatArray] | None] = [None] * n
@@ -225,6 +227,17 @@ class WorkpieceEstimator:
         self._method[i] = "restored"
         self._restored[i] = True
 
+    def assume_nominal(self, i: int, position_m: FloatArray, quat_xyzw: FloatArray, now: float) -> None:
+        """Give WP ``i``, never measured, the scene file's pose (a fixture's nominal place) as of ``now``,
+        so that the tool can start; the first accepted measurement replaces it outright (no outlier
+        test against a pose that was never measured)."""
+        if self._estimate[i] is not None:
+            raise ValueError(f"{self.models[i].name}: already has an estimate, not assuming the nominal pose over it")
+        self.restore(i, position_m, quat_xyzw, now)
+        self._method[i] = "nominal"
+        self._restored[i] = False
+        self._nominal[i] = True
+
     def last_seen(self, i: int) -> float | None:
         """Time of the last accepted (or restored) measurement of WP ``i``; None if it has none."""
         return self._last_seen[i]
@@ -232,6 +245,8 @@ class WorkpieceEstimator:
     def _add(self, now: float, i: int, T_base_wp: FloatArray, method: str) -> None:
         pos, quat = T_base_wp[:3, 3].copy(), matrix_to_quat(T_base_wp[:3, :3])
         self._last_detected[i] = now
+        if self._nominal[i]:
+            self._estimate[i], self._nominal[i] = None, False
         est = self._estimate[i]
         if est is not None:
             far = np.linalg.norm(pos - est[0]) > self.params.outlier_m or quat_angle_deg(quat, est[1]) > self.params.outlier_deg
@@ -262,7 +277,8 @@ class WorkpieceEstimator:
             det_at = self._last_detected[i]
             out.append(WorkpieceState(m.name, m.tag_id, True, est[0].copy(), est[1].copy(), age,
                                       age > self.params.stale_after_s, len(self._pos[i]), self._method[i],
-                                      self._restored[i], math.inf if det_at is None else max(0.0, now - det_at)))
+                                      self._restored[i], math.inf if det_at is None else max(0.0, now - det_at),
+                                      self._nominal[i]))
         return out
 
     def all_seen(self) -> bool:

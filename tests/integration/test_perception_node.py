@@ -52,9 +52,20 @@ def _between(rows, t_a, t_b):
     return [v for t, v in rows if t_a <= t < t_b]
 
 
-@pytest.mark.parametrize("mode", ["accurate", "fast"])
-def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode):
-    ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}", f"mode:={mode}")
+CONFIG = REPO / "catkin_ws/src/hrc_tool/config/perception.yaml"
+
+
+# The fast-mode run also checks the nominal fallback: 2 s into the 3 s "masked" phase (WP4's tag hidden)
+# it publishes WP4 at the scene file's pose; the accurate run keeps the default 5 s (nothing in 3 s).
+@pytest.mark.parametrize(("mode", "fallback_s"), [("accurate", None), ("fast", 2.0)])
+def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode, fallback_s):
+    config = yaml.safe_load(CONFIG.read_text())
+    if fallback_s is not None:
+        config["nominal_fallback_after_s"] = fallback_s
+    assert config["nominal_fallback_after_s"] > 3.0 or fallback_s is not None, "the masked phase must stay unpublished"
+    (tmp_path / "perception.yaml").write_text(yaml.safe_dump(config))
+    ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}", f"mode:={mode}",
+               f"config:={tmp_path / 'perception.yaml'}")
     out = tmp_path / "perception.json"
     done = subprocess.run([sys.executable, str(HERE / "perception_driver.py"), str(frames), str(out)], env=ros.env,
                           capture_output=True, text=True, timeout=180)
@@ -71,16 +82,29 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
 
     # No CameraInfo, then a WP never seen: nothing published, and the status says which WP is missing.
     assert any("camera_info" in e for e in errors_in("no_info"))
-    assert not [t for t, _ in r["poses"] if t < m["valid"]]
-    masked_status = _between(r["status"], m["masked"] + 1.0, m["masked_end"])
+    assert r["poses"], "no /workpieces/poses published"
+    t_first, first = r["poses"][0]
+    masked_status = _between(r["status"], m["masked"] + 1.0, m["masked"] + 1.8)
     assert masked_status
     assert [w["seen"] for w in masked_status[-1]["workpieces"]] == [True, True, True, False]
     assert masked_status[-1]["workpieces"][3]["position_m"] is None
+    if fallback_s is None:
+        assert not [t for t, _ in r["poses"] if t < m["valid"]]
+        assert m["valid"] <= t_first < m["valid"] + 2.0
+    else:
+        # Images are processed from the masked phase on (none before: no CameraInfo): the fallback
+        # publishes fallback_s later, WP4 exactly at the scene file's pose, and says so in the status.
+        assert m["masked"] + fallback_s <= t_first < m["masked"] + fallback_s + 0.6
+        np.testing.assert_allclose(first[3][:3], scene.wp_positions()[3], atol=1e-9)
+        np.testing.assert_allclose(first[3][3:7], scene.wp_quaternions()[3], atol=1e-9)
+        late_masked = _between(r["status"], t_first + 0.3, m["masked_end"])
+        assert late_masked and late_masked[-1]["workpieces"][3]["method"] == "nominal"
+        assert late_masked[-1]["published"]
+        # Its tag seen in the valid phase: measured, no longer nominal.
+        valid_status = _between(r["status"], m["valid"] + 1.5, m["valid_end"])
+        assert valid_status and valid_status[-1]["workpieces"][3]["method"] in ("planar", "6dof")
 
-    # Valid frames: poses in scene order within 3 mm of the ground truth, flat, in robot_base.
-    assert r["poses"], "no /workpieces/poses published"
-    t_first, first = r["poses"][0]
-    assert m["valid"] <= t_first < m["valid"] + 2.0
+    # Poses in scene order within 3 mm of the ground truth, flat, in robot_base.
     assert first[-1] == "robot_base"
     poses = np.array(first[:-1])
     gt = scene.wp_positions()

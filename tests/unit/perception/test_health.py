@@ -176,3 +176,20 @@ def test_estimator_refuses_an_invalid_restored_pose():
         est.restore(0, [0.1, math.nan, 0.02], [0.0, 0.0, 0.0, 1.0], 1.0)
     with pytest.raises(ValueError):
         est.restore(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.5, 0.5], 1.0)
+
+
+def test_estimator_nominal_pose_is_replaced_by_the_first_measurement_even_far_from_it():
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
+    est.update(1.0, [detection(1, T_tag(0.1, 0.2))], K, None, T_BASE_CAMERA)
+    assert [s.seen for s in est.states(1.0)] == [True, False]
+    with pytest.raises(ValueError):   # WP1 is measured: no nominal pose over it
+        est.assume_nominal(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.0, 1.0], 6.0)
+    est.assume_nominal(1, [0.1, -0.2, 0.02], [0.0, 0.0, 0.0, 1.0], 6.0)
+    s2 = est.states(9.0)[1]
+    assert s2.seen and s2.nominal and s2.method == "nominal" and not s2.restored and s2.n_samples == 0
+    assert s2.age_s == pytest.approx(3.0) and s2.stale and s2.detected_age_s == math.inf
+    # Seen 4 cm from the nominal pose (4x outlier_m): a restored pose would need moved_after rejections,
+    # the nominal one was never measured and is replaced at once.
+    s2 = est.update(9.5, [detection(2, T_tag(0.14, -0.2))], K, None, T_BASE_CAMERA)[1]
+    assert not s2.nominal and s2.method == "planar" and s2.n_samples == 1 and s2.age_s == 0.0
+    np.testing.assert_allclose(s2.position_m, [0.14, -0.2, 0.02], atol=1e-6)

@@ -6,6 +6,9 @@ republish_deg: 1.0        # ... or turned more than this, degrees
 status_rate_hz: 2.0       # /perception/status rate, Hz
 persist_poses: true       # keep the last published WP poses on the parameter server (~restart_state) so that a
                           # node respawned after a crash re-publishes them at once; cleared on a clean shutdown
+nominal_fallback_after_s: 5.0  # a tag never detected this long after the first image: publish the scene file's
+                          # pose for its WP (method "nominal" in /perception/status) until the tag is seen, s;
+                          # <= 0 = publish nothing until every tag was seen
 diagnosis:                # why a WP is stale (/perception/status stale_cause, rosout warning; see perception/README.md)
   min_frames: 3           # fewer images processed than this within estimator/stale_after_s = "frames too slow" (frames)
   image_margin_px: 2.0    # a tag corner (last pose) closer than this to the image border = "outside the image", px

@@ -69,6 +69,10 @@ class PerceptionNode:
         self.est_params = load_params(EstimatorParams, "~estimator/")
         self.health_params = load_params(HealthParams, "~diagnosis/")
         self.persist_poses = bool(param("persist_poses", True))
+        # A tag never detected this long after the first processed image: publish the scene file's pose
+        # for its WP (a fixture's nominal place) instead of withholding every WP pose; <= 0: wait for ever.
+        self.nominal_after_s = float(param("nominal_fallback_after_s", 5.0))
+        self.first_frame_t: float | None = None
         self.goal_params = load_params(GoalPoseParams, "~goal_poses/")
         if self.goal_params.standoff_m < 0:
             self.goal_params = dataclasses.replace(self.goal_params, standoff_m=self.scene.photo_standoff_m)
@@ -213,6 +217,9 @@ class PerceptionNode:
         with self.lock:
             self.frame_log.processed(now, {d.id for d in detections if d.id in self.estimator.tag_ids})
             states = self.estimator.update(now, detections, K, dist, self.T_base_camera)
+            if self.first_frame_t is None:
+                self.first_frame_t = now
+            states = self._nominal_fallback(now, states)
         self._maybe_publish(states)
         self._publish_markers(states, now)
         if self.pub_debug.get_num_connections() > 0:
@@ -223,6 +230,21 @@ class PerceptionNode:
                                                                 labels=self.labels), "rgb8"))
             out.header = msg.header
             self.pub_debug.publish(out)
+
+    def _nominal_fallback(self, now: float, states: list[WorkpieceState]) -> list[WorkpieceState]:
+        """After ``nominal_fallback_after_s`` of processed images, WPs never detected get the scene file's
+        pose, so that the tool starts with every input; a detection replaces it. Call with the lock held."""
+        missing = [i for i, s in enumerate(states) if not s.seen]
+        if not missing or self.nominal_after_s <= 0.0 or self.first_frame_t is None \
+                or now - self.first_frame_t < self.nominal_after_s:
+            return states
+        xyz, quat = self.scene.wp_positions(), self.scene.wp_quaternions()
+        for i in missing:
+            self.estimator.assume_nominal(i, xyz[i], quat[i], now)
+        rospy.logwarn(f"{rospy.get_name()}: {[states[i].name for i in missing]} not detected in "
+                      f"{now - self.first_frame_t:.1f} s of images: publishing the scene file's (nominal) poses for "
+                      f"them until their tags are seen (~nominal_fallback_after_s {self.nominal_after_s} s)")
+        return self.estimator.states(now)
 
     def _error(self, message: str) -> None:
         report(message)
@@ -300,6 +322,9 @@ class PerceptionNode:
         for s, model in zip(states, self.estimator.models, strict=True):
             if not (s.seen and s.stale):
                 out.append("")
+                continue
+            if s.nominal:
+                out.append("never detected: the scene file's nominal pose is published")
                 continue
             in_image = True   # unknown without a CameraInfo: the frame checks decide then
             if self.camera is not None:
