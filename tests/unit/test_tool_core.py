@@ -309,3 +309,32 @@ def test_a_robot_constraint_never_recognised_is_reported_once_the_human_is_idle(
     assert [why.split(":")[0] for _, why in reports] == ["WP 0", "WP 3"]
     assert all("never recognised" in why for _, why in reports)
     assert 8.0 + 5.0 - DT <= reports[0][0] <= 8.0 + 5.0 + 2 * DT
+
+
+def test_restart_warmup_holds_beliefs_until_decided_or_the_maximum() -> None:
+    from hrc_tool.tool.core import PredictionStep
+    from hrc_tool.tool.prediction import PredictionParams
+
+    def run(hand_xyz, warm=(0.3, 1.0)):
+        step = PredictionStep(PredictionParams(), "stamp")
+        assert step.workpieces(WP_XYZ) == ""
+        step.start_warmup(*warm, 0.8)
+        first = None
+        for k in range(1, 61):   # 30 Hz for 2 s
+            out, why = step.hand(100.0, hand_xyz, k / 30.0)
+            assert why == ""
+            if out is not None:
+                first = (k, out, step.warmed_up)
+                break
+        return first
+
+    # The hand on WP2: held for >= 0.3 s of sample time (9 samples after the first), then decided.
+    k, out, said = run(WP_XYZ[1] + [0.0, 0.0, 0.05])
+    assert k >= 10 and out.most_likely == 1 and out.probabilities.max() > 0.8 and "restart" in said
+    # The hand far from every WP: never decided, released at the maximum (1.0 s: sample 31).
+    k, out, _ = run(np.array([0.9, 0.0, 0.15]))
+    assert k == 31 and out.probabilities.max() <= 0.8
+    # No warm-up: the first sample is published.
+    assert run(WP_XYZ[1], warm=(0.0, 1.0))[0] == 1
+    with pytest.raises(ValueError):
+        PredictionStep(PredictionParams()).start_warmup(1.0, 0.5, 0.8)

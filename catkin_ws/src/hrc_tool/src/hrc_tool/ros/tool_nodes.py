@@ -248,29 +248,28 @@ class HumanGoalPredictionNode:
     second T_min: the constraint stalls). So a respawned node publishes no belief until it has folded in
     ``~restart_warmup_s`` of hand samples (sample time) and the belief is decided (some WP above P^T), or
     ``~restart_warmup_max_s`` have passed (a hand on no WP); meanwhile the consumers see a stale belief:
-    robot_goal holds its timers, robot_stop stops, the twist is zero. ``restart_warmup_s`` 0 = at once."""
+    robot_goal holds its timers, robot_stop stops, the twist is zero. ``restart_warmup_s`` 0 = at once.
+    The rule is ``PredictionStep.start_warmup`` (the single-process node uses it too)."""
 
     def __init__(self) -> None:
         self.frame = base_frame()
         params = load_params(PredictionParams)
         warmup_s = float(param("restart_warmup_s", 0.3))
         warmup_max_s = float(param("restart_warmup_max_s", 1.0))
-        if not (np.isfinite(warmup_s) and np.isfinite(warmup_max_s) and 0.0 <= warmup_s <= warmup_max_s):
-            raise _fatal(f"need 0 <= ~restart_warmup_s <= ~restart_warmup_max_s, got {warmup_s!r}, {warmup_max_s!r}")
-        self.warmup_s = warmup_s if is_respawn() else 0.0
-        self.warmup_max_s = warmup_max_s
-        self.threshold = probability_threshold()
-        self.first_sample_s: float | None = None
-        if self.warmup_s > 0.0:
-            rospy.logwarn(f"{rospy.get_name()}: restart: no belief until {self.warmup_s:g} s of hand samples are folded in "
-                          f"and some WP is above P^T {self.threshold:g} (at most {self.warmup_max_s:g} s)")
+        threshold = probability_threshold()
         # receipt (paper): human/hand_pose (Pose), timed on arrival. stamp: human/hand_pose_stamped, timed by
         # header.stamp, so bursts from a loaded machine or network keep the tracker's real sample spacing.
         time_source = str(param("hand_time_source", "receipt"))
         try:
             self.step = PredictionStep(params, time_source)
+            self.step.start_warmup(warmup_s, warmup_max_s, threshold)   # checks the values on every start
         except ValueError as exc:
-            raise _fatal(f"~hand_time_source: {exc}") from exc
+            raise _fatal(f"~hand_time_source / ~restart_warmup_s: {exc}") from exc
+        if not is_respawn():
+            self.step.start_warmup(0.0, warmup_max_s, threshold)
+        elif warmup_s > 0.0:
+            rospy.logwarn(f"{rospy.get_name()}: restart: no belief until {warmup_s:g} s of hand samples are folded in "
+                          f"and some WP is above P^T {threshold:g} (at most {warmup_max_s:g} s)")
         self.lock = threading.Lock()
         self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
         rospy.Subscriber("workpieces/poses", PoseArray, guarded(self.on_workpieces), queue_size=1)
@@ -295,17 +294,13 @@ class HumanGoalPredictionNode:
             return
         with self.lock:
             out, why = self.step.hand(now, xyz, stamp)
+            warmed_up, self.step.warmed_up = self.step.warmed_up, ""
         if out is None:
-            (warn if why.startswith("no workpieces") else report)(why)
+            if why:   # no reason: held back by the restart warm-up
+                (warn if why.startswith("no workpieces") else report)(why)
             return
-        if self.warmup_s > 0.0:
-            self.first_sample_s = out.time_s if self.first_sample_s is None else self.first_sample_s
-            folded = out.time_s - self.first_sample_s
-            if folded < self.warmup_s or (folded < self.warmup_max_s and np.max(out.probabilities) <= self.threshold):
-                return
-            rospy.loginfo(f"{rospy.get_name()}: restart: publishing again after {out.time_s - self.first_sample_s:.2f} s "
-                          f"of hand samples (P = {np.round(out.probabilities, 3).tolist()})")
-            self.warmup_s = 0.0
+        if warmed_up:
+            rospy.loginfo(f"{rospy.get_name()}: {warmed_up}")
         publish(self.pub, belief_msg(out, self.frame))
 
     def on_hand_stamped(self, msg: PoseStamped) -> None:
@@ -512,6 +507,14 @@ class ToolNode:
         saved = rospy.get_param(STATE_PARAM, None)
         if saved:
             self.core.goal.restore(saved)
+        if is_respawn():   # the prediction's warm-up as in human_goal_prediction (its parameter block)
+            try:
+                self.core.prediction.start_warmup(float(rospy.get_param("human_goal_prediction/restart_warmup_s", 0.3)),
+                                                  float(rospy.get_param("human_goal_prediction/restart_warmup_max_s", 1.0)),
+                                                  params.goal.algorithm.probability_threshold)
+            except ValueError as exc:
+                raise _fatal(f"human_goal_prediction/restart_warmup_s: {exc}") from exc
+            rospy.logwarn(f"{rospy.get_name()}: restart: Algorithm I state restored, beliefs held back until decided")
         self.pending = ToolInputs()
         self.pub_belief = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
         self.pub_goals = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)

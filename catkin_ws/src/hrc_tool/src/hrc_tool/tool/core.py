@@ -73,6 +73,19 @@ class PredictionStep:
         self.hand_time_source = hand_time_source
         self.predictor: GoalPredictor | None = None
         self.last_stamp: float | None = None
+        self._warmup: tuple[float, float, float] | None = None   # (min s, max s, P^T) while warming up
+        self._first_sample_s: float | None = None
+        self.warmed_up = ""   # set once when a warm-up ends: what to log
+
+    def start_warmup(self, warmup_s: float, warmup_max_s: float, threshold: float) -> None:
+        """After a restart: hold the beliefs back (``hand`` returns None and no reason) until ``warmup_s``
+        of hand samples (sample time) are folded in and some WP is above ``threshold``, or ``warmup_max_s``
+        have passed (a hand on no WP). A fresh predictor's first beliefs are near uniform; in the paper's
+        continuous timer mode they would restart the timer of the WP the human works on."""
+        if not (np.isfinite(warmup_s) and np.isfinite(warmup_max_s) and 0.0 <= warmup_s <= warmup_max_s):
+            raise ValueError(f"need 0 <= warmup_s <= warmup_max_s, got {warmup_s!r}, {warmup_max_s!r}")
+        self._warmup = (warmup_s, warmup_max_s, threshold) if warmup_s > 0.0 else None
+        self._first_sample_s = None
 
     @property
     def n_wp(self) -> int:
@@ -92,7 +105,7 @@ class PredictionStep:
 
     def hand(self, now: float, hand_xyz: ArrayLike, stamp_s: float | None = None) -> tuple[BeliefOut | None, str]:
         """One hand sample that arrived at ``now`` (tracker stamp ``stamp_s`` with 'stamp' timing).
-        Returns the new belief, or None and why not."""
+        Returns the new belief, or None and why not (no reason: held back by a warm-up)."""
         t = now
         if self.hand_time_source == "stamp":
             if stamp_s is None or not np.isfinite(stamp_s) or stamp_s <= 0.0:
@@ -109,6 +122,15 @@ class PredictionStep:
             return None, why
         if self.hand_time_source == "stamp":
             self.last_stamp = t
+        if self._warmup is not None:
+            min_s, max_s, threshold = self._warmup
+            self._first_sample_s = t if self._first_sample_s is None else self._first_sample_s
+            folded = t - self._first_sample_s
+            if folded < min_s or (folded < max_s and float(np.max(belief.probabilities)) <= threshold):
+                return None, ""
+            self._warmup = None
+            self.warmed_up = (f"restart: publishing again after {folded:.2f} s of hand samples "
+                              f"(P = {np.round(belief.probabilities, 3).tolist()})")
         return BeliefOut(t, belief.probabilities, belief.most_likely, belief.hand_seq, belief.new_reach, belief.start_point), ""
 
 
