@@ -27,6 +27,7 @@ from hrc_perception.detector import MODES, TagDetector, check_camera
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image
 from hrc_perception.image import array_to_image_fields, image_to_array
+from hrc_perception.pipeline import WorkpiecePipeline
 from hrc_perception.restart import parse_restart_state, restart_state, scene_key
 from hrc_perception.workpieces import (
     EstimatorParams,
@@ -71,14 +72,18 @@ class PerceptionNode:
         self.persist_poses = bool(param("persist_poses", True))
         # A tag never detected this long after the first processed image: publish the scene file's pose
         # for its WP (a fixture's nominal place) instead of withholding every WP pose; <= 0: wait for ever.
-        self.nominal_after_s = float(param("nominal_fallback_after_s", 5.0))
-        self.first_frame_t: float | None = None
+        nominal_after_s = float(param("nominal_fallback_after_s", 5.0))
         self.goal_params = load_params(GoalPoseParams, "~goal_poses/")
         if self.goal_params.standoff_m < 0:
             self.goal_params = dataclasses.replace(self.goal_params, standoff_m=self.scene.photo_standoff_m)
         self.gate = PublishGate(float(param("republish_m", 0.002, positive=True)),
                                 float(param("republish_deg", 1.0, positive=True)))
         self.estimator = WorkpieceEstimator(models_from_scene(self.scene, self.est_params.tag_lift_m), self.est_params)
+        try:
+            self.pipeline = WorkpiecePipeline(self.estimator, self.gate, self.scene.wp_positions(),
+                                              self.scene.wp_quaternions(), nominal_after_s)
+        except ValueError as exc:
+            raise _fatal(f"~nominal_fallback_after_s: {exc}") from exc
         self.detector = TagDetector(mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
                                     ids=self.estimator.tag_ids, full_search_every=int(param("full_search_every", 10, positive=True)))
         self.labels = {m.tag_id: m.name for m in self.estimator.models}
@@ -216,11 +221,14 @@ class PerceptionNode:
         self.frames += 1
         with self.lock:
             self.frame_log.processed(now, {d.id for d in detections if d.id in self.estimator.tag_ids})
-            states = self.estimator.update(now, detections, K, dist, self.T_base_camera)
-            if self.first_frame_t is None:
-                self.first_frame_t = now
-            states = self._nominal_fallback(now, states)
-        self._maybe_publish(states)
+            result = self.pipeline.frame(now, detections, K, dist, self.T_base_camera)
+            states = result.states
+        if result.nominal:
+            assert self.pipeline.first_frame_s is not None
+            rospy.logwarn(f"{rospy.get_name()}: {result.nominal} not detected in {now - self.pipeline.first_frame_s:.1f} s "
+                          f"of images: publishing the scene file's (nominal) poses for them until their tags are seen "
+                          f"(~nominal_fallback_after_s {self.pipeline.nominal_after_s} s)")
+        self._maybe_publish(states, result.publish)
         self._publish_markers(states, now)
         if self.pub_debug.get_num_connections() > 0:
             rgb = image if image.ndim == 3 else np.repeat(image[..., None], 3, axis=2)
@@ -231,21 +239,6 @@ class PerceptionNode:
             out.header = msg.header
             self.pub_debug.publish(out)
 
-    def _nominal_fallback(self, now: float, states: list[WorkpieceState]) -> list[WorkpieceState]:
-        """After ``nominal_fallback_after_s`` of processed images, WPs never detected get the scene file's
-        pose, so that the tool starts with every input; a detection replaces it. Call with the lock held."""
-        missing = [i for i, s in enumerate(states) if not s.seen]
-        if not missing or self.nominal_after_s <= 0.0 or self.first_frame_t is None \
-                or now - self.first_frame_t < self.nominal_after_s:
-            return states
-        xyz, quat = self.scene.wp_positions(), self.scene.wp_quaternions()
-        for i in missing:
-            self.estimator.assume_nominal(i, xyz[i], quat[i], now)
-        rospy.logwarn(f"{rospy.get_name()}: {[states[i].name for i in missing]} not detected in "
-                      f"{now - self.first_frame_t:.1f} s of images: publishing the scene file's (nominal) poses for "
-                      f"them until their tags are seen (~nominal_fallback_after_s {self.nominal_after_s} s)")
-        return self.estimator.states(now)
-
     def _error(self, message: str) -> None:
         report(message)
         with self.lock:
@@ -253,12 +246,13 @@ class PerceptionNode:
 
     # --- outputs --------------------------------------------------------------------------------
 
-    def _maybe_publish(self, states: list[WorkpieceState]) -> None:
+    def _maybe_publish(self, states: list[WorkpieceState], publish: bool | None = None) -> None:
+        """Publish ``states`` if the gate says so (``publish``: its decision, already taken)."""
         missing = self.gate.never_seen(states)
         if missing:
             warn(f"waiting for WPs never seen: {missing}; /workpieces/poses not published yet")
             return
-        if not self.gate.should_publish(states):
+        if not (self.gate.should_publish(states) if publish is None else publish):
             return
         xyz = np.array([s.position_m for s in states])
         quat = np.array([s.quat_xyzw for s in states])

@@ -1,0 +1,48 @@
+"""The perception pipeline (estimator -> nominal fallback -> publish gate) on hand-made detections."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_workpieces import T_BASE_CAMERA, K, T_tag, detection, scene_of
+
+from hrc_perception.pipeline import WorkpiecePipeline
+from hrc_perception.workpieces import PublishGate, WorkpieceEstimator, models_from_scene
+
+NOMINAL_XYZ = np.array([[0.1, 0.2, 0.02], [0.1, -0.2, 0.02]])
+NOMINAL_QUAT = np.array([[0.0, 0.0, 0.0, 1.0]] * 2)
+
+
+def pipeline(after_s: float) -> WorkpiecePipeline:
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
+    return WorkpiecePipeline(est, PublishGate(0.002, 1.0), NOMINAL_XYZ, NOMINAL_QUAT, after_s)
+
+
+def test_nothing_is_published_until_every_wp_is_seen_without_a_fallback():
+    p = pipeline(0.0)
+    for k in range(100):   # 20 s at 5 Hz, WP2's tag never detected
+        r = p.frame(0.2 * k, [detection(1, T_tag(0.1, 0.2))], K, None, T_BASE_CAMERA)
+        assert not r.publish and not r.nominal
+    r = p.frame(20.0, [detection(1, T_tag(0.1, 0.2)), detection(2, T_tag(0.1, -0.2))], K, None, T_BASE_CAMERA)
+    assert r.publish and all(s.seen and not s.nominal for s in r.states)
+
+
+def test_the_fallback_publishes_the_nominal_pose_after_the_delay_then_the_measurement_replaces_it():
+    p = pipeline(1.0)
+    seen = [detection(1, T_tag(0.1, 0.2))]
+    assert not p.frame(10.0, seen, K, None, T_BASE_CAMERA).publish      # first frame at 10 s
+    assert not p.frame(10.8, seen, K, None, T_BASE_CAMERA).publish
+    r = p.frame(11.0, seen, K, None, T_BASE_CAMERA)
+    assert r.publish and r.nominal == [r.states[1].name] and r.states[1].nominal
+    np.testing.assert_allclose(r.states[1].position_m, NOMINAL_XYZ[1])
+    r = p.frame(11.2, seen, K, None, T_BASE_CAMERA)
+    assert not r.publish and not r.nominal    # nothing moved
+    # WP2 seen 1 cm off its nominal place: replaced at once and re-published (moved > 2 mm).
+    r = p.frame(11.4, [*seen, detection(2, T_tag(0.11, -0.2))], K, None, T_BASE_CAMERA)
+    assert r.publish and not r.states[1].nominal
+    np.testing.assert_allclose(r.states[1].position_m, [0.11, -0.2, 0.02], atol=1e-6)
+
+
+def test_a_non_finite_delay_is_refused():
+    with pytest.raises(ValueError):
+        pipeline(float("nan"))
