@@ -86,3 +86,29 @@ def test_the_paper_profile_waits_and_says_why(tmp_path: Path) -> None:
     # Still listed at the end unless the human was seen on it again since (then its timer ran).
     assert r.last is not None and r.last.goals is not None and r.last.goals.stalled
     assert set(r.last.goals.stalled) <= robot_wps
+
+
+def test_with_the_lockstep_camera_the_tool_gets_wp_poses_from_pixels_and_the_session_matches_the_oracle(tmp_path: Path) -> None:
+    """WP inputs from rendered world-camera images through perception's pipeline: published once every
+    tag is read (0.1 s latency after the first frame), within 3 mm of the layout; the participant waits
+    for the tool. The same session with the scene's poses (oracle) and the same wait gives the same
+    robot task times within one camera period (the only difference: sub-mm WP poses, 0.1 s later)."""
+    from hrc_common.scene import load_scene
+    from hrc_tool.experiment.lockstep_camera import LockstepCameraParams
+
+    path = CONFIG / "scenes/table1.yaml"
+    scene = load_station_scene(path, 1)
+    cam = LockstepCameraParams(rate_hz=0.5)
+    r = run_station_lockstep(scene, 1, TRACKER, max_duration_s=200.0, camera=cam, nominal_scene=load_scene(path),
+                             cache_dir=tmp_path / "cam")
+    assert r.completed and r.camera is not None and r.summary is not None
+    assert r.camera.first_publication_s == 0.1 and r.camera.publications >= 1
+    assert r.camera.frames == int(r.end_s * cam.rate_hz) + 1
+    assert 0.1 - 1e-9 <= r.start_s <= 0.2   # the first step at which the tool had every input
+    _constraints_honoured(scene, r)
+    oracle = run_station_lockstep(scene, 1, TRACKER, max_duration_s=200.0, wait_for_tool=True, cache_dir=tmp_path / "o")
+    assert oracle.completed and oracle.summary is not None and 0.0 < oracle.start_s < 0.1
+    assert [wp for wp, _ in r.robot_done] == [wp for wp, _ in oracle.robot_done]
+    for (_, t_cam), (_, t_oracle) in zip(r.robot_done, oracle.robot_done, strict=True):
+        assert abs(t_cam - t_oracle) < 1.0 / cam.rate_hz, (r.robot_done, oracle.robot_done)
+    assert abs(r.summary.robot_idle_pct - oracle.summary.robot_idle_pct) < 2.0

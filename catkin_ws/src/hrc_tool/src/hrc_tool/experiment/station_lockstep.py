@@ -1,14 +1,19 @@
 """The whole station in one process, stepped in lockstep (SPEC 6): participant -> tracker -> ToolCore ->
 RobotAction (pybullet JACO2, photo task), 100 Hz of sim time, no ROS, deterministic for a seed.
 
-What the live graph adds and this does not: transport delays and the camera/perception path (the WP
-poses here are the scene's, as the oracle publishes them). It runs the tool's exact core, so it is the
-fast path for experiments and for reproducing a live session's decisions.
+WP inputs: with ``camera`` (``LockstepCameraParams``) the world camera is rendered at its rate and
+perception's own rules turn the tags into the WP poses and photo goal poses the tool gets, after the
+live path's latency, and the participant waits for the tool to be ready as on the live station
+(``wait_for_tool``); without it the WP poses are the scene's, as the oracle publishes them, from t = 0.
+What the live graph adds and this does not: the transport delays between nodes. It runs the tool's
+exact core, so it is the fast path for experiments and for reproducing a live session's decisions.
 """
 
 from __future__ import annotations
 
+import copy
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,6 +21,7 @@ import numpy as np
 
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import Scene
+from hrc_tool.experiment.lockstep_camera import CameraStats, LockstepCamera, LockstepCameraParams, hand_and_elbow
 from hrc_tool.experiment.session_log import HUMAN_EVENTS, SessionLog, SessionSummary
 from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.human.population import make_participant, participant_scene
@@ -38,6 +44,9 @@ class LockstepResult:
     summary: SessionSummary | None
     last: ToolOutputs | None = None
     stalls: list[tuple[float, str]] = field(default_factory=list)   # (time, report) of each stalled constraint
+    camera: CameraStats | None = None         # with a lockstep camera: frames, publications, costs
+    costs: dict[str, tuple[int, float]] = field(default_factory=dict)   # core -> (calls, wall s), for benchmarks
+    start_s: float = 0.0                      # sim time the participant started (the tool ready, if waited for)
     # every trace_every_s: t, possible goals, stop, twist status reason, twist target, EE xyz, twist, joints
     trace: list[tuple[float, tuple[int, ...], bool, str, int, FloatArray, FloatArray, FloatArray]] = field(default_factory=list)
 
@@ -45,10 +54,14 @@ class LockstepResult:
 def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams | None = None,
                          max_duration_s: float = 300.0, population: ParticipantPopulation | None = None,
                          trace_every_s: float = 0.0, cache_dir: Path | None = None,
-                         goal_params: GoalPoseParams | None = None, rate_hz: float = TRACKER_RATE_HZ) -> LockstepResult:
+                         goal_params: GoalPoseParams | None = None, rate_hz: float = TRACKER_RATE_HZ,
+                         camera: LockstepCameraParams | None = None, nominal_scene: Scene | None = None,
+                         wait_for_tool: bool | None = None) -> LockstepResult:
     """One session of the participant ``seed`` with the tool on ``scene`` (already randomised if wanted),
     its tracker at ``rate_hz``. Frames a hard participant holds (bursts) reach the tool in one clump with
-    their capture stamps, as skeleton_playback delivers them."""
+    their capture stamps, as skeleton_playback delivers them. ``camera``: WP inputs from rendered images
+    (``nominal_scene``: the scene file perception is configured with, for its nominal fallback);
+    ``wait_for_tool`` (default: with a camera) holds the participant at home until the tool is ready."""
     tool = tool or ToolParams()
     tmp = None
     if cache_dir is None:
@@ -56,8 +69,11 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
         cache_dir = Path(tmp.name)
     world = StationWorld(scene, cache_dir)
     try:
+        cam = None if camera is None else LockstepCamera(scene, world, camera, goal_params=goal_params,
+                                                         nominal_scene=nominal_scene)
+        wait = cam is not None if wait_for_tool is None else wait_for_tool
         return _run(scene, seed, T_base_tracker, tool, max_duration_s, population, trace_every_s, world, goal_params,
-                    rate_hz)
+                    rate_hz, cam, wait)
     finally:
         world.close()
         if tmp is not None:
@@ -66,7 +82,8 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
 
 def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, max_duration_s: float,
          population: ParticipantPopulation | None, trace_every_s: float, world: StationWorld,
-         goal_params: GoalPoseParams | None, rate_hz: float) -> LockstepResult:
+         goal_params: GoalPoseParams | None, rate_hz: float, cam: LockstepCamera | None = None,
+         wait_for_tool: bool = False) -> LockstepResult:
     action = RobotAction(world, ArmParams(), PhotoParams())
     core = ToolCore(tool)
     pscene = participant_scene(scene, T_base_tracker)
@@ -78,11 +95,21 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
     held: list[tuple[FloatArray, float | None]] = []
     next_frame = frame_dt
     T_ee = world.ee_pose()
-    statics = ToolInputs(workpieces_xyz=scene.wp_positions(), workpieces_yaw=np.array([w.yaw_rad for w in scene.workpieces]),
-                         goal_poses=goal_poses, constraints=scene.constraints(),
-                         min_task_time_s=np.array([tt.min_s for tt in pscene.task_times]),
+    statics = ToolInputs(constraints=scene.constraints(), min_task_time_s=np.array([tt.min_s for tt in pscene.task_times]),
                          ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3])))
+    if cam is None:
+        statics.workpieces_xyz = scene.wp_positions()
+        statics.workpieces_yaw = np.array([w.yaw_rad for w in scene.workpieces])
+        statics.goal_poses = goal_poses
     out = core.step(t, statics)
+    # Until the tool is ready (wait_for_tool) the participant rests at home, as skeleton_playback holds
+    # it: the tracker still sees that resting body, so the tool gets hand samples.
+    rest = copy.deepcopy(participant).step(frame_dt)
+    rest_hand = process_frame(rest.frame, T_base_tracker)[1]
+    started = not wait_for_tool
+    start_s = 0.0
+    truth = rest.true_joints_xyz
+    n_part, s_part, n_steps, s_tool, s_robot = 0, 0.0, 0, 0.0, 0.0
     robot_done: list[tuple[int, float]] = []
     human_events: list[tuple[float, str, int]] = []
     new_done: list[int] = []
@@ -93,8 +120,24 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
     next_trace = 0.0
     while t < max_duration_s:
         hands: list[tuple[FloatArray, float | None]] = []
-        if t + 1e-9 >= next_frame:
+        extra = ToolInputs()
+        if cam is not None:
+            t_k = cam.due(t)
+            if t_k is not None:
+                cam.frame(t_k, *hand_and_elbow(truth))
+            wp_in = cam.ready(t)
+            if wp_in is not None:
+                extra = ToolInputs(workpieces_xyz=wp_in.xyz, workpieces_yaw=wp_in.yaw, goal_poses=wp_in.goal_poses)
+                goal_poses = wp_in.goal_poses
+        if not started and t + 1e-9 >= next_frame:
+            if rest_hand is not None:
+                hands.append((rest_hand.xyz_base, float(next_frame)))
+            next_frame += frame_dt
+        elif t + 1e-9 >= next_frame:
+            w0 = time.perf_counter()
             step = participant.step(next_frame, human_done_for_participant, T_ee[:3, 3])
+            n_part, s_part = n_part + 1, s_part + time.perf_counter() - w0
+            truth = step.true_joints_xyz
             human_done_for_participant = []
             for e in step.events:
                 human_events.append((e.time_s, str(e.kind), e.wp))
@@ -108,12 +151,21 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
                 hands, held = held + hands, []
             human_finished = human_finished or step.finished
             next_frame += frame_dt
-        out = core.step(t, ToolInputs(hands=hands, goal_done=new_done, ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))))
+        extra.hands, extra.goal_done, extra.ee_pose = hands, new_done, (T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))
+        w0 = time.perf_counter()
+        out = core.step(t, extra)
+        w1 = time.perf_counter()
+        n_steps, s_tool = n_steps + 1, s_tool + w1 - w0
         new_done = []
+        if not started and not out.twist.waiting:
+            started, start_s = True, t
+            next_frame = t + frame_dt   # the participant's first frame: its clock (start delay) starts here
         action.set_command(t, out.twist.twist)
         assert out.goals is not None
         stalls += [(t, why) for why in out.goals.new_stalled]
+        w0 = time.perf_counter()
         astep = action.step(t, out.stop.stop, out.goals.possible, goal_poses)
+        s_robot += time.perf_counter() - w0
         log.robot_stop(t, out.stop.stop)
         log.ee(t, astep.ee_xyz)
         if trace_every_s > 0 and t >= next_trace:
@@ -131,4 +183,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
             break
     completed = human_finished and len(robot_done) == scene.n_wp
     summary = log.summary(t) if completed else None
-    return LockstepResult(completed, t, robot_done, human_events, summary, out, trace=trace, stalls=stalls)
+    return LockstepResult(completed, t, robot_done, human_events, summary, out, trace=trace, stalls=stalls,
+                          camera=None if cam is None else cam.stats, start_s=start_s,
+                          costs={"participant.step": (n_part, s_part), "ToolCore.step": (n_steps, s_tool),
+                                 "RobotAction.step": (n_steps, s_robot)})
