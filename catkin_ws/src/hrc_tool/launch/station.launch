@@ -34,6 +34,9 @@
   <arg name="timeout" default="300" doc="session_monitor timeout, s of sim time"/>
   <arg name="output" default="screen" doc="output of the station nodes: log or screen"/>
   <arg name="rviz" default="false" doc="open RViz with config/station.rviz (Debian package python3-rviz / rviz)"/>
+  <arg name="record" default="false" doc="record the session with rosbag record (launch/record.launch) into bag"/>
+  <arg name="bag" default="session.bag" doc="record:=true: bag path (relative paths are under ROS_HOME, ~/.ros)"/>
+  <arg name="record_camera" default="none" doc="record:=true: none | small (one 320x180 image per 2 s of sim time)"/>
 
   <param name="use_sim_time" value="true"/>
   <param name="robot_description" textfile="$(find hrc_tool)/urdf/jaco2.urdf"/>
@@ -101,4 +104,8 @@
     <param name="summary_file" value="$(arg summary_file)"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hrc_tool)/config/station.rviz"/>
+  <include if="$(arg record)" file="$(find hrc_tool)/launch/record.launch">
+    <arg name="bag" value="$(arg bag)"/>
+    <arg name="camera" value="$(arg record_camera)"/>
+  </include>
 </launch>

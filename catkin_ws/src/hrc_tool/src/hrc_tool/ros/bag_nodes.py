@@ -1,0 +1,72 @@
+"""Nodes for recording sessions: camera_throttle (a small, slow copy of the world camera for bags)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import rospy
+from sensor_msgs.msg import CameraInfo, Image
+
+from hrc_perception.image import array_to_image_fields, image_to_array
+from hrc_tool.ros.node_utils import param, report
+
+
+class CameraThrottleNode:
+    """camera/color/image_raw + camera_info -> camera/small/image_raw + camera_info: one image every
+    ``~period_s`` of (sim) time, scaled by ``~scale`` (area interpolation; K scaled to match), so that a
+    recorded bag shows what the camera saw at a few hundred kB per minute instead of ~1 GB."""
+
+    def __init__(self) -> None:
+        self.period_s = float(param("period_s", 2.0, positive=True))
+        self.scale = float(param("scale", 0.25, positive=True))
+        if self.scale > 1.0:
+            rospy.logwarn(f"{rospy.get_name()}: ~scale {self.scale} > 1: using 1 (this node only shrinks)")
+            self.scale = 1.0
+        self.last_s = -np.inf
+        self.info: CameraInfo | None = None
+        self.pub_img = rospy.Publisher("camera/small/image_raw", Image, queue_size=2)
+        self.pub_info = rospy.Publisher("camera/small/camera_info", CameraInfo, queue_size=2)
+        rospy.Subscriber("camera/color/camera_info", CameraInfo, self.on_info, queue_size=1)
+        rospy.Subscriber("camera/color/image_raw", Image, self.on_image, queue_size=1, buff_size=1 << 25)
+        rospy.loginfo(f"{rospy.get_name()}: one image per {self.period_s:g} s, scaled by {self.scale:g}")
+
+    def on_info(self, msg: CameraInfo) -> None:
+        self.info = msg
+
+    def on_image(self, msg: Image) -> None:
+        now = msg.header.stamp.to_sec() or rospy.get_time()
+        if now - self.last_s < self.period_s - 1e-6:
+            return
+        try:
+            image, encoding = image_to_array(msg)
+        except ValueError as exc:
+            report(f"ignoring camera/color/image_raw: {exc}")
+            return
+        self.last_s = now
+        h, w = image.shape[:2]
+        size = (max(1, round(w * self.scale)), max(1, round(h * self.scale)))
+        small = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+        out = Image(**array_to_image_fields(np.ascontiguousarray(small), encoding))
+        out.header = msg.header
+        self.pub_img.publish(out)
+        if self.info is not None:
+            info = CameraInfo()
+            info.header = msg.header
+            info.width, info.height = size
+            sx, sy = size[0] / w, size[1] / h
+            K = np.array(self.info.K, dtype=float).reshape(3, 3)
+            K[0] *= sx
+            K[1] *= sy
+            info.K = K.ravel().tolist()
+            P = np.array(self.info.P, dtype=float).reshape(3, 4)
+            P[0] *= sx
+            P[1] *= sy
+            info.P = P.ravel().tolist()
+            info.D, info.distortion_model, info.R = self.info.D, self.info.distortion_model, self.info.R
+            self.pub_info.publish(info)
+
+
+def main_camera_throttle() -> None:
+    rospy.init_node("camera_throttle")
+    CameraThrottleNode()
+    rospy.spin()
