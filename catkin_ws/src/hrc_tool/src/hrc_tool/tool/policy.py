@@ -20,9 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrc_common import validation
+from hrc_common import cost_to_go, validation
+from hrc_common.cost_to_go import huber, huber_slope
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray, limit_twist, quat_angle, rotation_vector_between
+from hrc_common.geometry import FloatArray
+
+__all__ = ["PolicyParams", "TwistPolicy", "TwistResult", "huber", "huber_slope"]
 
 
 @dataclass(frozen=True)
@@ -72,39 +75,19 @@ class TwistResult:
     heading_wp: int = -1     # WP the twist descends to with the most weight (-1 none)
 
 
-def huber(d: FloatArray, switch: float) -> FloatArray:
-    """d^2 / (2 switch) below the switch, d - switch / 2 above: C1, slope 1 far away."""
-    d = np.asarray(d, dtype=float)
-    return np.where(d <= switch, d * d / (2.0 * switch), d - switch / 2.0)
-
-
-def huber_slope(d: float, switch: float) -> float:
-    return min(d / switch, 1.0)
-
-
 class TwistPolicy:
     def __init__(self, params: PolicyParams):
         self.params = params
 
     def target_costs(self, ee_xyz: FloatArray, ee_quat: FloatArray, goal_xyz: FloatArray, goal_quat: FloatArray) -> FloatArray:
-        p = self.params
-        d_t = np.linalg.norm(goal_xyz - ee_xyz[None, :], axis=1)
-        d_r = quat_angle(goal_quat, ee_quat[None, :])
-        return p.translation_cost * huber(d_t, p.translation_switch_m) + p.rotation_cost * huber(d_r, p.rotation_switch_rad)
+        return cost_to_go.target_costs(self.params, ee_xyz, ee_quat, goal_xyz, goal_quat)
 
     def descent(self, ee_xyz: FloatArray, ee_quat: FloatArray, goal_xyz: FloatArray, goal_quat: FloatArray) -> FloatArray:
         """-K grad V of one target: the twist (6,) that descends its cost-to-go."""
-        p = self.params
-        delta = goal_xyz - ee_xyz
-        d_t = float(np.linalg.norm(delta))
-        rot = rotation_vector_between(ee_quat, goal_quat)
-        d_r = float(np.linalg.norm(rot))
-        lin = np.zeros(3) if d_t < 1e-12 else (p.cruise_linear_mps * huber_slope(d_t, p.translation_switch_m) / d_t) * delta
-        ang = np.zeros(3) if d_r < 1e-12 else (p.cruise_angular_radps * huber_slope(d_r, p.rotation_switch_rad) / d_r) * rot
-        return np.concatenate([lin, ang])
+        return cost_to_go.descent(self.params, ee_xyz, ee_quat, goal_xyz, goal_quat)
 
     def limit(self, twist: FloatArray) -> FloatArray:
-        return limit_twist(twist, self.params.max_linear_mps, self.params.max_angular_radps, jointly=False)
+        return cost_to_go.limit(self.params, twist)
 
     def compute(
         self,
