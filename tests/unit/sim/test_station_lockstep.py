@@ -86,3 +86,25 @@ def test_the_paper_profile_waits_and_says_why(tmp_path: Path) -> None:
     # Still listed at the end unless the human was seen on it again since (then its timer ran).
     assert r.last is not None and r.last.goals is not None and r.last.goals.stalled
     assert set(r.last.goals.stalled) <= robot_wps
+
+
+def test_table1_with_the_algorithm_2_baseline_completes_without_violations_or_same_wp_work(tmp_path: Path) -> None:
+    """Algorithm 2 in lockstep: the fixed sequence (wp3 first, then scene order), each robot task after the
+    announced completion of the human task it follows; the study's measures say 0 violations and no
+    simultaneous work on one WP."""
+    scene = load_station_scene(CONFIG / "scenes/table1.yaml", 1)
+    r = run_station_lockstep(scene, 2, TRACKER, max_duration_s=200.0, algorithm=2, trace_every_s=0.5, cache_dir=tmp_path)
+    assert r.completed and r.algorithm == 2 and r.violations == 0
+    assert [wp for wp, _ in r.robot_done] == [2, 0, 1, 3]
+    m = r.measures
+    assert m.complete and m.precedence_violations == 0 and m.simultaneous_work == 0 and m.simultaneous_work_s == 0.0
+    _constraints_honoured(scene, r)
+    human_done = {wp: t for t, kind, wp in r.human_events if kind == "task_completed"}
+    for wp, t in r.robot_done:
+        if scene.workpieces[wp].constraint != validation.HUMAN_CONSTRAINT:
+            assert t > human_done[wp], (wp, t)        # after the announcement, free WPs included
+    assert 0.0 < m.robot_idle_pct < 100.0 and 0.0 < m.human_idle_pct < 100.0
+    assert m.n_true_samples > 1000 and m.hand_ee_true_min_m is not None and m.hand_ee_true_min_m > 0.0
+    for _t, _possible, stop, reason, target, _ee, twist, _q in r.trace:   # no stop; zero twist <=> a reason
+        assert not stop and (not np.any(twist)) == bool(reason) == (target < 0)
+        assert np.linalg.norm(twist[:3]) <= 0.2 + 1e-9

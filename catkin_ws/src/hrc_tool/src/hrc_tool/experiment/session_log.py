@@ -1,18 +1,11 @@
-"""Session log of one collaborative run: who did what when, idle times, hand-EE distances (SPEC 5).
+"""Session log of one collaborative run: who did what when, and the study's measures (SPEC 5).
 
 ROS-free: every input carries its time `now` (s, any clock, non-decreasing per input). The
-session_monitor node feeds it from topics; the experiment runner can feed it in lockstep.
-
-Definitions (SPEC 5: idle = not performing a task: waiting on a constraint, stopped, or finished
-before the other), over the session [start_s, end_s], end_s = the moment both agents are done:
-
-* human idle = [start_s, first reach] (not begun yet) + every wait (``wait_started`` until the next
-  ``reach_started``) + [last human task completed, end_s] (finished before the robot).
-  Reaching and working count as busy.
-* robot idle = time with ``/robot/stop`` true before the robot's last goal_done + [last goal_done,
-  end_s] (finished before the human). Moving toward a goal or taking a photo counts as busy.
-* hand-EE distance: at each hand sample, distance to the latest EE position no older than
-  `ee_timeout_s`; min and mean over the session.
+session_monitor node feeds it from topics; the lockstep runner feeds it in lockstep. The log only
+collects; every figure is defined once in hrc_tool.experiment.measures (robot idle from the robot's own
+motion and task record, human idle, hand-EE distances from the true and the tracked hand, precedence
+violations, simultaneous work on one WP), so both algorithms and both paths are measured alike.
+`/robot/stop` is kept only as information (``robot_stopped_s``: the tool's stop; Algorithm 2 has none).
 """
 
 from __future__ import annotations
@@ -27,22 +20,20 @@ from numpy.typing import ArrayLike
 
 from hrc_common import validation
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray
+from hrc_tool.experiment.measures import (
+    HUMAN_EVENTS,
+    TASK_COMPLETED,
+    TASK_STARTED,
+    WAIT_STARTED,
+    Interval,
+    MeasureParams,
+    Timeline,
+    TrialMeasures,
+    evaluate,
+    union_length,
+)
 
-HUMAN_EVENTS = ("reach_started", "task_started", "task_completed", "wait_started", "finished")
-
-
-@dataclass(frozen=True)
-class Interval:
-    agent: str     # "human" or "robot"
-    kind: str      # human: "task", "wait", "not_started", "finished_early"; robot: "stopped", "finished_early"
-    wp: int        # WP index, -1 when not about a WP
-    start_s: float  # relative to the session start
-    end_s: float
-
-    @property
-    def duration_s(self) -> float:
-        return self.end_s - self.start_s
+__all__ = ["HUMAN_EVENTS", "Interval", "SessionLog", "SessionSummary", "WpRecord"]
 
 
 @dataclass(frozen=True)
@@ -58,22 +49,27 @@ class WpRecord:
 
 @dataclass(frozen=True)
 class SessionSummary:
-    complete: bool
-    total_s: float
-    human_idle_s: float
-    robot_idle_s: float
-    human_idle_pct: float
-    robot_idle_pct: float
-    robot_stopped_s: float
-    min_hand_ee_m: float | None
-    mean_hand_ee_m: float | None
-    n_distance_samples: int
+    measures: TrialMeasures
+    robot_stopped_s: float        # /robot/stop true before the robot's last goal (the tool only; information)
     workpieces: tuple[WpRecord, ...]
     intervals: tuple[Interval, ...]
     timeline: tuple[tuple[float, str], ...] = field(default=())  # (time s, text), sorted
 
+    @property
+    def complete(self) -> bool:
+        return self.measures.complete
+
+    @property
+    def total_s(self) -> float:
+        return self.measures.total_s
+
     def to_dict(self) -> dict[str, Any]:
-        doc = asdict(self)
+        """The measures at the top level (total_s, robot_idle_pct, ...), then the records."""
+        doc = asdict(self.measures)
+        doc["simultaneous_work"] = self.measures.simultaneous_work
+        doc["robot_stopped_s"] = self.robot_stopped_s
+        doc["workpieces"] = [asdict(w) for w in self.workpieces]
+        doc["intervals"] = [asdict(iv) for iv in self.intervals]
         doc["timeline"] = [{"t_s": t, "event": text} for t, text in self.timeline]
         return doc
 
@@ -85,6 +81,7 @@ class SessionSummary:
         def fmt(v: float | None) -> str:
             return "     -" if v is None else f"{v:6.1f}"
 
+        m = self.measures
         lines = [f"{'WP':<6} {'human task':<32} {'start':>6} {'end':>6}   {'robot task':<16} {'done':>6}"]
         for w in self.workpieces:
             lines.append(f"{w.name:<6} {w.human_task:<32} {fmt(w.human_start_s)} {fmt(w.human_end_s)}   "
@@ -92,29 +89,22 @@ class SessionSummary:
         lines.append("")
         lines.extend(f"[{t:6.1f} s] {text}" for t, text in self.timeline)
         lines.append("")
-        status = "complete" if self.complete else "INCOMPLETE"
-        lines.append(f"session {status}: total {self.total_s:.1f} s")
-        lines.append(f"robot idle {self.robot_idle_s:.1f} s ({self.robot_idle_pct:.1f} %), of which stopped "
-                     f"{self.robot_stopped_s:.1f} s; human idle {self.human_idle_s:.1f} s ({self.human_idle_pct:.1f} %)")
-        if self.min_hand_ee_m is not None:
-            lines.append(f"hand-EE distance: min {self.min_hand_ee_m:.3f} m, mean {self.mean_hand_ee_m:.3f} m "
-                         f"({self.n_distance_samples} samples)")
+        status = "complete" if m.complete else "INCOMPLETE"
+        lines.append(f"session {status}: total {m.total_s:.1f} s")
+        lines.append(f"robot idle {m.robot_idle_s:.1f} s ({m.robot_idle_pct:.1f} %; moving {m.robot_moving_s:.1f} s, "
+                     f"tasks {m.robot_task_s:.1f} s, stop true {self.robot_stopped_s:.1f} s); "
+                     f"human idle {m.human_idle_s:.1f} s ({m.human_idle_pct:.1f} %)")
+        for label, mean, low, n in (("true hand", m.hand_ee_true_mean_m, m.hand_ee_true_min_m, m.n_true_samples),
+                                    ("tracked hand", m.hand_ee_tracked_mean_m, m.hand_ee_tracked_min_m, m.n_tracked_samples)):
+            if mean is not None and low is not None:
+                lines.append(f"hand-EE distance ({label}): min {low:.3f} m, mean {mean:.3f} m ({n} samples)")
+        lines.append(f"precedence violations {m.precedence_violations}, simultaneous work on one WP "
+                     f"{m.simultaneous_work} ({m.simultaneous_work_s:.1f} s)")
         return "\n".join(lines)
 
 
-def _merge(intervals: list[tuple[float, float]]) -> float:
-    """Total length of the union of intervals."""
-    total, end = 0.0, -np.inf
-    for a, b in sorted(intervals):
-        if b <= end:
-            continue
-        total += b - max(a, end)
-        end = b
-    return total
-
-
 class SessionLog:
-    """Collects the events of one session; `summary(now)` computes the figures (see module docstring)."""
+    """Collects the events and samples of one session; `summary(now)` computes the measures."""
 
     def __init__(
         self,
@@ -123,8 +113,10 @@ class SessionLog:
         wp_names: Sequence[str] = (),
         human_tasks: Sequence[str] = (),
         robot_tasks: Sequence[str] = (),
-        ee_timeout_s: float = 0.5,
+        constraints: Sequence[int] = (),
+        params: MeasureParams | None = None,
     ):
+        """``constraints``: TPC codes per WP (for precedence violations); () = free everywhere."""
         if n_wp <= 0 or not np.isfinite(start_s):
             raise InputError(f"session log: need n_wp > 0 and a finite start time, got {n_wp}, {start_s}")
         self.n_wp = int(n_wp)
@@ -136,24 +128,25 @@ class SessionLog:
                           ("robot_tasks", self.robot_tasks)):
             if len(seq) != n_wp:
                 raise InputError(f"session log: {name} has {len(seq)} entries for {n_wp} WPs")
-        self.ee_timeout_s = float(ee_timeout_s)
+        self.constraints = tuple(int(c) for c in validation.constraints(constraints, n_wp)) if len(constraints) else ()
+        self.params = params or MeasureParams()
         self.human_events: list[tuple[float, str, int]] = []
         self.human_start: dict[int, float] = {}
         self.human_end: dict[int, float] = {}
         self.robot_done: dict[int, float] = {}
         self._stop_since: float | None = None
         self.stop_intervals: list[tuple[float, float]] = []
-        self._ee: tuple[float, FloatArray] | None = None
-        self.distances: list[float] = []
+        self._ee: list[tuple[float, float, float, float, float, float, float, float]] = []
+        self._hand: dict[str, list[tuple[float, float, float, float]]] = {"true": [], "tracked": []}
 
     # --- inputs -----------------------------------------------------------------------------
 
     def human_event(self, now: float, kind: str, wp: int = -1) -> None:
         if kind not in HUMAN_EVENTS:
             raise InputError(f"session log: unknown human event {kind!r}; known are {HUMAN_EVENTS}")
-        if kind in ("task_started", "task_completed"):
+        if kind in (TASK_STARTED, TASK_COMPLETED):
             validation.wp_index(f"human {kind}", wp, self.n_wp)
-            seen = self.human_start if kind == "task_started" else self.human_end
+            seen = self.human_start if kind == TASK_STARTED else self.human_end
             if wp in seen:  # the same completion arrives on human/task_done and human/task_events
                 return
             seen[wp] = float(now)
@@ -169,14 +162,20 @@ class SessionLog:
             self.stop_intervals.append((self._stop_since, float(now)))
             self._stop_since = None
 
-    def ee(self, now: float, xyz: ArrayLike) -> None:
-        self._ee = (float(now), validation.position("EE position", np.asarray(xyz, dtype=float)))
-
-    def hand(self, now: float, xyz: ArrayLike) -> None:
-        hand = validation.position("hand position", np.asarray(xyz, dtype=float))
-        if self._ee is None or now - self._ee[0] > self.ee_timeout_s or self.done:
+    def ee(self, now: float, xyz: ArrayLike, quat: ArrayLike = (0.0, 0.0, 0.0, 1.0)) -> None:
+        """An EE sample (robot_base position, unit quaternion xyzw): the robot's motion and the distances."""
+        p, q = validation.poses("EE pose", np.asarray(xyz, dtype=float)[None, :], np.asarray(quat, dtype=float)[None, :])
+        if self._ee and now < self._ee[-1][0]:
             return
-        self.distances.append(float(np.linalg.norm(hand - self._ee[1])))
+        self._ee.append((float(now), *map(float, p[0]), *map(float, q[0])))  # type: ignore[arg-type]
+
+    def hand(self, now: float, xyz: ArrayLike, truth: bool = False) -> None:
+        """A hand sample: the tracked hand (/human/hand_pose), or with ``truth`` the noise-free one."""
+        hand = validation.position("hand position", np.asarray(xyz, dtype=float))
+        samples = self._hand["true" if truth else "tracked"]
+        if (self.done and now > self.end_s(now)) or (samples and now < samples[-1][0]):
+            return
+        samples.append((float(now), *map(float, hand)))  # type: ignore[arg-type]
 
     # --- state ---------------------------------------------------------------------------------
 
@@ -197,54 +196,23 @@ class SessionLog:
             return max(max(self.human_end.values()), max(self.robot_done.values()))
         return float(now)
 
+    def timeline(self) -> Timeline:
+        ee = np.array(self._ee).reshape(-1, 8)
+        true, tracked = (np.array(self._hand[k]).reshape(-1, 4) for k in ("true", "tracked"))
+        return Timeline(self.n_wp, self.constraints, self.start_s, tuple(self.human_events),
+                        tuple(self.robot_done.items()), ee[:, 0], ee[:, 1:4], ee[:, 4:8], true[:, 0], true[:, 1:4],
+                        tracked[:, 0], tracked[:, 1:4])
+
     # --- summary -------------------------------------------------------------------------------
 
     def summary(self, now: float) -> SessionSummary:
         t0 = self.start_s
-        end = max(self.end_s(now), t0)
-        total = end - t0
-        intervals: list[Interval] = []
-
-        def clip(a: float, b: float) -> tuple[float, float]:
-            return min(max(a, t0), end), min(max(b, t0), end)
-
-        human_idle: list[tuple[float, float]] = []
-        reaches = [t for t, k, _ in self.human_events if k == "reach_started"]
-        first_reach = reaches[0] if reaches else end
-        human_idle.append(clip(t0, first_reach))
-        intervals.append(Interval("human", "not_started", -1, *(x - t0 for x in human_idle[-1])))
-        for t, kind, _ in self.human_events:
-            if kind == "wait_started":
-                later = [r for r in reaches if r > t]
-                a, b = clip(t, later[0] if later else end)
-                human_idle.append((a, b))
-                intervals.append(Interval("human", "wait", -1, a - t0, b - t0))
-        if self.human_complete:
-            a, b = clip(max(self.human_end.values()), end)
-            human_idle.append((a, b))
-            intervals.append(Interval("human", "finished_early", -1, a - t0, b - t0))
-        for wp, start in sorted(self.human_start.items()):
-            a, b = clip(start, self.human_end.get(wp, end))
-            intervals.append(Interval("human", "task", wp, a - t0, b - t0))
-
-        robot_last = max(self.robot_done.values()) if self.robot_complete else end
+        measures, intervals = evaluate(self.timeline(), now, self.params)
+        robot_last = max(self.robot_done.values()) if self.robot_complete else self.end_s(now)
         stops = list(self.stop_intervals)
         if self._stop_since is not None:
             stops.append((self._stop_since, max(now, self._stop_since)))
-        stopped: list[tuple[float, float]] = []
-        for a, b in stops:
-            a, b = min(max(a, t0), robot_last), min(max(b, t0), robot_last)
-            if b > a:
-                stopped.append((a, b))
-                intervals.append(Interval("robot", "stopped", -1, a - t0, b - t0))
-        robot_idle = list(stopped)
-        if self.robot_complete:
-            a, b = clip(robot_last, end)
-            robot_idle.append((a, b))
-            intervals.append(Interval("robot", "finished_early", -1, a - t0, b - t0))
-
-        h_idle, r_idle = _merge(human_idle), _merge(robot_idle)
-        pct = (lambda x: 100.0 * x / total) if total > 0 else (lambda x: 0.0)
+        stopped = [(min(max(a, t0), robot_last), min(max(b, t0), robot_last)) for a, b in stops]
         records = tuple(
             WpRecord(i, self.wp_names[i], self.human_tasks[i], self.robot_tasks[i],
                      _rel(self.human_start.get(i), t0), _rel(self.human_end.get(i), t0), _rel(self.robot_done.get(i), t0))
@@ -252,31 +220,19 @@ class SessionLog:
         )
         timeline = []
         for t, kind, wp in self.human_events:
-            if kind in ("task_started", "task_completed"):
-                verb = "started" if kind == "task_started" else "finished"
+            if kind in (TASK_STARTED, TASK_COMPLETED):
+                verb = "started" if kind == TASK_STARTED else "finished"
                 timeline.append((t - t0, f"human {verb} '{self.human_tasks[wp]}' on {self.wp_names[wp]}"))
-            elif kind == "wait_started":
+            elif kind == WAIT_STARTED:
                 timeline.append((t - t0, "human waits (no WP free)"))
+            elif kind == "reach_abandoned":
+                timeline.append((t - t0, f"human gives way to the robot on {self.wp_names[wp]}"))
             elif kind == "finished":
                 timeline.append((t - t0, "human done with all tasks"))
         for wp, t in self.robot_done.items():
             timeline.append((t - t0, f"robot finished '{self.robot_tasks[wp]}' on {self.wp_names[wp]}"))
-        dist = np.array(self.distances)
-        return SessionSummary(
-            complete=self.done,
-            total_s=total,
-            human_idle_s=h_idle,
-            robot_idle_s=r_idle,
-            human_idle_pct=pct(h_idle),
-            robot_idle_pct=pct(r_idle),
-            robot_stopped_s=_merge(stopped),
-            min_hand_ee_m=float(dist.min()) if dist.size else None,
-            mean_hand_ee_m=float(dist.mean()) if dist.size else None,
-            n_distance_samples=int(dist.size),
-            workpieces=records,
-            intervals=tuple(sorted(intervals, key=lambda iv: (iv.start_s, iv.agent))),
-            timeline=tuple(sorted(timeline)),
-        )
+        return SessionSummary(measures, union_length([iv for iv in stopped if iv[1] > iv[0]]), records, intervals,
+                              tuple(sorted(timeline)))
 
 
 def _rel(t: float | None, t0: float) -> float | None:

@@ -1,5 +1,7 @@
-"""The whole station in one process, stepped in lockstep (SPEC 6): participant -> tracker -> ToolCore ->
-RobotAction (pybullet JACO2, photo task), 100 Hz of sim time, no ROS, deterministic for a seed.
+"""The whole station in one process, stepped in lockstep (SPEC 6): participant -> tracker -> ToolCore (algorithm
+1) or the Algorithm 2 baseline (no tracking: the participant's announced completions) -> RobotAction (pybullet
+JACO2, photo task), 100 Hz of sim time, no ROS, deterministic for a seed. The study's measures
+(hrc_tool.experiment.measures) come with each result, defined as session_monitor's.
 
 What the live graph adds and this does not: transport delays and the camera/perception path (the WP
 poses here are the scene's, as the oracle publishes them). It runs the tool's exact core, so it is the
@@ -16,7 +18,9 @@ import numpy as np
 
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import Scene
-from hrc_tool.experiment.session_log import HUMAN_EVENTS, SessionLog, SessionSummary
+from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineOut, BaselineParams
+from hrc_tool.experiment.measures import HUMAN_EVENTS, MeasureParams, TrialMeasures, closest_hand
+from hrc_tool.experiment.session_log import SessionLog, SessionSummary
 from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.human.population import make_participant, participant_scene
 from hrc_tool.human.skeleton import TRACKER_RATE_HZ
@@ -28,6 +32,8 @@ from hrc_tool.sim.robot_action import RobotAction
 from hrc_tool.sim.world import StationWorld
 from hrc_tool.tool.core import ToolCore, ToolInputs, ToolOutputs, ToolParams
 
+TOOL, BASELINE = 1, 2   # the paper's Algorithm 1 (the tool) and Algorithm 2 (the baseline)
+
 
 @dataclass
 class LockstepResult:
@@ -35,45 +41,101 @@ class LockstepResult:
     end_s: float
     robot_done: list[tuple[int, float]]          # (WP, sim time) of each goal_done
     human_events: list[tuple[float, str, int]]   # (time, kind, WP)
-    summary: SessionSummary | None
-    last: ToolOutputs | None = None
+    summary: SessionSummary | None               # always set (an unfinished session: as of end_s, complete false)
+    last: ToolOutputs | BaselineOut | None = None
     stalls: list[tuple[float, str]] = field(default_factory=list)   # (time, report) of each stalled constraint
     # every trace_every_s: t, possible goals, stop, twist status reason, twist target, EE xyz, twist, joints
     trace: list[tuple[float, tuple[int, ...], bool, str, int, FloatArray, FloatArray, FloatArray]] = field(default_factory=list)
+    algorithm: int = TOOL
+    violations: int = 0   # the controller's own count (tool: goal_done under a robot constraint; baseline: before the announcement)
+
+    @property
+    def measures(self) -> TrialMeasures:
+        assert self.summary is not None
+        return self.summary.measures
+
+
+@dataclass(frozen=True)
+class _Command:
+    twist: FloatArray
+    stop: bool
+    possible: tuple[int, ...]
+    reason: str
+    target_wp: int
+    new_stalled: tuple[str, ...]
+    violations: int
+
+
+class _ToolDriver:
+    def __init__(self, params: ToolParams) -> None:
+        self.core = ToolCore(params)
+        self.last: ToolOutputs | None = None
+
+    def step(self, t: float, inputs: ToolInputs) -> _Command:
+        out = self.core.step(t, inputs)
+        self.last = out
+        assert out.goals is not None
+        return _Command(out.twist.twist, out.stop.stop, out.goals.possible, out.twist.reason, out.twist.target_wp,
+                        out.goals.new_stalled, out.goals.violations)
+
+
+class _BaselineDriver:
+    """Algorithm 2: no hand samples; the participant's completed tasks as announced (human/task_done)."""
+
+    def __init__(self, params: BaselineParams) -> None:
+        self.core = BaselineCore(params)
+        self.last: BaselineOut | None = None
+
+    def step(self, t: float, inputs: ToolInputs) -> _Command:
+        out = self.core.step(t, BaselineInputs(goal_poses=inputs.goal_poses, constraints=inputs.constraints,
+                                               goal_done=inputs.goal_done, task_done=inputs.task_done,
+                                               ee_pose=inputs.ee_pose))
+        self.last = out
+        return _Command(out.twist, out.stop, out.possible, out.reason, out.target_wp, (), out.violations)
 
 
 def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams | None = None,
                          max_duration_s: float = 300.0, population: ParticipantPopulation | None = None,
                          trace_every_s: float = 0.0, cache_dir: Path | None = None,
-                         goal_params: GoalPoseParams | None = None, rate_hz: float = TRACKER_RATE_HZ) -> LockstepResult:
-    """One session of the participant ``seed`` with the tool on ``scene`` (already randomised if wanted),
-    its tracker at ``rate_hz``. Frames a hard participant holds (bursts) reach the tool in one clump with
-    their capture stamps, as skeleton_playback delivers them."""
+                         goal_params: GoalPoseParams | None = None, rate_hz: float = TRACKER_RATE_HZ,
+                         algorithm: int = TOOL, baseline: BaselineParams | None = None,
+                         measure_params: MeasureParams | None = None) -> LockstepResult:
+    """One session of the participant ``seed`` on ``scene`` (already randomised if wanted), its tracker at
+    ``rate_hz``, with ``algorithm`` 1 (the tool, ``tool`` params) or 2 (the Algorithm 2 baseline, ``baseline``
+    params). Frames a hard participant holds (bursts) reach the tool in one clump with their capture stamps, as
+    skeleton_playback delivers them. The result's ``measures`` are the study's (``measure_params``; the photo
+    hold defaults to the robot action's)."""
+    if algorithm not in (TOOL, BASELINE):
+        raise ValueError(f"algorithm must be 1 (the tool) or 2 (the baseline), got {algorithm!r}")
     tool = tool or ToolParams()
+    driver: _ToolDriver | _BaselineDriver = (_ToolDriver(tool) if algorithm == TOOL
+                                             else _BaselineDriver(baseline or BaselineParams()))
+    measure_params = measure_params or MeasureParams(photo_hold_s=PhotoParams().hold_s)
     tmp = None
     if cache_dir is None:
         tmp = tempfile.TemporaryDirectory()
         cache_dir = Path(tmp.name)
     world = StationWorld(scene, cache_dir)
     try:
-        return _run(scene, seed, T_base_tracker, tool, max_duration_s, population, trace_every_s, world, goal_params,
-                    rate_hz)
+        result = _run(scene, seed, T_base_tracker, driver, max_duration_s, population, trace_every_s, world, goal_params,
+                      rate_hz, measure_params)
+        result.algorithm = algorithm
+        return result
     finally:
         world.close()
         if tmp is not None:
             tmp.cleanup()
 
 
-def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, max_duration_s: float,
-         population: ParticipantPopulation | None, trace_every_s: float, world: StationWorld,
-         goal_params: GoalPoseParams | None, rate_hz: float) -> LockstepResult:
-    action = RobotAction(world, ArmParams(), PhotoParams())
-    core = ToolCore(tool)
+def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDriver | _BaselineDriver,
+         max_duration_s: float, population: ParticipantPopulation | None, trace_every_s: float, world: StationWorld,
+         goal_params: GoalPoseParams | None, rate_hz: float, measure_params: MeasureParams) -> LockstepResult:
+    action = RobotAction(world, ArmParams(), PhotoParams(hold_s=measure_params.photo_hold_s))
     pscene = participant_scene(scene, T_base_tracker)
     participant = make_participant(pscene, seed, population)
     goal_poses = [candidate_arrays(c) for c in scene_goal_poses(scene, goal_params)]
     log = SessionLog(scene.n_wp, 0.0, [w.name for w in scene.workpieces], [w.human_task for w in scene.workpieces],
-                     [w.robot_task for w in scene.workpieces])
+                     [w.robot_task for w in scene.workpieces], scene.constraints().tolist(), measure_params)
     t, frame_dt = 0.0, 1.0 / rate_hz
     held: list[tuple[FloatArray, float | None]] = []
     next_frame = frame_dt
@@ -82,11 +144,13 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
                          goal_poses=goal_poses, constraints=scene.constraints(),
                          min_task_time_s=np.array([tt.min_s for tt in pscene.task_times]),
                          ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3])))
-    out = core.step(t, statics)
+    cmd = driver.step(t, statics)
+    log.ee(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))
     robot_done: list[tuple[int, float]] = []
     human_events: list[tuple[float, str, int]] = []
     new_done: list[int] = []
     human_done_for_participant: list[int] = []
+    task_done: list[int] = []
     human_finished = False
     trace = []
     stalls: list[tuple[float, str]] = []
@@ -98,9 +162,14 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
             human_done_for_participant = []
             for e in step.events:
                 human_events.append((e.time_s, str(e.kind), e.wp))
-                if str(e.kind) in HUMAN_EVENTS:   # as session_monitor: e.g. reach_abandoned is not a log event
+                if str(e.kind) in HUMAN_EVENTS:
                     log.human_event(e.time_s, str(e.kind), e.wp)
+                if str(e.kind) == "task_completed":   # announced (human/task_done): Algorithm 2's only human input
+                    task_done.append(e.wp)
             _, hand, _, _ = process_frame(step.frame, T_base_tracker)
+            true_hand = closest_hand(step.true_joints_xyz)
+            if true_hand is not None:
+                log.hand(t, true_hand, truth=True)
             if hand is not None:
                 (held if step.held and not step.finished else hands).append((hand.xyz_base, float(next_frame)))
                 log.hand(t, hand.xyz_base)
@@ -108,17 +177,17 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
                 hands, held = held + hands, []
             human_finished = human_finished or step.finished
             next_frame += frame_dt
-        out = core.step(t, ToolInputs(hands=hands, goal_done=new_done, ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))))
-        new_done = []
-        action.set_command(t, out.twist.twist)
-        assert out.goals is not None
-        stalls += [(t, why) for why in out.goals.new_stalled]
-        astep = action.step(t, out.stop.stop, out.goals.possible, goal_poses)
-        log.robot_stop(t, out.stop.stop)
-        log.ee(t, astep.ee_xyz)
+        cmd = driver.step(t, ToolInputs(hands=hands, goal_done=new_done, task_done=task_done,
+                                        ee_pose=(T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))))
+        new_done, task_done = [], []
+        action.set_command(t, cmd.twist)
+        stalls += [(t, why) for why in cmd.new_stalled]
+        astep = action.step(t, cmd.stop, cmd.possible, goal_poses)
+        log.robot_stop(t, cmd.stop)
+        log.ee(astep.t_s, astep.ee_xyz, astep.ee_quat)
         if trace_every_s > 0 and t >= next_trace:
-            trace.append((t, out.goals.possible, out.stop.stop, out.twist.reason, out.twist.target_wp, T_ee[:3, 3].copy(),
-                          out.twist.twist.copy(), astep.q.copy()))
+            trace.append((t, cmd.possible, cmd.stop, cmd.reason, cmd.target_wp, T_ee[:3, 3].copy(), cmd.twist.copy(),
+                          astep.q.copy()))
             next_trace += trace_every_s
         t = astep.t_s
         T_ee = astep.T_base_ee
@@ -130,5 +199,5 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, tool: ToolParams, 
         if human_finished and len(robot_done) == scene.n_wp:
             break
     completed = human_finished and len(robot_done) == scene.n_wp
-    summary = log.summary(t) if completed else None
-    return LockstepResult(completed, t, robot_done, human_events, summary, out, trace=trace, stalls=stalls)
+    return LockstepResult(completed, t, robot_done, human_events, log.summary(t), driver.last, trace=trace, stalls=stalls,
+                          violations=cmd.violations)

@@ -26,7 +26,14 @@ from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError
 from hrc_common.stamped import Stamped
-from hrc_tool.human.participant_params import FINISHED, REACH_STARTED, TASK_COMPLETED, TASK_STARTED, WAIT_STARTED
+from hrc_tool.human.participant_params import (
+    FINISHED,
+    REACH_ABANDONED,
+    REACH_STARTED,
+    TASK_COMPLETED,
+    TASK_STARTED,
+    WAIT_STARTED,
+)
 from hrc_tool.human.playback import ParticipantSource, PlaybackSource
 from hrc_tool.human.population import describe_participant, make_participant, participant_scene, population_from_config
 from hrc_tool.human.session_file import SessionFileError, SkeletonSession
@@ -37,7 +44,7 @@ from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import base_frame, param, parsed, report, warn
 from hrc_tool.sim.layout import load_station_scene
 
-PUBLISHED_EVENTS = (REACH_STARTED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
+PUBLISHED_EVENTS = (REACH_STARTED, REACH_ABANDONED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
 
 
 def _fatal(message: str) -> SystemExit:

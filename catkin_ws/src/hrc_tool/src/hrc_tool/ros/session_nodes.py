@@ -1,5 +1,7 @@
 """session_monitor: logs a collaborative session, ends the launch when human and robot are both done,
-prints the summary (hrc_tool.experiment.session_log) and optionally writes it as JSON."""
+prints the summary (hrc_tool.experiment.session_log, measures defined in hrc_tool.experiment.measures) and
+optionally writes it as JSON. The session starts at the operator's go (``tool/ready`` true, published by the
+tool or the Algorithm 2 baseline) with ``~wait_for_ready``, else at the first clock tick."""
 
 from __future__ import annotations
 
@@ -8,16 +10,36 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rospy
 from geometry_msgs.msg import Pose
-from std_msgs.msg import Int32
+from std_msgs.msg import Bool, Int32
 
 from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray
 from hrc_common.scene import SceneError, load_scene
-from hrc_tool.experiment.session_log import HUMAN_EVENTS, SessionLog
-from hrc_tool.msg import HumanTask, RobotStop
+from hrc_tool.experiment.measures import HUMAN_EVENTS, MeasureParams, closest_hand
+from hrc_tool.experiment.session_log import SessionLog
+from hrc_tool.human.skeleton import JOINT_NAMES
+from hrc_tool.msg import HumanTask, RobotStop, Skeleton
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import param, report
+
+TRUE_SKELETON_TOPIC = "sim/human/skeleton"   # the participant's noise-free skeleton in robot_base (evaluation only)
+
+
+def skeleton_joints(msg: Skeleton) -> FloatArray:
+    """(15, 3) robot_base joints of a Skeleton message in JOINT_NAMES order; NaN where missing or not tracked."""
+    joints = np.full((len(JOINT_NAMES), 3), np.nan)
+    names = list(msg.joint_names)
+    for i, name in enumerate(JOINT_NAMES):
+        if name in names:
+            k = names.index(name)
+            tracked = k >= len(msg.tracking_state) or msg.tracking_state[k] != 0
+            if k < len(msg.positions) and tracked:
+                p = msg.positions[k]
+                joints[i] = (p.x, p.y, p.z)
+    return joints
 
 
 class SessionMonitorNode:
@@ -29,6 +51,14 @@ class SessionMonitorNode:
             raise SystemExit(2) from exc
         self.timeout_s = param("timeout_s", 600.0, positive=True)
         self.summary_file = str(param("summary_file", ""))
+        self.wait_for_ready = bool(param("wait_for_ready", False))
+        try:
+            # The robot task's duration before its goal_done: the robot action module's photo hold.
+            self.measure_params = MeasureParams(photo_hold_s=float(rospy.get_param("robot_sim/hold_s", 1.0)))
+        except ValueError as exc:
+            rospy.logfatal(f"{rospy.get_name()}: robot_sim/hold_s: {exc}")
+            raise SystemExit(2) from exc
+        self.ready = threading.Event()
         self.lock = threading.Lock()
         self.log: SessionLog | None = None
 
@@ -51,14 +81,25 @@ class SessionMonitorNode:
         assert self.log is not None  # called through _on, which drops input until the session started
         self.log.human_event(stamp, msg.event, msg.wp)
 
+    def _true_hand(self, msg: Skeleton, now: float) -> None:
+        assert self.log is not None
+        hand = closest_hand(skeleton_joints(msg))
+        if hand is not None:
+            self.log.hand(now, hand, truth=True)
+
     def run(self) -> None:
         while not rospy.is_shutdown() and rospy.get_rostime().is_zero():  # sim time: wait for /clock
             rospy.sleep(0.01)
+        clock0 = rospy.get_time()
+        if self.wait_for_ready:
+            rospy.Subscriber("tool/ready", Bool, lambda m: self.ready.set() if m.data else None, queue_size=1)
+            while not rospy.is_shutdown() and not self.ready.is_set() and rospy.get_time() - clock0 <= self.timeout_s:
+                rospy.sleep(0.01)
         t0 = rospy.get_time()
         w = self.scene.workpieces
         with self.lock:
             self.log = log = SessionLog(self.scene.n_wp, t0, [x.name for x in w], [x.human_task for x in w],
-                                        [x.robot_task for x in w])
+                                        [x.robot_task for x in w], self.scene.constraints().tolist(), self.measure_params)
         rospy.Subscriber("human/task_events", HumanTask, self._on(self._human_event), queue_size=50)
         rospy.Subscriber("human/task_done", Int32, self._on(lambda m, now: log.human_event(now, "task_completed", m.data)),
                          queue_size=20)
@@ -68,13 +109,14 @@ class SessionMonitorNode:
                          queue_size=20)
         rospy.Subscriber("human/hand_pose", Pose, self._on(lambda m, now: log.hand(now, convert.point_of(m))),
                          queue_size=20)
-        rospy.Subscriber("robot/ee_pose", Pose, self._on(lambda m, now: log.ee(now, convert.point_of(m))),
-                         queue_size=20)
+        rospy.Subscriber("robot/ee_pose", Pose,
+                         self._on(lambda m, now: log.ee(now, *convert.pose_to_arrays("robot/ee_pose", m))), queue_size=20)
+        rospy.Subscriber(TRUE_SKELETON_TOPIC, Skeleton, self._on(self._true_hand), queue_size=20)
         rospy.loginfo(f"{rospy.get_name()}: session of {self.scene.name} started at t = {t0:.2f} s")
         rate = rospy.Rate(10.0)
         while not rospy.is_shutdown():
             with self.lock:
-                if self.log.done or rospy.get_time() - t0 > self.timeout_s:
+                if self.log.done or rospy.get_time() - clock0 > self.timeout_s:
                     break
             try:
                 rate.sleep()

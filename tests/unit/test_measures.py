@@ -1,0 +1,169 @@
+"""The study's measures on hand-made timelines, against hand-computed values (hrc_tool.experiment.measures)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hrc_common.errors import InputError
+from hrc_tool.experiment.measures import (
+    MeasureParams,
+    Timeline,
+    closest_hand,
+    evaluate,
+    hand_ee_distances,
+    moving_intervals,
+    union_length,
+)
+from hrc_tool.experiment.session_log import SessionLog
+from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES
+
+ROBOT, HUMAN, FREE = 1, 2, 3
+UP = (0.0, 0.0, 0.0, 1.0)
+
+
+def ee_track() -> tuple[np.ndarray, np.ndarray]:
+    """EE samples every 0.1 s from 10 to 30 s, along x: still, 0.05 m/s in 13-17 and 22-26, still, and
+    0.05 m/s in 28-29 (after the robot's last task: not busy)."""
+    t = 10.0 + 0.1 * np.arange(201)
+    x = np.interp(t, [10, 13, 17, 22, 26, 28, 29, 30], [0, 0, 0.2, 0.2, 0.4, 0.4, 0.45, 0.45])
+    return t, np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+
+
+def timeline(events, done, constraints=(ROBOT, HUMAN), true_hands=(), tracked_hands=()) -> Timeline:
+    t, xyz = ee_track()
+    quat = np.tile(UP, (t.size, 1))
+    th = np.array([h[0] for h in true_hands]), np.array([h[1] for h in true_hands]).reshape(-1, 3)
+    kh = np.array([h[0] for h in tracked_hands]), np.array([h[1] for h in tracked_hands]).reshape(-1, 3)
+    return Timeline(2, constraints, 10.0, tuple(events), tuple(done), t, xyz, quat, th[0], th[1], kh[0], kh[1])
+
+
+# Human: reach 11, wp0 12-20, waits 20.5-25, reach wp1 25, wp1 26-30. Robot: photo wp1 17-18, wp0 26-27.
+EVENTS = [(11.0, "reach_started", 0), (12.0, "task_started", 0), (20.0, "task_completed", 0), (20.0, "reach_started", -1),
+          (20.5, "wait_started", -1), (25.0, "reach_started", 1), (26.0, "task_started", 1), (30.0, "task_completed", 1),
+          (30.0, "reach_started", -1), (30.8, "finished", -1)]
+DONE = [(1, 18.0), (0, 27.0)]
+
+
+def test_idle_times_hand_computed() -> None:
+    m, intervals = evaluate(timeline(EVENTS, DONE), now=40.0)   # ends when both are done (30 s), not at `now`
+    assert m.complete and m.total_s == pytest.approx(20.0)
+    # human: not started 10-11 (1) + wait 20.5-25 (4.5) + finished early 30-30 (0)
+    assert m.human_idle_s == pytest.approx(5.5) and m.human_idle_pct == pytest.approx(27.5)
+    # robot busy: moving 13-17 (4) + photo 17-18 (1) + moving 22-26 (4) + photo 26-27 (1) = 10; the motion
+    # in 28-29, after its last task, is not a task: idle 20 - 10 = 10
+    assert m.robot_moving_s == pytest.approx(8.0) and m.robot_task_s == pytest.approx(2.0)
+    assert m.robot_idle_s == pytest.approx(10.0) and m.robot_idle_pct == pytest.approx(50.0)
+    assert (m.precedence_violations, m.simultaneous_work, m.simultaneous_work_s) == (0, 0, 0.0)
+    robot_idle = [(iv.start_s, iv.end_s) for iv in intervals if iv.agent == "robot" and iv.kind in ("idle", "finished_early")]
+    assert robot_idle == pytest.approx([(0.0, 3.0), (8.0, 12.0), (17.0, 20.0)])
+    kinds = {(iv.agent, iv.kind) for iv in intervals}
+    assert {("human", "task"), ("human", "wait"), ("human", "not_started"), ("robot", "moving"), ("robot", "task")} <= kinds
+
+
+def test_the_robot_idles_alike_whoever_stops_it() -> None:
+    """The same motion gives the same idle time: nothing reads /robot/stop (Algorithm 2 has none)."""
+    log_a, log_b = SessionLog(2, 10.0, constraints=(ROBOT, HUMAN)), SessionLog(2, 10.0, constraints=(ROBOT, HUMAN))
+    for log in (log_a, log_b):
+        for t, kind, wp in EVENTS:
+            log.human_event(t, kind, wp)
+        for wp, t in DONE:
+            log.robot_goal_done(t, wp)
+        for t, xyz in zip(*ee_track(), strict=True):
+            log.ee(t, xyz, UP)
+    log_a.robot_stop(10.0, True)
+    log_a.robot_stop(13.0, False)
+    a, b = log_a.summary(40.0), log_b.summary(40.0)
+    assert a.measures == b.measures and a.measures.robot_idle_s == pytest.approx(10.0)
+    assert a.robot_stopped_s == pytest.approx(3.0) and b.robot_stopped_s == 0.0
+
+
+def test_violations_simultaneous_work_and_giving_way_hand_computed() -> None:
+    events = [(11.0, "reach_started", 0), (12.0, "task_started", 0), (20.0, "task_completed", 0),
+              (20.0, "reach_started", 1), (21.0, "reach_abandoned", 1), (21.0, "reach_started", -1),
+              (23.0, "reach_started", 1), (24.0, "task_started", 1)]
+    # wp0 (robot constraint): photo 18-19 while the human works on it 12-20 -> violation, 1 s same-WP work.
+    # wp1 (human constraint): the human starts at 24, before the robot's goal_done at 25 (photo 24-25) ->
+    # violation, and 1 s same-WP work.
+    m, _ = evaluate(timeline(events, [(0, 19.0), (1, 25.0)]), now=40.0)
+    assert not m.complete and m.total_s == pytest.approx(30.0)   # wp1 never finished: runs to `now`
+    assert m.precedence_violations == 2 and m.precedence_violation_wps == (0, 1)
+    assert m.simultaneous_work_wps == (0, 1) and m.simultaneous_work_s == pytest.approx(2.0)
+    # human idle: not started 10-11 (1) + gave way 21-23 (2)
+    assert m.human_idle_s == pytest.approx(3.0)
+    # Both WPs free: no precedence, the same-WP work stays.
+    m, _ = evaluate(timeline(events, [(0, 19.0), (1, 25.0)], constraints=(FREE, FREE)), now=40.0)
+    assert m.precedence_violations == 0 and m.simultaneous_work == 2
+    # A robot-constraint photo without any human task there is a violation too.
+    m, _ = evaluate(timeline([], [(0, 19.0)]), now=20.0)
+    assert m.precedence_violation_wps == (0,)
+
+
+def test_hand_ee_distances_true_and_tracked_hand_computed() -> None:
+    true_hands = [(11.0, [0.0, 0.0, 1.0]), (21.0, [0.2, 0.3, 0.0])]          # EE at x 0 and 0.2: 1.0, 0.3
+    tracked = [(10.05, [0.3, 0.4, 0.0]), (20.0, [0.2, 0.0, 0.2]), (31.0, [9.0, 9.0, 9.0])]   # 0.5, 0.2; 31 s: after the end
+    m, _ = evaluate(timeline(EVENTS, DONE, true_hands=true_hands, tracked_hands=tracked), now=40.0)
+    assert (m.hand_ee_true_mean_m, m.hand_ee_true_min_m, m.n_true_samples) == pytest.approx((0.65, 0.3, 2))
+    assert (m.hand_ee_tracked_mean_m, m.hand_ee_tracked_min_m, m.n_tracked_samples) == pytest.approx((0.35, 0.2, 2))
+    # Only against a recent EE sample: EE at 0 and 1 s, timeout 0.5 s.
+    d = hand_ee_distances([0.2, 0.8, 1.2, -1.0], [[1, 0, 0]] * 4, [0.0, 1.0], [[0, 0, 0], [0, 0, 2]], 0.5, -5.0, 5.0)
+    assert d.tolist() == pytest.approx([1.0, np.sqrt(5.0)])
+
+
+def test_moving_needs_the_speed_and_consecutive_samples() -> None:
+    p = MeasureParams(moving_linear_mps=0.01, moving_angular_radps=0.1, max_sample_gap_s=0.5)
+    t = [0.0, 0.1, 0.2, 0.3, 1.3, 1.4]
+    xyz = [[0, 0, 0], [0.002, 0, 0], [0.004, 0, 0], [0.0045, 0, 0], [0.1, 0, 0], [0.1, 0, 0]]   # 2 cm/s, 2 cm/s, 0.5 cm/s
+    quat = [UP] * 5 + [(0.0, 0.0, np.sin(0.01), np.cos(0.01))]   # 0.02 rad in 0.1 s = 0.2 rad/s
+    # 0.3-1.3: 1 s apart > 0.5 s, no evidence; 1.3-1.4 moves by rotation alone.
+    assert moving_intervals(t, xyz, quat, p) == pytest.approx([(0.0, 0.2), (1.3, 1.4)])
+    assert union_length([(0, 2), (1, 3), (5, 6)]) == pytest.approx(4.0)
+
+
+def test_closest_hand_is_the_trackers_rule_on_the_true_skeleton() -> None:
+    joints = np.zeros((len(JOINT_NAMES), 3))
+    joints[JOINT_INDEX["left_hand"]] = [0.5, 0.2, 0.1]
+    joints[JOINT_INDEX["right_hand"]] = [0.9, -0.2, 0.1]
+    assert closest_hand(joints).tolist() == [0.5, 0.2, 0.1]
+    joints[JOINT_INDEX["left_hand"]] = np.nan
+    assert closest_hand(joints).tolist() == [0.9, -0.2, 0.1]
+
+
+def test_summary_json_keeps_the_measures_at_the_top_level() -> None:
+    log = SessionLog(2, 10.0, ["a", "b"], ["screw", "measure"], ["photo", "photo"], constraints=(ROBOT, HUMAN))
+    for t, kind, wp in EVENTS:
+        log.human_event(t, kind, wp)
+    log.human_event(20.0, "task_completed", 0)    # the same completion from human/task_done: ignored
+    for wp, t in DONE:
+        log.robot_goal_done(t, wp)
+    for t, xyz in zip(*ee_track(), strict=True):
+        log.ee(t, xyz, UP)
+    log.hand(11.0, [0.0, 0.0, 1.0], truth=True)
+    s = log.summary(now=30.0)
+    doc = json.loads(s.to_json())
+    assert doc["robot_idle_pct"] == pytest.approx(50.0) and doc["human_idle_pct"] == pytest.approx(27.5)
+    assert doc["total_s"] == pytest.approx(20.0) and doc["precedence_violations"] == 0 and doc["simultaneous_work"] == 0
+    assert doc["workpieces"][0]["name"] == "a" and doc["workpieces"][1]["robot_done_s"] == pytest.approx(8.0)
+    table = s.table()
+    assert "robot idle 10.0 s (50.0 %" in table and "human idle 5.5 s (27.5 %)" in table
+    assert "hand-EE distance (true hand): min 1.000 m" in table
+
+
+def test_bad_inputs_are_rejected() -> None:
+    log = SessionLog(2, 0.0)
+    with pytest.raises(InputError):
+        log.human_event(1.0, "task_completed", 5)
+    with pytest.raises(InputError):
+        log.human_event(1.0, "dancing", 0)
+    with pytest.raises(InputError):
+        log.robot_goal_done(1.0, -1)
+    with pytest.raises(InputError):
+        log.hand(1.0, [float("nan"), 0.0, 0.0])
+    with pytest.raises(InputError):
+        SessionLog(2, 0.0, wp_names=["only one"])
+    with pytest.raises(InputError):
+        SessionLog(2, 0.0, constraints=(1, 7))
+    with pytest.raises(ValueError):
+        MeasureParams(photo_hold_s=0.0)
