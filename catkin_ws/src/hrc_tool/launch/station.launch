@@ -15,7 +15,11 @@
   <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
-  <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
+  <arg name="tool" default="true" doc="bring up the robot controller: the tool (algorithm 1) or the baseline (algorithm 2)"/>
+  <arg name="algorithm" default="1" doc="the study's algorithm: 1 = the tool (tool.launch: four nodes or single_process) | 2 = the Algorithm 2 baseline node instead (no human motion tracking; config/baseline.yaml)"/>
+  <arg name="baseline_config" default="$(find hrc_tool)/config/baseline.yaml" doc="algorithm:=2: YAML with the baseline node's parameters"/>
+  <!-- Fails the launch with "arg 'algorithm_must_be_1_or_2' is not defined" for any other value. -->
+  <arg name="_algorithm" value="$(eval int(algorithm) if int(algorithm) in (1, 2) else algorithm_must_be_1_or_2)"/>
   <arg name="tool_profile" default="default" doc="tool parameters: default (config/tool.yaml) | paper (config/tool_paper.yaml)"/>
   <arg name="single_process" default="false" doc="the tool as one node (ToolCore) instead of the paper's four nodes"/>
   <arg name="hand_time_source" default="receipt" doc="human_goal_prediction: receipt (paper: hand_pose timed on arrival) | stamp (hand_pose_stamped header stamps)"/>
@@ -53,12 +57,19 @@
     <param name="height" value="$(arg camera_height)"/>
   </node>
 
-  <include if="$(arg tool)" file="$(find hrc_tool)/launch/tool.launch">
-    <arg name="output" value="log"/>
-    <arg name="profile" value="$(arg tool_profile)"/>
-    <arg name="single_process" value="$(arg single_process)"/>
-  </include>
-  <param if="$(arg tool)" name="human_goal_prediction/hand_time_source" value="$(arg hand_time_source)"/>
+  <group if="$(arg tool)">
+    <include if="$(eval int(arg('_algorithm')) == 1)" file="$(find hrc_tool)/launch/tool.launch">
+      <arg name="output" value="log"/>
+      <arg name="profile" value="$(arg tool_profile)"/>
+      <arg name="single_process" value="$(arg single_process)"/>
+    </include>
+    <param if="$(eval int(arg('_algorithm')) == 1)" name="human_goal_prediction/hand_time_source" value="$(arg hand_time_source)"/>
+    <!-- Algorithm 2: one node in place of the four; same outputs (robot/twist, possible_goals, stop, tool/ready). -->
+    <rosparam if="$(eval int(arg('_algorithm')) == 2)" command="load" file="$(arg baseline_config)"/>
+    <node if="$(eval int(arg('_algorithm')) == 2)" pkg="hrc_tool" type="baseline" name="baseline" output="log" respawn="true">
+      <remap from="robot_twist/status" to="baseline/status"/>
+    </node>
+  </group>
 
   <node if="$(eval workpieces_source == 'oracle')" pkg="hrc_tool" type="oracle_workpieces" name="oracle_workpieces" output="$(arg output)">
     <param name="scene" value="$(arg scene)"/>
@@ -99,6 +110,7 @@
     <param name="scene" value="$(arg scene)"/>
     <param name="timeout_s" value="$(arg timeout)"/>
     <param name="summary_file" value="$(arg summary_file)"/>
+    <param name="wait_for_ready" value="$(arg wait_for_tool)"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hrc_tool)/config/station.rviz"/>
 </launch>
