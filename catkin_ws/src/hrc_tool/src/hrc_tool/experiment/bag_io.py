@@ -28,6 +28,7 @@ class BagData:
     types: dict[str, str]                               # every topic in the bag -> its message type
     problems: list[str] = field(default_factory=list)   # what could not be read, and why
     indexed: bool = True
+    publishers: dict[str, set[str]] = field(default_factory=dict)   # topic -> caller ids of its publishers
 
     @property
     def start_s(self) -> float:
@@ -103,6 +104,9 @@ def read_topics(path: str | Path, topics: Iterable[str]) -> BagData:
     messages: dict[str, list[tuple[float, Any]]] = {}
     try:
         types = {c.topic: c.msgtype.replace("/msg/", "/") for c in reader.connections}
+        publishers: dict[str, set[str]] = {}
+        for c in reader.connections:
+            publishers.setdefault(c.topic, set()).add(str(getattr(c.ext, "callerid", "") or ""))
         conns = [c for c in reader.connections if c.topic in wanted
                  and _register(store, c.msgtype, c.msgdef.data, problems)]
         for conn, t_ns, raw in reader.messages(connections=conns):
@@ -114,7 +118,7 @@ def read_topics(path: str | Path, topics: Iterable[str]) -> BagData:
             messages.setdefault(conn.topic, []).append((t_ns / 1e9, msg))
     finally:
         reader.close()
-    return BagData(path, messages, types, problems + bad.problems())
+    return BagData(path, messages, types, problems + bad.problems(), publishers=publishers)
 
 
 # --- the sequential fallback ------------------------------------------------------------------
@@ -165,6 +169,7 @@ def _scan(path: Path, wanted: set[str]) -> BagData:
     problems: list[str] = []
     conns: dict[int, tuple[str, str]] = {}    # conn id -> (topic, type) of decodable wanted connections
     types: dict[str, str] = {}
+    publishers: dict[str, set[str]] = {}
     messages: dict[str, list[tuple[float, Any]]] = {}
     end = len(MAGIC)
 
@@ -175,6 +180,7 @@ def _scan(path: Path, wanted: set[str]) -> BagData:
             info = _fields(data)
             topic, msgtype = fields["topic"].decode(), _ros2_name(info.get("type", b"").decode())
             types[topic] = msgtype.replace("/msg/", "/")
+            publishers.setdefault(topic, set()).add(info.get("callerid", b"").decode())
             if topic in wanted and conn not in conns and _register(store, msgtype, info.get("message_definition", b"").decode(),
                                                                     problems):
                 conns[conn] = (topic, msgtype)
@@ -204,4 +210,4 @@ def _scan(path: Path, wanted: set[str]) -> BagData:
         problems.append(f"the file is cut off: {len(buf) - end} bytes at its end are an incomplete record (ignored)")
     for rows in messages.values():
         rows.sort(key=lambda r: r[0])
-    return BagData(path, messages, types, problems + bad.problems(), indexed=False)
+    return BagData(path, messages, types, problems + bad.problems(), indexed=False, publishers=publishers)

@@ -1,10 +1,15 @@
 """Offline replay of a recorded session through the tool's own core (``ToolCore``), and a diff of what it
 recomputes against what the live tool published (SPEC 6: the same code as the nodes).
 
-Inputs are timed by the bag's receive time, as the live nodes time them (sim time, 10 ms ticks of
-robot_sim's clock); ToolCore runs one cycle per ``cycle_s`` with every input that arrived since the
-previous cycle. What is compared, and how (``Tolerances``):
-- beliefs, per hand sample (matched by ``hand_seq``): max |P recomputed - P recorded|;
+Timing (``timing``): "stamps" (default) times every message that has a stamped twin or a header by
+its stamp (the hand by /human/hand_pose_stamped, the EE pose by /robot/ee_pose_stamped, the outputs by
+their headers, the twist by /robot/twist_stamped), else by the bag's receive time; "bag" times
+everything by the bag's receive time. Under sim time both are 10 ms ticks of robot_sim's clock, and a
+live node's receipt time is within a tick of the stamp; but `rosbag record` itself falls behind on a
+loaded machine (a 1.8 s stall, then a burst, in a Table 1 bag recorded on 2 busy cores), and its
+receive times then say when the recorder caught up, not when the tool got the message.
+ToolCore runs one cycle per ``cycle_s`` with every input that arrived since the previous cycle. What is compared, and how (``Tolerances``):
+- beliefs, per hand sample (matched by the sample time, the belief's header stamp): max |P recomputed - P recorded|;
 - the possible-goal timeline (possible WPs, current constraints, done): the same sequence of states,
   each change within ``event_s`` of the recorded one;
 - stop: the same sequence of stop / go changes, within ``event_s``;
@@ -22,8 +27,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import yaml
 
 from hrc_common.geometry import FloatArray, yaw_of_quats
+from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineParams
 from hrc_tool.experiment.bag_io import BagData, BagError, read_topics
 from hrc_tool.tool.core import ToolCore, ToolInputs, ToolParams
 
@@ -36,6 +43,7 @@ INPUTS = {
     "/human/hand_pose": "geometry_msgs/Pose",
     "/human/hand_pose_stamped": "geometry_msgs/PoseStamped",
     "/robot/ee_pose": "geometry_msgs/Pose",
+    "/robot/ee_pose_stamped": "geometry_msgs/PoseStamped",
     "/robot/goal_done": "std_msgs/Int32",
     "/human/task_done": "std_msgs/Int32",
 }
@@ -44,10 +52,11 @@ OUTPUTS = {
     "/robot/possible_goals": "hrc_tool/PossibleGoals",
     "/robot/stop": "hrc_tool/RobotStop",
     "/robot/twist": "std_msgs/Float64MultiArray",
+    "/robot/twist_stamped": "geometry_msgs/TwistStamped",
 }
-REQUIRED = ("/workpieces/poses", "/workpieces/robot_goal_poses", "/workpieces/constraints", "/human/min_task_time",
-            "/robot/ee_pose")
+REQUIRED = ("/workpieces/poses", "/workpieces/robot_goal_poses", "/workpieces/constraints", "/human/min_task_time")
 CLOCK = "/clock"
+PARAMS = "/session/params"   # std_msgs/String, YAML of the tool's parameter blocks (param_snapshot, record.launch)
 
 
 @dataclass(frozen=True)
@@ -64,20 +73,29 @@ class Recorded:
 
     data: BagData
     inputs: list[tuple[float, str, Any]]                         # (t, canonical topic, message), time order
-    beliefs: dict[int, tuple[float, FloatArray]]                 # hand_seq -> (t, probabilities), last of a seq
+    beliefs: dict[float, tuple[float, FloatArray]]               # sample time (header stamp) -> (t, probabilities)
     goals: list[tuple[float, tuple[int, ...], tuple[int, ...], tuple[bool, ...]]]
     stops: list[tuple[float, bool]]
     twists: list[tuple[float, FloatArray]]
     end_s: float
     problems: list[str] = field(default_factory=list)
+    controller: str = "tool"        # who published the possible goals: "tool" (robot_goal / tool) or "baseline"
+    params: dict[str, Any] | None = None   # the tool's parameter blocks as recorded (session/params), if any
 
 
-def load(path: str, remap: dict[str, str] | None = None, until_s: float | None = None) -> Recorded:
-    """Read a bag. ``remap``: canonical topic -> the bag's topic (a user's own names). Raises BagError
-    naming what is missing; readable parts of a damaged bag still load (``problems`` says what was not)."""
+def _sec(stamp: Any) -> float:
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def load(path: str, remap: dict[str, str] | None = None, until_s: float | None = None, timing: str = "stamps") -> Recorded:
+    """Read a bag. ``remap``: canonical topic -> the bag's topic (a user's own names); ``timing``: "stamps"
+    or "bag" (module docstring). Raises BagError naming what is missing; readable parts of a damaged bag
+    still load (``problems`` says what was not)."""
+    if timing not in ("stamps", "bag"):
+        raise ValueError(f"timing must be 'stamps' or 'bag', got {timing!r}")
     remap = remap or {}
     bag_topic = {t: remap.get(t, t) for t in [*INPUTS, *OUTPUTS, CLOCK]}
-    data = read_topics(path, bag_topic.values())
+    data = read_topics(path, [*bag_topic.values(), PARAMS])
     canonical = {v: k for k, v in bag_topic.items()}
     problems = list(data.problems)
     for topic, want in {**INPUTS, **OUTPUTS}.items():
@@ -88,11 +106,14 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
     if "/human/hand_pose" not in [canonical.get(t) for t in data.types] and \
             "/human/hand_pose_stamped" not in [canonical.get(t) for t in data.types]:
         missing.append("/human/hand_pose (or /human/hand_pose_stamped)")
+    if "/robot/ee_pose" not in [canonical.get(t) for t in data.types] and \
+            "/robot/ee_pose_stamped" not in [canonical.get(t) for t in data.types]:
+        missing.append("/robot/ee_pose (or /robot/ee_pose_stamped)")
     if missing:
         shown = ", ".join(f"{t} ({ty})" for t, ty in sorted(data.types.items())) or "none"
         raise BagError(f"{path}: the tool's inputs {missing} are not in the bag (remap them if they have other names); "
                        f"its topics: {shown}")
-    for topic in OUTPUTS:
+    for topic in ("/human/goal_belief", "/robot/possible_goals", "/robot/stop"):
         if bag_topic[topic] not in data.types:
             problems.append(f"{bag_topic[topic]} not recorded: nothing to compare it with")
     end = data.end_s
@@ -105,15 +126,54 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
         end = cut
     if until_s is not None:
         end = min(end, until_s)
-    inputs = sorted(((t, canonical[topic], m) for topic, rows in data.messages.items() if canonical.get(topic) in INPUTS
-                     for t, m in rows if t <= end), key=lambda r: r[0])
-    rows = {canonical[k]: [(t, m) for t, m in v if t <= end] for k, v in data.messages.items() if k in canonical}
-    beliefs = {int(m.hand_seq): (t, np.array(m.probabilities, dtype=float)) for t, m in rows.get("/human/goal_belief", [])}
-    goals = [(t, tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints), tuple(bool(v) for v in m.done))
-             for t, m in rows.get("/robot/possible_goals", [])]
-    stops = [(t, bool(m.stop)) for t, m in rows.get("/robot/stop", [])]
-    twists = [(t, np.array(m.data, dtype=float)) for t, m in rows.get("/robot/twist", [])]
-    return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems)
+    rows = {canonical[k]: v for k, v in data.messages.items() if k in canonical}
+    stamps = timing == "stamps"
+
+    def when(t: float, m: Any) -> float:
+        """A header stamp (when timing by stamps and the message has a non-zero one), else the bag time."""
+        header = getattr(m, "header", None)
+        if stamps and header is not None and (header.stamp.sec or header.stamp.nanosec):
+            return _sec(header.stamp)
+        return t
+
+    inputs: list[tuple[float, str, Any]] = []
+    for topic, msgs in rows.items():
+        if topic not in INPUTS:
+            continue
+        if stamps and topic in ("/human/hand_pose", "/robot/ee_pose") and rows.get(topic + "_stamped"):
+            continue   # the stamped twin carries the same sample, with its time
+        if topic == "/human/hand_pose_stamped" and not stamps and rows.get("/human/hand_pose"):
+            # timed by the bag: the plain Pose is the sample; the stamped twin only gives 'stamp' timing its stamps
+            inputs += [(t, topic, m) for t, m in msgs]
+            continue
+        inputs += [(when(t, m), topic, m) for t, m in msgs]
+    inputs = sorted((r for r in inputs if r[0] <= end), key=lambda r: r[0])
+    beliefs = {_stamp_key(_sec(m.header.stamp)): (when(t, m), np.array(m.probabilities, dtype=float))
+               for t, m in rows.get("/human/goal_belief", []) if t <= end}
+    goals = sorted(((when(t, m), tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints),
+                     tuple(bool(v) for v in m.done)) for t, m in rows.get("/robot/possible_goals", []) if t <= end),
+                   key=lambda r: r[0])
+    stops = sorted(((when(t, m), bool(m.stop)) for t, m in rows.get("/robot/stop", []) if t <= end), key=lambda r: r[0])
+    if stamps and rows.get("/robot/twist_stamped"):
+        twists = [(when(t, m), np.array([m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
+                                         m.twist.angular.y, m.twist.angular.z], dtype=float))
+                  for t, m in rows["/robot/twist_stamped"] if t <= end]
+    else:
+        twists = [(t, np.array(m.data, dtype=float)) for t, m in rows.get("/robot/twist", []) if t <= end]
+    callers = data.publishers.get(bag_topic["/robot/possible_goals"], set())
+    controller = "baseline" if any(c.rstrip("/").endswith("baseline") for c in callers) else "tool"
+    params = None
+    if data.messages.get(PARAMS):
+        try:
+            params = yaml.safe_load(data.messages[PARAMS][-1][1].data).get("tool")
+        except (yaml.YAMLError, AttributeError) as exc:
+            problems.append(f"{PARAMS}: not readable YAML ({exc}); pass the profile explicitly")
+    return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems, controller, params)
+
+
+def _stamp_key(t: float) -> float:
+    """Belief time as a key: the sample time rounded to 1 us (ROS Time has ns; floats differ in the last bits)."""
+    return round(t, 6)
 
 
 def _xyz(p: Any) -> FloatArray:
@@ -124,7 +184,9 @@ def _quat(p: Any) -> FloatArray:
     return np.array([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w], dtype=float)
 
 
-def _apply(inputs: ToolInputs, topic: str, m: Any, hand_time_source: str) -> None:
+def _apply(inputs: ToolInputs, topic: str, m: Any, hand_time_source: str, plain_hand: bool) -> None:
+    """Fold one recorded message into ``inputs``. ``plain_hand``: the plain /human/hand_pose is among the
+    replayed inputs (then the stamped twin only serves 'stamp' timing)."""
     if topic == "/workpieces/poses":
         inputs.workpieces_xyz = np.array([_xyz(p) for p in m.poses]).reshape(-1, 3)
         inputs.workpieces_yaw = yaw_of_quats(np.array([_quat(p) for p in m.poses]).reshape(-1, 4))
@@ -137,10 +199,15 @@ def _apply(inputs: ToolInputs, topic: str, m: Any, hand_time_source: str) -> Non
         inputs.min_task_time_s = np.array(m.data, dtype=float)
     elif topic == "/human/hand_pose" and hand_time_source == "receipt":
         inputs.hands.append((_xyz(m), None))
-    elif topic == "/human/hand_pose_stamped" and hand_time_source == "stamp":
-        inputs.hands.append((_xyz(m.pose), float(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)))
+    elif topic == "/human/hand_pose_stamped":
+        if hand_time_source == "stamp":
+            inputs.hands.append((_xyz(m.pose), _sec(m.header.stamp)))
+        elif not plain_hand:   # timed by its stamp, used as the receipt time ('receipt' timing)
+            inputs.hands.append((_xyz(m.pose), None))
     elif topic == "/robot/ee_pose":
         inputs.ee_pose = (_xyz(m), _quat(m))
+    elif topic == "/robot/ee_pose_stamped":
+        inputs.ee_pose = (_xyz(m.pose), _quat(m.pose))
     elif topic == "/robot/goal_done":
         inputs.goal_done.append(int(m.data))
     elif topic == "/human/task_done":
@@ -149,23 +216,71 @@ def _apply(inputs: ToolInputs, topic: str, m: Any, hand_time_source: str) -> Non
 
 @dataclass
 class Recomputed:
-    beliefs: dict[int, tuple[float, FloatArray]]
+    beliefs: dict[float, tuple[float, FloatArray]]
     goals: list[tuple[float, tuple[int, ...], tuple[int, ...], tuple[bool, ...]]]
     stops: list[tuple[float, bool]]
     twists: list[tuple[float, FloatArray]]
     cycles: int
     core_s: float                      # wall time inside ToolCore.step, s
+    hands_not_seen: int = 0            # hand samples skipped: the live predictor never processed them (as_seen)
 
 
-def replay(rec: Recorded, params: ToolParams, cycle_s: float = 0.01,
-           progress: Callable[[float], None] | None = None) -> Recomputed:
-    """ToolCore over the recorded inputs, one cycle per ``cycle_s`` of bag time."""
+@dataclass
+class _Goals:
+    possible: tuple[int, ...]
+    constraints: Any
+    done: Any
+
+
+@dataclass
+class _Stop:
+    stop: bool
+
+
+@dataclass
+class _Twist:
+    twist: FloatArray
+
+
+@dataclass
+class _Out:
+    beliefs: list[Any]
+    goals: _Goals | None
+    stop: _Stop
+    twist: _Twist
+
+
+class _BaselineAdapter:
+    """BaselineCore behind ToolCore's step signature (Algorithm 2 has no beliefs and never stops)."""
+
+    def __init__(self, params: BaselineParams) -> None:
+        self.core = BaselineCore(params)
+
+    def step(self, now: float, inputs: ToolInputs) -> _Out:
+        out = self.core.step(now, BaselineInputs(goal_poses=inputs.goal_poses, constraints=inputs.constraints,
+                                                 goal_done=inputs.goal_done, task_done=inputs.task_done,
+                                                 ee_pose=inputs.ee_pose))
+        goals = _Goals(out.possible, out.constraints, out.done) if out.constraints.size else None
+        return _Out([], goals, _Stop(False), _Twist(out.twist))
+
+
+def replay(rec: Recorded, params: ToolParams | BaselineParams, cycle_s: float = 0.01,
+           progress: Callable[[float], None] | None = None, as_seen: bool = True) -> Recomputed:
+    """The controller (ToolCore, or BaselineCore for BaselineParams) over the recorded inputs, one cycle
+    per ``cycle_s`` of bag time. ``as_seen`` (tracker-stamped hand timing, beliefs recorded): skip the hand
+    samples the live predictor published no belief for: on a loaded machine its subscriber queue drops
+    samples (a Table 1 bag on 2 busy cores: 20 in a row), and the recursive belief would differ after."""
     import time
 
-    core = ToolCore(params)
-    beliefs: dict[int, tuple[float, FloatArray]] = {}
+    core: Any = _BaselineAdapter(params) if isinstance(params, BaselineParams) else ToolCore(params)
+    hand_time_source = params.hand_time_source if isinstance(params, ToolParams) else "receipt"
+    beliefs: dict[float, tuple[float, FloatArray]] = {}
     goals, stops, twists = [], [], []
     k_in, n_in = 0, len(rec.inputs)
+    plain_hand = any(topic == "/human/hand_pose" for _, topic, _ in rec.inputs)
+    skip_unseen = as_seen and hand_time_source == "stamp" and bool(rec.beliefs)
+    not_seen = 0
+    first_belief = min(rec.beliefs) if rec.beliefs else math.inf
     t0 = rec.inputs[0][0] if rec.inputs else 0.0
     k = int(math.floor(t0 / cycle_s + 1e-9))
     core_s, cycles = 0.0, 0
@@ -176,14 +291,19 @@ def replay(rec: Recorded, params: ToolParams, cycle_s: float = 0.01,
         inputs = ToolInputs()
         while k_in < n_in and rec.inputs[k_in][0] <= now + 1e-9:
             _, topic, m = rec.inputs[k_in]
-            _apply(inputs, topic, m, params.hand_time_source)
             k_in += 1
+            if skip_unseen and topic == "/human/hand_pose_stamped":
+                key = _stamp_key(_sec(m.header.stamp))
+                if key not in rec.beliefs and key >= first_belief:   # before the first belief: no WP poses yet
+                    not_seen += 1
+                    continue
+            _apply(inputs, topic, m, hand_time_source, plain_hand)
         w0 = time.perf_counter()
         out = core.step(now, inputs)
         core_s += time.perf_counter() - w0
         cycles += 1
         for b in out.beliefs:
-            beliefs[int(b.hand_seq)] = (now, np.asarray(b.probabilities, dtype=float))
+            beliefs[_stamp_key(b.time_s)] = (now, np.asarray(b.probabilities, dtype=float))
         if out.goals is not None:
             g = out.goals
             goals.append((now, tuple(int(v) for v in g.possible), tuple(int(v) for v in g.constraints),
@@ -193,7 +313,7 @@ def replay(rec: Recorded, params: ToolParams, cycle_s: float = 0.01,
         if progress is not None and cycles % 500 == 0:
             progress(now)
         k += 1
-    return Recomputed(beliefs, goals, stops, twists, cycles, core_s)
+    return Recomputed(beliefs, goals, stops, twists, cycles, core_s, not_seen)
 
 
 def _changes(rows: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
@@ -207,6 +327,7 @@ def _changes(rows: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
 @dataclass
 class Diff:
     beliefs_compared: int = 0
+    beliefs_missing: int = 0                         # recorded beliefs the replay did not produce
     belief_max_err: float = 0.0
     belief_first_bad_s: float | None = None
     goal_changes: tuple[int, int] = (0, 0)           # (recorded, recomputed)
@@ -236,7 +357,8 @@ class Diff:
     @property
     def ok(self) -> bool:
         tol = self.tolerances
-        return (self.belief_max_err <= tol.belief_abs and self.goal_sequence_equal and self.goal_max_shift_s <= tol.event_s
+        return (self.belief_max_err <= tol.belief_abs and self.beliefs_missing <= 0.02 * max(self.beliefs_compared, 1)
+                and self.goal_sequence_equal and self.goal_max_shift_s <= tol.event_s
                 and self.stop_sequence_equal and self.stop_max_shift_s <= tol.event_s
                 and self.twist_match_share >= tol.twist_match)
 
@@ -248,8 +370,9 @@ class Diff:
             return "ok" if good else "DIFFERS"
 
         lines = [
-            f"beliefs: {self.beliefs_compared} hand samples compared, max |dP| {self.belief_max_err:.2e} "
-            f"(tolerance {tol.belief_abs:g}) {mark(self.belief_max_err <= tol.belief_abs)}",
+            f"beliefs: {self.beliefs_compared} hand samples compared ({self.beliefs_missing} recorded beliefs not "
+            f"recomputed), max |dP| {self.belief_max_err:.2e} (tolerance {tol.belief_abs:g}) "
+            f"{mark(self.belief_max_err <= tol.belief_abs and self.beliefs_missing <= 0.02 * max(self.beliefs_compared, 1))}",
             f"possible goals: {self.goal_changes[0]} recorded / {self.goal_changes[1]} recomputed changes, "
             f"{'same sequence' if self.goal_sequence_equal else 'DIFFERENT sequence'}, max shift {self.goal_max_shift_s * 1e3:.0f} ms "
             f"(tolerance {tol.event_s * 1e3:.0f} ms) {mark(self.goal_sequence_equal and self.goal_max_shift_s <= tol.event_s)}",
@@ -288,14 +411,23 @@ def _timeline_diff(rec: list[tuple[Any, ...]], new: list[tuple[Any, ...]], skip_
     return same, max(shifts, default=0.0), first_bad, len(a), len(b)
 
 
-def compare(rec: Recorded, new: Recomputed, tol: Tolerances | None = None, warmup_s: float = 0.5) -> Diff:
-    """Recomputed vs recorded outputs; the first ``warmup_s`` after the recorded outputs begin are
-    skipped for the timelines (the live nodes start at different instants)."""
+def compare(rec: Recorded, new: Recomputed, tol: Tolerances | None = None, warmup_s: float = 0.5,
+            tail_s: float = 1.0) -> Diff:
+    """Recomputed vs recorded outputs. The first ``warmup_s`` after the recorded outputs begin are skipped
+    for the timelines (the live nodes start at different instants), and the last ``tail_s`` of the bag
+    for everything (roslaunch stops the nodes one by one when the session ends: the last samples reach
+    some nodes and not others)."""
     tol = tol or Tolerances()
     d = Diff(tolerances=tol)
-    for seq, (t, p) in sorted(rec.beliefs.items()):
-        q = new.beliefs.get(seq)
+    until = rec.end_s - tail_s
+    for key, (t, p) in sorted(rec.beliefs.items()):
+        if t > until:
+            continue
+        q = new.beliefs.get(key)
         if q is None or q[1].shape != p.shape:
+            d.beliefs_missing += 1
+            if d.belief_first_bad_s is None:
+                d.belief_first_bad_s = t
             continue
         err = float(np.max(np.abs(q[1] - p)))
         d.beliefs_compared += 1
@@ -304,18 +436,20 @@ def compare(rec: Recorded, new: Recomputed, tol: Tolerances | None = None, warmu
         if err > tol.belief_abs and d.belief_first_bad_s is None:
             d.belief_first_bad_s = t
     start = (rec.goals[0][0] if rec.goals else 0.0) + warmup_s
-    same, shift, bad, na, nb = _timeline_diff(rec.goals, new.goals, start)
+    same, shift, bad, na, nb = _timeline_diff([g for g in rec.goals if g[0] <= until], [g for g in new.goals if g[0] <= until],
+                                              start)
     d.goal_sequence_equal, d.goal_max_shift_s, d.goal_first_bad_s, d.goal_changes = same, shift, bad, (na, nb)
     if d.goal_first_bad_s is None and shift > tol.event_s:
         d.goal_first_bad_s = start
     start_stop = (rec.stops[0][0] if rec.stops else 0.0) + warmup_s
-    same, shift, bad, na, nb = _timeline_diff(rec.stops, new.stops, start_stop)
+    same, shift, bad, na, nb = _timeline_diff([x for x in rec.stops if x[0] <= until], [x for x in new.stops if x[0] <= until],
+                                              start_stop)
     d.stop_sequence_equal, d.stop_max_shift_s, d.stop_first_bad_s, d.stop_changes = same, shift, bad, (na, nb)
     if new.twists:
         times = np.array([t for t, _ in new.twists])
         values = np.array([w for _, w in new.twists])
         for t, w in rec.twists:
-            if t < start or w.shape != (6,):
+            if t < start or t > until or w.shape != (6,):
                 continue
             lo, hi = np.searchsorted(times, t - tol.event_s - 1e-9), np.searchsorted(times, t + tol.event_s + 1e-9)
             if hi <= lo:

@@ -1,11 +1,14 @@
-"""Nodes for recording sessions: camera_throttle (a small, slow copy of the world camera for bags)."""
+"""Nodes for recording sessions: camera_throttle (a small, slow copy of the world camera for bags) and
+param_snapshot (the tool's parameters, latched into the bag, so that an offline replay uses the same)."""
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
 import rospy
+import yaml
 from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import String
 
 from hrc_perception.image import array_to_image_fields, image_to_array
 from hrc_tool.ros.node_utils import param, report
@@ -69,4 +72,27 @@ class CameraThrottleNode:
 def main_camera_throttle() -> None:
     rospy.init_node("camera_throttle")
     CameraThrottleNode()
+    rospy.spin()
+
+
+TOOL_BLOCKS = ("probability_threshold", "human_goal_prediction", "robot_goal", "robot_stop", "robot_twist", "baseline")
+SESSION_PARAMS = ("robot_sim/scene", "robot_sim/randomise_seed", "skeleton_playback/seed", "skeleton_playback/difficulty",
+                  "robot_sim/real_time_factor", "run_id")
+
+
+def main_param_snapshot() -> None:
+    """Publish the tool's parameter blocks (``~namespace``, default the root) and a few session
+    parameters as YAML on the latched ``session/params`` (std_msgs/String), once."""
+    rospy.init_node("param_snapshot")
+    ns = str(param("namespace", "/")).rstrip("/") + "/"
+    doc: dict[str, object] = {"tool": {}, "session": {}}
+    for key in TOOL_BLOCKS:
+        if rospy.has_param(ns + key):
+            doc["tool"][key] = rospy.get_param(ns + key)   # type: ignore[index]
+    for key in SESSION_PARAMS:
+        if rospy.has_param("/" + key):
+            doc["session"][key] = rospy.get_param("/" + key)   # type: ignore[index]
+    pub = rospy.Publisher("session/params", String, queue_size=1, latch=True)
+    pub.publish(String(data=yaml.safe_dump(doc, sort_keys=False)))
+    rospy.loginfo(f"{rospy.get_name()}: published the tool's parameters ({', '.join(doc['tool'])}) on session/params")   # type: ignore[arg-type]
     rospy.spin()
