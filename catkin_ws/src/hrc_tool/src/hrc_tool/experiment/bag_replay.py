@@ -80,6 +80,7 @@ class Recorded:
     end_s: float
     problems: list[str] = field(default_factory=list)
     controller: str = "tool"        # who published the possible goals: "tool" (robot_goal / tool) or "baseline"
+    timers: list[tuple[float, FloatArray]] = field(default_factory=list)   # (t, Algorithm I timers per WP), as recorded
     params: dict[str, Any] | None = None   # the tool's parameter blocks as recorded (session/params), if any
 
 
@@ -153,6 +154,8 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
     goals = sorted(((when(t, m), tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints),
                      tuple(bool(v) for v in m.done)) for t, m in rows.get("/robot/possible_goals", []) if t <= end),
                    key=lambda r: r[0])
+    timers = sorted(((when(t, m), np.array(m.timers_s, dtype=float)) for t, m in rows.get("/robot/possible_goals", [])
+                     if t <= end), key=lambda r: r[0])
     stops = sorted(((when(t, m), bool(m.stop)) for t, m in rows.get("/robot/stop", []) if t <= end), key=lambda r: r[0])
     if stamps and rows.get("/robot/twist_stamped"):
         twists = [(when(t, m), np.array([m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
@@ -168,7 +171,7 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
             params = yaml.safe_load(data.messages[PARAMS][-1][1].data).get("tool")
         except (yaml.YAMLError, AttributeError) as exc:
             problems.append(f"{PARAMS}: not readable YAML ({exc}); pass the profile explicitly")
-    return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems, controller, params)
+    return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems, controller, params=params, timers=timers)
 
 
 def _stamp_key(t: float) -> float:
@@ -342,6 +345,7 @@ class Diff:
     twists_matched: int = 0
     twist_max_miss: float = 0.0
     twist_first_bad_s: float | None = None
+    live_holds: list[tuple[float, float, int]] = field(default_factory=list)   # live_timer_holds of the recording
     tolerances: Tolerances = field(default_factory=Tolerances)
 
     @property
@@ -383,9 +387,43 @@ class Diff:
             f"({100 * self.twist_match_share:.1f} %, need {100 * tol.twist_match:.0f} %), largest miss "
             f"{self.twist_max_miss:.3g} {mark(self.twist_match_share >= tol.twist_match)}",
             f"first divergence: {'none' if fd is None else f'{fd:.3f} s (bag time)'}",
+            *([f"live Algorithm I held a running timer (belief stale at robot_goal) {len(self.live_holds)} times, "
+               f"{sum(h[1] for h in self.live_holds):.2f} s in all: "
+               + ", ".join(f"WP {j} at {t:.2f} s for {d:.2f} s" for t, d, j in self.live_holds[:6])
+               + ("; a freeing time that differs by that much comes from the live graph's timing, not the core"
+                  if self.live_holds else "")] if self.live_holds else []),
             f"verdict: {'MATCH' if self.ok else 'MISMATCH'}",
         ]
         return "\n".join(lines)
+
+
+def live_timer_holds(rec: Recorded, min_s: float = 0.1) -> list[tuple[float, float, int]]:
+    """(start s, duration s, WP) of each stretch in which the live Algorithm I kept a running timer (0 <
+    timer < T_min) unchanged: the live robot_goal found the belief stale (late on a loaded machine, or a
+    tracking gap). Offline, where a stale belief comes only from the hand samples, such holds do not
+    happen: they explain a freeing time that differs."""
+    t_min = None
+    for _, topic, m in rec.inputs:
+        if topic == "/human/min_task_time":
+            t_min = np.array(m.data, dtype=float)
+    out: list[tuple[float, float, int]] = []
+    if t_min is None or not rec.timers:
+        return out
+    n = len(t_min)
+    since: list[tuple[float, float] | None] = [None] * n   # (start time, value) of an unchanged running timer
+    for t, timers in rec.timers:
+        if timers.shape != (n,):
+            continue
+        for j in range(n):
+            v = float(timers[j])
+            running = 0.0 < v < t_min[j] - 1e-6
+            s0 = since[j]
+            if running and s0 is not None and abs(v - s0[1]) < 1e-9:
+                continue
+            if s0 is not None and t - s0[0] >= min_s:
+                out.append((s0[0], t - s0[0], j))
+            since[j] = (t, v) if running else None
+    return sorted(out)
 
 
 def _timeline_diff(rec: list[tuple[Any, ...]], new: list[tuple[Any, ...]], skip_until: float) -> tuple[bool, float, float | None, int, int]:
@@ -418,7 +456,7 @@ def compare(rec: Recorded, new: Recomputed, tol: Tolerances | None = None, warmu
     for everything (roslaunch stops the nodes one by one when the session ends: the last samples reach
     some nodes and not others)."""
     tol = tol or Tolerances()
-    d = Diff(tolerances=tol)
+    d = Diff(tolerances=tol, live_holds=live_timer_holds(rec))
     until = rec.end_s - tail_s
     for key, (t, p) in sorted(rec.beliefs.items()):
         if t > until:
@@ -463,3 +501,33 @@ def compare(rec: Recorded, new: Recomputed, tol: Tolerances | None = None, warmu
                 if d.twist_first_bad_s is None:
                     d.twist_first_bad_s = t
     return d
+
+
+def outputs_of(path: str, timing: str = "stamps") -> Recomputed:
+    """The tool outputs recorded in a bag (e.g. a live replay's, replay.launch ``out``) in the form of a
+    replay's result, so that ``compare`` diffs one live run against another."""
+    data = read_topics(path, list(OUTPUTS))
+    if not any(data.messages.get(t) for t in ("/human/goal_belief", "/robot/possible_goals", "/robot/stop")):
+        raise BagError(f"{path}: no tool outputs recorded (topics: {sorted(data.types) or 'none'})")
+    stamps = timing == "stamps"
+
+    def when(t: float, m: Any) -> float:
+        header = getattr(m, "header", None)
+        if stamps and header is not None and (header.stamp.sec or header.stamp.nanosec):
+            return _sec(header.stamp)
+        return t
+
+    rows = data.messages
+    beliefs = {_stamp_key(_sec(m.header.stamp)): (when(t, m), np.array(m.probabilities, dtype=float))
+               for t, m in rows.get("/human/goal_belief", [])}
+    goals = sorted(((when(t, m), tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints),
+                     tuple(bool(v) for v in m.done)) for t, m in rows.get("/robot/possible_goals", [])), key=lambda r: r[0])
+    stops = sorted(((when(t, m), bool(m.stop)) for t, m in rows.get("/robot/stop", [])), key=lambda r: r[0])
+    if stamps and rows.get("/robot/twist_stamped"):
+        twists = [(when(t, m), np.array([m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
+                                         m.twist.angular.y, m.twist.angular.z], dtype=float))
+                  for t, m in rows["/robot/twist_stamped"]]
+    else:
+        twists = [(t, np.array(m.data, dtype=float)) for t, m in rows.get("/robot/twist", [])]
+    twists.sort(key=lambda r: r[0])
+    return Recomputed(beliefs, goals, stops, twists, cycles=0, core_s=0.0)
