@@ -274,7 +274,95 @@ def wp_poses(timeout_s: float = 60.0) -> dict:
     return got
 
 
-SCENARIOS = {"twist_phases": twist_phases, "wp_poses": wp_poses, "photo_goal": photo_goal, "camera_frames": camera_frames,
+def causal_frames(sim_s: float = 8.0, rate_hz: float = 5.0, width: int = 640, height: int = 360,
+                  search_s: float = 0.0, kill_camera_at_s: float = -1.0, check_content: bool = True) -> dict:
+    """The world camera while the arm moves (a turning, back-and-forth twist): every image (stamp, pixels)
+    and every joint state. After ``sim_s`` of images, each image is rendered again offline from the joint
+    state recorded at its stamp and at the neighbouring stamps, so the test can tell which sim time an
+    image really shows. ``search_s`` > 0: also find the recorded joint state (within that many s of the
+    stamp) whose render matches best (to measure a camera that is not causal). ``kill_camera_at_s`` >= 0:
+    SIGKILL sim_camera at that sim time and record /clock against wall time."""
+    import os
+    import signal
+    import tempfile
+    import xmlrpc.client
+    from dataclasses import replace
+
+    from rosgraph_msgs.msg import Clock
+
+    from hrc_tool.sim.world import StationWorld, camera_spec
+
+    lock = threading.Lock()
+    joints: dict[int, list[float]] = {}
+    images: list[tuple[int, np.ndarray, float]] = []
+    clock: list[tuple[float, float]] = []
+
+    def on_joints(m: JointState) -> None:
+        with lock:
+            joints[m.header.stamp.to_nsec()] = list(m.position)
+
+    def on_image(m: Image) -> None:
+        with lock:
+            images.append((m.header.stamp.to_nsec(), sim_convert.image_array(m), rospy.get_time()))
+
+    def on_clock(m: Clock) -> None:
+        with lock:
+            clock.append((time.monotonic(), m.clock.to_sec()))
+
+    rospy.Subscriber("joint_states", JointState, on_joints, queue_size=1000)
+    rospy.Subscriber("camera/color/image_raw", Image, on_image, queue_size=50, buff_size=1 << 25)
+    if kill_camera_at_s >= 0:
+        rospy.Subscriber("/clock", Clock, on_clock, queue_size=1000)
+    src = TwistSource()
+    t0 = rospy.get_time()
+    killed_at = None
+    n_twist = 0
+    while not rospy.is_shutdown() and rospy.get_time() < t0 + sim_s:
+        n_twist += 1
+        sign = 1.0 if (n_twist // 300) % 2 == 0 else -1.0
+        src.twist = [0.05 * sign, 0.0, 0.03 * sign, 0.0, 0.0, 0.8 * sign]
+        if kill_camera_at_s >= 0 and killed_at is None and rospy.get_time() >= t0 + kill_camera_at_s:
+            uri = rosgraph.Master("/station_driver").lookupNode("/sim_camera")
+            pid = xmlrpc.client.ServerProxy(uri).getPid("/station_driver")[2]
+            os.kill(pid, signal.SIGKILL)
+            killed_at = (time.monotonic(), rospy.get_time())
+        time.sleep(0.005)
+    src.twist = None
+    with lock:
+        frames = list(images)
+        recorded = dict(joints)
+        clock_rows = list(clock)
+    spec = replace(camera_spec(load_scene(SCENE).camera), width=width, height=height)
+    stamps = np.array(sorted(recorded))
+    out_frames = []
+    with StationWorld(load_scene(SCENE), Path(tempfile.mkdtemp(prefix="causal_frames_"))) as world:
+        world.set_human(None)
+
+        def diff_at(ns: int, rgb: np.ndarray) -> float:
+            world.set_joints(np.array(recorded[ns]))
+            return float(np.abs(world.render(spec).rgb.astype(int) - rgb.astype(int)).mean())
+
+        for stamp_ns, rgb, t_recv in frames:
+            row: dict = {"stamp_ns": stamp_ns, "received_s": t_recv, "size": [rgb.shape[1], rgb.shape[0]]}
+            i = int(np.searchsorted(stamps, stamp_ns))
+            row["joint_state_at_stamp"] = bool(i < len(stamps) and stamps[i] == stamp_ns)
+            if row["joint_state_at_stamp"] and check_content:
+                row["diff_at_stamp"] = diff_at(stamp_ns, rgb)
+                row["diff_before"] = diff_at(int(stamps[i - 1]), rgb) if i > 0 else None
+                row["diff_after"] = diff_at(int(stamps[i + 1]), rgb) if i + 1 < len(stamps) else None
+            if search_s > 0:
+                near = stamps[np.abs(stamps - stamp_ns) <= search_s * 1e9]
+                diffs = [(diff_at(int(ns), rgb), int(ns)) for ns in near]
+                if diffs:
+                    best = min(diffs)
+                    row["best_offset_s"] = (best[1] - stamp_ns) * 1e-9
+                    row["best_diff"] = best[0]
+            out_frames.append(row)
+    return {"frames": out_frames, "t0": t0, "clock": clock_rows,
+            "killed_at": killed_at, "n_joint_states": len(recorded)}
+
+
+SCENARIOS = {"causal_frames": causal_frames, "twist_phases": twist_phases, "wp_poses": wp_poses, "photo_goal": photo_goal, "camera_frames": camera_frames,
              "startup_errors": startup_errors}
 
 

@@ -104,6 +104,57 @@ def test_world_camera_publishes_images_whose_tags_the_detector_reads(ros) -> Non
     assert np.all(hand[:, 0] > hand[:, 2] + 30), "skin is redder than blue"
 
 
+CAMERA_640 = ("camera:=true", "camera_rate:=5", "camera_width:=640", "camera_height:=360")
+PERIOD_NS = 200_000_000   # 5 Hz
+
+
+def test_as_fast_as_possible_every_camera_frame_shows_its_stamp_at_the_rate_asked(ros) -> None:
+    # robot_sim + sim_camera as fast as possible while the arm turns back and forth: the clock gate holds sim
+    # time for each due frame, so every image is stamped k / 5 Hz, none is missing, and each shows the arm at
+    # its stamp: rendered again offline from the joint state recorded at that stamp, it is identical pixel for
+    # pixel, while the renders one control tick (10 ms) earlier or later differ (so this can fail).
+    ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, *CAMERA_640, "real_time_factor:=0")
+    r = drive(ros, "causal_frames", timeout_s=240.0, sim_s=10.0)
+    frames = r["frames"][1:]   # the first one may be rendered before robot_sim knows the camera (start-up)
+    assert len(frames) >= 40, len(frames)
+    stamps = np.array([f["stamp_ns"] for f in frames])
+    assert np.all(stamps % PERIOD_NS == 0), "stamped k / rate exactly"
+    assert np.all(np.diff(stamps) == PERIOD_NS), "no frame missing, none twice"
+    seconds = stamps // 1_000_000_000
+    full = range(int(seconds[0]) + 1, int(seconds[-1]))
+    assert [int(np.sum(seconds == sec)) for sec in full] == [5] * len(full), "the rate asked is the rate delivered"
+    assert all(f["joint_state_at_stamp"] for f in frames), "a joint state at every frame's stamp"
+    assert all(f["diff_at_stamp"] == 0.0 for f in frames), [round(f["diff_at_stamp"], 3) for f in frames]
+    moving = [f for f in frames if min(f["diff_before"] or 0.0, f["diff_after"] or 0.0) > 0.0]
+    assert len(moving) >= 0.8 * len(frames), "the arm must move between ticks, or the content check proves nothing"
+    log = (ros.tmp / "roslaunch_0.log").read_text()
+    assert "clock gate: sim_camera at 5.0 Hz" in log
+
+
+def test_a_killed_camera_holds_the_clock_only_until_the_timeout_and_is_waited_for_again_after_respawn(ros) -> None:
+    config = yaml.safe_load((SCENES.parent / "sim.yaml").read_text())
+    config["robot_sim"]["camera_timeout_s"] = 2.0
+    sim_config = ros.tmp / "sim.yaml"
+    sim_config.write_text(yaml.safe_dump(config))
+    ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, *CAMERA_640, "real_time_factor:=0", f"sim_config:={sim_config}")
+    r = drive(ros, "causal_frames", timeout_s=240.0, sim_s=60.0, kill_camera_at_s=4.0, check_content=False)
+    log = (ros.tmp / "roslaunch_0.log").read_text()
+    assert "clock gate: sim_camera did not finish frame" in log and "within 2." in log, log[-3000:]
+    wall_kill, sim_kill = r["killed_at"]
+    clock = np.array(r["clock"])
+    after = clock[clock[:, 0] > wall_kill]
+    assert after[-1, 1] > sim_kill + 20.0, "the clock runs on without the camera"
+    # The hold (no /clock at all while robot_sim waits): the timeout, at the dead camera's next due frame.
+    soon = clock[(clock[:, 1] >= sim_kill - 0.5) & (clock[:, 1] < sim_kill + 4.0)]
+    held = np.diff(soon[:, 0]).max()
+    assert 1.9 < held < 3.5, held
+    # The respawned camera announces itself and is waited for again: on the grid, none missing.
+    assert log.count("clock gate: sim_camera at 5.0 Hz") >= 2
+    respawned = [f["stamp_ns"] for f in r["frames"] if f["stamp_ns"] * 1e-9 > sim_kill + 1.0][1:]
+    assert len(respawned) >= 10
+    assert np.all(np.diff(respawned) == PERIOD_NS)
+
+
 def _write_scene(tmp: Path, edit) -> Path:
     data = yaml.safe_load((SCENES / "table1.yaml").read_text())
     edit(data)

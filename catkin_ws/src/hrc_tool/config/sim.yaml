@@ -20,11 +20,21 @@ robot_sim:
   tf_rate_hz: 50.0               # Hz (sim time), TF of the arm links
   play_sound: true               # play the completion chime where an audio device exists
   world_camera_gt_frame: sim_camera_optical_frame   # static TF of the world camera's true pose (evaluation/RViz only)
+  # Clock gate (hrc_tool/sim/frame_clock.py): the clock does not pass a world-camera frame's due time (its
+  # exposure + sim_camera/latency_frames periods) until sim_camera reports it delivered on sim_camera/frame_done.
+  # Engages on the camera's first report (its schedule comes with it); no camera, no wait.
+  camera_sync: true              # hold the clock for due camera frames (false = never wait: frames may be skipped)
+  camera_timeout_s: 5.0          # s WALL, longest hold per frame; then warn and run without that stage until it reports again
+  wait_for_perception: false     # also hold until perception reports the frame processed (perception/frame_done)
   cache_dir: ""                  # generated URDF, tag textures, WAV; "" = $ROS_HOME/hrc_tool_sim
 sim_camera:
   rate_hz: 0.0                   # Hz (sim time); 0 = the scene's camera.rate_hz
   width: 0                       # px; 0 = the scene's camera size (K is derived exactly from the projection)
   height: 0                      # px
   frame_id: camera_color_optical_frame
-  skeleton_timeout_s: 0.5        # s, no /sim/human/skeleton for longer -> no human drawn
+  skeleton_timeout_s: 0.5        # s, skeleton older than this at a frame's exposure -> no human drawn
+  latency_frames: 1              # frame periods (whole number >= 0): frame k shows sim time k / rate_hz and is due,
+                                 # i.e. published before the gated clock passes, (k + latency_frames) / rate_hz.
+                                 # 1: renders overlap the simulation, nothing waits at real time if the camera keeps up;
+                                 # 0: the clock stands still for every render (no image latency in sim time).
   cache_dir: ""

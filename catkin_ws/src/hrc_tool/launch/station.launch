@@ -15,6 +15,9 @@
   <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
+  <arg name="camera_sync" default="true" doc="robot_sim holds the sim clock until each due camera frame is delivered (every frame rendered for the sim time it claims, the rate asked delivered, also as fast as possible); false = the clock never waits and late frames are skipped"/>
+  <arg name="camera_latency_frames" default="1" doc="frame periods after its exposure by which a camera frame is due (0 = the clock stands still during each render)"/>
+  <arg name="wait_for_perception" default="false" doc="with camera_sync: also hold the clock until perception has processed each due frame"/>
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
   <arg name="tool_profile" default="default" doc="tool parameters: default (config/tool.yaml) | paper (config/tool_paper.yaml)"/>
   <arg name="single_process" default="false" doc="the tool as one node (ToolCore) instead of the paper's four nodes"/>
@@ -44,6 +47,8 @@
     <param name="randomise_seed" value="$(arg randomise_seed)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="gui" value="$(arg gui)"/>
+    <param name="camera_sync" value="$(arg camera_sync)"/>
+    <param name="wait_for_perception" value="$(arg wait_for_perception)"/>
   </node>
   <node if="$(arg camera)" pkg="hrc_tool" type="sim_camera" name="sim_camera" output="$(arg output)" respawn="true">
     <param name="scene" value="$(arg scene)"/>
@@ -51,6 +56,7 @@
     <param name="rate_hz" value="$(arg camera_rate)"/>
     <param name="width" value="$(arg camera_width)"/>
     <param name="height" value="$(arg camera_height)"/>
+    <param name="latency_frames" value="$(arg camera_latency_frames)"/>
   </node>
 
   <include if="$(arg tool)" file="$(find hrc_tool)/launch/tool.launch">

@@ -35,7 +35,7 @@ from hrc_perception.workpieces import (
     WorkpieceState,
     models_from_scene,
 )
-from hrc_tool.msg import PerceptionStatus, PoseArrays, WorkpieceStatus
+from hrc_tool.msg import FrameDone, PerceptionStatus, PoseArrays, WorkpieceStatus
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
@@ -102,6 +102,8 @@ class PerceptionNode:
         self.pub_status = rospy.Publisher("perception/status", PerceptionStatus, queue_size=2)
         self.pub_markers = rospy.Publisher("perception/markers", MarkerArray, queue_size=2)
         self.pub_debug = rospy.Publisher("perception/debug_image", Image, queue_size=1)
+        # Per image, processed or refused: robot_sim can hold the sim clock on it (sim.yaml wait_for_perception).
+        self.pub_frame_done = rospy.Publisher("perception/frame_done", FrameDone, queue_size=10, tcp_nodelay=True)
         # The paper defines the task precedence constraints in this module: straight from the scene.
         self.pub_constraints.publish(Int32MultiArray(data=self.scene.constraints().tolist()))
         if self.persist_poses:
@@ -188,6 +190,11 @@ class PerceptionNode:
             self.camera = (K, dist, int(msg.width), int(msg.height))
 
     def on_image(self, msg: Image) -> None:
+        wall0 = time.perf_counter()
+        self._process_image(msg)
+        self.pub_frame_done.publish(FrameDone(header=msg.header, wall_s=time.perf_counter() - wall0))
+
+    def _process_image(self, msg: Image) -> None:
         now = rospy.get_time()
         with self.lock:
             camera = self.camera

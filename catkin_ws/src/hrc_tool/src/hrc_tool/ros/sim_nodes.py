@@ -3,7 +3,9 @@ camera), oracle_workpieces (WP statics from the simulator's ground truth, a perc
 
 robot_sim owns the clock: it advances sim time by one control period per step and publishes /clock,
 pacing itself against wall time by ``real_time_factor`` (<= 0: as fast as possible). It never reads
-rospy time for its own logic; message arrivals are stamped with its own sim time.
+rospy time for its own logic; message arrivals are stamped with its own sim time. With ``camera_sync``
+it holds the clock while a world-camera frame is due and not yet delivered (``hrc_tool.sim.frame_clock``),
+so as fast as possible every frame is rendered for the sim time it claims and none is lost.
 """
 
 from __future__ import annotations
@@ -26,19 +28,22 @@ from visualization_msgs.msg import Marker, MarkerArray
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
-from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
+from hrc_tool.msg import FrameDone, PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
 from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, report, warn
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
+from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.robot_action import RobotAction
 from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
 
 GT_WP_TOPIC = "sim/workpieces/poses"
 GT_SKELETON_TOPIC = "sim/human/skeleton"
+CAMERA_DONE_TOPIC = "sim_camera/frame_done"
+PERCEPTION_DONE_TOPIC = "perception/frame_done"
 MARKER_TOPIC = "sim/markers"
 
 
@@ -65,7 +70,8 @@ def _check_scene(scene: Scene) -> None:
 
 
 def _stamp(t_s: float) -> rospy.Time:
-    return rospy.Time.from_sec(t_s)
+    """Rounded to the nanosecond (from_sec truncates: 0.2 s summed from 10 ms steps would read 0.199999999)."""
+    return rospy.Time(*divmod(round(t_s * 1e9), 1_000_000_000))
 
 
 def wp_markers(scene: Scene) -> MarkerArray:
@@ -123,7 +129,8 @@ class RobotSimNode:
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
         self.ee_pub = rospy.Publisher("robot/ee_pose", Pose, queue_size=10)
         self.ee_stamped_pub = rospy.Publisher("robot/ee_pose_stamped", PoseStamped, queue_size=10)
-        self.joint_pub = rospy.Publisher("joint_states", JointState, queue_size=10)
+        # Every control tick reaches sim_camera, which renders the one at a frame's exposure.
+        self.joint_pub = rospy.Publisher("joint_states", JointState, queue_size=100)
         self.done_pub = rospy.Publisher("robot/goal_done", Int32, queue_size=10)
         self.photo_pub = rospy.Publisher("robot/ee_camera/image_raw", Image, queue_size=2)
         self.photo_info_pub = rospy.Publisher("robot/ee_camera/camera_info", CameraInfo, queue_size=2)
@@ -134,6 +141,20 @@ class RobotSimNode:
         rospy.Subscriber("robot/stop", RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("robot/possible_goals", PossibleGoals, self.on_possible, queue_size=10)
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
+        self.gate_cond = threading.Condition()
+        self.gate: ClockGate | None = None
+        self.held_wall_s, self.holds = 0.0, 0
+        if bool(param("camera_sync", True)):
+            try:
+                self.gate = ClockGate(GateParams(timeout_s=float(param("camera_timeout_s", 5.0)),
+                                                 wait_for_perception=bool(param("wait_for_perception", False))))
+            except ValueError as exc:
+                rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
+                raise SystemExit(2) from exc
+            rospy.Subscriber(CAMERA_DONE_TOPIC, FrameDone, self.on_camera_frame, queue_size=10, tcp_nodelay=True)
+            if self.gate.params.wait_for_perception:
+                rospy.Subscriber(PERCEPTION_DONE_TOPIC, FrameDone, self.on_perception_frame, queue_size=10,
+                                 tcp_nodelay=True)
 
         self.gt_pub.publish(convert.make_pose_array(*self.world.wp_poses(), frame_id=base_frame()))
         self.marker_pub = rospy.Publisher(MARKER_TOPIC, MarkerArray, queue_size=1, latch=True)
@@ -141,7 +162,8 @@ class RobotSimNode:
         self.static_tf.sendTransform(sim_convert.transform_stamped(self.world.world_camera_pose(), base_frame(),
                                                                    self.world_camera_frame, _stamp(0.0)))
         rospy.loginfo(f"{rospy.get_name()}: scene {self.scene.name} ({self.scene.n_wp} WPs), real_time_factor "
-                      f"{self.rtf}, {self.arm_params}, {self.photo_params}, sound {'on' if self.player else 'off (no audio device)'}")
+                      f"{self.rtf}, {self.arm_params}, {self.photo_params}, sound {'on' if self.player else 'off (no audio device)'}, "
+                      f"camera sync {'off' if self.gate is None else self.gate.params}")
 
     # --- inputs (stamped with the sim time at arrival) -------------------------------------------
 
@@ -159,6 +181,32 @@ class RobotSimNode:
     def on_possible(self, msg: PossibleGoals) -> None:
         with self.lock:
             self.possible = tuple(int(j) for j in msg.wp_indices)
+
+    def on_camera_frame(self, msg: FrameDone) -> None:
+        try:
+            schedule = FrameSchedule(float(msg.rate_hz), int(msg.latency_frames))
+        except ValueError as exc:
+            report(f"ignoring {CAMERA_DONE_TOPIC}: {exc}")
+            return
+        assert self.gate is not None
+        with self.gate_cond:
+            new_schedule = schedule != self.gate.schedule
+            engaged = self.gate.camera_done(msg.header.stamp.to_sec(), schedule)
+            self.gate_cond.notify_all()
+        if engaged:
+            rospy.loginfo(f"{rospy.get_name()}: clock gate: sim_camera at {schedule.rate_hz} Hz of sim time, each frame "
+                          f"due {schedule.latency_frames} period(s) after its exposure: the clock waits for it")
+        if new_schedule and not schedule.divides(self.action.dt_s):
+            rospy.logwarn(f"{rospy.get_name()}: camera period {schedule.period_s} s is not a whole number of control "
+                          f"periods ({self.action.dt_s} s): frames show (and are stamped with) the first tick after k / rate")
+
+    def on_perception_frame(self, msg: FrameDone) -> None:
+        assert self.gate is not None
+        with self.gate_cond:
+            engaged = self.gate.perception_done(msg.header.stamp.to_sec())
+            self.gate_cond.notify_all()
+        if engaged:
+            rospy.loginfo(f"{rospy.get_name()}: clock gate: also waits for perception to process each frame")
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
         poses = parsed("workpieces/robot_goal_poses", convert.pose_arrays_to_list, msg, then="keeping the previous goal poses")
@@ -185,6 +233,7 @@ class RobotSimNode:
     def spin(self) -> None:
         wall0 = time.monotonic()
         next_tf = 0.0
+        next_report = 10.0
         self._publish_state(self.sim_t, np.zeros(6), tf=True)
         while not rospy.is_shutdown():
             with self.lock:
@@ -198,12 +247,41 @@ class RobotSimNode:
             self._publish_state(t, step.qdot_radps, publish_tf, step.T_base_ee)
             if step.done_wp >= 0:
                 self._photo_done(t, step.done_wp)
+            if self.gate is not None:
+                self._hold_for_frames(t)
+                if t >= next_report:
+                    if self.holds:
+                        rospy.loginfo(f"{rospy.get_name()}: clock gate: held {self.holds} times, {self.held_wall_s:.2f} s "
+                                      "wall in the last 10 s of sim time")
+                    self.held_wall_s, self.holds, next_report = 0.0, 0, t + 10.0
             if self.rtf > 0.0:
                 ahead = wall0 + t / self.rtf - time.monotonic()
                 if ahead > 0.0:
                     time.sleep(ahead)
                 elif ahead < -0.5:
                     wall0 -= ahead  # fell behind (e.g. a photo render): do not try to catch up with a burst
+
+    def _hold_for_frames(self, t: float) -> None:
+        """Keep the clock at ``t`` (published, with the joint states at t) while a camera frame is due and not
+        delivered (or not processed by perception, if asked); give up on a stage after its timeout."""
+        assert self.gate is not None
+        start = time.monotonic()
+        held = False
+        with self.gate_cond:
+            while not rospy.is_shutdown():
+                hold = self.gate.check(t, time.monotonic())
+                for out in self.gate.pop_timeouts():
+                    rospy.logwarn(f"{rospy.get_name()}: clock gate: {out.stage} did not finish frame {out.k} (sim time "
+                                  f"{out.k / self.gate.schedule.rate_hz if self.gate.schedule else 0.0:.3f} s) within "
+                                  f"{out.waited_wall_s:.1f} s wall: advancing the clock without waiting for {out.stage} "
+                                  "until it reports a frame again")
+                if hold is None:
+                    break
+                held = True
+                self.gate_cond.wait(0.05)
+        if held:
+            self.holds += 1
+            self.held_wall_s += time.monotonic() - start
 
     def _publish_state(self, t: float, qdot: FloatArray, tf: bool, T_ee: FloatArray | None = None) -> None:
         stamp = _stamp(t)
@@ -289,58 +367,80 @@ class SimCameraNode:
         self.rate_hz = rate
         self.frame_id = str(param("frame_id", "camera_color_optical_frame"))
         self.skeleton_timeout_s = float(param("skeleton_timeout_s", 0.5, positive=True))
+        try:
+            schedule = FrameSchedule(rate, int(param("latency_frames", 1)))
+        except ValueError as exc:
+            rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
+            raise SystemExit(2) from exc
         self.world = StationWorld(self.scene, _cache_dir())
-        self.lock = threading.Lock()
-        self.q: FloatArray | None = None
-        self.human: tuple[FloatArray | None, FloatArray | None] = (None, None)
-        self.human_t = -np.inf
+        self.cond = threading.Condition()
+        self.frames = CameraFrames(schedule, self.skeleton_timeout_s)
         self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)
         self.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=2)
-        rospy.Subscriber("joint_states", JointState, self.on_joints, queue_size=1)
-        rospy.Subscriber(GT_SKELETON_TOPIC, Skeleton, self.on_skeleton, queue_size=1)
-        rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}")
+        self.done_pub = rospy.Publisher(CAMERA_DONE_TOPIC, FrameDone, queue_size=10, tcp_nodelay=True)
+        # Deep queues: every tick and skeleton must arrive (a render holds the interpreter for 100+ ms), so
+        # that the frame shows the state at its exposure, not whatever came last.
+        rospy.Subscriber("joint_states", JointState, self.on_joints, queue_size=500, tcp_nodelay=True)
+        rospy.Subscriber(GT_SKELETON_TOPIC, Skeleton, self.on_skeleton, queue_size=100)
+        rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}, "
+                      f"each frame published within {schedule.latency_frames} period(s) of its exposure when robot_sim "
+                      "waits for it (camera_sync)")
 
     def on_joints(self, msg: JointState) -> None:
         q = np.asarray(msg.position, dtype=float)
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             report(f"ignoring joint_states: expected 6 finite positions, got {list(msg.position)}")
             return
-        with self.lock:
-            self.q = q
+        with self.cond:
+            self.frames.add_joints(msg.header.stamp.to_sec(), q)
+            self.cond.notify()
 
     def on_skeleton(self, msg: Skeleton) -> None:
         if msg.header.frame_id != base_frame():
             report(f"ignoring {GT_SKELETON_TOPIC}: frame_id {msg.header.frame_id!r}, expected {base_frame()}")
             return
         hand, elbow = nearest_hand_and_elbow(msg)
-        with self.lock:
-            self.human, self.human_t = (hand, elbow), rospy.get_time()
+        with self.cond:
+            self.frames.add_human(msg.header.stamp.to_sec(), hand, elbow)
 
     def spin(self) -> None:
-        rate = rospy.Rate(self.rate_hz)
-        window_start, frames = rospy.get_time(), 0
+        """Render each frame k of the schedule when the joint state of its exposure has arrived, from that
+        joint state and the skeleton of its time; stamp it k / rate; report it on sim_camera/frame_done."""
+        schedule = self.frames.schedule
+        window_start, frames = None, 0
         while not rospy.is_shutdown():
-            now = rospy.get_time()
+            with self.cond:
+                request = self.frames.next_frame()
+                if request is None:
+                    self.cond.wait(0.1)
+                    continue
+            now = request.t_s
+            if request.skipped:
+                warn(f"skipped {request.skipped} frame(s) before t = {now:.2f} s: the clock passed their due time "
+                     "(robot_sim camera_sync off, or it gave up waiting)")
+            if window_start is None or request.skipped:
+                window_start, frames = now, 0
             if now - window_start >= 10.0:
                 # Renders take wall time: faster than real time, fewer frames per sim second arrive.
                 rospy.loginfo(f"{rospy.get_name()}: delivered {frames / (now - window_start):.2f} Hz of sim time "
                               f"(target {self.rate_hz} Hz)")
                 window_start, frames = now, 0
             frames += 1
-            with self.lock:
-                q = self.q
-                hand, elbow = self.human if now - self.human_t <= self.skeleton_timeout_s else (None, None)
+            q, hand, elbow = request.q_rad, request.hand_xyz, request.elbow_xyz
+            wall0 = time.perf_counter()
             if q is not None:
                 self.world.set_joints(q)
             self.world.set_human(hand, elbow)
             frame = self.world.render(self.spec)
-            stamp = _stamp(now)
+            stamp = rospy.Time(*divmod(request.stamp_ns, 1_000_000_000))
             self.image_pub.publish(sim_convert.image_msg(frame.rgb, self.frame_id, stamp))
             self.info_pub.publish(sim_convert.camera_info_msg(frame.K, self.spec.width, self.spec.height, self.frame_id, stamp))
-            try:
-                rate.sleep()
-            except rospy.ROSInterruptException:
-                break
+            done = FrameDone(wall_s=time.perf_counter() - wall0, rate_hz=schedule.rate_hz,
+                             latency_frames=schedule.latency_frames)
+            done.header.stamp, done.header.frame_id = stamp, self.frame_id
+            self.done_pub.publish(done)
+            with self.cond:
+                self.frames.delivered(request.k)
 
 
 def main_sim_camera() -> None:
