@@ -304,3 +304,46 @@ def test_a_dead_camera_costs_one_timeout_and_the_respawned_one_is_gated_again() 
     ks = [x.k for x in after[1:]]
     assert ks == list(range(ks[0], ks[0] + len(ks))), "and is waited for again: no frame skipped"
     assert all(x.clock_at_delivery <= s.due_s(x.k) + 1e-9 for x in after[1:])
+
+
+def test_paced_to_real_time_the_gate_only_uses_the_sleep_before_the_next_step() -> None:
+    gate = ClockGate(GateParams(timeout_s=5.0))
+    s = FrameSchedule(5.0)
+    gate.camera_done(0.0, s)
+    hold = gate.check(0.4, 10.0, next_step_wall_s=10.008)
+    assert hold is not None and hold.wake_wall_s == pytest.approx(10.008), "wake when the next step is due"
+    assert gate.check(0.4, 10.008, next_step_wall_s=10.008) is None, "real time first: frame 1 is let go"
+    assert gate.check(0.4, 10.009, next_step_wall_s=10.008) is None
+    assert gate.late == 1 and gate.pop_timeouts() == [], "counted once, and no timeout: the camera stays engaged"
+    assert gate.check(0.41, 10.01, next_step_wall_s=10.02) is None, "frame 1 is gone; frame 2 is due at 0.6"
+    gate.camera_done(0.2, s)                       # ... delivered late after all
+    hold = gate.check(0.6, 10.2, next_step_wall_s=10.21)
+    assert hold is not None and hold.k == 2
+    assert gate.check(0.6, 10.2, next_step_wall_s=None) is not None, "as fast as possible: hold until the timeout"
+    assert gate.check(0.6, 16.0) is None and len(gate.pop_timeouts()) == 1
+
+
+def test_camera_rendering_late_at_real_time_skips_to_the_next_frame_still_due() -> None:
+    # Real time, renders of 0.3 s wall = 0.3 s sim: every other frame is let go, none is rendered late twice.
+    gate = ClockGate(GateParams())
+    s = FrameSchedule(5.0)
+    cam = CameraFrames(s)
+    busy_until, current, delivered = -1.0, None, []
+    for n in range(0, 401):
+        t = n * DT
+        cam.add_joints(t, q_at(t))
+        if current is not None and busy_until <= t:
+            delivered.append(current.k)
+            cam.delivered(current.k)
+            gate.camera_done(current.stamp_ns * 1e-9, s)
+            current = None
+        if current is None:
+            current = cam.next_frame()
+            busy_until = t + 0.3
+        hold = gate.check(t, t, next_step_wall_s=t + DT)
+        if hold is not None:   # robot_sim sleeps until its next step is due, then checks again: let go
+            assert hold.wake_wall_s <= t + DT
+            assert gate.check(t, t + DT, next_step_wall_s=t + DT) is None
+    assert len(delivered) >= 12 and len(set(delivered)) == len(delivered)
+    assert all(b - a in (1, 2) for a, b in zip(delivered, delivered[1:], strict=False))
+    assert gate.late > 0

@@ -248,12 +248,12 @@ class RobotSimNode:
             if step.done_wp >= 0:
                 self._photo_done(t, step.done_wp)
             if self.gate is not None:
-                self._hold_for_frames(t)
+                self._hold_for_frames(t, wall0 + (t + self.action.dt_s) / self.rtf if self.rtf > 0.0 else None)
                 if t >= next_report:
-                    if self.holds:
+                    if self.holds or self.gate.late:
                         rospy.loginfo(f"{rospy.get_name()}: clock gate: held {self.holds} times, {self.held_wall_s:.2f} s "
-                                      "wall in the last 10 s of sim time")
-                    self.held_wall_s, self.holds, next_report = 0.0, 0, t + 10.0
+                                      f"wall in the last 10 s of sim time; {self.gate.late} frames late for real time")
+                    self.held_wall_s, self.holds, self.gate.late, next_report = 0.0, 0, 0, t + 10.0
             if self.rtf > 0.0:
                 ahead = wall0 + t / self.rtf - time.monotonic()
                 if ahead > 0.0:
@@ -261,15 +261,16 @@ class RobotSimNode:
                 elif ahead < -0.5:
                     wall0 -= ahead  # fell behind (e.g. a photo render): do not try to catch up with a burst
 
-    def _hold_for_frames(self, t: float) -> None:
+    def _hold_for_frames(self, t: float, next_step_wall_s: float | None) -> None:
         """Keep the clock at ``t`` (published, with the joint states at t) while a camera frame is due and not
-        delivered (or not processed by perception, if asked); give up on a stage after its timeout."""
+        delivered (or not processed by perception, if asked); give up on a stage after its timeout. Paced to a
+        real-time factor, only until the next step is due (``next_step_wall_s``)."""
         assert self.gate is not None
         start = time.monotonic()
         held = False
         with self.gate_cond:
             while not rospy.is_shutdown():
-                hold = self.gate.check(t, time.monotonic())
+                hold = self.gate.check(t, time.monotonic(), next_step_wall_s)
                 for out in self.gate.pop_timeouts():
                     rospy.logwarn(f"{rospy.get_name()}: clock gate: {out.stage} did not finish frame {out.k} (sim time "
                                   f"{out.k / self.gate.schedule.rate_hz if self.gate.schedule else 0.0:.3f} s) within "
@@ -278,7 +279,7 @@ class RobotSimNode:
                 if hold is None:
                     break
                 held = True
-                self.gate_cond.wait(0.05)
+                self.gate_cond.wait(min(max(0.0, hold.wake_wall_s - time.monotonic()), 0.5))
         if held:
             self.holds += 1
             self.held_wall_s += time.monotonic() - start
@@ -407,7 +408,8 @@ class SimCameraNode:
         """Render each frame k of the schedule when the joint state of its exposure has arrived, from that
         joint state and the skeleton of its time; stamp it k / rate; report it on sim_camera/frame_done."""
         schedule = self.frames.schedule
-        window_start, frames = None, 0
+        window_start: float | None = None
+        frames = skipped = total = 0
         while not rospy.is_shutdown():
             with self.cond:
                 request = self.frames.next_frame()
@@ -415,17 +417,17 @@ class SimCameraNode:
                     self.cond.wait(0.1)
                     continue
             now = request.t_s
-            if request.skipped:
-                warn(f"skipped {request.skipped} frame(s) before t = {now:.2f} s: the clock passed their due time "
-                     "(robot_sim camera_sync off, or it gave up waiting)")
-            if window_start is None or request.skipped:
-                window_start, frames = now, 0
+            if window_start is None or (request.skipped and total <= 1):
+                window_start, frames, skipped = now, 0, 0   # from the first frame robot_sim can know of
+            else:
+                skipped += request.skipped
             if now - window_start >= 10.0:
-                # Renders take wall time: faster than real time, fewer frames per sim second arrive.
+                # Without the clock gate (or when it lets a frame go), fewer frames per sim second arrive.
                 rospy.loginfo(f"{rospy.get_name()}: delivered {frames / (now - window_start):.2f} Hz of sim time "
-                              f"(target {self.rate_hz} Hz)")
-                window_start, frames = now, 0
+                              f"(target {self.rate_hz} Hz), skipped {skipped} frames whose due time the clock had passed")
+                window_start, frames, skipped = now, 0, 0
             frames += 1
+            total += 1
             q, hand, elbow = request.q_rad, request.hand_xyz, request.elbow_xyz
             wall0 = time.perf_counter()
             if q is not None:

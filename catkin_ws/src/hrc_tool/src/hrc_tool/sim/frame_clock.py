@@ -13,6 +13,9 @@ t_k = k / rate_hz and is *due* ``latency_frames`` frame periods later (t_k + L).
   until the stage reports a frame again (a respawned camera). It learns the schedule from the camera's
   reports, so it gates nothing before the camera's first frame and nothing when no camera runs.
 
+When pacing to a real-time factor the gate only holds while robot_sim would sleep anyway (real time
+first): a camera that cannot keep up at real time loses frames, as before, instead of slowing the clock.
+
 Why a latency of one frame by default: with L = 0 the clock must stand still for every render, so even at
 real time the station would fall behind whenever a frame is rendered (190 ms of every 200 ms at 1280x720
 here). With L = one period the camera renders frame k while the station runs on to t_{k+1}, like a real
@@ -200,6 +203,7 @@ class Hold:
     k: int
     due_s: float
     waited_wall_s: float
+    wake_wall_s: float      # check again by then at the latest (the timeout, or the real-time schedule's step)
 
 
 @dataclass(frozen=True)
@@ -230,6 +234,8 @@ class ClockGate:
         self.schedule: FrameSchedule | None = None
         self.stages = {Stage.CAMERA: _StageState(), Stage.PERCEPTION: _StageState()}
         self.timeouts: list[GateTimeout] = []      # since the last ``pop_timeouts``
+        self.late = 0                              # frames let go for the real-time schedule (count)
+        self._late_k: tuple[Stage, int] | None = None
         self._t_s = -math.inf                      # the clock at the last check, and its value before
         self._t_prev_s = -math.inf
 
@@ -255,7 +261,11 @@ class ClockGate:
             st.last_k = max(st.last_k, k)
         return engaged_now
 
-    def check(self, t_s: float, wall_s: float) -> Hold | None:
+    def check(self, t_s: float, wall_s: float, next_step_wall_s: float | None = None) -> Hold | None:
+        """``next_step_wall_s``: when pacing to a real-time factor, the wall time the next step is scheduled
+        for. The hold then only uses time robot_sim would sleep anyway (real time first): a frame not done by
+        then is let go (counted in ``late``) and the camera skips it, as before the gate, so at real time the
+        clock is never slowed. None (as fast as possible): hold until done or the timeout."""
         if t_s != self._t_s:
             self._t_prev_s, self._t_s = self._t_s, t_s
         if self.schedule is None:
@@ -280,7 +290,15 @@ class ClockGate:
                 st.engaged = False
                 self.timeouts.append(GateTimeout(stage, k, waited))
                 continue
-            return Hold(stage, k, due, waited)
+            wake = st.wait_since_wall_s + self.params.timeout_s
+            if next_step_wall_s is not None:
+                if wall_s >= next_step_wall_s:
+                    if self._late_k != (stage, k):
+                        self._late_k = (stage, k)
+                        self.late += 1
+                    continue
+                wake = min(wake, next_step_wall_s)
+            return Hold(stage, k, due, waited, wake)
         return None
 
     def pop_timeouts(self) -> list[GateTimeout]:
