@@ -22,7 +22,8 @@ robot_sim:
   world_camera_gt_frame: sim_camera_optical_frame   # static TF of the world camera's true pose (evaluation/RViz only)
   # Clock gate (hrc_tool/sim/frame_clock.py): the clock does not pass a world-camera frame's due time (its
   # exposure + sim_camera/latency_frames periods) until sim_camera reports it delivered on sim_camera/frame_done.
-  # Engages on the camera's first report (its schedule comes with it); no camera, no wait.
+  # Engages on the camera's first report (its schedule comes with it); no camera, no wait. Paced to a
+  # real_time_factor > 0 it waits only until the next step is due (real time first: late frames are skipped).
   camera_sync: true              # hold the clock for due camera frames (false = never wait: frames may be skipped)
   camera_timeout_s: 5.0          # s WALL, longest hold per frame; then warn and run without that stage until it reports again
   wait_for_perception: false     # also hold until perception reports the frame processed (perception/frame_done)
