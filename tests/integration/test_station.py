@@ -115,7 +115,7 @@ def test_as_fast_as_possible_every_camera_frame_shows_its_stamp_at_the_rate_aske
     # pixel, while the renders one control tick (10 ms) earlier or later differ (so this can fail).
     ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, *CAMERA_640, "real_time_factor:=0")
     r = drive(ros, "causal_frames", timeout_s=240.0, sim_s=10.0)
-    frames = r["frames"][1:]   # the first one may be rendered before robot_sim knows the camera (start-up)
+    frames = r["frames"]   # robot_sim held sim time at 0 for the camera's first frame: none skipped from the start
     assert len(frames) >= 40, len(frames)
     stamps = np.array([f["stamp_ns"] for f in frames])
     assert np.all(stamps % PERIOD_NS == 0), "stamped k / rate exactly"
@@ -128,7 +128,7 @@ def test_as_fast_as_possible_every_camera_frame_shows_its_stamp_at_the_rate_aske
     moving = [f for f in frames if min(f["diff_before"] or 0.0, f["diff_after"] or 0.0) > 0.0]
     assert len(moving) >= 0.8 * len(frames), "the arm must move between ticks, or the content check proves nothing"
     log = (ros.tmp / "roslaunch_0.log").read_text()
-    assert "clock gate: sim_camera at 5.0 Hz" in log
+    assert "clock gate: sim_camera at 5.0 Hz" in log and "no frame from sim_camera within" not in log
 
 
 def test_a_killed_camera_holds_the_clock_only_until_the_timeout_and_is_waited_for_again_after_respawn(ros) -> None:

@@ -26,6 +26,8 @@ robot_sim:
   # real_time_factor > 0 it waits only until the next step is due (real time first: late frames are skipped).
   camera_sync: true              # hold the clock for due camera frames (false = never wait: frames may be skipped)
   camera_timeout_s: 5.0          # s WALL, longest hold per frame; then warn and run without that stage until it reports again
+  camera_start_timeout_s: 30.0   # s WALL, as fast as possible: hold sim time at 0 until the camera's first frame (0 = do not;
+                                 # station.launch sets 0 with camera:=false)
   wait_for_perception: false     # also hold until perception reports the frame processed (perception/frame_done)
   cache_dir: ""                  # generated URDF, tag textures, WAV; "" = $ROS_HOME/hrc_tool_sim
 sim_camera:

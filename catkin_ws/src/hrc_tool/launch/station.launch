@@ -49,6 +49,7 @@
     <param name="gui" value="$(arg gui)"/>
     <param name="camera_sync" value="$(arg camera_sync)"/>
     <param name="wait_for_perception" value="$(arg wait_for_perception)"/>
+    <param unless="$(arg camera)" name="camera_start_timeout_s" value="0"/>
   </node>
   <node if="$(arg camera)" pkg="hrc_tool" type="sim_camera" name="sim_camera" output="$(arg output)" respawn="true">
     <param name="scene" value="$(arg scene)"/>

@@ -144,6 +144,7 @@ class RobotSimNode:
         self.gate_cond = threading.Condition()
         self.gate: ClockGate | None = None
         self.held_wall_s, self.holds = 0.0, 0
+        self.camera_start_timeout_s = float(param("camera_start_timeout_s", 30.0))
         if bool(param("camera_sync", True)):
             try:
                 self.gate = ClockGate(GateParams(timeout_s=float(param("camera_timeout_s", 5.0)),
@@ -235,6 +236,9 @@ class RobotSimNode:
         next_tf = 0.0
         next_report = 10.0
         self._publish_state(self.sim_t, np.zeros(6), tf=True)
+        if self.gate is not None and self.rtf <= 0.0 and self.camera_start_timeout_s > 0.0:
+            self._wait_for_first_frame()
+            wall0 = time.monotonic()
         while not rospy.is_shutdown():
             with self.lock:
                 step = self.action.step(self.sim_t, self.stop, self.possible, self.goal_poses)
@@ -260,6 +264,25 @@ class RobotSimNode:
                     time.sleep(ahead)
                 elif ahead < -0.5:
                     wall0 -= ahead  # fell behind (e.g. a photo render): do not try to catch up with a burst
+
+    def _wait_for_first_frame(self) -> None:
+        """As fast as possible, hold sim time at 0 until the world camera has delivered a frame, so that no frame
+        is skipped from frame 0 on (the gate knows the camera only from its first report). The state at 0 is
+        re-published for a camera that subscribes late. At most ``camera_start_timeout_s`` of wall time."""
+        assert self.gate is not None
+        deadline = time.monotonic() + self.camera_start_timeout_s
+        while not rospy.is_shutdown():
+            with self.gate_cond:
+                if self.gate.schedule is None:
+                    self.gate_cond.wait(0.2)
+                if self.gate.schedule is not None:
+                    return
+            if time.monotonic() > deadline:
+                rospy.logwarn(f"{rospy.get_name()}: clock gate: no frame from sim_camera within {self.camera_start_timeout_s} "
+                              "s wall: starting the clock without it (it is waited for from its first frame on)")
+                return
+            self.clock_pub.publish(Clock(clock=_stamp(self.sim_t)))
+            self._publish_state(self.sim_t, np.zeros(6), tf=False)
 
     def _hold_for_frames(self, t: float, next_step_wall_s: float | None) -> None:
         """Keep the clock at ``t`` (published, with the joint states at t) while a camera frame is due and not
