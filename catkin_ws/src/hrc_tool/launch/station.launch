@@ -12,12 +12,12 @@
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 1 = live demo, &lt;= 0 = as fast as possible"/>
   <arg name="randomise_seed" default="-1" doc="seed of the per-trial WP layout jitter (scene randomise block); -1 = layout as in the file"/>
   <arg name="camera" default="true" doc="run the world camera node (needed by perception)"/>
-  <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
-  <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
-  <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
   <arg name="camera_sync" default="true" doc="robot_sim holds the sim clock until each due camera frame is delivered (every frame rendered for the sim time it claims, the rate asked delivered, also as fast as possible); false = the clock never waits and late frames are skipped"/>
   <arg name="camera_latency_frames" default="1" doc="frame periods after its exposure by which a camera frame is due (0 = the clock stands still during each render)"/>
   <arg name="wait_for_perception" default="false" doc="with camera_sync: also hold the clock until perception has processed each due frame"/>
+  <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
+  <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
+  <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
   <arg name="tool_profile" default="default" doc="tool parameters: default (config/tool.yaml) | paper (config/tool_paper.yaml)"/>
   <arg name="single_process" default="false" doc="the tool as one node (ToolCore) instead of the paper's four nodes"/>
