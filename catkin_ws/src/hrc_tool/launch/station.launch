@@ -12,6 +12,9 @@
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 1 = live demo, &lt;= 0 = as fast as possible"/>
   <arg name="randomise_seed" default="-1" doc="seed of the per-trial WP layout jitter (scene randomise block); -1 = layout as in the file"/>
   <arg name="camera" default="true" doc="run the world camera node (needed by perception)"/>
+  <arg name="camera_sync" default="true" doc="robot_sim holds the sim clock until each due camera frame is delivered (every frame rendered for the sim time it claims, the rate asked delivered, also as fast as possible); false = the clock never waits and late frames are skipped"/>
+  <arg name="camera_latency_frames" default="1" doc="frame periods after its exposure by which a camera frame is due (0 = the clock stands still during each render)"/>
+  <arg name="wait_for_perception" default="false" doc="with camera_sync: also hold the clock until perception has processed each due frame"/>
   <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
@@ -51,6 +54,9 @@
     <param name="randomise_seed" value="$(arg randomise_seed)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="gui" value="$(arg gui)"/>
+    <param name="camera_sync" value="$(arg camera_sync)"/>
+    <param name="wait_for_perception" value="$(arg wait_for_perception)"/>
+    <param unless="$(arg camera)" name="camera_start_timeout_s" value="0"/>
   </node>
   <node if="$(arg camera)" pkg="hrc_tool" type="sim_camera" name="sim_camera" output="$(arg output)" respawn="true">
     <param name="scene" value="$(arg scene)"/>
@@ -58,6 +64,7 @@
     <param name="rate_hz" value="$(arg camera_rate)"/>
     <param name="width" value="$(arg camera_width)"/>
     <param name="height" value="$(arg camera_height)"/>
+    <param name="latency_frames" value="$(arg camera_latency_frames)"/>
   </node>
 
   <group if="$(arg tool)">
