@@ -17,6 +17,7 @@ robot_sim:
   ee_camera_width: 320           # px, EE camera photo
   ee_camera_height: 240          # px
   ee_camera_vfov_deg: 60.0       # deg, vertical field of view
+  ee_camera_renderer: raster     # raster (fast) | tiny (pybullet's TinyRenderer); see sim_camera/renderer
   tf_rate_hz: 50.0               # Hz (sim time), TF of the arm links
   play_sound: true               # play the completion chime where an audio device exists
   world_camera_gt_frame: sim_camera_optical_frame   # static TF of the world camera's true pose (evaluation/RViz only)
@@ -27,4 +28,9 @@ sim_camera:
   height: 0                      # px
   frame_id: camera_color_optical_frame
   skeleton_timeout_s: 0.5        # s, no /sim/human/skeleton for longer -> no human drawn
+  renderer: raster               # raster (hrc_tool.sim.raster: ~15 ms per 1280x720 frame, arm and hand moving)
+                                 # | tiny (pybullet's TinyRenderer, ~190 ms); same K, tag corners within 0.5 px
+  supersample: 1                 # samples per pixel and axis, area-averaged (1 = one point per pixel, as TinyRenderer;
+                                 # s costs s^2 the render time)
+  blur_sigma_px: 0.0             # px, sigma of a Gaussian blur of the image (0 = none; ~2 ms at 1280x720)
   cache_dir: ""

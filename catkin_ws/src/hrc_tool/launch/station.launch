@@ -15,6 +15,9 @@
   <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
+  <arg name="camera_renderer" default="" doc="world camera renderer: raster (fast, ~15 ms per 1280x720 frame) | tiny (pybullet TinyRenderer, ~190 ms); empty = sim.yaml's (raster)"/>
+  <arg name="camera_supersample" default="" doc="world camera antialiasing: samples per pixel and axis, area-averaged (1 = none, s costs s^2); empty = sim.yaml's (1)"/>
+  <arg name="camera_blur_sigma_px" default="" doc="world camera blur, px (Gaussian sigma; 0 = none); empty = sim.yaml's (0)"/>
   <arg name="tool" default="true" doc="bring up the tool (tool.launch)"/>
   <arg name="tool_profile" default="default" doc="tool parameters: default (config/tool.yaml) | paper (config/tool_paper.yaml)"/>
   <arg name="single_process" default="false" doc="the tool as one node (ToolCore) instead of the paper's four nodes"/>
@@ -51,6 +54,9 @@
     <param name="rate_hz" value="$(arg camera_rate)"/>
     <param name="width" value="$(arg camera_width)"/>
     <param name="height" value="$(arg camera_height)"/>
+    <param if="$(eval camera_renderer != '')" name="renderer" value="$(arg camera_renderer)"/>
+    <param if="$(eval camera_supersample != '')" name="supersample" type="int" value="$(arg camera_supersample)"/>
+    <param if="$(eval camera_blur_sigma_px != '')" name="blur_sigma_px" type="double" value="$(arg camera_blur_sigma_px)"/>
   </node>
 
   <include if="$(arg tool)" file="$(find hrc_tool)/launch/tool.launch">

@@ -34,6 +34,7 @@ from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, repo
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.photo_task import PhotoParams
+from hrc_tool.sim.render import RenderOptions
 from hrc_tool.sim.robot_action import RobotAction
 from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
 
@@ -109,7 +110,13 @@ class RobotSimNode:
             # pybullet's GUI client aborts the whole process without a display: stay headless instead.
             rospy.logerr(f"{rospy.get_name()}: gui:=true but no DISPLAY is set: running headless")
             gui = False
-        self.world = StationWorld(self.scene, cache, gui=gui)
+        renderer = str(param("ee_camera_renderer", "raster"))
+        try:
+            ee_options = RenderOptions(renderer=renderer)  # type: ignore[arg-type]  # checked by RenderOptions
+        except ValueError as exc:
+            rospy.logfatal(f"{rospy.get_name()}: invalid parameter ~ee_camera_renderer: {exc}")
+            raise SystemExit(2) from exc
+        self.world = StationWorld(self.scene, cache, gui=gui, render_options=ee_options)
         _check_scene(self.scene)
         self.chime = sound.write_chime(cache)
         self.player = sound.audio_player() if bool(param("play_sound", True)) else None
@@ -289,7 +296,8 @@ class SimCameraNode:
         self.rate_hz = rate
         self.frame_id = str(param("frame_id", "camera_color_optical_frame"))
         self.skeleton_timeout_s = float(param("skeleton_timeout_s", 0.5, positive=True))
-        self.world = StationWorld(self.scene, _cache_dir())
+        self.render_options = load_params(RenderOptions)
+        self.world = StationWorld(self.scene, _cache_dir(), render_options=self.render_options)
         self.lock = threading.Lock()
         self.q: FloatArray | None = None
         self.human: tuple[FloatArray | None, FloatArray | None] = (None, None)
@@ -298,7 +306,9 @@ class SimCameraNode:
         self.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=2)
         rospy.Subscriber("joint_states", JointState, self.on_joints, queue_size=1)
         rospy.Subscriber(GT_SKELETON_TOPIC, Skeleton, self.on_skeleton, queue_size=1)
-        rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}")
+        opt = self.render_options
+        rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}, "
+                      f"renderer {opt.renderer} (supersample {opt.supersample}, blur {opt.blur_sigma_px} px)")
 
     def on_joints(self, msg: JointState) -> None:
         q = np.asarray(msg.position, dtype=float)

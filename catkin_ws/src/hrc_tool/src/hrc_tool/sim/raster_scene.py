@@ -34,7 +34,6 @@ from hrc_tool.sim.raster import (
     Sphere,
     may_be_visible,
 )
-from hrc_tool.sim.render import CameraSpec, T_world_camera_from_view, intrinsics, view_matrix
 
 STILL_FRAMES = 2
 """A body whose link poses were the same in this many consecutive renders joins the cached static layer."""
@@ -112,7 +111,7 @@ class _Visual:
 
 
 class PybulletRaster:
-    """The raster renderer of one pybullet client's visual shapes (``render`` has ``render_rgb``'s result)."""
+    """The raster renderer of one pybullet client's visual shapes."""
 
     def __init__(self, client: int, lighting: Lighting = DEFAULT_LIGHTING):
         self.client = client
@@ -217,20 +216,15 @@ class PybulletRaster:
         static = frozenset(b for b, n in still.items() if n >= STILL_FRAMES)
         return static, tuple((b, self._last_pose[b]) for b in sorted(static))
 
-    def render(self, camera: CameraSpec, supersample: int = 1, blur_sigma_px: float = 0.0
-               ) -> tuple[NDArray[np.uint8], tuple[float, ...]]:
-        """(H, W, 3) uint8 image of ``camera`` with intrinsics exactly ``intrinsics(camera)``, and the view
-        matrix used (as ``render.render_rgb``). Bodies that stood still for a few renders are drawn from a
-        cached layer (the table, the WPs, a waiting arm): the image is the same."""
-        view = view_matrix(camera)
-        T_camera_world = np.asarray(np.linalg.inv(T_world_camera_from_view(view)), dtype=float)
-        cam = RasterCamera(intrinsics(camera), T_camera_world, camera.width, camera.height, camera.near_m, camera.far_m)
+    def render(self, cam: RasterCamera, supersample: int = 1, blur_sigma_px: float = 0.0) -> NDArray[np.uint8]:
+        """(H, W, 3) uint8 image of ``cam`` (see ``Rasteriser.render`` for the antialiasing). Bodies that stood
+        still for ``STILL_FRAMES`` renders are drawn from a cached layer (the table, the WPs, a waiting arm):
+        the image is the same."""
         poses = self._current_poses()
         placed = [(body, prim) for body, prim in self._placed(poses) if may_be_visible(cam, prim)]
         seen = {body for body, _ in placed}
         static_bodies, key = self._split_static({k: T for k, T in poses.items() if k[0] in seen})
         static = [prim for body, prim in placed if body in static_bodies]
         moving = [prim for body, prim in placed if body not in static_bodies]
-        rgb = self.rasteriser.render(cam, moving, supersample, blur_sigma_px, static=static,
-                                     static_key=(self._generation, key))
-        return rgb, view
+        return self.rasteriser.render(cam, moving, supersample, blur_sigma_px, static=static,
+                                      static_key=(self._generation, key))

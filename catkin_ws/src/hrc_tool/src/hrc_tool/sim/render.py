@@ -1,4 +1,5 @@
-"""pybullet renders of tagged boxes with exact ground truth, for tests and benchmarks.
+"""Camera renders of a pybullet client (TinyRenderer or the raster of ``hrc_tool.sim.raster``), and
+tagged-box scenes with exact ground truth for tests and benchmarks.
 
 Frames: ``world`` is the pybullet world (z up); ``camera`` is the camera *optical* frame
 (REP 103 optical: z forward, x right, y down), i.e. OpenCV's camera frame; ``tag`` is the frame
@@ -13,7 +14,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import cast
+from typing import Literal, cast, get_args
 
 import cv2
 import numpy as np
@@ -22,6 +23,8 @@ from numpy.typing import NDArray
 
 from hrc_common.geometry import FloatArray, rot_z
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
+from hrc_tool.sim.raster import DEFAULT_LIGHTING, RasterCamera
+from hrc_tool.sim.raster_scene import PybulletRaster
 
 TAG_LIFT_M = 0.0005
 """The tag quad floats this far above the box top (avoids z-fighting); the ground truth includes it."""
@@ -153,10 +156,77 @@ def render_rgb(client: int, camera: CameraSpec) -> tuple[NDArray[np.uint8], tupl
     view = view_matrix(camera)
     _, _, rgba, _, _ = p.getCameraImage(camera.width, camera.height, viewMatrix=view,
                                         projectionMatrix=projection_matrix(camera, client),
-                                        renderer=p.ER_TINY_RENDERER, shadow=0, lightDirection=[0.3, -0.5, 1.0],
-                                        physicsClientId=client)
+                                        renderer=p.ER_TINY_RENDERER, shadow=0,
+                                        lightDirection=list(DEFAULT_LIGHTING.direction_world), physicsClientId=client)
     rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3])
     return rgb, view
+
+
+RendererName = Literal["tiny", "raster"]
+RENDERER_NAMES: tuple[str, ...] = get_args(RendererName)
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """How a camera image is made.
+
+    ``renderer``: ``raster`` (``hrc_tool.sim.raster``, ~10x faster) or ``tiny`` (pybullet's TinyRenderer);
+    both sample one point per pixel centre with the same intrinsics. ``supersample`` s >= 1 renders s x s
+    samples per pixel and area-averages them; ``blur_sigma_px`` > 0 blurs with a Gaussian of that sigma in
+    output pixels: antialiasing, as a real sensor integrates over its pixels (cost: s^2, ~2 ms per blur
+    at 1280x720).
+    """
+
+    renderer: RendererName = "raster"
+    supersample: int = 1
+    blur_sigma_px: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.renderer not in RENDERER_NAMES:
+            raise ValueError(f"renderer must be one of {', '.join(RENDERER_NAMES)}, got {self.renderer!r}")
+        if isinstance(self.supersample, bool) or not isinstance(self.supersample, int) or self.supersample < 1:
+            raise ValueError(f"supersample must be an integer >= 1, got {self.supersample!r}")
+        if (isinstance(self.blur_sigma_px, bool) or not isinstance(self.blur_sigma_px, int | float)
+                or not math.isfinite(self.blur_sigma_px) or self.blur_sigma_px < 0.0):
+            raise ValueError(f"blur_sigma_px must be a number >= 0, got {self.blur_sigma_px!r}")
+
+
+DEFAULT_RENDER_OPTIONS = RenderOptions()
+
+
+def raster_camera(camera: CameraSpec) -> tuple[RasterCamera, tuple[float, ...]]:
+    """The raster's camera for ``camera`` (exactly ``intrinsics(camera)`` and the view matrix's pose),
+    and that view matrix."""
+    view = view_matrix(camera)
+    T_camera_world = np.asarray(np.linalg.inv(T_world_camera_from_view(view)), dtype=float)
+    return RasterCamera(intrinsics(camera), T_camera_world, camera.width, camera.height, camera.near_m, camera.far_m), view
+
+
+class CameraRenderer:
+    """Images of one pybullet client's cameras with either renderer (the raster keeps state between
+    frames: its buffers and the layer of bodies that stand still)."""
+
+    def __init__(self, client: int, options: RenderOptions = DEFAULT_RENDER_OPTIONS):
+        self.client = client
+        self.options = options
+        self._raster: PybulletRaster | None = None
+
+    def render(self, camera: CameraSpec, options: RenderOptions | None = None) -> tuple[NDArray[np.uint8], tuple[float, ...]]:
+        """(H, W, 3) uint8 image of ``camera``, intrinsics exactly ``intrinsics(camera)``, and the view matrix."""
+        opt = self.options if options is None else options
+        if opt.renderer == "raster":
+            if self._raster is None:
+                self._raster = PybulletRaster(self.client)
+            cam, view = raster_camera(camera)
+            return self._raster.render(cam, opt.supersample, opt.blur_sigma_px), view
+        s = opt.supersample
+        rgb, view = render_rgb(self.client, replace(camera, width=camera.width * s, height=camera.height * s))
+        if s > 1:
+            # cv2's stubs type the result as MatLike; resizing a uint8 image gives uint8.
+            rgb = cast(NDArray[np.uint8], cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA))
+        if opt.blur_sigma_px > 0.0:
+            rgb = cast(NDArray[np.uint8], cv2.GaussianBlur(rgb, (0, 0), opt.blur_sigma_px))
+        return np.ascontiguousarray(rgb), view
 
 
 class TagScene:
@@ -170,6 +240,7 @@ class TagScene:
         self.cache_dir = Path(cache_dir)
         self.px_per_cell = px_per_cell
         self.client = p.connect(p.DIRECT)
+        self.renderer = CameraRenderer(self.client)
         try:
             if table:
                 add_box(self.client, (0.0, 0.0, -0.01), (3.0, 3.0, 0.02), 0.0, (0.85, 0.85, 0.82, 1.0))
@@ -181,18 +252,12 @@ class TagScene:
             self.close()
             raise
 
-    def render(self, camera: CameraSpec, supersample: int = 1) -> Render:
-        """Render one frame. ``supersample`` > 1 renders s times larger and area-averages s x s blocks,
-        which anti-aliases edges like a real sensor integrating over its pixels (TinyRenderer samples
-        one point per pixel); the intrinsics of the result are still exactly ``intrinsics(camera)``."""
-        if supersample < 1:
-            raise ValueError(f"supersample must be >= 1, got {supersample}")
-        big = replace(camera, width=camera.width * supersample, height=camera.height * supersample)
-        rgb, view = render_rgb(self.client, big)
-        if supersample > 1:
-            # cv2's stubs type the result as MatLike; resizing a uint8 image gives uint8.
-            rgb = cast(NDArray[np.uint8], cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA))
-        rgb = np.ascontiguousarray(rgb)
+    def render(self, camera: CameraSpec, supersample: int = 1, renderer: RendererName = "tiny",
+               blur_sigma_px: float = 0.0) -> Render:
+        """Render one frame (``RenderOptions`` explains the arguments). ``supersample`` > 1 anti-aliases
+        edges like a real sensor integrating over its pixels; the intrinsics of the result are still exactly
+        ``intrinsics(camera)``. TinyRenderer by default: the perception figures were measured on it."""
+        rgb, view = self.renderer.render(camera, RenderOptions(renderer, supersample, blur_sigma_px))
         T_world_camera = T_world_camera_from_view(view)
         T_camera_world = np.linalg.inv(T_world_camera)
         T_camera_tag = {b.tag_id: T_camera_world @ T_world_tag(b) for b in self.boxes if b.tag_id is not None}

@@ -22,14 +22,16 @@ from numpy.typing import ArrayLike, NDArray
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Camera, Scene, Workpiece
 from hrc_tool.sim.render import (
+    DEFAULT_RENDER_OPTIONS,
     BoxSpec,
+    CameraRenderer,
     CameraSpec,
+    RenderOptions,
     T_world_camera_from_view,
     T_world_tag,
     add_box,
     add_tag_quad,
     intrinsics,
-    render_rgb,
     view_matrix,
 )
 from hrc_tool.sim.urdf import urdf_text
@@ -86,9 +88,15 @@ def _pose_matrix(xyz: ArrayLike, quat: ArrayLike) -> FloatArray:
 
 
 class StationWorld:
-    """A pybullet client (DIRECT, or GUI with ``gui=True``) holding one scene. Use as a context manager."""
+    """A pybullet client (DIRECT, or GUI with ``gui=True``) holding one scene. Use as a context manager.
 
-    def __init__(self, scene: Scene, cache_dir: Path, gui: bool = False, tag_px_per_cell: int = 16):
+    ``render_options`` say how camera images are made (renderer, antialiasing; ``render.RenderOptions``);
+    the default is the raster (``hrc_tool.sim.raster``), ~10x faster than TinyRenderer with the same tag
+    corners (``tests/unit/sim/test_raster.py``).
+    """
+
+    def __init__(self, scene: Scene, cache_dir: Path, gui: bool = False, tag_px_per_cell: int = 16,
+                 render_options: RenderOptions = DEFAULT_RENDER_OPTIONS):
         self.scene = scene
         self.cache_dir = Path(cache_dir)
         self.cache_dir.mkdir(parents=True, exist_ok=True)
@@ -99,6 +107,7 @@ class StationWorld:
             if gui:
                 p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=self.client)
             self._build(tag_px_per_cell)
+            self.renderer = CameraRenderer(self.client, render_options)
         except Exception:
             self.close()
             raise
@@ -214,9 +223,10 @@ class StationWorld:
 
     # --- rendering -------------------------------------------------------------------------------
 
-    def render(self, camera: CameraSpec) -> Frame:
-        """TinyRenderer image of ``camera``; its intrinsics are exactly ``K`` (half-pixel shift undone)."""
-        rgb, view = render_rgb(self.client, camera)
+    def render(self, camera: CameraSpec, options: RenderOptions | None = None) -> Frame:
+        """Image of ``camera`` (with this world's ``render_options`` unless ``options`` are given); its
+        intrinsics are exactly ``K`` with either renderer."""
+        rgb, view = self.renderer.render(camera, options)
         return Frame(rgb=rgb, K=intrinsics(camera), T_world_camera=T_world_camera_from_view(view))
 
     def world_camera_pose(self) -> FloatArray:
