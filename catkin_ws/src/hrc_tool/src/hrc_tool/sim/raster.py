@@ -158,13 +158,11 @@ def may_be_visible(cam: RasterCamera, prim: Primitive) -> bool:
         return False
     # The side planes of the view frustum through the image borders (inward normals): x >= x_left z, ...
     K = cam.K
-    x_left, x_right = (-0.5 - K[0, 2]) / K[0, 0], (cam.width - 0.5 - K[0, 2]) / K[0, 0]
-    y_top, y_bottom = (-0.5 - K[1, 2]) / K[1, 1], (cam.height - 0.5 - K[1, 2]) / K[1, 1]
-    for normal in ((1.0, 0.0, -x_left), (-1.0, 0.0, x_right), (0.0, 1.0, -y_top), (0.0, -1.0, y_bottom)):
-        n = np.asarray(normal)
-        if n @ c < -radius * np.linalg.norm(n):
-            return False
-    return True
+    x_left, x_right = float((-0.5 - K[0, 2]) / K[0, 0]), float((cam.width - 0.5 - K[0, 2]) / K[0, 0])
+    y_top, y_bottom = float((-0.5 - K[1, 2]) / K[1, 1]), float((cam.height - 0.5 - K[1, 2]) / K[1, 1])
+    x, y, z = float(c[0]), float(c[1]), float(c[2])
+    return (x - x_left * z >= -radius * math.hypot(1.0, x_left) and x_right * z - x >= -radius * math.hypot(1.0, x_right)
+            and y - y_top * z >= -radius * math.hypot(1.0, y_top) and y_bottom * z - y >= -radius * math.hypot(1.0, y_bottom))
 
 
 def base_colour(rgba: Sequence[float]) -> NDArray[np.float32]:
@@ -196,6 +194,7 @@ class _Frame:
     scratch_b: NDArray[np.bool_]     # (H * W,)
     palette: list[tuple[int, int, int]] = field(default_factory=lambda: [BACKGROUND_RGB])
     shaded_rects: list[tuple[int, int, int, int]] = field(default_factory=list)
+    drawn_rects: list[tuple[int, int, int, int]] = field(default_factory=list)   # of every item
 
     def shaded_under(self, rect: tuple[int, int, int, int]) -> bool:
         """Whether a shaded item has been drawn in the half-open ``rect`` (r0, r1, c0, c1)."""
@@ -205,8 +204,10 @@ class _Frame:
         if len(self.palette) > MAX_ITEMS:
             raise ValueError(f"more than {MAX_ITEMS} visible items in one frame: the raster's id buffer is 8-bit")
         self.palette.append((int(rgb[0]), int(rgb[1]), int(rgb[2])))
-        if shaded and rect is not None:
-            self.shaded_rects.append(rect)
+        if rect is not None:
+            self.drawn_rects.append(rect)
+            if shaded:
+                self.shaded_rects.append(rect)
         return len(self.palette) - 1
 
     def shade_factor(self, normals_camera: NDArray[np.float32]) -> NDArray[np.float32]:
@@ -250,16 +251,13 @@ def _spans(planes: FloatArray, v_px: NDArray[np.float32], width: int, rows: tupl
         if last < first:
             return None
     v = v_px[first:last + 1].astype(float)
-    lo = np.zeros_like(v)
-    hi = np.full_like(v, width - 1.0)
-    for a, b, c in planes:
-        g = b * v + c
-        if a > 1e-12:
-            lo = np.maximum(lo, -g / a)
-        elif a < -1e-12:
-            hi = np.minimum(hi, -g / a)
-        else:
-            hi = np.where(g >= 0.0, hi, -1.0)
+    a = planes[:, :1]
+    g = planes[:, 1:2] * v[None, :] + planes[:, 2:3]            # (k, rows): a u + g >= 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = -g / a
+    lo = np.maximum(np.max(np.where(a > 1e-12, bound, 0.0), axis=0), 0.0)
+    hi = np.minimum(np.min(np.where(a < -1e-12, bound, width - 1.0), axis=0), width - 1.0)
+    hi[np.any((np.abs(a) <= 1e-12) & (g < 0.0), axis=0)] = -1.0
     valid = np.flatnonzero(np.ceil(lo) <= np.floor(hi))
     if valid.size == 0:
         return None
@@ -402,20 +400,15 @@ def _hull_pixels(fr: _Frame, points_camera: FloatArray) -> _Pixels | None:
         hull = cv2.convexHull(uv.astype(np.float32)).reshape(-1, 2).astype(float)
         if len(hull) < 3:
             return None
-        centre = hull.mean(axis=0)
-        planes = []
-        for i in range(len(hull)):
-            a, b = hull[i], hull[(i + 1) % len(hull)]
-            normal = np.array([a[1] - b[1], b[0] - a[0]])
-            size = float(np.linalg.norm(normal))
-            if size == 0.0:
-                continue
-            normal /= size
-            c = -float(normal @ a)
-            if normal @ centre + c < 0.0:
-                normal, c = -normal, -c
-            planes.append([normal[0], normal[1], c + 0.5])
-        span = _spans(np.array(planes), fr.v_px, cam.width, (float(hull[:, 1].min()) - 0.5, float(hull[:, 1].max()) + 0.5))
+        nxt = np.roll(hull, -1, axis=0)
+        normal = np.column_stack([hull[:, 1] - nxt[:, 1], nxt[:, 0] - hull[:, 0]])
+        size = np.hypot(normal[:, 0], normal[:, 1])
+        keep = size > 0.0
+        normal = normal[keep] / size[keep, None]
+        c = -np.sum(normal * hull[keep], axis=1)
+        inward = np.where(normal @ hull.mean(axis=0) + c < 0.0, -1.0, 1.0)
+        planes = np.column_stack([normal * inward[:, None], c * inward + 0.5])
+        span = _spans(planes, fr.v_px, cam.width, (float(hull[:, 1].min()) - 0.5, float(hull[:, 1].max()) + 0.5))
     if span is None:
         return None
     r0, r1, lo, hi = span
@@ -477,11 +470,37 @@ def _radial(px: _Pixels, t: NDArray[np.float32], sel: NDArray[np.intp], centre: 
     return out
 
 
-_CUBE = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+_OCTAGON = np.array([[math.cos(k * math.pi / 4.0), math.sin(k * math.pi / 4.0)] for k in range(8)]) / math.cos(math.pi / 8.0)
+"""Vertices of an octagon circumscribing the unit circle."""
+
+
+def _disc_outline(centre: FloatArray, e1: FloatArray, e2: FloatArray, radius: float) -> FloatArray:
+    """(8, 3) vertices of an octagon around the disc (centre, orthonormal in-plane axes e1, e2, radius): its
+    hull contains the disc."""
+    out: FloatArray = centre + radius * (_OCTAGON[:, :1] * e1 + _OCTAGON[:, 1:] * e2)
+    return out
+
+
+def _normal_basis(n: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Two unit vectors normal to the unit vector n and to each other."""
+    e1 = np.array([-n[1], n[0], 0.0]) if abs(n[2]) < 0.9 else np.array([0.0, -n[2], n[1]])
+    e1 /= math.sqrt(float(e1 @ e1))
+    e2 = np.array([n[1] * e1[2] - n[2] * e1[1], n[2] * e1[0] - n[0] * e1[2], n[0] * e1[1] - n[1] * e1[0]])
+    return e1, e2
+
+
+def _sphere_outline(c: FloatArray, r: float) -> FloatArray:
+    """Points whose projected hull contains the sphere's: an octagon around the tangent cone's circle in the
+    plane through the centre normal to the line of sight (a cube around the sphere if the camera is inside)."""
+    d = float(np.linalg.norm(c))
+    if d <= r * 1.001:
+        return c + r * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+    e1, e2 = _normal_basis(c / d)
+    return _disc_outline(c, e1, e2, r * d / math.sqrt(d * d - r * r))
 
 
 def _draw_sphere(fr: _Frame, c: FloatArray, r: float, colour: NDArray[np.float32]) -> None:
-    px = _hull_pixels(fr, c + r * _CUBE)
+    px = _hull_pixels(fr, _sphere_outline(c, r))
     if px is None:
         return
     t, hit = _sphere_hit(px.x, px.y, c, r)
@@ -493,9 +512,10 @@ def _draw_cylinder(fr: _Frame, T_camera_cyl: FloatArray, r: float, length: float
     a = T_camera_cyl[:3, 2]
     mid = T_camera_cyl[:3, 3]
     p0, p1 = mid - 0.5 * length * a, mid + 0.5 * length * a
-    e1, e2 = T_camera_cyl[:3, 0] * r, T_camera_cyl[:3, 1] * r
-    ends = (p0 - r * a, p1 + r * a) if capsule else (p0, p1)
-    px = _hull_pixels(fr, np.array([q + i * e1 + j * e2 for q in ends for i in (-1, 1) for j in (-1, 1)]))
+    # The cylinder is the hull of its cap discs, the capsule of its end spheres.
+    e1, e2 = T_camera_cyl[:3, 0], T_camera_cyl[:3, 1]
+    outline = np.vstack([_sphere_outline(q, r) if capsule else _disc_outline(q, e1, e2, r) for q in (p0, p1)])
+    px = _hull_pixels(fr, outline)
     if px is None:
         return
     x, y = px.x, px.y
@@ -511,21 +531,25 @@ def _draw_cylinder(fr: _Frame, T_camera_cyl: FloatArray, r: float, length: float
     t = np.where(hit, t, f32(np.inf))
     part = np.zeros(t.shape, np.int8)    # 0 side, 1 the p0 end, 2 the p1 end
     ends_normal = (-a, a)
+    rest = np.flatnonzero(~hit)          # the ends can only show where the side is missed
+    xr, yr = x[rest], y[rest]
+    t_rest = t[rest]
     for k, q in enumerate((p0, p1)):
         if capsule:
-            tq, hq = _sphere_hit(x, y, q, r)
-            better = hq & (tq < t) & (tq >= fr.cam.near_m)
+            tq, hq = _sphere_hit(xr, yr, q, r)
+            better = hq & (tq < t_rest) & (tq >= fr.cam.near_m)
         else:
             normal = ends_normal[k]
             if normal @ q >= 0.0:
                 continue  # this cap faces away
             with np.errstate(divide="ignore", invalid="ignore"):
-                tq = f32(normal @ q) / (f32(normal[0]) * x + f32(normal[1]) * y + f32(normal[2]))
-            dx, dy, dz = tq * x - f32(q[0]), tq * y - f32(q[1]), tq - f32(q[2])
-            better = (dx * dx + dy * dy + dz * dz <= f32(r * r)) & (tq > 0.0) & ~hit
-        t = np.where(better, tq, t)
-        part[better] = k + 1
-        hit |= better
+                tq = f32(normal @ q) / (f32(normal[0]) * xr + f32(normal[1]) * yr + f32(normal[2]))
+            dx, dy, dz = tq * xr - f32(q[0]), tq * yr - f32(q[1]), tq - f32(q[2])
+            better = (dx * dx + dy * dy + dz * dz <= f32(r * r)) & (tq > 0.0)
+        t_rest = np.where(better, tq, t_rest)
+        part[rest[better]] = k + 1
+    t[rest] = t_rest
+    hit[rest] = part[rest] > 0
 
     def normals(sel: NDArray[np.intp]) -> NDArray[np.float32]:
         which = part[sel]
@@ -548,7 +572,7 @@ def _draw_cylinder(fr: _Frame, T_camera_cyl: FloatArray, r: float, length: float
 
 @dataclass
 class _Layer:
-    """Depth, id and shade buffers of the static primitives of one camera, and their palette."""
+    """Depth, id and shade buffers of the static primitives of one camera, their palette and their image."""
 
     key: Hashable
     iz: NDArray[np.float32]
@@ -556,6 +580,7 @@ class _Layer:
     shade: NDArray[np.uint8]
     palette: list[tuple[int, int, int]]
     shaded_rects: list[tuple[int, int, int, int]]
+    rgb: NDArray[np.uint8]
 
 
 class Rasteriser:
@@ -586,29 +611,30 @@ class Rasteriser:
         if not (math.isfinite(blur_sigma_px) and blur_sigma_px >= 0.0):
             raise ValueError(f"blur_sigma_px must be >= 0, got {blur_sigma_px!r}")
         big = camera.scaled(supersample) if supersample > 1 else camera
-        fr = self._frame(big)
         key = None if static_key is None else (static_key, supersample, big.width, big.height, big.near_m, big.far_m,
                                                 big.K.tobytes(), big.T_camera_world.tobytes())
-        layer = self._layer
-        if key is not None and layer is not None and layer.key == key:
+        layer = self._layer if key is not None and self._layer is not None and self._layer.key == key else None
+        fr = self._frame(big, clear=layer is None)
+        if layer is None:
+            self._draw(fr, static)
+            if key is not None:
+                self._layer = layer = _Layer(key, fr.iz.copy(), fr.ids.copy(), fr.shade.copy(), list(fr.palette),
+                                             list(fr.shaded_rects), self._resolve(fr))
+        else:
             np.copyto(fr.iz, layer.iz)
             np.copyto(fr.ids, layer.ids)
             np.copyto(fr.shade, layer.shade)
             fr.palette, fr.shaded_rects = list(layer.palette), list(layer.shaded_rects)
-        else:
-            self._draw(fr, static)
-            if key is not None:
-                self._layer = _Layer(key, fr.iz.copy(), fr.ids.copy(), fr.shade.copy(), list(fr.palette),
-                                     list(fr.shaded_rects))
+        fr.drawn_rects = []
         self._draw(fr, primitives)
-        rgb = self._resolve(fr)
+        rgb = self._resolve(fr, layer.rgb if layer is not None else None)
         if supersample > 1:
             rgb = np.asarray(cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA), dtype=np.uint8)
         if blur_sigma_px > 0.0:
             rgb = np.asarray(cv2.GaussianBlur(rgb, (0, 0), blur_sigma_px), dtype=np.uint8)
         return rgb
 
-    def _frame(self, cam: RasterCamera) -> _Frame:
+    def _frame(self, cam: RasterCamera, clear: bool = True) -> _Frame:
         key = (cam.height, cam.width)
         n = cam.height * cam.width
         if key not in self._buffers:
@@ -617,9 +643,10 @@ class Rasteriser:
             self._scratch[key] = (np.empty(n, np.float32), np.empty(n, np.bool_), np.empty(n, np.bool_))
         iz, ids, shade, _, _ = self._buffers[key]
         scratch_f, scratch_a, scratch_b = self._scratch[key]
-        iz.fill(np.float32(1.0 / cam.far_m))
-        ids.fill(0)
-        shade.fill(255)
+        if clear:
+            iz.fill(np.float32(1.0 / cam.far_m))
+            ids.fill(0)
+            shade.fill(255)
         u = np.arange(cam.width, dtype=np.float32)
         v = np.arange(cam.height, dtype=np.float32)
         K = cam.K
@@ -646,34 +673,23 @@ class Rasteriser:
             else:
                 _draw_mesh(fr, prim, T_cw @ prim.T_world_mesh)
 
-    def _resolve(self, fr: _Frame) -> NDArray[np.uint8]:
-        """Colours from ids (one table lookup), times the shade where shaded items were drawn."""
+    def _resolve(self, fr: _Frame, base: NDArray[np.uint8] | None = None) -> NDArray[np.uint8]:
+        """Colours from ids (one table lookup), times the shade where shaded items were drawn. With ``base``,
+        the image of the static layer, only the rects of the items drawn since are looked up again."""
         _, _, _, ids3, out = self._buffers[(fr.cam.height, fr.cam.width)]
         lut = np.zeros((1, 256, 3), np.uint8)
         lut[0, :len(fr.palette)] = np.array(fr.palette, dtype=np.uint8)
-        cv2.merge([fr.ids, fr.ids, fr.ids], dst=ids3)
-        cv2.LUT(ids3, lut, dst=out)
-        for r0, r1, c0, c1 in _merge_rects(fr.shaded_rects):
+        if base is None:
+            cv2.merge([fr.ids, fr.ids, fr.ids], dst=ids3)
+            cv2.LUT(ids3, lut, dst=out)
+            rects = fr.shaded_rects
+        else:
+            np.copyto(out, base)
+            rects = fr.drawn_rects
+        # A rect's colours are a function of the buffers alone, so overlapping rects need no care.
+        for r0, r1, c0, c1 in rects:
+            ids = fr.ids[r0:r1, c0:c1]
             sh = fr.shade[r0:r1, c0:c1]
-            block = out[r0:r1, c0:c1]
-            block[...] = cv2.multiply(block, cv2.merge([sh, sh, sh]), scale=1.0 / 255.0)
+            out[r0:r1, c0:c1] = cv2.multiply(cv2.LUT(cv2.merge([ids, ids, ids]), lut), cv2.merge([sh, sh, sh]),
+                                              scale=1.0 / 255.0)
         return out.copy()
-
-
-def _merge_rects(rects: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
-    """Rects (r0, r1, c0, c1), half-open, merged until none overlap (a pixel must be shaded once)."""
-    out = list(rects)
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                a, b = out[i], out[j]
-                if a[0] < b[1] and b[0] < a[1] and a[2] < b[3] and b[2] < a[3]:
-                    out[i] = (min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3]))
-                    del out[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return out
