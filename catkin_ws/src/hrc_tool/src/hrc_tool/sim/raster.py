@@ -400,14 +400,19 @@ def _hull_pixels(fr: _Frame, points_camera: FloatArray) -> _Pixels | None:
         hull = cv2.convexHull(uv.astype(np.float32)).reshape(-1, 2).astype(float)
         if len(hull) < 3:
             return None
-        nxt = np.roll(hull, -1, axis=0)
-        normal = np.column_stack([hull[:, 1] - nxt[:, 1], nxt[:, 0] - hull[:, 0]])
-        size = np.hypot(normal[:, 0], normal[:, 1])
-        keep = size > 0.0
-        normal = normal[keep] / size[keep, None]
-        c = -np.sum(normal * hull[keep], axis=1)
-        inward = np.where(normal @ hull.mean(axis=0) + c < 0.0, -1.0, 1.0)
-        planes = np.column_stack([normal * inward[:, None], c * inward + 0.5])
+        edge = np.empty_like(hull)
+        edge[:-1] = hull[1:] - hull[:-1]
+        edge[-1] = hull[0] - hull[-1]
+        planes = np.empty((len(hull), 3))
+        planes[:, 0], planes[:, 1] = -edge[:, 1], edge[:, 0]
+        size = np.sqrt(planes[:, 0] ** 2 + planes[:, 1] ** 2)
+        size[size == 0.0] = np.inf                               # a repeated vertex: a void plane 0 u + 0 v + 0.5
+        planes[:, :2] /= size[:, None]
+        planes[:, 2] = -(planes[:, 0] * hull[:, 0] + planes[:, 1] * hull[:, 1])
+        centre = hull.sum(axis=0) / len(hull)
+        inward = np.where(planes[:, :2] @ centre + planes[:, 2] < 0.0, -1.0, 1.0)
+        planes *= inward[:, None]
+        planes[:, 2] += 0.5
         span = _spans(planes, fr.v_px, cam.width, (float(hull[:, 1].min()) - 0.5, float(hull[:, 1].max()) + 0.5))
     if span is None:
         return None

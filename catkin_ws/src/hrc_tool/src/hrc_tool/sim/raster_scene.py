@@ -121,11 +121,13 @@ class PybulletRaster:
         self._n_bodies = -1
         self._generation = 0                  # shapes read again -> a new static layer
         self._last_pose: dict[int, bytes] = {}
+        self._com_base: dict[int, FloatArray] = {}     # body -> T_com_base (inverse of its local inertial frame)
         self._still: dict[int, int] = {}
 
     def refresh(self) -> None:
         """Read every body's visual shapes again (after ``changeVisualShape``, say)."""
         self._visuals = {}
+        self._com_base = {}
         self._n_bodies = -1
         self._generation += 1
         self._sync_bodies()
@@ -139,6 +141,7 @@ class PybulletRaster:
         bodies = {p.getBodyUniqueId(k, physicsClientId=c) for k in range(n)}
         for body in set(self._visuals) - bodies:
             del self._visuals[body]
+            self._com_base.pop(body, None)
         for body in sorted(bodies - set(self._visuals)):
             self._visuals[body] = [self._visual(body, data) for data in p.getVisualShapeData(body, physicsClientId=c)]
         self._n_bodies = n
@@ -158,19 +161,40 @@ class PybulletRaster:
 
     def _link_poses(self) -> dict[tuple[int, int], FloatArray]:
         c = self.client
-        poses: dict[tuple[int, int], FloatArray] = {}
+        keys: list[tuple[int, int]] = []
+        xyz: list[object] = []
+        quats: list[object] = []
         for body, visuals in self._visuals.items():
             wanted = {v.link for v in visuals}
             if -1 in wanted:
                 pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=c)
-                inertial = p.getDynamicsInfo(body, -1, physicsClientId=c)
-                poses[(body, -1)] = _pose(pos, orn) @ np.linalg.inv(_pose(inertial[3], inertial[4]))
+                keys.append((body, -1))
+                xyz.append(pos)
+                quats.append(orn)
             moving = sorted(wanted - {-1})
             if moving:
                 states = p.getLinkStates(body, moving, computeForwardKinematics=True, physicsClientId=c)
                 for link, state in zip(moving, states, strict=True):
-                    poses[(body, link)] = _pose(state[4], state[5])
+                    keys.append((body, link))
+                    xyz.append(state[4])
+                    quats.append(state[5])
+        if not keys:
+            return {}
+        T = np.tile(np.eye(4), (len(keys), 1, 1))
+        T[:, :3, :3] = quat_to_matrix(np.asarray(quats, dtype=float))
+        T[:, :3, 3] = np.asarray(xyz, dtype=float)
+        poses = dict(zip(keys, T, strict=True))
+        for key in keys:
+            if key[1] == -1:
+                # pybullet reports a base's COM frame; the visual frames hang off its link frame.
+                poses[key] = poses[key] @ self._T_com_base(key[0])
         return poses
+
+    def _T_com_base(self, body: int) -> FloatArray:
+        if body not in self._com_base:
+            inertial = p.getDynamicsInfo(body, -1, physicsClientId=self.client)
+            self._com_base[body] = np.asarray(np.linalg.inv(_pose(inertial[3], inertial[4])), dtype=float)
+        return self._com_base[body]
 
     def primitives(self) -> list[Primitive]:
         """Every visual shape at its current pose (world frame)."""
