@@ -282,6 +282,19 @@ def test_moving_arm_and_hand_renders_equal_uncached_renders(table1: StationWorld
         table1.set_human(None)
 
 
+@pytest.mark.parametrize("width, height, supersample", [(1280, 720, 1), (640, 480, 1), (1280, 720, 2)])
+def test_flat_scene_is_bit_identical_to_tinyrenderer(cache: Path, width: int, height: int, supersample: int) -> None:
+    """Table, yawed boxes and tags only (no curved part): same sampling and shader give the same bytes."""
+    scene = load_scene(SCENES / "table1.yaml")
+    boxes = boxes_from_scene(scene, yaws_rad=[0.3, -0.2, 0.1, -0.35])
+    with TagScene(boxes, cache) as ts:
+        cam = camera_from_scene(scene, width, height)
+        tiny = ts.render(cam, supersample=supersample, renderer="tiny")
+        raster = ts.render(cam, supersample=supersample, renderer="raster")
+    assert np.array_equal(tiny.rgb, raster.rgb)
+    assert np.array_equal(tiny.K, raster.K)
+
+
 # --- perception on raster renders -----------------------------------------------------------------------------
 
 
