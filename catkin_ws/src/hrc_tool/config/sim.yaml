@@ -17,6 +17,7 @@ robot_sim:
   ee_camera_width: 320           # px, EE camera photo
   ee_camera_height: 240          # px
   ee_camera_vfov_deg: 60.0       # deg, vertical field of view
+  ee_camera_renderer: raster     # raster (fast) | tiny (pybullet's TinyRenderer); see sim_camera/renderer
   tf_rate_hz: 50.0               # Hz (sim time), TF of the arm links
   play_sound: true               # play the completion chime where an audio device exists
   world_camera_gt_frame: sim_camera_optical_frame   # static TF of the world camera's true pose (evaluation/RViz only)
@@ -40,4 +41,9 @@ sim_camera:
                                  # i.e. published before the gated clock passes, (k + latency_frames) / rate_hz.
                                  # 1: renders overlap the simulation, nothing waits at real time if the camera keeps up;
                                  # 0: the clock stands still for every render (no image latency in sim time).
+  renderer: raster               # raster (hrc_tool.sim.raster: ~15 ms per 1280x720 frame, arm and hand moving)
+                                 # | tiny (pybullet's TinyRenderer, ~190 ms); same K, tag corners within 0.5 px
+  supersample: 1                 # samples per pixel and axis, area-averaged (1 = one point per pixel, as TinyRenderer;
+                                 # s costs s^2 the render time)
+  blur_sigma_px: 0.0             # px, sigma of a Gaussian blur of the image (0 = none; ~2 ms at 1280x720)
   cache_dir: ""

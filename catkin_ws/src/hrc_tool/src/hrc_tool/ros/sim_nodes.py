@@ -37,6 +37,7 @@ from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams
 from hrc_tool.sim.photo_task import PhotoParams
+from hrc_tool.sim.render import RenderOptions
 from hrc_tool.sim.robot_action import RobotAction
 from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
 
@@ -115,7 +116,13 @@ class RobotSimNode:
             # pybullet's GUI client aborts the whole process without a display: stay headless instead.
             rospy.logerr(f"{rospy.get_name()}: gui:=true but no DISPLAY is set: running headless")
             gui = False
-        self.world = StationWorld(self.scene, cache, gui=gui)
+        renderer = str(param("ee_camera_renderer", "raster"))
+        try:
+            ee_options = RenderOptions(renderer=renderer)  # type: ignore[arg-type]  # checked by RenderOptions
+        except ValueError as exc:
+            rospy.logfatal(f"{rospy.get_name()}: invalid parameter ~ee_camera_renderer: {exc}")
+            raise SystemExit(2) from exc
+        self.world = StationWorld(self.scene, cache, gui=gui, render_options=ee_options)
         _check_scene(self.scene)
         self.chime = sound.write_chime(cache)
         self.player = sound.audio_player() if bool(param("play_sound", True)) else None
@@ -396,7 +403,8 @@ class SimCameraNode:
         except ValueError as exc:
             rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
             raise SystemExit(2) from exc
-        self.world = StationWorld(self.scene, _cache_dir())
+        self.render_options = load_params(RenderOptions)
+        self.world = StationWorld(self.scene, _cache_dir(), render_options=self.render_options)
         self.cond = threading.Condition()
         self.frames = CameraFrames(schedule, self.skeleton_timeout_s)
         self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)
@@ -408,7 +416,8 @@ class SimCameraNode:
         rospy.Subscriber(GT_SKELETON_TOPIC, Skeleton, self.on_skeleton, queue_size=100)
         rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}, "
                       f"each frame published within {schedule.latency_frames} period(s) of its exposure when robot_sim "
-                      "waits for it (camera_sync)")
+                      f"waits for it (camera_sync); renderer {self.render_options.renderer} (supersample "
+                      f"{self.render_options.supersample}, blur {self.render_options.blur_sigma_px} px)")
 
     def on_joints(self, msg: JointState) -> None:
         q = np.asarray(msg.position, dtype=float)
