@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import Scene
 from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineOut, BaselineParams
 from hrc_tool.experiment.lockstep_camera import CameraStats, LockstepCamera, LockstepCameraParams, hand_and_elbow
-from hrc_tool.experiment.measures import HUMAN_EVENTS, MeasureParams, TrialMeasures, closest_hand
+from hrc_tool.experiment.measures import HUMAN_EVENTS, MeasureParams, Timeline, TrialMeasures, closest_hand
 from hrc_tool.experiment.session_log import SessionLog, SessionSummary
 from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.human.population import make_participant, participant_scene
@@ -61,6 +62,7 @@ class LockstepResult:
     trace: list[tuple[float, tuple[int, ...], bool, str, int, FloatArray, FloatArray, FloatArray]] = field(default_factory=list)
     algorithm: int = TOOL
     violations: int = 0   # the controller's own count (tool: goal_done under a robot constraint; baseline: before the announcement)
+    timeline: Timeline | None = None   # the samples behind the measures (EE, true and tracked hand), for distributions
 
     @property
     def measures(self) -> TrialMeasures:
@@ -114,14 +116,16 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
                          goal_params: GoalPoseParams | None = None, rate_hz: float = TRACKER_RATE_HZ,
                          algorithm: int = TOOL, baseline: BaselineParams | None = None,
                          measure_params: MeasureParams | None = None, camera: LockstepCameraParams | None = None,
-                         nominal_scene: Scene | None = None, wait_for_tool: bool | None = None) -> LockstepResult:
+                         nominal_scene: Scene | None = None, wait_for_tool: bool | None = None,
+                         progress: Callable[[float, int, int], None] | None = None) -> LockstepResult:
     """One session of the participant ``seed`` on ``scene`` (already randomised if wanted), its tracker at
     ``rate_hz``, with ``algorithm`` 1 (the tool, ``tool`` params) or 2 (the Algorithm 2 baseline, ``baseline``
     params). Frames a hard participant holds (bursts) reach the tool in one clump with their capture stamps, as
     skeleton_playback delivers them. The result's ``measures`` are the study's (``measure_params``; the photo
     hold defaults to the robot action's). ``camera``: WP inputs from rendered images (``nominal_scene``: the
     scene file perception is configured with, for its nominal fallback); ``wait_for_tool`` (default: with a
-    camera) holds the participant at home until the controller is ready."""
+    camera) holds the participant at home until the controller is ready. ``progress(t, human tasks completed,
+    robot tasks done)`` is called once per second of sim time (a study runner's progress bar)."""
     if algorithm not in (TOOL, BASELINE):
         raise ValueError(f"algorithm must be 1 (the tool) or 2 (the baseline), got {algorithm!r}")
     tool = tool or ToolParams()
@@ -138,7 +142,7 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
                                                          nominal_scene=nominal_scene)
         wait = cam is not None if wait_for_tool is None else wait_for_tool
         result = _run(scene, seed, T_base_tracker, driver, max_duration_s, population, trace_every_s, world, goal_params,
-                      rate_hz, measure_params, cam, wait)
+                      rate_hz, measure_params, cam, wait, progress)
         result.algorithm = algorithm
         return result
     finally:
@@ -150,7 +154,8 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
 def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDriver | _BaselineDriver,
          max_duration_s: float, population: ParticipantPopulation | None, trace_every_s: float, world: StationWorld,
          goal_params: GoalPoseParams | None, rate_hz: float, measure_params: MeasureParams,
-         cam: LockstepCamera | None = None, wait_for_tool: bool = False) -> LockstepResult:
+         cam: LockstepCamera | None = None, wait_for_tool: bool = False,
+         progress: Callable[[float, int, int], None] | None = None) -> LockstepResult:
     action = RobotAction(world, ArmParams(), PhotoParams(hold_s=measure_params.photo_hold_s))
     pscene = participant_scene(scene, T_base_tracker)
     participant = make_participant(pscene, seed, population)
@@ -185,7 +190,8 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
     human_finished = False
     trace = []
     stalls: list[tuple[float, str]] = []
-    next_trace = 0.0
+    next_trace = next_progress = 0.0
+    n_human_done = 0
     while t < max_duration_s:
         hands: list[tuple[FloatArray, float | None]] = []
         extra = ToolInputs()
@@ -213,6 +219,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
                     log.human_event(e.time_s, str(e.kind), e.wp)
                 if str(e.kind) == "task_completed":   # announced (human/task_done): Algorithm 2's only human input
                     task_done.append(e.wp)
+                    n_human_done += 1
             _, hand, _, _ = process_frame(step.frame, T_base_tracker)
             true_hand = closest_hand(step.true_joints_xyz)
             if true_hand is not None:
@@ -252,11 +259,15 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
             log.robot_goal_done(t, astep.done_wp)
             new_done.append(astep.done_wp)
             human_done_for_participant.append(astep.done_wp)
+        if progress is not None and t >= next_progress:
+            progress(t, n_human_done, len(robot_done))
+            next_progress += 1.0
         if human_finished and len(robot_done) == scene.n_wp:
             break
     completed = human_finished and len(robot_done) == scene.n_wp
     controller = "ToolCore.step" if isinstance(driver, _ToolDriver) else "BaselineCore.step"
     return LockstepResult(completed, t, robot_done, human_events, log.summary(t), driver.last, trace=trace, stalls=stalls,
                           violations=cmd.violations, camera=None if cam is None else cam.stats, start_s=start_s,
+                          timeline=log.timeline(),
                           costs={"participant.step": (n_part, s_part), controller: (n_steps, s_ctrl),
                                  "RobotAction.step": (n_steps, s_robot)})

@@ -1,0 +1,338 @@
+"""The user study of seed paper Sections 5-6, simulated (SPEC 5): its plan, one trial in lockstep, the trial
+records kept on disk, and the statistics over them. ROS-free; ``study_live`` runs the same plan on the live
+ROS graph, ``scripts/run_experiment`` drives both and ``scripts/study_report`` writes the report.
+
+**Design.** Participant k (k = 0 .. n-1) is the simulated participant of seed k on its own randomised WP
+layout (``load_station_scene(scene, k)``); both of its trials use that one layout, as both of a person's trials
+used one station setup in the paper, so that the paired difference is the algorithm's and not the layout's.
+Each participant does the task once with Algorithm 1 (the tool, default profile, ``arm`` "alg1") and once with
+Algorithm 2 (the baseline, "alg2"), in an order drawn from the study seed (a fair coin per participant, as
+the paper's random choice of the first algorithm); the paper profile ("paper", Algorithm 1 with
+``config/tool_paper.yaml``) runs third, as an arm reported beside the two. The simulated participant does not
+learn or tire, so the order cannot change a measure (the records keep it, and the runner runs the trials of a
+participant in it); it is drawn because the protocol draws it.
+
+**Conditions** (``Condition``): the world-camera rate of the lockstep path (``camera_hz``; 0 = the scene's
+poses, no camera), and the parameters a sweep varies: the photo hold (``photo_hold_s``: robot_sim's
+``hold_s`` and the measures' robot-task length), the participant's task times (``task_time_scale``: mean,
+spread and T_min of every human task) and the robot's speed (``robot_speed_scale``: the tool's and the
+baseline's cruise speeds and Cartesian limits; <= 1, the JACO2's limits are the defaults).
+
+**Records.** One JSON per finished trial, ``trials/<key>.json`` (written whole or not at all, so an
+interrupted trial leaves nothing and is redone), holding the plan entry, the condition, the session summary
+(``SessionSummary.to_dict``: the measures at its top level, per-WP records, the intervals of who did what
+when, the timeline), the wall time and the real-time factor.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hrc_calibration.extrinsics import load_extrinsics
+from hrc_common.geometry import FloatArray
+from hrc_common.scene import Scene, TaskTime, load_scene
+from hrc_tool.baseline.fixed_order import BaselineParams
+from hrc_tool.experiment.lockstep_camera import LockstepCameraParams
+from hrc_tool.experiment.measures import MeasureParams, Timeline, TrialMeasures, hand_ee_distances
+from hrc_tool.experiment.station_lockstep import run_station_lockstep
+from hrc_tool.experiment.stats import MeasureStats, compare_algorithms
+from hrc_tool.sim.layout import load_station_scene
+from hrc_tool.tool.core import ToolParams
+
+SCHEMA = 1
+
+
+@dataclass(frozen=True)
+class Arm:
+    name: str        # key in records and tables
+    algorithm: int   # 1 the tool, 2 the baseline
+    profile: str     # tool profile: default | paper ("-" for the baseline)
+    label: str
+
+
+ARMS: dict[str, Arm] = {
+    "alg1": Arm("alg1", 1, "default", "Algorithm 1 (tool, default profile)"),
+    "alg2": Arm("alg2", 2, "-", "Algorithm 2 (fixed-order baseline)"),
+    "paper": Arm("paper", 1, "paper", "Algorithm 1, paper profile"),
+}
+PAIRED_ARMS = ("alg1", "alg2")   # the paper's comparison, in random order per participant
+
+SWEEP_KEYS = ("photo_hold_s", "task_time_scale", "robot_speed_scale")
+DISTANCE_BIN_M = 0.02   # m, bins of the per-sample hand-EE distance histogram kept per trial
+
+
+@dataclass(frozen=True)
+class Condition:
+    camera_hz: float = 0.5          # lockstep world camera, frames per s of sim time (0 = no camera)
+    photo_hold_s: float = 1.0       # s, the photo hold (robot_sim hold_s; config/sim.yaml)
+    task_time_scale: float = 1.0    # x the scene's human task times (mean, std, T_min)
+    robot_speed_scale: float = 1.0  # x the cruise speeds and Cartesian limits of tool and baseline (<= 1)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.camera_hz) and self.camera_hz >= 0):
+            raise ValueError(f"camera_hz must be >= 0, got {self.camera_hz!r}")
+        for name in ("photo_hold_s", "task_time_scale", "robot_speed_scale"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        if self.robot_speed_scale > 1.0:
+            raise ValueError(f"robot_speed_scale must be <= 1 (the defaults are the JACO2's limits), got {self.robot_speed_scale}")
+
+    def with_value(self, key: str, value: float) -> Condition:
+        if key not in SWEEP_KEYS:
+            raise ValueError(f"cannot sweep {key!r}; known are {SWEEP_KEYS}")
+        return dataclasses.replace(self, **{key: float(value)})
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    participant: int       # participant number = participant seed = layout seed
+    arm: str
+    position: int          # 1, 2, 3: which trial of this participant
+    order: tuple[str, ...]  # this participant's arms in the order run
+
+    @property
+    def key(self) -> str:
+        return f"p{self.participant:02d}_{self.arm}"
+
+    @property
+    def algorithm(self) -> int:
+        return ARMS[self.arm].algorithm
+
+    @property
+    def profile(self) -> str:
+        return ARMS[self.arm].profile
+
+
+def participant_orders(participants: Sequence[int], seed: int, arms: Sequence[str]) -> dict[int, tuple[str, ...]]:
+    """Per participant, the order of its trials: alg1 and alg2 by a fair coin from ``seed`` (drawn for every
+    participant number up to the largest, so a participant's order does not depend on which others run),
+    then any further arm (the paper profile)."""
+    for a in arms:
+        if a not in ARMS:
+            raise ValueError(f"unknown arm {a!r}; known are {sorted(ARMS)}")
+    if not participants:
+        return {}
+    rng = np.random.default_rng(seed)
+    coins = rng.random(max(participants) + 1) < 0.5
+    out = {}
+    for k in participants:
+        pair = [a for a in PAIRED_ARMS if a in arms]
+        if coins[k]:
+            pair.reverse()
+        out[k] = (*pair, *[a for a in arms if a not in PAIRED_ARMS])
+    return out
+
+
+def plan(participants: Sequence[int], seed: int, arms: Sequence[str] = ("alg1", "alg2", "paper")) -> list[TrialSpec]:
+    """Every trial of the study, participant by participant, each participant's in its drawn order."""
+    orders = participant_orders(participants, seed, arms)
+    return [TrialSpec(k, arm, i + 1, order) for k, order in orders.items() for i, arm in enumerate(order)]
+
+
+# --- configuration of one trial --------------------------------------------------------------------
+
+
+def scaled_task_times(scene: Scene, factor: float) -> Scene:
+    """The scene with every human task time (mean, std, T_min) times ``factor``: what the participant
+    dwells and what Algorithm I waits for (T_min) scale together, as hrc_tool.human.population.scale_task_times."""
+    if factor == 1.0:
+        return scene
+    wps = tuple(dataclasses.replace(w, human_task_time=TaskTime(w.human_task_time.mean_s * factor,
+                                                                   w.human_task_time.sd_s * factor,
+                                                                   w.human_task_time.min_s * factor))
+                for w in scene.workpieces)
+    return dataclasses.replace(scene, workpieces=wps)
+
+
+def _scaled_speeds(block: Mapping[str, Any], factor: float) -> dict[str, Any]:
+    out = dict(block)
+    for k in ("cruise_linear_mps", "cruise_angular_radps", "max_linear_mps", "max_angular_radps"):
+        if k in out:
+            out[k] = float(out[k]) * factor
+    return out
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Where the station's files are; the defaults are the package's config/."""
+
+    config_dir: Path
+    scene_name: str = "table1"
+
+    @property
+    def scene_path(self) -> Path:
+        return self.config_dir / f"scenes/{self.scene_name}.yaml"
+
+    def tool_config(self, profile: str) -> dict[str, Any]:
+        name = {"default": "tool.yaml", "paper": "tool_paper.yaml"}[profile]
+        doc: dict[str, Any] = yaml.safe_load((self.config_dir / name).read_text())
+        return doc
+
+    def baseline_config(self) -> dict[str, Any]:
+        doc: dict[str, Any] = yaml.safe_load((self.config_dir / "baseline.yaml").read_text())["baseline"]
+        return doc
+
+    def tool_params(self, profile: str, cond: Condition) -> ToolParams:
+        cfg = self.tool_config(profile)
+        if cond.robot_speed_scale != 1.0:
+            cfg["robot_twist"] = _scaled_speeds(cfg.get("robot_twist") or {}, cond.robot_speed_scale)
+        return ToolParams.from_config(cfg)
+
+    def baseline_params(self, cond: Condition) -> BaselineParams:
+        return BaselineParams.from_config(_scaled_speeds(self.baseline_config(), cond.robot_speed_scale))
+
+    def T_base_tracker(self) -> FloatArray:
+        return load_extrinsics(self.config_dir / "extrinsics/sim_tracker.yaml").T_parent_child
+
+    def scenes(self, layout_seed: int, cond: Condition) -> tuple[Scene, Scene]:
+        """(the trial's randomised scene, the nominal scene file perception is configured with), task times scaled."""
+        return (scaled_task_times(load_station_scene(self.scene_path, layout_seed), cond.task_time_scale),
+                scaled_task_times(load_scene(self.scene_path), cond.task_time_scale))
+
+
+Progress = Callable[[float, int, int], None]   # (sim time s, human tasks completed, robot tasks done)
+
+
+def run_lockstep_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, max_duration_s: float = 240.0,
+                       progress: Progress | None = None, cache_dir: Path | None = None) -> dict[str, Any]:
+    """One trial in lockstep (run_station_lockstep: the participant, perception from rendered images at
+    ``cond.camera_hz``, the tool or the baseline, the pybullet JACO2); its record (see the module doc)."""
+    scene, nominal = config.scenes(spec.participant, cond)
+    camera = LockstepCameraParams(rate_hz=cond.camera_hz) if cond.camera_hz > 0 else None
+    w0 = time.perf_counter()
+    r = run_station_lockstep(
+        scene, spec.participant, config.T_base_tracker(), algorithm=spec.algorithm,
+        tool=config.tool_params(spec.profile, cond) if spec.algorithm == 1 else None,
+        baseline=config.baseline_params(cond) if spec.algorithm == 2 else None,
+        measure_params=MeasureParams(photo_hold_s=cond.photo_hold_s), max_duration_s=max_duration_s,
+        camera=camera, nominal_scene=nominal, cache_dir=cache_dir, progress=progress)
+    wall = time.perf_counter() - w0
+    assert r.summary is not None
+    doc = trial_header(spec, cond, "lockstep", config)
+    doc.update(
+        completed=bool(r.completed), sim_end_s=r.end_s, start_s=r.start_s, wall_s=wall,
+        rtf=r.end_s / wall if wall > 0 else math.nan, max_duration_s=max_duration_s,
+        stalls=[{"t_s": t, "report": why} for t, why in r.stalls], controller_violations=r.violations,
+        costs={k: {"calls": n, "wall_s": s} for k, (n, s) in r.costs.items()},
+        summary=r.summary.to_dict())
+    if r.timeline is not None:
+        doc["hand_ee_histogram"] = distance_histogram(r.timeline, r.summary.measures.total_s, cond.photo_hold_s)
+    if r.camera is not None:
+        c = r.camera
+        doc["camera"] = {"frames": c.frames, "publications": c.publications, "render_s": c.render_s,
+                         "detect_s": c.detect_s, "first_publication_s": c.first_publication_s}
+    return doc
+
+
+def distance_histogram(tl: Timeline, total_s: float, photo_hold_s: float) -> dict[str, Any]:
+    """Counts of the per-sample hand-EE distances over the trial (true and tracked hand), in DISTANCE_BIN_M
+    bins from 0: the distribution behind the trial's mean and minimum."""
+    ee_timeout_s = MeasureParams(photo_hold_s=photo_hold_s).ee_timeout_s
+    out: dict[str, Any] = {"bin_m": DISTANCE_BIN_M}
+    for name, t, xyz in (("true", tl.hand_true_t_s, tl.hand_true_xyz), ("tracked", tl.hand_tracked_t_s, tl.hand_tracked_xyz)):
+        d = hand_ee_distances(t, xyz, tl.ee_t_s, tl.ee_xyz, ee_timeout_s, tl.start_s, tl.start_s + total_s)
+        out[name] = np.bincount((d / DISTANCE_BIN_M).astype(int)).tolist() if d.size else []
+    return out
+
+
+def trial_header(spec: TrialSpec, cond: Condition, mode: str, config: StudyConfig) -> dict[str, Any]:
+    return {"schema": SCHEMA, "key": spec.key, "mode": mode, "scene": config.scene_name, "participant": spec.participant,
+            "participant_seed": spec.participant, "layout_seed": spec.participant, "arm": spec.arm,
+            "algorithm": spec.algorithm, "profile": spec.profile, "position": spec.position, "order": list(spec.order),
+            "condition": dataclasses.asdict(cond)}
+
+
+# --- records on disk ---------------------------------------------------------------------------------
+
+
+def trial_path(out_dir: Path, spec: TrialSpec) -> Path:
+    return out_dir / "trials" / f"{spec.key}.json"
+
+
+def write_json(path: Path, doc: Mapping[str, Any]) -> None:
+    """Whole or not at all: a temporary file in the same directory, then an atomic rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(doc, f, indent=1, allow_nan=True)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def check_manifest(out_dir: Path, manifest: Mapping[str, Any]) -> None:
+    """Write ``study.json`` on the first run; a rerun into the same directory must have the same settings
+    (else its finished trials would not be this study's)."""
+    path = out_dir / "study.json"
+    if path.exists():
+        old = json.loads(path.read_text())
+        diff = sorted(k for k in set(old) | set(manifest) if k not in ("participants", "arms") and old.get(k) != manifest.get(k))
+        if diff:
+            raise ValueError(f"{out_dir} holds a study with other settings ({', '.join(f'{k}: {old.get(k)!r} -> {manifest.get(k)!r}' for k in diff)}); "
+                             "use another --out")
+        merged = dict(manifest)
+        merged["participants"] = sorted(set(old.get("participants", [])) | set(manifest.get("participants", [])))
+        merged["arms"] = [a for a in ARMS if a in set(old.get("arms", [])) | set(manifest.get("arms", []))]
+        manifest = merged
+    write_json(path, manifest)
+
+
+def pending(out_dir: Path, specs: Iterable[TrialSpec]) -> list[TrialSpec]:
+    """The trials without a record (never run, or interrupted)."""
+    return [s for s in specs if not trial_path(out_dir, s).exists()]
+
+
+def load_trials(out_dir: Path) -> list[dict[str, Any]]:
+    """Every trial record under ``out_dir/trials``, by participant and arm."""
+    docs = [json.loads(p.read_text()) for p in sorted((out_dir / "trials").glob("p*.json"))]
+    return sorted(docs, key=lambda d: (d["participant"], list(ARMS).index(d["arm"])))
+
+
+def measures_of(doc: Mapping[str, Any]) -> TrialMeasures:
+    """The TrialMeasures of a record (the summary's top-level keys)."""
+    s = doc["summary"]
+    values: dict[str, Any] = {}
+    for f in dataclasses.fields(TrialMeasures):
+        v = s[f.name]
+        values[f.name] = tuple(v) if isinstance(v, list) else v
+    return TrialMeasures(**values)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    arm_1: str
+    arm_2: str
+    participants: tuple[int, ...]      # pairs used: both trials complete
+    excluded: tuple[int, ...]          # participants with an incomplete trial in either arm
+    stats: dict[str, MeasureStats]
+
+
+def compare_arms(trials: Sequence[Mapping[str, Any]], arm_1: str = "alg1", arm_2: str = "alg2") -> Comparison:
+    """The paper's statistics over participants who completed both trials (the paper excluded two
+    participants with technical issues; here an incomplete trial is the only reason, and it is reported)."""
+    by = {(d["participant"], d["arm"]): d for d in trials}
+    people = sorted({d["participant"] for d in trials if d["arm"] in (arm_1, arm_2)})
+    used, excluded = [], []
+    for k in people:
+        a, b = by.get((k, arm_1)), by.get((k, arm_2))
+        if a is not None and b is not None and a["completed"] and b["completed"]:
+            used.append(k)
+        else:
+            excluded.append(k)
+    pairs = [(measures_of(by[(k, arm_1)]), measures_of(by[(k, arm_2)])) for k in used]
+    return Comparison(arm_1, arm_2, tuple(used), tuple(excluded), compare_algorithms(pairs) if len(pairs) >= 2 else {})
