@@ -1,0 +1,106 @@
+"""The study runner (hrc_tool.experiment.study, scripts/run_experiment) and its report: the plan, the records,
+resuming, and a 2-participant lockstep study end to end.
+
+The 2-participant study runs without the world camera (``--camera-hz 0``: the scene's WP poses, as the oracle
+publishes them), to keep the suite short: with the camera a trial costs ~20 s here; the camera path has its
+own tests (test_station_lockstep, perception) and the study report shows the measures do not depend on its rate.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hrc_tool.experiment import study
+from hrc_tool.experiment.study_report import load_study, write_report
+
+REPO = Path(__file__).resolve().parents[2]
+CONFIG = REPO / "catkin_ws/src/hrc_tool/config"
+
+
+def test_every_participant_does_each_algorithm_once_in_an_order_drawn_from_the_seed() -> None:
+    specs = study.plan(range(40), seed=5)
+    for k in range(40):
+        mine = [s for s in specs if s.participant == k]
+        assert sorted(s.arm for s in mine) == ["alg1", "alg2", "paper"]
+        assert [s.position for s in mine] == [1, 2, 3]
+        assert mine[-1].arm == "paper" and {mine[0].arm, mine[1].arm} == {"alg1", "alg2"}
+        assert all(s.order == tuple(m.arm for m in mine) for s in mine)
+    firsts = [s.arm for s in specs if s.position == 1]
+    assert 10 <= firsts.count("alg1") <= 30            # a fair coin, not a fixed order
+    assert study.plan(range(40), seed=5) == specs       # seeded
+    assert study.plan(range(40), seed=6) != specs
+    # A participant's order does not depend on how many others run.
+    assert [s for s in study.plan(range(3), seed=5, arms=["alg1", "alg2", "paper"])] == [s for s in specs if s.participant < 3]
+
+
+def test_records_are_written_whole_and_a_rerun_skips_only_finished_trials(tmp_path: Path) -> None:
+    specs = study.plan(range(2), seed=1, arms=["alg1", "alg2"])
+    study.write_json(study.trial_path(tmp_path, specs[0]), {"x": 1})
+    assert not list((tmp_path / "trials").glob(".*"))   # no temporary left behind
+    assert study.pending(tmp_path, specs) == specs[1:]
+    manifest = {"schema": 1, "seed": 1, "condition": {"camera_hz": 0.5}, "participants": [0, 1], "arms": ["alg1", "alg2"]}
+    study.check_manifest(tmp_path, manifest)
+    study.check_manifest(tmp_path, {**manifest, "participants": [0, 1, 2]})   # more participants: the same study
+    assert json.loads((tmp_path / "study.json").read_text())["participants"] == [0, 1, 2]
+    with pytest.raises(ValueError, match="other settings"):
+        study.check_manifest(tmp_path, {**manifest, "condition": {"camera_hz": 1.0}})
+
+
+def test_conditions_scale_task_times_and_robot_speed() -> None:
+    config = study.StudyConfig(CONFIG)
+    cond = study.Condition(task_time_scale=0.5, robot_speed_scale=0.5)
+    scene, nominal = config.scenes(0, cond)
+    base, _ = config.scenes(0, study.Condition())
+    for w, w0 in zip(scene.workpieces, base.workpieces, strict=True):
+        assert w.human_task_time.mean_s == pytest.approx(0.5 * w0.human_task_time.mean_s)
+        assert w.human_task_time.min_s == pytest.approx(0.5 * w0.human_task_time.min_s)
+        assert w.position_m.tolist() == w0.position_m.tolist()       # the layout is the participant's
+    assert nominal.workpieces[0].human_task_time.mean_s == pytest.approx(0.5 * 18.0)
+    assert config.tool_params("default", cond).twist.policy.max_linear_mps == pytest.approx(0.1)
+    assert config.baseline_params(cond).cruise_linear_mps == pytest.approx(0.1)
+    with pytest.raises(ValueError):
+        study.Condition(robot_speed_scale=1.5)
+
+
+def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_report_run(tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    cmd = [sys.executable, str(REPO / "scripts/run_experiment"), "--out", str(out), "--participants", "2",
+           "--arms", "alg1", "alg2", "--camera-hz", "0", "--max-s", "200"]
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+    first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert "4 trials to run, 0 already done" in first.stderr
+    assert "| robot idle |" in first.stdout          # the paper's table is printed
+    again = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+    assert again.returncode == 0 and "0 trials to run, 4 already done" in again.stderr
+
+    trials = study.load_trials(out)
+    assert [(d["participant"], d["arm"]) for d in trials] == [(0, "alg1"), (0, "alg2"), (1, "alg1"), (1, "alg2")]
+    for d in trials:
+        m = study.measures_of(d)
+        assert d["completed"] and m.complete, d["key"]
+        assert all(w["human_end_s"] is not None and w["robot_done_s"] is not None for w in d["summary"]["workpieces"])
+        assert m.precedence_violations == 0 and m.simultaneous_work == 0, d["key"]
+        assert 30.0 < m.total_s < 200.0
+        assert 0.0 <= m.robot_idle_pct <= 100.0 and 0.0 <= m.human_idle_pct <= 100.0
+        assert m.robot_idle_s + m.robot_moving_s <= m.total_s + 1e-6
+        assert m.hand_ee_true_min_m is not None and m.hand_ee_true_mean_m is not None
+        assert 0.02 < m.hand_ee_true_min_m < m.hand_ee_true_mean_m < 1.0
+        assert sum(d["hand_ee_histogram"]["true"]) == m.n_true_samples
+        assert d["rtf"] > 0 and d["order"] in (["alg1", "alg2"], ["alg2", "alg1"])
+    cmp = study.compare_arms(trials)
+    assert cmp.participants == (0, 1) and cmp.excluded == ()
+    assert cmp.stats["robot_idle_pct"].anova_df_within == 2 and math.isfinite(cmp.stats["robot_idle_pct"].anova_f)
+
+    readme = write_report(load_study(out), tmp_path / "report", "scripts/run_experiment ...")
+    text = readme.read_text()
+    assert "survey (Table 2) is not simulated" in text and "F(1, 2)" in text
+    for png in ("idle_bars.png", "hand_ee_distance.png", "gantt_p00.png", "gantt_p01.png"):
+        assert (tmp_path / "report" / png).stat().st_size > 10_000, png
