@@ -8,15 +8,25 @@ Live runs at real_time_factor 1.5 with the world camera at 2 Hz (the full-statio
 per trial, so the test stays near 4 minutes) and prediction timing the hand by its stamps (the runner's rule
 off real time).
 
-Tolerances, per measure, chosen by measurement: on seed 0 at real time the two paths differed by 0.01 s in
-total time, 0.5 points of robot idle, 0.01 points of human idle, 0.7 mm of mean and 0.3 mm of minimum true
-hand-EE distance, 1.4 mm of minimum tracked distance; the human events agreed to 0.03 s (one tracker frame),
-the robot's early photos by up to 0.55 s (the live arm starts moving on the first twist, the lockstep one
-on the step the controller became ready; transport delays are not in lockstep). The participant reacts to the
-robot (it waits on the human-constraint WP's photo and gives way to an arm over its WP), so a small timing
-difference can reorder events and move a whole task; the tolerances are about 4x the differences seen, wide
-enough for that jitter, far tighter than the differences between participants (total time SD ~6 s, robot
-idle SD ~2 points) the study measures. Precedence violations and same-WP work must be 0 on both.
+Tolerances, per measure, chosen by measurement. Largest |live - lockstep| over four runs of live trials (seed 0
+at real time once; this test's setting twice: seeds 0, 1, 2), and the tolerance set at about 2x it:
+
+| measure | seen | tolerance | study's SD between participants |
+|---|---|---|---|
+| total time | 0.36 s | 1.0 s | ~6 s |
+| robot idle | 1.7 points | 3.5 points | ~2 points |
+| human idle | 0.85 points | 2.0 points | ~3 points |
+| hand-EE mean (true / tracked) | 7.0 / 6.5 mm | 15 mm | ~40 mm |
+| hand-EE minimum (true / tracked) | 10.3 / 3.4 mm | 20 mm | ~5 mm |
+
+The human events agree to a tracker frame; the robot's moves shift by up to ~0.5 s (the live arm moves on the
+first twist it gets, the lockstep one on the step the controller became ready, and lockstep has no transport
+delays). The participant reacts to the robot (it waits for the human-constraint WP's photo and gives way to an
+arm over its WP), so such a shift changes when the hand and the arm come closest: the **minimum** distance,
+one sample at one close pass, is the most timing-sensitive measure (0 mm on one run of seed 1, 10 mm on
+another), looser than its spread between participants - compare minima across paths with that in mind; the
+mean of ~2200 samples is steady. Robot idle moves by up to 1.7 points, near its between-participant SD, for
+the same reason. Violations and same-WP work must be 0 on both.
 """
 
 from __future__ import annotations
@@ -31,13 +41,13 @@ from hrc_tool.experiment.study_live import run_live_trial
 
 CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
 TOLERANCES = {                          # measure: largest |live - lockstep|
-    "total_s": 2.0,                     # s
-    "robot_idle_pct": 3.0,              # percentage points
+    "total_s": 1.0,                     # s
+    "robot_idle_pct": 3.5,              # percentage points
     "human_idle_pct": 2.0,              # percentage points
-    "hand_ee_true_mean_m": 0.01,        # m
-    "hand_ee_true_min_m": 0.01,         # m
-    "hand_ee_tracked_mean_m": 0.01,     # m
-    "hand_ee_tracked_min_m": 0.02,      # m (the tracked hand's noise and outliers)
+    "hand_ee_true_mean_m": 0.015,       # m
+    "hand_ee_true_min_m": 0.02,         # m (one sample at the closest pass: the most timing-sensitive)
+    "hand_ee_tracked_mean_m": 0.015,    # m
+    "hand_ee_tracked_min_m": 0.02,      # m
 }
 TRIALS = ((0, "alg1"), (1, "alg2"), (2, "alg1"))
 

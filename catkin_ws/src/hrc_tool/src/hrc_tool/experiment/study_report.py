@@ -461,8 +461,10 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
     for key, points in res.sweeps.items():
         md.append(f"## Sweep: {key}\n")
         n = len({d['participant'] for docs in points.values() for d in docs})
+        cam_hz = next(iter(points.values()))[0]["condition"]["camera_hz"]
         md.append(f"Algorithm 1 and 2 in lockstep, {n} participants (the study's first {n}, same layouts and orders), at "
-                  f"each value of `{key}`, everything else as in the study. The last columns put the robot's busy time "
+                  f"each value of `{key}`, the lockstep camera at {cam_hz:g} Hz (the measures do not depend on it, see "
+                  f"\"Camera rate\"), everything else as in the study. The last columns put the robot's busy time "
                   f"under Algorithm 2 next to the human's: the tool can only save robot idle time when there is robot "
                   f"work to move into the human's working time.\n")
         md.append(sweep_table(key, points) + "\n")
