@@ -257,6 +257,43 @@ def sweep_table(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]]) -
     return "\n".join(rows)
 
 
+def sweep_reading(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]]) -> str:
+    """What the sweep shows, from its numbers: the first value at which the robot's work (Alg. 2) reaches half
+    the human's, and the sign of the robot-idle difference there and at the largest value."""
+    rows = []
+    for v in sorted(points):
+        c = compare_arms(points[v])
+        r, h, t = (c.stats.get(k) for k in ("robot_idle_pct", "human_idle_pct", "total_s"))
+        alg2 = [d for d in points[v] if d["arm"] == "alg2" and d["completed"]]
+        if r is None or h is None or t is None or not alg2:
+            continue
+        share = np.mean([(_m(d, "total_s") - _m(d, "robot_idle_s")) / (_m(d, "total_s") - _m(d, "human_idle_s")) for d in alg2])
+        rows.append((v, share, r, h, t))
+    if len(rows) < 2:
+        return "Too few completed pairs for a reading of the sweep."
+    v, share, r, h, t = rows[-1]
+    text = (f"Reading (generated from the table): from `{key}` = {rows[0][0]:g} to {v:g} the robot's busy time under "
+            f"Algorithm 2 goes from {100 * rows[0][1]:.0f} % to {100 * share:.0f} % of the human's, and its idle time from "
+            f"{rows[0][2].mean_2:.0f} % to {r.mean_2:.0f} %. The robot-idle difference Algorithm 1 − Algorithm 2 goes from "
+            f"{rows[0][2].diff_mean:+.1f} to {r.diff_mean:+.1f} points (paired p {_p(r.paired_p)}, d_z {r.cohen_dz:.2f}). ")
+    worse = [f"{vv:g}" for vv, _, rr, _, _ in rows if rr.diff_mean > 0 and rr.paired_p < 0.05]
+    better = [f"{vv:g}" for vv, _, rr, _, _ in rows if rr.diff_mean < 0 and rr.paired_p < 0.05]
+    text += (f"Paired p < 0.05 with Algorithm 1 idling less at: {', '.join(better) or 'none'}; idling more at: "
+             f"{', '.join(worse) or 'none'}. ")
+    if not better:
+        text += ("So making the robot's work comparable to the human's does **not** bring out the paper's −40 % here. ")
+    if t.mean_1 > t.mean_2 and h.mean_1 > h.mean_2:
+        text += (f"At {v:g} the trials are longer with Algorithm 1 ({t.mean_1:.1f} against {t.mean_2:.1f} s) and the human "
+                 f"idles more ({h.mean_1:.1f} against {h.mean_2:.1f} %): the tool sends the robot to the free and "
+                 f"human-constraint WPs as soon as they are possible, the simulated participant then waits for (or gives "
+                 f"way to) a robot holding still over the WP it wants next, and robot idle is a share of that longer trial. ")
+    text += ("Algorithm 2 as built here (human-constraint WPs first, a free WP only after the human's announced "
+             "completion; SPEC 3.5, README \"Algorithm 2\") never makes the human wait on a free WP. The paper does not say which fixed order or which rule on free WPs its "
+             "Algorithm 2 used; a baseline that visits the WPs in scene order and waits at each would idle more - not "
+             "measured here.")
+    return text
+
+
 def camera_table(main: Sequence[Mapping[str, Any]], camera: Mapping[float, Sequence[Mapping[str, Any]]],
                  main_hz: float) -> tuple[str, dict[str, float]]:
     """Per camera rate, every (participant, arm) trial's measures; and the largest difference from the main run."""
@@ -407,6 +444,19 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
               "\"Measures\").\n")
     md.append(arm_table(trials) + "\n")
 
+    notes_md = []
+    for d in trials:
+        sw = d["summary"]["simultaneous_work_wps"]
+        if sw:
+            notes_md.append(f"- `{d['key']}`: same-WP work on {', '.join(f'wp{w + 1}' for w in sw)} for "
+                            f"{d['summary']['simultaneous_work_s']:.1f} s (the robot's photo while the human worked there).")
+        if not d["completed"] and d["arm"] != "paper":
+            why = "; ".join(sorted({x["report"].split(";")[0] for x in d.get("stalls", [])})) or "timed out"
+            notes_md.append(f"- `{d['key']}` did not complete ({why}); the participant is left out of the paired "
+                            f"statistics, as the paper left out two.")
+    if notes_md:
+        md.append("Trials to look at:\n\n" + "\n".join(notes_md) + "\n")
+
     md.append("## Algorithm 1 against Algorithm 2 (the paper's analysis)\n")
     md.append(comparison_section(main_cmp, "Algorithm 1 (tool, default profile) against Algorithm 2"))
     md.append("The paper's test is a one-way ANOVA of the two groups (F(1, 2n−2); 13 usable participants gave F(1, 24)). "
@@ -469,6 +519,7 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
                   f"work to move into the human's working time.\n")
         md.append(sweep_table(key, points) + "\n")
         md.append(f"![sweep](sweep_{key}.png)\n")
+        md.append(sweep_reading(key, points) + "\n")
 
     if res.camera:
         table, worst = camera_table(trials, res.camera, float(cond.get("camera_hz", 0)))
