@@ -536,9 +536,14 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
     if n_main:
         md.append(f"The {n_pairs_main} trials of Algorithms 1 and 2: {wall_pairs / 60:.1f} min of trial wall time for "
                   f"{sim_pairs / 60:.1f} min of sim time ({sim_pairs / wall_pairs:.2f}× real time per trial), i.e. about "
-                  f"{wall_pairs / main_jobs / 60:.1f} min with {main_jobs} jobs on this 2-core machine (target: 5 min). "
-                  f"Each run below is one invocation of `scripts/run_experiment` (it prints the same figures); the "
-                  f"machine was shared with other jobs during these runs, so the figures are upper bounds.\n")
+                  f"{wall_pairs / main_jobs / 60:.1f} min with {main_jobs} jobs on this 2-core machine as the study ran (shared "
+                  f"with the other runs below). "
+                  + "".join(f"Alone (run of {r['t']}): {r['trials']} trials in {r['wall_s'] / 60:.1f} min wall with {r['jobs']} jobs, "
+                            f"{r['rtf']:.1f}x real time (target: the 30 trials within 5 min). "
+                            for r in res.runs if r["mode"].startswith("lockstep") and r["trials"] == n_pairs_main
+                            and not r["per_arm"].get("paper", {}).get("trials"))
+                  + "Each run below is one invocation of `scripts/run_experiment` (it prints the same figures); the "
+                  "machine was shared with other jobs during these runs, so the figures are upper bounds.\n")
     md.append(speed_section(res, live) + "\n")
     if live is not None and live.trials:
         md.append("## Live ROS graph\n")
