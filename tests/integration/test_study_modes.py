@@ -1,0 +1,77 @@
+"""The study's two modes give the same measures (issue 13): the same trial (participant seed = layout seed,
+algorithm, Table 1 scene) through the live ROS graph (station.launch on its own master: sim_camera ->
+perception -> the four tool nodes or the baseline node -> robot_sim, session_monitor's summary, a bag) and
+through the lockstep station (one process, the study's 0.5 Hz lockstep camera), on 3 seeds: Algorithm 1 on
+seeds 0 and 2, Algorithm 2 on seed 1, so both controllers cross both paths.
+
+Live runs at real_time_factor 1.5 with the world camera at 2 Hz (the full-station test's setting; ~55 s wall
+per trial, so the test stays near 4 minutes) and prediction timing the hand by its stamps (the runner's rule
+off real time).
+
+Tolerances, per measure, chosen by measurement. Largest |live - lockstep| over four runs of live trials (seed 0
+at real time once; this test's setting twice: seeds 0, 1, 2), and the tolerance set at about 2x it:
+
+| measure | seen | tolerance | study's SD between participants |
+|---|---|---|---|
+| total time | 0.36 s | 1.0 s | ~6 s |
+| robot idle | 1.7 points | 3.5 points | ~2 points |
+| human idle | 0.85 points | 2.0 points | ~3 points |
+| hand-EE mean (true / tracked) | 7.0 / 6.5 mm | 15 mm | ~40 mm |
+| hand-EE minimum (true / tracked) | 10.3 / 3.4 mm | 20 mm | ~5 mm |
+
+The human events agree to a tracker frame; the robot's moves shift by up to ~0.5 s (the live arm moves on the
+first twist it gets, the lockstep one on the step the controller became ready, and lockstep has no transport
+delays). The participant reacts to the robot (it waits for the human-constraint WP's photo and gives way to an
+arm over its WP), so such a shift changes when the hand and the arm come closest: the **minimum** distance,
+one sample at one close pass, is the most timing-sensitive measure (0 mm on one run of seed 1, 10 mm on
+another), looser than its spread between participants - compare minima across paths with that in mind; the
+mean of ~2200 samples is steady. Robot idle moves by up to 1.7 points, near its between-participant SD, for
+the same reason. Violations and same-WP work must be 0 on both.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from hrc_tool.experiment import study
+from hrc_tool.experiment.study_live import run_live_trial
+
+CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
+TOLERANCES = {                          # measure: largest |live - lockstep|
+    "total_s": 1.0,                     # s
+    "robot_idle_pct": 3.5,              # percentage points
+    "human_idle_pct": 2.0,              # percentage points
+    "hand_ee_true_mean_m": 0.015,       # m
+    "hand_ee_true_min_m": 0.02,         # m (one sample at the closest pass: the most timing-sensitive)
+    "hand_ee_tracked_mean_m": 0.015,    # m
+    "hand_ee_tracked_min_m": 0.02,      # m
+}
+TRIALS = ((0, "alg1"), (1, "alg2"), (2, "alg1"))
+
+
+@pytest.mark.timeout(600)
+def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path) -> None:
+    if shutil.which("roslaunch") is None:
+        pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
+    config = study.StudyConfig(CONFIG)
+    cond = study.Condition()
+    report = []
+    for seed, arm in TRIALS:
+        spec = study.TrialSpec(seed, arm, 1, (arm,))
+        lock = study.run_lockstep_trial(spec, cond, config, max_duration_s=200.0)
+        live = run_live_trial(spec, study.Condition(camera_hz=0.0), config, tmp_path, rtf=1.5, max_duration_s=200.0,
+                              extra_args=("camera_rate:=2",))
+        assert live["summary"] is not None, (spec.key, live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
+        assert (tmp_path / "live" / spec.key / "session.bag").stat().st_size > 100_000   # the session's bag is kept
+        assert lock["completed"] and live["completed"], spec.key
+        a, b = live["summary"], lock["summary"]
+        for s in (a, b):
+            assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0, spec.key
+        diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
+        report.append((spec.key, diffs))
+        print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in diffs.items()), flush=True)
+        bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > TOLERANCES[k]}
+        assert not bad, (spec.key, bad, report)
