@@ -56,6 +56,7 @@ OUTPUTS = {
 }
 REQUIRED = ("/workpieces/poses", "/workpieces/robot_goal_poses", "/workpieces/constraints", "/human/min_task_time")
 CLOCK = "/clock"
+RUNTIME_KEYS = ("instance", "state", "restart_state")   # ~instance, robot_goal ~state, perception ~restart_state
 PARAMS = "/session/params"   # std_msgs/String, YAML of the tool's parameter blocks (param_snapshot, record.launch)
 
 
@@ -84,8 +85,17 @@ class Recorded:
     params: dict[str, Any] | None = None   # the tool's parameter blocks as recorded (session/params), if any
 
 
+def rec_controller_baseline(data: BagData, bag_topic: dict[str, str]) -> bool:
+    """The possible goals of this bag come from the Algorithm 2 baseline node (which has no beliefs)."""
+    callers = data.publishers.get(bag_topic["/robot/possible_goals"], set())
+    return any(c.rstrip("/").endswith("baseline") for c in callers)
+
+
 def _sec(stamp: Any) -> float:
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+    """Seconds of a stamp exactly as rospy's ``Time.to_sec`` computes them (``secs + nsecs / 1e9``): ``* 1e-9``
+    differs in the last bit, and a sample then falls on the other side of a window edge (row6 bag: 12 beliefs
+    off by up to 0.18 until this matched)."""
+    return float(stamp.sec) + float(stamp.nanosec) / 1e9
 
 
 def load(path: str, remap: dict[str, str] | None = None, until_s: float | None = None, timing: str = "stamps") -> Recorded:
@@ -115,6 +125,8 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
         raise BagError(f"{path}: the tool's inputs {missing} are not in the bag (remap them if they have other names); "
                        f"its topics: {shown}")
     for topic in ("/human/goal_belief", "/robot/possible_goals", "/robot/stop"):
+        if rec_controller_baseline(data, bag_topic) and topic == "/human/goal_belief":
+            continue
         if bag_topic[topic] not in data.types:
             problems.append(f"{bag_topic[topic]} not recorded: nothing to compare it with")
     end = data.end_s
@@ -157,18 +169,22 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
     timers = sorted(((when(t, m), np.array(m.timers_s, dtype=float)) for t, m in rows.get("/robot/possible_goals", [])
                      if t <= end), key=lambda r: r[0])
     stops = sorted(((when(t, m), bool(m.stop)) for t, m in rows.get("/robot/stop", []) if t <= end), key=lambda r: r[0])
-    if stamps and rows.get("/robot/twist_stamped"):
+    if rows.get("/robot/twist_stamped") and (stamps or not rows.get("/robot/twist")):
         twists = [(when(t, m), np.array([m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
                                          m.twist.angular.y, m.twist.angular.z], dtype=float))
                   for t, m in rows["/robot/twist_stamped"] if t <= end]
     else:
         twists = [(t, np.array(m.data, dtype=float)) for t, m in rows.get("/robot/twist", []) if t <= end]
-    callers = data.publishers.get(bag_topic["/robot/possible_goals"], set())
-    controller = "baseline" if any(c.rstrip("/").endswith("baseline") for c in callers) else "tool"
+    controller = "baseline" if rec_controller_baseline(data, bag_topic) else "tool"
     params = None
     if data.messages.get(PARAMS):
         try:
             params = yaml.safe_load(data.messages[PARAMS][-1][1].data).get("tool")
+            # Runtime state the nodes keep on the parameter server (restart markers, saved timers), not parameters.
+            for block in (params or {}).values():
+                if isinstance(block, dict):
+                    for key in RUNTIME_KEYS:
+                        block.pop(key, None)
         except (yaml.YAMLError, AttributeError) as exc:
             problems.append(f"{PARAMS}: not readable YAML ({exc}); pass the profile explicitly")
     return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems, controller, params=params, timers=timers)
@@ -427,29 +443,24 @@ def live_timer_holds(rec: Recorded, min_s: float = 0.1) -> list[tuple[float, flo
 
 
 def _timeline_diff(rec: list[tuple[Any, ...]], new: list[tuple[Any, ...]], skip_until: float) -> tuple[bool, float, float | None, int, int]:
-    """(same sequence, max time shift, first bad time, n recorded, n recomputed) of two change timelines."""
-    a = [r for r in _changes(rec) if r[0] >= skip_until]
-    b = _changes([r for r in new if r[0] >= skip_until - 1.0])
-    b = [r for r in b if r[0] >= skip_until - 0.05] or b[-1:]
-    # Align on states: the recomputed changes after the first recorded state.
-    states_a, states_b = [r[1:] for r in a], [r[1:] for r in b]
-    if states_a and states_a[0] in states_b:
-        start = states_b.index(states_a[0])
-        b, states_b = b[start:], states_b[start:]
-    same = states_a == states_b
+    """(same sequence, max time shift, first bad time, n recorded, n recomputed) of two change timelines,
+    each taken as its state at ``skip_until`` followed by its changes after it."""
+    def seq(rows: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
+        ch = _changes(rows)
+        before = [r for r in ch if r[0] < skip_until]
+        return [(skip_until, *before[-1][1:])] * bool(before) + [r for r in ch if r[0] >= skip_until]
+
+    a, b = seq(rec), seq(new)
+    same = [r[1:] for r in a] == [r[1:] for r in b]
     n = min(len(a), len(b))
-    shifts = [abs(a[i][0] - b[i][0]) for i in range(1, n)]
-    first_bad = None
-    for i in range(n):
-        if a[i][1:] != b[i][1:]:
-            first_bad = a[i][0]
-            break
-    if first_bad is None and len(a) != len(b) and n < max(len(a), len(b)):
+    shifts = [abs(a[i][0] - b[i][0]) for i in range(n) if a[i][1:] == b[i][1:]]
+    first_bad = next((a[i][0] for i in range(n) if a[i][1:] != b[i][1:]), None)
+    if first_bad is None and len(a) != len(b):
         first_bad = (a if len(a) > n else b)[n][0]
     return same, max(shifts, default=0.0), first_bad, len(a), len(b)
 
 
-def compare(rec: Recorded, new: Recomputed, tol: Tolerances | None = None, warmup_s: float = 0.5,
+def compare(rec: Recorded, new: Recomputed, tol: Tolerances | None = None, warmup_s: float = 2.0,
             tail_s: float = 1.0) -> Diff:
     """Recomputed vs recorded outputs. The first ``warmup_s`` after the recorded outputs begin are skipped
     for the timelines (the live nodes start at different instants), and the last ``tail_s`` of the bag

@@ -88,7 +88,10 @@ def main_param_snapshot() -> None:
     doc: dict[str, object] = {"tool": {}, "session": {}}
     for key in TOOL_BLOCKS:
         if rospy.has_param(ns + key):
-            doc["tool"][key] = rospy.get_param(ns + key)   # type: ignore[index]
+            value = rospy.get_param(ns + key)
+            if isinstance(value, dict):   # runtime state the nodes keep there (restart markers, saved timers)
+                value = {k: v for k, v in value.items() if k not in ("instance", "state", "restart_state")}
+            doc["tool"][key] = value   # type: ignore[index]
     for key in SESSION_PARAMS:
         if rospy.has_param("/" + key):
             doc["session"][key] = rospy.get_param("/" + key)   # type: ignore[index]
