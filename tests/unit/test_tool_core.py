@@ -338,3 +338,13 @@ def test_restart_warmup_holds_beliefs_until_decided_or_the_maximum() -> None:
     assert run(WP_XYZ[1], warm=(0.0, 1.0))[0] == 1
     with pytest.raises(ValueError):
         PredictionStep(PredictionParams()).start_warmup(1.0, 0.5, 0.8)
+
+
+def test_a_workpiece_array_of_another_length_is_refused_and_the_beliefs_keep_their_length() -> None:
+    """A bad /workpieces/poses with 3 poses mid-session (tests/.. bags/table1_bad_inputs): accepting it made
+    every later belief 3 long, which Algorithm I and the twist refuse for 4 WPs: the session stalled."""
+    core = ToolCore(ToolParams())
+    core.step(0.0, statics())
+    out = core.step(0.01, ToolInputs(workpieces_xyz=WP_XYZ[:3], hands=[(WP_XYZ[1] + [0.0, 0.0, 0.05], None)]))
+    assert any("3 poses, but this session has 4 WPs" in e for e in out.errors), out.errors
+    assert [b.probabilities.shape for b in out.beliefs] == [(4,)]

@@ -63,7 +63,10 @@ PARAMS = "/session/params"   # std_msgs/String, YAML of the tool's parameter blo
 @dataclass(frozen=True)
 class Tolerances:
     belief_abs: float = 1e-3     # max |dP| per hand sample
-    event_s: float = 0.025       # a possible-goal / stop change, or a twist, may be this far from the recorded one, s
+    # A possible-goal / stop change, or a twist, may be this far from the recorded one, s. robot_stop and
+    # robot_twist see Algorithm I's output one hop later and run their own 100 Hz timers: up to two cycles
+    # plus transport (largest on the six reference bags: 30 ms, a stop change of the hard participant's).
+    event_s: float = 0.035
     twist_abs: float = 1e-6      # m/s and rad/s
     twist_match: float = 0.95    # share of recorded twists that must find their match
 

@@ -420,7 +420,7 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
         f"(participant k = participant seed k = layout seed k: each on its own randomised WP layout, the same for all its "
         f"trials), order seed {res.manifest.get('seed', '?')} (which of Algorithm 1 and 2 first, a fair coin per "
         f"participant; the paper profile third), full stack: the world camera rendered at "
-        f"**{cond.get('camera_hz', '?')} frames per second of sim time** (1280×720, TinyRenderer) → AprilTag detection → "
+        f"**{cond.get('camera_hz', '?')} frames per second of sim time** (1280×720, the station's default renderer: the raster) → AprilTag detection → "
         f"perception's own per-frame rules → WP and photo goal poses 0.1 s later, the simulated participant (clean, 30 Hz "
         f"tracker; it starts at the controller's `tool/ready`), the tool (`config/tool.yaml`) or the Algorithm 2 baseline "
         f"(`config/baseline.yaml`), the pybullet JACO2 and its photo task (hold {cond.get('photo_hold_s', '?')} s). "

@@ -96,6 +96,11 @@ class PredictionStep:
         def apply() -> None:
             xyz = validation.finite_array("workpieces/poses", wp_xyz)
             yaw = None if wp_yaw is None else np.asarray(wp_yaw, dtype=float)
+            if self.predictor is not None and len(xyz) != self.predictor.n_goals:
+                # The WPs of a session do not change in number: a shorter or longer array is a bad message
+                # (accepting it made every later belief the wrong length for the other steps: the tool stalled).
+                raise InputError(f"{len(xyz)} poses, but this session has {self.predictor.n_goals} WPs: "
+                                            "keeping the current ones (restart the tool for another scene)")
             if self.predictor is None:
                 self.predictor = GoalPredictor(self.params, xyz, wp_yaw=yaw)
             else:
