@@ -75,3 +75,28 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
         print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in diffs.items()), flush=True)
         bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > TOLERANCES[k]}
         assert not bad, (spec.key, bad, report)
+
+
+@pytest.mark.timeout(400)
+def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path) -> None:
+    """Issue 12's station check on the other scene: row6 (six WPs), participant 3 on layout 3, Algorithm 1, live
+    as fast as possible with the camera at its 5 Hz (the clock gate keeps every frame causal, so speed does not
+    change what the tool sees) against lockstep, with the tolerances above except the minimum hand-EE distance:
+    one run (on a machine loaded with another live run and a test suite) gave 24 mm on the true hand's minimum
+    (row6's six WPs give more close passes whose timing decides it); 50 mm here, about 2x."""
+    if shutil.which("roslaunch") is None:
+        pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
+    config = study.StudyConfig(CONFIG, scene_name="row6")
+    spec = study.TrialSpec(3, "alg1", 1, ("alg1",))
+    lock = study.run_lockstep_trial(spec, study.Condition(), config, max_duration_s=250.0)
+    live = run_live_trial(spec, study.Condition(camera_hz=0.0), config, tmp_path, rtf=0.0, max_duration_s=250.0)
+    assert live["summary"] is not None, (live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
+    assert lock["completed"] and live["completed"]
+    a, b = live["summary"], lock["summary"]
+    for s in (a, b):
+        assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0
+    diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
+    print("row6 p03_alg1: " + ", ".join(f"{k} {d:.4f}" for k, d in diffs.items()), flush=True)
+    tolerances = {**TOLERANCES, "hand_ee_true_min_m": 0.05, "hand_ee_tracked_min_m": 0.05}
+    bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > tolerances[k]}
+    assert not bad, (bad, diffs)
