@@ -77,7 +77,9 @@ def test_a_changed_parameter_makes_the_comparison_fail(name: str, change: dict) 
 
 @pytest.mark.timeout(300)
 def test_a_short_live_replay_through_the_four_nodes_reproduces_the_recorded_outputs() -> None:
+    # At half speed (the tool runs on the bag's clock): on a loaded machine a full-speed replay fell behind and
+    # Algorithm I held its timers (possible goals 0.5 s late); the bag's sim time is what the tool sees either way.
     done = subprocess.run([sys.executable, str(REPO / "scripts/replay_live"), str(BAGS / "table1_tool.bag"),
-                           "--duration", "30"], capture_output=True, text=True, timeout=280)
+                           "--duration", "30", "--rate", "0.5"], capture_output=True, text=True, timeout=280)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "verdict: MATCH" in done.stdout

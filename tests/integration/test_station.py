@@ -25,6 +25,17 @@ def drive(ros, scenario: str, timeout_s: float = 60.0, **kwargs) -> dict:
     return ros.drive(scenario, timeout_s, script="station_drivers.py", **kwargs)
 
 
+def _log_with(ros, text: str, timeout_s: float = 15.0) -> str:
+    """roslaunch's output, once it holds ``text`` (or after ``timeout_s``): on a loaded machine the nodes' lines
+    reach the file a few seconds after the driver is done."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        log = (ros.tmp / "roslaunch_0.log").read_text(errors="replace")
+        if text in log or time.monotonic() > deadline:
+            return log
+        time.sleep(0.5)
+
+
 def window(rows: list, t0: float, t1: float) -> np.ndarray:
     arr = np.array(rows)
     return arr[(arr[:, 0] >= t0) & (arr[:, 0] <= t1)]
@@ -128,7 +139,7 @@ def test_as_fast_as_possible_every_camera_frame_shows_its_stamp_at_the_rate_aske
     assert all(f["diff_at_stamp"] == 0.0 for f in frames), [round(f["diff_at_stamp"], 3) for f in frames]
     moving = [f for f in frames if min(f["diff_before"] or 0.0, f["diff_after"] or 0.0) > 0.0]
     assert len(moving) >= 0.8 * len(frames), "the arm must move between ticks, or the content check proves nothing"
-    log = (ros.tmp / "roslaunch_0.log").read_text()
+    log = _log_with(ros, "clock gate: sim_camera at 5.0 Hz")
     assert "clock gate: sim_camera at 5.0 Hz" in log and "no frame from sim_camera within" not in log
 
 
@@ -139,7 +150,7 @@ def test_a_killed_camera_holds_the_clock_only_until_the_timeout_and_is_waited_fo
     sim_config.write_text(yaml.safe_dump(config))
     ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, *CAMERA_640, "real_time_factor:=0", f"sim_config:={sim_config}")
     r = drive(ros, "causal_frames", timeout_s=240.0, sim_s=60.0, kill_camera_at_s=4.0, check_content=False)
-    log = (ros.tmp / "roslaunch_0.log").read_text()
+    log = _log_with(ros, "clock gate: sim_camera did not finish frame")
     assert "clock gate: sim_camera did not finish frame" in log and "within 2." in log, log[-3000:]
     wall_kill, sim_kill = r["killed_at"]
     clock = np.array(r["clock"])

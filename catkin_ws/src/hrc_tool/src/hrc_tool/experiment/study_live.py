@@ -78,8 +78,10 @@ def run_live_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, out_di
     start_t, human_done, robot_done, sim_t = None, 0, 0, 0.0
     w0 = time.monotonic()
     with open(trial_dir / "launch.log", "w") as log:
+        # errors="replace": a node dying at shutdown can leave raw bytes on the shared stdout (seen in CI: a
+        # UnicodeDecodeError ended the trial's reader and lost its summary).
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                bufsize=1, start_new_session=True)
+                                errors="replace", bufsize=1, start_new_session=True)
         assert proc.stdout is not None
         watchdog = threading.Timer(wall_budget, _stop, (proc,))   # a launch that never ends is ended
         watchdog.start()
