@@ -17,4 +17,7 @@ if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then
 fi
 export ROS_MASTER_URI="${ROS_MASTER_URI:-http://127.0.0.1:11311}"
 export PYTHONDONTWRITEBYTECODE=1
+# Node output line by line: roslaunch's log (and the tests that read it) sees a node's lines as they happen;
+# with a block-buffered stdout they arrive only when the node exits (CI has no PYTHONUNBUFFERED of its own).
+export PYTHONUNBUFFERED=1
 unset _hrc_root
