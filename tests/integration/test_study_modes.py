@@ -4,11 +4,11 @@ perception -> the four tool nodes or the baseline node -> robot_sim, session_mon
 through the lockstep station (one process, the study's 0.5 Hz lockstep camera), on 3 seeds: Algorithm 1 on
 seeds 0 and 2, Algorithm 2 on seed 1, so both controllers cross both paths.
 
-Live runs as fast as possible (real_time_factor 0) with the world camera at its 5 Hz: the clock gate renders
-every frame for the sim time it claims, so speed does not change what the tool sees (~35 s wall per trial);
-prediction times the hand by its stamps (the runner's rule off real time). The tolerances were measured at
-real_time_factor 1.5 with the camera at 2 Hz, before the clock gate; as fast as possible the same three trials
-stay within them (and row6, below).
+Live runs at real_time_factor 1.5 with the world camera at 2 Hz (the setting the tolerances were measured at;
+~55 s wall per trial) and prediction timing the hand by its stamps (the runner's rule off real time). As fast
+as possible (real_time_factor 0, camera 5 Hz) the same trials agreed within these tolerances in one run, but a
+clean-clone CI run gave 17 mm on seed 0's hand-EE mean (robot idle 1.9 points): live runs vary more than the
+tolerance there, so this test keeps the measured setting.
 
 Tolerances, per measure, chosen by measurement. Largest |live - lockstep| over four runs of live trials (seed 0
 at real time once; this test's setting twice: seeds 0, 1, 2), and the tolerance set at about 2x it:
@@ -64,7 +64,8 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
     for seed, arm in TRIALS:
         spec = study.TrialSpec(seed, arm, 1, (arm,))
         lock = study.run_lockstep_trial(spec, cond, config, max_duration_s=200.0)
-        live = run_live_trial(spec, study.Condition(camera_hz=0.0), config, tmp_path, rtf=0.0, max_duration_s=200.0)
+        live = run_live_trial(spec, study.Condition(camera_hz=0.0), config, tmp_path, rtf=1.5, max_duration_s=200.0,
+                              extra_args=("camera_rate:=2",))
         assert live["summary"] is not None, (spec.key, live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
         assert (tmp_path / "live" / spec.key / "session.bag").stat().st_size > 100_000   # the session's bag is kept
         assert lock["completed"] and live["completed"], spec.key
