@@ -330,6 +330,10 @@ def causal_frames(sim_s: float = 8.0, rate_hz: float = 5.0, width: int = 640, he
     src.twist = None
     with lock:
         frames = list(images)
+    # The joint state at an image's stamp was published before the image, but on another connection whose
+    # callback may run later: give the trailing ones time to arrive before taking the joint record.
+    time.sleep(1.0)
+    with lock:
         recorded = dict(joints)
         clock_rows = list(clock)
     spec = replace(camera_spec(load_scene(SCENE).camera), width=width, height=height)
@@ -345,6 +349,9 @@ def causal_frames(sim_s: float = 8.0, rate_hz: float = 5.0, width: int = 640, he
         for stamp_ns, rgb, t_recv in frames:
             row: dict = {"stamp_ns": stamp_ns, "received_s": t_recv, "size": [rgb.shape[1], rgb.shape[0]]}
             i = int(np.searchsorted(stamps, stamp_ns))
+            # An image whose stamp precedes the first joint state received came before the joint subscription
+            # was connected: nothing to compare it with (the test counts these).
+            row["before_joint_record"] = bool(len(stamps) == 0 or stamp_ns < stamps[0])
             row["joint_state_at_stamp"] = bool(i < len(stamps) and stamps[i] == stamp_ns)
             if row["joint_state_at_stamp"] and check_content:
                 row["diff_at_stamp"] = diff_at(stamp_ns, rgb)

@@ -135,7 +135,11 @@ def test_as_fast_as_possible_every_camera_frame_shows_its_stamp_at_the_rate_aske
     seconds = stamps // 1_000_000_000
     full = range(int(seconds[0]) + 1, int(seconds[-1]))
     assert [int(np.sum(seconds == sec)) for sec in full] == [5] * len(full), "the rate asked is the rate delivered"
-    assert all(f["joint_state_at_stamp"] for f in frames), "a joint state at every frame's stamp"
+    early = [f for f in frames if f["before_joint_record"]]
+    assert len(early) <= 3, "only images before the joint-state subscription connected lack a joint record"
+    frames = [f for f in frames if not f["before_joint_record"]]
+    missing = [f["stamp_ns"] * 1e-9 for f in frames if not f["joint_state_at_stamp"]]
+    assert not missing, f"a joint state at every frame's stamp; none at {missing}"
     assert all(f["diff_at_stamp"] == 0.0 for f in frames), [round(f["diff_at_stamp"], 3) for f in frames]
     moving = [f for f in frames if min(f["diff_before"] or 0.0, f["diff_after"] or 0.0) > 0.0]
     assert len(moving) >= 0.8 * len(frames), "the arm must move between ticks, or the content check proves nothing"
