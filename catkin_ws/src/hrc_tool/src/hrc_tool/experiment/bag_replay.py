@@ -146,11 +146,7 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
     stamps = timing == "stamps"
 
     def when(t: float, m: Any) -> float:
-        """A header stamp (when timing by stamps and the message has a non-zero one), else the bag time."""
-        header = getattr(m, "header", None)
-        if stamps and header is not None and (header.stamp.sec or header.stamp.nanosec):
-            return _sec(header.stamp)
-        return t
+        return _when(stamps, t, m)
 
     inputs: list[tuple[float, str, Any]] = []
     for topic, msgs in rows.items():
@@ -164,20 +160,9 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
             continue
         inputs += [(when(t, m), topic, m) for t, m in msgs]
     inputs = sorted((r for r in inputs if r[0] <= end), key=lambda r: r[0])
-    beliefs = {_stamp_key(_sec(m.header.stamp)): (when(t, m), np.array(m.probabilities, dtype=float))
-               for t, m in rows.get("/human/goal_belief", []) if t <= end}
-    goals = sorted(((when(t, m), tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints),
-                     tuple(bool(v) for v in m.done)) for t, m in rows.get("/robot/possible_goals", []) if t <= end),
-                   key=lambda r: r[0])
-    timers = sorted(((when(t, m), np.array(m.timers_s, dtype=float)) for t, m in rows.get("/robot/possible_goals", [])
-                     if t <= end), key=lambda r: r[0])
-    stops = sorted(((when(t, m), bool(m.stop)) for t, m in rows.get("/robot/stop", []) if t <= end), key=lambda r: r[0])
-    if rows.get("/robot/twist_stamped") and (stamps or not rows.get("/robot/twist")):
-        twists = [(when(t, m), np.array([m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
-                                         m.twist.angular.y, m.twist.angular.z], dtype=float))
-                  for t, m in rows["/robot/twist_stamped"] if t <= end]
-    else:
-        twists = [(t, np.array(m.data, dtype=float)) for t, m in rows.get("/robot/twist", []) if t <= end]
+    beliefs, goals, timers, stops, twists = _outputs(rows, stamps, end,
+                                                     stamped_twist=bool(rows.get("/robot/twist_stamped")) and
+                                                     (stamps or not rows.get("/robot/twist")))
     controller = "baseline" if rec_controller_baseline(data, bag_topic) else "tool"
     params = None
     if data.messages.get(PARAMS):
@@ -191,6 +176,39 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
         except (yaml.YAMLError, AttributeError) as exc:
             problems.append(f"{PARAMS}: not readable YAML ({exc}); pass the profile explicitly")
     return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems, controller, params=params, timers=timers)
+
+
+def _when(stamps: bool, t: float, m: Any) -> float:
+    """A header stamp (when timing by stamps and the message has a non-zero one), else the bag time ``t``."""
+    header = getattr(m, "header", None)
+    if stamps and header is not None and (header.stamp.sec or header.stamp.nanosec):
+        return _sec(header.stamp)
+    return t
+
+
+def _outputs(rows: dict[str, list[tuple[float, Any]]], stamps: bool, end: float, stamped_twist: bool) -> tuple[
+        dict[float, tuple[float, FloatArray]], list[tuple[Any, ...]], list[tuple[float, FloatArray]],
+        list[tuple[float, bool]], list[tuple[float, FloatArray]]]:
+    """The tool's outputs recorded up to bag time ``end`` (canonical topic -> (bag time, message) rows): beliefs by
+    stamp key, possible-goal states, timers and stops sorted by time; twists in bag order, from
+    /robot/twist_stamped when ``stamped_twist``, else /robot/twist (always at bag time)."""
+    def when(t: float, m: Any) -> float:
+        return _when(stamps, t, m)
+
+    beliefs = {_stamp_key(_sec(m.header.stamp)): (when(t, m), np.array(m.probabilities, dtype=float))
+               for t, m in rows.get("/human/goal_belief", []) if t <= end}
+    goal_rows = [(t, m) for t, m in rows.get("/robot/possible_goals", []) if t <= end]
+    goals = sorted(((when(t, m), tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints),
+                     tuple(bool(v) for v in m.done)) for t, m in goal_rows), key=lambda r: r[0])
+    timers = sorted(((when(t, m), np.array(m.timers_s, dtype=float)) for t, m in goal_rows), key=lambda r: r[0])
+    stops = sorted(((when(t, m), bool(m.stop)) for t, m in rows.get("/robot/stop", []) if t <= end), key=lambda r: r[0])
+    if stamped_twist:
+        twists = [(when(t, m), np.array([m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
+                                         m.twist.angular.y, m.twist.angular.z], dtype=float))
+                  for t, m in rows["/robot/twist_stamped"] if t <= end]
+    else:
+        twists = [(t, np.array(m.data, dtype=float)) for t, m in rows.get("/robot/twist", []) if t <= end]
+    return beliefs, goals, timers, stops, twists
 
 
 def _stamp_key(t: float) -> float:
@@ -524,24 +542,8 @@ def outputs_of(path: str, timing: str = "stamps") -> Recomputed:
     if not any(data.messages.get(t) for t in ("/human/goal_belief", "/robot/possible_goals", "/robot/stop")):
         raise BagError(f"{path}: no tool outputs recorded (topics: {sorted(data.types) or 'none'})")
     stamps = timing == "stamps"
-
-    def when(t: float, m: Any) -> float:
-        header = getattr(m, "header", None)
-        if stamps and header is not None and (header.stamp.sec or header.stamp.nanosec):
-            return _sec(header.stamp)
-        return t
-
     rows = data.messages
-    beliefs = {_stamp_key(_sec(m.header.stamp)): (when(t, m), np.array(m.probabilities, dtype=float))
-               for t, m in rows.get("/human/goal_belief", [])}
-    goals = sorted(((when(t, m), tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints),
-                     tuple(bool(v) for v in m.done)) for t, m in rows.get("/robot/possible_goals", [])), key=lambda r: r[0])
-    stops = sorted(((when(t, m), bool(m.stop)) for t, m in rows.get("/robot/stop", [])), key=lambda r: r[0])
-    if stamps and rows.get("/robot/twist_stamped"):
-        twists = [(when(t, m), np.array([m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
-                                         m.twist.angular.y, m.twist.angular.z], dtype=float))
-                  for t, m in rows["/robot/twist_stamped"]]
-    else:
-        twists = [(t, np.array(m.data, dtype=float)) for t, m in rows.get("/robot/twist", [])]
+    beliefs, goals, _, stops, twists = _outputs(rows, stamps, float("inf"),
+                                                stamped_twist=stamps and bool(rows.get("/robot/twist_stamped")))
     twists.sort(key=lambda r: r[0])
     return Recomputed(beliefs, goals, stops, twists, cycles=0, core_s=0.0)
