@@ -9,7 +9,6 @@ tool/ready. Its only knowledge of the human is human/task_done. Publishes on eve
 from __future__ import annotations
 
 import threading
-from typing import Any
 
 import numpy as np
 import rospy
@@ -20,7 +19,7 @@ from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, Baseline
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import guarded, load_params, param, parsed, publish, report
-from hrc_tool.ros.tool_nodes import GOALS_TOPIC, STOP_TOPIC, TwistPublisher
+from hrc_tool.ros.tool_nodes import GOALS_TOPIC, STOP_TOPIC, CycleOnInputOrRate, TwistPublisher, parsed_ee_pose
 from hrc_tool.tool.core import TwistOut
 
 NO_STOP = "Algorithm 2 has no stop (the baseline waits on a zero twist)"
@@ -39,7 +38,7 @@ def goals_msg(out: BaselineOut, now: float) -> PossibleGoals:
     return msg
 
 
-class BaselineNode:
+class BaselineNode(CycleOnInputOrRate):
     def __init__(self) -> None:
         self.params = load_params(BaselineParams)
         self.rate_hz = param("rate_hz", 100.0, positive=True)
@@ -78,16 +77,12 @@ class BaselineNode:
             self.pending.task_done.append(int(msg.data))
 
     def on_ee_pose(self, msg: Pose) -> None:
-        pose = parsed("robot/ee_pose", lambda: convert.pose_to_arrays("robot/ee_pose", msg))
+        pose = parsed_ee_pose(msg)
         if pose is None:
             return
         with self.lock:
             self.pending.ee_pose = pose
         self.cycle()
-
-    def on_timer(self, _event: Any) -> None:
-        if rospy.get_time() - self.last_publish >= 0.9 / self.rate_hz:
-            self.cycle()
 
     def cycle(self) -> None:
         now = rospy.get_time()

@@ -16,7 +16,7 @@ import rospy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Bool, Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
-from hrc_common.geometry import yaw_of_quats
+from hrc_common.geometry import FloatArray, yaw_of_quats
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import (
@@ -159,6 +159,26 @@ READY_HOLD_S = 0.5   # every input present this long before tool/ready turns tru
 
 
 TOOL_BLOCKS = ("human_goal_prediction", "robot_goal", "robot_stop", "robot_twist")
+
+
+def parsed_ee_pose(msg: Pose) -> tuple[FloatArray, FloatArray] | None:
+    """The EE pose as (xyz, quat), or None after a rate-limited error."""
+    return parsed("robot/ee_pose", lambda: convert.pose_to_arrays("robot/ee_pose", msg))
+
+
+class CycleOnInputOrRate:
+    """A controller node that runs ``cycle()`` on each triggering input (an EE pose) and, when none comes, at
+    ``rate_hz``: the timer fires every 1 / rate_hz s and cycles only when the last cycle is 0.9 periods old."""
+
+    rate_hz: float
+    last_publish: float
+
+    def cycle(self) -> None:
+        raise NotImplementedError
+
+    def on_timer(self, _event: Any) -> None:
+        if rospy.get_time() - self.last_publish >= 0.9 / self.rate_hz:
+            self.cycle()
 
 
 def load_tool_params() -> ToolParams:
@@ -429,7 +449,7 @@ class RobotStopNode:
         publish(self.pub, stop_msg(out, now))
 
 
-class RobotTwistNode:
+class RobotTwistNode(CycleOnInputOrRate):
     """Publishes on every EE pose and belief message, and at ``rate_hz`` when neither arrives."""
 
     def __init__(self) -> None:
@@ -464,7 +484,7 @@ class RobotTwistNode:
             self.step.stop_in(rospy.get_time(), bool(msg.stop), msg.reason)
 
     def on_ee_pose(self, msg: Pose) -> None:
-        parsed_value = parsed("robot/ee_pose", lambda: convert.pose_to_arrays("robot/ee_pose", msg))
+        parsed_value = parsed_ee_pose(msg)
         if parsed_value is None:
             return
         xyz, quat = parsed_value
@@ -472,10 +492,6 @@ class RobotTwistNode:
             why = self.step.ee_pose(rospy.get_time(), xyz, quat)
         log_problem(why)
         self.cycle()
-
-    def on_timer(self, _event: Any) -> None:
-        if rospy.get_time() - self.last_publish >= 0.9 / self.rate_hz:
-            self.cycle()
 
     def cycle(self) -> None:
         now = rospy.get_time()
@@ -577,7 +593,7 @@ class ToolNode:
         self.on_hand(msg.pose, msg.header.stamp.to_sec())
 
     def on_ee_pose(self, msg: Pose) -> None:
-        pose = parsed("robot/ee_pose", lambda: convert.pose_to_arrays("robot/ee_pose", msg))
+        pose = parsed_ee_pose(msg)
         if pose is None:
             return
         with self.lock:
