@@ -1,0 +1,210 @@
+"""Eye-to-hand calibration core: every OpenCV method on synthetic pairs with a known ground truth, the
+residuals, the pick, bad input, and the sample file."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from hrc_calibration import handeye as he
+from hrc_calibration.extrinsics import load_extrinsics, look_at_optical, save_extrinsics
+
+
+def rotation(rvec: np.ndarray) -> np.ndarray:
+    return cv2.Rodrigues(np.asarray(rvec, dtype=float).reshape(3, 1))[0]
+
+
+def random_rotation_vector(rng: np.random.Generator, angle_rad: float) -> np.ndarray:
+    axis = rng.normal(size=3)
+    return axis / np.linalg.norm(axis) * angle_rad
+
+
+def setup(rng: np.random.Generator, n: int = 20) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
+    """(X = T_base_camera, Y = T_ee_target, T_base_ee list, noise-free T_camera_target list).
+
+    A camera ~1.5 m from a random point above the table looking at it, a target 2-8 cm off the EE and
+    tilted, EE poses spread over 0.4 x 0.3 x 0.3 m, each turned up to 35 deg about a random axis from
+    pointing down."""
+    look = np.array([0.45, -0.2, 0.2]) + rng.uniform(-0.1, 0.1, 3)
+    eye = look + np.array([rng.uniform(-0.5, 0.5), -1.0, 1.0])
+    X = look_at_optical(eye, look)
+    Y = np.eye(4)
+    Y[:3, :3] = rotation(random_rotation_vector(rng, np.radians(rng.uniform(10, 40))))
+    Y[:3, 3] = rng.uniform(0.02, 0.08, 3) * rng.choice([-1, 1], 3)
+    G, C = [], []
+    for _ in range(n):
+        T = np.eye(4)
+        T[:3, :3] = rotation(random_rotation_vector(rng, np.radians(rng.uniform(10, 35)))) @ np.diag([1.0, -1.0, -1.0])
+        T[:3, 3] = look + rng.uniform([-0.2, -0.15, -0.1], [0.2, 0.15, 0.2])
+        G.append(T)
+        C.append(np.linalg.inv(X) @ T @ Y)
+    return X, Y, G, C
+
+
+def perturb(rng: np.random.Generator, T: np.ndarray, deg: float, mm: float) -> np.ndarray:
+    """T with a rotation of exactly ``deg`` about a random axis and a shift of exactly ``mm`` in a random
+    direction, both in T's own frame."""
+    N = np.eye(4)
+    N[:3, :3] = rotation(random_rotation_vector(rng, np.radians(deg)))
+    d = rng.normal(size=3)
+    N[:3, 3] = d / np.linalg.norm(d) * mm / 1000.0
+    return T @ N
+
+
+# Noise: every T_camera_target turned by exactly 0.5 deg about a random axis and shifted by exactly 2 mm.
+# Bounds: the worst over 30 seeds (0..29) was 37.3 mm (ANDREFF) / 0.73 deg (TSAI) for any method and
+# 16.0 mm / 0.56 deg for the method picked by residual; 0.5 deg at ~1.5 m is ~13 mm, so these are the
+# errors such noise implies with 20 samples. Bounds with some margin:
+ANY_METHOD_BOUND = (45.0, 0.9)
+PICKED_BOUND = (20.0, 0.65)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_method_recovers_the_ground_truth_without_noise(seed):
+    X, Y, G, C = setup(np.random.default_rng(seed))
+    result = he.solve(G, C)
+    assert [m.method for m in result.results] == list(he.METHODS)
+    for m in result.results:
+        assert m.T_base_camera is not None and m.T_ee_target is not None, m.error
+        np.testing.assert_allclose(m.T_base_camera, X, atol=1e-6, err_msg=m.method)
+        np.testing.assert_allclose(m.T_ee_target, Y, atol=1e-6, err_msg=m.method)
+        assert m.residual is not None and m.residual.rms_mm < 1e-3 and m.residual.rms_deg < 1e-4
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5, 6])
+def test_methods_stay_within_the_stated_bounds_with_noise(seed):
+    rng = np.random.default_rng(seed)
+    X, _, G, C = setup(rng)
+    result = he.solve(G, [perturb(rng, c, 0.5, 2.0) for c in C])
+    for m in result.results:
+        assert m.T_base_camera is not None
+        mm, deg = he.transform_error(m.T_base_camera, X)
+        assert mm < ANY_METHOD_BOUND[0] and deg < ANY_METHOD_BOUND[1], (m.method, mm, deg)
+    assert result.best.T_base_camera is not None
+    mm, deg = he.transform_error(result.best.T_base_camera, X)
+    assert mm < PICKED_BOUND[0] and deg < PICKED_BOUND[1], (result.best.method, mm, deg)
+    # the residual sees the noise: 0.5 deg per sample shows as ~0.5 deg RMS in every method's residual
+    assert result.best.residual is not None and 0.2 < result.best.residual.rms_deg < 1.0
+
+
+def test_pick_is_the_smallest_score_and_the_yaml_carries_it(tmp_path):
+    rng = np.random.default_rng(7)
+    _, _, G, C = setup(rng)
+    result = he.solve(G, [perturb(rng, c, 0.3, 1.0) for c in C])
+    scores = {m.method: m.residual.score_m(result.lever_m) for m in result.results if m.residual}
+    assert result.best.method == min(scores, key=lambda k: scores[k])
+    path = save_extrinsics(result.extrinsics(), tmp_path / "cam.yaml")
+    ext = load_extrinsics(path)
+    assert ext.method == f"hand_eye_{result.best.method.lower()}"
+    assert ext.residual["translation_m"] == pytest.approx(result.best.residual.rms_mm / 1000.0)
+    assert ext.residual["samples"] == 20.0
+    np.testing.assert_allclose(ext.T_parent_child, result.best.T_base_camera, atol=1e-9)
+    assert "<- picked" in result.table().splitlines()[2 + he.METHODS.index(result.best.method)]
+
+
+def test_inverted_robot_poses_are_caught_and_named():
+    _, _, G, C = setup(np.random.default_rng(8))
+    with pytest.raises(he.CalibrationError, match=r"inconsistent.*look like T_ee_base; pass T_base_ee"):
+        he.solve([np.linalg.inv(g) for g in G], C)
+
+
+def test_inverted_target_poses_are_caught():
+    _, _, G, C = setup(np.random.default_rng(9))
+    with pytest.raises(he.CalibrationError, match=r"pairs are inconsistent.*not inverted"):
+        he.solve(G, [np.linalg.inv(c) for c in C])
+
+
+def test_too_few_samples():
+    _, _, G, C = setup(np.random.default_rng(10), n=2)
+    with pytest.raises(he.CalibrationError, match=r"only 2 usable samples.*need at least 3.*add samples"):
+        he.solve(G, C)
+
+
+def test_unseen_samples_are_dropped_and_count_against_the_minimum():
+    _, _, G, C = setup(np.random.default_rng(11), n=4)
+    with pytest.raises(he.CalibrationError, match=r"only 2 usable samples"):
+        he.solve(G, [C[0], None, C[2], None])
+
+
+def test_target_never_seen():
+    _, _, G, _ = setup(np.random.default_rng(12), n=5)
+    with pytest.raises(he.CalibrationError, match=r"never seen in 5 poses.*in the camera view"):
+        he.solve(G, [None] * 5)
+
+
+def test_mismatched_counts():
+    _, _, G, C = setup(np.random.default_rng(13), n=6)
+    with pytest.raises(he.CalibrationError, match=r"mismatched counts: 6 robot poses but 5 target poses"):
+        he.solve(G, C[:5])
+
+
+def test_nan_names_the_sample():
+    _, _, G, C = setup(np.random.default_rng(14), n=6)
+    C[3] = C[3].copy()
+    C[3][0, 3] = np.nan
+    with pytest.raises(he.CalibrationError, match=r"sample 3: T_camera_target: contains NaN.*re-record"):
+        he.solve(G, C)
+
+
+def test_pure_translation_is_degenerate():
+    X, Y, G, _ = setup(np.random.default_rng(15), n=8)
+    G = [g.copy() for g in G]
+    for g in G:
+        g[:3, :3] = G[0][:3, :3]
+    C = [np.linalg.inv(X) @ g @ Y for g in G]
+    with pytest.raises(he.CalibrationError, match=r"pure translation.*two different axes"):
+        he.solve(G, C)
+
+
+def test_rotation_about_one_axis_is_degenerate():
+    X, Y, G, _ = setup(np.random.default_rng(16), n=8)
+    axis = np.array([0.3, -0.2, 0.9])
+    axis /= np.linalg.norm(axis)
+    G = [g.copy() for g in G]
+    for k, g in enumerate(G):
+        g[:3, :3] = rotation(axis * np.radians(12.0 * k)) @ G[0][:3, :3]
+    C = [np.linalg.inv(X) @ g @ Y for g in G]
+    with pytest.raises(he.CalibrationError, match=r"about \(nearly\) one axis.*move the arm about another axis"):
+        he.solve(G, C)
+
+
+def test_unknown_method():
+    _, _, G, C = setup(np.random.default_rng(17), n=5)
+    with pytest.raises(he.CalibrationError, match=r"unknown methods \['FOO'\]"):
+        he.solve(G, C, methods=["TSAI", "FOO"])
+
+
+def test_verify_reports_the_error_of_a_wrong_calibration():
+    X, Y, G, C = setup(np.random.default_rng(18), n=10)
+    shifted = X.copy()
+    shifted[:3, 3] += [0.003, 0.0, 0.004]           # 5 mm off
+    r = he.verify(shifted, Y, G, C)
+    assert r.rms_mm == pytest.approx(5.0, abs=1e-6) and r.max_mm == pytest.approx(5.0, abs=1e-6)
+    assert r.rms_deg == pytest.approx(0.0, abs=1e-6)
+
+
+def test_sample_file_round_trip_and_offline_solve(tmp_path):
+    X, Y, G, C = setup(np.random.default_rng(19), n=8)
+    C_seen: list[np.ndarray | None] = list(C)
+    C_seen[2] = None
+    path = he.save_samples(he.SampleSet(G, C_seen, target="tag36h11 id 100, 60 mm"), tmp_path / "s.yaml")
+    loaded = he.load_samples(path)
+    assert loaded.target == "tag36h11 id 100, 60 mm" and loaded.T_camera_target[2] is None
+    result = he.solve(loaded.T_base_ee, loaded.T_camera_target)
+    assert result.n_samples == 7
+    np.testing.assert_allclose(result.best.T_base_camera, X, atol=1e-6)
+
+
+def test_sample_file_errors_name_the_field(tmp_path):
+    path = tmp_path / "bad.yaml"
+    doc = {"format": he.SAMPLES_FORMAT, "format_version": 1,
+           "samples": [{"T_base_ee": {"translation_m": [0, 0, ".nan"], "rotation_xyzw": [0, 0, 0, 1]},
+                        "T_camera_target": None}]}
+    path.write_text(yaml.safe_dump(doc).replace("'.nan'", ".nan"))
+    with pytest.raises(he.CalibrationError, match=r"bad.yaml.samples\[0\].T_base_ee: contains NaN"):
+        he.load_samples(path)
+    path.write_text("format: something_else\n")
+    with pytest.raises(he.CalibrationError, match=r"not a sample file"):
+        he.load_samples(path)
