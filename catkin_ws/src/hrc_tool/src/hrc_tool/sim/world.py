@@ -100,6 +100,7 @@ class StationWorld:
         self.scene = scene
         self.cache_dir = Path(cache_dir)
         self.cache_dir.mkdir(parents=True, exist_ok=True)
+        self._ee_bodies: list[tuple[int, FloatArray]] = []   # bodies carried by the EE, with T_ee_body
         self.client = p.connect(p.GUI if gui else p.DIRECT)
         if self.client < 0:
             raise RuntimeError("pybullet could not connect (GUI needs a display)")
@@ -156,6 +157,17 @@ class StationWorld:
         for j in range(self.n_joints):
             p.resetJointState(self.robot, j, float(q[j]), 0.0, physicsClientId=self.client)
         self._q = np.array(q, dtype=float)
+        if self._ee_bodies:
+            T_ee = self.ee_pose()
+            for body, T_ee_body in self._ee_bodies:
+                T = T_ee @ T_ee_body
+                p.resetBasePositionAndOrientation(body, _xyz(T[:3, 3]), [float(v) for v in matrix_to_quat(T[:3, :3])],
+                                                  physicsClientId=self.client)
+
+    def attach_to_ee(self, bodies: list[int], T_ee_bodies: list[FloatArray]) -> None:
+        """Carry visual bodies (base frame at ``T_ee_body``) with the EE, e.g. a calibration target."""
+        self._ee_bodies.extend((b, np.asarray(T, dtype=float)) for b, T in zip(bodies, T_ee_bodies, strict=True))
+        self.set_joints(self._q)
 
     @property
     def joints(self) -> FloatArray:

@@ -1,0 +1,200 @@
+"""The station's hand-eye calibration set-up: a tag board mounted on the EE, a pose set for it, observations.
+
+``board_mount(scene)`` is where the board sits on the EE (``T_ee_board``): 12 cm in front of and 10 cm below the EE
+origin, facing the world camera when the arm is at home. ``calibration_poses`` draws EE poses around a spread of
+board positions in front of the camera, the board turned by 12-30 deg about random axes (so the motion has
+rotations about several axes), keeps those the JACO2's IK reaches within joint limits and whose board is
+fully inside the image and facing the camera, and picks a well-spread subset (greedy, largest smallest
+rotation between picked poses). Occlusion by the arm is not predicted: an occluded board is simply not
+detected and that pose yields no sample.
+
+The pose set uses the scene camera's nominal pose only to aim (a real user aims by eye); the calibration
+itself never reads it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pybullet as p
+
+from hrc_calibration.extrinsics import look_at_optical
+from hrc_calibration.handeye import HandEyeResult, Residual, SampleSet, rotation_angle_deg, solve, verify
+from hrc_calibration.target import BoardPose, TagBoard, board_pose
+from hrc_common.geometry import FloatArray, invert_transform
+from hrc_common.scene import Scene
+from hrc_perception.detector import TagDetector
+from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
+from hrc_tool.robot import jaco2
+from hrc_tool.sim.world import Frame, StationWorld
+
+BOARD_STANDOFF_M = 0.12
+"""Board centre in front of the EE origin, along the board normal (towards the camera) ..."""
+BOARD_DROP_M = 0.10
+"""... and this far along the EE's z (down at home, away from the wrist), so that the arm stays behind it."""
+
+
+def board_mount(scene: Scene) -> FloatArray:
+    """``T_ee_board``: the board faces the world camera at the arm's home pose, x horizontal."""
+    T_home = jaco2.fk(scene.robot_home_joints_rad)
+    cam = scene.camera.position_m
+    # board z (out of the face) towards the camera; a look-at frame from the camera to the EE has its z
+    # pointing away from the camera, so flip z and x (y stays) to keep a right-handed frame.
+    L = look_at_optical(cam, T_home[:3, 3])
+    R_base_board = L[:3, :3] @ np.diag([-1.0, 1.0, -1.0])
+    T_base_board = np.eye(4)
+    T_base_board[:3, :3] = R_base_board
+    T_base_board[:3, 3] = T_home[:3, 3] + R_base_board[:, 2] * BOARD_STANDOFF_M + T_home[:3, 2] * BOARD_DROP_M
+    return np.linalg.inv(T_home) @ T_base_board
+
+
+def attach_board(world: StationWorld, board: TagBoard, T_ee_board: FloatArray, px_per_cell: int = 16) -> list[int]:
+    """Add the board's tag quads to the world; they follow the EE (``world.set_joints``) from now on."""
+    bodies = []
+    printed = board.tag_size_m * PRINTED_PER_TAG_SIZE
+    offsets = []
+    for tag_id in board.ids:
+        obj, png = write_tag_quad(tag_id, world.cache_dir, px_per_cell)
+        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0],
+                                  physicsClientId=world.client)
+        body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, physicsClientId=world.client)
+        tex = p.loadTexture(str(png), physicsClientId=world.client)
+        p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
+                            physicsClientId=world.client)
+        bodies.append(body)
+        offsets.append(T_ee_board @ board.T_board_tag(tag_id))
+    world.attach_to_ee(bodies, offsets)
+    return bodies
+
+
+@dataclass(frozen=True)
+class CalibrationPose:
+    q: FloatArray                # joints, rad
+    T_base_ee: FloatArray        # fk(q)
+
+
+def _in_view(scene: Scene, K: FloatArray, T_camera_base: FloatArray, T_base_board: FloatArray, board: TagBoard,
+             margin_px: float, max_view_angle_deg: float) -> bool:
+    T_cb = T_camera_base @ T_base_board
+    pts = board.outline_board() @ T_cb[:3, :3].T + T_cb[:3, 3]
+    if np.any(pts[:, 2] <= 0.1):
+        return False
+    if np.any((board.outline_board() @ T_base_board[:3, :3].T + T_base_board[:3, 3])[:, 2] < 0.03):
+        return False      # (partly) under the table top
+    uv = pts[:, :2] / pts[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    w, h = scene.camera.width, scene.camera.height
+    if np.any(uv < margin_px) or np.any(uv[:, 0] > w - margin_px) or np.any(uv[:, 1] > h - margin_px):
+        return False
+    to_camera = -T_cb[:3, 3] / np.linalg.norm(T_cb[:3, 3])
+    cos = float(T_cb[:3, 2] @ to_camera)   # board z (in camera coordinates) against the direction to the camera
+    return cos > float(np.cos(np.radians(max_view_angle_deg)))
+
+
+def calibration_poses(scene: Scene, board: TagBoard, T_ee_board: FloatArray, n: int, seed: int = 0,
+                      K: FloatArray | None = None, T_base_camera_nominal: FloatArray | None = None,
+                      spread_m: tuple[float, float, float] = (0.14, 0.10, 0.10),
+                      tilt_deg: tuple[float, float] = (12.0, 30.0), candidates: int = 200) -> list[CalibrationPose]:
+    """``n`` well-spread, IK-reachable, in-view EE poses (see the module doc). ``K`` and the nominal camera
+    pose default to the scene camera's."""
+    from hrc_tool.sim.render import intrinsics
+    from hrc_tool.sim.world import camera_spec
+
+    rng = np.random.default_rng(seed)
+    K_arr = intrinsics(camera_spec(scene.camera)) if K is None else K
+    T_bc = look_at_optical(scene.camera.position_m, scene.camera.target_m) if T_base_camera_nominal is None \
+        else T_base_camera_nominal
+    T_cb = invert_transform(T_bc)
+    q_home = scene.robot_home_joints_rad
+    T_home_board = jaco2.fk(q_home) @ T_ee_board
+    T_board_ee = np.linalg.inv(T_ee_board)
+    found: list[CalibrationPose] = []
+    for _ in range(candidates):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = np.radians(rng.uniform(*tilt_deg))
+        T_board = np.eye(4)
+        T_board[:3, :3] = cv2.Rodrigues(axis * angle)[0] @ T_home_board[:3, :3]
+        T_board[:3, 3] = T_home_board[:3, 3] + rng.uniform(-1.0, 1.0, 3) * np.asarray(spread_m)
+        if not _in_view(scene, K_arr, T_cb, T_board, board, margin_px=20.0, max_view_angle_deg=60.0):
+            continue
+        T_ee = T_board @ T_board_ee
+        q, ok = jaco2.ik(T_ee, q_home, pos_tol_m=1e-5, rot_tol_rad=1e-5, max_iter=300)
+        if ok and jaco2.within_limits(q):
+            found.append(CalibrationPose(q, jaco2.fk(q)))
+    if len(found) < n:
+        return found
+    picked = [found[0]]
+    rest = found[1:]
+    while len(picked) < n:
+        def gap(c: CalibrationPose) -> float:
+            return min(rotation_angle_deg(c.T_base_ee[:3, :3].T @ s.T_base_ee[:3, :3])
+                       + 100.0 * float(np.linalg.norm(c.T_base_ee[:3, 3] - s.T_base_ee[:3, 3])) for s in picked)
+        best = max(range(len(rest)), key=lambda i: gap(rest[i]))
+        picked.append(rest.pop(best))
+    return picked
+
+
+def observe(detector: TagDetector, board: TagBoard, frame: Frame) -> BoardPose | None:
+    """The board's pose in one world-camera image (None if fewer than ``board.min_tags`` of its tags are seen)."""
+    detector.reset_tracking()
+    dets = detector.detect(frame.rgb, frame.K)
+    return board_pose(board, {d.id: d.corners_px for d in dets}, frame.K)
+
+
+def board_detector(board: TagBoard, mode: str = "accurate") -> TagDetector:
+    return TagDetector(mode, tag_size_m=board.tag_size_m, ids=frozenset(board.ids), track=False)  # type: ignore[arg-type]
+
+
+ProgressFn = Callable[[int, int, bool], None]
+"""Called after each pose: (poses done, poses in all, target seen)."""
+
+
+def collect(world: StationWorld, detector: TagDetector, board: TagBoard, poses: Sequence[CalibrationPose],
+            progress: ProgressFn | None = None) -> tuple[list[FloatArray], list[FloatArray | None]]:
+    """Put the arm at each pose, render the world camera, detect the board: (T_base_ee, T_camera_board or None)."""
+    robot: list[FloatArray] = []
+    camera: list[FloatArray | None] = []
+    for k, pose in enumerate(poses):
+        world.set_joints(pose.q)
+        seen = observe(detector, board, world.render_world_camera())
+        robot.append(world.ee_pose())
+        camera.append(None if seen is None else seen.T_camera_board)
+        if progress is not None:
+            progress(k + 1, len(poses), seen is not None)
+    return robot, camera
+
+
+@dataclass(frozen=True)
+class StationCalibration:
+    """An in-process calibration of the sim station (the real renderer and detector, no ROS)."""
+
+    samples: SampleSet
+    result: HandEyeResult
+    verification: Residual                # the picked calibration on a fresh pose set
+    verification_samples: int
+    T_base_camera_true: FloatArray        # the simulator's camera pose, to report the error
+
+
+def calibrate_in_process(scene: Scene, cache_dir: Path, n: int = 30, n_verify: int = 10, seed: int = 0,
+                         board: TagBoard | None = None, progress: ProgressFn | None = None) -> StationCalibration:
+    """Drive the sim arm through ``n`` poses, solve, verify on ``n_verify`` fresh poses (seed + 1)."""
+    board = board or TagBoard()
+    mount = board_mount(scene)
+    poses = calibration_poses(scene, board, mount, n, seed=seed)
+    fresh = calibration_poses(scene, board, mount, n_verify, seed=seed + 1)
+    with StationWorld(scene, cache_dir) as world:
+        attach_board(world, board, mount)
+        detector = board_detector(board)
+        robot, camera = collect(world, detector, board, poses, progress)
+        result = solve(robot, camera)
+        best = result.best
+        assert best.T_base_camera is not None and best.T_ee_target is not None
+        v_robot, v_camera = collect(world, detector, board, fresh)
+        check = verify(best.T_base_camera, best.T_ee_target, v_robot, v_camera)
+        truth = world.world_camera_pose()
+    samples = SampleSet(robot, camera, target=board.describe())
+    return StationCalibration(samples, result, check, sum(c is not None for c in v_camera), truth)
