@@ -25,6 +25,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hrc_calibration.target import TagBoard
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
@@ -35,6 +36,7 @@ from hrc_tool.ros import convert, sim_convert
 from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, report, warn
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
+from hrc_tool.sim.calibration import attach_board, board_mount
 from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.render import RenderOptions
@@ -147,6 +149,8 @@ class RobotSimNode:
         rospy.Subscriber("robot/twist", Float64MultiArray, self.on_twist, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("robot/stop", RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("robot/possible_goals", PossibleGoals, self.on_possible, queue_size=10)
+        # calibration poses (scripts/calibrate_station): go to these joints and hold; a twist cancels it
+        rospy.Subscriber("robot/joint_goal", Float64MultiArray, self.on_joint_goal, queue_size=10)
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
         self.gate_cond = threading.Condition()
         self.gate: ClockGate | None = None
@@ -181,6 +185,13 @@ class RobotSimNode:
                 self.action.set_command(self.sim_t, list(msg.data))
             except InputError as exc:
                 report(f"rejecting robot/twist: {exc}: holding still")
+
+    def on_joint_goal(self, msg: Float64MultiArray) -> None:
+        with self.lock:
+            try:
+                self.action.set_joint_goal(list(msg.data))
+            except InputError as exc:
+                report(f"rejecting robot/joint_goal: {exc}: holding still")
 
     def on_stop(self, msg: RobotStop) -> None:
         with self.lock:
@@ -405,6 +416,10 @@ class SimCameraNode:
             raise SystemExit(2) from exc
         self.render_options = load_params(RenderOptions)
         self.world = StationWorld(self.scene, _cache_dir(), render_options=self.render_options)
+        if bool(param("calibration_board", False)):
+            board = TagBoard()
+            attach_board(self.world, board, board_mount(self.scene))
+            rospy.loginfo(f"{rospy.get_name()}: calibration target on the EE: {board.describe()}")
         self.cond = threading.Condition()
         self.frames = CameraFrames(schedule, self.skeleton_timeout_s)
         self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)

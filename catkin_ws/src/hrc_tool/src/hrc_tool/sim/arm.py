@@ -95,6 +95,7 @@ class ArmController:
         self.ee_twist: FloatArray = np.zeros(6)
         self.command: FloatArray = np.zeros(6)
         self.command_time = -np.inf
+        self.joint_goal: FloatArray | None = None
 
     def set_command(self, now: float, values: ArrayLike) -> FloatArray:
         """Accept a twist command at ``now``; raises InputError (and forgets the previous command, so the
@@ -105,7 +106,35 @@ class ArmController:
             self.command, self.command_time = np.zeros(6), now
             raise
         self.command, self.command_time = twist, now
+        self.joint_goal = None
         return twist
+
+    def set_joint_goal(self, values: ArrayLike) -> FloatArray:
+        """Go to joint positions (rad) at the joint speed limits, all joints arriving together, then hold there
+        (calibration poses; a twist command cancels it). Raises InputError (and holds still) on NaN, a wrong
+        length or a goal outside the joint limits."""
+        q = np.asarray(values, dtype=float).reshape(-1)
+        self.joint_goal = None
+        self.command, self.ee_twist = np.zeros(6), np.zeros(6)
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            raise InputError(f"joint goal: expected 6 finite joint positions (rad), got {np.asarray(values).tolist()}")
+        if not jaco2.within_limits(q, self.arm):
+            raise InputError(f"joint goal {np.round(q, 4).tolist()} is outside the joint limits")
+        self.joint_goal = q
+        return q
+
+    def _joint_goal_step(self, stop: bool) -> ArmStep:
+        assert self.joint_goal is not None
+        if stop:
+            return ArmStep(self.q.copy(), np.zeros(6), np.zeros(6), "stop", 1.0)
+        dt = self.params.dt_s
+        delta = self.joint_goal - self.q
+        # the slowest joint sets the pace: every joint covers its share in the same time
+        t_needed = float(np.max(np.abs(delta) / np.asarray(self.arm.joint_speed_limit_radps)))
+        scale = 1.0 if t_needed <= dt else dt / t_needed
+        qdot = delta * scale / dt
+        self.q = self.q + delta * scale
+        return ArmStep(self.q.copy(), qdot, np.zeros(6), "joint_goal", scale)
 
     def target(self, now: float, stop: bool, hold: bool) -> tuple[FloatArray, str]:
         if stop:
@@ -121,6 +150,8 @@ class ArmController:
                        angular_speed_limit_radps=self.params.max_angular_radps)
 
     def step(self, now: float, stop: bool = False, hold: bool = False) -> ArmStep:
+        if self.joint_goal is not None:
+            return self._joint_goal_step(stop)
         p = self.params
         dt = p.dt_s
         want, reason = self.target(now, stop, hold)

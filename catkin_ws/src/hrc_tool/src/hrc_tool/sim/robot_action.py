@@ -54,6 +54,10 @@ class RobotAction:
         then holds)."""
         return self.arm.set_command(now, twist)
 
+    def set_joint_goal(self, q: ArrayLike) -> FloatArray:
+        """Move to joint positions (rad) and hold there (``ArmController.set_joint_goal``)."""
+        return self.arm.set_joint_goal(q)
+
     def step(self, now: float, stop: bool, possible: Sequence[int], goal_poses: GoalPoses | None) -> RobotActionStep:
         """Advance from ``now`` to ``now + dt_s``."""
         s = self.arm.step(now, stop=stop, hold=self.photo.holding)
