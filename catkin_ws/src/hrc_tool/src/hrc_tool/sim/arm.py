@@ -133,7 +133,7 @@ class ArmController:
         t_needed = float(np.max(np.abs(delta) / np.asarray(self.arm.joint_speed_limit_radps)))
         scale = 1.0 if t_needed <= dt else dt / t_needed
         qdot = delta * scale / dt
-        self.q = self.q + delta * scale
+        self.q = self.joint_goal.copy() if scale == 1.0 else self.q + delta * scale
         return ArmStep(self.q.copy(), qdot, np.zeros(6), "joint_goal", scale)
 
     def target(self, now: float, stop: bool, hold: bool) -> tuple[FloatArray, str]:
