@@ -67,7 +67,9 @@ class TagBoard:
         return np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]])
 
     def describe(self) -> str:
-        return (f"tag36h11 board ids {list(self.ids)}, {self.rows}x{self.cols} tags of {self.tag_size_m * 1000:.0f} mm, "
+        ids = f"{self.ids[0]}-{self.ids[-1]}" if list(self.ids) == list(range(self.ids[0], self.ids[-1] + 1)) \
+            else ", ".join(str(i) for i in self.ids)
+        return (f"tag36h11 board ids {ids}, {self.rows}x{self.cols} tags of {self.tag_size_m * 1000:.0f} mm, "
                 f"gap {self.gap_m * 1000:.0f} mm")
 
     def points(self, corners_px: Mapping[int, ArrayLike]) -> tuple[FloatArray, FloatArray, int]:

@@ -14,6 +14,7 @@ import pytest
 
 from hrc_calibration.extrinsics import load_extrinsics, save_extrinsics
 from hrc_calibration.handeye import CalibrationError, solve, transform_error
+from hrc_calibration.intrinsics import calibrate as calibrate_intrinsics
 from hrc_calibration.target import TagBoard
 from hrc_common.geometry import quat_to_matrix
 from hrc_common.scene import load_scene
@@ -96,3 +97,15 @@ def test_board_hidden_from_the_camera_is_a_clear_error(tmp_path):
     assert camera == [None] * 5
     with pytest.raises(CalibrationError, match=r"never seen in 5 poses.*mounted"):
         solve(robot, camera)
+
+
+def test_sim_intrinsics_from_rendered_board_views(tmp_path):
+    """The 4 x 6 tag board at 15 poses in front of the world camera: K within 1 px of the renderer's exact K."""
+    scene = load_scene(SCENES / "table1.yaml")
+    views, K_true = sc.render_intrinsics_views(scene, tmp_path, n=15, seed=0)
+    assert len(views) >= 14
+    result = calibrate_intrinsics(views, (scene.camera.width, scene.camera.height))
+    assert result.rms_px < 0.3
+    err = result.fx_fy_cx_cy - np.array([K_true[0, 0], K_true[1, 1], K_true[0, 2], K_true[1, 2]])
+    assert np.max(np.abs(err)) < 1.0, err
+    assert np.max(np.abs(result.dist)) < 0.01          # the renderer has no distortion

@@ -43,10 +43,11 @@ def image_array(msg: Image) -> NDArray[np.uint8]:
     return rows[:, : msg.width * channels].reshape(msg.height, msg.width, channels).copy()
 
 
-def camera_info_msg(K: FloatArray, width: int, height: int, frame_id: str, stamp: Any = None) -> CameraInfo:
-    """Ideal pinhole CameraInfo (plumb_bob, zero distortion, R = I, P = [K | 0])."""
+def camera_info_msg(K: FloatArray, width: int, height: int, frame_id: str, stamp: Any = None,
+                    dist: FloatArray | None = None) -> CameraInfo:
+    """Pinhole CameraInfo (plumb_bob, R = I, P = [K | 0]); zero distortion unless ``dist`` is given."""
     msg = CameraInfo(width=int(width), height=int(height), distortion_model="plumb_bob")
-    msg.D = [0.0] * 5
+    msg.D = [0.0] * 5 if dist is None else [float(v) for v in np.asarray(dist, dtype=float).ravel()]
     msg.K = [float(v) for v in np.asarray(K, dtype=float).ravel()]
     msg.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
     P = np.zeros((3, 4))

@@ -29,6 +29,8 @@ from hrc_calibration.target import TagBoard
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
+from hrc_perception.camera_info import load_camera_info_yaml
+from hrc_perception.errors import PerceptionInputError
 from hrc_tool.msg import FrameDone, PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
@@ -420,6 +422,7 @@ class SimCameraNode:
             board = TagBoard()
             attach_board(self.world, board, board_mount(self.scene))
             rospy.loginfo(f"{rospy.get_name()}: calibration target on the EE: {board.describe()}")
+        self.published_camera = self._camera_info_file(str(param("camera_info_url", "")))
         self.cond = threading.Condition()
         self.frames = CameraFrames(schedule, self.skeleton_timeout_s)
         self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)
@@ -433,6 +436,24 @@ class SimCameraNode:
                       f"each frame published within {schedule.latency_frames} period(s) of its exposure when robot_sim "
                       f"waits for it (camera_sync); renderer {self.render_options.renderer} (supersample "
                       f"{self.render_options.supersample}, blur {self.render_options.blur_sigma_px} px)")
+
+    def _camera_info_file(self, url: str) -> tuple[FloatArray, FloatArray] | None:
+        """(K, dist) of a camera_info YAML (``file://`` URL or path) to publish instead of the exact K; None
+        (the exact K) if the parameter is empty or the file is unusable (logged)."""
+        if not url:
+            return None
+        path = url[len("file://"):] if url.startswith("file://") else url
+        try:
+            info = load_camera_info_yaml(path)
+            if (info.width, info.height) != (self.spec.width, self.spec.height):
+                raise PerceptionInputError(f"it is for {info.width}x{info.height} images, this camera renders "
+                                           f"{self.spec.width}x{self.spec.height}")
+        except PerceptionInputError as exc:
+            rospy.logerr(f"{rospy.get_name()}: ~camera_info_url {url!r} not used: {exc}; publishing the exact intrinsics")
+            return None
+        rospy.loginfo(f"{rospy.get_name()}: camera_info from {path} (fx {info.K[0, 0]:.2f}, fy {info.K[1, 1]:.2f}, "
+                      f"cx {info.K[0, 2]:.2f}, cy {info.K[1, 2]:.2f}); images are still rendered with the exact K")
+        return info.K, info.dist
 
     def on_joints(self, msg: JointState) -> None:
         q = np.asarray(msg.position, dtype=float)
@@ -483,7 +504,9 @@ class SimCameraNode:
             frame = self.world.render(self.spec)
             stamp = rospy.Time(*divmod(request.stamp_ns, 1_000_000_000))
             self.image_pub.publish(sim_convert.image_msg(frame.rgb, self.frame_id, stamp))
-            self.info_pub.publish(sim_convert.camera_info_msg(frame.K, self.spec.width, self.spec.height, self.frame_id, stamp))
+            K, dist = self.published_camera if self.published_camera is not None else (frame.K, None)
+            self.info_pub.publish(sim_convert.camera_info_msg(K, self.spec.width, self.spec.height, self.frame_id, stamp,
+                                                              dist))
             done = FrameDone(wall_s=time.perf_counter() - wall0, rate_hz=schedule.rate_hz,
                              latency_frames=schedule.latency_frames)
             done.header.stamp, done.header.frame_id = stamp, self.frame_id

@@ -25,7 +25,7 @@ import pybullet as p
 from hrc_calibration.extrinsics import look_at_optical
 from hrc_calibration.handeye import HandEyeResult, Residual, SampleSet, rotation_angle_deg, solve, verify
 from hrc_calibration.target import BoardPose, TagBoard, board_pose
-from hrc_common.geometry import FloatArray, invert_transform
+from hrc_common.geometry import FloatArray, invert_transform, matrix_to_quat
 from hrc_common.scene import Scene
 from hrc_perception.detector import TagDetector
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
@@ -52,23 +52,36 @@ def board_mount(scene: Scene) -> FloatArray:
     return np.linalg.inv(T_home) @ T_base_board
 
 
-def attach_board(world: StationWorld, board: TagBoard, T_ee_board: FloatArray, px_per_cell: int = 16) -> list[int]:
-    """Add the board's tag quads to the world; they follow the EE (``world.set_joints``) from now on."""
+def add_board(world: StationWorld, board: TagBoard, px_per_cell: int = 16) -> list[int]:
+    """The board's tag quads as bodies of the world (one per tag, base frame = tag frame), parked out of view."""
     bodies = []
     printed = board.tag_size_m * PRINTED_PER_TAG_SIZE
-    offsets = []
     for tag_id in board.ids:
         obj, png = write_tag_quad(tag_id, world.cache_dir, px_per_cell)
         vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=[printed, printed, 1.0],
                                   physicsClientId=world.client)
-        body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, physicsClientId=world.client)
+        body = p.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis, basePosition=[0.0, 0.0, -10.0],
+                                 physicsClientId=world.client)
         tex = p.loadTexture(str(png), physicsClientId=world.client)
         p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], specularColor=[0, 0, 0],
                             physicsClientId=world.client)
         bodies.append(body)
-        offsets.append(T_ee_board @ board.T_board_tag(tag_id))
-    world.attach_to_ee(bodies, offsets)
     return bodies
+
+
+def attach_board(world: StationWorld, board: TagBoard, T_ee_board: FloatArray, px_per_cell: int = 16) -> list[int]:
+    """Add the board to the world carried by the EE at ``T_ee_board`` (follows ``world.set_joints``)."""
+    bodies = add_board(world, board, px_per_cell)
+    world.attach_to_ee(bodies, [T_ee_board @ board.T_board_tag(tag_id) for tag_id in board.ids])
+    return bodies
+
+
+def place_board(world: StationWorld, bodies: Sequence[int], board: TagBoard, T_base_board: FloatArray) -> None:
+    """Put a free board (``add_board``) at ``T_base_board``."""
+    for body, tag_id in zip(bodies, board.ids, strict=True):
+        T = T_base_board @ board.T_board_tag(tag_id)
+        p.resetBasePositionAndOrientation(body, [float(v) for v in T[:3, 3]],
+                                          [float(v) for v in matrix_to_quat(T[:3, :3])], physicsClientId=world.client)
 
 
 @dataclass(frozen=True)
@@ -198,3 +211,65 @@ def calibrate_in_process(scene: Scene, cache_dir: Path, n: int = 30, n_verify: i
         truth = world.world_camera_pose()
     samples = SampleSet(robot, camera, target=board.describe())
     return StationCalibration(samples, result, check, sum(c is not None for c in v_camera), truth)
+
+
+# --- intrinsics ------------------------------------------------------------------------------------------
+
+INTRINSICS_BOARD = TagBoard(ids=tuple(range(100, 124)), rows=4, cols=6, tag_size_m=0.06, gap_m=0.015, min_tags=4)
+"""A 4 x 6 grid of 60 mm tags (0.45 x 0.30 m printed), ids 100-123, held in front of the camera."""
+
+
+def intrinsics_board_poses(scene: Scene, board: TagBoard, n: int, seed: int = 0,
+                           distance_m: tuple[float, float] = (0.6, 1.3), tilt_deg: float = 40.0) -> list[FloatArray]:
+    """``n`` board poses in the world camera's frame (``T_camera_board``): centres spread over the image at
+    0.6-1.3 m, the board facing the camera, tilted up to 40 deg about a random in-plane axis and turned about
+    its normal at random; every one fully inside the image (20 px margin)."""
+    from hrc_tool.sim.render import intrinsics
+    from hrc_tool.sim.world import camera_spec
+
+    rng = np.random.default_rng(seed)
+    K = intrinsics(camera_spec(scene.camera))
+    w, h = scene.camera.width, scene.camera.height
+    out: list[FloatArray] = []
+    for _ in range(200 * n):
+        if len(out) == n:
+            break
+        depth = rng.uniform(*distance_m)
+        u, v = rng.uniform(0.15, 0.85) * w, rng.uniform(0.15, 0.85) * h
+        centre = depth * np.linalg.solve(K, [u, v, 1.0])
+        spin = cv2.Rodrigues(np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)]))[0]
+        a = rng.uniform(0.0, 2.0 * np.pi)
+        tilt = cv2.Rodrigues(np.array([np.cos(a), np.sin(a), 0.0]) * np.radians(rng.uniform(5.0, tilt_deg)))[0]
+        T = np.eye(4)
+        T[:3, :3] = tilt @ np.diag([1.0, -1.0, -1.0]) @ spin     # board z towards the camera, then tilted
+        T[:3, 3] = centre
+        pts = board.outline_board() @ T[:3, :3].T + T[:3, 3]
+        uv = pts[:, :2] / pts[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+        if np.all(pts[:, 2] > 0.2) and np.all(uv >= 20.0) and np.all(uv[:, 0] <= w - 20.0) and np.all(uv[:, 1] <= h - 20.0):
+            out.append(T)
+    return out
+
+
+def render_intrinsics_views(scene: Scene, cache_dir: Path, n: int = 25, seed: int = 0,
+                            board: TagBoard = INTRINSICS_BOARD, progress: ProgressFn | None = None
+                            ) -> tuple[list[tuple[FloatArray, FloatArray]], FloatArray]:
+    """Board views (object points, image points) of the world camera, and its true K (sim)."""
+    views = []
+    detector = board_detector(board)
+    with StationWorld(scene, cache_dir) as world:
+        bodies = add_board(world, board)
+        T_base_camera = world.world_camera_pose()
+        poses = intrinsics_board_poses(scene, board, n, seed)
+        K_true = np.eye(3)
+        for k, T_camera_board in enumerate(poses):
+            place_board(world, bodies, board, T_base_camera @ T_camera_board)
+            frame = world.render_world_camera()
+            K_true = frame.K
+            detector.reset_tracking()
+            dets = detector.detect(frame.rgb, frame.K)
+            obj, img, used = board.points({d.id: d.corners_px for d in dets})
+            if used >= board.min_tags:
+                views.append((obj, img))
+            if progress is not None:
+                progress(k + 1, len(poses), used >= board.min_tags)
+    return views, K_true
