@@ -29,6 +29,7 @@ from hrc_common.geometry import FloatArray, invert_transform, matrix_to_quat
 from hrc_common.scene import Scene
 from hrc_perception.detector import TagDetector
 from hrc_perception.tags import PRINTED_PER_TAG_SIZE, write_tag_quad
+from hrc_tool.human.motion import TrackerNoise
 from hrc_tool.robot import jaco2
 from hrc_tool.sim.world import Frame, StationWorld
 
@@ -273,3 +274,39 @@ def render_intrinsics_views(scene: Scene, cache_dir: Path, n: int = 25, seed: in
             if progress is not None:
                 progress(k + 1, len(poses), used >= board.min_tags)
     return views, K_true
+
+
+# --- skeleton tracker extrinsics -------------------------------------------------------------------------
+
+def tracker_hold_positions(scene: Scene, n: int, seed: int = 0) -> list[FloatArray]:
+    """``n`` EE positions (robot_base) over the shared workspace, each reachable by the JACO2 with the home
+    orientation: x 0.35-0.65 m, y -0.35-0.35 m, z 0.10-0.40 m above the table (a volume, not a line)."""
+    rng = np.random.default_rng(seed)
+    q_home = scene.robot_home_joints_rad
+    T = jaco2.fk(q_home)
+    out: list[FloatArray] = []
+    for _ in range(50 * n):
+        if len(out) == n:
+            break
+        T_goal = T.copy()
+        T_goal[:3, 3] = rng.uniform([0.35, -0.35, 0.10], [0.65, 0.35, 0.40])
+        q, ok = jaco2.ik(T_goal, q_home)
+        if ok:
+            out.append(jaco2.fk(q)[:3, 3])
+    return out
+
+
+def simulate_tracker_holds(T_base_tracker: FloatArray, ee_positions: Sequence[FloatArray], seed: int = 0,
+                           frames: int = 30, noise: TrackerNoise | None = None) -> list[FloatArray]:
+    """The tracker's hand positions (tracker frame, (frames, 3) per hold, NaN = dropout) of a hand held at
+    each EE position, with the simulated tracker's noise (``hrc_tool.human.motion.TrackerNoise``)."""
+    rng = np.random.default_rng(seed)
+    noise = noise or TrackerNoise()
+    T_tracker_base = invert_transform(T_base_tracker)
+    holds = []
+    for p_base in ee_positions:
+        p_tracker = T_tracker_base[:3, :3] @ p_base + T_tracker_base[:3, 3]
+        xyz, delivered = noise.apply(rng, np.repeat(p_tracker[None, :], frames, axis=0))
+        xyz[~delivered] = np.nan
+        holds.append(xyz)
+    return holds
