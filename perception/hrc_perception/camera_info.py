@@ -96,3 +96,16 @@ def load_camera_info_yaml(path: Path | str) -> CameraIntrinsics:
     except yaml.YAMLError as exc:
         raise PerceptionInputError(f"camera info {path} is not valid YAML: {exc}") from None
     return camera_intrinsics_from_dict(doc, str(path))
+
+
+def load_camera_info_url(url: str, width: int, height: int) -> CameraIntrinsics:
+    """A ``camera_info_url`` (``file://`` URL or plain path, as camera_info_manager takes) for a camera of
+    ``width`` x ``height`` pixels; raises PerceptionInputError for another URL scheme, an unusable file or
+    another image size."""
+    if "://" in url and not url.startswith("file://"):
+        raise PerceptionInputError(f"camera_info_url {url!r}: only file:// URLs and paths are supported")
+    info = load_camera_info_yaml(url[len("file://"):] if url.startswith("file://") else url)
+    if (info.width, info.height) != (int(width), int(height)):
+        raise PerceptionInputError(f"camera_info_url {url!r} is for {info.width}x{info.height} images, the camera "
+                                   f"has {int(width)}x{int(height)}")
+    return info

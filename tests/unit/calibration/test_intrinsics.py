@@ -9,7 +9,8 @@ import pytest
 
 from hrc_calibration.intrinsics import IntrinsicsError, calibrate, save_camera_info
 from hrc_calibration.target import TagBoard
-from hrc_perception.camera_info import load_camera_info_yaml
+from hrc_perception.camera_info import load_camera_info_url, load_camera_info_yaml
+from hrc_perception.errors import PerceptionInputError
 
 K_TRUE = np.array([[900.0, 0.0, 645.0], [0.0, 905.0, 355.0], [0.0, 0.0, 1.0]])
 DIST_TRUE = np.array([-0.12, 0.05, 0.001, -0.0005, 0.0])
@@ -78,3 +79,17 @@ def test_nan_and_shape_errors_name_the_view():
         calibrate([(views[0][0], views[0][1][:-1]), *views[1:]], (1280, 720))
     with pytest.raises(IntrinsicsError, match=r"image size must be positive"):
         calibrate(views, (0, 720))
+
+
+def test_camera_info_url_for_the_camera_nodes(tmp_path):
+    """What sim_camera's ~camera_info_url loads: a file:// URL or a path, of this camera's image size."""
+    result = calibrate(synthetic_views(np.random.default_rng(6), 6), (1280, 720))
+    path = save_camera_info(result, tmp_path / "cam.yaml")
+    for url in (f"file://{path}", str(path)):
+        np.testing.assert_allclose(load_camera_info_url(url, 1280, 720).K, result.K, atol=1e-12)
+    with pytest.raises(PerceptionInputError, match=r"is for 1280x720 images, the camera has 640x480"):
+        load_camera_info_url(str(path), 640, 480)
+    with pytest.raises(PerceptionInputError, match=r"only file:// URLs and paths"):
+        load_camera_info_url("package://hrc_tool/cam.yaml", 1280, 720)
+    with pytest.raises(PerceptionInputError, match=r"cannot read camera info"):
+        load_camera_info_url(str(tmp_path / "missing.yaml"), 1280, 720)

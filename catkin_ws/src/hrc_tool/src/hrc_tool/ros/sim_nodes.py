@@ -29,7 +29,7 @@ from hrc_calibration.target import TagBoard
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
-from hrc_perception.camera_info import load_camera_info_yaml
+from hrc_perception.camera_info import load_camera_info_url
 from hrc_perception.errors import PerceptionInputError
 from hrc_tool.msg import FrameDone, PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot import jaco2
@@ -438,20 +438,16 @@ class SimCameraNode:
                       f"{self.render_options.supersample}, blur {self.render_options.blur_sigma_px} px)")
 
     def _camera_info_file(self, url: str) -> tuple[FloatArray, FloatArray] | None:
-        """(K, dist) of a camera_info YAML (``file://`` URL or path) to publish instead of the exact K; None
-        (the exact K) if the parameter is empty or the file is unusable (logged)."""
+        """(K, dist) of a camera_info YAML to publish instead of the exact K; None (the exact K) if the parameter
+        is empty or the file is unusable (logged)."""
         if not url:
             return None
-        path = url[len("file://"):] if url.startswith("file://") else url
         try:
-            info = load_camera_info_yaml(path)
-            if (info.width, info.height) != (self.spec.width, self.spec.height):
-                raise PerceptionInputError(f"it is for {info.width}x{info.height} images, this camera renders "
-                                           f"{self.spec.width}x{self.spec.height}")
+            info = load_camera_info_url(url, self.spec.width, self.spec.height)
         except PerceptionInputError as exc:
-            rospy.logerr(f"{rospy.get_name()}: ~camera_info_url {url!r} not used: {exc}; publishing the exact intrinsics")
+            rospy.logerr(f"{rospy.get_name()}: ~camera_info_url not used: {exc}; publishing the exact intrinsics")
             return None
-        rospy.loginfo(f"{rospy.get_name()}: camera_info from {path} (fx {info.K[0, 0]:.2f}, fy {info.K[1, 1]:.2f}, "
+        rospy.loginfo(f"{rospy.get_name()}: camera_info from {url} (fx {info.K[0, 0]:.2f}, fy {info.K[1, 1]:.2f}, "
                       f"cx {info.K[0, 2]:.2f}, cy {info.K[1, 2]:.2f}); images are still rendered with the exact K")
         return info.K, info.dist
 
