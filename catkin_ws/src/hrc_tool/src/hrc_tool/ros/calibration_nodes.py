@@ -22,7 +22,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
 
 from hrc_calibration.target import TagBoard, board_pose
-from hrc_common.geometry import FloatArray, pose_matrix
+from hrc_common.geometry import FloatArray, matrix_to_quat, pose_matrix
 from hrc_perception.detector import TagDetector, check_camera
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.image import image_to_array
@@ -45,11 +45,14 @@ class HandEyeCollector:
     def __init__(self, board: TagBoard, detector: TagDetector, image_topic: str = "camera/color/image_raw",
                  camera_info_topic: str = "camera/color/camera_info", ee_topic: str = "robot/ee_pose_stamped",
                  joint_states_topic: str = "joint_states", joint_goal_topic: str = "robot/joint_goal",
-                 base_frame: str = "robot_base"):
+                 target_topic: str = "calibration/target_pose", base_frame: str = "robot_base"):
         self.board, self.detector, self.base_frame = board, detector, base_frame
         self.cond = threading.Condition()
         self.latest = _Latest()
         self.goal_pub = rospy.Publisher(joint_goal_topic, Float64MultiArray, queue_size=1, latch=True)
+        # each sample's T_camera_target, stamped with its image: with the EE pose stream, a bag of it can be
+        # solved offline (scripts/calibrate_handeye --bag)
+        self.target_pub = rospy.Publisher(target_topic, PoseStamped, queue_size=10)
         rospy.Subscriber(image_topic, Image, self._on_image, queue_size=1, buff_size=2 ** 24)
         rospy.Subscriber(camera_info_topic, CameraInfo, self._on_info, queue_size=1)
         rospy.Subscriber(ee_topic, PoseStamped, self._on_ee, queue_size=10)
@@ -124,4 +127,12 @@ class HandEyeCollector:
         self.detector.reset_tracking()
         dets = self.detector.detect(image, K, dist, encoding=encoding)
         seen = board_pose(self.board, {d.id: d.corners_px for d in dets}, K, dist)
-        return T_base_ee, None if seen is None else seen.T_camera_board
+        if seen is None:
+            return T_base_ee, None
+        out = PoseStamped()
+        out.header.stamp, out.header.frame_id = img.header.stamp, img.header.frame_id
+        out.pose.position.x, out.pose.position.y, out.pose.position.z = (float(v) for v in seen.T_camera_board[:3, 3])
+        q = matrix_to_quat(seen.T_camera_board[:3, :3])
+        out.pose.orientation.x, out.pose.orientation.y, out.pose.orientation.z, out.pose.orientation.w = (float(v) for v in q)
+        self.target_pub.publish(out)
+        return T_base_ee, seen.T_camera_board
