@@ -25,9 +25,12 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hrc_calibration.target import TagBoard
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
+from hrc_perception.camera_info import load_camera_info_url
+from hrc_perception.errors import PerceptionInputError
 from hrc_tool.msg import FrameDone, PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
@@ -35,6 +38,7 @@ from hrc_tool.ros import convert, sim_convert
 from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, report, warn
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
+from hrc_tool.sim.calibration import attach_board, board_mount
 from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.render import RenderOptions
@@ -147,6 +151,8 @@ class RobotSimNode:
         rospy.Subscriber("robot/twist", Float64MultiArray, self.on_twist, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("robot/stop", RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("robot/possible_goals", PossibleGoals, self.on_possible, queue_size=10)
+        # calibration poses (scripts/calibrate_station): go to these joints and hold; a twist cancels it
+        rospy.Subscriber("robot/joint_goal", Float64MultiArray, self.on_joint_goal, queue_size=10)
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
         self.gate_cond = threading.Condition()
         self.gate: ClockGate | None = None
@@ -181,6 +187,13 @@ class RobotSimNode:
                 self.action.set_command(self.sim_t, list(msg.data))
             except InputError as exc:
                 report(f"rejecting robot/twist: {exc}: holding still")
+
+    def on_joint_goal(self, msg: Float64MultiArray) -> None:
+        with self.lock:
+            try:
+                self.action.set_joint_goal(list(msg.data))
+            except InputError as exc:
+                report(f"rejecting robot/joint_goal: {exc}: holding still")
 
     def on_stop(self, msg: RobotStop) -> None:
         with self.lock:
@@ -405,6 +418,11 @@ class SimCameraNode:
             raise SystemExit(2) from exc
         self.render_options = load_params(RenderOptions)
         self.world = StationWorld(self.scene, _cache_dir(), render_options=self.render_options)
+        if bool(param("calibration_board", False)):
+            board = TagBoard()
+            attach_board(self.world, board, board_mount(self.scene))
+            rospy.loginfo(f"{rospy.get_name()}: calibration target on the EE: {board.describe()}")
+        self.published_camera = self._camera_info_file(str(param("camera_info_url", "")))
         self.cond = threading.Condition()
         self.frames = CameraFrames(schedule, self.skeleton_timeout_s)
         self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)
@@ -418,6 +436,20 @@ class SimCameraNode:
                       f"each frame published within {schedule.latency_frames} period(s) of its exposure when robot_sim "
                       f"waits for it (camera_sync); renderer {self.render_options.renderer} (supersample "
                       f"{self.render_options.supersample}, blur {self.render_options.blur_sigma_px} px)")
+
+    def _camera_info_file(self, url: str) -> tuple[FloatArray, FloatArray] | None:
+        """(K, dist) of a camera_info YAML to publish instead of the exact K; None (the exact K) if the parameter
+        is empty or the file is unusable (logged)."""
+        if not url:
+            return None
+        try:
+            info = load_camera_info_url(url, self.spec.width, self.spec.height)
+        except PerceptionInputError as exc:
+            rospy.logerr(f"{rospy.get_name()}: ~camera_info_url not used: {exc}; publishing the exact intrinsics")
+            return None
+        rospy.loginfo(f"{rospy.get_name()}: camera_info from {url} (fx {info.K[0, 0]:.2f}, fy {info.K[1, 1]:.2f}, "
+                      f"cx {info.K[0, 2]:.2f}, cy {info.K[1, 2]:.2f}); images are still rendered with the exact K")
+        return info.K, info.dist
 
     def on_joints(self, msg: JointState) -> None:
         q = np.asarray(msg.position, dtype=float)
@@ -468,7 +500,9 @@ class SimCameraNode:
             frame = self.world.render(self.spec)
             stamp = rospy.Time(*divmod(request.stamp_ns, 1_000_000_000))
             self.image_pub.publish(sim_convert.image_msg(frame.rgb, self.frame_id, stamp))
-            self.info_pub.publish(sim_convert.camera_info_msg(frame.K, self.spec.width, self.spec.height, self.frame_id, stamp))
+            K, dist = self.published_camera if self.published_camera is not None else (frame.K, None)
+            self.info_pub.publish(sim_convert.camera_info_msg(K, self.spec.width, self.spec.height, self.frame_id, stamp,
+                                                              dist))
             done = FrameDone(wall_s=time.perf_counter() - wall0, rate_hz=schedule.rate_hz,
                              latency_frames=schedule.latency_frames)
             done.header.stamp, done.header.frame_id = stamp, self.frame_id
