@@ -16,7 +16,8 @@ Modes (measured on pybullet renders, see the package README / benchmark):
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections import Counter
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal, cast
 
@@ -25,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hrc_common.geometry import FloatArray
+from hrc_perception.edges import refine_corners
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.tags import OPENCV_TO_TAG_CORNER_ORDER, aruco_dictionary, tag_corners_tag
 
@@ -39,16 +41,28 @@ MIN_IMAGE_SIDE_PX = 16
 _REFINE = {"apriltag": cv2.aruco.CORNER_REFINE_APRILTAG, "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
            "none": cv2.aruco.CORNER_REFINE_NONE}
 MODE_PRESETS: dict[str, dict[str, float | int | str | bool]] = {
-    "accurate": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": False, "track": False},
-    "fast": {"refine": "apriltag", "upsample": 2, "quad_decimate": 0.0, "roi": True, "track": True},
+    # threshold_windows_px: the contour pass's adaptive-threshold window sizes "min,max,step" (px).
+    "accurate": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": False, "track": False,
+                 "threshold_windows_px": "3,23,10", "rescue_small": True},
+    "fast": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": True, "track": True,
+             "threshold_windows_px": "3,23,10", "rescue_small": True},
 }
+LEGACY_ACCURATE: dict[str, int | str | bool] = {"refine": "apriltag", "upsample": 2, "roi": False, "track": False}
+"""The accurate mode before issue 17 (``TagDetector("accurate", **LEGACY_ACCURATE)``): cv2.aruco's AprilTag
+refinement on the whole image upsampled 2x. About 10x slower than ``accurate``; kept for the benchmark."""
 ROI_MARGIN = 0.35
+RESCUE_MAX_SIDE_PX = 48.0
+"""Undecoded quads of the contour pass up to this side (px) are searched again upsampled 2x."""
+RESCUE_MAX_CANDIDATES = 40
+"""... at most this many per image, largest first (a cluttered image has many undecodable quads)."""
 """ROI search: crop = candidate bounding box grown by this fraction of its size on every side."""
 
 # cv2.aruco's AprilTag corner refinement (a port of the AprilTag library's quad fitting) reports corners
 # with (0, 0) at the top-left corner of the first pixel, like the library: subtract half a pixel to get
 # OpenCV's pixel-centre convention. Measured against projected ground truth on renders; tests pin it.
 APRILTAG_REFINE_CORNER_OFFSET_PX = -0.5
+IPPE_GOOD_ENOUGH_PX = 0.5
+"""IPPE's reprojection error up to which SQPnP is not tried as well (IPPE's failures are tens of px)."""
 
 
 @dataclass(frozen=True)
@@ -151,12 +165,19 @@ class TagDetector:
 
     ``tag_size_m``: black-square edge of every tag; ``tag_sizes_m`` overrides it per id.
     ``ids``: if given, tags with other ids are dropped (they may belong to something else).
+    ``all_duplicates``: a tag id found more than once in one image is ambiguous for a WP pose, so by
+    default every copy is dropped; True keeps them all (a general-purpose detector). Either way the
+    ids of the last image are in ``last_duplicates``.
+    ``refine``: ``edges`` (the presets: contour pass at native resolution, then ``hrc_perception.edges``)
+    or one of cv2.aruco's ``apriltag``, ``subpix``, ``none`` (with ``upsample``; ``apriltag`` with
+    ``upsample=2`` and ``roi=False`` is the accurate mode before issue 17, kept for the benchmark).
     """
 
     def __init__(self, mode: DetectorMode = "accurate", tag_size_m: float = 0.03, tag_sizes_m: Mapping[int, float] | None = None,
                  ids: set[int] | frozenset[int] | None = None, max_reprojection_error_px: float = 3.0,
                  upsample: int | None = None, quad_decimate: float | None = None, refine: str | None = None,
-                 roi: bool | None = None, track: bool | None = None, full_search_every: int = 10):
+                 roi: bool | None = None, track: bool | None = None, full_search_every: int = 10,
+                 all_duplicates: bool = False):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         sizes = dict(tag_sizes_m or {})
@@ -169,6 +190,8 @@ class TagDetector:
         self.refine = str(preset["refine"] if refine is None else refine)
         self.roi = bool(preset["roi"] if roi is None else roi)
         self.track = bool(preset["track"] if track is None else track) and self.roi
+        self.all_duplicates = bool(all_duplicates)
+        self.rescue_small = bool(preset["rescue_small"]) and self.refine == "edges"
         if full_search_every < 1:
             raise ValueError(f"full_search_every must be >= 1, got {full_search_every}")
         self.full_search_every = int(full_search_every)
@@ -177,22 +200,27 @@ class TagDetector:
         self._frames_since_full = 0
         self.last_search = "none"
         """"full" or "tracked": how the last ``detect`` call searched (for benchmarks and logs)."""
+        self.last_duplicates: list[int] = []
+        """Tag ids found more than once in the last image (sorted)."""
         quad_decimate = float(preset["quad_decimate"] if quad_decimate is None else quad_decimate)
         if self.upsample < 1:
             raise ValueError(f"upsample must be >= 1, got {self.upsample}")
-        if self.refine not in _REFINE:
-            raise ValueError(f"refine must be one of {tuple(_REFINE)}, got {self.refine!r}")
+        if self.refine != "edges" and self.refine not in _REFINE:
+            raise ValueError(f"refine must be one of {('edges', *_REFINE)}, got {self.refine!r}")
         self.tag_size_m = float(tag_size_m)
         self.tag_sizes_m = {int(k): float(v) for k, v in sizes.items()}
         self.ids = frozenset(ids) if ids is not None else None
         self.max_reprojection_error_px = float(max_reprojection_error_px)
         params = _decoding_params()
-        params.cornerRefinementMethod = _REFINE[self.refine]
+        params.cornerRefinementMethod = _REFINE.get(self.refine, cv2.aruco.CORNER_REFINE_NONE)
         params.aprilTagQuadDecimate = quad_decimate
         self._detector = cv2.aruco.ArucoDetector(aruco_dictionary(), params)
-        # ROI search: a cheap contour-based pass at native resolution proposes tags; the refined
-        # detector then runs on an upsampled crop around each one.
-        self._coarse = cv2.aruco.ArucoDetector(aruco_dictionary(), _decoding_params())
+        # The contour-based pass at native resolution: proposes tags (ROI search) or, with the edge
+        # refinement, is the search itself. Its adaptive-threshold windows are the mode's.
+        coarse = _decoding_params()
+        lo, hi, step = (int(v) for v in str(preset["threshold_windows_px"]).split(","))
+        coarse.adaptiveThreshWinSizeMin, coarse.adaptiveThreshWinSizeMax, coarse.adaptiveThreshWinSizeStep = lo, hi, step
+        self._coarse = cv2.aruco.ArucoDetector(aruco_dictionary(), coarse)
 
     def size_of(self, tag_id: int) -> float:
         return self.tag_sizes_m.get(tag_id, self.tag_size_m)
@@ -203,88 +231,141 @@ class TagDetector:
         ``K`` (3, 3) OpenCV camera matrix; ``dist`` OpenCV distortion coefficients (None = none)."""
         K_arr, d_arr = check_camera(K, dist)
         gray = to_gray(image, encoding)
-        found = self._search(gray)
+        found = [(i, c) for i, c in self._search(gray) if self.ids is None or i in self.ids]
+        counts = Counter(i for i, _ in found)
+        self.last_duplicates = sorted(i for i, n in counts.items() if n > 1)
         out = []
-        for tag_id, corners in found.items():
-            if self.ids is not None and tag_id not in self.ids:
+        for tag_id, corners in found:
+            if counts[tag_id] > 1 and not self.all_duplicates:
                 continue
             det = self._pose(tag_id, corners, K_arr, d_arr)
             if det is not None:
                 out.append(det)
         if self.track:
-            self._tracked = {d.id: d.corners_px for d in out}
-        return sorted(out, key=lambda d: d.id)
+            self._tracked = {d.id: d.corners_px for d in out if counts[d.id] == 1}
+        return sorted(out, key=lambda d: (d.id, float(d.corners_px[:, 0].mean()), float(d.corners_px[:, 1].mean())))
 
     def reset_tracking(self) -> None:
         """Forget the previous frame's tags: the next ``detect`` searches the whole image."""
         self._tracked = {}
         self._tracked_shape = None
 
-    def _search(self, gray: NDArray[np.uint8]) -> dict[int, FloatArray]:
-        if not self.roi:
-            self.last_search = "full"
-            return self._find(gray, 0, 0)
+    def _search(self, gray: NDArray[np.uint8]) -> list[tuple[int, FloatArray]]:
         if self.track and self._tracked and self._tracked_shape == gray.shape \
                 and self._frames_since_full + 1 < self.full_search_every:
-            found = {}
+            found = []
             for tag_id, corners in self._tracked.items():
-                crop_found = self._find_crop(gray, corners)
-                if tag_id in crop_found:
-                    found[tag_id] = crop_found[tag_id]
-            if len(found) == len(self._tracked):
+                found += [(i, c) for i, c in self._find_crop(gray, corners) if i == tag_id]
+            if len({i for i, _ in found}) == len(self._tracked) == len(found):
                 self._frames_since_full += 1
                 self.last_search = "tracked"
                 return found
         self._frames_since_full = 0
         self._tracked_shape = gray.shape
         self.last_search = "full"
+        if self.refine == "edges":
+            return self._find_edges(gray, gray, 0, 0)
+        if not self.roi:
+            return self._find(gray, 0, 0)
         return self._find_roi(gray)
 
-    def _find_crop(self, gray: NDArray[np.uint8], corners: FloatArray) -> dict[int, FloatArray]:
-        """Refined search in a crop around ``corners`` (4, 2), grown by ROI_MARGIN."""
-        h, w = gray.shape
+    def _crop_box(self, shape: tuple[int, ...], corners: FloatArray) -> tuple[int, int, int, int] | None:
+        h, w = shape[:2]
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         grow = ROI_MARGIN * (hi - lo).max() + 4.0
         x0, y0 = (int(max(0, np.floor(v - grow))) for v in lo)
         x1, y1 = int(min(w, np.ceil(hi[0] + grow) + 1)), int(min(h, np.ceil(hi[1] + grow) + 1))
         if x1 - x0 < 8 or y1 - y0 < 8:
-            return {}
+            return None
+        return x0, y0, x1, y1
+
+    def _find_crop(self, gray: NDArray[np.uint8], corners: FloatArray) -> list[tuple[int, FloatArray]]:
+        """Refined search in a crop around ``corners`` (4, 2), grown by ROI_MARGIN."""
+        box = self._crop_box(gray.shape, corners)
+        if box is None:
+            return []
+        x0, y0, x1, y1 = box
+        if self.refine == "edges":
+            return self._find_edges(gray, gray[y0:y1, x0:x1], x0, y0)
         return self._find(gray[y0:y1, x0:x1], x0, y0)
 
-    def _find(self, gray: cv2.typing.MatLike, x0: int, y0: int) -> dict[int, FloatArray]:
-        """Tag id -> (4, 2) corners (package order, OpenCV convention) in the image ``gray`` was cut
-        from at offset (x0, y0)."""
+    def _find_edges(self, gray: NDArray[np.uint8], sub: NDArray[np.uint8], x0: int, y0: int) -> list[tuple[int, FloatArray]]:
+        """Contour pass on ``sub`` (cut from ``gray`` at (x0, y0)), each quad refined on ``gray``."""
+        corners_cv, ids, rejected = self._coarse.detectMarkers(sub)
+        proposals: list[tuple[int, FloatArray]] = []  # (tag id, coarse corners in ``gray``)
+        if ids is not None:
+            for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
+                corners = c.reshape(4, 2)[list(OPENCV_TO_TAG_CORNER_ORDER)].astype(float)
+                proposals.append((int(tag_id), corners + np.array([x0, y0], dtype=float)))
+        if self.rescue_small and rejected:
+            proposals += self._rescue(sub, rejected, [c for _, c in proposals], x0, y0)
+        found: list[tuple[int, FloatArray]] = []
+        for pid, coarse in proposals:
+            if self.ids is not None and pid not in self.ids:
+                continue
+            refined = refine_corners(gray, coarse)
+            if refined is not None:
+                found.append((pid, refined))
+        return found
+
+    def _rescue(self, sub: NDArray[np.uint8], rejected: Sequence[cv2.typing.MatLike], accepted: list[FloatArray],
+                x0: int, y0: int) -> list[tuple[int, FloatArray]]:
+        """Small quads the contour pass could not decode (2-3 px per cell: the quad from the thresholded
+        contour is too far off to read the bits): search again on a crop around each, upsampled 2x."""
+        centres: list[FloatArray] = [c.mean(axis=0) - (x0, y0) for c in accepted]
+        cands = []
+        for r in rejected:
+            q = r.reshape(4, 2).astype(float)
+            side = float(np.max(np.linalg.norm(q - np.roll(q, 1, axis=0), axis=1)))
+            if side > RESCUE_MAX_SIDE_PX or any(np.linalg.norm(q.mean(axis=0) - c) < side for c in centres):
+                continue
+            cands.append((side, q))
+        out = []
+        for _, q in sorted(cands, key=lambda c: c[0], reverse=True)[:RESCUE_MAX_CANDIDATES]:
+            box = self._crop_box(sub.shape, q)
+            if box is None:
+                continue
+            bx0, by0, bx1, by1 = box
+            up = cv2.resize(sub[by0:by1, bx0:bx1], None, fx=2, fy=2, interpolation=cv2.INTER_LINEAR)
+            corners_cv, ids, _ = self._coarse.detectMarkers(up)
+            if ids is None:
+                continue
+            for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
+                corners = (c.reshape(4, 2)[list(OPENCV_TO_TAG_CORNER_ORDER)].astype(float) - 0.5) / 2.0
+                corners += np.array([bx0 + x0, by0 + y0], dtype=float)
+                if not any(np.linalg.norm(corners.mean(axis=0) - cc - (x0, y0)) < 2.0 for cc in centres):
+                    centres.append(corners.mean(axis=0) - (x0, y0))
+                    out.append((int(tag_id), corners))
+        return out
+
+    def _find(self, gray: cv2.typing.MatLike, x0: int, y0: int) -> list[tuple[int, FloatArray]]:
+        """(tag id, (4, 2) corners in package order, OpenCV convention) in the image ``gray`` was cut
+        from at offset (x0, y0), with cv2.aruco's own corner refinement."""
         u = self.upsample
         if u > 1:
             gray = cv2.resize(gray, None, fx=u, fy=u, interpolation=cv2.INTER_LINEAR)
         corners_cv, ids, _ = self._detector.detectMarkers(gray)
         if ids is None:
-            return {}
-        found: dict[int, FloatArray] = {}
+            return []
+        found = []
         for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
             corners = c.reshape(4, 2)[list(OPENCV_TO_TAG_CORNER_ORDER)].astype(float)
             if self.refine == "apriltag":
                 corners += APRILTAG_REFINE_CORNER_OFFSET_PX
             # cv2.resize keeps pixel centres aligned: x_up = u * x + (u - 1) / 2.
             corners = (corners - (u - 1) / 2.0) / u + np.array([x0, y0], dtype=float)
-            # An id seen twice is ambiguous (two copies of one tag in view): keep neither.
-            if int(tag_id) in found:
-                found[int(tag_id)] = np.full((4, 2), np.nan)
-            else:
-                found[int(tag_id)] = corners
-        return {k: v for k, v in found.items() if np.all(np.isfinite(v))}
+            found.append((int(tag_id), corners))
+        return found
 
-    def _find_roi(self, gray: NDArray[np.uint8]) -> dict[int, FloatArray]:
+    def _find_roi(self, gray: NDArray[np.uint8]) -> list[tuple[int, FloatArray]]:
         corners_cv, ids, _ = self._coarse.detectMarkers(gray)
         if ids is None:
-            return {}
-        found: dict[int, FloatArray] = {}
+            return []
+        found = []
         for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
             if self.ids is not None and int(tag_id) not in self.ids:
                 continue
-            crop_found = self._find_crop(gray, c.reshape(4, 2).astype(float))
-            if int(tag_id) in crop_found:
-                found[int(tag_id)] = crop_found[int(tag_id)]
+            found += [(i, cc) for i, cc in self._find_crop(gray, c.reshape(4, 2).astype(float)) if i == int(tag_id)][:1]
         return found
 
     def _pose(self, tag_id: int, corners: FloatArray, K: FloatArray, dist: FloatArray) -> Detection | None:
@@ -308,6 +389,8 @@ def solve_tag_pose(corners_px: FloatArray, tag_size_m: float, K: FloatArray,
     ippe = [3, 2, 1, 0]
     candidates: list[tuple[float, FloatArray]] = []
     for flag in (cv2.SOLVEPNP_IPPE_SQUARE, cv2.SOLVEPNP_SQPNP):
+        if candidates and min(c[0] for c in candidates) <= IPPE_GOOD_ENOUGH_PX:
+            break   # SQPnP costs ~5x IPPE; only needed when IPPE failed
         try:
             n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj[ippe], corners_px[ippe], K, dist, flags=flag)
         except cv2.error:

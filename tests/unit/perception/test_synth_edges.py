@@ -1,0 +1,129 @@
+"""Edge refinement, the pybullet-free synthetic image set and duplicate tag ids (ROS-free).
+
+The synthetic images have exact ground truth (homography of the official tag image), so the
+tolerances below are on the detector alone; they are about 2x the medians measured with seed 3.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from hrc_perception.camera_info import CameraIntrinsics
+from hrc_perception.detector import TagDetector
+from hrc_perception.edges import refine_corners
+from hrc_perception.synth import SynthParams, camera_matrix, synth_image
+
+REPO = Path(__file__).resolve().parents[3]
+SEED = 3   # not the benchmark's seed 0
+
+
+@pytest.fixture(scope="module")
+def images():
+    return [synth_image(SEED, k) for k in range(3)]
+
+
+def test_same_seed_same_scene_at_every_resolution():
+    small = synth_image(SEED, 0, SynthParams(width=640, height=360))
+    large = synth_image(SEED, 0, SynthParams(width=960, height=540))
+    assert [t.id for t in small.tags] == [t.id for t in large.tags] and len(small.tags) == 5
+    for a, b in zip(small.tags, large.tags, strict=True):
+        np.testing.assert_allclose(a.T_camera_tag, b.T_camera_tag, atol=1e-12)
+        # Same field of view, pixel centres at integers: x_960 + 0.5 = 1.5 (x_640 + 0.5).
+        np.testing.assert_allclose(b.corners_px, 1.5 * (a.corners_px + 0.5) - 0.5, atol=1e-9)
+    assert synth_image(SEED, 0, SynthParams(width=640, height=360)).gray.tobytes() == small.gray.tobytes()  # seeded
+    assert synth_image(SEED, 1, SynthParams(width=640, height=360)).gray.tobytes() != small.gray.tobytes()
+
+
+def test_camera_matrix_from_field_of_view():
+    K = camera_matrix(1280, 720, 90.0)      # tan(45 deg) = 1: fx = half the width
+    np.testing.assert_allclose(K, [[640.0, 0.0, 639.5], [0.0, 640.0, 359.5], [0.0, 0.0, 1.0]])
+
+
+@pytest.mark.parametrize("mode", ["accurate", "fast"])
+def test_every_tag_found_with_sub_millimetre_centre(images, mode):
+    det = TagDetector(mode, tag_size_m=0.06, track=False)
+    centre, corner = [], []
+    for im in images:
+        dets = det.detect(im.gray, im.K)
+        assert [d.id for d in dets] == [t.id for t in im.tags]
+        for d, t in zip(dets, im.tags, strict=True):
+            centre.append(1000.0 * np.linalg.norm(d.T_camera_tag[:3, 3] - t.T_camera_tag[:3, 3]))
+            corner.append(np.abs(d.corners_px - t.corners_px).max())
+    assert np.median(corner) < 0.1, corner      # px; the contour pass alone is ~1 px off
+    assert np.median(centre) < 0.4, centre      # mm
+
+
+def test_refinement_recovers_from_a_pixel_off_and_gives_up_on_a_blank_image(images):
+    im = images[0]
+    rng = np.random.default_rng(1)
+    for t in im.tags:
+        coarse = t.corners_px + rng.uniform(-1.0, 1.0, (4, 2))
+        refined = refine_corners(im.gray, coarse)
+        assert refined is not None
+        assert np.abs(refined - t.corners_px).max() < 0.25
+    blank = np.full_like(im.gray, 128)
+    assert refine_corners(blank, im.tags[0].corners_px) is None
+    assert refine_corners(im.gray, np.full((4, 2), np.nan)) is None
+
+
+def with_copy(im):
+    """The image with its first tag's patch pasted a second time, 150 px to the right or left, and
+    the offset; the copy is the same id with the corners moved by the offset."""
+    t = im.tags[0]
+    lo = np.floor(t.corners_px.min(axis=0)).astype(int) - 6
+    hi = np.ceil(t.corners_px.max(axis=0)).astype(int) + 7
+    patch = im.gray[lo[1]:hi[1], lo[0]:hi[0]].copy()
+    dx = 150 if hi[0] + 150 < im.gray.shape[1] else -150
+    others = [o for o in im.tags[1:] if np.all(np.abs(o.corners_px.mean(axis=0) - t.corners_px.mean(axis=0) - (dx, 0))
+                                                < (hi - lo))]
+    gray = im.gray.copy()
+    gray[lo[1]:hi[1], lo[0] + dx:hi[0] + dx] = patch
+    return gray, dx, others
+
+
+def test_duplicate_ids_dropped_and_reported_or_all_kept(images):
+    im = next(i for i in images if not with_copy(i)[2])     # an image where the copy covers no other tag
+    gray, dx, _ = with_copy(im)
+    first = im.tags[0]
+    det = TagDetector("accurate", tag_size_m=0.06)
+    dets = det.detect(gray, im.K)
+    assert first.id not in [d.id for d in dets]
+    assert sorted(d.id for d in dets) == [t.id for t in im.tags[1:]]
+    assert det.last_duplicates == [first.id]
+    every = TagDetector("accurate", tag_size_m=0.06, all_duplicates=True)
+    copies = [d for d in every.detect(gray, im.K) if d.id == first.id]
+    assert every.last_duplicates == [first.id] and len(copies) == 2
+    # Sorted by id, then by x: the left copy first.
+    left, right = (first.corners_px, first.corners_px + (dx, 0)) if dx > 0 else (first.corners_px + (dx, 0), first.corners_px)
+    np.testing.assert_allclose(copies[0].corners_px, left, atol=0.2)
+    np.testing.assert_allclose(copies[1].corners_px, right, atol=0.2)
+    assert det.detect(im.gray, im.K) and det.last_duplicates == []    # cleared on the next image
+
+
+def test_detect_tags_cli_says_which_ids_are_duplicated(images, tmp_path):
+    im = next(i for i in images if not with_copy(i)[2])
+    gray, _, _ = with_copy(im)
+    png = tmp_path / "dup.png"
+    cv2.imwrite(str(png), gray)
+    info = tmp_path / "camera.yaml"
+    h, w = gray.shape
+    info.write_text(yaml.safe_dump(CameraIntrinsics(w, h, im.K, np.zeros(5)).to_yaml_dict()))
+    cmd = [sys.executable, str(REPO / "scripts" / "detect_tags"), str(png), "--camera-info", str(info), "--tag-size", "0.06"]
+    dup = im.tags[0].id
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=True)
+    (image,) = json.loads(out.stdout)["images"]
+    assert image["duplicate_ids"] == [dup] and dup not in [t["id"] for t in image["tags"]]
+    assert f"seen more than once: [{dup}]" in out.stderr
+    out = subprocess.run([*cmd, "--all-duplicates"], capture_output=True, text=True, timeout=60, check=True)
+    result = json.loads(out.stdout)
+    (image,) = result["images"]
+    assert result["all_duplicates"] is True and image["duplicate_ids"] == [dup]
+    assert [t["id"] for t in image["tags"]].count(dup) == 2
