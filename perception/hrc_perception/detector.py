@@ -43,14 +43,16 @@ _REFINE = {"apriltag": cv2.aruco.CORNER_REFINE_APRILTAG, "subpix": cv2.aruco.COR
 MODE_PRESETS: dict[str, dict[str, float | int | str | bool]] = {
     # threshold_windows_px: the contour pass's adaptive-threshold window sizes "min,max,step" (px).
     "accurate": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": False, "track": False,
-                 "threshold_windows_px": "3,23,10", "rescue_small": True},
+                 "threshold_windows_px": "3,13,10", "rescue_small": True},
     "fast": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": True, "track": True,
-             "threshold_windows_px": "3,23,10", "rescue_small": True},
+             "threshold_windows_px": "3,13,10", "rescue_small": True},
 }
 LEGACY_ACCURATE: dict[str, int | str | bool] = {"refine": "apriltag", "upsample": 2, "roi": False, "track": False}
 """The accurate mode before issue 17 (``TagDetector("accurate", **LEGACY_ACCURATE)``): cv2.aruco's AprilTag
 refinement on the whole image upsampled 2x. About 10x slower than ``accurate``; kept for the benchmark."""
 ROI_MARGIN = 0.35
+CROP_MIN_PERIMETER_RATE = 1.0
+"""Contour pass in a crop around one tag: quads shorter in perimeter than this times the crop's longer side are skipped."""
 RESCUE_MAX_SIDE_PX = 48.0
 """Undecoded quads of the contour pass up to this side (px) are searched again upsampled 2x."""
 RESCUE_MAX_CANDIDATES = 40
@@ -221,6 +223,10 @@ class TagDetector:
         lo, hi, step = (int(v) for v in str(preset["threshold_windows_px"]).split(","))
         coarse.adaptiveThreshWinSizeMin, coarse.adaptiveThreshWinSizeMax, coarse.adaptiveThreshWinSizeStep = lo, hi, step
         self._coarse = cv2.aruco.ArucoDetector(aruco_dictionary(), coarse)
+        # In a crop around one tag (tracking, rescue) the tag spans most of the crop: quads with a
+        # perimeter below the crop's side are noise, and decoding each of them costs more than the tag.
+        coarse.minMarkerPerimeterRate = CROP_MIN_PERIMETER_RATE
+        self._coarse_crop = cv2.aruco.ArucoDetector(aruco_dictionary(), coarse)
 
     def size_of(self, tag_id: int) -> float:
         return self.tag_sizes_m.get(tag_id, self.tag_size_m)
@@ -286,12 +292,14 @@ class TagDetector:
             return []
         x0, y0, x1, y1 = box
         if self.refine == "edges":
-            return self._find_edges(gray, gray[y0:y1, x0:x1], x0, y0)
+            return self._find_edges(gray, np.ascontiguousarray(gray[y0:y1, x0:x1]), x0, y0, crop=True)
         return self._find(gray[y0:y1, x0:x1], x0, y0)
 
-    def _find_edges(self, gray: NDArray[np.uint8], sub: NDArray[np.uint8], x0: int, y0: int) -> list[tuple[int, FloatArray]]:
-        """Contour pass on ``sub`` (cut from ``gray`` at (x0, y0)), each quad refined on ``gray``."""
-        corners_cv, ids, rejected = self._coarse.detectMarkers(sub)
+    def _find_edges(self, gray: NDArray[np.uint8], sub: NDArray[np.uint8], x0: int, y0: int,
+                    crop: bool = False) -> list[tuple[int, FloatArray]]:
+        """Contour pass on ``sub`` (cut from ``gray`` at (x0, y0); ``crop``: around one tag), each quad
+        refined on ``gray``."""
+        corners_cv, ids, rejected = (self._coarse_crop if crop else self._coarse).detectMarkers(sub)
         proposals: list[tuple[int, FloatArray]] = []  # (tag id, coarse corners in ``gray``)
         if ids is not None:
             for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):
@@ -327,7 +335,7 @@ class TagDetector:
                 continue
             bx0, by0, bx1, by1 = box
             up = cv2.resize(sub[by0:by1, bx0:bx1], None, fx=2, fy=2, interpolation=cv2.INTER_LINEAR)
-            corners_cv, ids, _ = self._coarse.detectMarkers(up)
+            corners_cv, ids, _ = self._coarse_crop.detectMarkers(up)
             if ids is None:
                 continue
             for c, tag_id in zip(corners_cv, ids.ravel(), strict=True):

@@ -25,67 +25,56 @@ from numpy.typing import NDArray
 from hrc_common.geometry import FloatArray
 
 PROFILE_STEP_PX = 0.25      # sample spacing across the edge, px
-ALONG_STEP_PX = 0.5         # profile spacing along the edge, px
-MAX_PROFILES = 200          # per edge
+ALONG_STEP_PX = 1.0         # profile spacing along the edge, px
+MAX_PROFILES = 100          # per edge
 PEAK_WINDOW_PX = 2.0        # the edge is the centroid of the squared positive derivative within this of its peak
 MIN_GOOD_FRACTION = 0.5     # of an edge's profiles with enough contrast, else the refinement gives up
 CONTRAST_FRACTION = 0.3     # a profile's peak derivative below this fraction of the edge's median: unused
 
 
-def _edge_points(img: NDArray[np.float32], quad: FloatArray, reach: float) -> list[tuple[FloatArray, FloatArray]] | None:
-    """Per edge i (corner i -> i + 1): (points (n, 2), weights (n,)) on the dark-to-bright transition,
-    searched ``reach`` px to either side along the outward normal. One remap call for all four edges."""
-    a, b = quad, np.roll(quad, -1, axis=0)
-    e = b - a
-    lengths = np.linalg.norm(e, axis=1)
-    normal = np.column_stack([e[:, 1], -e[:, 0]]) / np.maximum(lengths, 1e-9)[:, None]
-    outward = np.sum((0.5 * (a + b) - quad.mean(axis=0)) * normal, axis=1) < 0.0
-    normal[outward] *= -1.0
+def _edge_lines(img: NDArray[np.float32], quad: FloatArray, reach: float) -> tuple[FloatArray, FloatArray] | None:
+    """Lines (point (4, 2), unit direction (4, 2)) through the dark-to-bright transition of each edge i
+    (corner i -> i + 1), searched ``reach`` px to either side along the outward normal; None if an
+    edge has too few usable profiles. Vectorised over the four edges (one remap call)."""
+    e = quad[[1, 2, 3, 0]] - quad
+    lengths = np.sqrt(np.einsum("ij,ij->i", e, e))
+    if np.any(lengths < 1e-6):
+        return None
+    normal = np.column_stack([e[:, 1], -e[:, 0]]) / lengths[:, None]
+    inward = np.einsum("ij,ij->i", quad + 0.5 * e - quad.mean(axis=0), normal) < 0.0
+    normal[inward] *= -1.0
     n_along = int(np.clip(lengths.max() / ALONG_STEP_PX, 6, MAX_PROFILES))
     t = np.linspace(0.12, 0.88, n_along)
     s = np.arange(-reach, reach + 1e-9, PROFILE_STEP_PX)
-    base = a[:, None, :] + t[None, :, None] * e[:, None, :]                          # (4, n, 2)
-    pts = base[:, :, None, :] + s[None, None, :, None] * normal[:, None, None, :]    # (4, n, k, 2)
-    flat = pts.reshape(4 * n_along, len(s), 2).astype(np.float32)
-    prof = cv2.remap(img, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    d = np.diff(prof.astype(float), axis=1)                                         # outward derivative
-    s_mid = 0.5 * (s[1:] + s[:-1])
-    peak = np.argmax(d, axis=1)
-    contrast = d[np.arange(len(d)), peak]
+    base = quad[:, None, :] + t[None, :, None] * e[:, None, :]                       # (4, n, 2)
+    pts = (base[:, :, None, :] + s[None, None, :, None] * normal[:, None, None, :]).astype(np.float32)
+    prof = cv2.remap(img, pts[..., 0].reshape(4 * n_along, -1), pts[..., 1].reshape(4 * n_along, -1),
+                     cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    d = np.diff(prof, axis=1).reshape(4, n_along, -1)                              # outward derivative
+    s_mid = (0.5 * (s[1:] + s[:-1])).astype(np.float32)
+    peak = np.argmax(d, axis=2)
+    contrast = np.take_along_axis(d, peak[..., None], axis=2)[..., 0]
     half = int(round(PEAK_WINDOW_PX / PROFILE_STEP_PX))
-    near = np.abs(np.arange(d.shape[1])[None, :] - peak[:, None]) <= half
-    w = np.where(near, np.clip(d, 0.0, None), 0.0) ** 2
-    wsum = w.sum(axis=1)
-    offset = (w * s_mid[None, :]).sum(axis=1) / np.maximum(wsum, 1e-12)
-    out = []
-    for i in range(4):
-        sl = slice(i * n_along, (i + 1) * n_along)
-        c_i, ws_i = contrast[sl], wsum[sl]
-        good = (c_i > 0) & (ws_i > 0)
-        if not np.any(good):
-            return None
-        good &= c_i >= CONTRAST_FRACTION * float(np.median(c_i[good]))
-        if good.sum() < max(3, MIN_GOOD_FRACTION * n_along):
-            return None
-        out.append((base[i][good] + offset[sl][good, None] * normal[i][None, :], c_i[good]))
-    return out
-
-
-def _fit_line(pts: FloatArray, w: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """(point on the line, unit direction) of the weighted total-least-squares line through ``pts``."""
-    c = (w[:, None] * pts).sum(axis=0) / w.sum()
-    q = pts - c
-    cov = (w[:, None, None] * q[:, :, None] * q[:, None, :]).sum(axis=0)
-    vals, vecs = np.linalg.eigh(cov)
-    return c, vecs[:, int(np.argmax(vals))]
-
-
-def _intersect(p1: FloatArray, d1: FloatArray, p2: FloatArray, d2: FloatArray) -> FloatArray | None:
-    A = np.column_stack([d1, -d2])
-    if abs(float(np.linalg.det(A))) < 1e-9:
+    near = np.abs(np.arange(d.shape[2])[None, None, :] - peak[..., None]) <= half
+    w = np.where(near, np.maximum(d, 0.0), 0.0) ** 2
+    wsum = w.sum(axis=2)
+    offset = (w * s_mid).sum(axis=2) / np.maximum(wsum, 1e-12)                     # (4, n)
+    good = (contrast > 0) & (wsum > 0)
+    med = np.array([np.median(c[g]) if g.any() else np.inf for c, g in zip(contrast, good, strict=True)])
+    good &= contrast >= CONTRAST_FRACTION * med[:, None]
+    if np.any(good.sum(axis=1) < max(3, MIN_GOOD_FRACTION * n_along)):
         return None
-    ab = np.linalg.solve(A, p2 - p1)
-    return np.asarray(p1 + ab[0] * d1, dtype=float)
+    # Weighted total-least-squares line per edge (weight = contrast): closed-form 2x2 principal axis.
+    wt = np.where(good, contrast, 0.0).astype(float)
+    p = base + offset[..., None] * normal[:, None, :]                                # (4, n, 2)
+    W = wt.sum(axis=1)
+    c = np.einsum("en,enk->ek", wt, p) / W[:, None]
+    q = p - c[:, None, :]
+    sxx = np.einsum("en,en->e", wt, q[..., 0] ** 2)
+    syy = np.einsum("en,en->e", wt, q[..., 1] ** 2)
+    sxy = np.einsum("en,en->e", wt, q[..., 0] * q[..., 1])
+    ang = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return c, np.column_stack([np.cos(ang), np.sin(ang)])
 
 
 def refine_corners(gray: NDArray[np.uint8], corners_px: FloatArray, cells: int = 8,
@@ -110,17 +99,18 @@ def refine_corners(gray: NDArray[np.uint8], corners_px: FloatArray, cells: int =
         return None
     for k in range(passes):
         reach = max(2.0, min(0.8 * cell, 6.0)) if k == 0 else max(1.0, min(0.35 * cell, 3.0))
-        edges = _edge_points(img, cur, reach)
-        if edges is None:
+        lines = _edge_lines(img, cur, reach)
+        if lines is None:
             return None
-        lines = [_fit_line(*got) for got in edges]
-        new = []
-        for i in range(4):
-            p = _intersect(*lines[(i - 1) % 4], *lines[i])
-            if p is None:
-                return None
-            new.append(p)
-        cur = np.array(new)
+        p, d = lines
+        # Corner i = intersection of edge i - 1 and edge i: pa + u da = pb + v db.
+        pa, da, pb, db = p[[3, 0, 1, 2]], d[[3, 0, 1, 2]], p, d
+        det = da[:, 1] * db[:, 0] - da[:, 0] * db[:, 1]
+        if np.any(np.abs(det) < 1e-9):
+            return None
+        r = pb - pa
+        u = (r[:, 1] * db[:, 0] - r[:, 0] * db[:, 1]) / det
+        cur = pa + u[:, None] * da
     out: FloatArray = np.asarray(cur + off, dtype=float)
     if float(np.max(np.linalg.norm(out - c, axis=1))) > max(2.0, 0.5 * cell):
         return None

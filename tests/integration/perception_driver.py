@@ -3,12 +3,14 @@
 
 Usage: perception_driver.py FRAMES.npz OUT.json
 FRAMES.npz holds ``full`` (H, W, 3) rgb8, ``masked`` (the same frame with the last WP's tag painted
-over) and ``K`` (3, 3). Phases (marks in the JSON, ROS time):
+over), ``duplicate`` (the first WP's tag pasted a second time elsewhere) and ``K`` (3, 3). Phases
+(marks in the JSON, ROS time):
   no_info  images without any CameraInfo               -> errors, nothing published
   masked   valid info, last WP's tag hidden            -> nothing published (a WP never seen)
   valid    full frames                                  -> poses published
-  garbage, encoding, zero_focal, size, empty           -> bad inputs, each logged; poses kept
-  recovered full frames again
+  garbage, encoding, zero_focal, size, empty, old      -> bad inputs, each logged; poses kept
+  duplicate one tag id twice in the frame                -> said in the status and rosout; that WP not updated
+  recovered full frames again, as bgr8 and then mono8
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ def image(array: np.ndarray, encoding: str = "rgb8") -> Image:
 def status_dict(msg: PerceptionStatus) -> dict:
     """The status message as plain data (None where the message says never seen / no error)."""
     return {
-        "published": msg.published, "frames": msg.frames, "bad_frames": msg.bad_frames, "last_error": msg.last_error,
+        "duplicate_tag_ids": list(msg.duplicate_tag_ids), "published": msg.published, "frames": msg.frames, "bad_frames": msg.bad_frames, "last_error": msg.last_error,
         "last_frame_age_s": msg.last_frame_age_s if msg.last_frame_age_s >= 0 else None,
         "workpieces": [
             {"name": w.name, "tag_id": w.tag_id, "seen": w.seen, "stale": w.stale,
@@ -66,11 +68,11 @@ def status_dict(msg: PerceptionStatus) -> dict:
 def main() -> None:
     frames = np.load(sys.argv[1])
     out_path = Path(sys.argv[2])
-    full, masked, K = frames["full"], frames["masked"], frames["K"]
+    full, masked, duplicate, K = frames["full"], frames["masked"], frames["duplicate"], frames["K"]
     h, w = full.shape[:2]
     rospy.init_node("perception_driver")
     lock = threading.Lock()
-    rec: dict[str, list] = {"poses": [], "goals": [], "constraints": [], "status": [], "errors": []}
+    rec: dict[str, list] = {"poses": [], "goals": [], "constraints": [], "status": [], "errors": [], "warnings": []}
 
     def on(key, fn):
         def cb(msg):
@@ -88,9 +90,9 @@ def main() -> None:
     rospy.Subscriber("perception/status", PerceptionStatus, on("status", status_dict))
 
     def on_log(msg: Log) -> None:
-        if msg.level >= Log.ERROR:
+        if msg.level >= Log.WARN:
             with lock:
-                rec["errors"].append([rospy.get_time(), msg.name, msg.msg])
+                rec["errors" if msg.level >= Log.ERROR else "warnings"].append([rospy.get_time(), msg.name, msg.msg])
 
     rospy.Subscriber("/rosout_agg", Log, on_log)
     pub_img = rospy.Publisher("camera/color/image_raw", Image, queue_size=1)
@@ -103,7 +105,7 @@ def main() -> None:
     zero_info = camera_info(np.zeros((3, 3)), w, h)
     marks: dict[str, float] = {}
 
-    def phase(name: str, duration_s: float, img: Image | None, info: CameraInfo | None) -> None:
+    def phase(name: str, duration_s: float, img: Image | None, info: CameraInfo | None, age_s: float = 0.0) -> None:
         marks[name] = rospy.get_time()
         end = marks[name] + duration_s
         rate = rospy.Rate(RATE_HZ)
@@ -112,6 +114,8 @@ def main() -> None:
                 pub_info.publish(info)
                 rospy.sleep(0.02)
             if img is not None:
+                if age_s > 0.0:
+                    img.header.stamp = rospy.Time.now() - rospy.Duration.from_sec(age_s)
                 pub_img.publish(img)
             rate.sleep()
         marks[name + "_end"] = rospy.get_time()
@@ -130,7 +134,10 @@ def main() -> None:
     phase("size", 1.5, small, good_info)
     phase("empty", 1.5, empty, good_info)
     phase("zero_focal", 1.5, image(full), zero_info)
-    phase("recovered", 2.0, image(full), good_info)
+    phase("old", 1.5, image(full), good_info, age_s=5.0)
+    phase("duplicate", 2.5, image(duplicate), good_info)
+    phase("recovered", 1.5, image(np.ascontiguousarray(full[..., ::-1]), "bgr8"), good_info)
+    phase("mono", 1.5, image(np.ascontiguousarray(full.mean(axis=2).round().astype(np.uint8)), "mono8"), good_info)
     rospy.sleep(0.5)
     with lock:
         out_path.write_text(json.dumps({**rec, "marks": marks}))

@@ -43,8 +43,15 @@ def frames(tmp_path_factory) -> Path:
     outline = project_points(r.T_camera_tag[last.tag_id], printed, r.K)
     masked = r.rgb.copy()
     cv2.fillConvexPoly(masked, np.round(outline).astype(np.int32), (140, 115, 90))
+    # The first WP's tag (with its white border) a second time, 1.5 tag widths further down the image.
+    first = boxes[0]
+    outline = project_points(r.T_camera_tag[first.tag_id], tag_corners_tag(first.tag_size_m * PRINTED_PER_TAG_SIZE), r.K)
+    (x0, y0), (x1, y1) = np.floor(outline.min(axis=0)).astype(int), np.ceil(outline.max(axis=0)).astype(int) + 1
+    dy = int(1.5 * (y1 - y0))
+    duplicate = r.rgb.copy()
+    duplicate[y0 + dy:y1 + dy, x0:x1] = r.rgb[y0:y1, x0:x1]
     path = tmp / "frames.npz"
-    np.savez(path, full=r.rgb, masked=masked, K=r.K)
+    np.savez(path, full=r.rgb, masked=masked, duplicate=duplicate, K=r.K)
     return path
 
 
@@ -132,6 +139,7 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     assert any("camera_info is 1280x720" in e for e in errors_in("size"))
     assert any("empty" in e for e in errors_in("empty"))
     assert any("focal length" in e for e in errors_in("zero_focal"))
+    assert any("s old" in e and "max_image_age_s" in e for e in errors_in("old"))
     # ... rate-limited (~7 bad frames per phase), and the poses published before are kept: nothing
     # new on /workpieces/poses (it is latched), the status keeps all four seen with growing age.
     assert len(errors_in("garbage")) <= 2
@@ -141,10 +149,30 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     assert bad_status[-1]["bad_frames"] > 20
     assert all(w["age_s"] > 3.0 for w in bad_status[-1]["workpieces"])
     assert all(w["stale"] for w in bad_status[-1]["workpieces"])
-    # The node kept running: good frames afterwards make the WPs fresh again.
-    late = _between(r["status"], m["recovered"] + 1.0, 1e12)
-    assert late and all(not w["stale"] and w["age_s"] < 1.0 for w in late[-1]["workpieces"])
-    np.testing.assert_allclose([w["position_m"] for w in late[-1]["workpieces"]], gt, atol=0.003)
+    old_status = _between(r["status"], m["old"] + 0.5, m["old_end"])
+    assert old_status and old_status[-1]["bad_frames"] > bad_status[-1]["bad_frames"]
+    assert all(w["age_s"] > 0.8 for w in old_status[-1]["workpieces"])   # last measured in the zero_focal phase
+    # One tag id twice in the frame: said in the status and on rosout; its WP gets no measurement (its
+    # age keeps growing), the others do; nothing re-published.
+    dup_status = _between(r["status"], m["duplicate"] + 0.6, m["duplicate_end"])
+    dup_id = scene.workpieces[0].tag_id
+    assert dup_status and all(s["duplicate_tag_ids"] in ([dup_id], []) for s in dup_status)
+    assert all(w["age_s"] < 1.0 for w in dup_status[-1]["workpieces"][1:])
+    if mode == "accurate":
+        assert all(s["duplicate_tag_ids"] == [dup_id] for s in dup_status)
+        assert dup_status[-1]["workpieces"][0]["age_s"] > 3.0
+    else:
+        # Fast mode searches only around the tracked tags between full searches (every 10th frame):
+        # the copy is seen at a full search, and the tracked original measures its WP in between.
+        assert any(s["duplicate_tag_ids"] == [dup_id] for s in dup_status)
+    assert any(f"[{dup_id}] seen more than once" in msg for t, name, msg in r["warnings"]
+               if m["duplicate"] <= t < m["duplicate_end"] + 0.3 and "perception" in name)
+    # The node kept running: good frames afterwards (bgr8, then mono8) make the WPs fresh again.
+    for phase in ("recovered", "mono"):
+        late = _between(r["status"], m[phase] + 1.0, m[phase + "_end"] + 0.1)
+        assert late and all(not w["stale"] and w["age_s"] < 1.0 for w in late[-1]["workpieces"]), phase
+        assert late[-1]["duplicate_tag_ids"] == []
+        np.testing.assert_allclose([w["position_m"] for w in late[-1]["workpieces"]], gt, atol=0.003)
 
 
 # --- crash recovery -----------------------------------------------------------------------------

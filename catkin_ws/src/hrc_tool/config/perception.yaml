@@ -4,6 +4,8 @@ full_search_every: 10     # fast mode: full-frame tag search every this many fra
 republish_m: 0.002        # re-publish /workpieces/poses when a WP estimate moved more than this, m
 republish_deg: 1.0        # ... or turned more than this, degrees
 status_rate_hz: 2.0       # /perception/status rate, Hz
+max_image_age_s: 1.0      # refuse an image whose header stamp is older than this on arrival (node clock), s;
+                          # <= 0 = no limit (unstamped images, stamp 0, are never refused for their age)
 persist_poses: true       # keep the last published WP poses on the parameter server (~restart_state) so that a
                           # node respawned after a crash re-publishes them at once; cleared on a clean shutdown
 nominal_fallback_after_s: 5.0  # a tag never detected this long after the first image: publish the scene file's

@@ -84,6 +84,10 @@ class PerceptionNode:
                                               self.scene.wp_quaternions(), nominal_after_s)
         except ValueError as exc:
             raise _fatal(f"~nominal_fallback_after_s: {exc}") from exc
+        # An image older than this when it arrives (header stamp vs the node's clock) is refused: a driver's
+        # backlog or a replayed bag with a wrong clock must not move the WPs; <= 0 = no limit.
+        self.max_image_age_s = float(param("max_image_age_s", 1.0))
+        self.duplicates: list[int] = []        # tag ids seen more than once in the last processed image
         self.detector = TagDetector(mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
                                     ids=self.estimator.tag_ids, full_search_every=int(param("full_search_every", 10, positive=True)))
         self.labels = {m.tag_id: m.name for m in self.estimator.models}
@@ -212,6 +216,10 @@ class PerceptionNode:
             if camera is None:
                 raise PerceptionInputError("no valid camera_info received yet")
             K, dist, width, height = camera
+            stamp = msg.header.stamp.to_sec()
+            if self.max_image_age_s > 0.0 and stamp > 0.0 and now - stamp > self.max_image_age_s:
+                raise PerceptionInputError(f"image is {now - stamp:.2f} s old (stamp {stamp:.3f} s, now {now:.3f} s; "
+                                           f"~max_image_age_s {self.max_image_age_s} s)")
             image, encoding = image_to_array(msg)
             if (msg.width, msg.height) != (width, height):
                 raise PerceptionInputError(f"image is {msg.width}x{msg.height} but camera_info is {width}x{height}")
@@ -226,7 +234,11 @@ class PerceptionNode:
             self._publish_markers(states, now)
             return
         self.frames += 1
+        duplicates = list(self.detector.last_duplicates)
+        if duplicates:
+            warn(f"tag ids {duplicates} seen more than once in one image: every copy ignored (which one is the WP?)")
         with self.lock:
+            self.duplicates = duplicates
             self.frame_log.processed(now, {d.id for d in detections if d.id in self.estimator.tag_ids})
             result = self.pipeline.frame(now, detections, K, dist, self.T_base_camera)
             states = result.states
@@ -343,6 +355,7 @@ class PerceptionNode:
             states = self.estimator.states(now)
             causes = self.stale_causes(now, states)
             last_frame = self.frame_log.last_processed()
+            duplicates = list(self.duplicates)
             if self.persist_poses and self.stored is not None and now - self.stored_at >= 1.0:
                 # Refresh the stored last-seen times (at most 1 Hz), so that a restarted node's ages are right.
                 seen = tuple(t if t is not None else self.published_stamp
@@ -356,7 +369,8 @@ class PerceptionNode:
             warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {'; '.join(stale)}")
         msg = PerceptionStatus(published=self.gate.published is not None, frames=self.frames, bad_frames=self.bad_frames,
                                last_frame_age_s=-1.0 if last_frame is None else max(0.0, now - last_frame),
-                               last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0)
+                               last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0,
+                               duplicate_tag_ids=duplicates)
         msg.header.stamp = rospy.Time.from_sec(now)
         nan = float("nan")
         for s, cause in zip(states, causes, strict=True):
