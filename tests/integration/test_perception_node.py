@@ -171,8 +171,8 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     for phase in ("recovered", "mono"):
         late = _between(r["status"], m[phase] + 1.0, m[phase + "_end"] + 0.1)
         assert late and all(not w["stale"] and w["age_s"] < 1.0 for w in late[-1]["workpieces"]), phase
-        assert late[-1]["duplicate_tag_ids"] == []
         np.testing.assert_allclose([w["position_m"] for w in late[-1]["workpieces"]], gt, atol=0.003)
+    assert late[-1]["duplicate_tag_ids"] == []   # > stale_after_s (2 s) after the last copy
 
 
 # --- crash recovery -----------------------------------------------------------------------------

@@ -7,4 +7,4 @@ float64 last_frame_age_s    # s since the last image was processed; -1 when none
 string last_error           # empty when none
 float64 last_error_age_s    # s since last_error; -1 when none
 WorkpieceStatus[] workpieces
-int32[] duplicate_tag_ids     # tag ids seen more than once in the last processed image (all copies ignored)
+int32[] duplicate_tag_ids     # tag ids seen more than once in one image within estimator/stale_after_s (copies ignored)

@@ -87,7 +87,7 @@ class PerceptionNode:
         # An image older than this when it arrives (header stamp vs the node's clock) is refused: a driver's
         # backlog or a replayed bag with a wrong clock must not move the WPs; <= 0 = no limit.
         self.max_image_age_s = float(param("max_image_age_s", 1.0))
-        self.duplicates: list[int] = []        # tag ids seen more than once in the last processed image
+        self.duplicate_seen: dict[int, float] = {}   # tag id -> last time it was seen more than once in one image
         self.detector = TagDetector(mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
                                     ids=self.estimator.tag_ids, full_search_every=int(param("full_search_every", 10, positive=True)))
         self.labels = {m.tag_id: m.name for m in self.estimator.models}
@@ -238,7 +238,7 @@ class PerceptionNode:
         if duplicates:
             warn(f"tag ids {duplicates} seen more than once in one image: every copy ignored (which one is the WP?)")
         with self.lock:
-            self.duplicates = duplicates
+            self.duplicate_seen.update((i, now) for i in duplicates)
             self.frame_log.processed(now, {d.id for d in detections if d.id in self.estimator.tag_ids})
             result = self.pipeline.frame(now, detections, K, dist, self.T_base_camera)
             states = result.states
@@ -355,7 +355,8 @@ class PerceptionNode:
             states = self.estimator.states(now)
             causes = self.stale_causes(now, states)
             last_frame = self.frame_log.last_processed()
-            duplicates = list(self.duplicates)
+            # Within the stale window: fast mode sees a copy only at its full searches (every full_search_every frames).
+            duplicates = sorted(i for i, t in self.duplicate_seen.items() if now - t <= self.est_params.stale_after_s)
             if self.persist_poses and self.stored is not None and now - self.stored_at >= 1.0:
                 # Refresh the stored last-seen times (at most 1 Hz), so that a restarted node's ages are right.
                 seen = tuple(t if t is not None else self.published_stamp
