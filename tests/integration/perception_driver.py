@@ -26,6 +26,7 @@ from geometry_msgs.msg import PoseArray
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Int32MultiArray
+from tf2_msgs.msg import TFMessage
 
 from hrc_perception.image import array_to_image_fields
 from hrc_tool.msg import PerceptionStatus, PoseArrays
@@ -72,7 +73,8 @@ def main() -> None:
     h, w = full.shape[:2]
     rospy.init_node("perception_driver")
     lock = threading.Lock()
-    rec: dict[str, list] = {"poses": [], "goals": [], "constraints": [], "status": [], "errors": [], "warnings": []}
+    rec: dict[str, list] = {"poses": [], "goals": [], "constraints": [], "status": [], "errors": [], "warnings": [],
+                            "tf_static": []}
 
     def on(key, fn):
         def cb(msg):
@@ -88,6 +90,10 @@ def main() -> None:
          for p in a.poses] for a in m.arrays]))
     rospy.Subscriber("workpieces/constraints", Int32MultiArray, on("constraints", lambda m: list(m.data)))
     rospy.Subscriber("perception/status", PerceptionStatus, on("status", status_dict))
+    rospy.Subscriber("/tf_static", TFMessage, on("tf_static", lambda m: [
+        [t.header.frame_id, t.child_frame_id, t.transform.translation.x, t.transform.translation.y,
+         t.transform.translation.z, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+         t.transform.rotation.w] for t in m.transforms]))
 
     def on_log(msg: Log) -> None:
         if msg.level >= Log.WARN:

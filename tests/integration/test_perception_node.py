@@ -121,6 +121,12 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     # WP frames unrotated (yaw 0 in the scene): quaternion ~ identity, up to sign.
     assert np.all(np.abs(np.abs(poses[:, 6]) - 1.0) < 1e-3), poses[:, 3:]
 
+    # The same poses as latched TF frames robot_base -> <WP name>, at every publication.
+    assert len(r["tf_static"]) == len(r["poses"])
+    for (_, tfs), (_, published) in zip(r["tf_static"], r["poses"], strict=True):
+        assert [(t[0], t[1]) for t in tfs] == [("robot_base", wp.name) for wp in scene.workpieces]
+        np.testing.assert_allclose([t[2:] for t in tfs], [p for p in published[:-1]], atol=1e-9)
+
     # Goal poses: one non-empty array per WP, camera above its WP looking down at it.
     assert r["goals"]
     arrays = r["goals"][-1][1]

@@ -14,6 +14,7 @@ import time
 import cv2
 import numpy as np
 import rospy
+import tf2_ros
 from geometry_msgs.msg import Point, PoseArray
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Int32MultiArray
@@ -41,6 +42,7 @@ from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import base_frame, load_params, param, report, warn
+from hrc_tool.ros.sim_convert import transform_stamped
 
 RESTART_STATE_PARAM = "~restart_state"   # the last published WP poses, kept across a crash (not a parameter)
 
@@ -112,6 +114,8 @@ class PerceptionNode:
         self.pub_poses = rospy.Publisher("workpieces/poses", PoseArray, **latch)
         self.pub_goals = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
         self.pub_constraints = rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch)
+        # robot_base -> <WP name> on /tf_static (latched), with every /workpieces/poses: RViz and tf users.
+        self.static_tf = tf2_ros.StaticTransformBroadcaster()
         self.pub_status = rospy.Publisher("perception/status", PerceptionStatus, queue_size=2)
         self.pub_markers = rospy.Publisher("perception/markers", MarkerArray, queue_size=2)
         self.pub_debug = rospy.Publisher("perception/debug_image", Image, queue_size=1)
@@ -278,6 +282,8 @@ class PerceptionNode:
         msg = convert.make_pose_array(xyz, quat, base_frame())
         msg.header.stamp = rospy.Time.now()
         self.pub_poses.publish(msg)
+        self.static_tf.sendTransform([transform_stamped(s.T_base_wp, base_frame(), s.name, msg.header.stamp)
+                                      for s in states])
         if self.persist_poses:
             with self.lock:
                 self.published_stamp = msg.header.stamp.to_sec()
