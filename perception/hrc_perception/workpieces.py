@@ -49,7 +49,7 @@ class EstimatorParams:
     window: int = 15                  # measurements kept per WP
     outlier_m: float = 0.01           # reject a measurement this far from the estimate, m
     outlier_deg: float = 5.0          # ... or turned this far from it, degrees
-    moved_after: int = 5              # this many rejections in a row: the WP was moved, restart
+    moved_after: int = 3              # this many rejections in a row: the WP was moved, restart (issue 17: was 5)
     planar_prior: bool = True         # WPs lie on the table: fit x, y, yaw in the known tag plane
     plane_misfit_m: float = 0.004     # RMS misfit of the square in the plane above which the prior is dropped, m
     stale_after_s: float = 2.0        # a WP not seen for this long is reported stale, s

@@ -23,7 +23,7 @@ from hrc_perception.health import (
     tag_in_image,
 )
 from hrc_perception.restart import VERSION, parse_restart_state, restart_state, scene_key
-from hrc_perception.workpieces import WorkpieceEstimator, models_from_scene
+from hrc_perception.workpieces import EstimatorParams, WorkpieceEstimator, models_from_scene
 
 # A 100 x 100 px camera, f = 100 px, principal point (49.5, 49.5): at 1 m one pixel is 1 cm.
 K100 = np.array([[100.0, 0.0, 49.5], [0.0, 100.0, 49.5], [0.0, 0.0, 1.0]])
@@ -147,7 +147,8 @@ def test_restart_record_of_another_scene_or_session_is_not_used(mutate, why):
 
 
 def test_estimator_restore_then_first_measurement_replaces_it_and_far_ones_count_as_moved():
-    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))),
+                             EstimatorParams(moved_after=5))
     est.restore(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.0, 1.0], last_seen_s=3.0)
     est.restore(1, [0.1, -0.2, 0.02], [0.0, 0.0, 0.0, 1.0], last_seen_s=4.0)
     s1, s2 = est.states(5.5)

@@ -46,3 +46,21 @@ def test_the_fallback_publishes_the_nominal_pose_after_the_delay_then_the_measur
 def test_a_non_finite_delay_is_refused():
     with pytest.raises(ValueError):
         pipeline(float("nan"))
+
+
+def test_a_moved_wp_is_republished_at_the_third_frame_at_rest():
+    # Issue 17: moved 5 cm (5x outlier_m), the WP's measurements are outliers to its estimate; the default
+    # moved_after = 3 takes the new place at the 3rd frame there and the gate re-publishes it at once.
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
+    assert est.params.moved_after == 3
+    p = WorkpiecePipeline(est, PublishGate(0.002, 1.0), NOMINAL_XYZ, NOMINAL_QUAT, 0.0)
+    both = [detection(1, T_tag(0.1, 0.2)), detection(2, T_tag(0.1, -0.2))]
+    assert p.frame(0.0, both, K, None, T_BASE_CAMERA).publish
+    moved = [detection(1, T_tag(0.1, 0.2)), detection(2, T_tag(0.15, -0.2))]
+    publish = [p.frame(0.2 * k, moved, K, None, T_BASE_CAMERA) for k in range(1, 5)]
+    assert [r.publish for r in publish] == [False, False, True, False]
+    np.testing.assert_allclose(publish[1].states[1].position_m, [0.1, -0.2, 0.02], atol=1e-6)   # kept at frame 2
+    np.testing.assert_allclose(publish[2].states[1].position_m, [0.15, -0.2, 0.02], atol=1e-6)  # new at frame 3
+    np.testing.assert_allclose(publish[2].states[0].position_m, [0.1, 0.2, 0.02], atol=1e-6)    # WP1 untouched
+    # At rest at the new place: accepted, nothing new to publish.
+    assert not p.frame(2.0, moved, K, None, T_BASE_CAMERA).publish

@@ -18,7 +18,8 @@ estimator:
   window: 15              # measurements kept per WP for the running median (frames)
   outlier_m: 0.01         # reject a measurement this far from the WP's estimate, m
   outlier_deg: 5.0        # ... or turned this far from it, degrees
-  moved_after: 5          # this many rejections in a row: the WP was moved, restart its history (frames)
+  moved_after: 3          # this many rejections in a row: the WP was moved, restart its history (frames); a WP
+                          # moved is re-published at the 3rd delivered frame at rest (issue 17: was 5)
   planar_prior: true      # WPs lie on the table: fit x, y, yaw in the known tag plane (see README)
   plane_misfit_m: 0.004   # RMS misfit in the plane above which the 6-DOF tag pose is used instead, m
   stale_after_s: 2.0      # a WP not seen for this long is reported stale (pose kept), s
