@@ -10,6 +10,8 @@ this order over the window (now - ``stale_after_s``, now]:
   first window after the first image (a node just started) the count asked for is scaled down.
 - ``outside the image``: the WP's last pose puts its tag (partly) outside the image or behind the
   camera (WP moved out of view, or wrong extrinsics).
+- ``too small in the image``: the tag's last pose projects it with a shortest side below
+  ``min_tag_side_px`` (too far or too steep to decode: 2 px per cell).
 - ``detected but rejected (moved?)``: the tag was detected, but every measurement was rejected as an
   outlier against the kept estimate (the WP is being moved or held up; after ``moved_after``
   rejections in a row the estimator takes the new place).
@@ -38,16 +40,18 @@ NO_FRAMES = "no frames"
 FRAMES_REFUSED = "frames refused"
 FRAMES_TOO_SLOW = "frames too slow"
 OUTSIDE_IMAGE = "outside the image"
+TOO_SMALL = "too small in the image"
 REJECTED = "detected but rejected (moved?)"
 NOT_DETECTED = "not detected (occluded or blurred?)"
 NO_TAGS = "no tag detected at all (all occluded, camera blocked or dark?)"
-CAUSES = (NO_FRAMES, FRAMES_REFUSED, FRAMES_TOO_SLOW, OUTSIDE_IMAGE, REJECTED, NOT_DETECTED, NO_TAGS)
+CAUSES = (NO_FRAMES, FRAMES_REFUSED, FRAMES_TOO_SLOW, OUTSIDE_IMAGE, TOO_SMALL, REJECTED, NOT_DETECTED, NO_TAGS)
 
 
 @dataclass(frozen=True)
 class HealthParams:
     min_frames: int = 3             # fewer processed frames than this within stale_after_s = "frames too slow"
     image_margin_px: float = 2.0    # a tag corner closer than this to the image border counts as outside, px
+    min_tag_side_px: float = 10.0   # a tag whose shortest projected side is below this is "too small", px
 
     def __post_init__(self) -> None:
         if int(self.min_frames) < 1:
@@ -70,6 +74,17 @@ def tag_in_image(T_base_wp: FloatArray, T_wp_tag: FloatArray, tag_size_m: float,
     m = float(margin_px)
     return bool(np.all((px[:, 0] >= m - 0.5) & (px[:, 0] <= width - 0.5 - m)
                        & (px[:, 1] >= m - 0.5) & (px[:, 1] <= height - 0.5 - m)))
+
+
+def tag_side_px(T_base_wp: FloatArray, T_wp_tag: FloatArray, tag_size_m: float, T_base_camera: FloatArray,
+                K: FloatArray, dist: FloatArray | None) -> float:
+    """Shortest side, px, of the tag of a WP at ``T_base_wp`` projected into the image (0 behind the camera)."""
+    T_camera_tag = np.linalg.inv(T_base_camera) @ T_base_wp @ T_wp_tag
+    corners = tag_corners_tag(tag_size_m)
+    if np.any(corners @ T_camera_tag[:3, :3].T[:, 2] + T_camera_tag[2, 3] <= 1e-6):
+        return 0.0
+    px = project_points(T_camera_tag, corners, K, dist)
+    return float(np.min(np.linalg.norm(px - np.roll(px, 1, axis=0), axis=1)))
 
 
 class FrameLog:
@@ -112,10 +127,11 @@ class FrameLog:
 
 
 def stale_cause(now: float, window_s: float, log: FrameLog, tag_id: int, in_image: bool,
-                detected_age_s: float, min_frames: int) -> str:
+                detected_age_s: float, min_frames: int, side_px: float = math.inf, min_side_px: float = 0.0) -> str:
     """The cause (one of ``CAUSES``) why the WP with ``tag_id`` has had no accepted measurement for
     ``window_s``. ``in_image``: its last pose projects inside the image (``tag_in_image``);
-    ``detected_age_s``: s since its tag was last detected (accepted or not; inf if never)."""
+    ``detected_age_s``: s since its tag was last detected (accepted or not; inf if never); ``side_px``: its
+    shortest projected side (``tag_side_px``), "too small" below ``min_side_px``."""
     since = now - window_s
     if log.n_received(since) == 0:
         return NO_FRAMES
@@ -128,6 +144,8 @@ def stale_cause(now: float, window_s: float, log: FrameLog, tag_id: int, in_imag
         return FRAMES_TOO_SLOW
     if not in_image:
         return OUTSIDE_IMAGE
+    if side_px < min_side_px and not (detected_age_s <= window_s or any(tag_id in ids for ids in frames)):
+        return TOO_SMALL
     if detected_age_s <= window_s or any(tag_id in ids for ids in frames):
         return REJECTED
     if any(ids - {tag_id} for ids in frames):

@@ -17,10 +17,12 @@ from hrc_perception.health import (
     NOT_DETECTED,
     OUTSIDE_IMAGE,
     REJECTED,
+    TOO_SMALL,
     FrameLog,
     HealthParams,
     stale_cause,
     tag_in_image,
+    tag_side_px,
 )
 from hrc_perception.restart import VERSION, parse_restart_state, restart_state, scene_key
 from hrc_perception.workpieces import EstimatorParams, WorkpieceEstimator, models_from_scene
@@ -194,3 +196,20 @@ def test_estimator_nominal_pose_is_replaced_by_the_first_measurement_even_far_fr
     s2 = est.update(9.5, [detection(2, T_tag(0.14, -0.2))], K, None, T_BASE_CAMERA)[1]
     assert not s2.nominal and s2.method == "planar" and s2.n_samples == 1 and s2.age_s == 0.0
     np.testing.assert_allclose(s2.position_m, [0.14, -0.2, 0.02], atol=1e-6)
+
+
+def test_tag_side_and_the_too_small_cause():
+    # Face-on 50 mm tag at 1 m with f = 100 px: 5 px a side; at 0.25 m 20 px; turned 60 deg about x: 5 * cos 60 = 2.5 px.
+    assert tag_side_px(wp_at(0.0, 0.0, 1.0), T_WP_TAG, 0.05, np.eye(4), K100, None) == pytest.approx(5.0)
+    assert tag_side_px(wp_at(0.0, 0.0, 0.25), T_WP_TAG, 0.05, np.eye(4), K100, None) == pytest.approx(20.0)
+    tilted = wp_at(0.0, 0.0, 1.0)
+    c, s = math.cos(math.radians(60.0)), math.sin(math.radians(60.0))
+    tilted[:3, :3] = [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+    assert tag_side_px(tilted, T_WP_TAG, 0.05, np.eye(4), K100, None) == pytest.approx(2.5, abs=0.05)
+    assert tag_side_px(wp_at(0.0, 0.0, -1.0), T_WP_TAG, 0.05, np.eye(4), K100, None) == 0.0
+    others = log_of([8.5, 9.0, 9.5], [(8.5, {0}), (9.0, {0}), (9.5, {0})])
+    assert stale_cause(10.0, 2.0, others, 1, True, 3.0, 3, side_px=5.0, min_side_px=10.0) == TOO_SMALL
+    assert stale_cause(10.0, 2.0, others, 1, True, 3.0, 3, side_px=20.0, min_side_px=10.0) == NOT_DETECTED
+    # Detected (and rejected) in the window: not too small to see, whatever its size.
+    seen = log_of([8.5, 9.0, 9.5], [(8.5, {0, 1}), (9.0, {0, 1}), (9.5, {0, 1})])
+    assert stale_cause(10.0, 2.0, seen, 1, True, 0.5, 3, side_px=5.0, min_side_px=10.0) == REJECTED

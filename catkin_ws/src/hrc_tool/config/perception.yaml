@@ -14,6 +14,7 @@ nominal_fallback_after_s: 5.0  # a tag never detected this long after the first 
 diagnosis:                # why a WP is stale (/perception/status stale_cause, rosout warning; see perception/README.md)
   min_frames: 3           # fewer images processed than this within estimator/stale_after_s = "frames too slow" (frames)
   image_margin_px: 2.0    # a tag corner (last pose) closer than this to the image border = "outside the image", px
+  min_tag_side_px: 10.0   # a tag (last pose) projected with a side shorter than this = "too small in the image", px
 estimator:
   window: 15              # measurements kept per WP for the running median (frames)
   outlier_m: 0.01         # reject a measurement this far from the WP's estimate, m

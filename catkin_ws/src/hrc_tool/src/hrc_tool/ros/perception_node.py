@@ -26,7 +26,7 @@ from hrc_common.scene import SceneError, load_scene
 from hrc_perception.debug_draw import draw_detections
 from hrc_perception.detector import MODES, TagDetector, check_camera
 from hrc_perception.errors import PerceptionInputError
-from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image
+from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image, tag_side_px
 from hrc_perception.image import array_to_image_fields, image_to_array
 from hrc_perception.pipeline import WorkpiecePipeline
 from hrc_perception.restart import parse_restart_state, restart_state, scene_key
@@ -345,13 +345,14 @@ class PerceptionNode:
             if s.nominal:
                 out.append("never detected: the scene file's nominal pose is published")
                 continue
-            in_image = True   # unknown without a CameraInfo: the frame checks decide then
+            in_image, side = True, math.inf   # unknown without a CameraInfo: the frame checks decide then
             if self.camera is not None:
                 K, dist, width, height = self.camera
                 in_image = tag_in_image(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist,
                                         width, height, self.health_params.image_margin_px)
+                side = tag_side_px(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist)
             out.append(stale_cause(now, window, self.frame_log, s.tag_id, in_image, s.detected_age_s,
-                                   self.health_params.min_frames))
+                                   self.health_params.min_frames, side, self.health_params.min_tag_side_px))
         return out
 
     def on_status_timer(self, _event: object) -> None:
