@@ -413,6 +413,25 @@ def solve_tag_pose(corners_px: FloatArray, tag_size_m: float, K: FloatArray,
     return T, err
 
 
+MIN_CORNER_SIGMA_PX = 0.1
+"""Corner noise assumed by ``pose_covariance`` when the reprojection error is smaller (px)."""
+
+
+def pose_covariance(det: Detection, K: FloatArray) -> FloatArray:
+    """First-order (6, 6) covariance of ``det.T_camera_tag`` in ROS PoseWithCovariance order (x, y, z in m,
+    then rotations about x, y, z in rad), camera optical frame, diagonal. Corner noise sigma = the
+    reprojection error (at least MIN_CORNER_SIGMA_PX); with z the depth, f the focal length and s the tag
+    size: lateral sigma = z sigma / (2 f) (four corners), depth sigma = z^2 sigma / (f s) (from the
+    apparent size), rotation sigma = 2 z sigma / (f s). An approximation for consumers that want a
+    weight (RViz, fusion), not a calibrated uncertainty."""
+    sigma = max(MIN_CORNER_SIGMA_PX, float(det.reprojection_error_px))
+    z = max(1e-6, float(det.T_camera_tag[2, 3]))
+    f = 0.5 * float(K[0, 0] + K[1, 1])
+    s = det.tag_size_m
+    lateral, depth, rot = z * sigma / (2.0 * f), z * z * sigma / (f * s), 2.0 * z * sigma / (f * s)
+    return np.diag(np.array([lateral, lateral, depth, rot, rot, rot]) ** 2)
+
+
 def project_points(T_camera_frame: FloatArray, points_frame: ArrayLike, K: ArrayLike,
                    dist: ArrayLike | None = None) -> FloatArray:
     """Project (N, 3) points given in some frame into (N, 2) pixels (OpenCV convention)."""

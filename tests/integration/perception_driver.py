@@ -29,7 +29,7 @@ from std_msgs.msg import Int32MultiArray
 from tf2_msgs.msg import TFMessage
 
 from hrc_perception.image import array_to_image_fields
-from hrc_tool.msg import PerceptionStatus, PoseArrays
+from hrc_tool.msg import PerceptionStatus, PoseArrays, TagDetectionArray
 
 RATE_HZ = 5.0
 
@@ -74,7 +74,7 @@ def main() -> None:
     rospy.init_node("perception_driver")
     lock = threading.Lock()
     rec: dict[str, list] = {"poses": [], "goals": [], "constraints": [], "status": [], "errors": [], "warnings": [],
-                            "tf_static": []}
+                            "tf_static": [], "tags": []}
 
     def on(key, fn):
         def cb(msg):
@@ -90,6 +90,10 @@ def main() -> None:
          for p in a.poses] for a in m.arrays]))
     rospy.Subscriber("workpieces/constraints", Int32MultiArray, on("constraints", lambda m: list(m.data)))
     rospy.Subscriber("perception/status", PerceptionStatus, on("status", status_dict))
+    rospy.Subscriber("perception/tag_detections", TagDetectionArray, on("tags", lambda m: [
+        {"frame": m.header.frame_id, "id": list(d.id), "size": list(d.size), "pose_frame": d.pose.header.frame_id,
+         "xyz": [d.pose.pose.pose.position.x, d.pose.pose.pose.position.y, d.pose.pose.pose.position.z],
+         "cov_diag": [d.pose.pose.covariance[7 * i] for i in range(6)]} for d in m.detections]))
     rospy.Subscriber("/tf_static", TFMessage, on("tf_static", lambda m: [
         [t.header.frame_id, t.child_frame_id, t.transform.translation.x, t.transform.translation.y,
          t.transform.translation.z, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,

@@ -127,6 +127,17 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
         assert [(t[0], t[1]) for t in tfs] == [("robot_base", wp.name) for wp in scene.workpieces]
         np.testing.assert_allclose([t[2:] for t in tfs], [p for p in published[:-1]], atol=1e-9)
 
+    # Each processed image's tags in the apriltag_ros layout, in the camera frame, with a covariance (from
+    # 2.5 s into the valid phase: fast mode finds the newly unmasked tag at its next full search, <= 2 s).
+    valid_tags = _between(r["tags"], m["valid"] + 2.5, m["valid_end"])
+    assert valid_tags
+    for tags in valid_tags:
+        assert sorted(t["id"][0] for t in tags) == sorted(wp.tag_id for wp in scene.workpieces)
+        for t in tags:
+            assert t["frame"] == t["pose_frame"] == "camera_color_optical_frame" and len(t["id"]) == 1
+            assert t["size"] == [next(wp.tag_size_m for wp in scene.workpieces if wp.tag_id == t["id"][0])]
+            assert 0.3 < t["xyz"][2] < 3.0 and all(c > 0.0 for c in t["cov_diag"])
+
     # Goal poses: one non-empty array per WP, camera above its WP looking down at it.
     assert r["goals"]
     arrays = r["goals"][-1][1]

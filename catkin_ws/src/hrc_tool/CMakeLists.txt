@@ -17,6 +17,8 @@ add_message_files(
   WorkpieceStatus.msg
   PerceptionStatus.msg
   FrameDone.msg
+  TagDetection.msg
+  TagDetectionArray.msg
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 

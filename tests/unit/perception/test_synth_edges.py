@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from hrc_perception.camera_info import CameraIntrinsics
-from hrc_perception.detector import TagDetector
+from hrc_perception.detector import Detection, TagDetector, pose_covariance
 from hrc_perception.edges import refine_corners
 from hrc_perception.synth import SynthParams, camera_matrix, synth_image
 
@@ -127,3 +127,15 @@ def test_detect_tags_cli_says_which_ids_are_duplicated(images, tmp_path):
     (image,) = result["images"]
     assert result["all_duplicates"] is True and image["duplicate_ids"] == [dup]
     assert [t["id"] for t in image["tags"]].count(dup) == 2
+
+
+def test_pose_covariance_hand_computed():
+    T = np.eye(4)
+    T[2, 3] = 1.0                                  # 1 m in front, f = 1000 px, 50 mm tag
+    K = np.array([[1000.0, 0.0, 639.5], [0.0, 1000.0, 359.5], [0.0, 0.0, 1.0]])
+    det = Detection(id=3, corners_px=np.zeros((4, 2)), T_camera_tag=T, reprojection_error_px=0.02, tag_size_m=0.05)
+    # sigma = max(0.1, 0.02) px: lateral 1 * 0.1 / 2000 = 5e-5 m, depth 0.1 / 50 = 2e-3 m, rotation 0.2 / 50 = 4e-3 rad.
+    np.testing.assert_allclose(np.diag(pose_covariance(det, K)), [2.5e-9, 2.5e-9, 4e-6, 1.6e-5, 1.6e-5, 1.6e-5])
+    T[2, 3] = 2.0                                  # twice as far, 0.3 px reprojection error
+    det = Detection(id=3, corners_px=np.zeros((4, 2)), T_camera_tag=T, reprojection_error_px=0.3, tag_size_m=0.05)
+    np.testing.assert_allclose(np.sqrt(np.diag(pose_covariance(det, K)))[[0, 2, 3]], [3e-4, 0.024, 0.024])

@@ -21,10 +21,10 @@ from std_msgs.msg import Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
-from hrc_common.geometry import FloatArray
+from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError, load_scene
 from hrc_perception.debug_draw import draw_detections
-from hrc_perception.detector import MODES, TagDetector, check_camera
+from hrc_perception.detector import MODES, Detection, TagDetector, check_camera, pose_covariance
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image, tag_side_px
 from hrc_perception.image import array_to_image_fields, image_to_array
@@ -37,7 +37,7 @@ from hrc_perception.workpieces import (
     WorkpieceState,
     models_from_scene,
 )
-from hrc_tool.msg import FrameDone, PerceptionStatus, PoseArrays, WorkpieceStatus
+from hrc_tool.msg import FrameDone, PerceptionStatus, PoseArrays, TagDetection, TagDetectionArray, WorkpieceStatus
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
@@ -119,6 +119,8 @@ class PerceptionNode:
         self.pub_status = rospy.Publisher("perception/status", PerceptionStatus, queue_size=2)
         self.pub_markers = rospy.Publisher("perception/markers", MarkerArray, queue_size=2)
         self.pub_debug = rospy.Publisher("perception/debug_image", Image, queue_size=1)
+        # Every processed image's tags in the apriltag_ros layout (camera frame), for RViz and tag tools.
+        self.pub_tags = rospy.Publisher("perception/tag_detections", TagDetectionArray, queue_size=2)
         # Per image, processed or refused: robot_sim can hold the sim clock on it (sim.yaml wait_for_perception).
         self.pub_frame_done = rospy.Publisher("perception/frame_done", FrameDone, queue_size=10, tcp_nodelay=True)
         # The paper defines the task precedence constraints in this module: straight from the scene.
@@ -253,6 +255,7 @@ class PerceptionNode:
                           f"(~nominal_fallback_after_s {self.pipeline.nominal_after_s} s)")
         self._maybe_publish(states, result.publish)
         self._publish_markers(states, now)
+        self._publish_tags(msg, detections, K)
         if self.pub_debug.get_num_connections() > 0:
             rgb = image if image.ndim == 3 else np.repeat(image[..., None], 3, axis=2)
             if encoding in ("bgr8", "bgra8"):
@@ -302,6 +305,19 @@ class PerceptionNode:
         rospy.loginfo(f"{rospy.get_name()}: published WP poses {xyz.round(4).tolist()} and "
                       f"{[len(a.poses) for a in goals.arrays]} goal poses per WP"
                       + (f" (restored from before restart: {restored})" if restored else ""))
+
+    def _publish_tags(self, image: Image, detections: list[Detection], K: FloatArray) -> None:
+        out = TagDetectionArray()
+        out.header = image.header
+        if not out.header.frame_id:
+            out.header.frame_id = self.camera_frame
+        for d in detections:
+            t = TagDetection(id=[d.id], size=[d.tag_size_m])
+            t.pose.header = out.header
+            t.pose.pose.pose = convert.make_pose(d.T_camera_tag[:3, 3], matrix_to_quat(d.T_camera_tag[:3, :3]))
+            t.pose.pose.covariance = [float(v) for v in pose_covariance(d, K).ravel()]
+            out.detections.append(t)
+        self.pub_tags.publish(out)
 
     def _publish_markers(self, states: list[WorkpieceState], now: float) -> None:
         if self.pub_markers.get_num_connections() == 0:
