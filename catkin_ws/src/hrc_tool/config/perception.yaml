@@ -4,6 +4,8 @@ full_search_every: 10     # fast mode: full-frame tag search every this many fra
 republish_m: 0.002        # re-publish /workpieces/poses when a WP estimate moved more than this, m
 republish_deg: 1.0        # ... or turned more than this, degrees
 status_rate_hz: 2.0       # /perception/status rate, Hz
+max_image_age_s: 1.0      # refuse an image whose header stamp is older than this on arrival (node clock), s;
+                          # <= 0 = no limit (unstamped images, stamp 0, are never refused for their age)
 persist_poses: true       # keep the last published WP poses on the parameter server (~restart_state) so that a
                           # node respawned after a crash re-publishes them at once; cleared on a clean shutdown
 nominal_fallback_after_s: 5.0  # a tag never detected this long after the first image: publish the scene file's
@@ -12,11 +14,13 @@ nominal_fallback_after_s: 5.0  # a tag never detected this long after the first 
 diagnosis:                # why a WP is stale (/perception/status stale_cause, rosout warning; see perception/README.md)
   min_frames: 3           # fewer images processed than this within estimator/stale_after_s = "frames too slow" (frames)
   image_margin_px: 2.0    # a tag corner (last pose) closer than this to the image border = "outside the image", px
+  min_tag_side_px: 10.0   # a tag (last pose) projected with a side shorter than this = "too small in the image", px
 estimator:
   window: 15              # measurements kept per WP for the running median (frames)
   outlier_m: 0.01         # reject a measurement this far from the WP's estimate, m
   outlier_deg: 5.0        # ... or turned this far from it, degrees
-  moved_after: 5          # this many rejections in a row: the WP was moved, restart its history (frames)
+  moved_after: 3          # this many rejections in a row: the WP was moved, restart its history (frames); a WP
+                          # moved is re-published at the 3rd delivered frame at rest (issue 17: was 5)
   planar_prior: true      # WPs lie on the table: fit x, y, yaw in the known tag plane (see README)
   plane_misfit_m: 0.004   # RMS misfit in the plane above which the 6-DOF tag pose is used instead, m
   stale_after_s: 2.0      # a WP not seen for this long is reported stale (pose kept), s

@@ -14,18 +14,19 @@ import time
 import cv2
 import numpy as np
 import rospy
+import tf2_ros
 from geometry_msgs.msg import Point, PoseArray
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
-from hrc_common.geometry import FloatArray
+from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError, load_scene
 from hrc_perception.debug_draw import draw_detections
-from hrc_perception.detector import MODES, TagDetector, check_camera
+from hrc_perception.detector import MODES, Detection, TagDetector, check_camera, pose_covariance
 from hrc_perception.errors import PerceptionInputError
-from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image
+from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image, tag_side_px
 from hrc_perception.image import array_to_image_fields, image_to_array
 from hrc_perception.pipeline import WorkpiecePipeline
 from hrc_perception.restart import parse_restart_state, restart_state, scene_key
@@ -36,11 +37,12 @@ from hrc_perception.workpieces import (
     WorkpieceState,
     models_from_scene,
 )
-from hrc_tool.msg import FrameDone, PerceptionStatus, PoseArrays, WorkpieceStatus
+from hrc_tool.msg import FrameDone, PerceptionStatus, PoseArrays, TagDetection, TagDetectionArray, WorkpieceStatus
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import base_frame, load_params, param, report, warn
+from hrc_tool.ros.sim_convert import transform_stamped
 
 RESTART_STATE_PARAM = "~restart_state"   # the last published WP poses, kept across a crash (not a parameter)
 
@@ -84,6 +86,10 @@ class PerceptionNode:
                                               self.scene.wp_quaternions(), nominal_after_s)
         except ValueError as exc:
             raise _fatal(f"~nominal_fallback_after_s: {exc}") from exc
+        # An image older than this when it arrives (header stamp vs the node's clock) is refused: a driver's
+        # backlog or a replayed bag with a wrong clock must not move the WPs; <= 0 = no limit.
+        self.max_image_age_s = float(param("max_image_age_s", 1.0))
+        self.duplicate_seen: dict[int, float] = {}   # tag id -> last time it was seen more than once in one image
         self.detector = TagDetector(mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
                                     ids=self.estimator.tag_ids, full_search_every=int(param("full_search_every", 10, positive=True)))
         self.labels = {m.tag_id: m.name for m in self.estimator.models}
@@ -108,9 +114,13 @@ class PerceptionNode:
         self.pub_poses = rospy.Publisher("workpieces/poses", PoseArray, **latch)
         self.pub_goals = rospy.Publisher("workpieces/robot_goal_poses", PoseArrays, **latch)
         self.pub_constraints = rospy.Publisher("workpieces/constraints", Int32MultiArray, **latch)
+        # robot_base -> <WP name> on /tf_static (latched), with every /workpieces/poses: RViz and tf users.
+        self.static_tf = tf2_ros.StaticTransformBroadcaster()
         self.pub_status = rospy.Publisher("perception/status", PerceptionStatus, queue_size=2)
         self.pub_markers = rospy.Publisher("perception/markers", MarkerArray, queue_size=2)
         self.pub_debug = rospy.Publisher("perception/debug_image", Image, queue_size=1)
+        # Every processed image's tags in the apriltag_ros layout (camera frame), for RViz and tag tools.
+        self.pub_tags = rospy.Publisher("perception/tag_detections", TagDetectionArray, queue_size=2)
         # Per image, processed or refused: robot_sim can hold the sim clock on it (sim.yaml wait_for_perception).
         self.pub_frame_done = rospy.Publisher("perception/frame_done", FrameDone, queue_size=10, tcp_nodelay=True)
         # The paper defines the task precedence constraints in this module: straight from the scene.
@@ -212,6 +222,10 @@ class PerceptionNode:
             if camera is None:
                 raise PerceptionInputError("no valid camera_info received yet")
             K, dist, width, height = camera
+            stamp = msg.header.stamp.to_sec()
+            if self.max_image_age_s > 0.0 and stamp > 0.0 and now - stamp > self.max_image_age_s:
+                raise PerceptionInputError(f"image is {now - stamp:.2f} s old (stamp {stamp:.3f} s, now {now:.3f} s; "
+                                           f"~max_image_age_s {self.max_image_age_s} s)")
             image, encoding = image_to_array(msg)
             if (msg.width, msg.height) != (width, height):
                 raise PerceptionInputError(f"image is {msg.width}x{msg.height} but camera_info is {width}x{height}")
@@ -226,7 +240,11 @@ class PerceptionNode:
             self._publish_markers(states, now)
             return
         self.frames += 1
+        duplicates = list(self.detector.last_duplicates)
+        if duplicates:
+            warn(f"tag ids {duplicates} seen more than once in one image: every copy ignored (which one is the WP?)")
         with self.lock:
+            self.duplicate_seen.update((i, now) for i in duplicates)
             self.frame_log.processed(now, {d.id for d in detections if d.id in self.estimator.tag_ids})
             result = self.pipeline.frame(now, detections, K, dist, self.T_base_camera)
             states = result.states
@@ -237,6 +255,7 @@ class PerceptionNode:
                           f"(~nominal_fallback_after_s {self.pipeline.nominal_after_s} s)")
         self._maybe_publish(states, result.publish)
         self._publish_markers(states, now)
+        self._publish_tags(msg, detections, K)
         if self.pub_debug.get_num_connections() > 0:
             rgb = image if image.ndim == 3 else np.repeat(image[..., None], 3, axis=2)
             if encoding in ("bgr8", "bgra8"):
@@ -266,6 +285,8 @@ class PerceptionNode:
         msg = convert.make_pose_array(xyz, quat, base_frame())
         msg.header.stamp = rospy.Time.now()
         self.pub_poses.publish(msg)
+        self.static_tf.sendTransform([transform_stamped(s.T_base_wp, base_frame(), s.name, msg.header.stamp)
+                                      for s in states])
         if self.persist_poses:
             with self.lock:
                 self.published_stamp = msg.header.stamp.to_sec()
@@ -284,6 +305,19 @@ class PerceptionNode:
         rospy.loginfo(f"{rospy.get_name()}: published WP poses {xyz.round(4).tolist()} and "
                       f"{[len(a.poses) for a in goals.arrays]} goal poses per WP"
                       + (f" (restored from before restart: {restored})" if restored else ""))
+
+    def _publish_tags(self, image: Image, detections: list[Detection], K: FloatArray) -> None:
+        out = TagDetectionArray()
+        out.header = image.header
+        if not out.header.frame_id:
+            out.header.frame_id = self.camera_frame
+        for d in detections:
+            t = TagDetection(id=[d.id], size=[d.tag_size_m])
+            t.pose.header = out.header
+            t.pose.pose.pose = convert.make_pose(d.T_camera_tag[:3, 3], matrix_to_quat(d.T_camera_tag[:3, :3]))
+            t.pose.pose.covariance = [float(v) for v in pose_covariance(d, K).ravel()]
+            out.detections.append(t)
+        self.pub_tags.publish(out)
 
     def _publish_markers(self, states: list[WorkpieceState], now: float) -> None:
         if self.pub_markers.get_num_connections() == 0:
@@ -327,13 +361,14 @@ class PerceptionNode:
             if s.nominal:
                 out.append("never detected: the scene file's nominal pose is published")
                 continue
-            in_image = True   # unknown without a CameraInfo: the frame checks decide then
+            in_image, side = True, math.inf   # unknown without a CameraInfo: the frame checks decide then
             if self.camera is not None:
                 K, dist, width, height = self.camera
                 in_image = tag_in_image(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist,
                                         width, height, self.health_params.image_margin_px)
+                side = tag_side_px(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist)
             out.append(stale_cause(now, window, self.frame_log, s.tag_id, in_image, s.detected_age_s,
-                                   self.health_params.min_frames))
+                                   self.health_params.min_frames, side, self.health_params.min_tag_side_px))
         return out
 
     def on_status_timer(self, _event: object) -> None:
@@ -343,6 +378,8 @@ class PerceptionNode:
             states = self.estimator.states(now)
             causes = self.stale_causes(now, states)
             last_frame = self.frame_log.last_processed()
+            # Within the stale window: fast mode sees a copy only at its full searches (every full_search_every frames).
+            duplicates = sorted(i for i, t in self.duplicate_seen.items() if now - t <= self.est_params.stale_after_s)
             if self.persist_poses and self.stored is not None and now - self.stored_at >= 1.0:
                 # Refresh the stored last-seen times (at most 1 Hz), so that a restarted node's ages are right.
                 seen = tuple(t if t is not None else self.published_stamp
@@ -356,7 +393,8 @@ class PerceptionNode:
             warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {'; '.join(stale)}")
         msg = PerceptionStatus(published=self.gate.published is not None, frames=self.frames, bad_frames=self.bad_frames,
                                last_frame_age_s=-1.0 if last_frame is None else max(0.0, now - last_frame),
-                               last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0)
+                               last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0,
+                               duplicate_tag_ids=duplicates)
         msg.header.stamp = rospy.Time.from_sec(now)
         nan = float("nan")
         for s, cause in zip(states, causes, strict=True):
