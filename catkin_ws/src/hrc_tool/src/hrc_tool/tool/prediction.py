@@ -68,6 +68,7 @@ class PredictionParams:
     rest_time_s: float = 0.2          # slow for this long = resting (enables re-anchoring)
     leave_radius_m: float = 0.05      # leaving the rest point by this much starts a new reach
     filter_window: int = 5            # samples in the component-wise median filter (1 = raw)
+    evidence_window: int = 3          # median of this many samples for the evidence (carry_belief; 0 = filter_window)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
     max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the speed estimate restarts)
     carry_belief: bool = True         # fold evidence in recursively and keep it over reaches and gaps
@@ -92,8 +93,8 @@ class PredictionParams:
                 raise ValueError(f"{name} must be a positive number, got {value}")
         if not (np.isfinite(self.time_cost_mps) and self.time_cost_mps >= 0):
             raise ValueError(f"time_cost_mps must be >= 0, got {self.time_cost_mps}")
-        if self.rest_time_s < 0 or int(self.filter_window) < 1:
-            raise ValueError("rest_time_s must be >= 0 and filter_window >= 1")
+        if self.rest_time_s < 0 or int(self.filter_window) < 1 or int(self.evidence_window) < 0:
+            raise ValueError("rest_time_s must be >= 0, filter_window >= 1 and evidence_window >= 0")
         object.__setattr__(self, "goal_half_extent_m", tuple(float(v) for v in self.goal_half_extent_m))
         if not 0 <= self.none_prior < 1:
             raise ValueError(f"none_prior must be in [0, 1), got {self.none_prior}")
@@ -117,7 +118,7 @@ class PredictionParams:
     def paper(cls, **overrides: object) -> PredictionParams:
         """Eq. 1 as the paper states it (config/tool_paper.yaml): beta 10 (humpred.py), no time cost, raw
         hand, evaluated from the reach's start S, point goals; ``overrides`` on top (e.g. cost="squared")."""
-        values: dict[str, object] = dict(beta=10.0, time_cost_mps=0.0, filter_window=1, carry_belief=False,
+        values: dict[str, object] = dict(beta=10.0, time_cost_mps=0.0, filter_window=1, evidence_window=0, carry_belief=False,
                                          switch_rate_hz=0.0, heading_sd_rad=0.0, goal_half_extent_m=(0.0, 0.0))
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
@@ -189,7 +190,7 @@ class GoalPredictor:
 
     def reset(self) -> None:
         self._reach: _Reach | None = None
-        self._raw: deque[FloatArray] = deque(maxlen=int(self.params.filter_window))
+        self._raw: deque[FloatArray] = deque(maxlen=max(int(self.params.filter_window), int(self.params.evidence_window)))
         self._track: deque[tuple[float, FloatArray]] = deque()
         self._last_time: float | None = None
         self._last_q = None
@@ -234,7 +235,7 @@ class GoalPredictor:
             # carry_belief keeps the median filter's samples over the gap: the first sample after it (a
             # tracker re-acquiring the body is often wrong) is outvoted by the last ones before it.
         self._raw.append(raw)
-        q = np.median(np.asarray(self._raw), axis=0) if len(self._raw) > 1 else raw
+        q = self._median(p.filter_window)
         if self._reach is None:
             self._reach = _Reach(start=q.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
             self._slow_since = None
@@ -252,17 +253,13 @@ class GoalPredictor:
 
         # Rest detection and re-anchoring of the start point S.
         if self._rest_point is not None:
-            if np.linalg.norm(q - self._rest_point) > p.leave_radius_m:
-                if p.carry_belief and self._rest_goal >= 0 and self._in_footprint(q, self._rest_goal):
-                    self._rest_point = q.copy()  # working motion over the same WP: not a new reach
-                else:
-                    self._reach = _Reach(start=self._rest_point.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
-                    self._rest_point = None
-                    self._slow_since = None
-                    self._log_belief = None  # a new reach = a new choice of goal: evidence from S, as Eq. 1
-                    new_reach = True
-            else:
+            if np.linalg.norm(q - self._rest_point) <= p.leave_radius_m:
                 self._rest_point += 0.05 * (q - self._rest_point)
+            elif p.carry_belief and self._rest_goal >= 0 and self._in_footprint(q, self._rest_goal):
+                self._rest_point = q.copy()  # working motion over the same WP: not a new reach
+            else:
+                self._reanchor(now)
+                new_reach = True
         elif slow:
             self._slow_since = now if self._slow_since is None else self._slow_since
             if now - self._slow_since >= p.rest_time_s:
@@ -279,7 +276,8 @@ class GoalPredictor:
             at_goal[nearest] = True
         if p.carry_belief:
             resting_away = slow and self._rest_point is not None and self._rest_goal < 0
-            log_p = self._recursive(q, dist_q, at_goal, min(dt, p.max_step_s), resting_away)
+            q_ev = q if p.evidence_window in (0, p.filter_window) else self._median(p.evidence_window)
+            log_p = self._recursive(q_ev, self._region_distance(q_ev), at_goal, min(dt, p.max_step_s), resting_away)
         else:
             reach.time_away_s = reach.time_away_s + np.where(at_goal, 0.0, dt)
             log_p = self._log_posterior(q, dist_q)
@@ -297,6 +295,21 @@ class GoalPredictor:
             hand=q.copy(),
             hand_seq=self._seq,
         )
+
+    def _median(self, window: int) -> FloatArray:
+        """Component-wise median of the last ``window`` raw samples (fewer right after a start)."""
+        last = list(self._raw)[-int(window):]
+        return last[0] if len(last) == 1 else np.asarray(np.median(np.asarray(last), axis=0))
+
+    def _reanchor(self, now: float) -> None:
+        """A new reach from the rest point: S = the rest point, and a new choice of goal (evidence from S,
+        as Eq. 1). The hand has already left S by leave_radius_m; that progress counts."""
+        assert self._rest_point is not None
+        self._reach = _Reach(start=self._rest_point.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
+        self._rest_point = None
+        self._slow_since = None
+        self._log_belief = None
+        self._last_dist = self._region_distance(self._reach.start)
 
     def _speed(self, now: float, q: FloatArray) -> float:
         self._track.append((now, q))
@@ -319,7 +332,8 @@ class GoalPredictor:
         prior = self._log_prior_ext()
         if self._log_belief is None or self._last_dist is None:
             self._log_belief = prior.copy()
-            self._last_dist = dist_q
+            if self._last_dist is None:
+                self._last_dist = dist_q
         log_b = self._log_belief
         if p.switch_rate_hz > 0 and dt > 0:
             mix = 1.0 - float(np.exp(-p.switch_rate_hz * dt))
