@@ -1,0 +1,78 @@
+"""Prediction on real reaches (issue 11): the re-anchored reach keeps its progress since S, and the
+evidence takes a shorter median than the rest/leave filter. Hand-computed, pencil-and-paper cases."""
+
+import numpy as np
+import pytest
+
+from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
+
+# Two point goals 1 m either side of the origin along x.
+GOALS = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+RATE_HZ = 20.0
+
+
+def _bare(**kw: object) -> PredictionParams:
+    """The recursive filter with only the progress evidence: no heading, hazard, "none" or regions."""
+    values: dict[str, object] = dict(beta=40.0, heading_sd_rad=0.0, switch_rate_hz=0.0, none_prior=0.0,
+                                     goal_half_extent_m=(0.0, 0.0))
+    values.update(kw)
+    return PredictionParams(**values)  # type: ignore[arg-type]
+
+
+def test_a_re_anchored_reach_counts_the_progress_made_while_leaving_the_rest_point():
+    predictor = GoalPredictor(_bare(filter_window=1, evidence_window=0), GOALS)
+    for k in range(10):  # 0.5 s at rest at the origin: a rest point (rest_time_s 0.2)
+        belief = predictor.update(k / RATE_HZ, [0.0, 0.0, 0.0])
+    assert not belief.new_reach
+    belief = predictor.update(10 / RATE_HZ, [0.06, 0.0, 0.0])  # 6 cm out: past leave_radius_m 0.05
+    assert belief.new_reach
+    np.testing.assert_allclose(belief.start_point, [0.0, 0.0, 0.0])
+    # Evidence from S = origin, as Eq. 1: beta ((|S-g0| - |Q-g0|) - (|S-g1| - |Q-g1|)) = 40 (0.06 + 0.06) = 4.8.
+    # (Before: the belief restarted at the prior on this sample, P = 0.5.)
+    expected = 1.0 / (1.0 + np.exp(-4.8))
+    assert belief.probabilities[0] == pytest.approx(expected, abs=1e-9)
+
+
+def test_the_evidence_takes_the_median_of_the_last_evidence_window_samples():
+    xs = [0.0, 0.0, 0.0, 0.02, 0.04]
+    out = {}
+    for window in (3, 5):
+        # leave_radius_m 1 km: no re-anchoring; one reach from the first sample (x = 0).
+        predictor = GoalPredictor(_bare(filter_window=5, evidence_window=window, leave_radius_m=1e3), GOALS)
+        for k, x in enumerate(xs):
+            belief = predictor.update(k / RATE_HZ, [x, 0.0, 0.0])
+        out[window] = belief
+    # Median of the last 3 x: 0.02 -> log odds 40 * 2 * 0.02 = 1.6. Of all 5: 0 -> no progress, P = 0.5.
+    assert out[3].probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-1.6)), abs=1e-9)
+    assert out[5].probabilities[0] == pytest.approx(0.5, abs=1e-9)
+    # The rest / leave logic still sees the 5-sample median.
+    np.testing.assert_allclose(out[3].hand, [0.0, 0.0, 0.0])
+
+
+def test_evidence_window_must_not_be_negative():
+    with pytest.raises(ValueError, match="evidence_window >= 0"):
+        PredictionParams(evidence_window=-1)
+
+
+@pytest.mark.parametrize(("jitter_m", "expected_log_odds"), [(0.02, 7.2), (0.0, 6.4)])
+def test_a_smooth_tracker_gives_the_evidence_the_raw_hand(jitter_m, expected_log_odds):
+    # x = 0, 1, ..., 9 cm at 20 Hz on a straight line: every second difference is 0, a tracker smoother than
+    # evidence_jitter_m, so the last evidence point is the raw x = 0.09 (log odds 40 * 2 * 0.09 = 7.2);
+    # with the rule off (0) it is the 3-sample median x = 0.08 (6.4). The first is x = 0 either way.
+    predictor = GoalPredictor(_bare(evidence_window=3, evidence_jitter_m=jitter_m, leave_radius_m=1e3), GOALS)
+    for k in range(10):
+        belief = predictor.update(k / RATE_HZ, [0.01 * k, 0.0, 0.0])
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-expected_log_odds)), abs=1e-9)
+
+
+def test_a_rough_tracker_keeps_the_evidence_median():
+    # The same line with +-3 cm zigzag across it: second differences 12 cm >= 2 cm, so the 3-sample median
+    # stays (the raw hand would be x = 0.09).
+    predictor = GoalPredictor(_bare(evidence_window=3, leave_radius_m=1e3), GOALS)
+    for k in range(10):
+        belief = predictor.update(k / RATE_HZ, [0.01 * k, 0.03 * (-1) ** k, 0.0])
+    # k = 7, 8, 9: y = -0.03, +0.03, -0.03 -> median -0.03; first sample (0, +0.03, 0).
+    q, s = np.array([0.08, -0.03, 0.0]), np.array([0.0, 0.03, 0.0])
+    log_odds = 40.0 * ((np.linalg.norm(s - GOALS[0]) - np.linalg.norm(q - GOALS[0]))
+                       - (np.linalg.norm(s - GOALS[1]) - np.linalg.norm(q - GOALS[1])))
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-log_odds)), abs=1e-9)
