@@ -32,6 +32,9 @@ reaches (scripts/eval_prediction, tuned on actor A of the public dataset only):
     goal, with the systematic curvature of human reaches (``curvature_bias_rad``: real right-arm
     reaches start ~20 deg clockwise, seen from above, of the goal direction and bend towards it).
     Path length alone separates two goals in nearly the same direction only to second order.
+  * a re-anchored reach counts the progress the hand made while leaving S (Eq. 1 from S), and the evidence
+    (progress, heading) takes a shorter median than the rest/leave filter (``evidence_window``), or the raw
+    hand for a tracker smoother than ``evidence_jitter_m`` (a Kinect v2): less lag in the reach.
 Parameters are in seconds and metres, so 20 Hz and 30 Hz trackers give the same belief per second.
 """
 
