@@ -53,26 +53,3 @@ def test_evidence_window_must_not_be_negative():
     with pytest.raises(ValueError, match="evidence_window >= 0"):
         PredictionParams(evidence_window=-1)
 
-
-@pytest.mark.parametrize(("jitter_m", "expected_log_odds"), [(0.02, 7.2), (0.0, 6.4)])
-def test_a_smooth_tracker_gives_the_evidence_the_raw_hand(jitter_m, expected_log_odds):
-    # x = 0, 1, ..., 9 cm at 20 Hz on a straight line: every second difference is 0, a tracker smoother than
-    # evidence_jitter_m, so the last evidence point is the raw x = 0.09 (log odds 40 * 2 * 0.09 = 7.2);
-    # with the rule off (0) it is the 3-sample median x = 0.08 (6.4). The first is x = 0 either way.
-    predictor = GoalPredictor(_bare(evidence_window=3, evidence_jitter_m=jitter_m, leave_radius_m=1e3), GOALS)
-    for k in range(10):
-        belief = predictor.update(k / RATE_HZ, [0.01 * k, 0.0, 0.0])
-    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-expected_log_odds)), abs=1e-9)
-
-
-def test_a_rough_tracker_keeps_the_evidence_median():
-    # The same line with +-3 cm zigzag across it: second differences 12 cm >= 2 cm, so the 3-sample median
-    # stays (the raw hand would be x = 0.09).
-    predictor = GoalPredictor(_bare(evidence_window=3, leave_radius_m=1e3), GOALS)
-    for k in range(10):
-        belief = predictor.update(k / RATE_HZ, [0.01 * k, 0.03 * (-1) ** k, 0.0])
-    # k = 7, 8, 9: y = -0.03, +0.03, -0.03 -> median -0.03; first sample (0, +0.03, 0).
-    q, s = np.array([0.08, -0.03, 0.0]), np.array([0.0, 0.03, 0.0])
-    log_odds = 40.0 * ((np.linalg.norm(s - GOALS[0]) - np.linalg.norm(q - GOALS[0]))
-                       - (np.linalg.norm(s - GOALS[1]) - np.linalg.norm(q - GOALS[1])))
-    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-log_odds)), abs=1e-9)

@@ -9,7 +9,6 @@ human_goal_prediction:
   time_cost_mps: 0.0         # m/s; Eq. 1 has no time term (kappa = 0: exactly the observed path length)
   filter_window: 1           # samples; paper silent; humpred.py uses each raw hand sample (no filter)
   evidence_window: 0         # samples; unused without carry_belief (0 = filter_window: the raw hand)
-  evidence_jitter_m: 0.0     # m; unused without carry_belief
   max_gap_s: 0.5             # s; humpred.py restarts the prediction when the hand is lost (NaN) = a gap
   goal_radius_m: 0.15        # m; unused with time_cost_mps 0 (the at-goal test only feeds the time term)
   rest_speed_mps: 0.12       # m/s; Eq. 1 "from the initial position p0" of the reach: paper and humpred.py

@@ -33,8 +33,7 @@ reaches (scripts/eval_prediction, tuned on actor A of the public dataset only):
     reaches start ~20 deg clockwise, seen from above, of the goal direction and bend towards it).
     Path length alone separates two goals in nearly the same direction only to second order.
   * a re-anchored reach counts the progress the hand made while leaving S (Eq. 1 from S), and the evidence
-    (progress, heading) takes a shorter median than the rest/leave filter (``evidence_window``), or the raw
-    hand for a tracker smoother than ``evidence_jitter_m`` (a Kinect v2): less lag in the reach.
+    (progress, heading) takes a shorter median than the rest/leave filter (``evidence_window``): less lag.
 Parameters are in seconds and metres, so 20 Hz and 30 Hz trackers give the same belief per second.
 """
 
@@ -57,8 +56,6 @@ class CostModel(StrEnum):
 
 
 FOOTPRINT_MARGIN_M = 0.01  # working motion: the hand stays over the WP's footprint up to this much past its edge
-JITTER_SAMPLES = 20   # second differences of the raw hand in the jitter estimate
-JITTER_MIN = 5        # ... at least this many before it counts
 COST_LINEAR = CostModel.LINEAR
 COST_SQUARED = CostModel.SQUARED
 
@@ -73,8 +70,7 @@ class PredictionParams:
     rest_time_s: float = 0.2          # slow for this long = resting (enables re-anchoring)
     leave_radius_m: float = 0.05      # leaving the rest point by this much starts a new reach
     filter_window: int = 5            # samples in the component-wise median filter (1 = raw)
-    evidence_window: int = 3          # median of this many samples for the evidence (carry_belief; 0 = filter_window) ...
-    evidence_jitter_m: float = 0.02   # ... while the tracker's jitter is at least this, m; below it, the raw hand (0 = always)
+    evidence_window: int = 3          # median of this many samples for the evidence (carry_belief; 0 = filter_window)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
     max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the speed estimate restarts)
     carry_belief: bool = True         # fold evidence in recursively and keep it over reaches and gaps
@@ -106,7 +102,7 @@ class PredictionParams:
             raise ValueError(f"none_prior must be in [0, 1), got {self.none_prior}")
         if not 0 < self.heading_outlier <= 1:
             raise ValueError(f"heading_outlier must be in (0, 1], got {self.heading_outlier}")
-        for name in ("switch_rate_hz", "heading_sd_rad", "work_speed_mps", "heading_min_m", "evidence_jitter_m"):
+        for name in ("switch_rate_hz", "heading_sd_rad", "work_speed_mps", "heading_min_m"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be >= 0, got {value}")
@@ -124,8 +120,7 @@ class PredictionParams:
     def paper(cls, **overrides: object) -> PredictionParams:
         """Eq. 1 as the paper states it (config/tool_paper.yaml): beta 10 (humpred.py), no time cost, raw
         hand, evaluated from the reach's start S, point goals; ``overrides`` on top (e.g. cost="squared")."""
-        values: dict[str, object] = dict(beta=10.0, time_cost_mps=0.0, filter_window=1, evidence_window=0, evidence_jitter_m=0.0,
-                                         carry_belief=False,
+        values: dict[str, object] = dict(beta=10.0, time_cost_mps=0.0, filter_window=1, evidence_window=0, carry_belief=False,
                                          switch_rate_hz=0.0, heading_sd_rad=0.0, goal_half_extent_m=(0.0, 0.0))
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
@@ -199,8 +194,6 @@ class GoalPredictor:
         self._reach: _Reach | None = None
         self._raw: deque[FloatArray] = deque(maxlen=max(int(self.params.filter_window), int(self.params.evidence_window)))
         self._track: deque[tuple[float, FloatArray]] = deque()
-        self._last3: deque[FloatArray] = deque(maxlen=3)
-        self._jitter: deque[float] = deque(maxlen=JITTER_SAMPLES)
         self._last_time: float | None = None
         self._last_q = None
         self._slow_since: float | None = None
@@ -244,9 +237,6 @@ class GoalPredictor:
             # carry_belief keeps the median filter's samples over the gap: the first sample after it (a
             # tracker re-acquiring the body is often wrong) is outvoted by the last ones before it.
         self._raw.append(raw)
-        self._last3.append(raw)
-        if len(self._last3) == 3:
-            self._jitter.append(float(np.linalg.norm(self._last3[2] - 2.0 * self._last3[1] + self._last3[0])))
         q = self._median(p.filter_window)
         if self._reach is None:
             self._reach = _Reach(start=q.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
@@ -288,7 +278,7 @@ class GoalPredictor:
             at_goal[nearest] = True
         if p.carry_belief:
             resting_away = slow and self._rest_point is not None and self._rest_goal < 0
-            q_ev = self._median(self._evidence_window())
+            q_ev = q if p.evidence_window in (0, p.filter_window) else self._median(p.evidence_window)
             log_p = self._recursive(q_ev, self._region_distance(q_ev), at_goal, min(dt, p.max_step_s), resting_away)
         else:
             reach.time_away_s = reach.time_away_s + np.where(at_goal, 0.0, dt)
@@ -307,16 +297,6 @@ class GoalPredictor:
             hand=q.copy(),
             hand_seq=self._seq,
         )
-
-    def _evidence_window(self) -> int:
-        """Samples in the evidence's median: 1 (the raw hand, no lag) for a tracker as smooth as a Kinect v2
-        (jitter, the median |second difference| of the raw hand, ~3 mm), evidence_window for a rougher one
-        (our simulated tracker's 1.5 cm white noise: ~60 mm) or until JITTER_MIN samples have measured it."""
-        p = self.params
-        window = p.filter_window if p.evidence_window == 0 else p.evidence_window
-        if p.evidence_jitter_m > 0 and len(self._jitter) >= JITTER_MIN and float(np.median(self._jitter)) < p.evidence_jitter_m:
-            return 1
-        return window
 
     def _median(self, window: int) -> FloatArray:
         """Component-wise median of the last ``window`` raw samples (fewer right after a start)."""
