@@ -16,6 +16,7 @@ add_message_files(
   HumanTask.msg
   WorkpieceStatus.msg
   PerceptionStatus.msg
+  SafetyStatus.msg
   FrameDone.msg
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)

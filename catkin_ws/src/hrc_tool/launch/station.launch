@@ -27,6 +27,8 @@
   <!-- Fails the launch with "arg 'algorithm_must_be_1_or_2' is not defined" for any other value. -->
   <arg name="_algorithm" value="$(eval int(algorithm) if int(algorithm) in (1, 2) else algorithm_must_be_1_or_2)"/>
   <arg name="tool_profile" default="default" doc="tool parameters: default (config/tool.yaml) | paper (config/tool_paper.yaml)"/>
+  <arg name="ssm" default="$(eval tool_profile != 'paper')" doc="the safety node between the controller and robot_sim (speed and separation monitoring, ISO/TS 15066, and the photo guard), for both algorithms; default on, off with tool_profile:=paper (the paper's station)"/>
+  <arg name="safety_config" default="$(find hrc_tool)/config/safety.yaml" doc="ssm:=true: YAML with the safety node's parameters (every term of S_p, with units)"/>
   <arg name="single_process" default="false" doc="the tool as one node (ToolCore) instead of the paper's four nodes"/>
   <arg name="hand_time_source" default="receipt" doc="human_goal_prediction: receipt (paper: hand_pose timed on arrival) | stamp (hand_pose_stamped header stamps)"/>
   <arg name="workpieces_source" default="perception" doc="who publishes the tool's WP inputs: perception (AprilTags in the world camera images) | oracle (simulator ground truth, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
@@ -60,7 +62,16 @@
     <param name="camera_sync" value="$(arg camera_sync)"/>
     <param name="wait_for_perception" value="$(arg wait_for_perception)"/>
     <param unless="$(arg camera)" name="camera_start_timeout_s" value="0"/>
+    <param name="photo_guard" value="$(arg ssm)"/>
+    <!-- With the safety layer robot_sim executes its safe twist; the controller still publishes robot/twist. -->
+    <remap if="$(arg ssm)" from="robot/twist" to="robot/safe_twist"/>
   </node>
+  <group if="$(arg ssm)">
+    <rosparam command="load" file="$(arg safety_config)"/>
+    <node pkg="hrc_tool" type="safety" name="safety" output="$(arg output)" respawn="true">
+      <param name="tracker_extrinsics" value="$(find hrc_tool)/config/extrinsics/sim_tracker.yaml"/>
+    </node>
+  </group>
   <node if="$(arg camera)" pkg="hrc_tool" type="sim_camera" name="sim_camera" output="$(arg output)" respawn="true">
     <param name="scene" value="$(arg scene)"/>
     <param name="randomise_seed" value="$(arg randomise_seed)"/>

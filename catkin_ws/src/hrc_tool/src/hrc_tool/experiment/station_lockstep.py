@@ -31,12 +31,14 @@ from hrc_common.scene import Scene
 from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineOut, BaselineParams
 from hrc_tool.experiment.lockstep_camera import CameraStats, LockstepCamera, LockstepCameraParams, hand_and_elbow
 from hrc_tool.experiment.measures import HUMAN_EVENTS, MeasureParams, Timeline, TrialMeasures, closest_hand
+from hrc_tool.experiment.safety_measures import SafetyStats
 from hrc_tool.experiment.session_log import SessionLog, SessionSummary
 from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.human.population import make_participant, participant_scene
 from hrc_tool.human.skeleton import TRACKER_RATE_HZ
 from hrc_tool.human.tracking import process_frame
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, scene_goal_poses
+from hrc_tool.safety.ssm import SafetyMonitor, SsmParams
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.robot_action import RobotAction
@@ -63,6 +65,7 @@ class LockstepResult:
     algorithm: int = TOOL
     violations: int = 0   # the controller's own count (tool: goal_done under a robot constraint; baseline: before the announcement)
     timeline: Timeline | None = None   # the samples behind the measures (EE, true and tracked hand), for distributions
+    safety: SafetyStats | None = None  # the safety layer's record (with SSM off: the arm's speeds and distances only)
 
     @property
     def measures(self) -> TrialMeasures:
@@ -117,7 +120,8 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
                          algorithm: int = TOOL, baseline: BaselineParams | None = None,
                          measure_params: MeasureParams | None = None, camera: LockstepCameraParams | None = None,
                          nominal_scene: Scene | None = None, wait_for_tool: bool | None = None,
-                         progress: Callable[[float, int, int], None] | None = None) -> LockstepResult:
+                         progress: Callable[[float, int, int], None] | None = None,
+                         safety: SsmParams | None = None) -> LockstepResult:
     """One session of the participant ``seed`` on ``scene`` (already randomised if wanted), its tracker at
     ``rate_hz``, with ``algorithm`` 1 (the tool, ``tool`` params) or 2 (the Algorithm 2 baseline, ``baseline``
     params). Frames a hard participant holds (bursts) reach the tool in one clump with their capture stamps, as
@@ -125,7 +129,9 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
     hold defaults to the robot action's). ``camera``: WP inputs from rendered images (``nominal_scene``: the
     scene file perception is configured with, for its nominal fallback); ``wait_for_tool`` (default: with a
     camera) holds the participant at home until the controller is ready. ``progress(t, human tasks completed,
-    robot tasks done)`` is called once per second of sim time (a study runner's progress bar)."""
+    robot tasks done)`` is called once per second of sim time (a study runner's progress bar). ``safety``: the
+    safety layer between the controller and the arm (speed and separation monitoring on the tracked
+    skeleton, the photo guard), as the live station's safety node; None = none (as before it existed)."""
     if algorithm not in (TOOL, BASELINE):
         raise ValueError(f"algorithm must be 1 (the tool) or 2 (the baseline), got {algorithm!r}")
     tool = tool or ToolParams()
@@ -142,7 +148,7 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
                                                          nominal_scene=nominal_scene)
         wait = cam is not None if wait_for_tool is None else wait_for_tool
         result = _run(scene, seed, T_base_tracker, driver, max_duration_s, population, trace_every_s, world, goal_params,
-                      rate_hz, measure_params, cam, wait, progress)
+                      rate_hz, measure_params, cam, wait, progress, safety)
         result.algorithm = algorithm
         return result
     finally:
@@ -155,7 +161,10 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
          max_duration_s: float, population: ParticipantPopulation | None, trace_every_s: float, world: StationWorld,
          goal_params: GoalPoseParams | None, rate_hz: float, measure_params: MeasureParams,
          cam: LockstepCamera | None = None, wait_for_tool: bool = False,
-         progress: Callable[[float, int, int], None] | None = None) -> LockstepResult:
+         progress: Callable[[float, int, int], None] | None = None,
+         safety: SsmParams | None = None) -> LockstepResult:
+    monitor = None if safety is None else SafetyMonitor(safety)
+    sstats = SafetyStats(safety or SsmParams())
     action = RobotAction(world, ArmParams(), PhotoParams(hold_s=measure_params.photo_hold_s))
     pscene = participant_scene(scene, T_base_tracker)
     participant = make_participant(pscene, seed, population)
@@ -172,12 +181,16 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
         statics.workpieces_xyz = scene.wp_positions()
         statics.workpieces_yaw = np.array([w.yaw_rad for w in scene.workpieces])
         statics.goal_poses = goal_poses
+        if monitor is not None:
+            monitor.set_workpieces(statics.workpieces_xyz, statics.workpieces_yaw)
+    q_now = action.arm.q.copy()
+    true_hand: FloatArray | None = None
     cmd = driver.step(t, statics)
     log.ee(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))
     # Until the controller is ready (wait_for_tool) the participant rests at home, as skeleton_playback
     # holds it: the tracker still sees that resting body, so the tool gets hand samples.
     rest = copy.deepcopy(participant).step(frame_dt)
-    rest_hand = process_frame(rest.frame, T_base_tracker)[1]
+    rest_joints, rest_hand, _, _ = process_frame(rest.frame, T_base_tracker)
     started = not wait_for_tool
     start_s = 0.0
     truth = rest.true_joints_xyz
@@ -203,9 +216,13 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
             if wp_in is not None:
                 extra = ToolInputs(workpieces_xyz=wp_in.xyz, workpieces_yaw=wp_in.yaw, goal_poses=wp_in.goal_poses)
                 goal_poses = wp_in.goal_poses
+                if monitor is not None:
+                    monitor.set_workpieces(wp_in.xyz, wp_in.yaw)
         if not started and t + 1e-9 >= next_frame:
             if rest_hand is not None:
                 hands.append((rest_hand.xyz_base, float(next_frame)))
+            if monitor is not None:
+                monitor.set_human(float(next_frame), rest_joints)
             next_frame += frame_dt
         elif t + 1e-9 >= next_frame:
             w0 = time.perf_counter()
@@ -220,7 +237,9 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
                 if str(e.kind) == "task_completed":   # announced (human/task_done): Algorithm 2's only human input
                     task_done.append(e.wp)
                     n_human_done += 1
-            _, hand, _, _ = process_frame(step.frame, T_base_tracker)
+            tracked, hand, _, _ = process_frame(step.frame, T_base_tracker)
+            if monitor is not None and not (step.held and not step.finished):
+                monitor.set_human(float(next_frame), tracked)
             true_hand = closest_hand(step.true_joints_xyz)
             if true_hand is not None:
                 log.hand(t, true_hand, truth=True)
@@ -241,11 +260,20 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
             started, start_s = True, t
             log.start_s = t             # as session_monitor with wait_for_ready: the session starts at the go
             next_frame = t + frame_dt   # the participant's first frame: its clock (start delay) starts here
-        action.set_command(t, cmd.twist)
+        safe = None
+        if monitor is None:
+            action.set_command(t, cmd.twist)
+        else:
+            monitor.set_twist(t, cmd.twist)
+            monitor.set_joints(t, q_now)
+            safe = monitor.step(t)
+            action.set_command(t, safe.twist)
         stalls += [(t, why) for why in cmd.new_stalled]
         w0 = time.perf_counter()
-        astep = action.step(t, cmd.stop, cmd.possible, goal_poses)
+        astep = action.step(t, cmd.stop, cmd.possible, goal_poses, () if safe is None else safe.blocked_wps)
         s_robot += time.perf_counter() - w0
+        q_now = astep.q
+        sstats.add(action.dt_s, astep.q, safe, truth if started else None, true_hand if started else None)
         log.robot_stop(t, cmd.stop)
         log.ee(astep.t_s, astep.ee_xyz, astep.ee_quat)
         if trace_every_s > 0 and t >= next_trace:
@@ -265,9 +293,10 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
         if human_finished and len(robot_done) == scene.n_wp:
             break
     completed = human_finished and len(robot_done) == scene.n_wp
+    sstats.photo_aborts = action.photo.aborted
     controller = "ToolCore.step" if isinstance(driver, _ToolDriver) else "BaselineCore.step"
     return LockstepResult(completed, t, robot_done, human_events, log.summary(t), driver.last, trace=trace, stalls=stalls,
                           violations=cmd.violations, camera=None if cam is None else cam.stats, start_s=start_s,
-                          timeline=log.timeline(),
+                          timeline=log.timeline(), safety=sstats,
                           costs={"participant.step": (n_part, s_part), controller: (n_steps, s_ctrl),
                                  "RobotAction.step": (n_steps, s_robot)})

@@ -46,8 +46,10 @@ from hrc_common.scene import Scene, TaskTime, load_scene
 from hrc_tool.baseline.fixed_order import BaselineParams
 from hrc_tool.experiment.lockstep_camera import LockstepCameraParams
 from hrc_tool.experiment.measures import MeasureParams, Timeline, TrialMeasures, hand_ee_distances
+from hrc_tool.experiment.safety_measures import SafetyStats
 from hrc_tool.experiment.station_lockstep import run_station_lockstep
 from hrc_tool.experiment.stats import MeasureStats, compare_algorithms
+from hrc_tool.safety.ssm import SsmParams
 from hrc_tool.sim.layout import load_station_scene
 from hrc_tool.tool.core import ToolParams
 
@@ -79,6 +81,7 @@ class Condition:
     photo_hold_s: float = 1.0       # s, the photo hold (robot_sim hold_s; config/sim.yaml)
     task_time_scale: float = 1.0    # x the scene's human task times (mean, std, T_min)
     robot_speed_scale: float = 1.0  # x the cruise speeds and Cartesian limits of tool and baseline (<= 1)
+    ssm: bool = True                # the safety layer (config/safety.yaml) between controller and arm, as station.launch's ssm
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.camera_hz) and self.camera_hz >= 0):
@@ -87,13 +90,15 @@ class Condition:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {v!r}")
+        if not isinstance(self.ssm, bool):
+            raise ValueError(f"ssm must be true or false, got {self.ssm!r}")
         if self.robot_speed_scale > 1.0:
             raise ValueError(f"robot_speed_scale must be <= 1 (the defaults are the JACO2's limits), got {self.robot_speed_scale}")
 
     def with_value(self, key: str, value: float) -> Condition:
         if key not in SWEEP_KEYS:
             raise ValueError(f"cannot sweep {key!r}; known are {SWEEP_KEYS}")
-        return dataclasses.replace(self, **{key: float(value)})
+        return dataclasses.replace(self, **{key: float(value)})  # type: ignore[arg-type]  # key: a float field
 
 
 @dataclass(frozen=True)
@@ -194,6 +199,12 @@ class StudyConfig:
     def baseline_params(self, cond: Condition) -> BaselineParams:
         return BaselineParams.from_config(_scaled_speeds(self.baseline_config(), cond.robot_speed_scale))
 
+    def safety_params(self, cond: Condition) -> SsmParams | None:
+        """config/safety.yaml's monitor with ``cond.ssm``; None without it (the station without a safety node)."""
+        if not cond.ssm:
+            return None
+        return SsmParams.from_config(yaml.safe_load((self.config_dir / "safety.yaml").read_text())["safety"])
+
     def T_base_tracker(self) -> FloatArray:
         return load_extrinsics(self.config_dir / "extrinsics/sim_tracker.yaml").T_parent_child
 
@@ -218,7 +229,8 @@ def run_lockstep_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, ma
         tool=config.tool_params(spec.profile, cond) if spec.algorithm == 1 else None,
         baseline=config.baseline_params(cond) if spec.algorithm == 2 else None,
         measure_params=MeasureParams(photo_hold_s=cond.photo_hold_s), max_duration_s=max_duration_s,
-        camera=camera, nominal_scene=nominal, cache_dir=cache_dir, progress=progress)
+        camera=camera, nominal_scene=nominal, cache_dir=cache_dir, progress=progress,
+        safety=config.safety_params(cond))
     wall = time.perf_counter() - w0
     assert r.summary is not None
     doc = trial_header(spec, cond, "lockstep", config)
@@ -228,6 +240,8 @@ def run_lockstep_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, ma
         stalls=[{"t_s": t, "report": why} for t, why in r.stalls], controller_violations=r.violations,
         costs={k: {"calls": n, "wall_s": s} for k, (n, s) in r.costs.items()},
         summary=r.summary.to_dict())
+    if r.safety is not None:
+        doc["safety"] = safety_record(r.safety)
     if r.timeline is not None:
         doc["hand_ee_histogram"] = distance_histogram(r.timeline, r.summary.measures.total_s, cond.photo_hold_s)
     if r.camera is not None:
@@ -235,6 +249,18 @@ def run_lockstep_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, ma
         doc["camera"] = {"frames": c.frames, "publications": c.publications, "render_s": c.render_s,
                          "detect_s": c.detect_s, "first_publication_s": c.first_publication_s}
     return doc
+
+
+def safety_record(st: SafetyStats) -> dict[str, Any]:
+    """The safety layer's figures of one trial (hrc_tool.experiment.safety_measures), JSON-ready (None for inf)."""
+    def num(v: float) -> float | None:
+        return v if math.isfinite(v) else None
+    return {"steps": st.steps, "zero_steps": st.zero_steps, "scaled_steps": st.scaled_steps,
+            "inside_steps": st.inside_steps, "inside_moving": st.inside_moving,
+            "max_speed_inside_mps": st.max_speed_inside_mps, "true_inside_steps": st.true_inside_steps,
+            "true_inside_moving": st.true_inside_moving, "max_speed_true_inside_mps": st.max_speed_true_inside_mps,
+            "min_true_separation_m": num(st.min_true_separation_m), "min_hand_arm_m": num(st.min_hand_arm_m),
+            "mean_hand_arm_m": num(st.mean_hand_arm_m), "photo_aborts": st.photo_aborts, "reasons": dict(st.reasons)}
 
 
 def distance_histogram(tl: Timeline, total_s: float, photo_hold_s: float) -> dict[str, Any]:

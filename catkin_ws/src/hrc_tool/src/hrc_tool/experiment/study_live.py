@@ -51,7 +51,7 @@ def live_args(spec: TrialSpec, cond: Condition, rtf: float, timeout_s: float, tr
         raise ValueError("live trials run the station's configuration: sweeps are lockstep-only")
     args = [f"algorithm:={spec.algorithm}", f"seed:={spec.participant}", f"randomise_seed:={spec.participant}",
             f"real_time_factor:={rtf:g}", f"timeout:={timeout_s:g}", f"summary_file:={trial_dir / 'summary.json'}",
-            "record:=true", f"bag:={trial_dir / 'session.bag'}"]
+            "record:=true", f"bag:={trial_dir / 'session.bag'}", f"ssm:={str(cond.ssm).lower()}"]
     if spec.algorithm == 1:
         args.append(f"tool_profile:={spec.profile}")
         if rtf != 1.0:

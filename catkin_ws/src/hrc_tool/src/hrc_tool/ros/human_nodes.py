@@ -188,7 +188,7 @@ class SkeletonPlaybackNode:
 
     def on_goal_done(self, msg: Int32) -> None:
         if not 0 <= msg.data < self.scene.n_wp:
-            report(f"ignoring robot/goal_done {msg.data}: not a WP index (0..{self.scene.n_wp - 1})")
+            report(f"ignoring robot/goal_done {msg.data}: not a WP index (0..{self.scene.n_wp - 1})", fault="ignoring robot/goal_done")
             return
         with self.lock:
             self.goal_done.append(int(msg.data))

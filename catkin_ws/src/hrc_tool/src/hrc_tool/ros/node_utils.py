@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -11,6 +12,7 @@ import rospy
 
 from hrc_common import validation
 from hrc_common.errors import InputError
+from hrc_common.log_throttle import LogThrottle, fault_class
 
 T = TypeVar("T")
 ERROR_PERIOD_S = 5.0
@@ -81,9 +83,18 @@ def param(name: str, default: Any, positive: bool = False) -> Any:
     return value
 
 
-def report(message: str) -> None:
-    """One rosout error per distinct message every ERROR_PERIOD_S seconds."""
-    rospy.logerr_throttle_identical(ERROR_PERIOD_S, f"{rospy.get_name()}: {message}")
+# One throttle per process (= per node) and per level: at most one line per fault class and ERROR_PERIOD_S
+# of wall time, with the count of what was suppressed (hrc_common.log_throttle).
+_ERRORS = LogThrottle(ERROR_PERIOD_S)
+_WARNINGS = LogThrottle(ERROR_PERIOD_S)
+
+
+def report(message: str, fault: str | None = None) -> None:
+    """A rosout error, at most one per fault class (``fault``, default: the text before the message's
+    first ':') every ERROR_PERIOD_S seconds, carrying the count of the suppressed ones."""
+    line = _ERRORS.format(message, fault or fault_class(message), time.monotonic())
+    if line is not None:
+        rospy.logerr(f"{rospy.get_name()}: {line}")
 
 
 def parsed(topic: str, parse: Callable[..., T], *args: Any, then: str = "") -> T | None:
@@ -95,8 +106,11 @@ def parsed(topic: str, parse: Callable[..., T], *args: Any, then: str = "") -> T
         return None
 
 
-def warn(message: str) -> None:
-    rospy.logwarn_throttle_identical(ERROR_PERIOD_S, f"{rospy.get_name()}: {message}")
+def warn(message: str, fault: str | None = None) -> None:
+    """A rosout warning, throttled as ``report``."""
+    line = _WARNINGS.format(message, fault or fault_class(message), time.monotonic())
+    if line is not None:
+        rospy.logwarn(f"{rospy.get_name()}: {line}")
 
 
 def publish(pub: rospy.Publisher, msg: Any) -> None:

@@ -28,7 +28,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
-from hrc_tool.msg import FrameDone, PoseArrays, PossibleGoals, RobotStop, Skeleton
+from hrc_tool.msg import FrameDone, PoseArrays, PossibleGoals, RobotStop, SafetyStatus, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
@@ -132,6 +132,12 @@ class RobotSimNode:
         self.stop = False
         self.possible: tuple[int, ...] = ()
         self.goal_poses: list[tuple[FloatArray, FloatArray]] | None = None
+        # The safety layer's photo guard (safety/status): no photo starts or continues on a blocked WP; with
+        # the guard on and no fresh status for photo_guard_timeout_s (sim), every WP counts as blocked.
+        self.photo_guard = bool(param("photo_guard", False))
+        self.guard_timeout_s = float(param("photo_guard_timeout_s", 0.3, positive=True))
+        self.blocked: tuple[int, ...] = ()
+        self.blocked_s = -np.inf
 
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
         self.ee_pub = rospy.Publisher("robot/ee_pose", Pose, queue_size=10)
@@ -148,6 +154,8 @@ class RobotSimNode:
         rospy.Subscriber("robot/stop", RobotStop, self.on_stop, queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("robot/possible_goals", PossibleGoals, self.on_possible, queue_size=10)
         rospy.Subscriber("workpieces/robot_goal_poses", PoseArrays, self.on_goal_poses, queue_size=1)
+        if self.photo_guard:
+            rospy.Subscriber("safety/status", SafetyStatus, self.on_safety, queue_size=10, tcp_nodelay=True)
         self.gate_cond = threading.Condition()
         self.gate: ClockGate | None = None
         self.held_wall_s, self.holds = 0.0, 0
@@ -189,6 +197,18 @@ class RobotSimNode:
     def on_possible(self, msg: PossibleGoals) -> None:
         with self.lock:
             self.possible = tuple(int(j) for j in msg.wp_indices)
+
+    def on_safety(self, msg: SafetyStatus) -> None:
+        with self.lock:
+            self.blocked = tuple(int(j) for j in msg.blocked_wps) if msg.enabled else ()
+            self.blocked_s = self.sim_t
+
+    def _blocked(self) -> tuple[int, ...]:
+        if not self.photo_guard:
+            return ()
+        if self.sim_t - self.blocked_s > self.guard_timeout_s or self.sim_t < self.blocked_s:
+            return tuple(range(self.scene.n_wp))
+        return self.blocked
 
     def on_camera_frame(self, msg: FrameDone) -> None:
         try:
@@ -248,7 +268,11 @@ class RobotSimNode:
             wall0 = time.monotonic()
         while not rospy.is_shutdown():
             with self.lock:
-                step = self.action.step(self.sim_t, self.stop, self.possible, self.goal_poses)
+                aborted = self.action.photo.aborted
+                step = self.action.step(self.sim_t, self.stop, self.possible, self.goal_poses, self._blocked())
+                if self.action.photo.aborted > aborted:
+                    rospy.logwarn(f"{rospy.get_name()}: photo abandoned: the human's hand is on or near its WP (safety "
+                                  "photo guard); it starts again once the WP is clear")
                 self.sim_t = step.t_s
             t = self.sim_t
             self.clock_pub.publish(Clock(clock=_stamp(t)))

@@ -7,11 +7,15 @@ image, publishes /robot/goal_done and plays the sound).
 While holding, the caller holds the arm still (zero target twist) whatever the tool commands. Once
 started, a photo is completed even if the WP stops being a possible goal meanwhile (the robot has
 committed; the arm is still, so this is safe). Each WP is reported at most once.
+
+The safety layer's photo guard (``blocked``: WPs the human's hand is on or near) overrides that: a
+photo never starts on a blocked WP, and one in progress is abandoned (back to idle, not done; it starts
+again from the beginning once the WP is clear), so the robot never works on the human's WP.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,17 +43,18 @@ class PhotoTask:
     wp: int = -1
     since_s: float = 0.0
     done: set[int] = field(default_factory=set)
+    aborted: int = 0          # photos abandoned because their WP became blocked
 
     @property
     def holding(self) -> bool:
         return self.state == "holding"
 
     def matching_wp(self, xyz: FloatArray, quat: FloatArray, possible: Sequence[int],
-                    goal_poses: Sequence[tuple[FloatArray, FloatArray]]) -> int:
-        """The possible, not done WP with a goal pose within tolerance of (xyz, quat); nearest wins; -1 if none."""
+                    goal_poses: Sequence[tuple[FloatArray, FloatArray]], blocked: Collection[int] = ()) -> int:
+        """The possible, not done, not blocked WP with a goal pose within tolerance of (xyz, quat); nearest wins; -1 if none."""
         best, best_d = -1, np.inf
         for j in possible:
-            if j in self.done or not 0 <= j < len(goal_poses):
+            if j in self.done or j in blocked or not 0 <= j < len(goal_poses):
                 continue
             g_xyz, g_quat = goal_poses[j]
             if len(g_xyz) == 0:
@@ -61,13 +66,18 @@ class PhotoTask:
         return best
 
     def update(self, now: float, xyz: FloatArray, quat: FloatArray, possible: Sequence[int],
-               goal_poses: Sequence[tuple[FloatArray, FloatArray]] | None) -> int:
+               goal_poses: Sequence[tuple[FloatArray, FloatArray]] | None, blocked: Collection[int] = ()) -> int:
         """Advance to ``now`` with the EE camera pose (robot_base); returns the WP whose photo completes
-        now, else -1."""
+        now, else -1. ``blocked``: WPs the photo guard forbids now."""
+        if self.state == "holding" and self.wp in blocked:
+            self.state, self.wp = "idle", -1
+            self.aborted += 1
+            return -1
         if self.state == "idle":
             if goal_poses is None:
                 return -1
-            j = self.matching_wp(np.asarray(xyz, dtype=float), np.asarray(quat, dtype=float), possible, goal_poses)
+            j = self.matching_wp(np.asarray(xyz, dtype=float), np.asarray(quat, dtype=float), possible, goal_poses,
+                                 blocked)
             if j >= 0:
                 self.state, self.wp, self.since_s = "holding", j, now
             return -1

@@ -4,7 +4,7 @@ and the photo task. The robot_sim node and a lockstep runner drive the same obje
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 from numpy.typing import ArrayLike
@@ -54,13 +54,14 @@ class RobotAction:
         then holds)."""
         return self.arm.set_command(now, twist)
 
-    def step(self, now: float, stop: bool, possible: Sequence[int], goal_poses: GoalPoses | None) -> RobotActionStep:
-        """Advance from ``now`` to ``now + dt_s``."""
+    def step(self, now: float, stop: bool, possible: Sequence[int], goal_poses: GoalPoses | None,
+             blocked: Collection[int] = ()) -> RobotActionStep:
+        """Advance from ``now`` to ``now + dt_s``; ``blocked``: WPs the safety layer's photo guard forbids."""
         s = self.arm.step(now, stop=stop, hold=self.photo.holding)
         self.world.set_joints(s.q)
         T_ee = self.world.ee_pose()
         t = now + self.dt_s
-        done = self.photo.update(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), possible, goal_poses)
+        done = self.photo.update(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), possible, goal_poses, blocked)
         return RobotActionStep(t, s.q, s.qdot_radps, T_ee, done, s.hold_reason)
 
     def take_photo(self, width: int, height: int, fov_y_deg: float) -> Frame:

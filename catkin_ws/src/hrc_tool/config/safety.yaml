@@ -1,0 +1,24 @@
+# Safety layer (hrc_tool/safety/ssm.py, node `safety`): speed and separation monitoring after ISO/TS 15066
+# between the controller's robot/twist and robot_sim, and the photo guard. station.launch loads this file
+# (arg safety_config) unless ssm:=false. Every term of the protective distance
+#   S_p(v) = v_h (T_r + v/a) + v T_r + v^2/(2a) + C + Z_d + Z_r,  T_r = sample age + sensing_latency_s + reaction_time_s
+# is a parameter here; the separation is measured capsule to capsule (arm links, both forearms).
+safety:
+  enabled: true                  # false = the paper's station: twist passes unchanged, no photo guard
+  human_speed_mps: 1.6           # v_h, m/s: ISO 13855 approach speed (2.0 = arm alone)
+  reaction_time_s: 0.05          # s, monitor + transport + one 10 ms control cycle until the arm acts
+  sensing_latency_s: 0.067       # s, tracker latency before a skeleton's stamp (Kinect v2: 50-100 ms)
+  decel_mps2: 0.64               # a, m/s^2, the arm's Cartesian deceleration (JACO2 controller limit)
+  intrusion_m: 0.0               # C, m, body beyond the tracked forearm capsule (fingers: in forearm_radius_m)
+  sensing_uncertainty_m: 0.04    # Z_d, m, tracker joint error (~1-2 cm Gaussian plus outliers)
+  robot_uncertainty_m: 0.01      # Z_r, m, arm position error
+  link_radius_m: 0.05            # m, arm links as capsules around the DH frame origins' chain
+  forearm_radius_m: 0.05         # m, forearm and hand capsule (elbow to hand joint)
+  lever_m: 0.15                  # m, the robot speed v_r = |v| + |w| * lever_m
+  stop_speed_mps: 0.001          # m/s, an allowed speed below this is zero
+  hand_timeout_s: 0.2            # s, no usable forearm for longer -> zero twist, every photo blocked
+  joints_timeout_s: 0.1          # s, joint_states older -> zero twist
+  twist_timeout_s: 0.1           # s, no robot/twist for longer -> zero twist
+  photo_clearance_m: 0.1         # m, a hand this close (horizontally) to a WP's footprint blocks its photo
+  wp_half_extent_m: [0.15, 0.035]   # m, WP footprint half-size along / across its yaw
+  status_rate_hz: 20.0           # Hz (sim time), safety/status and a zero twist when no command arrives

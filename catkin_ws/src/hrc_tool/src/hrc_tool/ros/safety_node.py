@@ -1,0 +1,175 @@
+"""safety: the safety layer between the controller (the tool's robot_twist, the single-process tool or the
+Algorithm 2 baseline) and robot_sim, a thin driver of hrc_tool.safety.ssm.SafetyMonitor.
+
+In: robot/twist (Float64MultiArray, the controller's command), joint_states, human/skeleton (the tracker's
+frame, turned into robot_base with ``~tracker_extrinsics``; a skeleton already in robot_base is taken as
+is), workpieces/poses (for the photo guard). Out: robot/safe_twist (what robot_sim executes:
+station.launch remaps robot_sim's robot/twist to it) with robot/safe_twist_stamped, and safety/status
+(scale, reason, separation, S_p, blocked WPs; robot_sim's photo guard reads it). One step per commanded
+twist and at ``~status_rate_hz`` (so a zero twist and a status go out also when the controller is
+silent). Every input is stamped on arrival with the node's clock (sim time), except the skeleton, which
+carries its capture stamp; a clock jumping back drops every input (zero until fresh ones arrive).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import PoseArray, TwistStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from hrc_common.errors import InputError
+from hrc_common.geometry import FloatArray, transform_points, yaw_of_quats
+from hrc_tool.human.skeleton import N_JOINTS
+from hrc_tool.msg import SafetyStatus, Skeleton
+from hrc_tool.robot import jaco2
+from hrc_tool.ros import convert
+from hrc_tool.ros.human_nodes import load_tracker_extrinsics
+from hrc_tool.ros.node_utils import base_frame, guarded, param, parsed, publish, report, warn
+from hrc_tool.safety.ssm import NODE_ONLY_KEYS, SafetyMonitor, SafetyOutput, SafetyReason, SsmParams
+
+SAFE_TWIST_TOPIC = "robot/safe_twist"
+STATUS_TOPIC = "safety/status"
+_ZERO_REASONS = {SafetyReason.NO_HUMAN, SafetyReason.STALE_JOINTS, SafetyReason.NO_COMMAND,
+                 SafetyReason.INVALID_COMMAND, SafetyReason.FUTURE_STAMP}
+
+
+def _params() -> SsmParams:
+    block = {k: v for k, v in (rospy.get_param("~", {}) or {}).items() if k not in NODE_ONLY_KEYS}
+    try:
+        return SsmParams.from_config(block)
+    except (TypeError, ValueError) as exc:
+        rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
+        raise SystemExit(2) from exc
+
+
+def status_msg(out: SafetyOutput, now: float, enabled: bool) -> SafetyStatus:
+    msg = SafetyStatus()
+    msg.header.stamp = rospy.Time.from_sec(max(now, 0.0))
+    msg.header.frame_id = base_frame()
+    msg.enabled = enabled
+    msg.scale = float(out.scale)
+    msg.reason = out.reason.value
+    msg.separation_m = float(out.separation_m)
+    msg.protective_distance_m = float(out.protective_m)
+    msg.max_speed_mps = float(out.max_speed_mps)
+    msg.blocked_wps = list(out.blocked_wps)
+    return msg
+
+
+class SafetyNode:
+    def __init__(self) -> None:
+        self.params = _params()
+        self.monitor = SafetyMonitor(self.params)
+        path = str(param("tracker_extrinsics", ""))
+        if not path:
+            rospy.logfatal(f"{rospy.get_name()}: ~tracker_extrinsics is not set (the tracker's extrinsics YAML, as "
+                           "skeleton_playback's; station.launch sets it)")
+            raise SystemExit(2)
+        self.T_base_tracker, self.tracker_frame = load_tracker_extrinsics(path)
+        self.lock = threading.Lock()
+        self.last_now = -math.inf
+        self.last_reason: SafetyReason | None = None
+        self.pub_twist = rospy.Publisher(SAFE_TWIST_TOPIC, Float64MultiArray, queue_size=10, tcp_nodelay=True)
+        self.pub_stamped = rospy.Publisher(SAFE_TWIST_TOPIC + "_stamped", TwistStamped, queue_size=10)
+        self.pub_status = rospy.Publisher(STATUS_TOPIC, SafetyStatus, queue_size=10)
+        rospy.Subscriber("robot/twist", Float64MultiArray, guarded(self.on_twist), queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber("joint_states", JointState, guarded(self.on_joints), queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber("human/skeleton", Skeleton, guarded(self.on_skeleton), queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber("workpieces/poses", PoseArray, guarded(self.on_workpieces), queue_size=1)
+        rate = float(param("status_rate_hz", 20.0, positive=True))
+        # reset=True: a /clock jumping back must not end the timer thread (rospy raises otherwise).
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate), guarded(self.on_timer), reset=True)
+        rospy.loginfo(f"{rospy.get_name()}: {'on' if self.params.enabled else 'OFF (twist passes unchanged)'}, "
+                      f"{self.params}, tracker {self.tracker_frame}")
+
+    def _now(self) -> float:
+        """The node's clock; a jump back drops every stamped input (SafetyMonitor.reset_clock)."""
+        now = float(rospy.get_time())
+        if now < self.last_now - 1e-3:
+            warn(f"clock jumped back from {self.last_now:.3f} s to {now:.3f} s: inputs dropped, zero twist until fresh ones")
+            self.monitor.reset_clock()
+        self.last_now = now
+        return now
+
+    def on_twist(self, msg: Float64MultiArray) -> None:
+        with self.lock:
+            now = self._now()
+            try:
+                self.monitor.set_twist(now, list(msg.data))
+            except InputError as exc:
+                report(f"rejecting robot/twist: {exc}: zero twist", fault="rejecting robot/twist")
+            self._step(now)
+
+    def on_joints(self, msg: JointState) -> None:
+        q = list(msg.position)
+        if msg.name and list(msg.name) != list(jaco2.JACO2.joint_names):
+            index = {n: i for i, n in enumerate(msg.name)}
+            if not all(n in index for n in jaco2.JACO2.joint_names) or len(q) != len(msg.name):
+                report(f"ignoring joint_states: names {list(msg.name)} do not cover {list(jaco2.JACO2.joint_names)}",
+                       fault="ignoring joint_states: names")
+                return
+            q = [q[index[n]] for n in jaco2.JACO2.joint_names]
+        with self.lock:
+            try:
+                self.monitor.set_joints(self._now(), q)
+            except InputError as exc:
+                report(f"ignoring joint_states: {exc}", fault="ignoring joint_states")
+
+    def on_skeleton(self, msg: Skeleton) -> None:
+        try:
+            joints = self._skeleton_base(msg)
+        except InputError as exc:
+            report(f"ignoring human/skeleton: {exc}", fault="ignoring human/skeleton")
+            return
+        with self.lock:
+            self.monitor.set_human(msg.header.stamp.to_sec(), joints)
+
+    def _skeleton_base(self, msg: Skeleton) -> FloatArray:
+        if len(msg.positions) != N_JOINTS or len(msg.tracking_state) != N_JOINTS:
+            raise InputError(f"{len(msg.positions)} positions and {len(msg.tracking_state)} states, expected {N_JOINTS}")
+        xyz = np.array([[p.x, p.y, p.z] for p in msg.positions], dtype=float)
+        state = np.frombuffer(bytes(msg.tracking_state), dtype=np.uint8) if isinstance(msg.tracking_state, bytes) \
+            else np.asarray(msg.tracking_state, dtype=np.uint8)
+        if msg.header.frame_id == base_frame():
+            joints = xyz
+        elif msg.header.frame_id == self.tracker_frame:
+            joints = transform_points(self.T_base_tracker, xyz)
+        else:
+            raise InputError(f"frame_id {msg.header.frame_id!r}, expected {self.tracker_frame!r} or {base_frame()!r}")
+        joints[state == 0] = np.nan   # "not tracked" joints carry no position; inferred ones are kept
+        return joints
+
+    def on_workpieces(self, msg: PoseArray) -> None:
+        arrays = parsed("workpieces/poses", convert.pose_array_to_arrays, "workpieces/poses", msg,
+                        then="the photo guard keeps the previous WPs")
+        if arrays is None:
+            return
+        xyz, quat = arrays
+        with self.lock:
+            self.monitor.set_workpieces(xyz, yaw_of_quats(quat))
+
+    def on_timer(self, _event: object) -> None:
+        with self.lock:
+            self._step(self._now())
+
+    def _step(self, now: float) -> None:
+        out = self.monitor.step(now)
+        if out.reason != self.last_reason and out.reason in _ZERO_REASONS:
+            rospy.loginfo(f"{rospy.get_name()}: zero twist: {out.reason.value}{': ' + out.detail if out.detail else ''}")
+        self.last_reason = out.reason
+        publish(self.pub_twist, Float64MultiArray(data=list(map(float, out.twist))))
+        stamped = TwistStamped(twist=convert.make_twist(out.twist))
+        stamped.header.stamp, stamped.header.frame_id = rospy.Time.from_sec(max(now, 0.0)), base_frame()
+        publish(self.pub_stamped, stamped)
+        publish(self.pub_status, status_msg(out, now, self.params.enabled))
+
+
+def main_safety() -> None:
+    rospy.init_node("safety")
+    SafetyNode()
+    rospy.spin()
