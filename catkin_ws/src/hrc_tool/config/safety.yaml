@@ -17,8 +17,8 @@ safety:
   lever_m: 0.15                  # m, the robot speed v_r = |v| + |w| * lever_m
   stop_speed_mps: 0.001          # m/s, an allowed speed below this is zero
   hand_timeout_s: 0.2            # s, no usable forearm for longer -> zero twist, every photo blocked
-  joints_timeout_s: 0.1          # s, joint_states older -> zero twist
-  twist_timeout_s: 0.1           # s, no robot/twist for longer -> zero twist
+  joints_timeout_s: 0.2          # s, joint_states older -> zero twist
+  twist_timeout_s: 0.2           # s, no robot/twist for longer -> zero twist (robot_sim's own watchdog: 0.1 s)
   photo_clearance_m: 0.1         # m, a hand this close (horizontally) to a WP's footprint blocks its photo
   wp_half_extent_m: [0.15, 0.035]   # m, WP footprint half-size along / across its yaw
   status_rate_hz: 20.0           # Hz (sim time), safety/status and a zero twist when no command arrives

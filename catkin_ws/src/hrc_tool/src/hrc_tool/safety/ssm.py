@@ -27,8 +27,8 @@ a zero twist; the robot resumes by itself when fresh inputs arrive. A NaN/wrong-
 (zero) and reported in the output's reason.
 
 The photo guard: a WP is ``blocked`` while a tracked hand is within ``photo_clearance_m`` (horizontally)
-of its footprint (``wp_half_extent_m`` along / across its yaw); with no fresh hand every WP is
-blocked. The robot action module neither starts nor continues a photo on a blocked WP. With
+of its footprint (``wp_half_extent_m`` along / across its yaw); with no hand fresher than
+``hand_timeout_s`` every WP is blocked. The robot action module neither starts nor continues a photo on a blocked WP. With
 ``enabled: false`` (the paper's station) the twist passes unchanged and nothing is blocked.
 """
 
@@ -50,7 +50,9 @@ from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 from hrc_tool.robot import jaco2
 from hrc_tool.safety.distance import min_distance
 
-_FUTURE_TOLERANCE_S = 1e-3
+# A stamp this far after now means the clock jumped back; less is transport skew between nodes' clocks
+# (a skeleton stamped by its publisher's clock may arrive before this node's clock reaches it): age 0.
+FUTURE_TOLERANCE_S = 0.5
 NODE_ONLY_KEYS = frozenset({"tracker_extrinsics", "status_rate_hz"})   # safety.yaml keys of the node, not of the core
 
 
@@ -85,8 +87,8 @@ class SsmParams:
     lever_m: float = 0.15                 # m, angular speed times this adds to the robot speed v_r
     stop_speed_mps: float = 0.001         # m/s, a v_max below this is zero
     hand_timeout_s: float = 0.2           # s, no usable forearm for longer -> zero twist
-    joints_timeout_s: float = 0.1         # s, joint state older -> zero twist
-    twist_timeout_s: float = 0.1          # s, no commanded twist for longer -> zero twist
+    joints_timeout_s: float = 0.2         # s, joint state older -> zero twist
+    twist_timeout_s: float = 0.2          # s, no commanded twist for longer -> zero twist (robot_sim's own watchdog: 0.1 s)
     photo_clearance_m: float = 0.1        # m, hand this close (horizontally) to a WP's footprint blocks its photo
     wp_half_extent_m: tuple[float, float] = (0.15, 0.035)   # m, WP footprint half-size along / across its yaw
 
@@ -245,11 +247,12 @@ class SafetyMonitor:
         """The WPs a photo must not start or continue on at ``now``."""
         n = self._wp_xy.shape[0]
         age = now - self._human_s
-        if not (-_FUTURE_TOLERANCE_S <= age <= self.params.hand_timeout_s) or self._human.shape[0] == 0:
+        if not (-FUTURE_TOLERANCE_S <= age <= self.params.hand_timeout_s) or self._human.shape[0] == 0:
             return tuple(range(n))
         hands = self._human[:, 1, :2]
-        # The hand may have moved v_h * (age + latency) since it was seen: the clearance grows with it.
-        reach = self.params.photo_clearance_m + self.params.human_speed_mps * (max(age, 0.0) + self.params.sensing_latency_s)
+        # A stated distance, not grown by v_h * age: how fast the hand may come closer is SSM's business (the
+        # arm is still while a photo is taken); this guard only keeps the robot off the WP the hand is on.
+        reach = self.params.photo_clearance_m
         out = []
         for j in range(n):
             d = min(footprint_distance(h, self._wp_xy[j], float(self._wp_yaw[j]), self.params.wp_half_extent_m)
@@ -267,7 +270,7 @@ class SafetyMonitor:
             return SafetyOutput(twist, 1.0, SafetyReason.DISABLED, math.inf, math.inf, math.inf, ())
         blocked = self.blocked(now)
         stamps = (self._twist_s, self._q_s, self._human_s)
-        if any(s - now > _FUTURE_TOLERANCE_S for s in stamps):
+        if any(s - now > FUTURE_TOLERANCE_S for s in stamps):
             self.reset_clock()
             return SafetyOutput(zero, 0.0, SafetyReason.FUTURE_STAMP, math.inf, math.inf, 0.0, blocked,
                                 "an input stamped after now: the clock jumped back; inputs dropped")
@@ -277,7 +280,7 @@ class SafetyMonitor:
             return SafetyOutput(zero, 0.0, SafetyReason.NO_COMMAND, math.inf, math.inf, 0.0, blocked)
         if self._q is None or now - self._q_s > p.joints_timeout_s:
             return SafetyOutput(zero, 0.0, SafetyReason.STALE_JOINTS, math.inf, math.inf, 0.0, blocked)
-        age = now - self._human_s
+        age = max(0.0, now - self._human_s)
         if self._human.shape[0] == 0 or age > p.hand_timeout_s:
             return SafetyOutput(zero, 0.0, SafetyReason.NO_HUMAN, math.inf, math.inf, 0.0, blocked)
         d, _, _ = min_distance(arm_segments(self._q), self._human)
