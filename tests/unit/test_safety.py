@@ -11,7 +11,7 @@ import pytest
 from hrc_common.errors import InputError
 from hrc_common.log_throttle import LogThrottle, fault_class
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
-from hrc_tool.safety.distance import min_distance, segment_distance
+from hrc_tool.safety.distance import min_distance, segment_distance, segment_distances
 from hrc_tool.safety.ssm import (SafetyMonitor, SafetyReason, SsmParams, arm_segments, footprint_distance,
                                  forearm_segments)
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
@@ -48,6 +48,21 @@ def test_segment_distance_matches_dense_sampling():
         exact = segment_distance(p0, p1, q0, q1)
         assert exact <= sampled + 1e-12
         assert exact == pytest.approx(sampled, abs=5e-3)
+
+
+def test_vectorised_distances_equal_the_scalar_rule_including_points_and_parallels():
+    rng = np.random.default_rng(5)
+    segs = rng.normal(size=(30, 2, 3))
+    segs[3, 1] = segs[3, 0]                                # a point
+    segs[4] = segs[5] + 0.3                                # parallel to segment 5
+    segs[6] = segs[7]                                      # identical
+    segs[8, 1] = segs[8, 0]
+    d = segment_distances(segs[:, None, 0], segs[:, None, 1], segs[None, :, 0], segs[None, :, 1])
+    for i in range(30):
+        for j in range(30):
+            assert d[i, j] == pytest.approx(segment_distance(segs[i, 0], segs[i, 1], segs[j, 0], segs[j, 1]), abs=1e-12)
+    dist, i, j = min_distance(segs[:10], segs[20:])
+    assert dist == pytest.approx(d[:10, 20:].min(), abs=1e-15) and d[i, 20 + j] == pytest.approx(dist, abs=1e-15)
 
 
 def test_min_distance_empty_is_inf():

@@ -58,6 +58,8 @@ class SafetyStats:
             self.hand_arm_sum_m += d_hand
             self.hand_arm_n += 1
             self.min_hand_arm_m = min(self.min_hand_arm_m, d_hand)
+        if true_joints_base is not None:
+            self._add_truth(seg, speed, true_joints_base)
         if out is None:
             return speed
         self.reasons[out.reason.value] = self.reasons.get(out.reason.value, 0) + 1
@@ -71,14 +73,15 @@ class SafetyStats:
                 self.worst_inside = (speed, out.separation_m, out.protective_m, out.reason.value)
             self.max_speed_inside_mps = max(self.max_speed_inside_mps, speed)
             self.inside_moving += speed > STILL_MPS
-        if true_joints_base is not None:
-            human = forearm_segments(true_joints_base)
-            if human.shape[0]:
-                p = self.params
-                d = max(0.0, min_distance(seg, human)[0] - p.link_radius_m - p.forearm_radius_m)
-                self.min_true_separation_m = min(self.min_true_separation_m, d)
-                if d < p.static_distance(0.0):
-                    self.true_inside_steps += 1
-                    self.max_speed_true_inside_mps = max(self.max_speed_true_inside_mps, speed)
-                    self.true_inside_moving += speed > STILL_MPS
         return speed
+
+    def _add_truth(self, seg: FloatArray, speed: float, true_joints_base: FloatArray) -> None:
+        human = forearm_segments(true_joints_base)
+        if human.shape[0]:
+            p = self.params
+            d = max(0.0, min_distance(seg, human)[0] - p.link_radius_m - p.forearm_radius_m)
+            self.min_true_separation_m = min(self.min_true_separation_m, d)
+            if d < p.static_distance(0.0):
+                self.true_inside_steps += 1
+                self.max_speed_true_inside_mps = max(self.max_speed_true_inside_mps, speed)
+                self.true_inside_moving += speed > STILL_MPS

@@ -38,13 +38,34 @@ def segment_distance(p0: FloatArray, p1: FloatArray, q0: FloatArray, q1: FloatAr
     return float(np.linalg.norm(p0 + s * d1 - (q0 + t * d2)))
 
 
+def segment_distances(p0: FloatArray, p1: FloatArray, q0: FloatArray, q1: FloatArray) -> FloatArray:
+    """``segment_distance`` over arrays of segments (..., 3), broadcast against each other; same rule."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a = np.einsum("...i,...i", d1, d1)
+    e = np.einsum("...i,...i", d2, d2)
+    f = np.einsum("...i,...i", d2, r)
+    c = np.einsum("...i,...i", d1, r)
+    b = np.einsum("...i,...i", d1, d2)
+    a_ok, e_ok = a > _EPS, e > _EPS
+    a_safe, e_safe = np.where(a_ok, a, 1.0), np.where(e_ok, e, 1.0)
+    denom = a * e - b * b
+    general = np.where(denom > _EPS * a * e, np.clip((b * f - c * e) / np.where(denom > 0, denom, 1.0), 0.0, 1.0), 0.0)
+    t = (b * general + f) / e_safe
+    s = np.where(t < 0.0, np.clip(-c / a_safe, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_safe, 0.0, 1.0), general))
+    t = np.clip(t, 0.0, 1.0)
+    # Degenerate segments (points), as in segment_distance.
+    s = np.where(~a_ok, 0.0, np.where(~e_ok, np.clip(-c / a_safe, 0.0, 1.0), s))
+    t = np.where(~a_ok, np.where(e_ok, np.clip(f / e_safe, 0.0, 1.0), 0.0), np.where(~e_ok, 0.0, t))
+    gap = p0 + s[..., None] * d1 - (q0 + t[..., None] * d2)
+    out: FloatArray = np.linalg.norm(gap, axis=-1)
+    return out
+
+
 def min_distance(robot: FloatArray, human: FloatArray) -> tuple[float, int, int]:
     """Smallest distance between any robot segment and any human segment: (distance m, robot index,
     human index). ``robot`` and ``human`` have shape (n, 2, 3); inf and (-1, -1) when either is empty."""
-    best, bi, bj = float("inf"), -1, -1
-    for i in range(robot.shape[0]):
-        for j in range(human.shape[0]):
-            d = segment_distance(robot[i, 0], robot[i, 1], human[j, 0], human[j, 1])
-            if d < best:
-                best, bi, bj = d, i, j
-    return best, bi, bj
+    if robot.shape[0] == 0 or human.shape[0] == 0:
+        return float("inf"), -1, -1
+    d = segment_distances(robot[:, None, 0], robot[:, None, 1], human[None, :, 0], human[None, :, 1])
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    return float(d[i, j]), int(i), int(j)
