@@ -12,8 +12,7 @@ from hrc_common.errors import InputError
 from hrc_common.log_throttle import LogThrottle, fault_class
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 from hrc_tool.safety.distance import min_distance, segment_distance, segment_distances
-from hrc_tool.safety.ssm import (SafetyMonitor, SafetyReason, SsmParams, arm_segments, footprint_distance,
-                                 forearm_segments)
+from hrc_tool.safety.ssm import SafetyMonitor, SafetyReason, SsmParams, arm_segments, footprint_distance, forearm_segments
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
 
 Q_HOME = np.array([4.80, 2.92, 1.0, 4.2, 1.44, 1.32])   # a JACO2 pose in its limits
