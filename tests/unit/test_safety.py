@@ -14,6 +14,8 @@ from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 from hrc_tool.safety.distance import min_distance, segment_distance, segment_distances
 from hrc_tool.safety.ssm import SafetyMonitor, SafetyReason, SsmParams, arm_segments, footprint_distance, forearm_segments
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
+from hrc_tool.tool.core import StopStepParams
+from hrc_tool.tool.robot_stop import StopRule, decide_stop
 
 Q_HOME = np.array([4.80, 2.92, 1.0, 4.2, 1.44, 1.32])   # a JACO2 pose in its limits
 
@@ -314,3 +316,23 @@ def test_log_throttle_bounds_the_number_of_classes():
     assert sum(a is not None for a in admitted) == 4       # 3 classes, then one "other" line
     with pytest.raises(ValueError, match="period_s must be a positive number"):
         LogThrottle(period_s=0.0)
+
+
+@pytest.mark.parametrize(("possible", "p_wp2", "threshold_stops", "argmax_stops"), [
+    ((2,), 0.7, False, True),       # between 0.5 and P^T: the two rules differ
+    ((2,), 0.95, True, True),
+    ((2,), 0.9, False, True),       # P exactly P^T: the threshold rule does not stop
+    ((1,), 0.7, False, False),      # the only goal is not the human's WP
+    ((1, 2), 0.95, False, False),   # two possible goals: neither stops
+])
+def test_stop_rules(possible, p_wp2, threshold_stops, argmax_stops):
+    rest = (1.0 - p_wp2) / 3.0
+    probs = np.array([rest, rest, p_wp2, rest])
+    assert decide_stop(possible, probs, 0.9).stop is threshold_stops
+    assert decide_stop(possible, probs, 0.9, StopRule.ARGMAX).stop is argmax_stops
+
+
+def test_stop_rule_parameter_is_checked():
+    assert StopStepParams(rule="argmax").rule is StopRule.ARGMAX  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="robot_stop rule must be one of"):
+        StopStepParams(rule="maybe")  # type: ignore[arg-type]

@@ -42,6 +42,8 @@ robot_stop:
   rate_hz: 100.0             # Hz
   belief_timeout_s: 0.5      # s, older belief -> stop
   goals_timeout_s: 0.5       # s, older possible goals -> stop
+  rule: threshold            # only possible goal = the human's WP: threshold (argmax with P > P^T, SPEC 3.3) | argmax
+                             # (the authors' pomdp_stop.cpp); README "The stop rule between P = 0.5 and P^T"
 robot_twist:
   rate_hz: 100.0             # Hz, minimum output rate (also publishes on each EE pose / belief)
   translation_switch_m: 0.075      # m, Huber switch (seed)

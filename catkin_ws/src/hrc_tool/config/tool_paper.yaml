@@ -33,8 +33,9 @@ robot_stop:
   rate_hz: 100.0             # Hz; (ours)
   belief_timeout_s: 0.5      # s; (ours) missing/stale inputs stop the robot
   goals_timeout_s: 0.5       # s; (ours)
-  # The rule itself is SPEC 3.3 / the authors' pomdp_stop.cpp: stop when no possible goal, or when the
-  # only one left is the human's most likely WP with P > P^T. It has no parameters.
+  # The rule of SPEC 3.3 (the paper's text): stop when no possible goal, or when the only one left is the
+  # human's most likely WP with P > P^T. The authors' pomdp_stop.cpp drops "P > P^T" (argmax alone): rule: argmax.
+  rule: threshold
 robot_twist:
   rate_hz: 100.0                   # Hz; (ours)
   translation_switch_m: 0.075      # m; authors' itia_hindsight_assistance_policy Huber translation switch

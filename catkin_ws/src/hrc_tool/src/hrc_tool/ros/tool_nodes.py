@@ -404,8 +404,12 @@ class RobotGoalNode:
 
 class RobotStopNode:
     def __init__(self) -> None:
-        params = StopStepParams(probability_threshold(), param("belief_timeout_s", 0.5, positive=True),
-                                param("goals_timeout_s", 0.5, positive=True))
+        try:
+            params = StopStepParams(probability_threshold(), param("belief_timeout_s", 0.5, positive=True),
+                                    param("goals_timeout_s", 0.5, positive=True), param("rule", "threshold"))
+        except ValueError as exc:
+            rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
+            raise SystemExit(2) from exc
         rate_hz = param("rate_hz", 100.0, positive=True)
         self.lock = threading.Lock()
         self.step = StopStep(params)

@@ -33,7 +33,7 @@ from hrc_common.stamped import Stamped
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy
 from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
 from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
-from hrc_tool.tool.robot_stop import decide_stop
+from hrc_tool.tool.robot_stop import StopRule, decide_stop
 
 T = TypeVar("T")
 GoalPoses = list[tuple[FloatArray, FloatArray]]
@@ -358,9 +358,14 @@ class StopStepParams:
     probability_threshold: float = validation.DEFAULT_PROBABILITY_THRESHOLD
     belief_timeout_s: float = 0.5
     goals_timeout_s: float = 0.5
+    rule: StopRule = StopRule.THRESHOLD   # threshold (SPEC 3.3) | argmax (the authors' pomdp_stop.cpp)
 
     def __post_init__(self) -> None:
         validation.probability_threshold(self.probability_threshold)
+        try:
+            object.__setattr__(self, "rule", StopRule(self.rule))
+        except ValueError as exc:
+            raise ValueError(f"robot_stop rule must be one of {[r.value for r in StopRule]}, got {self.rule!r}") from exc
 
 
 @dataclass(frozen=True)
@@ -395,7 +400,7 @@ class StopStep:
         assert self.goals.value is not None and self.belief.value is not None
         if any(not 0 <= j < self.belief.value.size for j in self.goals.value):
             return StopOut(True, f"possible goals {list(self.goals.value)} do not fit a belief over {self.belief.value.size} WPs")
-        decision = decide_stop(self.goals.value, self.belief.value, self.params.probability_threshold)
+        decision = decide_stop(self.goals.value, self.belief.value, self.params.probability_threshold, self.params.rule)
         return StopOut(decision.stop, decision.reason)
 
 
@@ -539,7 +544,8 @@ class ToolParams:
                 build(RobotGoalParams, {**{k: v for k, v in goal.items() if k not in ("rate_hz",) + GOAL_STEP_KEYS},
                                         "probability_threshold": threshold}, "robot_goal"),
                 **_goal_step_values(goal)),
-            stop=StopStepParams(threshold, float(stop.get("belief_timeout_s", 0.5)), float(stop.get("goals_timeout_s", 0.5))),
+            stop=StopStepParams(threshold, float(stop.get("belief_timeout_s", 0.5)), float(stop.get("goals_timeout_s", 0.5)),
+                                StopRule(str(stop.get("rule", StopRule.THRESHOLD.value)))),
             twist=TwistStepParams(build(PolicyParams, {k: v for k, v in twist.items() if k not in timeouts + ("rate_hz",)},
                                         "robot_twist"),
                                   **{k: float(twist[k]) for k in timeouts if k in twist}),
