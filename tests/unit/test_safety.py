@@ -273,6 +273,8 @@ def test_photo_guard_blocks_the_wp_under_the_hand_only():
     m.set_human(1.1, _skeleton(_v(0.5, -0.05, 0.1)))                 # 0.015 m from WP 1, 0.215 from WP 0, 0.115 from WP 2
     assert m.blocked(1.1) == (1,)
     assert m.blocked(1.1 + 0.21) == (0, 1, 2)                        # hand 0.21 s old > hand_timeout_s
+    m.set_human(1.2, _skeleton(_v(0.5, -0.1, 0.02 + 0.31)))          # 0.31 m above WP 1: not on it
+    assert m.blocked(1.2) == ()
 
 
 def _goal(xyz: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:

@@ -19,6 +19,7 @@ safety:
   hand_timeout_s: 0.2            # s, no usable forearm for longer -> zero twist, every photo blocked
   joints_timeout_s: 0.2          # s, joint_states older -> zero twist
   twist_timeout_s: 0.2           # s, no robot/twist for longer -> zero twist (robot_sim's own watchdog: 0.1 s)
-  photo_clearance_m: 0.1         # m, a hand this close (horizontally) to a WP's footprint blocks its photo
+  photo_clearance_m: 0.1         # m, a hand this close (horizontally) to a WP's footprint blocks its photo ...
+  photo_clearance_height_m: 0.3  # m, ... unless it is higher than this above the WP's centre
   wp_half_extent_m: [0.15, 0.035]   # m, WP footprint half-size along / across its yaw
   status_rate_hz: 20.0           # Hz (sim time), safety/status and a zero twist when no command arrives

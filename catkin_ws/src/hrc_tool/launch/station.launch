@@ -66,12 +66,10 @@
     <!-- With the safety layer robot_sim executes its safe twist; the controller still publishes robot/twist. -->
     <remap if="$(arg ssm)" from="robot/twist" to="robot/safe_twist"/>
   </node>
-  <group if="$(arg ssm)">
-    <rosparam command="load" file="$(arg safety_config)"/>
-    <node pkg="hrc_tool" type="safety" name="safety" output="$(arg output)" respawn="true">
-      <param name="tracker_extrinsics" value="$(find hrc_tool)/config/extrinsics/sim_tracker.yaml"/>
-    </node>
-  </group>
+  <include if="$(arg ssm)" file="$(find hrc_tool)/launch/safety.launch">
+    <arg name="config" value="$(arg safety_config)"/>
+    <arg name="output" value="$(arg output)"/>
+  </include>
   <node if="$(arg camera)" pkg="hrc_tool" type="sim_camera" name="sim_camera" output="$(arg output)" respawn="true">
     <param name="scene" value="$(arg scene)"/>
     <param name="randomise_seed" value="$(arg randomise_seed)"/>

@@ -27,7 +27,7 @@ a zero twist; the robot resumes by itself when fresh inputs arrive. A NaN/wrong-
 (zero) and reported in the output's reason.
 
 The photo guard: a WP is ``blocked`` while a tracked hand is within ``photo_clearance_m`` (horizontally)
-of its footprint (``wp_half_extent_m`` along / across its yaw); with no hand fresher than
+of its footprint and at most ``photo_clearance_height_m`` above its centre (``wp_half_extent_m`` along / across its yaw); with no hand fresher than
 ``hand_timeout_s`` every WP is blocked. The robot action module neither starts nor continues a photo on a blocked WP. With
 ``enabled: false`` (the paper's station) the twist passes unchanged and nothing is blocked.
 """
@@ -89,7 +89,8 @@ class SsmParams:
     hand_timeout_s: float = 0.2           # s, no usable forearm for longer -> zero twist
     joints_timeout_s: float = 0.2         # s, joint state older -> zero twist
     twist_timeout_s: float = 0.2          # s, no commanded twist for longer -> zero twist (robot_sim's own watchdog: 0.1 s)
-    photo_clearance_m: float = 0.1        # m, hand this close (horizontally) to a WP's footprint blocks its photo
+    photo_clearance_m: float = 0.1        # m, hand this close (horizontally) to a WP's footprint blocks its photo ...
+    photo_clearance_height_m: float = 0.3  # m, ... unless it is higher than this above the WP's centre
     wp_half_extent_m: tuple[float, float] = (0.15, 0.035)   # m, WP footprint half-size along / across its yaw
 
     def __post_init__(self) -> None:
@@ -99,7 +100,7 @@ class SsmParams:
                     "stop_speed_mps")
         for name in positive + ("reaction_time_s", "sensing_latency_s", "intrusion_m", "sensing_uncertainty_m",
                                 "robot_uncertainty_m", "link_radius_m", "forearm_radius_m", "lever_m",
-                                "photo_clearance_m"):
+                                "photo_clearance_m", "photo_clearance_height_m"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -205,7 +206,7 @@ class SafetyMonitor:
     _q_s: float = -math.inf
     _human: FloatArray = field(default_factory=lambda: np.zeros((0, 2, 3)))
     _human_s: float = -math.inf
-    _wp_xy: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    _wp_xyz: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     _wp_yaw: FloatArray = field(default_factory=lambda: np.zeros(0))
 
     def set_twist(self, stamp_s: float, twist: ArrayLike) -> None:
@@ -236,7 +237,7 @@ class SafetyMonitor:
         yaw = np.asarray(yaw_rad, dtype=float).reshape(-1)
         if yaw.shape[0] != xyz_a.shape[0] or not (np.all(np.isfinite(xyz_a)) and np.all(np.isfinite(yaw))):
             raise InputError(f"workpieces: {xyz_a.shape[0]} positions and {yaw.shape[0]} yaws, all finite, expected")
-        self._wp_xy, self._wp_yaw = xyz_a[:, :2].copy(), yaw.copy()
+        self._wp_xyz, self._wp_yaw = xyz_a.copy(), yaw.copy()
 
     def reset_clock(self) -> None:
         """Forget every stamped input (the clock jumped back): zero until fresh inputs arrive."""
@@ -245,19 +246,20 @@ class SafetyMonitor:
 
     def blocked(self, now: float) -> tuple[int, ...]:
         """The WPs a photo must not start or continue on at ``now``."""
-        n = self._wp_xy.shape[0]
+        n = self._wp_xyz.shape[0]
         age = now - self._human_s
         if not (-FUTURE_TOLERANCE_S <= age <= self.params.hand_timeout_s) or self._human.shape[0] == 0:
             return tuple(range(n))
-        hands = self._human[:, 1, :2]
+        hands = self._human[:, 1, :]
         # A stated distance, not grown by v_h * age: how fast the hand may come closer is SSM's business (the
         # arm is still while a photo is taken); this guard only keeps the robot off the WP the hand is on.
         reach = self.params.photo_clearance_m
         out = []
         for j in range(n):
-            d = min(footprint_distance(h, self._wp_xy[j], float(self._wp_yaw[j]), self.params.wp_half_extent_m)
-                    for h in hands)
-            if d <= reach:
+            wp = self._wp_xyz[j]
+            if any(h[2] - wp[2] <= self.params.photo_clearance_height_m
+                   and footprint_distance(h[:2], wp[:2], float(self._wp_yaw[j]), self.params.wp_half_extent_m) <= reach
+                   for h in hands):
                 out.append(j)
         return tuple(out)
 
