@@ -47,8 +47,11 @@ def position(name: str, xyz: ArrayLike) -> FloatArray:
 
 def poses(name: str, xyz: FloatArray, quat: FloatArray, allow_empty: bool = False) -> tuple[FloatArray, FloatArray]:
     """Validate an (n, 3) position and (n, 4) quaternion array pair; returns normalised quaternions."""
-    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
-    quat = np.asarray(quat, dtype=float).reshape(-1, 4)
+    xyz, quat = np.asarray(xyz, dtype=float), np.asarray(quat, dtype=float)
+    # A wrong size is the caller's bad input (InputError, logged, robot held), not a crash (found by fuzzing).
+    if xyz.size % 3 or quat.size % 4:
+        raise InputError(f"{name}: {xyz.size} position values and {quat.size} orientation values (3 and 4 per pose)")
+    xyz, quat = xyz.reshape(-1, 3), quat.reshape(-1, 4)
     if xyz.shape[0] != quat.shape[0]:
         raise InputError(f"{name}: {xyz.shape[0]} positions but {quat.shape[0]} orientations")
     if xyz.shape[0] == 0 and not allow_empty:
