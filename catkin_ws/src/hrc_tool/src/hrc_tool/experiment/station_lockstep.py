@@ -121,7 +121,7 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
                          measure_params: MeasureParams | None = None, camera: LockstepCameraParams | None = None,
                          nominal_scene: Scene | None = None, wait_for_tool: bool | None = None,
                          progress: Callable[[float, int, int], None] | None = None,
-                         safety: SsmParams | None = None) -> LockstepResult:
+                         safety: SsmParams | None = None, safety_stats: bool | None = None) -> LockstepResult:
     """One session of the participant ``seed`` on ``scene`` (already randomised if wanted), its tracker at
     ``rate_hz``, with ``algorithm`` 1 (the tool, ``tool`` params) or 2 (the Algorithm 2 baseline, ``baseline``
     params). Frames a hard participant holds (bursts) reach the tool in one clump with their capture stamps, as
@@ -131,7 +131,9 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
     camera) holds the participant at home until the controller is ready. ``progress(t, human tasks completed,
     robot tasks done)`` is called once per second of sim time (a study runner's progress bar). ``safety``: the
     safety layer between the controller and the arm (speed and separation monitoring on the tracked
-    skeleton, the photo guard), as the live station's safety node; None = none (as before it existed)."""
+    skeleton, the photo guard), as the live station's safety node; None = none (as before it existed).
+    ``safety_stats`` (default: with ``safety``): record the result's ``safety`` figures (arm speeds and
+    distances to the noise-free forearms, a few forward kinematics per step)."""
     if algorithm not in (TOOL, BASELINE):
         raise ValueError(f"algorithm must be 1 (the tool) or 2 (the baseline), got {algorithm!r}")
     tool = tool or ToolParams()
@@ -148,7 +150,8 @@ def run_station_lockstep(scene: Scene, seed: int, T_base_tracker: FloatArray, to
                                                          nominal_scene=nominal_scene)
         wait = cam is not None if wait_for_tool is None else wait_for_tool
         result = _run(scene, seed, T_base_tracker, driver, max_duration_s, population, trace_every_s, world, goal_params,
-                      rate_hz, measure_params, cam, wait, progress, safety)
+                      rate_hz, measure_params, cam, wait, progress, safety,
+                      safety is not None if safety_stats is None else safety_stats)
         result.algorithm = algorithm
         return result
     finally:
@@ -162,9 +165,9 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
          goal_params: GoalPoseParams | None, rate_hz: float, measure_params: MeasureParams,
          cam: LockstepCamera | None = None, wait_for_tool: bool = False,
          progress: Callable[[float, int, int], None] | None = None,
-         safety: SsmParams | None = None) -> LockstepResult:
+         safety: SsmParams | None = None, safety_stats: bool = False) -> LockstepResult:
     monitor = None if safety is None else SafetyMonitor(safety)
-    sstats = SafetyStats(safety or SsmParams())
+    sstats = SafetyStats(safety or SsmParams()) if safety_stats else None
     action = RobotAction(world, ArmParams(), PhotoParams(hold_s=measure_params.photo_hold_s))
     pscene = participant_scene(scene, T_base_tracker)
     participant = make_participant(pscene, seed, population)
@@ -194,7 +197,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
     started = not wait_for_tool
     start_s = 0.0
     truth = rest.true_joints_xyz
-    n_part, s_part, n_steps, s_ctrl, s_robot = 0, 0.0, 0, 0.0, 0.0
+    n_part, s_part, n_steps, s_ctrl, s_robot, s_safe = 0, 0.0, 0, 0.0, 0.0, 0.0
     robot_done: list[tuple[int, float]] = []
     human_events: list[tuple[float, str, int]] = []
     new_done: list[int] = []
@@ -264,16 +267,19 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
         if monitor is None:
             action.set_command(t, cmd.twist)
         else:
+            w0 = time.perf_counter()
             monitor.set_twist(t, cmd.twist)
             monitor.set_joints(t, q_now)
             safe = monitor.step(t)
+            s_safe += time.perf_counter() - w0
             action.set_command(t, safe.twist)
         stalls += [(t, why) for why in cmd.new_stalled]
         w0 = time.perf_counter()
         astep = action.step(t, cmd.stop, cmd.possible, goal_poses, () if safe is None else safe.blocked_wps)
         s_robot += time.perf_counter() - w0
         q_now = astep.q
-        sstats.add(action.dt_s, astep.q, safe, truth if started else None, true_hand if started else None)
+        if sstats is not None:
+            sstats.add(action.dt_s, astep.q, safe, truth if started else None, true_hand if started else None)
         log.robot_stop(t, cmd.stop)
         log.ee(astep.t_s, astep.ee_xyz, astep.ee_quat)
         if trace_every_s > 0 and t >= next_trace:
@@ -293,10 +299,12 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
         if human_finished and len(robot_done) == scene.n_wp:
             break
     completed = human_finished and len(robot_done) == scene.n_wp
-    sstats.photo_aborts = action.photo.aborted
+    if sstats is not None:
+        sstats.photo_aborts = action.photo.aborted
     controller = "ToolCore.step" if isinstance(driver, _ToolDriver) else "BaselineCore.step"
     return LockstepResult(completed, t, robot_done, human_events, log.summary(t), driver.last, trace=trace, stalls=stalls,
                           violations=cmd.violations, camera=None if cam is None else cam.stats, start_s=start_s,
                           timeline=log.timeline(), safety=sstats,
                           costs={"participant.step": (n_part, s_part), controller: (n_steps, s_ctrl),
-                                 "RobotAction.step": (n_steps, s_robot)})
+                                 "RobotAction.step": (n_steps, s_robot),
+                                 **({"SafetyMonitor.step": (n_steps, s_safe)} if monitor is not None else {})})
