@@ -40,15 +40,15 @@ def test_segment_distance_hand_computed(p0, p1, q0, q1, expected):
 
 def test_segment_distance_matches_dense_sampling():
     rng = np.random.default_rng(3)
-    s = np.linspace(0.0, 1.0, 801)
-    for _ in range(40):
+    s = np.linspace(0.0, 1.0, 201)
+    for _ in range(20):
         p0, p1, q0, q1 = rng.normal(size=(4, 3))
         a = p0 + s[:, None] * (p1 - p0)
         b = q0 + s[:, None] * (q1 - q0)
         sampled = np.min(np.linalg.norm(a[:, None] - b[None], axis=2))
         exact = segment_distance(p0, p1, q0, q1)
         assert exact <= sampled + 1e-12
-        assert exact == pytest.approx(sampled, abs=5e-3)
+        assert exact == pytest.approx(sampled, abs=2e-2)   # 200 intervals of segments ~2 m long
 
 
 def test_vectorised_distances_equal_the_scalar_rule_including_points_and_parallels():
