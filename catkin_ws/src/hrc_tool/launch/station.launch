@@ -27,12 +27,12 @@
   <!-- Fails the launch with "arg 'algorithm_must_be_1_or_2' is not defined" for any other value. -->
   <arg name="_algorithm" value="$(eval int(algorithm) if int(algorithm) in (1, 2) else algorithm_must_be_1_or_2)"/>
   <arg name="tool_profile" default="default" doc="tool parameters: default (config/tool.yaml) | paper (config/tool_paper.yaml)"/>
-  <arg name="ssm" default="$(eval tool_profile != 'paper')" doc="the safety node between the controller and robot_sim (speed and separation monitoring, ISO/TS 15066, and the photo guard), for both algorithms; default on, off with tool_profile:=paper (the paper's station)"/>
-  <arg name="safety_config" default="$(find hrc_tool)/config/safety.yaml" doc="ssm:=true: YAML with the safety node's parameters (every term of S_p, with units)"/>
   <arg name="single_process" default="false" doc="the tool as one node (ToolCore) instead of the paper's four nodes"/>
   <arg name="hand_time_source" default="receipt" doc="human_goal_prediction: receipt (paper: hand_pose timed on arrival) | stamp (hand_pose_stamped header stamps)"/>
   <arg name="workpieces_source" default="perception" doc="who publishes the tool's WP inputs: perception (AprilTags in the world camera images) | oracle (simulator ground truth, follows randomise_seed) | scene (scene_publisher, the file as is)"/>
   <arg name="human" default="participant" doc="participant (simulated, reactive) | playback (recorded session_file) | scripted (scripted_human; ignores randomise_seed) | none (then the oracle/scene WP source publishes human/min_task_time)"/>
+  <arg name="ssm" default="$(eval str(tool).lower() in ('true', '1') and human != 'none' and tool_profile != 'paper')" doc="the safety node between the controller and robot_sim (speed and separation monitoring, ISO/TS 15066, and the photo guard), for both algorithms; default on, off with tool_profile:=paper (the paper's station) and without a controller or a human (tool:=false, human:=none: nothing to monitor)"/>
+  <arg name="safety_config" default="$(find hrc_tool)/config/safety.yaml" doc="ssm:=true: YAML with the safety node's parameters (every term of S_p, with units)"/>
   <arg name="session_file" default="" doc="human:=playback: recorded skeleton session (.npz/.csv)"/>
   <arg name="record_file" default="" doc="human:=participant: save the participant's skeleton session here when done"/>
   <arg name="summary_file" default="" doc="session_monitor: also write the summary as JSON here"/>
