@@ -1,7 +1,7 @@
 """Bounded log volume under floods of bad input: at most one line per fault class and period.
 
-A node reports each fault with a class (by default the message's first two ':'-separated parts with
-every number replaced by '#', cut at 80 characters: "ignoring human/hand_pose: expected # values"); the
+A node reports each fault with a class (by default the message with every number replaced by '#', cut
+at 120 characters: "ignoring human/hand_pose: expected # values, got #"); the
 first line of a class is let through, then nothing of that class for ``period_s``, and the next line
 that gets through carries the count of what was suppressed meanwhile. Unlike a rule that only
 suppresses a message identical to the previous one from the same call site, alternating faults (NaN,
@@ -22,9 +22,8 @@ OTHER = "other"
 
 
 def fault_class(message: str) -> str:
-    """The default class of a message: its first two ':'-separated parts, numbers as '#', <= 80 characters."""
-    head = ":".join(message.split(":", 2)[:2]).strip()
-    return _NUMBER.sub("#", head)[:80]
+    """The default class of a message: the message with every number as '#', cut at 120 characters."""
+    return _NUMBER.sub("#", message.strip())[:120]
 
 
 @dataclass
