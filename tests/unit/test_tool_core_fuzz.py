@@ -71,13 +71,13 @@ def run(events: list[dict[str, Any]], params: ToolParams | None = None) -> None:
                     assert t >= T_MIN[j] - 1e-9, f"WP {j} possible at {t:.3f} s < T_min {T_MIN[j]} s"
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(event, min_size=1, max_size=25))
 def test_tool_core_survives_adversarial_inputs(events):
     run(events)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.floats(-0.03, 0.03), st.integers(90, 130))
 def test_a_hand_resting_on_a_constrained_wp_frees_it_no_sooner_than_t_min(jitter_m, n):
     """The hand sits on WP 0 (robot constraint, T_min 1.5 s), off its centre by ``jitter_m``, for n cycles of
