@@ -16,6 +16,7 @@ add_message_files(
   HumanTask.msg
   WorkpieceStatus.msg
   PerceptionStatus.msg
+  SafetyStatus.msg
   FrameDone.msg
   TagDetection.msg
   TagDetectionArray.msg
