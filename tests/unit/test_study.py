@@ -65,8 +65,21 @@ def test_conditions_scale_task_times_and_robot_speed() -> None:
     assert nominal.workpieces[0].human_task_time.mean_s == pytest.approx(0.5 * 18.0)
     assert config.tool_params("default", cond).twist.policy.max_linear_mps == pytest.approx(0.1)
     assert config.baseline_params(cond).cruise_linear_mps == pytest.approx(0.1)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="robot_speed_scale must be <= 1"):
         study.Condition(robot_speed_scale=1.5)
+
+
+def test_the_safety_layer_is_a_sweep_factor_off_and_on() -> None:
+    # --sweep ssm=0,1: the same trials without and with the safety monitor (issue 16: a factor of the study).
+    assert study.Condition().ssm is True
+    assert study.Condition().with_value("ssm", 0).ssm is False
+    assert study.Condition(ssm=False).with_value("ssm", 1).ssm is True
+    assert study.Condition().with_value("ssm", 0) == study.Condition(ssm=False)   # nothing else changes
+    config = study.StudyConfig(CONFIG)
+    assert config.safety_params(study.Condition(ssm=False)) is None
+    assert config.safety_params(study.Condition()) is not None
+    with pytest.raises(ValueError, match="ssm is swept as 0"):
+        study.Condition().with_value("ssm", 0.5)
 
 
 def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_report_run(tmp_path: Path) -> None:

@@ -71,7 +71,7 @@ ARMS: dict[str, Arm] = {
 }
 PAIRED_ARMS = ("alg1", "alg2")   # the paper's comparison, in random order per participant
 
-SWEEP_KEYS = ("photo_hold_s", "task_time_scale", "robot_speed_scale")
+SWEEP_KEYS = ("photo_hold_s", "task_time_scale", "robot_speed_scale", "ssm")   # ssm: 0 = off, 1 = on
 DISTANCE_BIN_M = 0.02   # m, bins of the per-sample hand-EE distance histogram kept per trial
 
 
@@ -98,6 +98,10 @@ class Condition:
     def with_value(self, key: str, value: float) -> Condition:
         if key not in SWEEP_KEYS:
             raise ValueError(f"cannot sweep {key!r}; known are {SWEEP_KEYS}")
+        if key == "ssm":
+            if value not in (0, 1):
+                raise ValueError(f"ssm is swept as 0 (off) or 1 (on), got {value!r}")
+            return dataclasses.replace(self, ssm=bool(value))
         return dataclasses.replace(self, **{key: float(value)})  # type: ignore[arg-type]  # key: a float field
 
 
