@@ -5,7 +5,8 @@
 #   3. the pinned pip requirements (requirements.txt);
 #   4. the project's ROS-free packages, editable: hrc_common (the shared layer), hrc_perception,
 #      hrc_calibration (no PYTHONPATH or sys.path edits anywhere);
-#   5. catkin_make of catkin_ws (messages, Python packages, node relays).
+#   5. catkin_make of catkin_ws (messages, Python packages, node relays);
+#   with HRC_DEV_TOOLS=1 also the pinned developer tools of requirements-dev.txt (mutation testing).
 # Safe to run again: each step is skipped when its result is already there.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -55,6 +56,18 @@ if [ "$(cat "$VENV/.requirements.sha256" 2>/dev/null)" != "$req_hash" ]; then
   echo "$req_hash" > "$VENV/.requirements.sha256"
 else
   log "pip requirements up to date"
+fi
+
+# Developer tools (mutation testing), only on request: HRC_DEV_TOOLS=1 (scripts/mutation_test sets it).
+if [ "${HRC_DEV_TOOLS:-0}" = 1 ]; then
+  dev_hash="$(sha256sum "$ROOT/requirements-dev.txt" | cut -d' ' -f1)"
+  if [ "$(cat "$VENV/.requirements-dev.sha256" 2>/dev/null)" != "$dev_hash" ]; then
+    log "installing pinned developer tools (requirements-dev.txt)"
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements-dev.txt"
+    echo "$dev_hash" > "$VENV/.requirements-dev.sha256"
+  else
+    log "developer tools up to date"
+  fi
 fi
 
 # The editable installs: one pip call so that hrc-perception's and hrc-calibration's dependency on

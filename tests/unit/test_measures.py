@@ -112,6 +112,67 @@ def test_hand_ee_distances_true_and_tracked_hand_computed() -> None:
     assert d.tolist() == pytest.approx([1.0, np.sqrt(5.0)])
 
 
+def _late_robot_log() -> SessionLog:
+    """EVENTS, but the robot finishes wp0 at 33 s, after the human (done at 30 s); /robot/stop 10-13 s;
+    true hands at 11 s (1.0 m from the EE at x 0) and 21 s (0.3 m from the EE at x 0.2)."""
+    log = SessionLog(2, 10.0, wp_names=("wp1", "wp2"), human_tasks=("fasten", "measure"),
+                     robot_tasks=("photo", "photo"), constraints=(ROBOT, HUMAN))
+    for t, kind, wp in EVENTS:
+        log.human_event(t, kind, wp)
+    for t, xyz in zip(*ee_track(), strict=True):
+        log.ee(t, xyz, UP)
+    log.hand(11.0, [0.0, 0.0, 1.0], truth=True)
+    log.hand(21.0, [0.2, 0.3, 0.0], truth=True)
+    log.robot_stop(10.0, True)
+    log.robot_stop(13.0, False)
+    log.robot_goal_done(18.0, 1)
+    log.robot_goal_done(33.0, 0)
+    return log
+
+
+def test_session_log_summary_figures_of_a_hand_made_timeline() -> None:
+    """The session monitor's printed summary (SessionSummary.table) against hand-computed figures.
+
+    Total 10-33 s = 23 s. Human idle: not started 10-11 (1) + wait 20.5-25 (4.5) + finished before the robot
+    30-33 (3) = 8.5 s = 36.96 %. Robot busy: moving 13-17, 22-26, 28-29 (9; before its last task at 33 s)
+    + photos 17-18, 32-33 (2) = 11 s; idle 23 - 11 = 12 s = 52.17 %. Stop true 10-13: 3 s."""
+    summary = _late_robot_log().summary(40.0)
+    m = summary.measures
+    assert m.complete and m.total_s == pytest.approx(23.0)
+    assert m.human_idle_s == pytest.approx(8.5) and m.human_idle_pct == pytest.approx(100 * 8.5 / 23)
+    assert m.robot_idle_s == pytest.approx(12.0) and m.robot_idle_pct == pytest.approx(100 * 12 / 23)
+    assert (m.robot_moving_s, m.robot_task_s, summary.robot_stopped_s) == pytest.approx((9.0, 2.0, 3.0))
+    finished_early = [(iv.start_s, iv.end_s) for iv in summary.intervals if iv.agent == "human" and iv.kind == "finished_early"]
+    assert finished_early == pytest.approx([(20.0, 23.0)])
+    lines = summary.table().splitlines()
+    assert lines[1].split() == ["wp1", "fasten", "2.0", "10.0", "photo", "23.0"]
+    assert lines[2].split() == ["wp2", "measure", "16.0", "20.0", "photo", "8.0"]
+    assert "[   8.0 s] robot finished 'photo' on wp2" in lines
+    assert "[  20.8 s] human done with all tasks" in lines
+    assert "session complete: total 23.0 s" in lines
+    assert ("robot idle 12.0 s (52.2 %; moving 9.0 s, tasks 2.0 s, stop true 3.0 s); human idle 8.5 s (37.0 %)"
+            in lines)
+    assert "hand-EE distance (true hand): min 0.300 m, mean 0.650 m (2 samples)" in lines
+    assert "precedence violations 0, simultaneous work on one WP 0 (0.0 s)" in lines
+    assert not any(line.startswith("hand-EE distance (tracked hand)") for line in lines)   # no tracked samples
+
+
+def test_session_log_keeps_no_hand_samples_after_the_session_ended() -> None:
+    log = _late_robot_log()
+    log.hand(32.0, [0.4, 0.0, 0.0], truth=True)     # before the end (33 s): kept
+    log.hand(34.0, [0.4, 0.0, 0.0], truth=True)     # after it: dropped
+    log.hand(35.0, [0.4, 0.0, 0.0])
+    tl = log.timeline()
+    assert tl.hand_true_t_s.tolist() == [11.0, 21.0, 32.0]
+    assert tl.hand_tracked_t_s.size == 0
+
+
+def test_hand_sample_exactly_ee_timeout_after_the_ee_sample_counts() -> None:
+    # EE sample at 1.0 s; hand samples 0.5 s (= ee_timeout_s, counted) and 0.75 s (> timeout, not) later.
+    d = hand_ee_distances([1.5, 1.75], [[3.0, 4.0, 0.0]] * 2, [1.0], [[0.0, 0.0, 0.0]], 0.5, 0.0, 5.0)
+    assert d.tolist() == pytest.approx([5.0])
+
+
 def test_moving_needs_the_speed_and_consecutive_samples() -> None:
     p = MeasureParams(moving_linear_mps=0.01, moving_angular_radps=0.1, max_sample_gap_s=0.5)
     t = [0.0, 0.1, 0.2, 0.3, 1.3, 1.4]

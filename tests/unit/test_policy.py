@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrc_common.errors import InputError
-from hrc_common.geometry import quat_from_rpy
+from hrc_common.geometry import limit_twist, quat_from_rpy
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy, huber
 
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)  # EE z axis pointing down
@@ -102,6 +102,31 @@ def test_bad_input_raises(belief, possible, match):
 def test_non_unit_quaternion_is_refused():
     with pytest.raises(InputError, match="norm"):
         TwistPolicy(PolicyParams()).compute(np.zeros(3), DOWN * 2, [0.25] * 4, [0], _goals(GOAL_POINTS))
+
+
+def test_limiter_scales_to_the_exact_limit_in_the_same_direction():
+    # Linear (0.3, 0.4, 0) is 0.5 m/s: scaled by 0.2 / 0.5 to (0.12, 0.16, 0); angular (0, 2, 0) rad/s
+    # to (0, 1.07, 0); each part alone (not jointly), so the other part is kept as it is.
+    assert limit_twist([0.3, 0.4, 0.0, 0.0, 2.0, 0.0], 0.2, 1.07, jointly=False) == pytest.approx(
+        [0.12, 0.16, 0.0, 0.0, 1.07, 0.0], abs=1e-12)
+    assert limit_twist([0.3, 0.4, 0.0, 0.0, 0.5, 0.0], 0.2, 1.07, jointly=False) == pytest.approx(
+        [0.12, 0.16, 0.0, 0.0, 0.5, 0.0], abs=1e-12)
+    assert limit_twist([0.1, 0.0, 0.0, 0.0, 2.0, 0.0], 0.2, 1.07, jointly=False) == pytest.approx(
+        [0.1, 0.0, 0.0, 0.0, 1.07, 0.0], abs=1e-12)
+    # Jointly: one scale, the smaller one (0.2 / 0.5 = 0.4 against 1.07 / 2 = 0.535).
+    assert limit_twist([0.3, 0.4, 0.0, 0.0, 2.0, 0.0], 0.2, 1.07, jointly=True) == pytest.approx(
+        [0.12, 0.16, 0.0, 0.0, 0.8, 0.0], abs=1e-12)
+
+
+def test_far_target_twist_is_limited_to_exactly_the_linear_limit():
+    # EE 0.5 m straight above WP 0's goal, same orientation; the human surely on WP 1, WP 0 the only
+    # possible goal: the descent is 0.5 m/s straight down (linear Huber region, cruise 0.5 m/s), limited
+    # to exactly 0.2 m/s, still straight down, no rotation.
+    params = PolicyParams(cruise_linear_mps=0.5, max_linear_mps=0.2)
+    ee = np.array([0.45, -0.3, 0.7])
+    result = TwistPolicy(params).compute(ee, DOWN, np.array([0.0, 1.0, 0.0, 0.0]), [0], _goals(GOAL_POINTS))
+    assert result.twist == pytest.approx([0.0, 0.0, -0.2, 0.0, 0.0, 0.0], abs=1e-12)
+    assert result.target_wp == 0
 
 
 unit = st.floats(-1.0, 1.0)

@@ -81,6 +81,50 @@ def test_bad_hand_sample_is_refused_and_state_is_kept(bad):
     assert after.hand_seq == before.hand_seq + 1
 
 
+def _eq1(start, path, wps, beta):
+    """Eq. 1 by hand (uniform prior, linear cost): P(g) ~ exp(-beta (L + |Q - g| - |S - g|))."""
+    length = sum(np.linalg.norm(np.subtract(b, a)) for a, b in zip(path[:-1], path[1:], strict=True))
+    d_q = np.linalg.norm(wps - path[-1], axis=1)
+    d_s = np.linalg.norm(wps - start, axis=1)
+    w = np.exp(-beta * (length + d_q - d_s))
+    return w / w.sum()
+
+
+def test_a_bad_sample_changes_nothing():
+    # Paper profile (Eq. 1 from S, raw hand): A, B, a NaN sample, C. The NaN is refused and forgotten:
+    # S stays A, no new reach, and the belief is Eq. 1 over the path A -> B -> C.
+    predictor = GoalPredictor(PredictionParams.paper(), TABLE1_WP_XYZ)
+    a = np.array([0.45, 0.0, 0.3])
+    b, c = a + [0.0, 0.05, -0.02], a + [0.0, 0.1, -0.04]
+    predictor.update(0.0, a)
+    predictor.update(1 / 30, b)
+    with pytest.raises(InputError, match="hand position"):
+        predictor.update(2 / 30, [np.nan, 0.0, 0.3])
+    belief = predictor.update(3 / 30, c)
+    assert not belief.new_reach
+    np.testing.assert_allclose(belief.start_point, a, atol=1e-12)
+    np.testing.assert_allclose(belief.probabilities, _eq1(a, [a, b, c], TABLE1_WP_XYZ, 10.0), atol=1e-9)
+    assert belief.hand_seq == 3
+
+
+def test_a_gap_longer_than_max_gap_starts_a_new_reach():
+    # Paper profile: A at 0, B at 1/30 s, then nothing for 0.6 s (> max_gap_s 0.5): C starts a new reach
+    # from C itself, so Eq. 1 has L = 0 and |Q - g| = |S - g|: the uniform prior. A gap of 0.4 s does not.
+    a = np.array([0.45, 0.0, 0.3])
+    b, c = a + [0.0, 0.05, -0.02], a + [0.0, 0.1, -0.04]
+    for gap_s, new in ((0.6, True), (0.4, False)):
+        predictor = GoalPredictor(PredictionParams.paper(), TABLE1_WP_XYZ)
+        predictor.update(0.0, a)
+        predictor.update(1 / 30, b)
+        belief = predictor.update(1 / 30 + gap_s, c)
+        assert belief.new_reach is new
+        if new:
+            np.testing.assert_allclose(belief.start_point, c, atol=1e-12)
+            np.testing.assert_allclose(belief.probabilities, np.full(4, 0.25), atol=1e-12)
+        else:
+            np.testing.assert_allclose(belief.probabilities, _eq1(a, [a, b, c], TABLE1_WP_XYZ, 10.0), atol=1e-9)
+
+
 def _middle_of_row_track():
     # Reach from above WP 0 to above WP 1 (WP 2 lies further along the same line) and rest there.
     rng = np.random.default_rng(0)

@@ -119,6 +119,45 @@ def test_republished_same_constraints_keep_state_new_ones_reset():
     assert goals.state().possible == (0, 1, 2)
 
 
+def test_hold_neither_advances_nor_resets_the_timer():
+    # Above P^T at 0.0, 0.5, 1.0 (timer 1.0); held 1.25..2.0 (stale belief); above again at 2.25:
+    # the held interval counts nothing and resets nothing, so the timer is 1.0 + 0.25 = 1.25 and WP 0
+    # stays under its robot constraint (T_min 2.0). Resetting on hold would give 0.25; crediting the
+    # held interval would give 2.25 and free WP 0.
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    for t in (0.0, 0.5, 1.0):
+        goals.step(t, _belief_on(0))
+    for t in (1.25, 1.5, 1.75, 2.0):
+        held = goals.hold(t)
+        assert held.timers_s[0] == 1.0
+    state = goals.step(2.25, _belief_on(0))
+    assert state.timers_s[0] == 1.25
+    assert state.constraints[0] == 1 and 0 not in state.possible
+
+
+def test_time_going_backwards_adds_nothing():
+    # Timer 1.0 at t = 1.0; a step at 0.5 (clock jumped back) adds max(0, -0.5) = 0; then 1.0 -> 1.5
+    # adds 0.5: timer 1.5 (without the clamp: 1.0 - 0.5 + 0.5 = 1.0).
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    goals.step(0.0, _belief_on(0))
+    assert goals.step(1.0, _belief_on(0)).timers_s[0] == 1.0
+    assert goals.step(0.5, _belief_on(0)).timers_s[0] == 1.0
+    assert goals.step(1.0, _belief_on(0)).timers_s[0] == 1.5
+
+
+def test_each_wp_is_freed_after_its_own_t_min():
+    # T_min 2.0 on WP 0 but 0.5 on WP 3: the human on WP 3 from t = 0 frees it at the first step with
+    # timer > 0.5, i.e. t = 0.75 (timer 0.75); WP 0's T_min would keep it until t = 2.25.
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, [2.0, 1.0, 1.0, 0.5])
+    freed_at = None
+    for k in range(10):
+        state = goals.step(k * DT, _belief_on(3))
+        if freed_at is None and 3 in state.possible:
+            freed_at = k * DT
+    assert freed_at == 0.75
+    assert state.constraints.tolist() == [1, 3, 2, 3]
+
+
 @settings(max_examples=200, deadline=None)
 @given(
     st.lists(st.tuples(st.floats(0.0, 1.0).filter(lambda p: p != 0.9), st.floats(0.001, 0.5)), min_size=1, max_size=80),

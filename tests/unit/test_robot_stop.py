@@ -26,3 +26,9 @@ def test_two_goals_one_under_the_human_moves():
 
 def test_threshold_is_a_parameter():
     assert decide_stop((2,), [0.1, 0.05, 0.8, 0.05], threshold=0.7).stop
+
+
+def test_probability_exactly_at_threshold_does_not_stop():
+    # SPEC 3.3: stop needs P > P^T; P == P^T (0.9 both, the same float) moves on.
+    assert not decide_stop((2,), [0.05, 0.05, 0.9, 0.0], threshold=0.9).stop
+    assert decide_stop((2,), [0.05, 0.0, 0.95, 0.0], threshold=0.9).stop

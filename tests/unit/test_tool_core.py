@@ -14,6 +14,9 @@ from hrc_tool.tool.core import (
     BeliefOut,
     GoalStep,
     GoalStepParams,
+    StopOut,
+    StopStep,
+    StopStepParams,
     ToolCore,
     ToolInputs,
     ToolParams,
@@ -348,3 +351,64 @@ def test_a_workpiece_array_of_another_length_is_refused_and_the_beliefs_keep_the
     out = core.step(0.01, ToolInputs(workpieces_xyz=WP_XYZ[:3], hands=[(WP_XYZ[1] + [0.0, 0.0, 0.05], None)]))
     assert any("3 poses, but this session has 4 WPs" in e for e in out.errors), out.errors
     assert [b.probabilities.shape for b in out.beliefs] == [(4,)]
+
+
+def test_stop_step_stops_on_a_goal_index_outside_the_belief() -> None:
+    step = StopStep(StopStepParams())
+    step.belief_in(0.0, [0.5, 0.5])
+    step.goals_in(0.0, (0, 3))              # WP 3 does not exist in a belief over 2 WPs
+    out = step.cycle(0.1)
+    assert out.stop and out.reason == "possible goals [0, 3] do not fit a belief over 2 WPs"
+    step.goals_in(0.2, (0, 1))
+    assert not step.cycle(0.2).stop         # two possible goals, fitting: move
+
+
+def test_stop_step_stops_on_a_missing_or_stale_input() -> None:
+    step = StopStep(StopStepParams())
+    assert step.cycle(0.0) == StopOut(True, "no possible robot goals yet")
+    step.goals_in(0.0, (0, 1))
+    assert step.cycle(0.0) == StopOut(True, "no human goal belief yet")
+    step.belief_in(0.0, [0.5, 0.5])
+    assert not step.cycle(0.5).stop          # 0.5 s old: not older than the 0.5 s timeouts
+    step.goals_in(0.25, (0, 1))
+    out = step.cycle(0.625)                  # belief 0.625 s old, goals 0.375 s
+    assert out.stop and out.reason == "human goal belief stale (0.62 s old > 0.5 s)"
+    step.belief_in(0.625, [0.5, 0.5])
+    out = step.cycle(0.875)                  # goals 0.625 s old
+    assert out.stop and out.reason == "possible robot goals stale (0.62 s old > 0.5 s)"
+
+
+def _fresh_twist_step(skip: str = "", old: str = "", old_t: float = 0.0, t: float = 0.5) -> TwistStep:
+    """A TwistStep with every input fed at ``t`` but ``old`` (fed at ``old_t``) and ``skip`` (never fed).
+    Human surely on WP 0, WP 1 the only possible goal, EE away from it: a moving twist when all is fresh."""
+    step = TwistStep(TwistStepParams())
+    feeds = {
+        "ee": lambda now: step.ee_pose(now, [0.3, 0.0, 0.4], DOWN),
+        "goal_poses": lambda now: step.goal_poses_in(now, GOALS),
+        "goals": lambda now: step.goals_in(now, (1,)),
+        "stop": lambda now: step.stop_in(now, False),
+        "belief": lambda now: step.belief_in(now, [0.97, 0.01, 0.01, 0.01], seq=7),
+    }
+    for name, feed in feeds.items():
+        if name != skip:
+            assert feed(old_t if name == old else t) == ""
+    return step
+
+
+def test_twist_step_zero_on_every_missing_or_stale_input() -> None:
+    out, err = _fresh_twist_step().cycle(0.5)
+    assert not out.zero and out.target_wp == 1 and np.linalg.norm(out.twist[:3]) > 0.05 and err == ""
+    names = {"ee": "robot/ee_pose", "goal_poses": "robot goal poses", "goals": "possible robot goals",
+             "stop": "robot stop", "belief": "human goal belief"}
+    for key, name in names.items():
+        out, _ = _fresh_twist_step(skip=key).cycle(0.5)
+        assert out.zero and not np.any(out.twist) and out.reason == f"no {name} yet" and out.waiting == out.reason
+    # Stale: the EE pose after 0.2 s, belief, possible goals and stop after 0.5 s (goal poses are latched:
+    # never stale).
+    for key, name, age, limit in (("ee", "robot/ee_pose", 0.25, 0.2), ("goals", "possible robot goals", 0.75, 0.5),
+                                  ("stop", "robot stop", 0.75, 0.5), ("belief", "human goal belief", 0.75, 0.5)):
+        out, _ = _fresh_twist_step(old=key, old_t=1.0 - age, t=1.0).cycle(1.0)
+        assert out.zero and not np.any(out.twist), key
+        assert out.reason == f"{name} stale ({age:.2f} s old > {limit} s)"
+    out, _ = _fresh_twist_step(old="goal_poses", old_t=0.0, t=100.0).cycle(100.0)
+    assert not out.zero
