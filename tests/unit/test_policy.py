@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from hrc_common.errors import InputError
 from hrc_common.geometry import limit_twist, quat_from_rpy
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy, huber
+from tests.property_budget import examples
 
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)  # EE z axis pointing down
 
@@ -132,23 +133,56 @@ def test_far_target_twist_is_limited_to_exactly_the_linear_limit():
 unit = st.floats(-1.0, 1.0)
 
 
-@settings(max_examples=300, deadline=None)
-@given(
-    st.tuples(unit, unit, unit),
-    st.tuples(unit, unit, unit, unit).filter(lambda q: np.linalg.norm(q) > 0.1),
-    st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4).filter(lambda b: sum(b) > 0.01),
-    st.sets(st.integers(0, 3)),
-    st.floats(0.04, 0.2),
-    st.floats(0.16, 1.07),
-)
-def test_twist_never_exceeds_its_limits(ee, q, b, possible, vmax, wmax):
-    params = PolicyParams(max_linear_mps=vmax, max_angular_radps=wmax, cruise_linear_mps=5.0, cruise_angular_radps=5.0)
-    q = np.array(q) / np.linalg.norm(q)
-    b = np.array(b) / np.sum(b)
-    twist = TwistPolicy(params).compute(np.array(ee), q, b, sorted(possible), _goals(GOAL_POINTS)).twist
-    assert np.all(np.isfinite(twist))
-    assert np.linalg.norm(twist[:3]) <= vmax + 1e-12
-    assert np.linalg.norm(twist[3:]) <= wmax + 1e-12
+def _check_part(limited, raw, limit, name):
+    """One part (linear or angular) of a limited twist against the unlimited one: untouched within the
+    limit; otherwise exactly at the limit, in the same direction. Returns whether the limiter was active."""
+    raw_norm = float(np.linalg.norm(raw))
+    if raw_norm <= limit:
+        np.testing.assert_allclose(limited, raw, atol=1e-12, err_msg=name)
+        return False
+    assert float(np.linalg.norm(limited)) == pytest.approx(limit, rel=1e-12), name
+    assert float(np.dot(limited, raw)) == pytest.approx(limit * raw_norm, rel=1e-9), name   # cos = 1
+    return True
+
+
+def test_twist_never_exceeds_its_limits_and_keeps_its_direction():
+    """The policy's twist against the same policy with the limits lifted (the unlimited twist): each part is
+    untouched within its limit, else scaled to exactly the limit in its own direction. The strategy puts the
+    EE 0-0.6 m from the goals and draws the cruise speeds across the limits, so that the linear and the
+    angular limiter are each active in a good share of the examples (counted)."""
+    seen = {"examples": 0, "linear": 0, "angular": 0, "both": 0, "neither": 0}
+    coord = st.floats(-0.6, 0.6)
+
+    @settings(max_examples=examples(300), deadline=None)
+    @given(
+        st.tuples(coord, coord, st.floats(0.0, 0.8)),
+        st.tuples(unit, unit, unit, unit).filter(lambda q: np.linalg.norm(q) > 0.1),
+        st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4).filter(lambda b: sum(b) > 0.01),
+        st.sets(st.integers(0, 3), min_size=1),
+        st.floats(0.04, 0.2), st.floats(0.16, 1.07),      # the JACO2's settable limits
+        st.floats(0.01, 0.6), st.floats(0.05, 3.0),       # cruise speeds, below and above them
+    )
+    def check(ee, q, b, possible, vmax, wmax, cruise_v, cruise_w):
+        q = np.array(q) / np.linalg.norm(q)
+        b = np.array(b) / np.sum(b)
+        common = dict(cruise_linear_mps=cruise_v, cruise_angular_radps=cruise_w)
+        limited = TwistPolicy(PolicyParams(max_linear_mps=vmax, max_angular_radps=wmax, **common))
+        unlimited = TwistPolicy(PolicyParams(max_linear_mps=1e6, max_angular_radps=1e6, **common))
+        args = (np.array(ee), q, b, sorted(possible), _goals(GOAL_POINTS))
+        twist, raw = limited.compute(*args).twist, unlimited.compute(*args).twist
+        assert np.all(np.isfinite(twist))
+        lin = _check_part(twist[:3], raw[:3], vmax, "linear")
+        ang = _check_part(twist[3:], raw[3:], wmax, "angular")
+        seen["examples"] += 1
+        seen["linear"] += lin
+        seen["angular"] += ang
+        seen["both"] += lin and ang
+        seen["neither"] += not (lin or ang)
+        event(f"limiter active: linear {lin}, angular {ang}")
+
+    check()
+    n = seen["examples"]
+    assert min(seen["linear"], seen["angular"]) >= 0.25 * n and seen["both"] >= 0.1 * n and seen["neither"] >= 0.05 * n, seen
 
 
 def test_near_its_target_the_robot_commits_instead_of_stalling_between_hypotheses():

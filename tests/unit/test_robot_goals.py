@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings, target
 from hypothesis import strategies as st
 
 from hrc_common.errors import InputError
 from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
+from tests.property_budget import examples
 
 # Table 1: WP1 robot constraint, WP2 free, WP3 human constraint, WP4 robot constraint.
 TABLE1_CODES = np.array([1, 3, 2, 1])
@@ -158,27 +159,72 @@ def test_each_wp_is_freed_after_its_own_t_min():
     assert state.constraints.tolist() == [1, 3, 2, 3]
 
 
-@settings(max_examples=200, deadline=None)
-@given(
-    st.lists(st.tuples(st.floats(0.0, 1.0).filter(lambda p: p != 0.9), st.floats(0.001, 0.5)), min_size=1, max_size=80),
-    st.sampled_from(["continuous", "cumulative"]),
-)
-def test_robot_constraint_wp_never_possible_before_its_timer_ran_t_min(samples, mode):
-    # Independent reference: spans of runs of consecutive steps with P > P^T, up to each step.
-    t_min = 0.7
-    goals = PossibleRobotGoals(RobotGoalParams(timer_mode=mode), [1, 3], [t_min, 1.0])
-    t, spans, run_start = 0.0, [], None
-    for p0, dt in samples:
+P_T = 0.9
+
+
+@st.composite
+def runs_around_the_threshold(draw):
+    """(P(WP 0), dt) samples in runs: above P^T for 2-16 steps or below it for 1-6, steps of 0.04-0.3 s,
+    the last run above.
+    Runs long enough to free the constraint (T_min 0.7 s) come up in most examples, and in cumulative mode
+    short runs add up across dips; P exactly P^T is left to the hand-computed test."""
+    samples = []
+    for above in [draw(st.booleans()), *draw(st.lists(st.booleans(), min_size=1, max_size=10)), True]:
+        n = draw(st.integers(2, 16) if above else st.integers(1, 6))
+        dt = draw(st.floats(0.04, 0.3))
+        p = draw(st.floats(P_T, 1.0, exclude_min=True) if above else st.floats(0.0, P_T, exclude_max=True))
+        samples.extend([(p, dt)] * n)
+    return samples
+
+
+def _reference_timer(samples, mode):
+    """Independent model of Algorithm I's timer: per step, the time since the current run above P^T began
+    (continuous) or the summed spans of all runs so far (cumulative); a run spans its first to last step."""
+    t, spans, run_start, out = 0.0, [], None, []
+    for p, dt in samples:
         t += dt
-        if p0 > 0.9:
+        if p > P_T:
             run_start = t if run_start is None else run_start
-            current = spans + [t - run_start]
+            current = t - run_start
+            out.append((t, current if mode == "continuous" else sum(spans) + current))
         else:
             if run_start is not None:
-                spans.append(current[-1])
-            run_start, current = None, list(spans)
-        state = goals.step(t, [p0, 1.0 - p0])
-        if 0 in state.possible:
-            credited = max(current, default=0.0) if mode == "continuous" else sum(current)
-            assert credited > t_min - 1e-9
-            return
+                spans.append(last - run_start)
+            run_start = None
+            out.append((t, 0.0 if mode == "continuous" else sum(spans)))
+        last = t
+    return out
+
+
+def test_robot_constraint_wp_is_freed_exactly_when_its_timer_exceeds_t_min():
+    """Against the reference model, at every step: the timer (while under the constraint), and the WP
+    freed at the first step whose timer exceeds T_min, not before. Counts that the examples reach that."""
+    t_min = 0.7
+    seen = {"examples": 0, "freed": 0, "freed_after_a_dip": 0}
+
+    @settings(max_examples=examples(200), deadline=None)
+    @given(runs_around_the_threshold(), st.sampled_from(["continuous", "cumulative"]))
+    def check(samples, mode):
+        goals = PossibleRobotGoals(RobotGoalParams(timer_mode=mode), [1, 3], [t_min, 1.0])
+        freed, dips = False, 0
+        for (p0, _), (t, timer) in zip(samples, _reference_timer(samples, mode), strict=True):
+            dips += p0 < P_T
+            state = goals.step(t, [p0, 1.0 - p0])
+            if abs(timer - t_min) < 1e-9:
+                return   # float rounding decides this step; the hand-computed timelines cover equality
+            if timer > t_min:
+                assert 0 in state.possible and state.constraints[0] == 3
+                freed = True
+                break
+            assert 0 not in state.possible and state.timers_s[0] == pytest.approx(timer, abs=1e-9)
+        seen["examples"] += 1
+        seen["freed"] += freed
+        seen["freed_after_a_dip"] += freed and dips > 0
+        event("freed" if freed else "not freed")
+        target(float(freed), label="freed")
+
+    check()
+    # The strategy must exercise the interesting case: most examples free the constraint, some after a dip.
+    assert seen["freed"] >= 0.5 * seen["examples"], seen
+    assert seen["freed_after_a_dip"] >= 0.1 * seen["examples"], seen
+    assert seen["examples"] - seen["freed"] >= 0.1 * seen["examples"], seen   # and some that must not be freed
