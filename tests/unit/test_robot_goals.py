@@ -180,7 +180,8 @@ def runs_around_the_threshold(draw):
 def _reference_timer(samples, mode):
     """Independent model of Algorithm I's timer: per step, the time since the current run above P^T began
     (continuous) or the summed spans of all runs so far (cumulative); a run spans its first to last step."""
-    t, spans, run_start, out = 0.0, [], None, []
+    t, last, spans, out = 0.0, 0.0, [], []
+    run_start: float | None = None
     for p, dt in samples:
         t += dt
         if p > P_T:
