@@ -4,6 +4,8 @@
 robot_sim:
   rate_hz: 100.0                 # Hz, control loop and sim-clock step (JACO2 DSP loop: 10 ms)
   watchdog_s: 0.1                # s, no twist for longer -> the arm ramps to a stop (real driver: 100 Hz commands)
+  stop_timeout_s: 0.5            # s, a robot/stop older than this (its source went silent) holds the arm still until a
+                                 # fresh one; never received (Algorithm 2 has no stop): the twist alone moves the arm
   damping: 0.02                  # DLS damping of the resolved-rate control (dimensionless)
   max_linear_mps: 0.2            # m/s, JACO2 Cartesian limit (settable 0.04-0.2)
   max_angular_radps: 1.07          # rad/s, JACO2 (settable 0.16-1.07)

@@ -38,7 +38,7 @@ from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.render import RenderOptions
-from hrc_tool.sim.robot_action import RobotAction
+from hrc_tool.sim.robot_action import RobotAction, StopSignal
 from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
 
 GT_WP_TOPIC = "sim/workpieces/poses"
@@ -129,7 +129,12 @@ class RobotSimNode:
         self.lock = threading.Lock()
         self.sim_t = 0.0
         self.action = RobotAction(self.world, self.arm_params, self.photo_params)
-        self.stop = False
+        try:
+            self.stop = StopSignal(float(param("stop_timeout_s", 0.5)))
+        except ValueError as exc:
+            rospy.logfatal(f"{rospy.get_name()}: invalid parameter ~stop_timeout_s: {exc}")
+            raise SystemExit(2) from exc
+        self.stop_stale = False   # the last robot/stop is older than stop_timeout_s: the arm is held
         self.possible: tuple[int, ...] = ()
         self.goal_poses: list[tuple[FloatArray, FloatArray]] | None = None
 
@@ -184,7 +189,7 @@ class RobotSimNode:
 
     def on_stop(self, msg: RobotStop) -> None:
         with self.lock:
-            self.stop = bool(msg.stop)
+            self.stop.set(self.sim_t, bool(msg.stop))
 
     def on_possible(self, msg: PossibleGoals) -> None:
         with self.lock:
@@ -248,8 +253,15 @@ class RobotSimNode:
             wall0 = time.monotonic()
         while not rospy.is_shutdown():
             with self.lock:
-                step = self.action.step(self.sim_t, self.stop, self.possible, self.goal_poses)
+                stop, stale = self.stop.state(self.sim_t)
+                step = self.action.step(self.sim_t, stop, self.possible, self.goal_poses)
                 self.sim_t = step.t_s
+            if bool(stale) != self.stop_stale:
+                if stale:
+                    rospy.logwarn(f"{rospy.get_name()}: {stale}: holding the arm still until robot/stop is fresh again")
+                else:
+                    rospy.loginfo(f"{rospy.get_name()}: robot/stop fresh again")
+                self.stop_stale = bool(stale)
             t = self.sim_t
             self.clock_pub.publish(Clock(clock=_stamp(t)))
             publish_tf = t >= next_tf

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from numpy.typing import ArrayLike
 
 from hrc_common.geometry import FloatArray, matrix_to_quat
+from hrc_common.stamped import Stamped
 from hrc_tool.sim.arm import ArmController, ArmParams
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
 from hrc_tool.sim.world import Frame, StationWorld
@@ -36,6 +37,30 @@ class RobotActionStep:
     @property
     def ee_quat(self) -> FloatArray:
         return matrix_to_quat(self.T_base_ee[:3, :3])
+
+
+class StopSignal:
+    """The robot action module's view of ``/robot/stop``: the last value, and what to do once it is old.
+
+    Never received: no stop (a controller without one, such as Algorithm 2, moves the arm by its twist
+    alone). Received: that value while it is at most ``timeout_s`` old (s, the caller's clock); older, the
+    source has gone silent mid-session, so the last word of the safety signal is no longer known: stop
+    (hold still) until a fresh one arrives, rather than hold the last value for ever."""
+
+    def __init__(self, timeout_s: float) -> None:
+        if not timeout_s > 0.0:
+            raise ValueError(f"stop_timeout_s must be > 0, got {timeout_s}")
+        self._last: Stamped[bool] = Stamped(timeout_s)
+
+    def set(self, now: float, stop: bool) -> None:
+        self._last.set(bool(stop), now)
+
+    def state(self, now: float) -> tuple[bool, str]:
+        """(stop, why): why is '' for a fresh value or none ever received, else the staleness."""
+        if self._last.value is None:
+            return False, ""
+        problem = self._last.problem("robot/stop", now)
+        return (True, problem) if problem else (self._last.value, "")
 
 
 class RobotAction:
