@@ -24,7 +24,7 @@ from std_msgs.msg import Float64MultiArray, Int32
 from hrc_common.geometry import quat_angle, rotation_vector_between
 from hrc_common.scene import load_scene
 from hrc_tool.human.skeleton import JOINT_NAMES
-from hrc_tool.msg import PoseArrays, PossibleGoals, Skeleton
+from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop, Skeleton
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
 
@@ -124,6 +124,19 @@ class TwistSource:
             self.pub.publish(Float64MultiArray(data=list(self.twist)))
 
 
+class StopSource:
+    """Publishes /robot/stop = ``self.stop`` every 10 ms of sim time while it is not None."""
+
+    def __init__(self) -> None:
+        self.pub = rospy.Publisher("robot/stop", RobotStop, queue_size=10, tcp_nodelay=True)
+        self.stop: bool | None = None
+        self.timer = rospy.Timer(rospy.Duration(0.01), self._tick)
+
+    def _tick(self, _event) -> None:
+        if self.stop is not None:
+            self.pub.publish(RobotStop(stop=self.stop, reason="test"))
+
+
 def sleep_sim(duration_s: float) -> None:
     end = rospy.get_time() + duration_s
     while not rospy.is_shutdown() and rospy.get_time() < end:
@@ -143,8 +156,16 @@ def twist_phases() -> dict:
         ("nan", [float("nan"), 0.0, 0.0, 0.0, 0.0, 0.0], 1.0),
         ("resume", [0.0, 0.0, 0.05, 0.0, 0.0, 0.0], 0.6),
         ("oversized", [50.0, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0),
+        # /robot/stop, with a valid twist throughout: stop, go, the stop source silent, back.
+        ("stop_true", [0.0, 0.0, 0.05, 0.0, 0.0, 0.0], 0.8),
+        ("stop_false", [0.0, 0.0, -0.05, 0.0, 0.0, 0.0], 0.8),
+        ("stop_silent", [0.0, 0.0, -0.05, 0.0, 0.0, 0.0], 1.5),
+        ("stop_back", [0.0, 0.0, 0.05, 0.0, 0.0, 0.0], 0.8),
     ]
+    stops = {"stop_true": True, "stop_false": False, "stop_silent": None, "stop_back": False}
+    stop_src = StopSource()
     for name, twist, duration in phases:
+        stop_src.stop = stops.get(name)
         src.twist = twist
         marks[name] = rospy.get_time()
         sleep_sim(duration)

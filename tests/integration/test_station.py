@@ -41,7 +41,7 @@ def window(rows: list, t0: float, t1: float) -> np.ndarray:
     return arr[(arr[:, 0] >= t0) & (arr[:, 0] <= t1)]
 
 
-def test_twist_execution_in_sim_time_limits_watchdog_and_bad_twists(ros) -> None:
+def test_twist_execution_in_sim_time_limits_watchdog_bad_twists_and_a_silent_stop(ros) -> None:
     ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, "real_time_factor:=1.0")
     r = drive(ros, "twist_phases")
     m, ee = r["marks"], r["ee"]
@@ -80,6 +80,19 @@ def test_twist_execution_in_sim_time_limits_watchdog_and_bad_twists(ros) -> None
     # ... and the robot keeps working: a valid twist after the NaNs moves it again.
     resumed = window(ee, m["resume"] + 0.3, m["resume_end"])
     assert resumed[-1, 3] - resumed[0, 3] > 0.01
+
+    # /robot/stop: obeyed while fresh; once its source falls silent, held only for stop_timeout_s (0.5 s), then
+    # the arm holds still (not for ever on the last "go"); a fresh stop = false moves it again.
+    held = window(ee, m["stop_true"] + 0.3, m["stop_true_end"])
+    assert np.abs(held[:, 1:4] - held[0, 1:4]).max() < 1e-5
+    going = window(ee, m["stop_false"] + 0.3, m["stop_false_end"])
+    assert going[0, 3] - going[-1, 3] > 0.01
+    silent = window(ee, m["stop_silent"], m["stop_silent_end"])
+    still = window(ee, m["stop_silent"] + 0.5 + 0.1 + 0.2, m["stop_silent_end"])   # timeout, ramp, delivery slack
+    assert silent[0, 3] - still[0, 3] > 0.01 and np.abs(still[:, 1:4] - still[0, 1:4]).max() < 1e-5
+    back = window(ee, m["stop_back"] + 0.3, m["stop_back_end"])
+    assert back[-1, 3] - back[0, 3] > 0.01
+    assert "robot/stop stale" in _log_with(ros, "robot/stop fresh again")
 
 
 def test_reaching_a_goal_pose_yields_exactly_one_goal_done_and_a_photo(ros) -> None:

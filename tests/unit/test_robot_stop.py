@@ -1,5 +1,9 @@
 """Robot stop: the cases of SPEC 3.3."""
 
+import dataclasses
+
+import pytest
+
 from hrc_tool.tool.robot_stop import decide_stop
 
 
@@ -32,3 +36,15 @@ def test_probability_exactly_at_threshold_does_not_stop():
     # SPEC 3.3: stop needs P > P^T; P == P^T (0.9 both, the same float) moves on.
     assert not decide_stop((2,), [0.05, 0.05, 0.9, 0.0], threshold=0.9).stop
     assert decide_stop((2,), [0.05, 0.0, 0.95, 0.0], threshold=0.9).stop
+
+
+def test_two_goals_the_first_under_the_human_moves():
+    # Only a single possible goal can be "the human's": with two, the robot has somewhere else to go,
+    # whichever of them is listed first.
+    assert not decide_stop((2, 1), [0.02, 0.02, 0.94, 0.02]).stop
+
+
+def test_the_decision_is_immutable():
+    decision = decide_stop((), [0.5, 0.5])
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'stop'"):
+        decision.stop = False  # type: ignore[misc]
