@@ -263,6 +263,47 @@ def scenario_kill_9_mid_dwell(node: str = "/human_goal_prediction", t_min: float
         return {"marks": marks, "timers": list(timers), **rec.data}
 
 
+def scenario_safety_paths() -> dict:
+    """Each input of the safety gates taken away in turn, with a valid phase between: the EE pose, the hand
+    (so the belief), a belief over the wrong number of WPs, then robot_goal and robot_stop SIGKILLed
+    (tool.launch respawns them). The hand rests over WP 2 (free), so with everything present the robot moves."""
+    rec = Recorder()
+    inputs = Inputs([2.0, 1.0, 1.0, 2.0], [0.45, -0.22, 0.30])
+    rec.wait_for("goals")
+    rec.wait_for("status")
+    hand = convert.make_pose(inputs.scene.wp_positions()[1] + [0, 0, 0.085], np.array([0, 0, 0, 1.0]))
+    belief_pub = rospy.Publisher("human/goal_belief", GoalBelief, queue_size=10)
+    two_wps = GoalBelief(probabilities=[0.5, 0.5], most_likely=0, hand_seq=1)
+    marks: dict[str, float] = {}
+
+    def phase(name: str, seconds: float, hand_on: bool = True, action=None) -> None:
+        marks[name] = rospy.get_time()
+        end = marks[name] + seconds
+        while rospy.get_time() < end:
+            if hand_on:
+                inputs.hand.publish(hand)
+            if action:
+                action()
+            rospy.sleep(1 / 30)
+        marks[name + "_end"] = rospy.get_time()
+
+    phase("valid", 2.0)
+    inputs.ee_timer.shutdown()
+    phase("no_ee", 1.2)
+    inputs.ee_timer = rospy.Timer(rospy.Duration(0.01), lambda _e: inputs.ee.publish(inputs.ee_pose))
+    phase("valid_after_ee", 1.2)
+    phase("no_hand", 1.2, hand_on=False)
+    phase("valid_after_hand", 1.2)
+    phase("two_wp_belief", 1.2, hand_on=False, action=lambda: belief_pub.publish(two_wps))
+    phase("valid_after_belief", 1.5)
+    for node in ("robot_goal", "robot_stop"):
+        marks[f"kill_{node}"] = rospy.get_time()
+        marks[f"pid_{node}"] = kill_9(node)
+        phase(f"after_kill_{node}", 6.0)
+    with rec.lock:
+        return {"marks": marks, **rec.data}
+
+
 if __name__ == "__main__":
     name, out = sys.argv[1], sys.argv[2]
     kwargs = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {}

@@ -142,3 +142,52 @@ def test_stamped_hand_time_source_uses_the_tracker_stamps_of_bursty_samples(ros)
     errors = [m for t, _, m in r["errors"] if t >= r["marks"]["stale"]]
     assert any("not after the previous" in m for m in errors), errors
     assert len(belief_stamps) == len(r["sent"])
+
+
+def _gap(rows, after):
+    """(last time before the longest gap after ``after``, first time after it) of a message stream."""
+    t = np.array([r[0] for r in rows if r[0] >= after - 1.0])
+    k = int(np.argmax(np.diff(t)))
+    return t[k], t[k + 1]
+
+
+def test_every_missing_or_stale_input_stops_the_robot_and_zeroes_the_twist(ros):
+    """One launch, one phase per safety path; in each, after the 0.5 s timeouts (0.2 s for the EE pose), every
+    twist is zero and its status names the input, robot_stop says stop where its own inputs are concerned,
+    and between the phases the robot moves again."""
+    ros.launch("hrc_tool", "tool.launch")
+    r = ros.drive("safety_paths", timeout_s=150.0)
+    m = r["marks"]
+
+    def moving(phase):
+        rows = _between(r["status"], m[phase] + 0.8, m[phase + "_end"])
+        assert rows and not rows[-1][1], (phase, rows[-1:])
+        assert np.linalg.norm(_between(r["twist"], m[phase] + 0.8, m[phase + "_end"])[-1][:3]) > 0.01, phase
+
+    def zero_with(t_a, t_b, reason, stop_reason=None):
+        status = _between(r["status"], t_a, t_b)
+        twists = _between(r["twist"], t_a, t_b)
+        assert status and twists, reason
+        assert all(s[1] and reason in s[2] for s in status), (reason, [s for s in status if not (s[1] and reason in s[2])][:3])
+        assert not np.any(twists), reason
+        if stop_reason is not None:
+            stops = _between(r["stop"], t_a, t_b)
+            assert stops and all(st[0] and stop_reason in st[1] for st in stops), \
+                (stop_reason, [st for st in stops if not (st[0] and stop_reason in st[1])][:3])
+
+    moving("valid")
+    zero_with(m["no_ee"] + 0.5, m["no_ee_end"], "robot/ee_pose stale")
+    moving("valid_after_ee")
+    zero_with(m["no_hand"] + 0.8, m["no_hand_end"], "stale", stop_reason="human goal belief stale")
+    moving("valid_after_hand")
+    # A belief over 2 WPs for a 4-WP task: the possible goals [1, 2] do not fit it -> stop.
+    zero_with(m["two_wp_belief"] + 0.5, m["two_wp_belief_end"], "", stop_reason="do not fit a belief over 2 WPs")
+    moving("valid_after_belief")
+    # robot_goal down: the possible goals go stale (robot_stop stops); robot_stop down: its stop goes stale.
+    # (The window ends 0.1 s before the recorder hears the respawned node: the tool nodes may hear it first.)
+    last, back = _gap(r["goals"], m["kill_robot_goal"])
+    zero_with(last + 0.6, back - 0.1, "", stop_reason="possible robot goals stale")
+    moving("after_kill_robot_goal")
+    last, back = _gap(r["stop"], m["kill_robot_stop"])
+    zero_with(last + 0.6, back - 0.1, "robot stop stale")
+    moving("after_kill_robot_stop")

@@ -32,7 +32,7 @@ def test_fixed_order_puts_human_constraints_first_then_scene_order() -> None:
     assert fixed_order(TABLE1) == (2, 0, 1, 3)
     assert fixed_order((3, 3, 3)) == (0, 1, 2)
     assert fixed_order(TABLE1, (3, 2, 1, 0)) == (3, 2, 1, 0)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"baseline order \[0, 1, 1, 3\] is not a permutation of the 4 WPs"):
         fixed_order(TABLE1, (0, 1, 1, 3))
 
 

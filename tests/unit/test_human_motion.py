@@ -153,7 +153,7 @@ def test_goal_done_between_frames_is_not_lost() -> None:
     assert source.step(0.01, goal_done=[wp]) == []  # no frame due yet
     source.step(1 / 30)
     assert source.participant.robot_done[wp]
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="participant source: time is not finite"):
         source.step(float("nan"))
 
 
@@ -196,10 +196,13 @@ def test_human_yaml_documents_the_default_population() -> None:
     assert changed.noise.sigma_m == 0.02 and changed.base.reach_duration_s == (0.6, 1.2)
 
 
-@pytest.mark.parametrize("bad", [{"speed": 1.0}, {"noise": {"sigma": 0.1}}, {"base": {"handedness": "both"}},
-                                 {"speed_factor_range": 3}, {"noise": 5}])
-def test_bad_population_config_is_rejected(bad: dict) -> None:
-    with pytest.raises(InputError):
+@pytest.mark.parametrize(("bad", "match"), [
+    ({"speed": 1.0}, r"population: unknown key\(s\) \['speed'\]"), ({"noise": {"sigma": 0.1}}, r"population.noise: unknown key\(s\) \['sigma'\]"),
+    ({"base": {"handedness": "both"}}, "handedness must be 'left' or 'right', got 'both'"),
+    ({"speed_factor_range": 3}, "population.speed_factor_range: expected a list, got 3"),
+    ({"noise": 5}, "population.noise: expected a mapping, got 5")])
+def test_bad_population_config_is_rejected(bad: dict, match: str) -> None:
+    with pytest.raises(InputError, match=match):
         population_from_config(bad)
 
 
@@ -219,7 +222,7 @@ def test_seeds_give_different_participants_reproducibly() -> None:
     assert len({p.speed_factor for p in params}) == 40
     assert {p.handedness for p in params} == {"left", "right"}
     assert len({p.order_preference for p in params}) > 3
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="participant seed must be a non-negative integer, got -1"):
         make_participant(scene, -1)
 
 
@@ -266,7 +269,7 @@ def test_skewed_fraction_is_min_jerk_at_order_4_and_peaks_where_asked() -> None:
         assert s[0] == 0.0 and s[-1] == pytest.approx(1.0) and np.all(np.diff(s) >= 0)
         speed = np.diff(s)
         assert (np.argmax(speed) + 0.5) / 200 == pytest.approx(peak, abs=0.01)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="speed profile: need 0 < peak_fraction < 1"):
         skewed_fraction(tau, 1.0, 4.0)
 
 

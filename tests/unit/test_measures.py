@@ -214,17 +214,17 @@ def test_summary_json_keeps_the_measures_at_the_top_level() -> None:
 
 def test_bad_inputs_are_rejected() -> None:
     log = SessionLog(2, 0.0)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"human task_completed: index 5 out of range 0\.\.1"):
         log.human_event(1.0, "task_completed", 5)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="session log: unknown human event 'dancing'"):
         log.human_event(1.0, "dancing", 0)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"goal_done: index -1 out of range 0\.\.1"):
         log.robot_goal_done(1.0, -1)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="hand position: contains NaN or infinite values"):
         log.hand(1.0, [float("nan"), 0.0, 0.0])
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="session log: wp_names has 1 entries for 2 WPs"):
         SessionLog(2, 0.0, wp_names=["only one"])
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"constraints: unknown code\(s\) \[7\]"):
         SessionLog(2, 0.0, constraints=(1, 7))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="photo_hold_s must be a positive number, got 0.0"):
         MeasureParams(photo_hold_s=0.0)

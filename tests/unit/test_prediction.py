@@ -71,11 +71,13 @@ def test_probabilities_sum_to_one_and_stay_finite(points, cost, beta):
         assert belief.probabilities.sum() == pytest.approx(1.0, abs=1e-9)
 
 
-@pytest.mark.parametrize("bad", [[np.nan, 0, 0], [0, np.inf, 0], [0, 0]])
-def test_bad_hand_sample_is_refused_and_state_is_kept(bad):
+@pytest.mark.parametrize(("bad", "match"), [([np.nan, 0, 0], "hand position: contains NaN or infinite values"),
+                                           ([0, np.inf, 0], "hand position: contains NaN or infinite values"),
+                                           ([0, 0], r"hand position: expected shape \(3,\), got \(2,\)")])
+def test_bad_hand_sample_is_refused_and_state_is_kept(bad, match):
     predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
     before = predictor.update(0.0, TABLE1_WP_XYZ[1] + [0, 0, 0.08])
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=match):
         predictor.update(0.03, bad)
     after = predictor.update(0.06, TABLE1_WP_XYZ[1] + [0, 0, 0.08])
     assert after.hand_seq == before.hand_seq + 1

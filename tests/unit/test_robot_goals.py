@@ -87,13 +87,15 @@ def test_all_done():
     assert goals.step(0.0, np.full(4, 0.25)).all_done
 
 
-@pytest.mark.parametrize("bad", [[0.5, 0.5], [np.nan, 0.5, 0.25, 0.25], [0.9, 0.9, 0.1, 0.1]])
-def test_bad_belief_is_refused_without_losing_state(bad):
+@pytest.mark.parametrize(("bad", "match"), [([0.5, 0.5], "goal probabilities: 2 values for 4 workpieces"),
+                                           ([np.nan, 0.5, 0.25, 0.25], "goal probabilities: contains NaN or infinite values"),
+                                           ([0.9, 0.9, 0.1, 0.1], r"goal probabilities: must be >= 0 and sum to 1 \(sum 2.0000\)")])
+def test_bad_belief_is_refused_without_losing_state(bad, match):
     goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
     for k in range(13):
         goals.step(k * DT, _belief_on(0))
     goals.goal_done(1)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=match):
         goals.step(3.5, bad)
     state = goals.hold(3.5)
     assert state.constraints[0] == 3 and state.done[1]

@@ -105,7 +105,7 @@ def test_corrupt_npz_bytes_raise(tmp_path: Path) -> None:
         SkeletonSession.load_npz(path)
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"not a zip file at all")
-    with pytest.raises(SessionFileError):
+    with pytest.raises(SessionFileError, match=r"garbage.npz: cannot read NPZ session \(corrupt or truncated\?\)"):
         SkeletonSession.load(garbage)
 
 

@@ -54,7 +54,7 @@ def test_shapiro_flags_a_clearly_non_normal_sample() -> None:
 def test_constant_measures_give_nan_not_an_error() -> None:
     s = compare([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], "simultaneous_work")
     assert math.isnan(s.paired_t) and math.isnan(s.wilcoxon_p) and math.isnan(s.cohen_dz) and math.isnan(s.rel_change_pct)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"measure: need two equally long 1-D samples of >= 2 pairs, got \(2,\), \(1,\)"):
         compare([1.0, 2.0], [1.0])
 
 

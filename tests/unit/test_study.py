@@ -65,7 +65,7 @@ def test_conditions_scale_task_times_and_robot_speed() -> None:
     assert nominal.workpieces[0].human_task_time.mean_s == pytest.approx(0.5 * 18.0)
     assert config.tool_params("default", cond).twist.policy.max_linear_mps == pytest.approx(0.1)
     assert config.baseline_params(cond).cruise_linear_mps == pytest.approx(0.1)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="robot_speed_scale must be <= 1"):
         study.Condition(robot_speed_scale=1.5)
 
 

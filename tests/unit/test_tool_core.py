@@ -339,7 +339,7 @@ def test_restart_warmup_holds_beliefs_until_decided_or_the_maximum() -> None:
     assert k == 31 and out.probabilities.max() <= 0.8
     # No warm-up: the first sample is published.
     assert run(WP_XYZ[1], warm=(0.0, 1.0))[0] == 1
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="need 0 <= warmup_s <= warmup_max_s, got 1.0, 0.5"):
         PredictionStep(PredictionParams()).start_warmup(1.0, 0.5, 0.8)
 
 

@@ -122,7 +122,7 @@ def test_not_a_bag_and_a_bag_without_the_tool_inputs_are_errors_naming_the_probl
         read_topics(tmp_path / "missing.bag", [])
     path = tmp_path / "a.bag"
     write_with_rosbag(path)
-    with pytest.raises(BagError) as err:
+    with pytest.raises(BagError, match="are not in the bag") as err:
         load(str(path))
     for missing in ("/workpieces/poses", "/workpieces/robot_goal_poses", "/human/min_task_time", "/robot/ee_pose"):
         assert missing in str(err.value)

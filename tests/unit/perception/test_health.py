@@ -103,9 +103,11 @@ def test_frame_log_forgets_beyond_its_horizon_and_frame_checks_come_first():
     assert stale_cause(20.0, 2.0, log, 1, False, math.inf, 3) == NO_FRAMES
 
 
-@pytest.mark.parametrize("change", [{"min_frames": 0}, {"image_margin_px": -1.0}, {"image_margin_px": math.nan}])
-def test_bad_health_params_are_refused(change):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(("change", "match"), [({"min_frames": 0}, "min_frames must be >= 1, got 0"),
+                                               ({"image_margin_px": -1.0}, "image_margin_px must be a number >= 0, got -1.0"),
+                                               ({"image_margin_px": math.nan}, "image_margin_px must be a number >= 0, got nan")])
+def test_bad_health_params_are_refused(change, match):
+    with pytest.raises(ValueError, match=match):
         HealthParams(**change)
 
 
@@ -154,7 +156,7 @@ def test_estimator_restore_then_first_measurement_replaces_it_and_far_ones_count
     assert s1.seen and s1.restored and s1.method == "restored" and s1.n_samples == 0
     assert s1.age_s == pytest.approx(2.5) and s1.stale and s2.age_s == pytest.approx(1.5) and not s2.stale
     assert s1.detected_age_s == math.inf
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="wp1: already has an estimate, not restoring over it"):
         est.restore(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.0, 1.0], 3.0)
     # WP1 seen where it was (3 mm off): accepted, fresh, no longer restored. WP2 seen 5 cm away: rejected
     # moved_after - 1 = 4 times (restored pose kept, detected but not accepted), the 5th replaces it.
@@ -172,9 +174,9 @@ def test_estimator_restore_then_first_measurement_replaces_it_and_far_ones_count
 
 def test_estimator_refuses_an_invalid_restored_pose():
     est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1))))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="wp1: invalid restored pose"):
         est.restore(0, [0.1, math.nan, 0.02], [0.0, 0.0, 0.0, 1.0], 1.0)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="wp1: invalid restored pose"):
         est.restore(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.5, 0.5], 1.0)
 
 
@@ -182,7 +184,7 @@ def test_estimator_nominal_pose_is_replaced_by_the_first_measurement_even_far_fr
     est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
     est.update(1.0, [detection(1, T_tag(0.1, 0.2))], K, None, T_BASE_CAMERA)
     assert [s.seen for s in est.states(1.0)] == [True, False]
-    with pytest.raises(ValueError):   # WP1 is measured: no nominal pose over it
+    with pytest.raises(ValueError, match="wp1: already has an estimate, not assuming the nominal pose over it"):
         est.assume_nominal(0, [0.1, 0.2, 0.02], [0.0, 0.0, 0.0, 1.0], 6.0)
     est.assume_nominal(1, [0.1, -0.2, 0.02], [0.0, 0.0, 0.0, 1.0], 6.0)
     s2 = est.states(9.0)[1]

@@ -44,5 +44,5 @@ def test_the_fallback_publishes_the_nominal_pose_after_the_delay_then_the_measur
 
 
 def test_a_non_finite_delay_is_refused():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"nominal_after_s must be finite \(<= 0 = never\), got nan"):
         pipeline(float("nan"))

@@ -149,9 +149,12 @@ def test_wp_lifted_off_the_table_falls_back_to_the_6dof_pose():
     np.testing.assert_allclose(s.position_m, [0.1, 0.2, 0.12], atol=1e-6)
 
 
-@pytest.mark.parametrize("change", [{"window": 0}, {"outlier_m": 0.0}, {"stale_after_s": -1.0}, {"tag_lift_m": math.nan}])
-def test_bad_estimator_params_are_refused(change):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(("change", "match"), [({"window": 0}, "window and moved_after must be >= 1, got 0, 5"),
+                                               ({"outlier_m": 0.0}, "outlier_m must be a positive number, got 0.0"),
+                                               ({"stale_after_s": -1.0}, "stale_after_s must be a positive number, got -1.0"),
+                                               ({"tag_lift_m": math.nan}, "tag_lift_m must be a finite number, got nan")])
+def test_bad_estimator_params_are_refused(change, match):
+    with pytest.raises(ValueError, match=match):
         EstimatorParams(**change)
 
 
@@ -253,9 +256,12 @@ def test_reachable_goal_poses_are_reached_by_the_jaco2_and_far_wps_get_none():
                                 jaco2_ik(), R_home) == []
 
 
-@pytest.mark.parametrize("change", [{"yaw_step_deg": 0.0}, {"max_per_wp": 0}, {"yaw_weight": -1.0}])
-def test_bad_goal_params_are_refused(change):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(("change", "match"), [
+    ({"yaw_step_deg": 0.0}, r"yaw_step_deg must be in \(0, 360\] degrees, got 0.0"),
+    ({"max_per_wp": 0}, "max_tilt_steps must be >= 0, max_per_wp and ik_max_iter >= 1"),
+    ({"yaw_weight": -1.0}, "standoff_m must be finite, yaw_weight finite and >= 0")])
+def test_bad_goal_params_are_refused(change, match):
+    with pytest.raises(ValueError, match=match):
         GoalPoseParams(**change)
 
 

@@ -139,8 +139,10 @@ def test_antialiasing_mixes_edge_pixels_only_and_rejects_bad_values() -> None:
     assert 162 < int(ss[40, 24, 0]) < 255 or 162 < int(ss[40, 75, 0]) < 255  # the 24.85 / 75.15 columns: partly covered
     assert np.array_equal(blurred[35:45, 35:65], point[35:45, 35:65])
     assert 162 < int(blurred[40, 24, 0]) < 255
-    for bad in ({"supersample": 0}, {"supersample": 1.5}, {"blur_sigma_px": -1.0}):
-        with pytest.raises(ValueError):
+    for bad, match in (({"supersample": 0}, "supersample must be an integer >= 1, got 0"),
+                       ({"supersample": 1.5}, "supersample must be an integer >= 1, got 1.5"),
+                       ({"blur_sigma_px": -1.0}, "blur_sigma_px must be >= 0, got -1.0")):
+        with pytest.raises(ValueError, match=match):
             Rasteriser().render(CAM, box, **bad)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="renderer must be one of tiny, raster"):
         RenderOptions("egl")  # type: ignore[arg-type]
