@@ -299,7 +299,7 @@ def scenario_safety_paths() -> dict:
     for node in ("robot_goal", "robot_stop"):
         marks[f"kill_{node}"] = rospy.get_time()
         marks[f"pid_{node}"] = kill_9(node)
-        phase(f"after_kill_{node}", 6.0)
+        phase(f"after_kill_{node}", 5.0)
     with rec.lock:
         return {"marks": marks, **rec.data}
 
