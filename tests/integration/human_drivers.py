@@ -82,6 +82,15 @@ def main() -> None:
             t0 = first_hand[0] if first_hand else None
             seen = [e[2] for e in data["events"]]
             count = len(data["hand"])
+        after_others = kw.get("goal_done_after_others")   # {"wp": j, "n_wp": n, "delay_s": s}: once every other WP is done
+        if after_others is not None and not any(wp == after_others["wp"] for _, wp in data["goal_done_sent"]):
+            with lock:
+                others = {e[1]: e[3] for e in data["events"] if e[2] == "task_completed" and e[1] != after_others["wp"]}
+            if len(others) >= after_others["n_wp"] - 1:
+                if now - max(others.values()) >= after_others["delay_s"]:
+                    done_pub.publish(Int32(data=after_others["wp"]))
+                    with lock:
+                        data["goal_done_sent"].append([rospy.get_time(), after_others["wp"]])
         while pending and t0 is not None and now - t0 >= pending[0][0]:
             _, wp = pending.pop(0)
             done_pub.publish(Int32(data=wp))

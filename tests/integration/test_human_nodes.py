@@ -133,7 +133,8 @@ def test_participant_waits_for_goal_done_and_its_recording_plays_back_identicall
     rec = tmp_path / "participant.npz"
     human_wp = 2  # Table 1: WP3 has the human constraint
     live = record(ros, "participant", ["seed:=5", f"scene:={scene}", f"record_file:={rec}"],
-                  ee_xyz=FAR_EE, goal_done_after_s={str(human_wp): 9.0}, stop_event="finished", max_s=90.0)
+                  ee_xyz=FAR_EE, goal_done_after_others={"wp": human_wp, "n_wp": 4, "delay_s": 1.0},
+                  stop_event="finished", max_s=90.0)
 
     events = live["events"]
     started = {wp: t for t, wp, kind, _ in events if kind == "task_started"}
@@ -142,9 +143,8 @@ def test_participant_waits_for_goal_done_and_its_recording_plays_back_identicall
     assert sorted(completed) == [0, 1, 2, 3] and any(e[2] == "finished" for e in events)
     assert started[human_wp] > sent[human_wp]              # never before the robot's goal_done
     assert [wp for _, wp in live["task_done"]] == completed
-    # The constraint binds: the robot's goal_done comes 9 s in, after the participant has done every other WP
-    # (3 short tasks, ~7 s); it then waits (wait_started after its last other task, before the goal_done)
-    # and starts WP3 only after it.
+    # The constraint binds: the robot's goal_done comes 1 s after the participant has done every other WP; it
+    # waits meanwhile (wait_started after its last other task, before the goal_done) and starts WP3 after it.
     others_done = max(t for t, wp, kind, _ in events if kind == "task_completed" and wp != human_wp)
     assert others_done < sent[human_wp], "the setup must leave the participant only the constrained WP"
     assert any(others_done <= t < sent[human_wp] for t, _, kind, _ in events if kind == "wait_started")

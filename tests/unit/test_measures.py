@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -9,11 +10,13 @@ import pytest
 
 from hrc_common.errors import InputError
 from hrc_tool.experiment.measures import (
+    Interval,
     MeasureParams,
     Timeline,
     closest_hand,
     evaluate,
     hand_ee_distances,
+    merged,
     moving_intervals,
     union_length,
 )
@@ -190,6 +193,81 @@ def test_closest_hand_is_the_trackers_rule_on_the_true_skeleton() -> None:
     assert closest_hand(joints).tolist() == [0.5, 0.2, 0.1]
     joints[JOINT_INDEX["left_hand"]] = np.nan
     assert closest_hand(joints).tolist() == [0.9, -0.2, 0.1]
+
+
+def test_closest_hand_right_nearer_ties_and_no_hand() -> None:
+    joints = np.zeros((len(JOINT_NAMES), 3))
+    joints[JOINT_INDEX["left_hand"]] = [0.5, 0.0, 0.0]      # 0.5 m from the base, 1.12 m from (0, 0, 1)
+    joints[JOINT_INDEX["right_hand"]] = [0.0, 0.0, 0.9]     # 0.9 m from the base, 0.1 m from (0, 0, 1)
+    assert closest_hand(joints).tolist() == [0.5, 0.0, 0.0]
+    assert closest_hand(joints, robot_xyz=(0.0, 0.0, 1.0)).tolist() == [0.0, 0.0, 0.9]
+    joints[JOINT_INDEX["left_hand"]] = [0.0, 0.9, 0.0]      # a tie (0.9 m each): the right hand, checked first
+    assert closest_hand(joints).tolist() == [0.0, 0.0, 0.9]
+    joints[JOINT_INDEX["left_hand"]] = joints[JOINT_INDEX["right_hand"]] = np.nan
+    assert closest_hand(joints) is None
+
+
+def test_intervals_of_the_hand_made_timeline_are_labelled_exactly() -> None:
+    """Every interval behind the figures of test_session_log_summary_figures_of_a_hand_made_timeline, by hand
+    (relative to the start at 10 s; WP -1 = not on a WP)."""
+    summary = _late_robot_log().summary(40.0)
+    expected = [
+        Interval("human", "not_started", -1, 0.0, 1.0), Interval("robot", "idle", -1, 0.0, 3.0),
+        Interval("human", "task", 0, 2.0, 10.0), Interval("robot", "moving", -1, 3.0, 7.0),
+        Interval("robot", "task", 1, 7.0, 8.0), Interval("robot", "idle", -1, 8.0, 12.0),
+        Interval("human", "wait", -1, 10.5, 15.0), Interval("robot", "moving", -1, 12.0, 16.0),
+        Interval("human", "task", 1, 16.0, 20.0), Interval("robot", "idle", -1, 16.0, 18.0),
+        Interval("robot", "moving", -1, 18.0, 19.0), Interval("robot", "idle", -1, 19.0, 22.0),
+        Interval("human", "finished_early", -1, 20.0, 23.0), Interval("robot", "task", 0, 22.0, 23.0),
+        Interval("robot", "finished_early", -1, 23.0, 23.0),   # the robot finishes last: an empty interval
+    ]
+    got = sorted(summary.intervals, key=lambda iv: (iv.start_s, iv.agent, iv.kind))
+    assert [(iv.agent, iv.kind, iv.wp) for iv in got] == [(iv.agent, iv.kind, iv.wp) for iv in expected]
+    assert [(iv.start_s, iv.end_s) for iv in got] == pytest.approx([(iv.start_s, iv.end_s) for iv in expected], abs=1e-9)
+
+
+def test_a_wait_ends_at_the_next_reach_to_a_wp() -> None:
+    # Waits 20.5 s, goes home (reach to no WP) at 22, reaches WP 1 at 25 and WP 0 again at 31: the wait is
+    # 20.5-25 (a reach home is no work; the next reach, not the last one).
+    events = [(11.0, "reach_started", 0), (12.0, "task_started", 0), (20.0, "task_completed", 0),
+              (20.5, "wait_started", -1), (22.0, "reach_started", -1), (25.0, "reach_started", 1),
+              (26.0, "task_started", 1), (30.0, "task_completed", 1), (31.0, "reach_started", 0)]
+    m, intervals = evaluate(timeline(events, DONE), now=40.0)
+    assert [(iv.start_s, iv.end_s) for iv in intervals if iv.kind == "wait"] == pytest.approx([(10.5, 15.0)])
+    assert m.human_idle_s == pytest.approx(1.0 + 4.5)
+
+
+def test_boundaries_of_violations_distances_and_motion() -> None:
+    # The robot photo on WP 0 (robot constraint) starting exactly when the human task there ends: no violation.
+    events = [(11.0, "reach_started", 0), (12.0, "task_started", 0), (20.0, "task_completed", 0)]
+    m, _ = evaluate(timeline(events, [(0, 21.0)]), now=40.0)
+    assert m.precedence_violations == 0
+    # A hand sample exactly at the start is counted (start 10 s, EE sample at 10 s, 0.5 m away).
+    d = hand_ee_distances([10.0], [[0.5, 0.0, 0.0]], [10.0], [[0.0, 0.0, 0.0]], 0.5, 10.0, 20.0)
+    assert d.tolist() == pytest.approx([0.5])
+    # Default timeouts (0.5 s): a hand sample 1 s after the last EE sample is not counted, and EE samples 1 s
+    # apart are no evidence of motion.
+    assert hand_ee_distances([11.0], [[0.5, 0.0, 0.0]], [10.0], [[0.0, 0.0, 0.0]], MeasureParams().ee_timeout_s,
+                             0.0, 20.0).size == 0
+    up = np.tile(UP, (2, 1))
+    assert moving_intervals([10.0, 11.0], [[0, 0, 0], [0.1, 0, 0]], up, MeasureParams()) == []
+    # Two samples are enough for one moving interval.
+    assert moving_intervals([10.0, 10.1], [[0, 0, 0], [0.01, 0, 0]], up, MeasureParams()) == [(10.0, 10.1)]
+    # merged() drops empty intervals and goes on.
+    assert merged([(1.0, 1.0), (2.0, 3.0), (2.5, 4.0)]) == [(2.0, 4.0)]
+
+
+def test_percentages_of_short_and_empty_sessions() -> None:
+    # 0.5 s of session, the human not started throughout: 100 %; an empty session (now = start): 0 %.
+    m, _ = evaluate(timeline([], []), now=10.5)
+    assert m.total_s == pytest.approx(0.5) and m.human_idle_pct == pytest.approx(100.0)
+    m, _ = evaluate(timeline([], []), now=10.0)
+    assert m.total_s == 0.0 and m.human_idle_pct == 0.0 and m.robot_idle_pct == 0.0
+
+
+def test_measure_params_are_immutable() -> None:
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'ee_timeout_s'"):
+        MeasureParams().ee_timeout_s = 1.0  # type: ignore[misc]
 
 
 def test_summary_json_keeps_the_measures_at_the_top_level() -> None:

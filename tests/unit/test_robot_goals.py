@@ -161,6 +161,70 @@ def test_each_wp_is_freed_after_its_own_t_min():
     assert state.constraints.tolist() == [1, 3, 2, 3]
 
 
+def test_same_length_other_codes_start_over():
+    # A new task definition of the same length is a new task: timers, freed constraints and done goals reset.
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    for k in range(13):
+        goals.step(k * DT, _belief_on(0))
+    goals.goal_done(1)
+    assert goals.configure(np.array([3, 3, 3, 3])) is True
+    state = goals.state()
+    assert state.possible == (0, 1, 2, 3) and not state.done.any() and not state.timers_s.any()
+
+
+def _two_robot_wps(t_min=(2.0, 2.0)):
+    """Two robot-constraint WPs and a free one that is already done: the robot has no possible goal."""
+    goals = PossibleRobotGoals(RobotGoalParams(), [1, 1, 3], [*t_min, 1.0])
+    goals.goal_done(2)
+    return goals
+
+
+def test_stalled_after_a_visit_counts_the_dwell_from_exactly_min_dwell():
+    # The human on WP 0 for 1.0 s (timer exactly 1.0 = min_dwell_s), then away from t = 1.25: stalled once the
+    # timer has not advanced for after_s = 2.0 s (from 1.25, the first step below P^T), not before.
+    goals = _two_robot_wps()
+    for k in range(5):
+        goals.step(k * DT, [0.95, 0.025, 0.025])
+    assert goals.counted_s(0) == 1.0
+    for k in range(5, 20):
+        goals.step(k * DT, [0.3, 0.3, 0.4])
+    assert goals.stalled(3.0, after_s=2.0, min_dwell_s=1.0) == ()
+    assert goals.stalled(3.25, after_s=2.0, min_dwell_s=1.0) == (0,)
+    assert goals.stalled(3.25, after_s=2.0, min_dwell_s=1.25) == ()
+
+
+def test_a_running_timer_is_never_stalled():
+    # The human stays on WP 0 (timer running, 1.0 s counted) with a short after_s: not stalled.
+    goals = _two_robot_wps()
+    for k in range(5):
+        goals.step(k * DT, [0.95, 0.025, 0.025])
+    assert goals.running()[0]
+    assert goals.stalled(1.0, after_s=0.5, min_dwell_s=0.5) == ()
+
+
+def test_never_recognised_stall_needs_an_idle_human_and_nothing_else_to_do():
+    # Times from -5 s (any clock). The human never above P^T: with nothing else possible, both robot WPs are
+    # reported once after_s + the longest T_min (1 + 2 s) has passed since the first step, not before.
+    goals = _two_robot_wps()
+    for k in range(13):
+        goals.step(-5.0 + k * DT, [0.3, 0.3, 0.4])
+    assert goals.stalled(-2.25, after_s=1.0, min_dwell_s=0.5) == ()
+    assert goals.stalled(-2.0, after_s=1.0, min_dwell_s=0.5) == (0, 1)
+    # The same, but a free WP is still possible: the robot has work, nothing is stalled.
+    goals = PossibleRobotGoals(RobotGoalParams(), [1, 1, 3], [2.0, 2.0, 1.0])
+    for k in range(13):
+        goals.step(-5.0 + k * DT, [0.3, 0.3, 0.4])
+    assert goals.stalled(10.0, after_s=1.0, min_dwell_s=0.5) == ()
+
+
+def test_a_human_exactly_at_the_threshold_is_not_seen_working():
+    # P exactly P^T on the free WP: not "above", so the human counts as idle and the stall is reported.
+    goals = _two_robot_wps()
+    for k in range(13):
+        goals.step(k * DT, [0.05, 0.05, 0.9])
+    assert goals.stalled(3.0, after_s=1.0, min_dwell_s=0.5) == (0, 1)
+
+
 P_T = 0.9
 
 
