@@ -225,6 +225,15 @@ def test_a_human_exactly_at_the_threshold_is_not_seen_working():
     assert goals.stalled(3.0, after_s=1.0, min_dwell_s=0.5) == (0, 1)
 
 
+@pytest.mark.parametrize(("timers", "running"), [([1.0, 0.5], [True, False]), ([1.0, 0.5, 0.0, 0.2, 0.1], [True] * 5),
+                                                ([1.0, 0.5, 0.0, 0.2], [True, False]), ([1.0, -0.5, 0.0, 0.2], [False] * 4)])
+def test_saved_timers_of_another_length_or_negative_are_refused(timers, running):
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    with pytest.raises(InputError, match="saved timers: .* for 4 WPs"):
+        goals.restore_timers(timers, running)
+    assert not goals.state().timers_s.any()
+
+
 P_T = 0.9
 
 
