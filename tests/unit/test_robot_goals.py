@@ -1,5 +1,7 @@
 """Algorithm I: hand-computed timelines for both timer modes, events, and invariants."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import event, given, settings, target
@@ -190,6 +192,7 @@ def test_stalled_after_a_visit_counts_the_dwell_from_exactly_min_dwell():
         goals.step(k * DT, [0.3, 0.3, 0.4])
     assert goals.stalled(3.0, after_s=2.0, min_dwell_s=1.0) == ()
     assert goals.stalled(3.25, after_s=2.0, min_dwell_s=1.0) == (0,)
+    assert goals.stalled(5.0, after_s=2.0, min_dwell_s=1.0) == (0,)
     assert goals.stalled(3.25, after_s=2.0, min_dwell_s=1.25) == ()
 
 
@@ -210,6 +213,7 @@ def test_never_recognised_stall_needs_an_idle_human_and_nothing_else_to_do():
         goals.step(-5.0 + k * DT, [0.3, 0.3, 0.4])
     assert goals.stalled(-2.25, after_s=1.0, min_dwell_s=0.5) == ()
     assert goals.stalled(-2.0, after_s=1.0, min_dwell_s=0.5) == (0, 1)
+    assert goals.stalled(0.0, after_s=1.0, min_dwell_s=0.5) == (0, 1)
     # The same, but a free WP is still possible: the robot has work, nothing is stalled.
     goals = PossibleRobotGoals(RobotGoalParams(), [1, 1, 3], [2.0, 2.0, 1.0])
     for k in range(13):
@@ -232,6 +236,37 @@ def test_saved_timers_of_another_length_or_negative_are_refused(timers, running)
     with pytest.raises(InputError, match="saved timers: .* for 4 WPs"):
         goals.restore_timers(timers, running)
     assert not goals.state().timers_s.any()
+
+
+def test_free_by_evidence_frees_only_a_robot_constraint_and_stops_its_timer():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    goals.step(0.0, _belief_on(0))
+    goals.step(0.5, _belief_on(0))
+    assert goals.running()[0]
+    assert goals.free_by_evidence(0) is True
+    assert not goals.running()[0] and goals.state().constraints[0] == 3
+    assert goals.free_by_evidence(1) is False and goals.free_by_evidence(2) is False   # free, human constraint
+    assert goals.state().constraints.tolist() == [3, 3, 2, 1]
+
+
+def test_only_robot_constraints_have_timers_and_a_freed_one_stops_running():
+    # The human on WP 2 (human constraint) for 3 s: no timer there, its code stays 2. Then on WP 0 until
+    # freed (T_min 2 s): freed at 2.25 s of timer, no longer running.
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    for k in range(13):
+        state = goals.step(k * DT, _belief_on(2))
+    assert state.constraints.tolist() == [1, 3, 2, 1] and not state.timers_s.any()
+    for k in range(13, 24):
+        state = goals.step(k * DT, _belief_on(0))
+    assert state.constraints[0] == 3 and state.timers_s[0] == 2.25 and not goals.running()[0]
+
+
+def test_parameters_and_states_are_immutable():
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'timer_mode'"):
+        RobotGoalParams().timer_mode = "cumulative"  # type: ignore[misc]
+    state = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN).state()
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'possible'"):
+        state.possible = ()  # type: ignore[misc]
 
 
 P_T = 0.9
