@@ -158,6 +158,7 @@ def test_session_log_summary_figures_of_a_hand_made_timeline() -> None:
     assert "hand-EE distance (true hand): min 0.300 m, mean 0.650 m (2 samples)" in lines
     assert "precedence violations 0, simultaneous work on one WP 0 (0.0 s)" in lines
     assert not any(line.startswith("hand-EE distance (tracked hand)") for line in lines)   # no tracked samples
+    assert m.n_tracked_samples == 0 and m.hand_ee_tracked_mean_m is None
 
 
 def test_session_log_keeps_no_hand_samples_after_the_session_ended() -> None:
@@ -201,6 +202,9 @@ def test_closest_hand_right_nearer_ties_and_no_hand() -> None:
     joints[JOINT_INDEX["right_hand"]] = [0.0, 0.0, 0.9]     # 0.9 m from the base, 0.1 m from (0, 0, 1)
     assert closest_hand(joints).tolist() == [0.5, 0.0, 0.0]
     assert closest_hand(joints, robot_xyz=(0.0, 0.0, 1.0)).tolist() == [0.0, 0.0, 0.9]
+    joints[JOINT_INDEX["left_hand"]] = [0.0, 1.0, 0.0]      # from the base the right hand, from (0, 1, 0) the left
+    assert closest_hand(joints).tolist() == [0.0, 0.0, 0.9]
+    assert closest_hand(joints, robot_xyz=(0.0, 1.0, 0.0)).tolist() == [0.0, 1.0, 0.0]
     joints[JOINT_INDEX["left_hand"]] = [0.0, 0.9, 0.0]      # a tie (0.9 m each): the right hand, checked first
     assert closest_hand(joints).tolist() == [0.0, 0.0, 0.9]
     joints[JOINT_INDEX["left_hand"]] = joints[JOINT_INDEX["right_hand"]] = np.nan
@@ -261,13 +265,71 @@ def test_percentages_of_short_and_empty_sessions() -> None:
     # 0.5 s of session, the human not started throughout: 100 %; an empty session (now = start): 0 %.
     m, _ = evaluate(timeline([], []), now=10.5)
     assert m.total_s == pytest.approx(0.5) and m.human_idle_pct == pytest.approx(100.0)
+    assert m.robot_idle_s == pytest.approx(0.5) and m.robot_idle_pct == pytest.approx(100.0)
     m, _ = evaluate(timeline([], []), now=10.0)
     assert m.total_s == 0.0 and m.human_idle_pct == 0.0 and m.robot_idle_pct == 0.0
 
 
-def test_measure_params_are_immutable() -> None:
+def test_measure_params_intervals_and_timelines_are_immutable() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'ee_timeout_s'"):
         MeasureParams().ee_timeout_s = 1.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'end_s'"):
+        Interval("human", "wait", -1, 1.0, 2.0).end_s = 3.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'start_s'"):
+        timeline([], []).start_s = 0.0  # type: ignore[misc]
+    with pytest.raises(ValueError, match="ee_timeout_s must be a positive number, got -1.0"):
+        MeasureParams(ee_timeout_s=-1.0)
+
+
+def test_interval_duration() -> None:
+    assert Interval("robot", "idle", -1, 2.0, 5.5).duration_s == 3.5
+
+
+def test_without_constraints_every_wp_is_free() -> None:
+    # The robot's photo on WP 0 during the human's task there: same-WP work, but no precedence to violate.
+    events = [(11.0, "reach_started", 0), (12.0, "task_started", 0), (20.0, "task_completed", 0)]
+    m, _ = evaluate(timeline(events, [(0, 19.0)], constraints=()), now=40.0)
+    assert m.precedence_violations == 0 and m.simultaneous_work_wps == (0,)
+    with pytest.raises(InputError, match="measures: 1 constraints for 2 WPs"):
+        evaluate(timeline(events, [], constraints=(1,)), now=40.0)
+
+
+def test_precedence_and_same_wp_work_at_their_boundaries() -> None:
+    # Robot constraint on WP 0: a photo 19.5-20.5 while the human task ends at 20: it started before -> violation.
+    events = [(11.0, "reach_started", 0), (12.0, "task_started", 0), (20.0, "task_completed", 0)]
+    m, _ = evaluate(timeline(events, [(0, 20.5)]), now=40.0)
+    assert m.precedence_violation_wps == (0,) and m.simultaneous_work_s == pytest.approx(0.5)
+    # Human constraint on WP 1: the human task starting exactly at the robot's goal_done is no violation;
+    # a photo ending 0.5 s before the human starts there is no same-WP work.
+    events = [(21.0, "reach_started", 1), (22.0, "task_started", 1), (25.0, "task_completed", 1)]
+    m, _ = evaluate(timeline(events, [(1, 22.0)]), now=40.0)
+    assert m.precedence_violations == 0
+    m, _ = evaluate(timeline(events, [(1, 21.5)]), now=40.0)
+    assert m.simultaneous_work == 0 and m.simultaneous_work_s == 0.0
+
+
+def test_hand_samples_only_inside_the_window() -> None:
+    # Start 10, end 20; EE samples just before each hand sample. Before the start and after the end: not counted;
+    # exactly at the end: counted.
+    d = hand_ee_distances([9.95, 10.5, 20.0, 20.05], [[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0], [4.0, 0.0, 0.0]],
+                          [9.9, 10.4, 19.95, 20.01], [[0.0, 0.0, 0.0]] * 4, 0.5, 10.0, 20.0)
+    assert d.tolist() == pytest.approx([2.0, 3.0])
+
+
+def test_union_and_merge_of_nested_and_later_intervals() -> None:
+    assert union_length([(0.0, 10.0), (2.0, 5.0), (12.0, 13.0)]) == pytest.approx(11.0)
+    assert merged([(0.0, 10.0), (2.0, 5.0)]) == [(0.0, 10.0)]
+    assert merged([(0.0, 1.0), (2.0, 3.0), (2.5, 4.0)]) == [(0.0, 1.0), (2.0, 4.0)]
+
+
+def test_moving_at_exactly_the_speeds_and_by_rotation_alone() -> None:
+    params = MeasureParams()
+    # 2.5 mm in 0.5 s = exactly 0.005 m/s: moving.
+    assert moving_intervals([0.0, 0.5], [[0, 0, 0], [0.0025, 0, 0]], np.tile(UP, (2, 1)), params) == [(0.0, 0.5)]
+    # Still, then turning about z at 0.1 rad/s (> 0.02 rad/s by default) from 0.1 to 0.2 s only.
+    half = 0.5 * 0.01
+    quats = [UP, UP, (0.0, 0.0, np.sin(half), np.cos(half))]
+    assert moving_intervals([0.0, 0.1, 0.2], [[0, 0, 0]] * 3, quats, params) == pytest.approx([(0.1, 0.2)])
 
 
 def test_summary_json_keeps_the_measures_at_the_top_level() -> None:
