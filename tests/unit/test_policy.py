@@ -1,7 +1,11 @@
 """Robot twist policy: direction for a concentrated belief, blend for a split one, limits."""
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
@@ -11,6 +15,7 @@ from hrc_tool.tool.policy import PolicyParams, TwistPolicy, huber
 from tests.property_budget import examples
 
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)  # EE z axis pointing down
+CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
 
 
 def _goals(points, quat=DOWN):
@@ -128,6 +133,69 @@ def test_far_target_twist_is_limited_to_exactly_the_linear_limit():
     result = TwistPolicy(params).compute(ee, DOWN, np.array([0.0, 1.0, 0.0, 0.0]), [0], _goals(GOAL_POINTS))
     assert result.twist == pytest.approx([0.0, 0.0, -0.2, 0.0, 0.0, 0.0], abs=1e-12)
     assert result.target_wp == 0
+
+
+def _toward(goal, ee, speed=0.2):
+    delta = np.asarray(goal) - ee
+    return speed * delta / np.linalg.norm(delta)
+
+
+@pytest.mark.parametrize(("b", "w_first", "heading"), [([0.5, 0.5], 0.5, 1), ([0.2, 0.8], 0.2, 0), ([0.8, 0.2], 0.8, 1)])
+def test_mixture_weights_and_heading_by_hand(b, w_first, heading):
+    """EE at (0.45, -0.15, 0.6): WP 1's goal is nearest (0.403 m), WP 0's next (0.427 m), both in the linear Huber
+    region: each descent is 0.2 m/s straight at its goal. Hypothesis "human on WP 1" (weight b[1]) sends the robot
+    to WP 0, every other one to WP 1: u = (1 - b[1]) d1 + b[1] d0; it heads where the larger weight sends it."""
+    ee = np.array([0.45, -0.15, 0.6])
+    belief = np.array([*b, 0.0, 0.0])
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, belief, [0, 1], _goals(GOAL_POINTS))
+    expected = w_first * _toward(GOAL_POINTS[1], ee) + (1.0 - w_first) * _toward(GOAL_POINTS[0], ee)
+    np.testing.assert_allclose(result.twist[:3], expected, atol=1e-12)
+    np.testing.assert_allclose(result.twist[3:], 0.0, atol=1e-12)
+    assert result.heading_wp == heading
+    assert result.target_wp == (0 if int(np.argmax(belief)) == 1 else 1)
+
+
+def test_commitment_only_while_the_human_is_not_the_more_likely_one_there():
+    # EE 3 cm above WP 1's goal (inside commit_radius_m): P(WP 1) = 0.4 -> descend to WP 1 alone;
+    # P(WP 1) = 0.8 (>= commit_max_probability) -> the mixture, heading for WP 0.
+    ee = np.array([0.45, -0.1, 0.23])
+    committed = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.6, 0.4, 0.0, 0.0]), [0, 1], _goals(GOAL_POINTS))
+    np.testing.assert_allclose(committed.twist[:3], [0.0, 0.0, -0.2 * 0.03 / 0.075], atol=1e-12)
+    assert committed.heading_wp == 1
+    mixed = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.2, 0.8, 0.0, 0.0]), [0, 1], _goals(GOAL_POINTS))
+    expected = 0.2 * np.array([0.0, 0.0, -0.2 * 0.03 / 0.075]) + 0.8 * _toward(GOAL_POINTS[0], ee)
+    np.testing.assert_allclose(mixed.twist[:3], expected, atol=1e-12)
+    assert mixed.heading_wp == 0
+
+
+def test_nothing_possible_heads_nowhere():
+    result = TwistPolicy(PolicyParams()).compute(np.array([0.45, 0.0, 0.5]), DOWN, np.full(4, 0.25), [], _goals(GOAL_POINTS))
+    assert (result.target_wp, result.heading_wp) == (-1, -1) and not np.any(result.twist)
+
+
+def test_dataclass_defaults_are_the_default_profile():
+    """PolicyParams() is the default profile's robot_twist block (config/tool.yaml), key by key."""
+    block = yaml.safe_load((CONFIG / "tool.yaml").read_text())["robot_twist"]
+    defaults = PolicyParams()
+    for name, value in dataclasses.asdict(defaults).items():
+        assert block[name] == pytest.approx(value, rel=1e-6), name
+
+
+@pytest.mark.parametrize(("change", "ok"), [({"commit_max_probability": 1.5}, False), ({"commit_max_probability": 1.0}, True),
+                                            ({"commit_max_probability": 0.0}, False), ({"commit_radius_m": 0.0}, True),
+                                            ({"commit_radius_m": -0.1}, False), ({"cruise_linear_mps": 0.0}, False),
+                                            ({"max_linear_mps": -0.5}, False), ({"hold_without_target": 1}, False)])
+def test_parameter_validation_at_its_bounds(change, ok):
+    if ok:
+        assert getattr(PolicyParams(**change), next(iter(change))) == next(iter(change.values()))
+    else:
+        with pytest.raises(ValueError, match=f"{next(iter(change))} must be a positive number"):
+            PolicyParams(**change)
+
+
+def test_parameters_are_immutable():
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'max_linear_mps'"):
+        PolicyParams().max_linear_mps = 1.0  # type: ignore[misc]
 
 
 unit = st.floats(-1.0, 1.0)
