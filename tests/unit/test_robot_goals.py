@@ -230,7 +230,9 @@ def test_a_human_exactly_at_the_threshold_is_not_seen_working():
 
 
 @pytest.mark.parametrize(("timers", "running"), [([1.0, 0.5], [True, False]), ([1.0, 0.5, 0.0, 0.2, 0.1], [True] * 5),
-                                                ([1.0, 0.5, 0.0, 0.2], [True, False]), ([1.0, -0.5, 0.0, 0.2], [False] * 4)])
+                                                ([1.0, 0.5, 0.0, 0.2], [True, False]), ([1.0, -0.5, 0.0, 0.2], [False] * 4),
+                                                ([1.0, 0.5], [True] * 4), ([1.0, 0.5, 0.0, 0.2, 0.1], [True] * 4),
+                                                ([1.0, 0.5, 0.0, 0.2], [True] * 5)])
 def test_saved_timers_of_another_length_or_negative_are_refused(timers, running):
     goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
     with pytest.raises(InputError, match="saved timers: .* for 4 WPs"):
@@ -267,6 +269,13 @@ def test_parameters_and_states_are_immutable():
     state = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN).state()
     with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'possible'"):
         state.possible = ()  # type: ignore[misc]
+
+
+def test_restored_timers_apply_to_robot_constraint_wps_only():
+    goals = PossibleRobotGoals(RobotGoalParams(), TABLE1_CODES, T_MIN)
+    goals.restore_timers([1.0, 0.5, 0.25, 1.5], [True, True, True, False])
+    timers, running = goals.timer_state()
+    assert timers.tolist() == [1.0, 0.0, 0.0, 1.5] and running.tolist() == [True, False, False, False]
 
 
 P_T = 0.9
