@@ -161,13 +161,82 @@ def test_session_log_summary_figures_of_a_hand_made_timeline() -> None:
     assert m.n_tracked_samples == 0 and m.hand_ee_tracked_mean_m is None
 
 
+def test_session_log_printed_timeline_and_records_exactly() -> None:
+    summary = _late_robot_log().summary(40.0)
+    assert summary.complete is True and summary.total_s == 23.0
+    assert [line for line in summary.table().splitlines() if line.startswith("[")] == [
+        "[   2.0 s] human started 'fasten' on wp1", "[   8.0 s] robot finished 'photo' on wp2",
+        "[  10.0 s] human finished 'fasten' on wp1", "[  10.5 s] human waits (no WP free)",
+        "[  16.0 s] human started 'measure' on wp2", "[  20.0 s] human finished 'measure' on wp2",
+        "[  20.8 s] human done with all tasks", "[  23.0 s] robot finished 'photo' on wp1"]
+    log = SessionLog(2, 10.0)
+    log.human_event(11.0, "reach_started", 1)
+    log.human_event(12.5, "reach_abandoned", 1)
+    assert summary_lines(log) == ["[   2.5 s] human gives way to the robot on wp2"]
+    assert log.wp_names == ["wp1", "wp2"]
+    doc = json.loads(summary.to_json())
+    assert summary.to_json().splitlines()[1] == '  "complete": true,' and doc["total_s"] == 23.0
+    broken = dataclasses.replace(summary, measures=dataclasses.replace(summary.measures, total_s=float("nan")))
+    with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
+        broken.to_json()
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'robot_stopped_s'"):
+        summary.robot_stopped_s = 0.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'human_end_s'"):
+        summary.workpieces[0].human_end_s = 0.0  # type: ignore[misc]
+
+
+def summary_lines(log: SessionLog) -> list[str]:
+    return [line for line in log.summary(20.0).table().splitlines() if line.startswith("[")]
+
+
+def test_session_log_inputs_defaults_order_and_completeness() -> None:
+    with pytest.raises(InputError, match="need n_wp > 0 and a finite start time, got 0, 0.0"):
+        SessionLog(0, 0.0)
+    with pytest.raises(InputError, match="need n_wp > 0 and a finite start time, got 2, nan"):
+        SessionLog(2, float("nan"))
+    with pytest.raises(InputError, match="session log: human_tasks has 3 entries for 2 WPs"):
+        SessionLog(2, 0.0, human_tasks=["a", "b", "c"])
+    log = SessionLog(1, 0.0, params=MeasureParams(photo_hold_s=2.0))
+    log.human_event(0.5, "wait_started")
+    assert log.human_events[-1] == (0.5, "wait_started", -1)
+    # EE samples out of order are dropped, one at the same time kept; the default orientation is identity.
+    for t in (1.0, 2.0, 1.5, 2.0, 3.0):
+        log.ee(t, [10.0 + t, 0.0, 0.0])
+    log.hand(1.0, [0.0, 0.0, 0.0])
+    log.hand(0.5, [0.0, 0.0, 0.0])
+    log.hand(1.0, [1.0, 0.0, 0.0], truth=True)
+    tl = log.timeline()
+    assert tl.ee_t_s.tolist() == [1.0, 2.0, 2.0, 3.0] and tl.ee_xyz[:, 0].tolist() == [11.0, 12.0, 12.0, 13.0]
+    np.testing.assert_array_equal(tl.ee_quat, np.tile([0.0, 0.0, 0.0, 1.0], (4, 1)))
+    assert tl.hand_tracked_t_s.tolist() == [1.0] and tl.hand_tracked_xyz.tolist() == [[0.0, 0.0, 0.0]]
+    assert tl.hand_true_t_s.tolist() == [1.0] and tl.hand_true_xyz.tolist() == [[1.0, 0.0, 0.0]]
+    assert not log.human_complete and not log.robot_complete and not log.done
+    log.robot_goal_done(4.0, 0)
+    assert log.robot_complete and not log.done
+    assert log.summary(5.0).measures.robot_task_s == pytest.approx(2.0)   # the log's own photo_hold_s
+
+
+def test_stop_intervals_from_repeated_and_late_stops() -> None:
+    # Repeated "go" is no stop; repeated "stop" is one interval; a stop after the robot's last goal (the human
+    # still working) is not counted: EVENTS end at 30 s, the robot's last photo at 27 s.
+    log = SessionLog(2, 10.0, constraints=(ROBOT, HUMAN))
+    for t, kind, wp in EVENTS:
+        log.human_event(t, kind, wp)
+    for wp, t in DONE:
+        log.robot_goal_done(t, wp)
+    for t, stop in ((11.0, False), (12.0, False), (13.0, True), (14.0, True), (16.0, False), (28.0, True), (29.0, False)):
+        log.robot_stop(t, stop)
+    assert log.summary(40.0).robot_stopped_s == pytest.approx(3.0)
+
+
 def test_session_log_keeps_no_hand_samples_after_the_session_ended() -> None:
     log = _late_robot_log()
     log.hand(32.0, [0.4, 0.0, 0.0], truth=True)     # before the end (33 s): kept
+    log.hand(33.0, [0.4, 0.0, 0.0], truth=True)     # at the end: kept
     log.hand(34.0, [0.4, 0.0, 0.0], truth=True)     # after it: dropped
     log.hand(35.0, [0.4, 0.0, 0.0])
     tl = log.timeline()
-    assert tl.hand_true_t_s.tolist() == [11.0, 21.0, 32.0]
+    assert tl.hand_true_t_s.tolist() == [11.0, 21.0, 32.0, 33.0]
     assert tl.hand_tracked_t_s.size == 0
 
 
