@@ -153,6 +153,30 @@ def test_mixture_weights_and_heading_by_hand(b, w_first, heading):
     np.testing.assert_allclose(result.twist[3:], 0.0, atol=1e-12)
     assert result.heading_wp == heading
     assert result.target_wp == (0 if int(np.argmax(belief)) == 1 else 1)
+    # V per hypothesis: the Huber cost (linear region: 15 (d - 0.0375)) to WP 1's goal, or to WP 0's under "WP 1".
+    cost = [15.0 * (np.linalg.norm(np.subtract(GOAL_POINTS[j], ee)) - 0.0375) for j in (0, 1)]
+    np.testing.assert_allclose(result.values, [cost[1], cost[0], cost[1], cost[1]], rtol=1e-12)
+
+
+def test_a_single_target_leaves_its_own_hypothesis_without_value():
+    ee = np.array([0.45, -0.15, 0.6])
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.5, 0.5, 0.0, 0.0]), [1], _goals(GOAL_POINTS))
+    cost = 15.0 * (np.linalg.norm(np.subtract(GOAL_POINTS[1], ee)) - 0.0375)
+    assert result.values[1] == np.inf and result.values[[0, 2, 3]] == pytest.approx([cost] * 3, rel=1e-12)
+    np.testing.assert_allclose(result.twist[:3], 0.5 * _toward(GOAL_POINTS[1], ee), atol=1e-12)
+    assert result.heading_wp == 1
+
+
+def test_commitment_radius_zero_is_the_pure_mixture_and_the_radius_is_inclusive():
+    ee = np.array([0.45, -0.1, 0.23])
+    b = np.array([0.6, 0.4, 0.0, 0.0])
+    mixed = TwistPolicy(PolicyParams(commit_radius_m=0.0)).compute(ee, DOWN, b, [0, 1], _goals(GOAL_POINTS))
+    expected = 0.6 * np.array([0.0, 0.0, -0.2 * 0.03 / 0.075]) + 0.4 * _toward(GOAL_POINTS[0], ee)
+    np.testing.assert_allclose(mixed.twist[:3], expected, atol=1e-12)
+    # Exactly commit_radius_m (0.125 m, exact in binary) above the target: committed (descends to it alone).
+    goals = _goals([[0.45, -0.3, 0.25], [0.45, -0.1, 0.25], [0.45, 0.1, 0.25], [0.45, 0.3, 0.25]])
+    at_radius = TwistPolicy(PolicyParams(commit_radius_m=0.125)).compute(np.array([0.45, -0.1, 0.375]), DOWN, b, [0, 1], goals)
+    np.testing.assert_allclose(at_radius.twist[:3], [0.0, 0.0, -0.2], atol=1e-12)
 
 
 def test_commitment_only_while_the_human_is_not_the_more_likely_one_there():
