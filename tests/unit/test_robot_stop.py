@@ -48,3 +48,7 @@ def test_the_decision_is_immutable():
     decision = decide_stop((), [0.5, 0.5])
     with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'stop'"):
         decision.stop = False  # type: ignore[misc]
+
+
+def test_only_goal_on_a_later_wp_than_the_humans_moves():
+    assert not decide_stop((3,), [0.02, 0.02, 0.94, 0.02]).stop
