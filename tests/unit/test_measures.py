@@ -202,13 +202,13 @@ def test_session_log_inputs_defaults_order_and_completeness() -> None:
     # EE samples out of order are dropped, one at the same time kept; the default orientation is identity.
     for t in (1.0, 2.0, 1.5, 2.0, 3.0):
         log.ee(t, [10.0 + t, 0.0, 0.0])
-    log.hand(1.0, [0.0, 0.0, 0.0])
-    log.hand(0.5, [0.0, 0.0, 0.0])
+    for t in (1.0, 2.0, 1.5, 2.0):   # out of order: dropped; the same time again: kept
+        log.hand(t, [0.0, 0.0, 0.0])
     log.hand(1.0, [1.0, 0.0, 0.0], truth=True)
     tl = log.timeline()
     assert tl.ee_t_s.tolist() == [1.0, 2.0, 2.0, 3.0] and tl.ee_xyz[:, 0].tolist() == [11.0, 12.0, 12.0, 13.0]
     np.testing.assert_array_equal(tl.ee_quat, np.tile([0.0, 0.0, 0.0, 1.0], (4, 1)))
-    assert tl.hand_tracked_t_s.tolist() == [1.0] and tl.hand_tracked_xyz.tolist() == [[0.0, 0.0, 0.0]]
+    assert tl.hand_tracked_t_s.tolist() == [1.0, 2.0, 2.0] and tl.hand_tracked_xyz.tolist() == [[0.0, 0.0, 0.0]] * 3
     assert tl.hand_true_t_s.tolist() == [1.0] and tl.hand_true_xyz.tolist() == [[1.0, 0.0, 0.0]]
     assert not log.human_complete and not log.robot_complete and not log.done
     log.robot_goal_done(4.0, 0)
@@ -224,7 +224,7 @@ def test_stop_intervals_from_repeated_and_late_stops() -> None:
         log.human_event(t, kind, wp)
     for wp, t in DONE:
         log.robot_goal_done(t, wp)
-    for t, stop in ((11.0, False), (12.0, False), (13.0, True), (14.0, True), (16.0, False), (28.0, True), (29.0, False)):
+    for t, stop in ((11.0, False), (12.0, False), (13.0, True), (15.0, True), (16.0, False), (28.0, True), (29.0, False)):
         log.robot_stop(t, stop)
     assert log.summary(40.0).robot_stopped_s == pytest.approx(3.0)
 
