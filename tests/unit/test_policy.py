@@ -167,6 +167,19 @@ def test_a_single_target_leaves_its_own_hypothesis_without_value():
     assert result.heading_wp == 1
 
 
+def test_later_wps_as_targets_values_and_heading():
+    # EE above between WPs 2 and 3 (nearer 3): first = WP 3, second = WP 2. P(WP 3) = 0.8 -> heads for WP 2;
+    # V under "human on WP 3" is the cost to WP 2. A single target WP 3 believed at 0.8 still heads for it.
+    ee = np.array([0.45, 0.25, 0.6])
+    cost = [15.0 * (np.linalg.norm(np.subtract(GOAL_POINTS[j], ee)) - 0.0375) for j in (2, 3)]
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.0, 0.0, 0.2, 0.8]), [2, 3], _goals(GOAL_POINTS))
+    assert result.heading_wp == 2 and result.values == pytest.approx([cost[1], cost[1], cost[1], cost[0]], rel=1e-12)
+    single = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.0, 0.0, 0.2, 0.8]), [3], _goals(GOAL_POINTS))
+    assert single.heading_wp == 3 and single.values[3] == np.inf
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'heading_wp'"):
+        single.heading_wp = 0  # type: ignore[misc]
+
+
 def test_commitment_radius_zero_is_the_pure_mixture_and_the_radius_is_inclusive():
     ee = np.array([0.45, -0.1, 0.23])
     b = np.array([0.6, 0.4, 0.0, 0.0])
@@ -206,7 +219,7 @@ def test_dataclass_defaults_are_the_default_profile():
 
 
 @pytest.mark.parametrize(("change", "ok"), [({"commit_max_probability": 1.5}, False), ({"commit_max_probability": 1.0}, True),
-                                            ({"commit_max_probability": 0.0}, False), ({"commit_radius_m": 0.0}, True),
+                                            ({"commit_max_probability": 0.0}, False), ({"commit_max_probability": -0.5}, False), ({"commit_radius_m": 0.0}, True),
                                             ({"commit_radius_m": -0.1}, False), ({"cruise_linear_mps": 0.0}, False),
                                             ({"max_linear_mps": -0.5}, False), ({"hold_without_target": 1}, False)])
 def test_parameter_validation_at_its_bounds(change, ok):
