@@ -350,6 +350,27 @@ def test_measure_params_intervals_and_timelines_are_immutable() -> None:
         MeasureParams(ee_timeout_s=-1.0)
 
 
+def test_labels_of_giving_way_and_of_the_robots_last_wait() -> None:
+    events = [(11.0, "reach_started", 0), (12.0, "task_started", 0), (20.0, "task_completed", 0),
+              (20.0, "reach_started", 1), (21.0, "reach_abandoned", 1), (23.0, "reach_started", 1)]
+    _, intervals = evaluate(timeline(events, [(1, 18.0)]), now=40.0)   # the robot not done: idle to the end
+    assert [(iv.wp, iv.start_s, iv.end_s) for iv in intervals if iv.kind == "gave_way"] == pytest.approx([(-1, 11.0, 13.0)])
+    idle = [(iv.wp, iv.start_s, iv.end_s) for iv in intervals if iv.agent == "robot" and iv.kind == "idle"]
+    assert idle[-1] == pytest.approx((-1, 19.0, 30.0))   # after its motion in 28-29 s, to `now`
+    m, _ = evaluate(timeline(events, [(1, 18.0)]), now=40.0)
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'total_s'"):
+        m.total_s = 0.0  # type: ignore[misc]
+
+
+def test_union_of_negative_times_and_merge_into_a_longer_interval() -> None:
+    assert union_length([(-2.0, -1.0)]) == pytest.approx(1.0)
+    assert merged([(0.0, 1.0), (2.0, 5.0), (3.0, 4.0)]) == [(0.0, 1.0), (2.0, 5.0)]
+    # Turning between the first two samples only: one interval, whatever the first sample's orientation.
+    half = 0.5 * 0.01
+    rot = (0.0, 0.0, np.sin(half), np.cos(half))
+    assert moving_intervals([0.0, 0.1, 0.2], [[0, 0, 0]] * 3, [UP, rot, rot], MeasureParams()) == pytest.approx([(0.0, 0.1)])
+
+
 def test_interval_duration() -> None:
     assert Interval("robot", "idle", -1, 2.0, 5.5).duration_s == 3.5
 
@@ -372,7 +393,7 @@ def test_precedence_and_same_wp_work_at_their_boundaries() -> None:
     # a photo ending 0.5 s before the human starts there is no same-WP work.
     events = [(21.0, "reach_started", 1), (22.0, "task_started", 1), (25.0, "task_completed", 1)]
     m, _ = evaluate(timeline(events, [(1, 22.0)]), now=40.0)
-    assert m.precedence_violations == 0
+    assert m.precedence_violations == 0 and m.simultaneous_work == 0   # photo 21-22, human from 22: touching
     m, _ = evaluate(timeline(events, [(1, 21.5)]), now=40.0)
     assert m.simultaneous_work == 0 and m.simultaneous_work_s == 0.0
 
