@@ -1,15 +1,21 @@
 """Robot twist policy: direction for a concentrated belief, blend for a split one, limits."""
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
 import pytest
-from hypothesis import given, settings
+import yaml
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from hrc_common.errors import InputError
-from hrc_common.geometry import quat_from_rpy
+from hrc_common.geometry import limit_twist, quat_from_rpy
 from hrc_tool.tool.policy import PolicyParams, TwistPolicy, huber
+from tests.property_budget import examples
 
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)  # EE z axis pointing down
+CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
 
 
 def _goals(points, quat=DOWN):
@@ -104,26 +110,184 @@ def test_non_unit_quaternion_is_refused():
         TwistPolicy(PolicyParams()).compute(np.zeros(3), DOWN * 2, [0.25] * 4, [0], _goals(GOAL_POINTS))
 
 
+def test_limiter_scales_to_the_exact_limit_in_the_same_direction():
+    # Linear (0.3, 0.4, 0) is 0.5 m/s: scaled by 0.2 / 0.5 to (0.12, 0.16, 0); angular (0, 2, 0) rad/s
+    # to (0, 1.07, 0); each part alone (not jointly), so the other part is kept as it is.
+    assert limit_twist([0.3, 0.4, 0.0, 0.0, 2.0, 0.0], 0.2, 1.07, jointly=False) == pytest.approx(
+        [0.12, 0.16, 0.0, 0.0, 1.07, 0.0], abs=1e-12)
+    assert limit_twist([0.3, 0.4, 0.0, 0.0, 0.5, 0.0], 0.2, 1.07, jointly=False) == pytest.approx(
+        [0.12, 0.16, 0.0, 0.0, 0.5, 0.0], abs=1e-12)
+    assert limit_twist([0.1, 0.0, 0.0, 0.0, 2.0, 0.0], 0.2, 1.07, jointly=False) == pytest.approx(
+        [0.1, 0.0, 0.0, 0.0, 1.07, 0.0], abs=1e-12)
+    # Jointly: one scale, the smaller one (0.2 / 0.5 = 0.4 against 1.07 / 2 = 0.535).
+    assert limit_twist([0.3, 0.4, 0.0, 0.0, 2.0, 0.0], 0.2, 1.07, jointly=True) == pytest.approx(
+        [0.12, 0.16, 0.0, 0.0, 0.8, 0.0], abs=1e-12)
+
+
+def test_far_target_twist_is_limited_to_exactly_the_linear_limit():
+    # EE 0.5 m straight above WP 0's goal, same orientation; the human surely on WP 1, WP 0 the only
+    # possible goal: the descent is 0.5 m/s straight down (linear Huber region, cruise 0.5 m/s), limited
+    # to exactly 0.2 m/s, still straight down, no rotation.
+    params = PolicyParams(cruise_linear_mps=0.5, max_linear_mps=0.2)
+    ee = np.array([0.45, -0.3, 0.7])
+    result = TwistPolicy(params).compute(ee, DOWN, np.array([0.0, 1.0, 0.0, 0.0]), [0], _goals(GOAL_POINTS))
+    assert result.twist == pytest.approx([0.0, 0.0, -0.2, 0.0, 0.0, 0.0], abs=1e-12)
+    assert result.target_wp == 0
+
+
+def _toward(goal, ee, speed=0.2):
+    delta = np.asarray(goal) - ee
+    return speed * delta / np.linalg.norm(delta)
+
+
+@pytest.mark.parametrize(("b", "w_first", "heading"), [([0.5, 0.5], 0.5, 1), ([0.2, 0.8], 0.2, 0), ([0.8, 0.2], 0.8, 1)])
+def test_mixture_weights_and_heading_by_hand(b, w_first, heading):
+    """EE at (0.45, -0.15, 0.6): WP 1's goal is nearest (0.403 m), WP 0's next (0.427 m), both in the linear Huber
+    region: each descent is 0.2 m/s straight at its goal. Hypothesis "human on WP 1" (weight b[1]) sends the robot
+    to WP 0, every other one to WP 1: u = (1 - b[1]) d1 + b[1] d0; it heads where the larger weight sends it."""
+    ee = np.array([0.45, -0.15, 0.6])
+    belief = np.array([*b, 0.0, 0.0])
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, belief, [0, 1], _goals(GOAL_POINTS))
+    expected = w_first * _toward(GOAL_POINTS[1], ee) + (1.0 - w_first) * _toward(GOAL_POINTS[0], ee)
+    np.testing.assert_allclose(result.twist[:3], expected, atol=1e-12)
+    np.testing.assert_allclose(result.twist[3:], 0.0, atol=1e-12)
+    assert result.heading_wp == heading
+    assert result.target_wp == (0 if int(np.argmax(belief)) == 1 else 1)
+    # V per hypothesis: the Huber cost (linear region: 15 (d - 0.0375)) to WP 1's goal, or to WP 0's under "WP 1".
+    cost = [15.0 * (np.linalg.norm(np.subtract(GOAL_POINTS[j], ee)) - 0.0375) for j in (0, 1)]
+    np.testing.assert_allclose(result.values, [cost[1], cost[0], cost[1], cost[1]], rtol=1e-12)
+
+
+def test_a_single_target_leaves_its_own_hypothesis_without_value():
+    ee = np.array([0.45, -0.15, 0.6])
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.5, 0.5, 0.0, 0.0]), [1], _goals(GOAL_POINTS))
+    cost = 15.0 * (np.linalg.norm(np.subtract(GOAL_POINTS[1], ee)) - 0.0375)
+    assert result.values[1] == np.inf and result.values[[0, 2, 3]] == pytest.approx([cost] * 3, rel=1e-12)
+    np.testing.assert_allclose(result.twist[:3], 0.5 * _toward(GOAL_POINTS[1], ee), atol=1e-12)
+    assert result.heading_wp == 1
+
+
+def test_later_wps_as_targets_values_and_heading():
+    # EE above between WPs 2 and 3 (nearer 3): first = WP 3, second = WP 2. P(WP 3) = 0.8 -> heads for WP 2;
+    # V under "human on WP 3" is the cost to WP 2. A single target WP 3 believed at 0.8 still heads for it.
+    ee = np.array([0.45, 0.25, 0.6])
+    cost = [15.0 * (np.linalg.norm(np.subtract(GOAL_POINTS[j], ee)) - 0.0375) for j in (2, 3)]
+    result = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.0, 0.0, 0.2, 0.8]), [2, 3], _goals(GOAL_POINTS))
+    assert result.heading_wp == 2 and result.values == pytest.approx([cost[1], cost[1], cost[1], cost[0]], rel=1e-12)
+    single = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.0, 0.0, 0.2, 0.8]), [3], _goals(GOAL_POINTS))
+    assert single.heading_wp == 3 and single.values[3] == np.inf
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'heading_wp'"):
+        single.heading_wp = 0  # type: ignore[misc]
+
+
+def test_commitment_radius_zero_is_the_pure_mixture_and_the_radius_is_inclusive():
+    ee = np.array([0.45, -0.1, 0.23])
+    b = np.array([0.6, 0.4, 0.0, 0.0])
+    mixed = TwistPolicy(PolicyParams(commit_radius_m=0.0)).compute(ee, DOWN, b, [0, 1], _goals(GOAL_POINTS))
+    expected = 0.6 * np.array([0.0, 0.0, -0.2 * 0.03 / 0.075]) + 0.4 * _toward(GOAL_POINTS[0], ee)
+    np.testing.assert_allclose(mixed.twist[:3], expected, atol=1e-12)
+    # Exactly commit_radius_m (0.125 m, exact in binary) above the target: committed (descends to it alone).
+    goals = _goals([[0.45, -0.3, 0.25], [0.45, -0.1, 0.25], [0.45, 0.1, 0.25], [0.45, 0.3, 0.25]])
+    at_radius = TwistPolicy(PolicyParams(commit_radius_m=0.125)).compute(np.array([0.45, -0.1, 0.375]), DOWN, b, [0, 1], goals)
+    np.testing.assert_allclose(at_radius.twist[:3], [0.0, 0.0, -0.2], atol=1e-12)
+
+
+def test_commitment_only_while_the_human_is_not_the_more_likely_one_there():
+    # EE 3 cm above WP 1's goal (inside commit_radius_m): P(WP 1) = 0.4 -> descend to WP 1 alone;
+    # P(WP 1) = 0.8 (>= commit_max_probability) -> the mixture, heading for WP 0.
+    ee = np.array([0.45, -0.1, 0.23])
+    committed = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.6, 0.4, 0.0, 0.0]), [0, 1], _goals(GOAL_POINTS))
+    np.testing.assert_allclose(committed.twist[:3], [0.0, 0.0, -0.2 * 0.03 / 0.075], atol=1e-12)
+    assert committed.heading_wp == 1
+    mixed = TwistPolicy(PolicyParams()).compute(ee, DOWN, np.array([0.2, 0.8, 0.0, 0.0]), [0, 1], _goals(GOAL_POINTS))
+    expected = 0.2 * np.array([0.0, 0.0, -0.2 * 0.03 / 0.075]) + 0.8 * _toward(GOAL_POINTS[0], ee)
+    np.testing.assert_allclose(mixed.twist[:3], expected, atol=1e-12)
+    assert mixed.heading_wp == 0
+
+
+def test_nothing_possible_heads_nowhere():
+    result = TwistPolicy(PolicyParams()).compute(np.array([0.45, 0.0, 0.5]), DOWN, np.full(4, 0.25), [], _goals(GOAL_POINTS))
+    assert (result.target_wp, result.heading_wp) == (-1, -1) and not np.any(result.twist)
+
+
+def test_dataclass_defaults_are_the_default_profile():
+    """PolicyParams() is the default profile's robot_twist block (config/tool.yaml), key by key."""
+    block = yaml.safe_load((CONFIG / "tool.yaml").read_text())["robot_twist"]
+    defaults = PolicyParams()
+    for name, value in dataclasses.asdict(defaults).items():
+        assert block[name] == pytest.approx(value, rel=1e-6), name
+
+
+@pytest.mark.parametrize(("change", "ok"), [({"commit_max_probability": 1.5}, False), ({"commit_max_probability": 1.0}, True),
+                                            ({"commit_max_probability": 0.0}, False), ({"commit_max_probability": -0.5}, False), ({"commit_radius_m": 0.0}, True),
+                                            ({"commit_radius_m": -0.1}, False), ({"cruise_linear_mps": 0.0}, False),
+                                            ({"max_linear_mps": -0.5}, False), ({"hold_without_target": 1}, False)])
+def test_parameter_validation_at_its_bounds(change, ok):
+    if ok:
+        assert getattr(PolicyParams(**change), next(iter(change))) == next(iter(change.values()))
+    else:
+        with pytest.raises(ValueError, match=f"{next(iter(change))} must be a positive number"):
+            PolicyParams(**change)
+
+
+def test_parameters_are_immutable():
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'max_linear_mps'"):
+        PolicyParams().max_linear_mps = 1.0  # type: ignore[misc]
+
+
 unit = st.floats(-1.0, 1.0)
 
 
-@settings(max_examples=300, deadline=None)
-@given(
-    st.tuples(unit, unit, unit),
-    st.tuples(unit, unit, unit, unit).filter(lambda q: np.linalg.norm(q) > 0.1),
-    st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4).filter(lambda b: sum(b) > 0.01),
-    st.sets(st.integers(0, 3)),
-    st.floats(0.04, 0.2),
-    st.floats(0.16, 1.07),
-)
-def test_twist_never_exceeds_its_limits(ee, q, b, possible, vmax, wmax):
-    params = PolicyParams(max_linear_mps=vmax, max_angular_radps=wmax, cruise_linear_mps=5.0, cruise_angular_radps=5.0)
-    q = np.array(q) / np.linalg.norm(q)
-    b = np.array(b) / np.sum(b)
-    twist = TwistPolicy(params).compute(np.array(ee), q, b, sorted(possible), _goals(GOAL_POINTS)).twist
-    assert np.all(np.isfinite(twist))
-    assert np.linalg.norm(twist[:3]) <= vmax + 1e-12
-    assert np.linalg.norm(twist[3:]) <= wmax + 1e-12
+def _check_part(limited, raw, limit, name):
+    """One part (linear or angular) of a limited twist against the unlimited one: untouched within the
+    limit; otherwise exactly at the limit, in the same direction. Returns whether the limiter was active."""
+    raw_norm = float(np.linalg.norm(raw))
+    if raw_norm <= limit:
+        np.testing.assert_allclose(limited, raw, atol=1e-12, err_msg=name)
+        return False
+    assert float(np.linalg.norm(limited)) == pytest.approx(limit, rel=1e-12), name
+    assert float(np.dot(limited, raw)) == pytest.approx(limit * raw_norm, rel=1e-9), name   # cos = 1
+    return True
+
+
+def test_twist_never_exceeds_its_limits_and_keeps_its_direction():
+    """The policy's twist against the same policy with the limits lifted (the unlimited twist): each part is
+    untouched within its limit, else scaled to exactly the limit in its own direction. The strategy puts the
+    EE 0-0.6 m from the goals and draws the cruise speeds across the limits, so that the linear and the
+    angular limiter are each active in a good share of the examples (counted)."""
+    seen = {"examples": 0, "linear": 0, "angular": 0, "both": 0, "neither": 0}
+    coord = st.floats(-0.6, 0.6)
+
+    @settings(max_examples=examples(300), deadline=None)
+    @given(
+        st.tuples(coord, coord, st.floats(0.0, 0.8)),
+        st.tuples(unit, unit, unit, unit).filter(lambda q: np.linalg.norm(q) > 0.1),
+        st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4).filter(lambda b: sum(b) > 0.01),
+        st.sets(st.integers(0, 3), min_size=1),
+        st.floats(0.04, 0.2), st.floats(0.16, 1.07),      # the JACO2's settable limits
+        st.floats(0.01, 0.6), st.floats(0.05, 3.0),       # cruise speeds, below and above them
+    )
+    def check(ee, q, b, possible, vmax, wmax, cruise_v, cruise_w):
+        q = np.array(q) / np.linalg.norm(q)
+        b = np.array(b) / np.sum(b)
+        common = dict(cruise_linear_mps=cruise_v, cruise_angular_radps=cruise_w)
+        limited = TwistPolicy(PolicyParams(max_linear_mps=vmax, max_angular_radps=wmax, **common))
+        unlimited = TwistPolicy(PolicyParams(max_linear_mps=1e6, max_angular_radps=1e6, **common))
+        args = (np.array(ee), q, b, sorted(possible), _goals(GOAL_POINTS))
+        twist, raw = limited.compute(*args).twist, unlimited.compute(*args).twist
+        assert np.all(np.isfinite(twist))
+        lin = _check_part(twist[:3], raw[:3], vmax, "linear")
+        ang = _check_part(twist[3:], raw[3:], wmax, "angular")
+        seen["examples"] += 1
+        seen["linear"] += lin
+        seen["angular"] += ang
+        seen["both"] += lin and ang
+        seen["neither"] += not (lin or ang)
+        event(f"limiter active: linear {lin}, angular {ang}")
+
+    check()
+    n = seen["examples"]
+    assert min(seen["linear"], seen["angular"]) >= 0.25 * n and seen["both"] >= 0.1 * n and seen["neither"] >= 0.05 * n, seen
 
 
 def test_near_its_target_the_robot_commits_instead_of_stalling_between_hypotheses():
