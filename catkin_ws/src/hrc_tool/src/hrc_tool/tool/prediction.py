@@ -70,7 +70,7 @@ class PredictionParams:
     rest_time_s: float = 0.2          # slow for this long = resting (enables re-anchoring)
     leave_radius_m: float = 0.05      # leaving the rest point by this much starts a new reach
     filter_window: int = 5            # samples in the component-wise median filter (1 = raw)
-    evidence_window: int = 3          # median of this many samples for the evidence (carry_belief; 0 = filter_window)
+    evidence_window: int = 5          # median of this many samples for the evidence (carry_belief; 0 = filter_window)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
     max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the speed estimate restarts)
     carry_belief: bool = True         # fold evidence in recursively and keep it over reaches and gaps
