@@ -64,7 +64,9 @@ def test_offline_replay_reproduces_the_recorded_outputs(name: str) -> None:
 
 @pytest.mark.parametrize(("name", "change"), [
     ("table1_tool", {"probability_threshold": 0.6}),
-    ("table1_tool", {"robot_goal.timer_mode": "cumulative"}),
+    # A session whose dwells never dip below P^T cannot tell the timer modes apart (table1_tool recorded with the
+    # safety layer on: none does); the bad-input session has dips, where cumulative frees a WP earlier.
+    ("table1_bad_inputs", {"robot_goal.timer_mode": "cumulative"}),
     ("row6_tool", {"human_goal_prediction.beta": 20.0}),
     ("table1_baseline", {"baseline.max_linear_mps": 0.1}),
 ])
