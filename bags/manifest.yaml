@@ -2,7 +2,7 @@ table1_bad_inputs:
   holds: Table 1, the tool, participant 3; 20 s after the go a burst of bad inputs (NaN hand poses, a wrong-length WP array,
     an unknown constraint code, a negative T_min, goal_done of WP 99)
   command: scripts/record_session bags/table1_bad_inputs.bag --bad-inputs-at 20 -- seed:=3 hand_time_source:=stamp
-  size_mb: 5.13
+  size_mb: 4.43
   session:
     complete: true
     total_s: 101.22999999999999
@@ -36,7 +36,7 @@ table1_crash:
 row6_tool:
   holds: row6 (six WPs), the tool, participant 1 on randomised layout 1
   command: scripts/record_session bags/row6_tool.bag -- scene_name:=row6 seed:=1 randomise_seed:=1 hand_time_source:=stamp
-  size_mb: 5.63
+  size_mb: 4.88
   session:
     complete: true
     total_s: 113.03
