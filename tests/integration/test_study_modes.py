@@ -59,12 +59,15 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
     if shutil.which("roslaunch") is None:
         pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
     config = study.StudyConfig(CONFIG)
-    cond = study.Condition()
+    # The safety layer off on both sides: it scales the arm's speed by the separation from the *tracked* hand, so
+    # the live graph's latencies move the session; its own live behaviour is tests/integration/test_safety_node.py's.
+    # (2026-12-16: with it off, p00_alg1 still differed by 5.2 s of total time: open, see the closing note.)
+    cond = study.Condition(ssm=False)
     report = []
     for seed, arm in TRIALS:
         spec = study.TrialSpec(seed, arm, 1, (arm,))
         lock = study.run_lockstep_trial(spec, cond, config, max_duration_s=200.0)
-        live = run_live_trial(spec, study.Condition(camera_hz=0.0), config, tmp_path, rtf=1.5, max_duration_s=200.0,
+        live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=1.5, max_duration_s=200.0,
                               extra_args=("camera_rate:=2",))
         assert live["summary"] is not None, (spec.key, live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
         assert (tmp_path / "live" / spec.key / "session.bag").stat().st_size > 100_000   # the session's bag is kept
@@ -90,8 +93,8 @@ def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path) -> 
         pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
     config = study.StudyConfig(CONFIG, scene_name="row6")
     spec = study.TrialSpec(3, "alg1", 1, ("alg1",))
-    lock = study.run_lockstep_trial(spec, study.Condition(), config, max_duration_s=250.0)
-    live = run_live_trial(spec, study.Condition(camera_hz=0.0), config, tmp_path, rtf=0.0, max_duration_s=250.0)
+    lock = study.run_lockstep_trial(spec, study.Condition(ssm=False), config, max_duration_s=250.0)   # SSM off: above
+    live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=250.0)
     assert live["summary"] is not None, (live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
     assert lock["completed"] and live["completed"]
     a, b = live["summary"], lock["summary"]

@@ -149,7 +149,7 @@ def test_wp_lifted_off_the_table_falls_back_to_the_6dof_pose():
     np.testing.assert_allclose(s.position_m, [0.1, 0.2, 0.12], atol=1e-6)
 
 
-@pytest.mark.parametrize(("change", "match"), [({"window": 0}, "window and moved_after must be >= 1, got 0, 5"),
+@pytest.mark.parametrize(("change", "match"), [({"window": 0}, "window and moved_after must be >= 1, got 0, 3"),
                                                ({"outlier_m": 0.0}, "outlier_m must be a positive number, got 0.0"),
                                                ({"stale_after_s": -1.0}, "stale_after_s must be a positive number, got -1.0"),
                                                ({"tag_lift_m": math.nan}, "tag_lift_m must be a finite number, got nan")])

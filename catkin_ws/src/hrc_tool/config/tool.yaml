@@ -24,7 +24,6 @@ human_goal_prediction:
   leave_radius_m: 0.05       # m, leaving the rest point by this much = new reach (not while over the same WP)
   filter_window: 5           # samples, component-wise median of the hand position (1 = raw); 3 let two-sample glitches re-anchor
   evidence_window: 5         # samples, median of the hand for the evidence (progress, heading) only; 0 = filter_window. 3 lags one sample less but stalled 3 of 10 full-stack study trials (docs/study, README)
-                             # Shorter than filter_window: one sample less lag on real reaches (README "The algorithms")
   speed_window_s: 0.2        # s, window of the hand speed estimate
   max_gap_s: 0.5             # s, a longer gap in hand samples restarts the speed estimate (and, without carry_belief, the reach)
   max_step_s: 0.1            # s, a longer sample interval counts as this much for the hazard and dwell evidence
