@@ -61,7 +61,8 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
     config = study.StudyConfig(CONFIG)
     # The safety layer off on both sides: it scales the arm's speed by the separation from the *tracked* hand, so
     # the live graph's latencies move the session; its own live behaviour is tests/integration/test_safety_node.py's.
-    # (2026-12-16: with it off, p00_alg1 still differed by 5.2 s of total time: open, see the closing note.)
+    # (2026-12-16, p00_alg1 with it off: live 73.1 s, lockstep 73.9 s of total time on a machine running one niced job;
+    # 5.2 s apart in one run beside a full study.)
     cond = study.Condition(ssm=False)
     report = []
     for seed, arm in TRIALS:
