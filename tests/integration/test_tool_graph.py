@@ -185,9 +185,17 @@ def test_every_missing_or_stale_input_stops_the_robot_and_zeroes_the_twist(ros):
     moving("valid_after_belief")
     # robot_goal down: the possible goals go stale (robot_stop stops); robot_stop down: its stop goes stale.
     # (The window ends 0.1 s before the recorder hears the respawned node: the tool nodes may hear it first.)
+    # A respawn faster than the 0.5 s timeout leaves no stale window to look at (on a quiet machine robot_goal
+    # came back 0.77 s after its last message): such a phase is not checked, but at least one of the two must be.
+    checked = 0
     last, back = _gap(r["goals"], m["kill_robot_goal"])
-    zero_with(last + 0.6, back - 0.1, "", stop_reason="possible robot goals stale")
+    if back - 0.1 > last + 0.6:
+        zero_with(last + 0.6, back - 0.1, "", stop_reason="possible robot goals stale")
+        checked += 1
     moving("after_kill_robot_goal")
     last, back = _gap(r["stop"], m["kill_robot_stop"])
-    zero_with(last + 0.6, back - 0.1, "robot stop stale")
+    if back - 0.1 > last + 0.6:
+        zero_with(last + 0.6, back - 0.1, "robot stop stale")
+        checked += 1
+    assert checked >= 1, "both respawns came back before the inputs went stale: nothing was checked"
     moving("after_kill_robot_stop")
