@@ -155,7 +155,7 @@ def test_every_missing_or_stale_input_stops_the_robot_and_zeroes_the_twist(ros):
     """One launch, one phase per safety path; in each, after the 0.5 s timeouts (0.2 s for the EE pose), every
     twist is zero and its status names the input, robot_stop says stop where its own inputs are concerned,
     and between the phases the robot moves again."""
-    ros.launch("hrc_tool", "tool.launch")
+    ros.launch("hrc_tool", "tool.launch", "respawn_delay:=1.5")   # the killed nodes stay down past the timeouts
     r = ros.drive("safety_paths", timeout_s=150.0)
     m = r["marks"]
 
