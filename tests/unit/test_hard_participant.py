@@ -195,9 +195,17 @@ def test_same_seed_same_output_other_seed_differs() -> None:
 
 
 def test_clean_participant_is_unchanged() -> None:
-    # Digest of the clean participant seed 0 on Table 1 (task times x 0.3) at 30 Hz, as before the hard mode.
+    # The clean participant seed 0 on Table 1 (task times x 0.3) at 30 Hz, recorded when its choices and its
+    # tracker's per-frame draws were given separate streams (2026-12-16): events by frame index and the count
+    # of tracked joints exactly, the mean positions to a tolerance (floats may differ in the last bits on
+    # another CPU).
     p, steps = lockstep(station(), 0, None)
-    assert session_digest(p, steps) == CLEAN_SEED0_DIGEST
+    events = [(str(e.kind), int(e.wp), int(round(e.time_s * 30))) for x in steps for e in x.events]
+    assert events == CLEAN_SEED0_EVENTS
+    s = p.session()
+    assert (len(s.times_s), int((s.tracking > 0).sum())) == (749, 10995)
+    assert float(np.nanmean(s.positions_m)) == pytest.approx(0.6231561734364056, abs=1e-9)
+    assert float(np.mean([x.true_hand_xyz for x in steps])) == pytest.approx(0.18587302319951782, abs=1e-9)
 
 
 def test_disabled_hard_knobs_change_nothing_and_hard_keeps_the_clean_choices() -> None:
@@ -273,4 +281,9 @@ def test_hard_participant_reaches_fall_within_the_dataset_p5_p95() -> None:
     assert not within_band(clean.measures, dataset)["chord_path"][3]  # the clean participant is not like it
 
 
-CLEAN_SEED0_DIGEST = "08aa2ac4119234caca653636c63932577cbf4392212e5a9d1b4472c0a39ac4a2"
+CLEAN_SEED0_EVENTS = [
+    ("reach_started", 0, 30), ("task_started", 0, 56), ("task_completed", 0, 272), ("reach_started", 1, 272),
+    ("task_started", 1, 287), ("task_completed", 1, 409), ("reach_started", 2, 409), ("task_started", 2, 425),
+    ("task_completed", 2, 559), ("reach_started", 3, 559), ("task_started", 3, 574), ("task_completed", 3, 725),
+    ("reach_started", -1, 725), ("finished", -1, 748),
+]

@@ -176,6 +176,9 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
                      [w.robot_task for w in scene.workpieces], scene.constraints().tolist(), measure_params)
     t, frame_dt = 0.0, 1.0 / rate_hz
     held: list[tuple[FloatArray, float | None]] = []
+    # Frame times are frame0 + k * frame_dt, computed, not accumulated (as ParticipantSource does live): a sum
+    # drifts, and a frame that lands on the other side of the participant's start delay shifts its session.
+    frame0, k_frame = 0.0, 1
     next_frame = frame_dt
     T_ee = world.ee_pose()
     statics = ToolInputs(constraints=scene.constraints(), min_task_time_s=np.array([tt.min_s for tt in pscene.task_times]),
@@ -226,7 +229,8 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
                 hands.append((rest_hand.xyz_base, float(next_frame)))
             if monitor is not None:
                 monitor.set_human(float(next_frame), rest_joints)
-            next_frame += frame_dt
+            k_frame += 1
+            next_frame = frame0 + k_frame * frame_dt
         elif t + 1e-9 >= next_frame:
             w0 = time.perf_counter()
             step = participant.step(next_frame, human_done_for_participant, T_ee[:3, 3])
@@ -252,7 +256,8 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
             if hands and held:
                 hands, held = held + hands, []
             human_finished = human_finished or step.finished
-            next_frame += frame_dt
+            k_frame += 1
+            next_frame = frame0 + k_frame * frame_dt
         extra.hands, extra.goal_done, extra.task_done = hands, new_done, task_done
         extra.ee_pose = (T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))
         w0 = time.perf_counter()
@@ -262,7 +267,8 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
         if not started and not cmd.waiting:
             started, start_s = True, t
             log.start_s = t             # as session_monitor with wait_for_ready: the session starts at the go
-            next_frame = t + frame_dt   # the participant's first frame: its clock (start delay) starts here
+            frame0, k_frame = t, 1      # the participant's first frame: its clock (start delay) starts here
+            next_frame = frame0 + frame_dt
         safe = None
         if monitor is None:
             action.set_command(t, cmd.twist)

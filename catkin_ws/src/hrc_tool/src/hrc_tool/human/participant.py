@@ -1,8 +1,12 @@
 """Simulated participant: a reactive human model that does the human tasks of a station (SPEC 4).
 
 One `SimulatedParticipant.step(now, goal_done, robot_ee_xyz)` per tracker frame (30 Hz). The core
-never reads a clock and draws all randomness from the caller's numpy Generator, so the same seed
-and the same inputs give the same session, in a live node, a lockstep loop or a replay.
+never reads a clock and draws all randomness from the caller's numpy Generators, so the same seed
+and the same inputs give the same session, in a live node, a lockstep loop or a replay. The participant's
+choices (reach durations, work points, task times, WP order noise) and the tracker's per-frame draws
+(noise, dropouts, gaps, bursts) come from separate streams: a session whose frames fall one tracker
+frame apart elsewhere (a live graph's clock against a lockstep loop, a robot that reacts a frame later)
+shifts that event by a frame and does not redraw every task time after it.
 
 State machine (`state` in each step's output)::
 
@@ -35,9 +39,9 @@ Hard mode (`params.hard.enabled`, hrc_tool.human.participant_params.HardParams):
 lifted and skewed (`ReachShape`), the hand goes screw to screw over the WP while working, the tracker
 noise is correlated (`SmoothNoise`), whole-body tracking gaps of several frames happen at a seeded rate,
 and bursts hold frames back (`ParticipantStep.held`; `ParticipantSource` delivers them in a clump with
-their own stamps). Everything the hard mode draws comes from a second Generator (`hard_rng`), so the
-clean participant's stream, and its sessions, are unchanged, and a hard participant makes the same
-choices (WP order, task times) as the clean one of the same seed.
+their own stamps). The hard mode's choices (work points and moves, reach shapes) come from a second
+Generator (`hard_rng`) and its per-frame draws from the tracker stream, so a hard participant makes the
+same choices (WP order, task times) as the clean one of the same seed.
 
 Body model: the participant stands opposite the robot, `stand_back_m` behind its home hand,
 facing the robot base; the working hand is the dominant one. When the hand is out of the arm's
@@ -138,12 +142,14 @@ class _Move:
 class SimulatedParticipant:
     """Reactive simulated participant; see the module docstring for the state machine.
 
-    rng is owned by the caller and used for everything random after construction (reach durations,
-    work points, task times, WP choice noise, tracker noise), in a fixed order per step.
+    The Generators are owned by the caller: `rng` for the participant's choices (reach durations, work
+    points, task times, WP choice noise) in the order they are made, `tracker_rng` for each frame's tracker
+    draws (noise, dropouts; hard mode: correlated noise, gaps, bursts), `hard_rng` for the hard mode's
+    choices. A stream not given is spawned from `rng` (which does not advance it).
     """
 
     def __init__(self, scene: ParticipantScene, params: ParticipantParams, rng: np.random.Generator,
-                 hard_rng: np.random.Generator | None = None):
+                 hard_rng: np.random.Generator | None = None, tracker_rng: np.random.Generator | None = None):
         n = scene.n_wp
         if params.task_time_multipliers and len(params.task_time_multipliers) != n:
             raise InputError(f"participant: {len(params.task_time_multipliers)} task-time multipliers for {n} WPs")
@@ -154,6 +160,7 @@ class SimulatedParticipant:
         self.scene = scene
         self.params = params
         self._rng = rng
+        self._tracker_rng = tracker_rng if tracker_rng is not None else rng.spawn(1)[0]
         self._multipliers = params.task_time_multipliers or (1.0,) * n
         order = params.order_preference or tuple(range(n))
         self._rank = {wp: r for r, wp in enumerate(order)}
@@ -431,7 +438,7 @@ class SimulatedParticipant:
         """(held, gap) of the frame at `now` (hard mode): in a burst / in a tracking gap."""
         h = self._hard
         assert h is not None and self._hard_rng is not None
-        rng = self._hard_rng
+        rng = self._tracker_rng
         dt = None if self._prev_frame_s is None else now - self._prev_frame_s
         self._prev_frame_s = now
         gap_draw, burst_draw = rng.random(), rng.random()
@@ -463,10 +470,9 @@ class SimulatedParticipant:
             self._history.popleft()
         seen = transform_points(self._T_tracker_base, self._history[0][1])
         if self._smooth is not None:
-            assert self._hard_rng is not None
-            seen = seen + self._smooth.sample(self._hard_rng, now)
-        noisy, delivered = self.params.noise.apply(self._rng, seen)
-        body_lost = self._rng.random() < self.params.frame_dropout_probability
+            seen = seen + self._smooth.sample(self._tracker_rng, now)
+        noisy, delivered = self.params.noise.apply(self._tracker_rng, seen)
+        body_lost = self._tracker_rng.random() < self.params.frame_dropout_probability
         if self._hard is not None:
             self._frame_flags = self._hard_flags(now)
             body_lost = body_lost or self._frame_flags[1]

@@ -151,13 +151,14 @@ def hard_population(population: ParticipantPopulation | None = None) -> Particip
 
 def make_participant(scene: ParticipantScene, seed: int, population: ParticipantPopulation | None = None
                      ) -> SimulatedParticipant:
-    """Participant number `seed`: its parameters, its behaviour and (hard mode) its extras come from three
-    independent child streams of the seed (the first two are those of a clean participant)."""
+    """Participant number `seed`: its parameters, its choices, (hard mode) its extra choices and its tracker's
+    per-frame draws come from four independent child streams of the seed."""
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"participant seed must be a non-negative integer, got {seed!r}")
-    params_seq, run_seq, hard_seq = np.random.SeedSequence(int(seed)).spawn(3)
+    params_seq, run_seq, hard_seq, tracker_seq = np.random.SeedSequence(int(seed)).spawn(4)
     params = draw_participant_params(np.random.default_rng(params_seq), scene.n_wp, population)
-    return SimulatedParticipant(scene, params, np.random.default_rng(run_seq), np.random.default_rng(hard_seq))
+    return SimulatedParticipant(scene, params, np.random.default_rng(run_seq), np.random.default_rng(hard_seq),
+                                np.random.default_rng(tracker_seq))
 
 
 def describe_participant(params: ParticipantParams) -> dict[str, Any]:
