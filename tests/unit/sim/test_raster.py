@@ -14,7 +14,8 @@ import pytest
 
 from hrc_common.geometry import quat_to_matrix
 from hrc_common.scene import load_scene
-from hrc_perception.detector import TagDetector
+from hrc_perception.detector import TagDetector, project_points
+from hrc_perception.tags import tag_corners_tag
 from hrc_perception.workpieces import WorkpieceEstimator, models_from_scene
 from hrc_tool.sim import layout
 from hrc_tool.sim.raster import Box, Cylinder, Mesh, RasterCamera, Rasteriser, Sphere, may_be_visible
@@ -23,7 +24,9 @@ from hrc_tool.sim.scene_render import T_base_box, boxes_from_scene, camera_from_
 from hrc_tool.sim.world import CAMERA_LINK, StationWorld, camera_spec, optical_camera_spec
 
 SCENES = Path(__file__).resolve().parents[3] / "catkin_ws/src/hrc_tool/config/scenes"
-TINY, RASTER = RenderOptions("tiny"), RenderOptions("raster")
+# The raster point-sampled (texture_samples 1) is TinyRenderer's image; the default averages texels over each
+# tag pixel (tests below).
+TINY, RASTER = RenderOptions("tiny"), RenderOptions("raster", texture_samples=1)
 LIGHT = np.array([0.3, -0.5, 1.0]) / np.linalg.norm([0.3, -0.5, 1.0])
 
 
@@ -117,6 +120,55 @@ def test_textured_quad_samples_the_nearest_texel_perspective_correct() -> None:
     assert grey[39, 49] == 0 and grey[39, 51] > 100 and grey[41, 49] > 100 and grey[41, 51] == 0
     # The lit white is TinyRenderer's int(f * 255) for a face whose normal points at the camera.
     assert grey[39, 51] == tiny_flat_colour(np.array([0.0, 0.0, -1.0]), (1, 1, 1, 1))[0]
+
+
+def test_texture_samples_average_the_texels_over_each_pixel() -> None:
+    # The 2 x 2 checker quad above, 1 m at z = 2 (50 px per texel): its texel boundaries cross the image at
+    # u = 50 and v = 40, through the middle of column 50's and row 40's pixels. Pixel (39, 50) is then half
+    # dark, half lit: one sample at its centre gives all or nothing, 4 x 4 samples give half the lit white.
+    # Pixels off the boundaries keep their texel exactly.
+    texture = np.array([[0, 255], [255, 0]], dtype=np.uint8)
+    verts = np.array([[-0.5, -0.5, 0.0], [0.5, -0.5, 0.0], [0.5, 0.5, 0.0], [-0.5, 0.5, 0.0]])
+    faces = np.array([[0, 2, 1], [0, 3, 2]])
+    uv = {0: (0.0, 1.0), 1: (1.0, 1.0), 2: (1.0, 0.0), 3: (0.0, 0.0)}
+    uvs = np.array([[uv[i] for i in f] for f in faces], dtype=float)
+    white = int(tiny_flat_colour(np.array([0.0, 0.0, -1.0]), (1, 1, 1, 1))[0])
+    quad = Mesh(at((0.0, 0.0, 2.0)), verts, faces, uvs, (1, 1, 1, 1), texture)
+    point = Rasteriser().render(CAM, [quad])[..., 0].astype(int)
+    area = Rasteriser().render(CAM, [quad], texture_samples=4)[..., 0].astype(int)
+    assert point[39, 50] in (0, white)
+    assert abs(area[39, 50] - white / 2) <= 1
+    assert abs(area[40, 50] - white / 2) <= 1                  # the centre: four quadrants, two of them dark
+    assert area[39, 49] == 0 and area[39, 51] == white and area[41, 49] == white and area[41, 51] == 0
+    assert np.array_equal(np.delete(np.delete(area, 50, axis=1), 40, axis=0),
+                          np.delete(np.delete(point, 50, axis=1), 40, axis=0))
+    with pytest.raises(ValueError, match="texture_samples must be an integer >= 1, got 0"):
+        Rasteriser().render(CAM, [quad], texture_samples=0)
+    with pytest.raises(ValueError, match="texture_samples must be an integer >= 1, got 2.0"):
+        RenderOptions(texture_samples=2.0)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("scene_name", "layout_seed"), [("table1", 0), ("table1", 6), ("row6", 12)])
+def test_far_tags_point_sampling_aliases_are_decoded_with_area_sampled_textures(
+        cache: Path, scene_name: str, layout_seed: int) -> None:
+    # Randomised layouts where, at the arm's home pose, point sampling aliased a far, foreshortened 50 mm tag
+    # past decoding (found 2026-12-16: 4 of 31 Table 1 layouts, 7 of 31 row6 layouts; the nominal-pose fallback
+    # then stood in for that WP all session). With the default texture sampling every tag decodes, its corners
+    # within a pixel of the simulator's ground truth.
+    scene = layout.load_station_scene(SCENES / f"{scene_name}.yaml", layout_seed)
+    with StationWorld(scene, cache) as world:
+        spec = camera_spec(scene.camera)
+        point = world.render(spec, RASTER)
+        area = world.render(spec)                             # the default RenderOptions
+        assert RenderOptions().texture_samples == 4
+        want = sorted(wp.tag_id for wp in scene.workpieces)
+        assert sorted(detected_corners(world, point.rgb, point.K)) != want, "this layout no longer aliases"
+        found = detected_corners(world, area.rgb, area.K)
+        assert sorted(found) == want
+        T_camera_world = np.linalg.inv(area.T_world_camera)
+        for wp in scene.workpieces:
+            expected = project_points(T_camera_world @ world.T_world_tag(wp), tag_corners_tag(wp.tag_size_m), area.K)
+            assert np.abs(expected - found[wp.tag_id]).max() < 1.0, wp.name
 
 
 def test_faces_crossing_the_near_plane_are_cut_there_and_culled_primitives_skipped() -> None:

@@ -48,6 +48,8 @@ sim_camera:
   supersample: 1                 # samples per pixel and axis, area-averaged (1 = one point per pixel, as TinyRenderer;
                                  # s costs s^2 the render time)
   blur_sigma_px: 0.0             # px, sigma of a Gaussian blur of the image (0 = none; ~2 ms at 1280x720)
+  texture_samples: 4             # raster: texel samples per pixel and axis over the tags, averaged (1 = the nearest
+                                 # texel, as TinyRenderer; point-sampled far tags alias past decoding on 2 of 15 layouts)
   camera_info_url: ""            # camera_info YAML (file:// or path, camera_calibration layout) published instead of
                                  # the exact K; "" = exact (scripts/calibrate_intrinsics writes one)
   calibration_board: false       # carry the hand-eye calibration tag board (ids 100-103) on the EE (calibration.launch)

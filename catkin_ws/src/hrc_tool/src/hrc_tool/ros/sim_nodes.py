@@ -471,7 +471,8 @@ class SimCameraNode:
         rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}, "
                       f"each frame published within {schedule.latency_frames} period(s) of its exposure when robot_sim "
                       f"waits for it (camera_sync); renderer {self.render_options.renderer} (supersample "
-                      f"{self.render_options.supersample}, blur {self.render_options.blur_sigma_px} px)")
+                      f"{self.render_options.supersample}, blur {self.render_options.blur_sigma_px} px, texture samples "
+                      f"{self.render_options.texture_samples})")
 
     def _camera_info_file(self, url: str) -> tuple[FloatArray, FloatArray] | None:
         """(K, dist) of a camera_info YAML to publish instead of the exact K; None (the exact K) if the parameter

@@ -5,6 +5,10 @@ Every surface is sampled exactly at the pixel centres, as TinyRenderer does with
 of ``hrc_tool.sim.render``: pixel (u, v) sees the ray through ``K^-1 (u, v, 1)`` (OpenCV convention, pixel
 centres at integers), a pixel is covered when its centre lies inside (edges inclusive), and texels are looked
 up nearest, perspective-correct. So tag corners land where the pinhole model puts them, to float precision.
+With ``texture_samples`` n > 1 a textured pixel averages the nearest texels at n x n points spread over its
+area (perspective-correct each): a sensor integrates a tag's cells over its pixels, while point sampling
+aliases a small, foreshortened tag into a pattern no detector decodes. Only textured pixels pay (the tags:
+a few thousand of the frame's ~900k), and geometry edges stay point-sampled (``supersample`` smooths those).
 
 How it is fast in numpy: planar faces are parameterised by a homography, ``(s', t', w') = M^-1 (u, v, 1)``
 with ``w' = 1/z``, so a face is a set of affine half-planes (its edges, and the near and far planes) turned
@@ -195,6 +199,7 @@ class _Frame:
     palette: list[tuple[int, int, int]] = field(default_factory=lambda: [BACKGROUND_RGB])
     shaded_rects: list[tuple[int, int, int, int]] = field(default_factory=list)
     drawn_rects: list[tuple[int, int, int, int]] = field(default_factory=list)   # of every item
+    texture_samples: int = 1         # texel samples per pixel and axis (1 = the nearest texel at the centre)
 
     def shaded_under(self, rect: tuple[int, int, int, int]) -> bool:
         """Whether a shaded item has been drawn in the half-open ``rect`` (r0, r1, c0, c1)."""
@@ -320,16 +325,29 @@ def _draw_parallelogram(fr: _Frame, p0: FloatArray, e1: FloatArray, e2: FloatArr
             np.copyto(shade, np.uint8(255), where=inside)
         return
     rr, cc = np.nonzero(inside)
-    uu, vv = u[0, cc], v[rr, 0]
-    w = Wv[0] * uu + Wv[1] * vv + Wv[2]
-    s = (S[0] * uu + S[1] * vv + S[2]) / w
-    t = (T[0] * uu + T[1] * vv + T[2]) / w
-    tex_u = uv[0, 0] + s * (uv[1, 0] - uv[0, 0]) + t * (uv[2, 0] - uv[0, 0])
-    tex_v = uv[0, 1] + s * (uv[1, 1] - uv[0, 1]) + t * (uv[2, 1] - uv[0, 1])
+    n = fr.texture_samples
+    # Sample offsets inside the pixel (centre only for n = 1). A sample past the face's edge keeps the face's
+    # own texture mapping, clamped to the texture's border: a planar quad's two triangles share one mapping.
+    offsets = (np.arange(n) + 0.5) / n - 0.5
+    acc = np.zeros(rr.size, np.float64) if n > 1 else None
     th, tw = texture.shape
-    col = np.clip(np.floor(tex_u * tw), 0, tw - 1).astype(np.intp)
-    row = np.clip(np.floor((1.0 - tex_v) * th), 0, th - 1).astype(np.intp)
-    shade[rr, cc] = texture[row, col]
+    for dv in offsets:
+        vv = v[rr, 0] + dv
+        for du in offsets:
+            uu = u[0, cc] + du
+            w = Wv[0] * uu + Wv[1] * vv + Wv[2]
+            s = (S[0] * uu + S[1] * vv + S[2]) / w
+            t = (T[0] * uu + T[1] * vv + T[2]) / w
+            tex_u = uv[0, 0] + s * (uv[1, 0] - uv[0, 0]) + t * (uv[2, 0] - uv[0, 0])
+            tex_v = uv[0, 1] + s * (uv[1, 1] - uv[0, 1]) + t * (uv[2, 1] - uv[0, 1])
+            col = np.clip(np.floor(tex_u * tw), 0, tw - 1).astype(np.intp)
+            row = np.clip(np.floor((1.0 - tex_v) * th), 0, th - 1).astype(np.intp)
+            if acc is None:
+                shade[rr, cc] = texture[row, col]
+            else:
+                acc += texture[row, col]
+    if acc is not None:
+        shade[rr, cc] = np.rint(acc / (n * n)).astype(np.uint8)
 
 
 _BOX_FACES = (  # (axis, sign): outward normal sign * e_axis
@@ -609,17 +627,20 @@ class Rasteriser:
         self._layer: _Layer | None = None
 
     def render(self, camera: RasterCamera, primitives: Sequence[Primitive], supersample: int = 1,
-               blur_sigma_px: float = 0.0, static: Sequence[Primitive] = (), static_key: Hashable | None = None
-               ) -> NDArray[np.uint8]:
+               blur_sigma_px: float = 0.0, static: Sequence[Primitive] = (), static_key: Hashable | None = None,
+               texture_samples: int = 1) -> NDArray[np.uint8]:
         if isinstance(supersample, bool) or not isinstance(supersample, int) or supersample < 1:
             raise ValueError(f"supersample must be an integer >= 1, got {supersample!r}")
+        if isinstance(texture_samples, bool) or not isinstance(texture_samples, int) or texture_samples < 1:
+            raise ValueError(f"texture_samples must be an integer >= 1, got {texture_samples!r}")
         if not (math.isfinite(blur_sigma_px) and blur_sigma_px >= 0.0):
             raise ValueError(f"blur_sigma_px must be >= 0, got {blur_sigma_px!r}")
         big = camera.scaled(supersample) if supersample > 1 else camera
-        key = None if static_key is None else (static_key, supersample, big.width, big.height, big.near_m, big.far_m,
-                                                big.K.tobytes(), big.T_camera_world.tobytes())
+        key = None if static_key is None else (static_key, supersample, texture_samples, big.width, big.height,
+                                                big.near_m, big.far_m, big.K.tobytes(), big.T_camera_world.tobytes())
         layer = self._layer if key is not None and self._layer is not None and self._layer.key == key else None
         fr = self._frame(big, clear=layer is None)
+        fr.texture_samples = texture_samples
         if layer is None:
             self._draw(fr, static)
             if key is not None:

@@ -240,7 +240,8 @@ class PybulletRaster:
         static = frozenset(b for b, n in still.items() if n >= STILL_FRAMES)
         return static, tuple((b, self._last_pose[b]) for b in sorted(static))
 
-    def render(self, cam: RasterCamera, supersample: int = 1, blur_sigma_px: float = 0.0) -> NDArray[np.uint8]:
+    def render(self, cam: RasterCamera, supersample: int = 1, blur_sigma_px: float = 0.0,
+               texture_samples: int = 1) -> NDArray[np.uint8]:
         """(H, W, 3) uint8 image of ``cam`` (see ``Rasteriser.render`` for the antialiasing). Bodies that stood
         still for ``STILL_FRAMES`` renders are drawn from a cached layer (the table, the WPs, a waiting arm):
         the image is the same."""
@@ -251,4 +252,4 @@ class PybulletRaster:
         static = [prim for body, prim in placed if body in static_bodies]
         moving = [prim for body, prim in placed if body not in static_bodies]
         return self.rasteriser.render(cam, moving, supersample, blur_sigma_px, static=static,
-                                      static_key=(self._generation, key))
+                                      static_key=(self._generation, key), texture_samples=texture_samples)

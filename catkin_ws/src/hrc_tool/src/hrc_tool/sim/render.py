@@ -174,12 +174,17 @@ class RenderOptions:
     both sample one point per pixel centre with the same intrinsics. ``supersample`` s >= 1 renders s x s
     samples per pixel and area-averages them; ``blur_sigma_px`` > 0 blurs with a Gaussian of that sigma in
     output pixels: antialiasing, as a real sensor integrates over its pixels (cost: s^2, ~2 ms per blur
-    at 1280x720).
+    at 1280x720). ``texture_samples`` n >= 1 (raster only; TinyRenderer always takes the nearest texel) averages
+    n x n texel samples over each textured pixel: a tag's cells integrated over the pixels, as a sensor does, at
+    the cost of the tag pixels alone. With 1 (point-sampled, as TinyRenderer) 2 of 15 randomised Table 1
+    layouts left a far tag aliased past decoding at the arm's home pose (never detected in a whole session);
+    with 4 all 15 decode (2026-12-16).
     """
 
     renderer: RendererName = "raster"
     supersample: int = 1
     blur_sigma_px: float = 0.0
+    texture_samples: int = 4
 
     def __post_init__(self) -> None:
         if self.renderer not in RENDERER_NAMES:
@@ -189,6 +194,9 @@ class RenderOptions:
         if (isinstance(self.blur_sigma_px, bool) or not isinstance(self.blur_sigma_px, int | float)
                 or not math.isfinite(self.blur_sigma_px) or self.blur_sigma_px < 0.0):
             raise ValueError(f"blur_sigma_px must be a number >= 0, got {self.blur_sigma_px!r}")
+        if (isinstance(self.texture_samples, bool) or not isinstance(self.texture_samples, int)
+                or self.texture_samples < 1):
+            raise ValueError(f"texture_samples must be an integer >= 1, got {self.texture_samples!r}")
 
 
 DEFAULT_RENDER_OPTIONS = RenderOptions()
@@ -218,7 +226,7 @@ class CameraRenderer:
             if self._raster is None:
                 self._raster = PybulletRaster(self.client)
             cam, view = raster_camera(camera)
-            return self._raster.render(cam, opt.supersample, opt.blur_sigma_px), view
+            return self._raster.render(cam, opt.supersample, opt.blur_sigma_px, opt.texture_samples), view
         s = opt.supersample
         rgb, view = render_rgb(self.client, replace(camera, width=camera.width * s, height=camera.height * s))
         if s > 1:
@@ -253,11 +261,12 @@ class TagScene:
             raise
 
     def render(self, camera: CameraSpec, supersample: int = 1, renderer: RendererName = "tiny",
-               blur_sigma_px: float = 0.0) -> Render:
+               blur_sigma_px: float = 0.0, texture_samples: int = 1) -> Render:
         """Render one frame (``RenderOptions`` explains the arguments). ``supersample`` > 1 anti-aliases
         edges like a real sensor integrating over its pixels; the intrinsics of the result are still exactly
-        ``intrinsics(camera)``. TinyRenderer by default: the perception figures were measured on it."""
-        rgb, view = self.renderer.render(camera, RenderOptions(renderer, supersample, blur_sigma_px))
+        ``intrinsics(camera)``. TinyRenderer and point-sampled textures by default: the perception figures
+        were measured so."""
+        rgb, view = self.renderer.render(camera, RenderOptions(renderer, supersample, blur_sigma_px, texture_samples))
         T_world_camera = T_world_camera_from_view(view)
         T_camera_world = np.linalg.inv(T_world_camera)
         T_camera_tag = {b.tag_id: T_camera_world @ T_world_tag(b) for b in self.boxes if b.tag_id is not None}
