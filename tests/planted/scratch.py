@@ -31,8 +31,10 @@ def make_copy(dest: Path) -> Path:
 
 
 def env(copy: Path) -> dict[str, str]:
-    """The environment for running the copy's tests: its packages first, no bytecode written."""
+    """The environment for running the copy's tests: its packages first (hrc_tool, and hrc_perception and
+    hrc_calibration ahead of the venv's editable installs of the work tree's), no bytecode written."""
     out = dict(os.environ)
-    out["PYTHONPATH"] = os.pathsep.join([str(copy / PACKAGES), *filter(None, [out.get("PYTHONPATH", "")])])
+    first = [str(copy / PACKAGES), str(copy / "perception"), str(copy / "calibration")]
+    out["PYTHONPATH"] = os.pathsep.join([*first, *filter(None, [out.get("PYTHONPATH", "")])])
     out["PYTHONDONTWRITEBYTECODE"] = "1"
     return out

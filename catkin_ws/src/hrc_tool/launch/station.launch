@@ -22,6 +22,7 @@
   <arg name="camera_supersample" default="" doc="world camera antialiasing: samples per pixel and axis, area-averaged (1 = none, s costs s^2); empty = sim.yaml's (1)"/>
   <arg name="camera_info_url" default="" doc="world camera: publish this camera_info YAML (camera_calibration layout, e.g. from scripts/calibrate_intrinsics) instead of the exact intrinsics; empty = exact"/>
   <arg name="camera_blur_sigma_px" default="" doc="world camera blur, px (Gaussian sigma; 0 = none); empty = sim.yaml's (0)"/>
+  <arg name="camera_texture_samples" default="" doc="raster: tag texel samples per pixel and axis, averaged (1 = nearest texel, as TinyRenderer); empty = sim.yaml's (4)"/>
   <arg name="tool" default="true" doc="bring up the robot controller: the tool (algorithm 1) or the baseline (algorithm 2)"/>
   <arg name="algorithm" default="1" doc="the study's algorithm: 1 = the tool (tool.launch: four nodes or single_process) | 2 = the Algorithm 2 baseline node instead (no human motion tracking; config/baseline.yaml)"/>
   <arg name="baseline_config" default="$(find hrc_tool)/config/baseline.yaml" doc="algorithm:=2: YAML with the baseline node's parameters"/>
@@ -81,6 +82,7 @@
     <param if="$(eval camera_renderer != '')" name="renderer" value="$(arg camera_renderer)"/>
     <param if="$(eval camera_supersample != '')" name="supersample" type="int" value="$(arg camera_supersample)"/>
     <param if="$(eval camera_blur_sigma_px != '')" name="blur_sigma_px" type="double" value="$(arg camera_blur_sigma_px)"/>
+    <param if="$(eval camera_texture_samples != '')" name="texture_samples" type="int" value="$(arg camera_texture_samples)"/>
     <param name="camera_info_url" value="$(arg camera_info_url)"/>
   </node>
 
