@@ -16,11 +16,17 @@ Two ways to turn a detection into a WP pose (``EstimatorParams.planar_prior``):
   on the table, e.g. held up by the human), the 6-DOF pose is used for that frame.
 - ``planar_prior=False``: T_base_wp = T_base_camera @ T_camera_tag @ T_tag_wp (full 6-DOF).
 
-Smoothing (the WPs are static during a trial): per WP, the last ``window`` accepted measurements;
+Smoothing (WPs stand still between moves): per WP, the last ``window`` accepted measurements;
 the estimate is the per-axis median of their positions and the average rotation (principal
 eigenvector of sum q q^T) of their quaternions. A measurement farther than ``outlier_m`` /
-``outlier_deg`` from the current estimate is rejected; after ``moved_after`` rejections in a row the
-WP is taken to have been moved and its history restarts from the new measurements.
+``outlier_deg`` from the current estimate is rejected. A moved WP: once ``moved_after`` rejected
+measurements in a row agree with each other (each within ``rest_m`` / ``rest_deg`` of the newest:
+the WP is at rest again), it is taken to have been moved and its history restarts from those
+measurements. While it is being carried, consecutive measurements differ by more than that, so no
+pose along the way is taken (a WP sliding by less than ``rest_m`` over ``moved_after`` - 1 frame
+periods, 7.5 mm/s at 5 Hz, looks at rest and is followed along). Measurements from the free 6-DOF pose (no planar prior, or a
+lifted WP) agree within ``outlier_m`` / ``outlier_deg`` instead: their noise along the viewing ray is
+several mm.
 A WP never seen has no pose at all (``seen`` false); a WP seen before keeps its last estimate and
 reports its age (s since the last accepted measurement) and ``stale`` when older than ``stale_after_s``.
 ``restore`` seeds estimates from before a restart (``restored`` true, no history): the first accepted
@@ -49,7 +55,9 @@ class EstimatorParams:
     window: int = 15                  # measurements kept per WP
     outlier_m: float = 0.01           # reject a measurement this far from the estimate, m
     outlier_deg: float = 5.0          # ... or turned this far from it, degrees
-    moved_after: int = 3              # this many rejections in a row: the WP was moved, restart (issue 17: was 5)
+    moved_after: int = 3              # this many agreeing rejections in a row: the WP was moved, restart (issue 17: was 5)
+    rest_m: float = 0.003             # rejected measurements within this of each other: the moved WP is at rest, m
+    rest_deg: float = 1.5             # ... and turned at most this from each other, degrees
     planar_prior: bool = True         # WPs lie on the table: fit x, y, yaw in the known tag plane
     plane_misfit_m: float = 0.004     # RMS misfit of the square in the plane above which the prior is dropped, m
     stale_after_s: float = 2.0        # a WP not seen for this long is reported stale, s
@@ -58,7 +66,7 @@ class EstimatorParams:
     def __post_init__(self) -> None:
         if int(self.window) < 1 or int(self.moved_after) < 1:
             raise ValueError(f"window and moved_after must be >= 1, got {self.window}, {self.moved_after}")
-        for name in ("outlier_m", "outlier_deg", "plane_misfit_m", "stale_after_s"):
+        for name in ("outlier_m", "outlier_deg", "rest_m", "rest_deg", "plane_misfit_m", "stale_after_s"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
@@ -179,6 +187,8 @@ class WorkpieceEstimator:
         self._restored = [False] * n
         self._nominal = [False] * n
         self._rejected = [0] * n
+        # The rejected measurements in a row that agree with the newest one: (position, quat, method).
+        self._candidates: list[list[tuple[FloatArray, FloatArray, str]]] = [[] for _ in range(n)]
         self._method = [""] * n
         self._estimate: list[tuple[FloatArray, FloatArray] | None] = [None] * n
 
@@ -248,21 +258,30 @@ class WorkpieceEstimator:
         if self._nominal[i]:
             self._estimate[i], self._nominal[i] = None, False
         est = self._estimate[i]
+        accepted = [(pos, quat, method)]
         if est is not None:
             far = np.linalg.norm(pos - est[0]) > self.params.outlier_m or quat_angle_deg(quat, est[1]) > self.params.outlier_deg
             if far:
                 self._rejected[i] += 1
-                if self._rejected[i] < self.params.moved_after:
+                p = self.params
+                lim_m, lim_deg = (p.rest_m, p.rest_deg) if method == "planar" else (p.outlier_m, p.outlier_deg)
+                agree = [c for c in self._candidates[i] if c[2] == "planar" or method != "planar"]
+                agree = [c for c in agree if np.linalg.norm(c[0] - pos) <= lim_m and quat_angle_deg(c[1], quat) <= lim_deg]
+                self._candidates[i] = [*agree, (pos, quat, method)][-int(p.moved_after):]
+                if len(self._candidates[i]) < p.moved_after:
                     return
+                accepted = self._candidates[i]
                 self._pos[i].clear()
                 self._quat[i].clear()
         self._rejected[i] = 0
-        if self._quat[i] and float(np.dot(quat, self._quat[i][0])) < 0.0:
-            quat = -quat
-        self._pos[i].append(pos)
-        self._quat[i].append(quat)
+        self._candidates[i] = []
+        for a_pos, a_quat, _ in accepted:
+            if self._quat[i] and float(np.dot(a_quat, self._quat[i][0])) < 0.0:
+                a_quat = -a_quat
+            self._pos[i].append(a_pos)
+            self._quat[i].append(a_quat)
         self._last_seen[i] = now
-        self._method[i] = method
+        self._method[i] = accepted[-1][2]
         self._restored[i] = False
         self._estimate[i] = (np.median(np.array(self._pos[i]), axis=0), average_quat(np.array(self._quat[i])))
 

@@ -20,6 +20,7 @@ add_message_files(
   FrameDone.msg
   TagDetection.msg
   TagDetectionArray.msg
+  MoveWorkpiece.msg
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 

@@ -139,7 +139,7 @@ def test_smoothing_median_rejects_outliers_and_follows_a_moved_wp():
     # ... a third one in a row means the WP was moved: the history restarts there.
     (s,) = est.update(12.0, [detection(1, T_tag(0.15, 0.2))], K, None, T_BASE_CAMERA)
     np.testing.assert_allclose(s.position_m, [0.15, 0.2, 0.02], atol=1e-6)
-    assert s.n_samples == 1 and s.age_s == 0.0
+    assert s.n_samples == 3 and s.age_s == 0.0   # the three agreeing measurements start the new history
 
 
 def test_wp_lifted_off_the_table_falls_back_to_the_6dof_pose():

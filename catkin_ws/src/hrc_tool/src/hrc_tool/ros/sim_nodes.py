@@ -27,11 +27,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.target import TagBoard
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray, matrix_to_quat, quat_to_matrix
+from hrc_common.geometry import FloatArray, matrix_to_quat, pose_matrix, quat_to_matrix
 from hrc_common.scene import Scene, SceneError
 from hrc_perception.camera_info import load_camera_info_url
 from hrc_perception.errors import PerceptionInputError
-from hrc_tool.msg import FrameDone, PoseArrays, PossibleGoals, RobotStop, SafetyStatus, Skeleton
+from hrc_tool.msg import FrameDone, MoveWorkpiece, PoseArrays, PossibleGoals, RobotStop, SafetyStatus, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
@@ -44,8 +44,10 @@ from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.render import RenderOptions
 from hrc_tool.sim.robot_action import RobotAction, StopSignal
 from hrc_tool.sim.world import LINK_NAMES, StationWorld, camera_spec
+from hrc_tool.sim.wp_motion import WorkpieceMover
 
 GT_WP_TOPIC = "sim/workpieces/poses"
+MOVE_WP_TOPIC = "sim/move_workpiece"
 GT_SKELETON_TOPIC = "sim/human/skeleton"
 CAMERA_DONE_TOPIC = "sim_camera/frame_done"
 PERCEPTION_DONE_TOPIC = "perception/frame_done"
@@ -183,7 +185,12 @@ class RobotSimNode:
                 rospy.Subscriber(PERCEPTION_DONE_TOPIC, FrameDone, self.on_perception_frame, queue_size=10,
                                  tcp_nodelay=True)
 
-        self.gt_pub.publish(convert.make_pose_array(*self.world.wp_poses(), frame_id=base_frame()))
+        # WPs moved by a person (sim/move_workpiece): the world follows, and sim/workpieces/poses is published at
+        # every control tick of a move (stamped with its sim time) and once at rest; sim_camera renders from it.
+        self.mover = WorkpieceMover(self.scene)
+        self.moves_active = False
+        rospy.Subscriber(MOVE_WP_TOPIC, MoveWorkpiece, self.on_move_workpiece, queue_size=10)
+        self._publish_ground_truth(0.0)
         self.marker_pub = rospy.Publisher(MARKER_TOPIC, MarkerArray, queue_size=1, latch=True)
         self.marker_pub.publish(wp_markers(self.scene))
         self.static_tf.sendTransform(sim_convert.transform_stamped(self.world.world_camera_pose(), base_frame(),
@@ -200,6 +207,37 @@ class RobotSimNode:
                 self.action.set_command(self.sim_t, list(msg.data))
             except InputError as exc:
                 report(f"rejecting robot/twist: {exc}: holding still")
+
+    def on_move_workpiece(self, msg: MoveWorkpiece) -> None:
+        if msg.header.frame_id not in ("", base_frame()):
+            report(f"rejecting {MOVE_WP_TOPIC}: frame_id {msg.header.frame_id!r}, expected {base_frame()!r}: nothing moved")
+            return
+        with self.lock:
+            try:
+                xyz, quat = convert.pose_to_arrays(MOVE_WP_TOPIC, msg.pose)
+                move = self.mover.start(self.sim_t, msg.name, xyz, quat, float(msg.duration_s), float(msg.lift_m))
+            except InputError as exc:
+                report(f"rejecting {MOVE_WP_TOPIC}: {exc}: nothing moved")
+                return
+            self.moves_active = True
+        rospy.loginfo(f"{rospy.get_name()}: moving {msg.name} from {move.from_xyz.round(4).tolist()} to "
+                      f"{move.to_xyz.round(4).tolist()} (yaw {np.degrees(move.from_yaw_rad):.1f} -> "
+                      f"{np.degrees(move.to_yaw_rad):.1f} deg, lift {move.lift_m} m) from t = {move.start_s:.2f} s, "
+                      f"at rest at t = {move.rest_s:.2f} s")
+
+    def _move_workpieces(self, t: float) -> bool:
+        """Put the moving WPs where they are at ``t`` (call with ``self.lock`` held); True if any moved."""
+        if not self.moves_active:
+            return False
+        for i in range(self.scene.n_wp):
+            self.world.set_wp_pose(i, self.mover.pose(i, t))
+        self.moves_active = bool(self.mover.moving(t))
+        return True
+
+    def _publish_ground_truth(self, t: float) -> None:
+        msg = convert.make_pose_array(*self.world.wp_poses(), frame_id=base_frame())
+        msg.header.stamp = _stamp(t)
+        self.gt_pub.publish(msg)
 
     def on_joint_goal(self, msg: Float64MultiArray) -> None:
         with self.lock:
@@ -288,6 +326,7 @@ class RobotSimNode:
             with self.lock:
                 aborted = self.action.photo.aborted
                 stop, stale = self.stop.state(self.sim_t)
+                wp_moved = self._move_workpieces(self.sim_t + self.action.dt_s)   # where the step's photo check sees them
                 step = self.action.step(self.sim_t, stop, self.possible, self.goal_poses, self._blocked())
                 if self.action.photo.aborted > aborted:
                     rospy.logwarn(f"{rospy.get_name()}: photo abandoned: the human's hand is on or near its WP (safety "
@@ -300,6 +339,8 @@ class RobotSimNode:
                     rospy.loginfo(f"{rospy.get_name()}: robot/stop fresh again")
                 self.stop_stale = bool(stale)
             t = self.sim_t
+            if wp_moved:   # before the tick's joint state, which sim_camera renders on
+                self._publish_ground_truth(t)
             self.clock_pub.publish(Clock(clock=_stamp(t)))
             publish_tf = t >= next_tf
             if publish_tf:
@@ -468,6 +509,8 @@ class SimCameraNode:
         # that the frame shows the state at its exposure, not whatever came last.
         rospy.Subscriber("joint_states", JointState, self.on_joints, queue_size=500, tcp_nodelay=True)
         rospy.Subscriber(GT_SKELETON_TOPIC, Skeleton, self.on_skeleton, queue_size=100)
+        # WPs moved during the session (robot_sim's ground truth, one message per control tick of a move).
+        rospy.Subscriber(GT_WP_TOPIC, PoseArray, self.on_workpieces, queue_size=500, tcp_nodelay=True)
         rospy.loginfo(f"{rospy.get_name()}: {self.spec.width}x{self.spec.height} at {rate} Hz (sim time), frame {self.frame_id}, "
                       f"each frame published within {schedule.latency_frames} period(s) of its exposure when robot_sim "
                       f"waits for it (camera_sync); renderer {self.render_options.renderer} (supersample "
@@ -505,6 +548,18 @@ class SimCameraNode:
         with self.cond:
             self.frames.add_human(msg.header.stamp.to_sec(), hand, elbow)
 
+    def on_workpieces(self, msg: PoseArray) -> None:
+        try:
+            xyz, quat = convert.pose_array_to_arrays(GT_WP_TOPIC, msg)
+        except InputError as exc:
+            report(f"ignoring {GT_WP_TOPIC}: {exc}")
+            return
+        if len(xyz) != self.scene.n_wp:
+            report(f"ignoring {GT_WP_TOPIC}: {len(xyz)} poses for {self.scene.n_wp} WPs")
+            return
+        with self.cond:
+            self.frames.add_workpieces(msg.header.stamp.to_sec(), xyz, quat)
+
     def spin(self) -> None:
         """Render each frame k of the schedule when the joint state of its exposure has arrived, from that
         joint state and the skeleton of its time; stamp it k / rate; report it on sim_camera/frame_done."""
@@ -534,6 +589,9 @@ class SimCameraNode:
             if q is not None:
                 self.world.set_joints(q)
             self.world.set_human(hand, elbow)
+            if request.wp_poses is not None:
+                for i, (p, quat) in enumerate(zip(*request.wp_poses, strict=True)):
+                    self.world.set_wp_pose(i, pose_matrix(p, quat))
             frame = self.world.render(self.spec)
             stamp = rospy.Time(*divmod(request.stamp_ns, 1_000_000_000))
             self.image_pub.publish(sim_convert.image_msg(frame.rgb, self.frame_id, stamp))

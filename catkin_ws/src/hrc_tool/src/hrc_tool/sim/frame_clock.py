@@ -106,6 +106,7 @@ class FrameRequest:
     hand_xyz: FloatArray | None
     elbow_xyz: FloatArray | None
     skipped: int            # frames given up before this one (their due time had passed before they could render)
+    wp_poses: tuple[FloatArray, FloatArray] | None = None   # WP centres (N, 3), quats (N, 4) at t_s; None = as built
 
 
 @dataclass
@@ -119,6 +120,7 @@ class CameraFrames:
     last_k: int = -1
     _joints: deque[tuple[float, FloatArray]] = field(default_factory=deque)
     _human: deque[tuple[float, FloatArray | None, FloatArray | None]] = field(default_factory=deque)
+    _wps: deque[tuple[float, FloatArray, FloatArray]] = field(default_factory=deque)
 
     def add_joints(self, stamp_s: float, q_rad: FloatArray) -> None:
         if self._joints and stamp_s < self._joints[-1][0] - TOL_S:
@@ -135,6 +137,15 @@ class CameraFrames:
         self._human.append((stamp_s, hand_xyz, elbow_xyz))
         while self._human[0][0] < stamp_s - self._horizon_s():
             self._human.popleft()
+
+    def add_workpieces(self, stamp_s: float, xyz: FloatArray, quat: FloatArray) -> None:
+        """The WPs' true poses from ``stamp_s`` on (robot_sim sends them at every tick of a move). The newest
+        one stamped before the horizon is kept: a WP at rest is sent once."""
+        if self._wps and stamp_s < self._wps[-1][0] - TOL_S:
+            self._wps.clear()
+        self._wps.append((stamp_s, xyz, quat))
+        while len(self._wps) > 1 and self._wps[1][0] < stamp_s - self._horizon_s():
+            self._wps.popleft()
 
     def _horizon_s(self) -> float:
         return max(self.history_s, self.schedule.latency_s + 2.0 * self.schedule.period_s + self.skeleton_timeout_s)
@@ -169,8 +180,9 @@ class CameraFrames:
                 if t - t_h <= self.skeleton_timeout_s:
                     hand, elbow = h, e
                 break
+        wps = next(((x, r) for t_w, x, r in reversed(self._wps) if t_w <= t + TOL_S), None)
         return FrameRequest(k=k, t_s=t, stamp_ns=stamp_ns, q_rad=q, hand_xyz=hand, elbow_xyz=elbow,
-                            skipped=k - self.last_k - 1 if self.last_k >= 0 else 0)
+                            skipped=k - self.last_k - 1 if self.last_k >= 0 else 0, wp_poses=wps)
 
     def delivered(self, k: int) -> None:
         self.last_k = max(self.last_k, k)

@@ -8,6 +8,10 @@ While holding, the caller holds the arm still (zero target twist) whatever the t
 started, a photo is completed even if the WP stops being a possible goal meanwhile (the robot has
 committed; the arm is still, so this is safe). Each WP is reported at most once.
 
+The goal poses are the tool's (from perception); the robot action module also checks the photo against
+the true WP (the simulator's pose, ``true_top_xyz``): a WP moved after perception last published it is
+not photographed at its old place.
+
 The safety layer's photo guard (``blocked``: WPs the human's hand is on or near) overrides that: a
 photo never starts on a blocked WP, and one in progress is abandoned (back to idle, not done; it starts
 again from the beginning once the WP is clear), so the robot never works on the human's WP.
@@ -20,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hrc_common.geometry import FloatArray, quat_angle
+from hrc_common.geometry import FloatArray, quat_angle, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -50,12 +54,23 @@ class PhotoTask:
         return self.state == "holding"
 
     def matching_wp(self, xyz: FloatArray, quat: FloatArray, possible: Sequence[int],
-                    goal_poses: Sequence[tuple[FloatArray, FloatArray]], blocked: Collection[int] = ()) -> int:
-        """The possible, not done, not blocked WP with a goal pose within tolerance of (xyz, quat); nearest wins; -1 if none."""
+                    goal_poses: Sequence[tuple[FloatArray, FloatArray]], blocked: Collection[int] = (),
+                    true_top_xyz: FloatArray | None = None) -> int:
+        """The possible, not done, not blocked WP with a goal pose within tolerance of (xyz, quat); nearest wins; -1 if none.
+
+        ``true_top_xyz`` (N, 3): the WPs' true top-face centres (the simulator's); given, a WP also needs
+        its true top centre in front of the camera within ``position_tolerance_m`` of its optical axis
+        (z of the EE camera frame), so that a goal pose left over from where a moved WP was is no photo of it."""
         best, best_d = -1, np.inf
+        axis = quat_to_matrix(np.asarray(quat, dtype=float))[:, 2]
         for j in possible:
             if j in self.done or j in blocked or not 0 <= j < len(goal_poses):
                 continue
+            if true_top_xyz is not None and j < len(true_top_xyz):
+                v = np.asarray(true_top_xyz[j], dtype=float) - xyz
+                along = float(v @ axis)
+                if along <= 0.0 or float(np.linalg.norm(v - along * axis)) >= self.params.position_tolerance_m:
+                    continue
             g_xyz, g_quat = goal_poses[j]
             if len(g_xyz) == 0:
                 continue
@@ -66,9 +81,10 @@ class PhotoTask:
         return best
 
     def update(self, now: float, xyz: FloatArray, quat: FloatArray, possible: Sequence[int],
-               goal_poses: Sequence[tuple[FloatArray, FloatArray]] | None, blocked: Collection[int] = ()) -> int:
+               goal_poses: Sequence[tuple[FloatArray, FloatArray]] | None, blocked: Collection[int] = (),
+               true_top_xyz: FloatArray | None = None) -> int:
         """Advance to ``now`` with the EE camera pose (robot_base); returns the WP whose photo completes
-        now, else -1. ``blocked``: WPs the photo guard forbids now."""
+        now, else -1. ``blocked``: WPs the photo guard forbids now; ``true_top_xyz``: see ``matching_wp``."""
         if self.state == "holding" and self.wp in blocked:
             self.state, self.wp = "idle", -1
             self.aborted += 1
@@ -77,7 +93,7 @@ class PhotoTask:
             if goal_poses is None:
                 return -1
             j = self.matching_wp(np.asarray(xyz, dtype=float), np.asarray(quat, dtype=float), possible, goal_poses,
-                                 blocked)
+                                 blocked, true_top_xyz)
             if j >= 0:
                 self.state, self.wp, self.since_s = "holding", j, now
             return -1

@@ -90,7 +90,8 @@ class RobotAction:
         self.world.set_joints(s.q)
         T_ee = self.world.ee_pose()
         t = now + self.dt_s
-        done = self.photo.update(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), possible, goal_poses, blocked)
+        done = self.photo.update(t, T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]), possible, goal_poses, blocked,
+                                 self.world.wp_top_positions())
         return RobotActionStep(t, s.q, s.qdot_radps, T_ee, done, s.hold_reason)
 
     def take_photo(self, width: int, height: int, fov_y_deg: float) -> Frame:

@@ -121,9 +121,16 @@ class StationWorld:
         add_box(self.client, [s.table_center_xy_m[0], s.table_center_xy_m[1], s.table_top_z_m - table_h / 2.0],
                 s.table_size_m, 0.0, TABLE_RGBA)
         self.wp_bodies = []
+        self.tag_bodies = []
+        self._T_wp = []           # current T_base_wp of each WP (moved by set_wp_pose)
+        self._T_wp_quad = []      # the tag quad body's frame in its WP's frame (fixed)
         for wp in s.workpieces:
             self.wp_bodies.append(add_box(self.client, wp.position_m, wp.size_m, wp.yaw_rad, WP_RGBA))
-            add_tag_quad(self.client, wp_box(wp), self.cache_dir, tag_px_per_cell)
+            self.tag_bodies.append(add_tag_quad(self.client, wp_box(wp), self.cache_dir, tag_px_per_cell))
+            T_wp = _pose_matrix(wp.position_m, wp.quaternion)
+            quad = p.getBasePositionAndOrientation(self.tag_bodies[-1], physicsClientId=self.client)
+            self._T_wp.append(T_wp)
+            self._T_wp_quad.append(np.linalg.inv(T_wp) @ _pose_matrix(quad[0], quad[1]))
         urdf = self.cache_dir / "jaco2.urdf"
         text = urdf_text()
         if not urdf.exists() or urdf.read_text() != text:
@@ -148,8 +155,34 @@ class StationWorld:
         return T_world_tag(wp_box(wp))
 
     def wp_poses(self) -> tuple[FloatArray, FloatArray]:
-        """Ground-truth WP centres (n, 3) and orientations (n, 4) in robot_base, scene order."""
-        return self.scene.wp_positions(), self.scene.wp_quaternions()
+        """Ground-truth WP centres (n, 3) and orientations (n, 4) in robot_base, scene order (where
+        ``set_wp_pose`` put them; the scene's layout until then)."""
+        return (np.array([T[:3, 3] for T in self._T_wp]),
+                np.array([matrix_to_quat(T[:3, :3]) for T in self._T_wp]))
+
+    def wp_top_positions(self) -> FloatArray:
+        """Ground-truth centres (n, 3) of the WPs' top faces in robot_base (where the photo looks)."""
+        return np.array([T[:3, 3] + T[:3, 2] * float(w.size_m[2]) / 2.0
+                         for T, w in zip(self._T_wp, self.scene.workpieces, strict=True)])
+
+    def wp_pose(self, i: int) -> FloatArray:
+        """Ground-truth ``T_base_wp`` (4, 4) of WP ``i``."""
+        return self._T_wp[i].copy()
+
+    def set_wp_pose(self, i: int, T_base_wp: FloatArray) -> None:
+        """Put WP ``i`` (box and tag) at ``T_base_wp`` (a WP moved by a person: ``hrc_tool.sim.wp_motion``)."""
+        T = np.asarray(T_base_wp, dtype=float)
+        if np.array_equal(T, self._T_wp[i]):
+            return
+        self._T_wp[i] = T.copy()
+        for body, T_body in ((self.wp_bodies[i], T), (self.tag_bodies[i], T @ self._T_wp_quad[i])):
+            p.resetBasePositionAndOrientation(body, _xyz(T_body[:3, 3]), [float(v) for v in matrix_to_quat(T_body[:3, :3])],
+                                              physicsClientId=self.client)
+
+    def T_world_tag_of(self, i: int) -> FloatArray:
+        """Tag frame of WP ``i`` at its current (possibly moved) pose."""
+        wp = self.scene.workpieces[i]
+        return self._T_wp[i] @ np.linalg.inv(_pose_matrix(wp.position_m, wp.quaternion)) @ self.T_world_tag(wp)
 
     # --- arm -------------------------------------------------------------------------------------
 
