@@ -15,6 +15,12 @@ this order over the window (now - ``stale_after_s``, now]:
 - ``detected but rejected (moved?)``: the tag was detected, but every measurement was rejected as an
   outlier against the kept estimate (the WP is being moved or held up; after ``moved_after``
   rejections in a row the estimator takes the new place).
+- ``occluded by the arm`` / ``occluded by the human``: not detected, and the sight line from the camera
+  centre to one of the tag's corners (its last pose) passes within ``arm_radius_m`` of a link of the arm
+  (segments between its joint frames, from the joint states and the arm's kinematics) or within
+  ``human_radius_m`` of a forearm or hand of the tracked skeleton (elbow-to-hand segments), as known no
+  more than ``occluder_max_age_s`` ago (older data is not used: then the causes below). Any one corner
+  hidden is enough: a tag with a corner covered does not decode. The arm is checked first.
 - ``not detected (occluded or blurred?)``: the tag should be in the image, other tags were detected
   in the window, this one not: something stands between it and the camera (an arm, a hand), or the
   view of it is degraded (motion blur, glare, too steep).
@@ -22,6 +28,9 @@ this order over the window (now - ``stale_after_s``, now]:
   image, but no tag at all was detected in the window.
 
 Sim ground truth (which body covers the tag) is not used here: it is not available on a real camera.
+The occluders are what a real deployment knows: the arm's joint states and the body tracker's skeleton,
+given as segments in robot_base (``Occluders``) by the caller (the node turns /joint_states and
+/human/skeleton into them).
 """
 
 from __future__ import annotations
@@ -32,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrc_common.distance import segment_distances
 from hrc_common.geometry import FloatArray
 from hrc_perception.detector import project_points
 from hrc_perception.tags import tag_corners_tag
@@ -42,9 +52,12 @@ FRAMES_TOO_SLOW = "frames too slow"
 OUTSIDE_IMAGE = "outside the image"
 TOO_SMALL = "too small in the image"
 REJECTED = "detected but rejected (moved?)"
+OCCLUDED_ARM = "occluded by the arm"
+OCCLUDED_HUMAN = "occluded by the human"
 NOT_DETECTED = "not detected (occluded or blurred?)"
 NO_TAGS = "no tag detected at all (all occluded, camera blocked or dark?)"
-CAUSES = (NO_FRAMES, FRAMES_REFUSED, FRAMES_TOO_SLOW, OUTSIDE_IMAGE, TOO_SMALL, REJECTED, NOT_DETECTED, NO_TAGS)
+CAUSES = (NO_FRAMES, FRAMES_REFUSED, FRAMES_TOO_SLOW, OUTSIDE_IMAGE, TOO_SMALL, REJECTED, OCCLUDED_ARM, OCCLUDED_HUMAN,
+          NOT_DETECTED, NO_TAGS)
 
 
 @dataclass(frozen=True)
@@ -52,10 +65,17 @@ class HealthParams:
     min_frames: int = 3             # fewer processed frames than this within stale_after_s = "frames too slow"
     image_margin_px: float = 2.0    # a tag corner closer than this to the image border counts as outside, px
     min_tag_side_px: float = 10.0   # a tag whose shortest projected side is below this is "too small", px
+    arm_radius_m: float = 0.05      # the arm's links as capsules of this radius about their axes, m
+    human_radius_m: float = 0.06    # the tracked forearms and hands as capsules of this radius, m
+    occluder_max_age_s: float = 0.5  # joint states / skeletons older than this are not used, s
 
     def __post_init__(self) -> None:
         if int(self.min_frames) < 1:
             raise ValueError(f"min_frames must be >= 1, got {self.min_frames!r}")
+        for name in ("arm_radius_m", "human_radius_m", "occluder_max_age_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
         if not (isinstance(self.image_margin_px, int | float) and math.isfinite(self.image_margin_px)
                 and self.image_margin_px >= 0):
             raise ValueError(f"image_margin_px must be a number >= 0, got {self.image_margin_px!r}")
@@ -85,6 +105,46 @@ def tag_side_px(T_base_wp: FloatArray, T_wp_tag: FloatArray, tag_size_m: float, 
         return 0.0
     px = project_points(T_camera_tag, corners, K, dist)
     return float(np.min(np.linalg.norm(px - np.roll(px, 1, axis=0), axis=1)))
+
+
+@dataclass(frozen=True)
+class Occluders:
+    """Bodies that can stand between the camera and a tag: ``segments`` (M, 2, 3) in robot_base, m (a == b:
+    a sphere), each a capsule of ``radius_m``, as known at ``stamp_s`` (the caller's clock)."""
+
+    segments: FloatArray
+    radius_m: float
+    stamp_s: float
+
+
+def tag_corners_base(T_base_wp: FloatArray, T_wp_tag: FloatArray, tag_size_m: float) -> FloatArray:
+    """(4, 3) corners of the tag of a WP at ``T_base_wp``, robot_base."""
+    T = T_base_wp @ T_wp_tag
+    out: FloatArray = tag_corners_tag(tag_size_m) @ T[:3, :3].T + T[:3, 3]
+    return out
+
+
+def sight_blocked(camera_xyz: FloatArray, points_xyz: FloatArray, occluders: Occluders) -> bool:
+    """True if the segment from ``camera_xyz`` (3,) to any of ``points_xyz`` (P, 3) passes within
+    ``occluders.radius_m`` of one of its segments (all robot_base, m)."""
+    seg = np.asarray(occluders.segments, dtype=float).reshape(-1, 2, 3)
+    if seg.shape[0] == 0:
+        return False
+    pts = np.asarray(points_xyz, dtype=float).reshape(-1, 3)
+    cam = np.broadcast_to(np.asarray(camera_xyz, dtype=float), pts.shape)
+    d = segment_distances(cam[:, None, :], pts[:, None, :], seg[None, :, 0, :], seg[None, :, 1, :])
+    return bool(np.any(d < occluders.radius_m))
+
+
+def occlusion(now: float, camera_xyz: FloatArray, corners_xyz: FloatArray, arm: Occluders | None,
+              human: Occluders | None, max_age_s: float) -> str:
+    """``OCCLUDED_ARM``, ``OCCLUDED_HUMAN`` or "" for a tag with ``corners_xyz`` (4, 3) seen from
+    ``camera_xyz`` (robot_base), from occluders at most ``max_age_s`` old at ``now`` (older or from the
+    future beyond that: unknown, not used)."""
+    for occ, cause in ((arm, OCCLUDED_ARM), (human, OCCLUDED_HUMAN)):
+        if occ is not None and abs(now - occ.stamp_s) <= max_age_s and sight_blocked(camera_xyz, corners_xyz, occ):
+            return cause
+    return ""
 
 
 class FrameLog:
@@ -127,11 +187,13 @@ class FrameLog:
 
 
 def stale_cause(now: float, window_s: float, log: FrameLog, tag_id: int, in_image: bool,
-                detected_age_s: float, min_frames: int, side_px: float = math.inf, min_side_px: float = 0.0) -> str:
+                detected_age_s: float, min_frames: int, side_px: float = math.inf, min_side_px: float = 0.0,
+                occluded: str = "") -> str:
     """The cause (one of ``CAUSES``) why the WP with ``tag_id`` has had no accepted measurement for
     ``window_s``. ``in_image``: its last pose projects inside the image (``tag_in_image``);
     ``detected_age_s``: s since its tag was last detected (accepted or not; inf if never); ``side_px``: its
-    shortest projected side (``tag_side_px``), "too small" below ``min_side_px``."""
+    shortest projected side (``tag_side_px``), "too small" below ``min_side_px``; ``occluded``: what
+    ``occlusion`` says now ("" = nothing known to be in the way)."""
     since = now - window_s
     if log.n_received(since) == 0:
         return NO_FRAMES
@@ -148,6 +210,8 @@ def stale_cause(now: float, window_s: float, log: FrameLog, tag_id: int, in_imag
         return TOO_SMALL
     if detected_age_s <= window_s or any(tag_id in ids for ids in frames):
         return REJECTED
+    if occluded:
+        return occluded
     if any(ids - {tag_id} for ids in frames):
         return NOT_DETECTED
     return NO_TAGS

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from hrc_common.distance import min_distance, segment_distance, segment_distances
 from hrc_common.errors import InputError
 from hrc_common.log_throttle import LogThrottle, fault_class
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
-from hrc_tool.safety.distance import min_distance, segment_distance, segment_distances
 from hrc_tool.safety.ssm import SafetyMonitor, SafetyReason, SsmParams, arm_segments, footprint_distance, forearm_segments
 from hrc_tool.sim.photo_task import PhotoParams, PhotoTask
 from hrc_tool.tool.core import StopStepParams

@@ -15,12 +15,18 @@ from hrc_perception.health import (
     NO_FRAMES,
     NO_TAGS,
     NOT_DETECTED,
+    OCCLUDED_ARM,
+    OCCLUDED_HUMAN,
     OUTSIDE_IMAGE,
     REJECTED,
     TOO_SMALL,
     FrameLog,
     HealthParams,
+    Occluders,
+    occlusion,
+    sight_blocked,
     stale_cause,
+    tag_corners_base,
     tag_in_image,
     tag_side_px,
 )
@@ -105,7 +111,68 @@ def test_frame_log_forgets_beyond_its_horizon_and_frame_checks_come_first():
     assert stale_cause(20.0, 2.0, log, 1, False, math.inf, 3) == NO_FRAMES
 
 
+# --- occlusion: camera 1 m above a 50 mm tag lying face up at the origin ------------------------------------
+CAMERA = np.array([0.0, 0.0, 1.0])
+CORNERS = tag_corners_base(np.eye(4), np.eye(4), 0.05)           # (+-0.025, +-0.025, 0)
+
+
+def bar(x: float, z: float) -> np.ndarray:
+    """A 1 m bar along y at (x, z): its distance to a sight line is its distance in the xz plane."""
+    return np.array([[[x, -0.5, z], [x, 0.5, z]]])
+
+
+def test_tag_corners_base_are_the_tag_square_in_the_base_frame():
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0.1, 0.04]
+    np.testing.assert_allclose(np.sort(tag_corners_base(T, np.eye(4), 0.05)[:, 0]), [0.275, 0.275, 0.325, 0.325])
+    np.testing.assert_allclose(tag_corners_base(T, np.eye(4), 0.05)[:, 2], 0.04)
+
+
+@pytest.mark.parametrize(("x", "z", "radius", "blocked"), [
+    # Sight line to a +x corner: x = 0.025 s, z = 1 - s; a bar at (0.0525, 0.5) is |0.5 * 0.025 - 0.0525| /
+    # sqrt(1 + 0.025^2) = 0.039988 m from it (the -x corners: 0.065 / 1.0003 = 0.06498 m).
+    (0.0525, 0.5, 0.05, True),
+    (0.0525, 0.5, 0.0399, False),
+    (0.0525, 0.5, 0.0400, True),
+    (-0.0525, 0.5, 0.05, True),       # mirrored: the -x corners' lines
+    (0.0525, -0.2, 0.05, False),      # under the table, beyond the tag: sqrt(0.0275^2 + 0.2^2) = 0.202 m from a corner
+    (0.0525, 1.3, 0.05, False),       # behind the camera: sqrt(0.0525^2 + 0.3^2) = 0.305 m from its centre
+])
+def test_sight_blocked_hand_computed(x, z, radius, blocked):
+    assert sight_blocked(CAMERA, CORNERS, Occluders(bar(x, z), radius, 0.0)) is blocked
+
+
+def test_occlusion_arm_first_then_human_only_with_fresh_data():
+    arm = Occluders(bar(0.0525, 0.5), 0.05, stamp_s=9.8)
+    human = Occluders(bar(0.0, 0.3), 0.05, stamp_s=9.9)
+    nothing = Occluders(np.zeros((0, 2, 3)), 0.05, stamp_s=10.0)
+    assert occlusion(10.0, CAMERA, CORNERS, arm, human, max_age_s=0.5) == OCCLUDED_ARM
+    assert occlusion(10.0, CAMERA, CORNERS, nothing, human, max_age_s=0.5) == OCCLUDED_HUMAN
+    assert occlusion(10.0, CAMERA, CORNERS, None, None, max_age_s=0.5) == ""
+    assert occlusion(10.0, CAMERA, CORNERS, nothing, nothing, max_age_s=0.5) == ""
+    # The arm's joint states 0.2 s old, the skeleton 0.1 s: with max_age_s 0.15 only the skeleton counts.
+    assert occlusion(10.0, CAMERA, CORNERS, arm, human, max_age_s=0.15) == OCCLUDED_HUMAN
+    assert occlusion(10.0, CAMERA, CORNERS, arm, human, max_age_s=0.05) == ""
+    # The bar 0.1 m aside of every sight line: nothing in the way.
+    assert occlusion(10.0, CAMERA, CORNERS, Occluders(bar(0.2, 0.5), 0.05, 10.0), None, 0.5) == ""
+
+
+def test_stale_cause_says_occluded_only_for_a_tag_not_detected():
+    log = log_of([8.5, 9.0, 9.5], [(8.5, {0}), (9.0, {0}), (9.5, {0})])
+    assert stale_cause(10.0, 2.0, log, 1, True, 3.0, 3, occluded=OCCLUDED_ARM) == OCCLUDED_ARM
+    assert stale_cause(10.0, 2.0, log, 1, True, 3.0, 3, occluded=OCCLUDED_HUMAN) == OCCLUDED_HUMAN
+    assert stale_cause(10.0, 2.0, log, 1, True, 3.0, 3, occluded="") == NOT_DETECTED
+    assert stale_cause(10.0, 2.0, log, 1, False, 3.0, 3, occluded=OCCLUDED_ARM) == OUTSIDE_IMAGE
+    # Detected but rejected: the tag is visible, whatever is near its sight lines.
+    assert stale_cause(10.0, 2.0, log, 1, True, 0.5, 3, occluded=OCCLUDED_ARM) == REJECTED
+    # No tag at all, but the arm is known to cover this one: the arm is the better answer for it.
+    empty = log_of([8.5, 9.0, 9.5], [(8.5, set()), (9.0, set()), (9.5, set())])
+    assert stale_cause(10.0, 2.0, empty, 1, True, 3.0, 3, occluded=OCCLUDED_ARM) == OCCLUDED_ARM
+
+
 @pytest.mark.parametrize(("change", "match"), [({"min_frames": 0}, "min_frames must be >= 1, got 0"),
+                                               ({"arm_radius_m": 0.0}, "arm_radius_m must be a positive number, got 0.0"),
+                                               ({"occluder_max_age_s": math.nan}, "occluder_max_age_s must be a positive number, got nan"),
                                                ({"image_margin_px": -1.0}, "image_margin_px must be a number >= 0, got -1.0"),
                                                ({"image_margin_px": math.nan}, "image_margin_px must be a number >= 0, got nan")])
 def test_bad_health_params_are_refused(change, match):

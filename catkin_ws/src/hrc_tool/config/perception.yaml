@@ -15,12 +15,18 @@ diagnosis:                # why a WP is stale (/perception/status stale_cause, r
   min_frames: 3           # fewer images processed than this within estimator/stale_after_s = "frames too slow" (frames)
   image_margin_px: 2.0    # a tag corner (last pose) closer than this to the image border = "outside the image", px
   min_tag_side_px: 10.0   # a tag (last pose) projected with a side shorter than this = "too small in the image", px
+  arm_radius_m: 0.05      # "occluded by the arm": a camera-to-tag-corner sight line within this of a JACO2 link axis
+                          # (segments between its DH frames, from joint_states), m
+  human_radius_m: 0.06    # "occluded by the human": ... within this of a tracked forearm (elbow-hand) or hand, m
+  occluder_max_age_s: 0.5 # joint_states / human/skeleton older than this are not used for those two causes, s
 estimator:
   window: 15              # measurements kept per WP for the running median (frames)
   outlier_m: 0.01         # reject a measurement this far from the WP's estimate, m
   outlier_deg: 5.0        # ... or turned this far from it, degrees
-  moved_after: 3          # this many rejections in a row: the WP was moved, restart its history (frames); a WP
-                          # moved is re-published at the 3rd delivered frame at rest (issue 17: was 5)
+  moved_after: 3          # this many rejections in a row that agree (rest_m, rest_deg): the WP was moved, restart its
+                          # history from them (frames); a moved WP is re-published by the 3rd delivered frame at rest
+  rest_m: 0.003           # rejected measurements this close to each other: the moved WP is at rest again, m
+  rest_deg: 1.5           # ... and turned at most this from each other, degrees
   planar_prior: true      # WPs lie on the table: fit x, y, yaw in the known tag plane (see README)
   plane_misfit_m: 0.004   # RMS misfit in the plane above which the 6-DOF tag pose is used instead, m
   stale_after_s: 2.0      # a WP not seen for this long is reported stale (pose kept), s

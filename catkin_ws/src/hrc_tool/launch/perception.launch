@@ -10,11 +10,14 @@
   <arg name="mode" default="accurate" doc="detector mode: accurate or fast"/>
   <arg name="config" default="$(find hrc_tool)/config/perception.yaml" doc="YAML with the node's parameters"/>
   <arg name="output" default="log" doc="node output: log or screen"/>
+  <arg name="tracker_extrinsics" default="$(find hrc_tool)/config/extrinsics/sim_tracker.yaml"
+       doc="T_robot_base_tracker of human/skeleton (hrc_calibration extrinsics YAML), for the stale cause 'occluded by the human'; empty = only skeletons in robot_base"/>
   <node pkg="hrc_tool" type="perception" name="perception" output="$(arg output)" respawn="true">
     <rosparam command="load" file="$(arg config)"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="extrinsics_file" value="$(arg extrinsics)"/>
     <param name="mode" value="$(arg mode)"/>
+    <param name="tracker_extrinsics" value="$(arg tracker_extrinsics)"/>
     <remap from="camera/color/image_raw" to="$(arg image)"/>
     <remap from="camera/color/camera_info" to="$(arg camera_info)"/>
   </node>

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hrc_common.distance import min_distance
 from hrc_common.geometry import FloatArray
-from hrc_tool.safety.distance import min_distance
 from hrc_tool.safety.ssm import SafetyOutput, SsmParams, arm_segments, forearm_segments
 
 STILL_MPS = 0.001   # m/s: "still" (ISO/TS 15066 target of the issue: <= 1 mm/s inside S_p)

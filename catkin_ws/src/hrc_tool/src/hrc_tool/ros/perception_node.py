@@ -16,17 +16,27 @@ import numpy as np
 import rospy
 import tf2_ros
 from geometry_msgs.msg import Point, PoseArray
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Int32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
+from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError, load_scene
 from hrc_perception.debug_draw import draw_detections
 from hrc_perception.detector import MODES, Detection, TagDetector, check_camera, pose_covariance
 from hrc_perception.errors import PerceptionInputError
-from hrc_perception.health import FrameLog, HealthParams, stale_cause, tag_in_image, tag_side_px
+from hrc_perception.health import (
+    FrameLog,
+    HealthParams,
+    Occluders,
+    occlusion,
+    stale_cause,
+    tag_corners_base,
+    tag_in_image,
+    tag_side_px,
+)
 from hrc_perception.image import array_to_image_fields, image_to_array
 from hrc_perception.pipeline import WorkpiecePipeline
 from hrc_perception.restart import parse_restart_state, restart_state, scene_key
@@ -37,12 +47,23 @@ from hrc_perception.workpieces import (
     WorkpieceState,
     models_from_scene,
 )
-from hrc_tool.msg import FrameDone, PerceptionStatus, PoseArrays, TagDetection, TagDetectionArray, WorkpieceStatus
+from hrc_tool.human.skeleton import N_JOINTS
+from hrc_tool.msg import (
+    FrameDone,
+    PerceptionStatus,
+    PoseArrays,
+    Skeleton,
+    TagDetection,
+    TagDetectionArray,
+    WorkpieceStatus,
+)
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
+from hrc_tool.ros.human_nodes import load_tracker_extrinsics
 from hrc_tool.ros.node_utils import base_frame, load_params, param, report, warn
 from hrc_tool.ros.sim_convert import transform_stamped
+from hrc_tool.safety.ssm import arm_segments, forearm_segments
 
 RESTART_STATE_PARAM = "~restart_state"   # the last published WP poses, kept across a crash (not a parameter)
 
@@ -93,6 +114,15 @@ class PerceptionNode:
         self.detector = TagDetector(mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
                                     ids=self.estimator.tag_ids, full_search_every=int(param("full_search_every", 10, positive=True)))
         self.labels = {m.tag_id: m.name for m in self.estimator.models}
+        # What may stand between the camera and a tag (stale causes "occluded by the arm / the human"): the arm
+        # from joint_states and its kinematics, the human from the tracked skeleton (tracker frame -> robot_base
+        # with ~tracker_extrinsics; a skeleton in robot_base is taken as is; empty: only such skeletons are used).
+        self.arm_q: tuple[float, FloatArray] | None = None   # (stamp s, joint angles rad) of the last joint_states
+        self.human: Occluders | None = None
+        tracker = str(param("tracker_extrinsics", ""))
+        self.T_base_tracker, self.tracker_frame = None, ""
+        if tracker:
+            self.T_base_tracker, self.tracker_frame = load_tracker_extrinsics(tracker)
         self.q_home = self.scene.robot_home_joints_rad
         self.R_home = jaco2.fk(self.q_home)[:3, :3]
         self.ik = jaco2_ik(self.goal_params.ik_max_iter)
@@ -130,6 +160,8 @@ class PerceptionNode:
             rospy.core.add_preshutdown_hook(self._on_shutdown)
         elif rospy.has_param(RESTART_STATE_PARAM):
             rospy.delete_param(RESTART_STATE_PARAM)
+        rospy.Subscriber("joint_states", JointState, self.on_joints, queue_size=1)
+        rospy.Subscriber("human/skeleton", Skeleton, self.on_skeleton, queue_size=1)
         rospy.Subscriber("camera/color/camera_info", CameraInfo, self.on_camera_info, queue_size=1)
         # Newest image only: a 1920x1080 rgb8 frame is 6 MB, so the buffer must hold one whole frame.
         rospy.Subscriber("camera/color/image_raw", Image, self.on_image, queue_size=1, buff_size=1 << 25)
@@ -208,6 +240,44 @@ class PerceptionNode:
         with self.lock:
             self.camera = (K, dist, int(msg.width), int(msg.height))
 
+    def on_joints(self, msg: JointState) -> None:
+        q = list(msg.position)
+        names = list(jaco2.JACO2.joint_names)
+        if msg.name and list(msg.name) != names:
+            index = {n: i for i, n in enumerate(msg.name)}
+            if not all(n in index for n in names) or len(q) != len(msg.name):
+                report(f"ignoring joint_states: names {list(msg.name)} do not cover {names}", fault="ignoring joint_states")
+                return
+            q = [q[index[n]] for n in names]
+        if len(q) != len(names) or not np.all(np.isfinite(q)):
+            report(f"ignoring joint_states: expected {len(names)} finite positions, got {q}", fault="ignoring joint_states")
+            return
+        with self.lock:   # the links are computed only when a stale WP needs them (joint_states come at 100 Hz)
+            self.arm_q = (msg.header.stamp.to_sec() or rospy.get_time(), np.asarray(q, dtype=float))
+
+    def on_skeleton(self, msg: Skeleton) -> None:
+        try:
+            if len(msg.positions) != N_JOINTS:
+                raise InputError(f"{len(msg.positions)} positions, expected {N_JOINTS}")
+            xyz = np.array([[p.x, p.y, p.z] for p in msg.positions], dtype=float)
+            state = np.frombuffer(bytes(msg.tracking_state), dtype=np.uint8) if isinstance(msg.tracking_state, bytes) \
+                else np.asarray(msg.tracking_state, dtype=np.uint8)
+            if len(state) == N_JOINTS:
+                xyz[state == 0] = np.nan   # not tracked: no position
+            if msg.header.frame_id == base_frame():
+                joints = xyz
+            elif self.T_base_tracker is not None and msg.header.frame_id == self.tracker_frame:
+                joints = xyz @ self.T_base_tracker[:3, :3].T + self.T_base_tracker[:3, 3]
+            else:
+                raise InputError(f"frame_id {msg.header.frame_id!r}: not {base_frame()!r} and no ~tracker_extrinsics for it")
+            segments = forearm_segments(joints)
+        except InputError as exc:
+            report(f"ignoring human/skeleton for the occlusion causes: {exc}", fault="ignoring human/skeleton")
+            return
+        human = Occluders(segments, self.health_params.human_radius_m, msg.header.stamp.to_sec() or rospy.get_time())
+        with self.lock:
+            self.human = human
+
     def on_image(self, msg: Image) -> None:
         wall0 = time.perf_counter()
         self._process_image(msg)
@@ -253,7 +323,7 @@ class PerceptionNode:
             rospy.logwarn(f"{rospy.get_name()}: {result.nominal} not detected in {now - self.pipeline.first_frame_s:.1f} s "
                           f"of images: publishing the scene file's (nominal) poses for them until their tags are seen "
                           f"(~nominal_fallback_after_s {self.pipeline.nominal_after_s} s)")
-        self._maybe_publish(states, result.publish)
+        self._maybe_publish(states, result.publish, msg.header.stamp)
         self._publish_markers(states, now)
         self._publish_tags(msg, detections, K)
         if self.pub_debug.get_num_connections() > 0:
@@ -272,8 +342,10 @@ class PerceptionNode:
 
     # --- outputs --------------------------------------------------------------------------------
 
-    def _maybe_publish(self, states: list[WorkpieceState], publish: bool | None = None) -> None:
-        """Publish ``states`` if the gate says so (``publish``: its decision, already taken)."""
+    def _maybe_publish(self, states: list[WorkpieceState], publish: bool | None = None,
+                       stamp: rospy.Time | None = None) -> None:
+        """Publish ``states`` if the gate says so (``publish``: its decision, already taken). ``stamp``: the
+        image they were measured in (the WP poses, their goal poses and TF all carry it); None = now."""
         missing = self.gate.never_seen(states)
         if missing:
             warn(f"waiting for WPs never seen: {missing}; /workpieces/poses not published yet")
@@ -283,7 +355,7 @@ class PerceptionNode:
         xyz = np.array([s.position_m for s in states])
         quat = np.array([s.quat_xyzw for s in states])
         msg = convert.make_pose_array(xyz, quat, base_frame())
-        msg.header.stamp = rospy.Time.now()
+        msg.header.stamp = rospy.Time.now() if stamp is None or stamp.is_zero() else stamp
         self.pub_poses.publish(msg)
         self.static_tf.sendTransform([transform_stamped(s.T_base_wp, base_frame(), s.name, msg.header.stamp)
                                       for s in states])
@@ -354,6 +426,8 @@ class PerceptionNode:
         never seen. Call with ``self.lock`` held."""
         window = self.est_params.stale_after_s
         out = []
+        arm = None if self.arm_q is None else Occluders(arm_segments(self.arm_q[1]), self.health_params.arm_radius_m,
+                                                        self.arm_q[0])
         for s, model in zip(states, self.estimator.models, strict=True):
             if not (s.seen and s.stale):
                 out.append("")
@@ -367,8 +441,11 @@ class PerceptionNode:
                 in_image = tag_in_image(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist,
                                         width, height, self.health_params.image_margin_px)
                 side = tag_side_px(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist)
+            occluded = occlusion(now, self.T_base_camera[:3, 3],
+                                 tag_corners_base(s.T_base_wp, model.T_wp_tag, model.tag_size_m), arm, self.human,
+                                 self.health_params.occluder_max_age_s)
             out.append(stale_cause(now, window, self.frame_log, s.tag_id, in_image, s.detected_age_s,
-                                   self.health_params.min_frames, side, self.health_params.min_tag_side_px))
+                                   self.health_params.min_frames, side, self.health_params.min_tag_side_px, occluded))
         return out
 
     def on_status_timer(self, _event: object) -> None:

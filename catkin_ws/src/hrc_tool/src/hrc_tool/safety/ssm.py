@@ -44,11 +44,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from hrc_common.distance import min_distance
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 from hrc_tool.robot import jaco2
-from hrc_tool.safety.distance import min_distance
 
 # A stamp this far after now means the clock jumped back; less is transport skew between nodes' clocks
 # (a skeleton stamped by its publisher's clock may arrive before this node's clock reaches it): age 0.
