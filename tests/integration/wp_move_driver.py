@@ -87,38 +87,50 @@ def move(pub: rospy.Publisher, name: str, xyz: list[float], yaw_rad: float, dura
     pub.publish(m)
 
 
-def move_wp(wp: int = 1, dx_m: float = 0.05, dyaw_deg: float = 10.0, duration_s: float = 1.5, settle_s: float = 1.5,
-            park_joints: list[float] | None = None, park_s: float = 4.0, timeout_s: float = 60.0) -> dict:
-    """Wait for perception's first WP poses; send two bad moves, then move WP ``wp`` by ``dx_m`` along x and
-    ``dyaw_deg``; ``settle_s`` after it came to rest, optionally park the arm at ``park_joints`` for ``park_s``."""
+def move_wp(moves: list[dict], settle_s: float = 1.5, park_joints: list[float] | None = None, park_wp: int = -1,
+            park_timeout_s: float = 15.0, timeout_s: float = 90.0) -> dict:
+    """Wait for perception's first WP poses; send two bad moves, then each of ``moves`` ({wp, dx_m, dy_m,
+    dyaw_deg, duration_s, lift_m}) in turn, ``settle_s`` after each came to rest; then optionally park the arm at
+    ``park_joints`` until /perception/status says WP ``park_wp`` is stale (at most ``park_timeout_s``) and 0.5 s more."""
+    wall0 = time.monotonic()
     rec = Record()
     pub = rospy.Publisher("sim/move_workpiece", MoveWorkpiece, queue_size=10)
-    joint_pub = rospy.Publisher("robot/joint_goal", Float64MultiArray, queue_size=1)
+    joint_pub = rospy.Publisher("robot/joint_goal", Float64MultiArray, queue_size=1, latch=True)
     deadline = time.monotonic() + timeout_s
     while not rec.poses or not rec.truth or pub.get_num_connections() == 0:
         if time.monotonic() > deadline:
             raise RuntimeError(f"no /workpieces/poses ({len(rec.poses)}) or ground truth ({len(rec.truth)}) in time")
         time.sleep(0.05)
-    sleep_sim(0.6)
-    start = rec.truth[-1]["poses"][wp]
-    yaw0 = 2.0 * math.atan2(start[5], start[6])
-    target = [start[0] + dx_m, start[1], start[2]]
-    move(pub, "wp9", target, yaw0, duration_s)                                # unknown WP
-    move(pub, rec_name(wp), [math.nan, start[1], start[2]], yaw0, duration_s)  # NaN
-    sleep_sim(0.4)
-    t_cmd = rospy.get_time()
-    move(pub, rec_name(wp), target, yaw0 + math.radians(dyaw_deg), duration_s)
-    while rospy.get_time() < t_cmd + duration_s + settle_s:
-        if time.monotonic() > deadline:
-            raise RuntimeError("the move did not finish in time")
-        time.sleep(0.01)
+    sleep_sim(0.3)
+    first = rec.truth[-1]["poses"][0]
+    move(pub, "wp9", first[:3], 0.0, 1.0)                                   # unknown WP
+    move(pub, "wp1", [math.nan, first[1], first[2]], 0.0, 1.0)              # NaN
+    move(pub, "wp1", [first[0], first[1] + 2.0, first[2]], 0.0, 1.0)        # off the table
+    sleep_sim(0.2)
+    done = []
+    for m in moves:
+        start = rec.truth[-1]["poses"][m["wp"]]
+        yaw0 = 2.0 * math.atan2(start[5], start[6])
+        target = [start[0] + m.get("dx_m", 0.0), start[1] + m.get("dy_m", 0.0), start[2]]
+        t_cmd = rospy.get_time()
+        move(pub, rec_name(m["wp"]), target, yaw0 + math.radians(m.get("dyaw_deg", 0.0)), m["duration_s"],
+             m.get("lift_m", 0.0))
+        done.append({**m, "t_cmd": t_cmd, "target": target, "yaw0": yaw0})
+        while rospy.get_time() < t_cmd + m["duration_s"] + settle_s:
+            if time.monotonic() > deadline:
+                raise RuntimeError("the move did not finish in time")
+            time.sleep(0.01)
     t_park = -1.0
     if park_joints is not None:
         t_park = rospy.get_time()
         joint_pub.publish(Float64MultiArray(data=park_joints))
-        sleep_sim(park_s)
+        name = rec_name(park_wp)
+        while rospy.get_time() < t_park + park_timeout_s and not any(st["causes"].get(name) for st in rec.status
+                                                                       if st["t"] > t_park):
+            time.sleep(0.01)
+        sleep_sim(0.5)
     out = rec.dump()
-    out.update(t_cmd=t_cmd, target=target, yaw0=yaw0, t_park=t_park)
+    out.update(moves=done, t_park=t_park, wall_s=time.monotonic() - wall0)
     return out
 
 
