@@ -318,3 +318,23 @@ def test_idle_at_start_then_reaches() -> None:
     later = participant.step(10.0 + QUIET.start_delay_s, robot_ee_xyz=FAR_EE)
     assert [e.kind for e in later.events] == [REACH_STARTED]
     assert later.target_wp == 0 and later.state == "reaching"
+
+
+def test_a_wp_moved_before_its_reach_is_reached_at_its_new_place() -> None:
+    moved = WP_XYZ.copy()
+    moved[1] += [0.12, 0.0, 0.0]      # wp2 slid 12 cm towards the person before any reach
+    participant = SimulatedParticipant(scene(SHORT_TIMES), QUIET, np.random.default_rng(3))
+    participant.move_workpieces(moved, np.zeros(4))
+    steps = run_until_done(participant, max_duration_s=120.0, rate_hz=RATE_HZ, robot=FakeRobot({HUMAN_CONSTRAINED_WP: 1.0}))
+    hand_at_start = {e.wp: s.true_hand_xyz for s in steps for e in s.events if e.kind == TASK_STARTED}
+    assert sorted(hand_at_start) == [0, 1, 2, 3]
+    to_new = np.linalg.norm(hand_at_start[1][:2] - moved[1, :2])
+    to_old = np.linalg.norm(hand_at_start[1][:2] - WP_XYZ[1, :2])
+    assert to_new < 0.03 and to_old > 0.09, (to_new, to_old)
+    for wp in (0, 2, 3):   # the others where they were
+        assert np.linalg.norm(hand_at_start[wp][:2] - WP_XYZ[wp, :2]) < 0.03
+    with pytest.raises(InputError, match=r"participant: \(3, 3\) WP positions for a scene of \(4, 3\)"):
+        participant.move_workpieces(moved[:3])
+    with pytest.raises(InputError, match="workpiece positions"):
+        participant.move_workpieces(np.full((4, 3), np.nan))
+    np.testing.assert_allclose(participant.scene.wp_xyz, moved)   # a refused update changes nothing

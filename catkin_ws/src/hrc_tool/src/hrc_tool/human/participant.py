@@ -54,7 +54,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -196,6 +196,17 @@ class SimulatedParticipant:
         self.bursts: list[tuple[float, float]] = []  # hard mode: (start s, end s) of each burst
 
     # --- inputs -----------------------------------------------------------------------------
+
+    def move_workpieces(self, wp_xyz: ArrayLike, wp_yaw_rad: ArrayLike | None = None) -> None:
+        """The WPs are now at ``wp_xyz`` (N, 3) with yaws ``wp_yaw_rad`` (N,) rad (robot_base): one was moved
+        during the session and the person sees where it is. The next reach, the robot-on-WP wait and the work
+        motion use the new places; a reach or a task already under way keeps its target. Raises InputError
+        (nothing changed) for another number of WPs or non-finite values."""
+        xyz = validation.finite_array("workpiece positions", wp_xyz)
+        if xyz.shape != self.scene.wp_xyz.shape:
+            raise InputError(f"participant: {xyz.shape} WP positions for a scene of {self.scene.wp_xyz.shape}")
+        yaw = self.scene.wp_yaw_rad if wp_yaw_rad is None else validation.finite_array("workpiece yaws", wp_yaw_rad)
+        self.scene = replace(self.scene, wp_xyz=xyz, wp_yaw_rad=yaw)
 
     def robot_on_wp(self, robot_ee_xyz: FloatArray | None, wp: int) -> bool:
         """Robot EE inside the cylinder above WP `wp` (radius robot_near_radius_m, height robot_near_height_m)."""

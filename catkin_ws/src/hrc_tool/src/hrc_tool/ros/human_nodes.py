@@ -16,14 +16,14 @@ from typing import Any
 import numpy as np
 import rospy
 import tf2_ros
-from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TransformStamped
 from numpy.typing import NDArray
 from std_msgs.msg import Bool, ColorRGBA, Float32MultiArray, Int32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray, matrix_to_quat
+from hrc_common.geometry import FloatArray, matrix_to_quat, yaw_of_quats
 from hrc_common.scene import SceneError
 from hrc_common.stamped import Stamped
 from hrc_tool.human.participant_params import (
@@ -138,6 +138,7 @@ class SkeletonPlaybackNode:
         self.body_id = "participant"
         self.lock = threading.Lock()
         self.goal_done: list[int] = []
+        self.moved_wps: tuple[FloatArray, FloatArray] | None = None   # true WP centres and yaws not yet applied
         self.ee: Stamped[FloatArray] = Stamped(timeout_s=param("ee_timeout_s", 0.5, positive=True))
         self.n_frames = 0
         self.n_no_hand = 0
@@ -170,6 +171,8 @@ class SkeletonPlaybackNode:
                           f"{self.rate_hz:g} Hz): {describe_participant(self.participant.params)}")
             rospy.Subscriber("robot/goal_done", Int32, self.on_goal_done, queue_size=20)
             rospy.Subscriber("robot/ee_pose", Pose, self.on_ee, queue_size=10, tcp_nodelay=True)
+            # A WP moved during the session (robot_sim's sim/move_workpiece): the person sees where it really is.
+            rospy.Subscriber("sim/workpieces/poses", PoseArray, self.on_true_workpieces, queue_size=1)
 
         self.pub_skeleton = rospy.Publisher("human/skeleton", Skeleton, queue_size=10)
         self.pub_markers = rospy.Publisher("human/skeleton_markers", MarkerArray, queue_size=2)
@@ -192,6 +195,18 @@ class SkeletonPlaybackNode:
             return
         with self.lock:
             self.goal_done.append(int(msg.data))
+
+    def on_true_workpieces(self, msg: PoseArray) -> None:
+        arrays = parsed("sim/workpieces/poses", convert.pose_array_to_arrays, "sim/workpieces/poses", msg)
+        if arrays is None:
+            return
+        xyz, quat = arrays
+        if len(xyz) != self.scene.n_wp:
+            report(f"ignoring sim/workpieces/poses: {len(xyz)} poses for {self.scene.n_wp} WPs",
+                   fault="ignoring sim/workpieces/poses")
+            return
+        with self.lock:
+            self.moved_wps = (xyz, yaw_of_quats(quat))
 
     def on_ee(self, msg: Pose) -> None:
         xyz = parsed("robot/ee_pose", convert.point_of, msg)
@@ -266,6 +281,12 @@ class SkeletonPlaybackNode:
         with self.lock:
             done, self.goal_done = self.goal_done, []
             ee = self.ee.value if not self.ee.problem("robot/ee_pose", now) else None
+            moved, self.moved_wps = self.moved_wps, None
+        if moved is not None and not np.allclose(moved[0], self.participant.scene.wp_xyz, rtol=0.0, atol=1e-9):
+            try:
+                self.participant.move_workpieces(*moved)
+            except InputError as exc:
+                report(f"ignoring sim/workpieces/poses: {exc}", fault="ignoring sim/workpieces/poses")
         return self.source.step(now, done, ee)
 
     # --- outputs ------------------------------------------------------------------------------
