@@ -81,16 +81,18 @@ def _stamp(t_s: float) -> rospy.Time:
     return rospy.Time(*divmod(round(t_s * 1e9), 1_000_000_000))
 
 
-def wp_markers(scene: Scene) -> MarkerArray:
-    """Boxes and name labels of the WPs (true layout) and the table top, for RViz."""
+def wp_markers(scene: Scene, poses: tuple[FloatArray, FloatArray] | None = None) -> MarkerArray:
+    """Boxes and name labels of the WPs (true layout: the scene's, or ``poses``, centres (N, 3) and quats
+    (N, 4), once some were moved) and the table top, for RViz."""
     out = MarkerArray()
+    xyz, quat = (scene.wp_positions(), scene.wp_quaternions()) if poses is None else poses
     for i, wp in enumerate(scene.workpieces):
         box = Marker(type=Marker.CUBE, action=Marker.ADD, id=i, ns="workpieces")
-        box.pose = convert.make_pose(wp.position_m, wp.quaternion)
+        box.pose = convert.make_pose(xyz[i], quat[i])
         box.scale.x, box.scale.y, box.scale.z = map(float, wp.size_m)
         box.color.r, box.color.g, box.color.b, box.color.a = 0.55, 0.45, 0.35, 1.0
         label = Marker(type=Marker.TEXT_VIEW_FACING, action=Marker.ADD, id=i, ns="workpiece_names", text=f"{i}: {wp.name}")
-        label.pose = convert.make_pose(wp.top_m + [0.0, 0.0, 0.06], np.array([0.0, 0.0, 0.0, 1.0]))
+        label.pose = convert.make_pose(xyz[i] + [0.0, 0.0, wp.size_m[2] / 2.0 + 0.06], np.array([0.0, 0.0, 0.0, 1.0]))
         label.scale.z = 0.04
         label.color.r = label.color.g = label.color.b = label.color.a = 1.0
         out.markers.extend([box, label])
@@ -341,6 +343,8 @@ class RobotSimNode:
             t = self.sim_t
             if wp_moved:   # before the tick's joint state, which sim_camera renders on
                 self._publish_ground_truth(t)
+                if not self.moves_active:
+                    self.marker_pub.publish(wp_markers(self.scene, self.world.wp_poses()))
             self.clock_pub.publish(Clock(clock=_stamp(t)))
             publish_tf = t >= next_tf
             if publish_tf:
