@@ -116,6 +116,27 @@ def test_skeleton_is_the_newest_one_not_after_the_exposure_and_not_too_old() -> 
     assert req is not None and req.k == 3 and req.hand_xyz is None, "0.55 s older than the exposure at 0.6 s: no human drawn"
 
 
+def test_wp_poses_are_the_newest_not_after_the_exposure_and_a_wp_at_rest_is_kept_for_ever() -> None:
+    cam = CameraFrames(FrameSchedule(5.0), history_s=5.0)
+    assert cam.next_frame() is None
+    feed(cam, 0.0, 0.05)
+    req = cam.next_frame()
+    assert req is not None and req.k == 0 and req.wp_poses is None   # nothing received: the world as built
+    quat = np.array([[0.0, 0.0, 0.0, 1.0]])
+    for t in (0.0, 0.19, 0.20, 0.21):   # the latched start pose, then a move's ticks (x names the time)
+        cam.add_workpieces(t, np.array([[t, 0.0, 0.0]]), quat)
+    feed(cam, 0.06, 0.25)
+    cam.delivered(0)
+    req = cam.next_frame()
+    assert req is not None and req.k == 1 and req.wp_poses is not None
+    assert req.wp_poses[0][0, 0] == pytest.approx(0.20), "0.21 s is after the exposure at 0.2 s"
+    # At rest since 0.21 s: 10 s later (beyond history_s) the last pose is still the one drawn.
+    feed(cam, 0.26, 10.25)
+    cam.delivered(50)
+    req = cam.next_frame()
+    assert req is not None and req.k == 51 and req.wp_poses is not None and req.wp_poses[0][0, 0] == pytest.approx(0.21)
+
+
 def test_gate_waits_only_for_a_camera_that_has_announced_itself() -> None:
     gate = ClockGate(GateParams(timeout_s=2.0))
     assert gate.check(10.0, 0.0) is None, "no camera report yet: no schedule, no wait"
