@@ -65,7 +65,7 @@ class HealthParams:
     min_frames: int = 3             # fewer processed frames than this within stale_after_s = "frames too slow"
     image_margin_px: float = 2.0    # a tag corner closer than this to the image border counts as outside, px
     min_tag_side_px: float = 10.0   # a tag whose shortest projected side is below this is "too small", px
-    arm_radius_m: float = 0.05      # the arm's links as capsules of this radius about their axes, m
+    arm_radius_m: float = 0.04      # the arm's links as capsules of this radius about their axes, m (scripts/eval_occlusion)
     human_radius_m: float = 0.06    # the tracked forearms and hands as capsules of this radius, m
     occluder_max_age_s: float = 0.5  # joint states / skeletons older than this are not used, s
 

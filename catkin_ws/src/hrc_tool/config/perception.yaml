@@ -15,9 +15,10 @@ diagnosis:                # why a WP is stale (/perception/status stale_cause, r
   min_frames: 3           # fewer images processed than this within estimator/stale_after_s = "frames too slow" (frames)
   image_margin_px: 2.0    # a tag corner (last pose) closer than this to the image border = "outside the image", px
   min_tag_side_px: 10.0   # a tag (last pose) projected with a side shorter than this = "too small in the image", px
-  arm_radius_m: 0.05      # "occluded by the arm": a camera-to-tag-corner sight line within this of a JACO2 link axis
+  arm_radius_m: 0.04      # "occluded by the arm": a camera-to-tag-corner sight line within this of a JACO2 link axis
                           # (segments between its DH frames, from joint_states), m
   human_radius_m: 0.06    # "occluded by the human": ... within this of a tracked forearm (elbow-hand) or hand, m
+                          # (both radii chosen by scripts/eval_occlusion: perception/README.md)
   occluder_max_age_s: 0.5 # joint_states / human/skeleton older than this are not used for those two causes, s
 estimator:
   window: 15              # measurements kept per WP for the running median (frames)
