@@ -133,7 +133,7 @@ def test_participant_waits_for_goal_done_and_its_recording_plays_back_identicall
     rec = tmp_path / "participant.npz"
     human_wp = 2  # Table 1: WP3 has the human constraint
     live = record(ros, "participant", ["seed:=5", f"scene:={scene}", f"record_file:={rec}"],
-                  ee_xyz=FAR_EE, goal_done_after_others={"wp": human_wp, "n_wp": 4, "delay_s": 1.0},
+                  ee_xyz=FAR_EE, goal_done_after_others={"wp": human_wp, "n_wp": 4, "delay_s": 2.5},
                   stop_event="finished", max_s=90.0)
 
     events = live["events"]
@@ -143,8 +143,10 @@ def test_participant_waits_for_goal_done_and_its_recording_plays_back_identicall
     assert sorted(completed) == [0, 1, 2, 3] and any(e[2] == "finished" for e in events)
     assert started[human_wp] > sent[human_wp]              # never before the robot's goal_done
     assert [wp for _, wp in live["task_done"]] == completed
-    # The constraint binds: the robot's goal_done comes 1 s after the participant has done every other WP; it
+    # The constraint binds: the robot's goal_done comes 2.5 s after the participant has done every other WP; it
     # waits meanwhile (wait_started after its last other task, before the goal_done) and starts WP3 after it.
+    # 2.5 s > the 1.5 s clip of the return reach home (human.yaml reach_duration_s): the wait starts at home, so a
+    # shorter delay (1 s before) can end before the hand is back and no wait is ever started.
     others_done = max(t for t, wp, kind, _ in events if kind == "task_completed" and wp != human_wp)
     assert others_done < sent[human_wp], "the setup must leave the participant only the constrained WP"
     assert any(others_done <= t < sent[human_wp] for t, _, kind, _ in events if kind == "wait_started")
