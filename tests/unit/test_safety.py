@@ -338,3 +338,14 @@ def test_stop_rule_parameter_is_checked():
     assert StopStepParams(rule="argmax").rule is StopRule.ARGMAX  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="robot_stop rule must be one of"):
         StopStepParams(rule="maybe")  # type: ignore[arg-type]
+
+
+def test_photo_guard_keeps_its_wps_when_an_array_of_another_length_arrives():
+    """A shorter /workpieces/poses (the fault campaign's malformed burst) would have left WP 2 unguarded."""
+    m = SafetyMonitor()
+    m.set_workpieces([[0.45, -0.3, 0.02], [0.45, -0.1, 0.02], [0.45, 0.1, 0.02]], [0.0, 0.0, 0.0])
+    with pytest.raises(InputError, match=r"1 poses, but this session has 3 WPs: keeping the current ones"):
+        m.set_workpieces([[0.45, -0.3, 0.02]], [0.0])
+    m.set_human(1.0, _skeleton(_v(0.5, 0.1, 0.1)))                   # on WP 2
+    assert m.blocked(1.0) == (2,)
+

@@ -240,6 +240,24 @@ def test_bad_inputs_are_refused_with_a_message_and_nothing_already_done_is_lost(
     assert out.goals.constraints.tolist() == [1, 3, 2, 1]
 
 
+def test_a_definition_of_another_length_is_refused_once_one_is_in_force() -> None:
+    """The fault campaign's malformed burst: a 2-entry constraints message replaced robot_goal's codes while
+    its core kept 4 WPs, and saving the restart state then raised in every callback (no more possible goals,
+    the robot stopped for good)."""
+    step = GoalStep(GoalStepParams(RobotGoalParams(), belief_timeout_s=10.0))
+    step.constraints([1, 3, 2, 1])
+    step.min_task_time([1.0, 1.0, 1.0, 1.0])
+    step.goal_done(1)
+    assert step.constraints([1, 2]) == "ignoring workpieces/constraints: 2 entries, the task definition in force has 4 WPs (kept)"
+    assert "ignoring human/min_task_time: 3 entries" in step.min_task_time([1.0, 1.0, 1.0])
+    assert step.saved_state() == {"codes": [1, 3, 2, 1], "done": [1], "freed": []}
+    out = step.cycle(0.0)
+    assert out is not None and out.constraints.tolist() == [1, 3, 2, 1] and out.done.tolist() == [False, True, False, False]
+    before = GoalStep(GoalStepParams())         # before any definition, mismatched lengths still wait for a match
+    assert "waiting for a match" in before.constraints([1, 2]) + before.min_task_time([1.0, 1.0, 1.0])
+    assert before.constraints([1, 2, 3]) == "" and before.cycle(0.0) is not None
+
+
 def _dwell_then_leave(core: ToolCore, dwell_s: float, until_s: float) -> list:
     """P(WP 0) = 0.95 for dwell_s (T_min 1 s... set by the caller), then the belief moves to WP 2."""
     outs = []
@@ -412,3 +430,14 @@ def test_twist_step_zero_on_every_missing_or_stale_input() -> None:
         assert out.reason == f"{name} stale ({age:.2f} s old > {limit} s)"
     out, _ = _fresh_twist_step(old="goal_poses", old_t=0.0, t=100.0).cycle(100.0)
     assert not out.zero
+
+
+def test_twist_step_refuses_goal_poses_for_another_number_of_wps() -> None:
+    """The fault campaign's malformed burst: robot_twist took 1 goal-pose array for the 4 WPs and then refused
+    every belief ("4 values for 1 workpieces") for the rest of the session."""
+    step = _fresh_twist_step()
+    why = step.goal_poses_in(0.1, GOALS[:1])
+    assert why == "ignoring workpieces/robot_goal_poses: 1 arrays, but this session has 4 WPs: keeping the current ones"
+    out, err = step.cycle(0.5)
+    assert not out.zero and out.target_wp == 1 and err == ""
+

@@ -29,7 +29,7 @@ from hrc_tool.msg import SafetyStatus, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.ros import convert
 from hrc_tool.ros.human_nodes import load_tracker_extrinsics
-from hrc_tool.ros.node_utils import base_frame, guarded, param, parsed, publish, report, warn
+from hrc_tool.ros.node_utils import base_frame, guarded, note, param, parsed, publish, report, warn
 from hrc_tool.safety.ssm import NODE_ONLY_KEYS, SafetyMonitor, SafetyOutput, SafetyReason, SsmParams
 
 SAFE_TWIST_TOPIC = "robot/safe_twist"
@@ -151,7 +151,10 @@ class SafetyNode:
             return
         xyz, quat = arrays
         with self.lock:
-            self.monitor.set_workpieces(xyz, yaw_of_quats(quat))
+            try:
+                self.monitor.set_workpieces(xyz, yaw_of_quats(quat))
+            except InputError as exc:
+                report(f"ignoring workpieces/poses: {exc}", fault="ignoring workpieces/poses")
 
     def on_timer(self, _event: object) -> None:
         with self.lock:
@@ -160,7 +163,7 @@ class SafetyNode:
     def _step(self, now: float) -> None:
         out = self.monitor.step(now)
         if out.reason != self.last_reason and out.reason in _ZERO_REASONS:
-            rospy.loginfo(f"{rospy.get_name()}: zero twist: {out.reason.value}{': ' + out.detail if out.detail else ''}")
+            note(f"zero twist: {out.reason.value}{': ' + out.detail if out.detail else ''}", fault=f"zero twist: {out.reason.value}")
         self.last_reason = out.reason
         publish(self.pub_twist, Float64MultiArray(data=list(map(float, out.twist))))
         stamped = TwistStamped(twist=convert.make_twist(out.twist))

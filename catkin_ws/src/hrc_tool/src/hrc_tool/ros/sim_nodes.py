@@ -259,7 +259,9 @@ class RobotSimNode:
         if poses is None:
             return
         if len(poses) != self.scene.n_wp:
-            warn(f"workpieces/robot_goal_poses has {len(poses)} arrays but the scene has {self.scene.n_wp} WPs")
+            report(f"ignoring workpieces/robot_goal_poses: {len(poses)} arrays but the scene has {self.scene.n_wp} WPs: "
+                   "keeping the previous goal poses")
+            return
         with self.lock:
             self.goal_poses = poses
         for j, (xyz, quat) in enumerate(poses):

@@ -237,6 +237,10 @@ class SafetyMonitor:
         yaw = np.asarray(yaw_rad, dtype=float).reshape(-1)
         if yaw.shape[0] != xyz_a.shape[0] or not (np.all(np.isfinite(xyz_a)) and np.all(np.isfinite(yaw))):
             raise InputError(f"workpieces: {xyz_a.shape[0]} positions and {yaw.shape[0]} yaws, all finite, expected")
+        if self._wp_xyz.shape[0] and xyz_a.shape[0] != self._wp_xyz.shape[0]:
+            # A shorter array would leave the other WPs unguarded: the WPs of a session do not change in number.
+            raise InputError(f"workpieces: {xyz_a.shape[0]} poses, but this session has {self._wp_xyz.shape[0]} WPs: "
+                             "keeping the current ones")
         self._wp_xyz, self._wp_yaw = xyz_a.copy(), yaw.copy()
 
     def reset_clock(self) -> None:

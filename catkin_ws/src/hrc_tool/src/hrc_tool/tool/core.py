@@ -206,16 +206,27 @@ class GoalStep:
     def constraints(self, codes: ArrayLike) -> str:
         value, why = _attempt("workpieces/constraints", lambda: validation.constraints(codes))
         if value is not None:
-            self.codes = value
-            why = self._configure()
+            why = self._mismatch("workpieces/constraints", value.size)
+            if not why:
+                self.codes = value
+                why = self._configure()
         return why
 
     def min_task_time(self, t_min_s: ArrayLike) -> str:
         value, why = _attempt("human/min_task_time", lambda: validation.min_task_times(t_min_s))
         if value is not None:
-            self.t_min = value
-            why = self._configure()
+            why = self._mismatch("human/min_task_time", value.size)
+            if not why:
+                self.t_min = value
+                why = self._configure()
         return why
+
+    def _mismatch(self, topic: str, size: int) -> str:
+        """Once a task definition is in force, one of another number of WPs is refused (it is kept): a
+        malformed latched message must not replace the constraints or T_min the running cycle depends on."""
+        if self.core is not None and size != self.core.n_wp:
+            return f"ignoring {topic}: {size} entries, the task definition in force has {self.core.n_wp} WPs (kept)"
+        return ""
 
     def belief_in(self, now: float, probabilities: ArrayLike) -> str:
         value, why = _attempt("human/goal_belief", lambda: validation.probabilities(probabilities))
@@ -458,6 +469,12 @@ class TwistStep:
             return [validation.poses(f"robot goal poses[{i}]", xyz, q, allow_empty=True) for i, (xyz, q) in enumerate(poses)]
 
         value, why = _attempt("workpieces/robot_goal_poses", parse)
+        current = self.goal_poses.value
+        if value is not None and current is not None and len(value) != len(current):
+            # As for workpieces/poses: the WPs of a session do not change in number (accepting 1 array of 4
+            # made every belief "4 values for 1 workpieces": the twist stayed zero for the rest of the session).
+            return (f"ignoring workpieces/robot_goal_poses: {len(value)} arrays, but this session has {len(current)} WPs: "
+                    "keeping the current ones")
         if value is not None:
             self.goal_poses.set(value, now)
         return why
