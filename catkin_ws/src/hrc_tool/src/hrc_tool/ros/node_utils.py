@@ -87,6 +87,7 @@ def param(name: str, default: Any, positive: bool = False) -> Any:
 # of wall time, with the count of what was suppressed (hrc_common.log_throttle).
 _ERRORS = LogThrottle(ERROR_PERIOD_S)
 _WARNINGS = LogThrottle(ERROR_PERIOD_S)
+_NOTES = LogThrottle(ERROR_PERIOD_S)
 
 
 def report(message: str, fault: str | None = None) -> None:
@@ -111,6 +112,14 @@ def warn(message: str, fault: str | None = None) -> None:
     line = _WARNINGS.format(message, fault or fault_class(message), time.monotonic())
     if line is not None:
         rospy.logwarn(f"{rospy.get_name()}: {line}")
+
+
+def note(message: str, fault: str | None = None) -> None:
+    """A rosout info line for a state change (stop reason, zero-twist reason), throttled as ``report``: an
+    input that flips the state at every message must not flood rosout (the state is on its topic anyway)."""
+    line = _NOTES.format(message, fault or fault_class(message), time.monotonic())
+    if line is not None:
+        rospy.loginfo(f"{rospy.get_name()}: {line}")
 
 
 def publish(pub: rospy.Publisher, msg: Any) -> None:

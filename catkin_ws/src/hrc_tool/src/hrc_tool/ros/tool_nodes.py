@@ -17,12 +17,14 @@ from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Bool, Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
 from hrc_common.geometry import FloatArray, yaw_of_quats
+from hrc_common.log_throttle import fault_class
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import (
     base_frame,
     guarded,
     load_params,
+    note,
     param,
     parsed,
     probability_threshold,
@@ -447,9 +449,9 @@ class RobotStopNode:
         now = rospy.get_time()
         with self.lock:
             out = self.step.cycle(now)
-        if (out.stop, out.reason) != self.last:
-            rospy.loginfo(f"{rospy.get_name()}: stop={out.stop} {out.reason}")
-            self.last = (out.stop, out.reason)
+        if (out.stop, fault_class(out.reason)) != self.last:   # a reason's numbers (an age) are no new state
+            note(f"stop={out.stop} {out.reason}")
+            self.last = (out.stop, fault_class(out.reason))
         publish(self.pub, stop_msg(out, now))
 
 
@@ -637,9 +639,9 @@ class ToolNode:
                 for why in out.goals.new_stalled:
                     rospy.logerr(f"{rospy.get_name()}: {why}")
                 publish(self.pub_goals, goals_msg(out.goals, now))
-            if (out.stop.stop, out.stop.reason) != self.last_stop:
-                rospy.loginfo(f"{rospy.get_name()}: stop={out.stop.stop} {out.stop.reason}")
-                self.last_stop = (out.stop.stop, out.stop.reason)
+            if (out.stop.stop, fault_class(out.stop.reason)) != self.last_stop:
+                note(f"stop={out.stop.stop} {out.stop.reason}")
+                self.last_stop = (out.stop.stop, fault_class(out.stop.reason))
             publish(self.pub_stop, stop_msg(out.stop, now))
 
 
