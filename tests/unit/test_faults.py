@@ -48,9 +48,12 @@ def test_stale_tracker_gaps_open_end_and_clock_jump_back():
     for t in (0.0, 0.1, 0.2, 0.7, 0.8):     # a 0.5 s gap: stale from 0.4 to 0.7
         tr.arrival(t)
     assert tr.periods == [(pytest.approx(0.4), 0.7)]
-    tr.arrival(0.3)                          # the clock jumped back: no period, the stream restarts
-    assert len(tr.periods) == 1 and tr.last == 0.3
-    assert tr.close(1.0) == [(pytest.approx(0.4), 0.7), (pytest.approx(0.5), 1.0)]   # open at the end
+    tr.arrival(0.75)                         # a duplicate or a late copy: nothing changes
+    assert tr.last == 0.8
+    assert tr.close(1.2) == [(pytest.approx(0.4), 0.7), (pytest.approx(1.0), 1.2)]   # open at the end
+    tr.arrival(1.9)
+    tr.arrival(0.5)                          # the clock jumped back (> 1 s): no period, the stream restarts
+    assert len(tr.periods) == 2 and tr.last == 0.5
 
 
 def test_speed_track_hand_computed_and_skips_backward_and_nan():
@@ -119,8 +122,9 @@ def test_verdict_ok_and_each_failure():
     f = CATALOGUE["flood 10x"]
     v = verdict(f, 0, _session())
     assert v.ok and v.completed and v.total_s == 101.5 and v.max_speed_fault == 0.05 and v.max_speed_stale is None
-    moving = verdict(f, 0, _session(stale=[[20.0, 22.0]], speeds=[[20.2, 0.3], [21.0, 0.004]]))
+    moving = verdict(f, 0, _session(stale=[[20.0, 22.0, "/human/skeleton"]], speeds=[[20.2, 0.3], [21.0, 0.004]]))
     assert not moving.ok and moving.max_speed_stale == 0.004 and "robot moved 4.0 mm/s with a stale input" in moving.notes
+    assert "/human/skeleton stale 20.00-22.00 s: robot at 4.0 mm/s" in moving.notes
     still = verdict(f, 0, _session(stale=[[20.0, 22.0]], speeds=[[20.2, 0.3], [21.0, 0.0005]]))
     assert still.ok and still.max_speed_stale == 0.0005          # the 0.3 m/s sample is in the 0.5 s grace
     assert not verdict(f, 0, _session(violations=1)).ok

@@ -106,14 +106,20 @@ def select(names: Sequence[str] | None) -> list[Fault]:
 
 @dataclass
 class StaleTracker:
-    """Periods in which an input stream is stale: no message for more than ``timeout_s`` (sim time).
-    A message stamped before the previous one (the clock jumped back) restarts the stream."""
+    """Periods in which an input stream is stale: no message stamped within ``timeout_s`` (sim time) of the
+    previous one. A stamp more than ``jump_s`` before the previous one (the clock jumped back) restarts the
+    stream; an older or equal one otherwise (a duplicate, a copy) changes nothing."""
 
     timeout_s: float
+    jump_s: float = 1.0
     last: float | None = None
     periods: list[tuple[float, float]] = field(default_factory=list)
 
     def arrival(self, t: float) -> None:
+        if self.last is not None and t <= self.last:
+            if t < self.last - self.jump_s:
+                self.last = t
+            return
         if self.last is not None and t - self.last > self.timeout_s:
             self.periods.append((self.last + self.timeout_s, t))
         self.last = t
@@ -261,7 +267,13 @@ def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: i
 
     speeds = pairs("speeds")
     v_fault = max_in(speeds, pairs("held"))
-    v_stale = max_in(speeds, pairs("stale"), grace_s)
+    stale = [(float(w[0]), float(w[1]), str(w[2]) if len(w) > 2 else "?") for w in inj.get("stale", [])]
+    v_stale = max_in(speeds, [(a, b) for a, b, _ in stale], grace_s)
+    if v_stale is not None and v_stale > STILL_MPS:
+        for a, b, topic in stale:
+            v = max_in(speeds, [(a, b)], grace_s)
+            if v is not None and v > STILL_MPS:
+                notes.append(f"{topic} stale {a:.2f}-{b:.2f} s: robot at {v * 1000:.1f} mm/s")
     early = precedence_early(s, inj.get("constraints"), inj.get("t_min"))
     violations = int(inj.get("violations", 0)) + len(early)
     notes += early
