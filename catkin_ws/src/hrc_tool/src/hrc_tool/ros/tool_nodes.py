@@ -132,7 +132,7 @@ class TwistPublisher:
         if ready == self.ready:
             return
         if ready:
-            rospy.loginfo(f"{rospy.get_name()}: tool ready (every input present)")
+            note("tool ready (every input present)")   # throttled: a flood can make it flap
         elif self.ready is not None:
             warn(f"tool not ready: {out.waiting}")
         self.ready = ready
@@ -307,7 +307,7 @@ class HumanGoalPredictionNode:
             why = self.step.workpieces(xyz, yaw_of_quats(quat))
         log_problem(why)
         if not why:
-            rospy.loginfo(f"{rospy.get_name()}: {len(xyz)} workpieces")
+            note(f"{len(xyz)} workpieces")   # on every accepted message: throttled (10 Hz under a flood)
 
     def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
         now = rospy.get_time()
