@@ -441,3 +441,31 @@ def test_twist_step_refuses_goal_poses_for_another_number_of_wps() -> None:
     out, err = step.cycle(0.5)
     assert not out.zero and out.target_wp == 1 and err == ""
 
+
+
+def test_goal_state_saver_survives_an_unreachable_master(monkeypatch) -> None:
+    """The fault campaign's master restart: rospy.set_param raised ConnectionRefusedError inside robot_goal's
+    timer, the timer thread ended and no possible goals were published again (the robot stopped for good).
+    rospy.set_param is replaced here: the code under test is the saver around it."""
+    import rospy
+
+    from hrc_tool.ros import tool_nodes
+
+    step = GoalStep(GoalStepParams())
+    step.constraints([1, 3, 2, 1])
+    step.min_task_time([1.0, 1.0, 1.0, 1.0])
+    saver = tool_nodes.GoalStateSaver(step)
+    stored: list[dict] = []
+
+    def down(_name: str, _value: dict) -> None:
+        raise ConnectionRefusedError(111, "Connection refused")
+
+    monkeypatch.setattr(rospy, "set_param", down)
+    record = saver.state(0.0, force=True)
+    assert record is not None
+    saver.store(record)                       # must not raise
+    assert saver.stored_seq == 0
+    monkeypatch.setattr(rospy, "set_param", lambda name, value: stored.append(value))
+    step.goal_done(1)
+    saver.store(saver.state(0.1, force=True))  # the master is back: the newer record is stored
+    assert saver.stored_seq == 2 and stored[-1]["done"] == [1]

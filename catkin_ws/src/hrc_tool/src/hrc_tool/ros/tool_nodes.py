@@ -240,7 +240,14 @@ class GoalStateSaver:
             return
         with self.store_lock:
             if record[0] > self.stored_seq:
-                rospy.set_param(STATE_PARAM, record[1])
+                try:
+                    rospy.set_param(STATE_PARAM, record[1])
+                except OSError as exc:
+                    # The master is down (killed, restarting): an exception here ended the node's timer thread
+                    # and with it every possible-goals message. Keep going; the next record is stored again.
+                    report(f"restart state not saved, the master is unreachable ({exc}): retried on the next change",
+                           fault="restart state not saved")
+                    return
                 self.stored_seq = record[0]
 
 
