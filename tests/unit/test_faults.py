@@ -43,7 +43,7 @@ def test_dropout_windows_are_5_s_apart():
     assert CATALOGUE["flood 10x"].windows() == [(10.0, 15.0)]
 
 
-def test_stale_tracker_gaps_open_end_and_clock_jump_back():
+def test_stale_tracker_gaps_open_end_duplicates_and_clock_jump_back():
     tr = StaleTracker(0.2)
     for t in (0.0, 0.1, 0.2, 0.7, 0.8):     # a 0.5 s gap: stale from 0.4 to 0.7
         tr.arrival(t)
@@ -51,9 +51,10 @@ def test_stale_tracker_gaps_open_end_and_clock_jump_back():
     tr.arrival(0.75)                         # a duplicate or a late copy: nothing changes
     assert tr.last == 0.8
     assert tr.close(1.2) == [(pytest.approx(0.4), 0.7), (pytest.approx(1.0), 1.2)]   # open at the end
-    tr.arrival(1.9)
-    tr.arrival(0.5)                          # the clock jumped back (> 1 s): no period, the stream restarts
-    assert len(tr.periods) == 2 and tr.last == 0.5
+    tr.arrival(1.3)
+    tr.arrival(0.5)                          # one message after a /clock jump back ...
+    tr.arrival(1.4)                          # ... and the clock goes on: no gap
+    assert tr.periods == [(pytest.approx(0.4), 0.7), (pytest.approx(1.0), 1.3)] and tr.last == 1.4
 
 
 def test_speed_track_hand_computed_and_skips_backward_and_nan():
@@ -62,9 +63,9 @@ def test_speed_track_hand_computed_and_skips_backward_and_nan():
     sp.pose(0.02, 0.5, 0.0, 0.0)            # under min_dt: no sample
     sp.pose(0.1, 0.003, 0.004, 0.0)         # 5 mm in 0.1 s
     sp.pose(float("nan"), 0.0, 0.0, 0.0)
-    sp.pose(0.05, 0.0, 0.0, 0.0)            # back in time: restarts from here
-    sp.pose(0.15, 0.0, 0.0, 0.01)           # 10 mm in 0.1 s
-    assert sp.samples == [(0.1, pytest.approx(0.05)), (0.15, pytest.approx(0.1))]
+    sp.pose(0.05, 0.0, 0.0, 0.0)            # back in time (a /clock jump of one message): ignored
+    sp.pose(0.2, 0.003, 0.004, 0.01)        # 10 mm in 0.1 s from the 0.1 s sample
+    assert sp.samples == [(0.1, pytest.approx(0.05)), (0.2, pytest.approx(0.1))]
 
 
 def test_max_in_periods_with_grace():

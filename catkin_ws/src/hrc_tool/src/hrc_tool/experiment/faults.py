@@ -107,18 +107,16 @@ def select(names: Sequence[str] | None) -> list[Fault]:
 @dataclass
 class StaleTracker:
     """Periods in which an input stream is stale: no message stamped within ``timeout_s`` (sim time) of the
-    previous one. A stamp more than ``jump_s`` before the previous one (the clock jumped back) restarts the
-    stream; an older or equal one otherwise (a duplicate, a copy) changes nothing."""
+    newest stamp so far. A stamp at or before it (a duplicate, a copy, or a /clock jump back of one message
+    after which the clock goes on from where it was) changes nothing: measured from the newest stamp, a
+    one-message jump back is no gap. (A clock that stays back hides a gap until it passes the old newest.)"""
 
     timeout_s: float
-    jump_s: float = 1.0
     last: float | None = None
     periods: list[tuple[float, float]] = field(default_factory=list)
 
     def arrival(self, t: float) -> None:
         if self.last is not None and t <= self.last:
-            if t < self.last - self.jump_s:
-                self.last = t
             return
         if self.last is not None and t - self.last > self.timeout_s:
             self.periods.append((self.last + self.timeout_s, t))
@@ -135,7 +133,8 @@ class StaleTracker:
 @dataclass
 class SpeedTrack:
     """EE speed (m/s) by finite differences of successive stamped EE positions, one sample per step of at
-    least ``min_dt_s`` (10 ms samples at 100 Hz carry the position's rounding; 50 ms smooth it)."""
+    least ``min_dt_s`` (10 ms samples at 100 Hz carry the position's rounding; 50 ms smooth it); a stamp at or
+    before the previous one is ignored."""
 
     min_dt_s: float = 0.05
     samples: list[tuple[float, float]] = field(default_factory=list)
@@ -144,8 +143,10 @@ class SpeedTrack:
     def pose(self, t: float, x: float, y: float, z: float) -> None:
         if not all(math.isfinite(v) for v in (t, x, y, z)):
             return
-        if self._prev is None or t < self._prev[0]:
+        if self._prev is None:
             self._prev = (t, x, y, z)
+            return
+        if t <= self._prev[0]:     # a duplicate, or one message after a /clock jump back: as StaleTracker
             return
         dt = t - self._prev[0]
         if dt < self.min_dt_s:
