@@ -143,7 +143,9 @@ def test_incomplete_session_is_ok_only_with_a_reason_it_cannot_complete():
     s = _session()
     s["summary"] = {"complete": False, "total_s": 160.0, "workpieces": []}
     v = verdict(f, 0, s)
-    assert not v.ok and v.reason == "did not complete (no reason known)"
+    assert not v.ok and v.reason == "not complete when session_monitor's timeout ended it (160.0 s after ready)"
+    s_none = dict(s, summary=None)
+    assert verdict(f, 0, s_none).reason == "did not complete (no reason known)"
     s["inject"].update(cannot_complete=True, reason="/skeleton_playback is not respawned (respawn=false)")
     v = verdict(f, 0, s)
     assert v.ok and not v.completed and v.total_s is None and v.reason.startswith("/skeleton_playback is not respawned")

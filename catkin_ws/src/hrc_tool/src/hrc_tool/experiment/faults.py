@@ -255,7 +255,7 @@ STILL_MPS = 0.001   # ISO/TS 15066 "still" here: at most 1 mm/s
 
 def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: int = 3, grace_s: float = 0.5) -> Verdict:
     """The verdict of one session from the runner's result: ``summary`` (session_monitor's JSON or None),
-    ``inject`` (the injector's JSON), ``launch_log`` (roslaunch's output), ``error``.
+    ``inject`` (the injector's JSON), ``launch_log`` (roslaunch's output) or ``respawns`` (counted from it), ``error``.
 
     The robot must be still (<= STILL_MPS) while any tool input is stale, after ``grace_s`` of each stale
     period (the safety node's timeout is already in the period's start; the grace is the arm's stopping
@@ -279,14 +279,16 @@ def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: i
     violations = int(inj.get("violations", 0)) + len(early)
     notes += early
     kills = {fault.target: 1} if fault.kind == "kill" else {}
-    loops = [f"{n} x{c}" for n, c in respawns(session.get("launch_log", "")).items() if c - kills.get(n, 0) > crash_loop_n]
+    restarts = session.get("respawns") or respawns(session.get("launch_log", ""))
+    loops = [f"{n} x{c}" for n, c in restarts.items() if c - kills.get(n, 0) > crash_loop_n]
     wall = inj.get("held_wall", (0.0, 0.0))
     logs = log_volume([(float(w), str(n), str(m)) for w, n, m in inj.get("rosout", [])], (float(wall[0]), float(wall[1])),
                       float(inj.get("log_period_s", 5.0)))
     completed = bool(s.get("complete"))
     reason = ""
     if not completed:
-        reason = session.get("error") or inj.get("reason") or s.get("reason") or "did not complete (no reason known)"
+        timed_out = f"not complete when session_monitor's timeout ended it ({s['total_s']:.1f} s after ready)" if s.get("total_s") else ""
+        reason = session.get("error") or inj.get("reason") or timed_out or "did not complete (no reason known)"
     still_ok = v_stale is None or v_stale <= STILL_MPS
     if v_stale is not None and not still_ok:
         notes.append(f"robot moved {v_stale * 1000:.1f} mm/s with a stale input")
