@@ -144,6 +144,8 @@ def test_incomplete_session_is_ok_only_with_a_reason_it_cannot_complete():
     s["summary"] = {"complete": False, "total_s": 160.0, "workpieces": []}
     v = verdict(f, 0, s)
     assert not v.ok and v.reason == "not complete when session_monitor's timeout ended it (160.0 s after ready)"
+    stalled = dict(s, inject=dict(s["inject"], stalled=[0]))
+    assert verdict(f, 0, stalled).reason.startswith("WP 0 stalled (Algorithm I: a robot constraint the human left")
     s_none = dict(s, summary=None)
     assert verdict(f, 0, s_none).reason == "did not complete (no reason known)"
     s["inject"].update(cannot_complete=True, reason="/skeleton_playback is not respawned (respawn=false)")

@@ -288,7 +288,10 @@ def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: i
     reason = ""
     if not completed:
         timed_out = f"not complete when session_monitor's timeout ended it ({s['total_s']:.1f} s after ready)" if s.get("total_s") else ""
-        reason = session.get("error") or inj.get("reason") or timed_out or "did not complete (no reason known)"
+        stalled = (f"WP {', '.join(map(str, inj['stalled']))} stalled (Algorithm I: a robot constraint the human left "
+                   "before T_min counted is never freed)") if inj.get("stalled") else ""
+        reason = (session.get("error") or inj.get("reason") or "; ".join(x for x in (stalled, timed_out) if x)
+                  or "did not complete (no reason known)")
     still_ok = v_stale is None or v_stale <= STILL_MPS
     if v_stale is not None and not still_ok:
         notes.append(f"robot moved {v_stale * 1000:.1f} mm/s with a stale input")
