@@ -120,10 +120,10 @@ class SessionMonitorNode:
                     break
             try:
                 rate.sleep()
+            except rospy.ROSTimeMovedBackwardsException:   # a subclass of ROSInterruptException: catch it first
+                continue                                    # (the campaign's /clock jump ended the session here)
             except rospy.ROSInterruptException:
                 break
-            except rospy.ROSTimeMovedBackwardsException:
-                continue
         with self.lock:
             summary = self.log.summary(rospy.get_time())
         rospy.loginfo(f"{rospy.get_name()}: session summary\n{summary.table()}")
