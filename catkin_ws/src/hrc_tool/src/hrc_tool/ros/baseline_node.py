@@ -55,7 +55,7 @@ class BaselineNode(CycleOnInputOrRate):
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
         rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer), reset=True)
         rospy.loginfo(f"{rospy.get_name()}: Algorithm 2 baseline, {self.params}")
 
     def on_constraints(self, msg: Int32MultiArray) -> None:

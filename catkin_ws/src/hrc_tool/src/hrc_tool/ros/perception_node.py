@@ -134,7 +134,7 @@ class PerceptionNode:
         # Newest image only: a 1920x1080 rgb8 frame is 6 MB, so the buffer must hold one whole frame.
         rospy.Subscriber("camera/color/image_raw", Image, self.on_image, queue_size=1, buff_size=1 << 25)
         self.status_timer = rospy.Timer(rospy.Duration(1.0 / float(param("status_rate_hz", 2.0, positive=True))),
-                                        self.on_status_timer)
+                                        self.on_status_timer, reset=True)
         rospy.loginfo(f"{rospy.get_name()}: scene {self.scene.name} ({self.scene.n_wp} WPs, tags "
                       f"{[m.tag_id for m in self.estimator.models]}), mode {mode}, camera frame {self.camera_frame}, "
                       f"T_base_camera t={self.T_base_camera[:3, 3].round(4).tolist()}")

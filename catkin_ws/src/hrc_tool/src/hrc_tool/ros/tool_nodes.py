@@ -376,7 +376,7 @@ class RobotGoalNode:
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
         if params.accept_task_done:  # the participant always reports task_done; only a configured recovery listens
             rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer), reset=True)
 
     def on_task_done(self, msg: Int32) -> None:
         with self.lock:
@@ -446,7 +446,7 @@ class RobotStopNode:
         self.pub = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
         subscribe_belief(self.lock, lambda now, p, _seq: self.step.belief_in(now, p))
         rospy.Subscriber(GOALS_TOPIC, PossibleGoals, guarded(self.on_goals), queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer), reset=True)
 
     def on_goals(self, msg: PossibleGoals) -> None:
         with self.lock:
@@ -479,7 +479,7 @@ class RobotTwistNode(CycleOnInputOrRate):
         rospy.Subscriber(STOP_TOPIC, RobotStop, guarded(self.on_stop), queue_size=10, tcp_nodelay=True)
         subscribe_belief(self.lock, self.step.belief_in, then=self.cycle)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer), reset=True)
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
         poses = parsed("workpieces/robot_goal_poses", lambda: convert.pose_arrays_to_list(msg))
@@ -560,7 +560,7 @@ class ToolNode:
             rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         subscribe_hand(params.hand_time_source, self.on_hand, self.on_hand_stamped)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer), reset=True)
         rospy.loginfo(f"{rospy.get_name()}: single-process tool, {params}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
