@@ -17,12 +17,14 @@ from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, TwistStamped
 from std_msgs.msg import Bool, Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
 from hrc_common.geometry import FloatArray, yaw_of_quats
+from hrc_common.log_throttle import fault_class
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import (
     base_frame,
     guarded,
     load_params,
+    note,
     param,
     parsed,
     probability_threshold,
@@ -130,7 +132,7 @@ class TwistPublisher:
         if ready == self.ready:
             return
         if ready:
-            rospy.loginfo(f"{rospy.get_name()}: tool ready (every input present)")
+            note("tool ready (every input present)")   # throttled: a flood can make it flap
         elif self.ready is not None:
             warn(f"tool not ready: {out.waiting}")
         self.ready = ready
@@ -238,7 +240,14 @@ class GoalStateSaver:
             return
         with self.store_lock:
             if record[0] > self.stored_seq:
-                rospy.set_param(STATE_PARAM, record[1])
+                try:
+                    rospy.set_param(STATE_PARAM, record[1])
+                except OSError as exc:
+                    # The master is down (killed, restarting): an exception here ended the node's timer thread
+                    # and with it every possible-goals message. Keep going; the next record is stored again.
+                    report(f"restart state not saved, the master is unreachable ({exc}): retried on the next change",
+                           fault="restart state not saved")
+                    return
                 self.stored_seq = record[0]
 
 
@@ -305,7 +314,7 @@ class HumanGoalPredictionNode:
             why = self.step.workpieces(xyz, yaw_of_quats(quat))
         log_problem(why)
         if not why:
-            rospy.loginfo(f"{rospy.get_name()}: {len(xyz)} workpieces")
+            note(f"{len(xyz)} workpieces")   # on every accepted message: throttled (10 Hz under a flood)
 
     def on_hand(self, msg: Pose, stamp: float | None = None) -> None:
         now = rospy.get_time()
@@ -367,7 +376,7 @@ class RobotGoalNode:
         rospy.Subscriber("robot/goal_done", Int32, guarded(self.on_goal_done), queue_size=20)
         if params.accept_task_done:  # the participant always reports task_done; only a configured recovery listens
             rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer), reset=True)
 
     def on_task_done(self, msg: Int32) -> None:
         with self.lock:
@@ -437,7 +446,7 @@ class RobotStopNode:
         self.pub = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
         subscribe_belief(self.lock, lambda now, p, _seq: self.step.belief_in(now, p))
         rospy.Subscriber(GOALS_TOPIC, PossibleGoals, guarded(self.on_goals), queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate_hz), guarded(self.on_timer), reset=True)
 
     def on_goals(self, msg: PossibleGoals) -> None:
         with self.lock:
@@ -447,9 +456,9 @@ class RobotStopNode:
         now = rospy.get_time()
         with self.lock:
             out = self.step.cycle(now)
-        if (out.stop, out.reason) != self.last:
-            rospy.loginfo(f"{rospy.get_name()}: stop={out.stop} {out.reason}")
-            self.last = (out.stop, out.reason)
+        if (out.stop, fault_class(out.reason)) != self.last:   # a reason's numbers (an age) are no new state
+            note(f"stop={out.stop} {out.reason}")
+            self.last = (out.stop, fault_class(out.reason))
         publish(self.pub, stop_msg(out, now))
 
 
@@ -470,7 +479,7 @@ class RobotTwistNode(CycleOnInputOrRate):
         rospy.Subscriber(STOP_TOPIC, RobotStop, guarded(self.on_stop), queue_size=10, tcp_nodelay=True)
         subscribe_belief(self.lock, self.step.belief_in, then=self.cycle)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer), reset=True)
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
         poses = parsed("workpieces/robot_goal_poses", lambda: convert.pose_arrays_to_list(msg))
@@ -551,7 +560,7 @@ class ToolNode:
             rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         subscribe_hand(params.hand_time_source, self.on_hand, self.on_hand_stamped)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer), reset=True)
         rospy.loginfo(f"{rospy.get_name()}: single-process tool, {params}")
 
     def on_workpieces(self, msg: PoseArray) -> None:
@@ -637,9 +646,9 @@ class ToolNode:
                 for why in out.goals.new_stalled:
                     rospy.logerr(f"{rospy.get_name()}: {why}")
                 publish(self.pub_goals, goals_msg(out.goals, now))
-            if (out.stop.stop, out.stop.reason) != self.last_stop:
-                rospy.loginfo(f"{rospy.get_name()}: stop={out.stop.stop} {out.stop.reason}")
-                self.last_stop = (out.stop.stop, out.stop.reason)
+            if (out.stop.stop, fault_class(out.stop.reason)) != self.last_stop:
+                note(f"stop={out.stop.stop} {out.stop.reason}")
+                self.last_stop = (out.stop.stop, fault_class(out.stop.reason))
             publish(self.pub_stop, stop_msg(out.stop, now))
 
 
