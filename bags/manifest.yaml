@@ -2,103 +2,114 @@ table1_bad_inputs:
   holds: Table 1, the tool, participant 3; 20 s after the go a burst of bad inputs (NaN hand poses, a wrong-length WP array,
     an unknown constraint code, a negative T_min, goal_done of WP 99)
   command: scripts/record_session bags/table1_bad_inputs.bag --bad-inputs-at 20 -- seed:=3 hand_time_source:=stamp
-  size_mb: 4.43
+  size_mb: 4.61
+  dropped_topics:
+  - /robot_twist/status
   session:
     complete: true
-    total_s: 101.22999999999999
-    robot_idle_pct: 59.18206065395637
-    human_idle_pct: 29.63219072014224
+    total_s: 104.58
+    robot_idle_pct: 63.2625741059476
+    human_idle_pct: 30.037610760183597
+  offline_replay:
+    ok: true
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.01999999899999949
+    stop_max_shift_s: 0.0
+    twists_compared: 23724
+    twists_matched: 23266
+    first_divergence_s: 2.1
+table1_crash:
+  holds: Table 1, the tool, participant 4; kill -9 of perception 15 s after the go and of robot_twist 10 s later (both respawned)
+  command: scripts/record_session bags/table1_crash.bag --kill perception@15 --kill robot_twist@25 -- seed:=4 hand_time_source:=stamp
+  size_mb: 4.44
+  dropped_topics:
+  - /robot_twist/status
+  session:
+    complete: true
+    total_s: 99.28999999999999
+    robot_idle_pct: 57.36730788599053
+    human_idle_pct: 28.32443683452513
+  offline_replay:
+    ok: true
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.01999999899999949
+    stop_max_shift_s: 0.0
+    twists_compared: 22295
+    twists_matched: 21796
+    first_divergence_s: 2.06
+row6_tool:
+  holds: row6 (six WPs), the tool, participant 1 on randomised layout 1
+  command: scripts/record_session bags/row6_tool.bag -- scene_name:=row6 seed:=1 randomise_seed:=1 hand_time_source:=stamp
+  size_mb: 4.84
+  dropped_topics:
+  - /robot_twist/status
+  session:
+    complete: true
+    total_s: 111.76
+    robot_idle_pct: 73.49677881173942
+    human_idle_pct: 24.003817704903376
+  offline_replay:
+    ok: true
+    belief_max_err: 5.551115123125783e-16
+    goal_max_shift_s: 0.010000000000005116
+    stop_max_shift_s: 0.00999999899998727
+    twists_compared: 25004
+    twists_matched: 24119
+    first_divergence_s: 2.109999999
+table1_tool:
+  holds: Table 1, the tool (four nodes, default profile), participant 0, layout as in the file
+  command: scripts/record_session bags/table1_tool.bag -- seed:=0 hand_time_source:=stamp
+  size_mb: 4.57
+  dropped_topics:
+  - /robot_twist/status
+  session:
+    complete: true
+    total_s: 103.47
+    robot_idle_pct: 60.05605489513871
+    human_idle_pct: 28.93270190973228
   offline_replay:
     ok: true
     belief_max_err: 0.0
     goal_max_shift_s: 0.020000000000003126
     stop_max_shift_s: 0.020000000000010232
-    twists_compared: 22742
-    twists_matched: 22133
-    first_divergence_s: 2.049999999
-table1_crash:
-  holds: Table 1, the tool, participant 4; kill -9 of perception 15 s after the go and of robot_twist 10 s later (both respawned)
-  command: scripts/record_session bags/table1_crash.bag --kill perception@15 --kill robot_twist@25 -- seed:=4 hand_time_source:=stamp
-  size_mb: 4.91
-  session:
-    complete: true
-    total_s: 97.41
-    robot_idle_pct: 58.65927522841603
-    human_idle_pct: 31.971392398111067
-  offline_replay:
-    ok: true
-    belief_max_err: 0.0
-    goal_max_shift_s: 0.010000000000005116
-    stop_max_shift_s: 0.019999999000006596
-    twists_compared: 21628
-    twists_matched: 20805
+    twists_compared: 23300
+    twists_matched: 22505
     first_divergence_s: 2.1
-row6_tool:
-  holds: row6 (six WPs), the tool, participant 1 on randomised layout 1
-  command: scripts/record_session bags/row6_tool.bag -- scene_name:=row6 seed:=1 randomise_seed:=1 hand_time_source:=stamp
-  size_mb: 4.88
-  session:
-    complete: true
-    total_s: 113.03
-    robot_idle_pct: 73.44952667433424
-    human_idle_pct: 23.91400513138105
-  offline_replay:
-    ok: true
-    belief_max_err: 2.3314683517128287e-15
-    goal_max_shift_s: 0.010000001000008751
-    stop_max_shift_s: 0.0
-    twists_compared: 25142
-    twists_matched: 23860
-    first_divergence_s: 2.04
-table1_tool:
-  holds: Table 1, the tool (four nodes, default profile), participant 0, layout as in the file
-  command: scripts/record_session bags/table1_tool.bag -- seed:=0 hand_time_source:=stamp
-  size_mb: 4.9
-  session:
-    complete: true
-    total_s: 96.35000000000001
-    robot_idle_pct: 57.54021795537105
-    human_idle_pct: 30.219685176959008
-  offline_replay:
-    ok: true
-    belief_max_err: 0.0
-    goal_max_shift_s: 0.010000000000005116
-    stop_max_shift_s: 0.01999999999999602
-    twists_compared: 21466
-    twists_matched: 20728
-    first_divergence_s: 2.02
 table1_baseline:
   holds: Table 1, the Algorithm 2 baseline, participant 0
   command: scripts/record_session bags/table1_baseline.bag -- seed:=0 algorithm:=2
-  size_mb: 4.6
+  size_mb: 4.9
+  dropped_topics: []
   session:
     complete: true
-    total_s: 105.34
-    robot_idle_pct: 65.6445794569964
-    human_idle_pct: 32.94728181792292
+    total_s: 112.26
+    robot_idle_pct: 67.01407446998041
+    human_idle_pct: 32.329710791020844
   offline_replay:
     ok: true
     belief_max_err: 0.0
     goal_max_shift_s: 0.010000000000005116
     stop_max_shift_s: 0.0
-    twists_compared: 20460
-    twists_matched: 20419
-    first_divergence_s: 98.379999999
+    twists_compared: 22093
+    twists_matched: 22093
+    first_divergence_s: null
 table1_hard:
   holds: Table 1, the tool, the hard participant (tracking gaps, bursts, the hand moving while it works, real-shaped reaches),
     participant 2 on layout 2
   command: scripts/record_session bags/table1_hard.bag -- seed:=2 randomise_seed:=2 difficulty:=hard hand_time_source:=stamp
-  size_mb: 4.83
+  size_mb: 4.31
+  dropped_topics:
+  - /robot_twist/status
   session:
     complete: true
-    total_s: 99.71000000000001
-    robot_idle_pct: 66.3925383612476
-    human_idle_pct: 34.54350951158359
+    total_s: 105.67999999999999
+    robot_idle_pct: 68.61279333838002
+    human_idle_pct: 31.144335101249045
   offline_replay:
     ok: true
-    belief_max_err: 2.220446049250313e-16
-    goal_max_shift_s: 0.020000000000003126
-    stop_max_shift_s: 0.019999998999992386
-    twists_compared: 21519
-    twists_matched: 20638
-    first_divergence_s: 2.049999999
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.02999999999999936
+    stop_max_shift_s: 0.019999999000006596
+    twists_compared: 23484
+    twists_matched: 22909
+    first_divergence_s: 2.129999999

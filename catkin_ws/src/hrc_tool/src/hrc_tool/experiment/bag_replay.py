@@ -162,6 +162,9 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
             # timed by the bag: the plain Pose is the sample; the stamped twin only gives 'stamp' timing its stamps
             inputs += [(t, topic, m) for t, m in msgs]
             continue
+        if topic in ARRIVAL_TIMED:
+            inputs += [(t, topic, m) for t, m in msgs]
+            continue
         inputs += [(when(t, m), topic, m) for t, m in msgs]
     inputs = sorted((r for r in inputs if r[0] <= end), key=lambda r: r[0])
     beliefs, goals, timers, stops, twists = _outputs(rows, stamps, end,
@@ -180,6 +183,13 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
         except (yaml.YAMLError, AttributeError) as exc:
             problems.append(f"{PARAMS}: not readable YAML ({exc}); pass the profile explicitly")
     return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems, controller, params=params, timers=timers)
+
+
+# Inputs whose header stamp is when they were *measured*, not sent: perception stamps the WP poses with the image
+# they come from, ~0.05-0.2 s before it publishes them. The live tool uses them on arrival, so the replay takes
+# them at the bag's receive time (by the stamp, a re-published WP pose reached hand samples the live predictor
+# had already processed without it: table1_crash, 2026-12-16).
+ARRIVAL_TIMED = frozenset({"/workpieces/poses"})
 
 
 def _when(stamps: bool, t: float, m: Any) -> float:
