@@ -85,7 +85,7 @@ def test_the_safety_layer_is_a_sweep_factor_off_and_on() -> None:
 def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_report_run(tmp_path: Path) -> None:
     out = tmp_path / "study"
     cmd = [sys.executable, str(REPO / "scripts/run_experiment"), "--out", str(out), "--participants", "2",
-           "--arms", "alg1", "alg2", "--camera-hz", "0", "--max-s", "200"]
+           "--arms", "alg1", "alg2", "--camera-hz", "0", "--max-s", "200", "--jobs", "2"]
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert first.returncode == 0, first.stdout + first.stderr
