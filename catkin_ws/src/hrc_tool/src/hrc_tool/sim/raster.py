@@ -329,7 +329,7 @@ def _draw_parallelogram(fr: _Frame, p0: FloatArray, e1: FloatArray, e2: FloatArr
     # Sample offsets inside the pixel (centre only for n = 1). A sample past the face's edge keeps the face's
     # own texture mapping, clamped to the texture's border: a planar quad's two triangles share one mapping.
     offsets = (np.arange(n) + 0.5) / n - 0.5
-    acc = np.zeros(rr.size, np.float64) if n > 1 else None
+    acc = np.zeros(rr.size, np.float64)   # n = 1: the one texel itself (rint of an integer is exact)
     th, tw = texture.shape
     for dv in offsets:
         vv = v[rr, 0] + dv
@@ -342,12 +342,8 @@ def _draw_parallelogram(fr: _Frame, p0: FloatArray, e1: FloatArray, e2: FloatArr
             tex_v = uv[0, 1] + s * (uv[1, 1] - uv[0, 1]) + t * (uv[2, 1] - uv[0, 1])
             col = np.clip(np.floor(tex_u * tw), 0, tw - 1).astype(np.intp)
             row = np.clip(np.floor((1.0 - tex_v) * th), 0, th - 1).astype(np.intp)
-            if acc is None:
-                shade[rr, cc] = texture[row, col]
-            else:
-                acc += texture[row, col]
-    if acc is not None:
-        shade[rr, cc] = np.rint(acc / (n * n)).astype(np.uint8)
+            acc += texture[row, col]
+    shade[rr, cc] = np.rint(acc / (n * n)).astype(np.uint8)
 
 
 _BOX_FACES = (  # (axis, sign): outward normal sign * e_axis
