@@ -50,3 +50,8 @@ def test_yaw_of_quats():
     np.testing.assert_allclose(yaw_of_quats(qs), [-2.0, 0.0, 0.3, 3.0], atol=1e-12)
     # A WP lying tilted keeps the yaw of its x axis.
     np.testing.assert_allclose(yaw_of_quats(quat_from_rpy(0.2, -0.1, 1.0)[None]), [1.0], atol=1e-12)
+
+
+def test_limit_twist_refuses_a_twist_that_is_not_six_values():
+    with pytest.raises(ValueError, match="6 values"):
+        limit_twist([0.1, 0.2, 0.3], 0.2, 1.0, jointly=False)

@@ -314,3 +314,42 @@ def test_commitment_parameters_are_validated():
         PolicyParams(commit_radius_m=-0.1)
     with pytest.raises(ValueError, match="commit_max_probability"):
         PolicyParams(commit_max_probability=0.0)
+
+
+@pytest.mark.parametrize(
+    ("xyz", "quat", "match"),
+    [([0.0, 0.0], DOWN, "2 position values and 4 orientation"), ([0.0, np.inf, 0.0], DOWN, "positions: contains NaN"),
+     ([0.0, 0.0, 0.0], [np.nan, 0, 0, 1], "orientations: contains NaN"), ([0.0, 0.0, 0.0], [0, 0, 0.9, 0], "norm 0.9000")],
+)
+def test_bad_ee_pose_is_refused_with_what_is_wrong(xyz, quat, match):
+    with pytest.raises(InputError, match=match):
+        TwistPolicy(PolicyParams()).compute(np.array(xyz), np.array(quat), [0.25] * 4, [0], _goals(GOAL_POINTS))
+
+
+def test_a_nearly_unit_ee_quaternion_is_normalised_first():
+    # 1 % off unit (the tolerance) is accepted and normalised: the same twist as the unit quaternion.
+    policy = TwistPolicy(PolicyParams())
+    ee = np.array([0.45, 0.0, 0.5])
+    exact = policy.compute(ee, DOWN, [0.25] * 4, [0, 2], _goals(GOAL_POINTS)).twist
+    scaled = policy.compute(ee, DOWN * 1.009, [0.25] * 4, [0, 2], _goals(GOAL_POINTS)).twist
+    np.testing.assert_allclose(scaled, exact, atol=1e-12)
+
+
+def test_the_stacked_goal_poses_follow_new_arrays_and_other_possible_goals():
+    # The policy keeps the last stacking of the goal poses; new pose arrays (perception re-published them) or
+    # another set of possible goals must be used at once. Hand-checked: the EE at wp1's goal but 0.1 m higher
+    # descends straight down (-z) to it while wp1 is the only possible goal; with wp1 moved 0.1 m in +y (new
+    # arrays) the twist turns to +y; with wp3 possible instead, it heads for wp3 (+y, 0.2 m away).
+    policy = TwistPolicy(PolicyParams())
+    ee = np.array([0.45, -0.1, 0.3])
+    goals = _goals(GOAL_POINTS)
+    down = policy.compute(ee, DOWN, [1.0, 0, 0, 0], [1], goals).twist
+    assert down[2] < 0 and abs(down[0]) < 1e-12 and abs(down[1]) < 1e-12
+    moved = list(goals)
+    moved[1] = (np.array([[0.45, 0.0, 0.3]]), np.array([DOWN]))
+    towards_y = policy.compute(ee, DOWN, [1.0, 0, 0, 0], [1], moved).twist
+    assert towards_y[1] > 0 and abs(towards_y[2]) < 1e-12
+    other = policy.compute(ee, DOWN, [1.0, 0, 0, 0], [3], goals).twist
+    np.testing.assert_allclose(other[:3] / np.linalg.norm(other[:3]), np.array([0, 0.4, -0.1]) / np.linalg.norm([0, 0.4, -0.1]))
+    again = policy.compute(ee, DOWN, [1.0, 0, 0, 0], [1], goals).twist
+    np.testing.assert_array_equal(again, down)

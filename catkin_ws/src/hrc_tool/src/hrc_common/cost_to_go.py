@@ -10,6 +10,7 @@ the angular part each to the arm's Cartesian limits.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -61,14 +62,15 @@ def target_costs(p: CostToGoParams, ee_xyz: FloatArray, ee_quat: FloatArray, goa
 
 def descent(p: CostToGoParams, ee_xyz: FloatArray, ee_quat: FloatArray, goal_xyz: FloatArray,
             goal_quat: FloatArray) -> FloatArray:
-    """-K grad V of one target: the twist (6,) that descends its cost-to-go (not yet limited)."""
-    delta = goal_xyz - ee_xyz
-    d_t = float(np.linalg.norm(delta))
-    rot = rotation_vector_between(ee_quat, goal_quat)
-    d_r = float(np.linalg.norm(rot))
-    lin = np.zeros(3) if d_t < 1e-12 else (p.cruise_linear_mps * huber_slope(d_t, p.translation_switch_m) / d_t) * delta
-    ang = np.zeros(3) if d_r < 1e-12 else (p.cruise_angular_radps * huber_slope(d_r, p.rotation_switch_rad) / d_r) * rot
-    return np.concatenate([lin, ang])
+    """-K grad V of one target: the twist (6,) that descends its cost-to-go (not yet limited).
+    Scalar arithmetic: this runs once or twice per hand sample and EE pose."""
+    dx, dy, dz = (float(g) - float(e) for g, e in zip(goal_xyz, ee_xyz, strict=True))
+    d_t = math.sqrt(dx * dx + dy * dy + dz * dz)
+    rx, ry, rz = (float(v) for v in rotation_vector_between(ee_quat, goal_quat))
+    d_r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    k_t = 0.0 if d_t < 1e-12 else p.cruise_linear_mps * huber_slope(d_t, p.translation_switch_m) / d_t
+    k_r = 0.0 if d_r < 1e-12 else p.cruise_angular_radps * huber_slope(d_r, p.rotation_switch_rad) / d_r
+    return np.array([k_t * dx, k_t * dy, k_t * dz, k_r * rx, k_r * ry, k_r * rz])
 
 
 def limit(p: CostToGoParams, twist: ArrayLike) -> FloatArray:

@@ -97,7 +97,10 @@ def limit_twist(twist: ArrayLike, max_linear_mps: float, max_angular_radps: floa
     velocity driver does); otherwise the linear and the angular part are each scaled to their limit
     (the tool's policy: a rotation at its limit does not slow the translation)."""
     out = np.array(twist, dtype=float)
-    v_norm, w_norm = float(np.linalg.norm(out[:3])), float(np.linalg.norm(out[3:]))
+    if out.shape != (6,):
+        raise ValueError(f"limit_twist: a twist has 6 values (vx vy vz wx wy wz), got shape {out.shape}")
+    vx, vy, vz, wx, wy, wz = out.tolist()
+    v_norm, w_norm = math.sqrt(vx * vx + vy * vy + vz * vz), math.sqrt(wx * wx + wy * wy + wz * wz)
     v_scale = max_linear_mps / v_norm if v_norm > max_linear_mps else 1.0
     w_scale = max_angular_radps / w_norm if w_norm > max_angular_radps else 1.0
     if jointly:

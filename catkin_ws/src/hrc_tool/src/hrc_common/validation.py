@@ -6,6 +6,7 @@ InputError with a message that names the input and the fault.
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 
 import numpy as np
@@ -36,7 +37,7 @@ def finite_array(name: str, values: ArrayLike, shape: tuple[int, ...] | None = N
     arr = np.asarray(values, dtype=float)
     if shape is not None and arr.shape != shape:
         raise InputError(f"{name}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise InputError(f"{name}: contains NaN or infinite values")
     return arr
 
@@ -65,6 +66,25 @@ def poses(name: str, xyz: FloatArray, quat: FloatArray, allow_empty: bool = Fals
             f"{name}: quaternion {int(bad[0])} has norm {norms[bad[0]]:.4f} (must be 1 within {QUATERNION_NORM_TOLERANCE})"
         )
     return xyz, quat / norms[:, None]
+
+
+def pose(name: str, xyz: ArrayLike, quat: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """One pose: (3,) position and (4,) quaternion, finite, the quaternion of norm 1 within the tolerance;
+    returns the position and the normalised quaternion. The errors of ``poses`` for one pose, in scalar
+    arithmetic (it sits on the twist's hot path)."""
+    p, q = np.asarray(xyz, dtype=float).reshape(-1), np.asarray(quat, dtype=float).reshape(-1)
+    if p.size != 3 or q.size != 4:
+        raise InputError(f"{name}: {p.size} position values and {q.size} orientation values (3 and 4 per pose)")
+    x, y, z = float(p[0]), float(p[1]), float(p[2])
+    qx, qy, qz, qw = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise InputError(f"{name} positions: contains NaN or infinite values")
+    if not (math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz) and math.isfinite(qw)):
+        raise InputError(f"{name} orientations: contains NaN or infinite values")
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise InputError(f"{name}: quaternion 0 has norm {norm:.4f} (must be 1 within {QUATERNION_NORM_TOLERANCE})")
+    return np.array([x, y, z]), np.array([qx / norm, qy / norm, qz / norm, qw / norm])
 
 
 def constraints(codes: ArrayLike, n_wp: int | None = None) -> IntArray:

@@ -19,11 +19,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hrc_common import cost_to_go, validation
 from hrc_common.cost_to_go import huber, huber_slope
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
+
+# segment starts and counts, stacked goal positions and quaternions (TwistPolicy._stacked)
+_Stacked = tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]
 
 __all__ = ["PolicyParams", "TwistPolicy", "TwistResult", "huber", "huber_slope"]
 
@@ -78,6 +82,8 @@ class TwistResult:
 class TwistPolicy:
     def __init__(self, params: PolicyParams):
         self.params = params
+        self._stack_cache: tuple[list[tuple[int, FloatArray, FloatArray]],
+                                 _Stacked] | None = None
 
     def target_costs(self, ee_xyz: FloatArray, ee_quat: FloatArray, goal_xyz: FloatArray, goal_quat: FloatArray) -> FloatArray:
         return cost_to_go.target_costs(self.params, ee_xyz, ee_quat, goal_xyz, goal_quat)
@@ -99,9 +105,7 @@ class TwistPolicy:
     ) -> TwistResult:
         """Twist for EE pose (xyz, unit quat xyzw), belief (N,), possible WP indices, and per WP
         its candidate goal poses as ((k, 3) positions, (k, 4) quaternions)."""
-        ee_xyz = validation.position("ee position", ee_xyz)
-        _, quat = validation.poses("ee pose", ee_xyz[None, :], np.asarray(ee_quat)[None, :])
-        ee_quat = quat[0]
+        ee_xyz, ee_quat = validation.pose("ee pose", ee_xyz, ee_quat)
         n = len(goal_poses)
         b = validation.probabilities(belief, n)
         possible = [validation.wp_index("possible goal", j, n) for j in possible]
@@ -112,11 +116,8 @@ class TwistPolicy:
         best_pose: dict[int, int] = {}
         wps = [j for j in possible if len(goal_poses[j][0])]
         if wps:
-            counts = np.array([len(goal_poses[j][0]) for j in wps])
-            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-            costs = self.target_costs(
-                ee_xyz, ee_quat, np.concatenate([goal_poses[j][0] for j in wps]), np.concatenate([goal_poses[j][1] for j in wps])
-            )
+            starts, counts, all_xyz, all_quat = self._stacked(goal_poses, wps)
+            costs = self.target_costs(ee_xyz, ee_quat, all_xyz, all_quat)
             seg_min = np.minimum.reduceat(costs, starts)
             for j, start, count, c in zip(wps, starts, counts, seg_min, strict=True):
                 best_cost[j] = float(c)
@@ -145,6 +146,25 @@ class TwistPolicy:
         most_likely = int(np.argmax(b))
         target = (second if most_likely == first else first)
         heading = first if (committed or 1.0 - b_first >= b_first or second < 0) else second
-        if not np.all(np.isfinite(twist)):
+        if not np.isfinite(twist).all():
             raise InputError("robot_twist: computed a non-finite twist")
         return TwistResult(self.limit(twist), target, values, heading)
+
+    def _stacked(self, goal_poses: list[tuple[FloatArray, FloatArray]],
+                 wps: list[int]) -> _Stacked:
+        """Segment starts and counts, and the stacked positions and quaternions of the goal poses of
+        ``wps``. Goal poses change when perception re-publishes them, the possible goals at most once
+        per Algorithm I cycle, while this runs for every hand sample and EE pose: the last stacking is
+        kept and reused while the same arrays (by identity; the cache holds them) are asked for."""
+        key = [(j, goal_poses[j][0], goal_poses[j][1]) for j in wps]
+        cached = self._stack_cache
+        if cached is not None and len(cached[0]) == len(key) and all(
+                a[0] == b[0] and a[1] is b[1] and a[2] is b[2] for a, b in zip(cached[0], key, strict=True)):
+            return cached[1]
+        counts: NDArray[np.intp] = np.array([len(goal_poses[j][0]) for j in wps], dtype=np.intp)
+        starts: NDArray[np.intp] = np.concatenate([np.zeros(1, dtype=np.intp), np.cumsum(counts)[:-1]])
+        all_xyz: FloatArray = np.concatenate([goal_poses[j][0] for j in wps])
+        all_quat: FloatArray = np.concatenate([goal_poses[j][1] for j in wps])
+        stacked: _Stacked = (starts, counts, all_xyz, all_quat)
+        self._stack_cache = (key, stacked)
+        return stacked
