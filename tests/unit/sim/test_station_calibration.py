@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from hrc_calibration.extrinsics import load_extrinsics, save_extrinsics
-from hrc_calibration.handeye import CalibrationError, solve, transform_error
+from hrc_calibration.handeye import MIN_ROTATION_DEG, CalibrationError, rotation_angle_deg, solve, transform_error
 from hrc_calibration.intrinsics import calibrate as calibrate_intrinsics
 from hrc_calibration.target import TagBoard
 from hrc_common.geometry import quat_to_matrix
@@ -22,7 +22,8 @@ from hrc_perception.detector import TagDetector
 from hrc_perception.workpieces import WorkpieceEstimator, models_from_scene
 from hrc_tool.robot import jaco2
 from hrc_tool.sim import calibration as sc
-from hrc_tool.sim.world import StationWorld
+from hrc_tool.sim.render import T_world_camera_from_view, intrinsics, view_matrix
+from hrc_tool.sim.world import StationWorld, camera_spec
 
 SCENES = Path(__file__).resolve().parents[3] / "catkin_ws/src/hrc_tool/config/scenes"
 
@@ -49,6 +50,21 @@ def test_pose_set_is_reachable_spread_and_in_view():
         axes.append(poses[0].T_base_ee[:3, :3] @ (w / np.linalg.norm(w)))
     s = np.linalg.svd(np.array(axes), compute_uv=False)
     assert s[2] / s[0] > 0.3
+    # no near-parallel views: every two poses differ by more than the solver's pure-translation threshold
+    for i, a in enumerate(poses):
+        for b in poses[i + 1:]:
+            assert rotation_angle_deg(a.T_base_ee[:3, :3].T @ b.T_base_ee[:3, :3]) > MIN_ROTATION_DEG
+    # in view of the simulator's camera: the whole board outline inside the image (20 px margin), in front of
+    # the camera, its face turned less than 60 deg away from it
+    K = intrinsics(camera_spec(scene.camera))
+    T_camera_base = np.linalg.inv(T_world_camera_from_view(view_matrix(camera_spec(scene.camera))))  # the renderer's
+    for pose in poses:
+        T = T_camera_base @ pose.T_base_ee @ sc.board_mount(scene)
+        pts = board.outline_board() @ T[:3, :3].T + T[:3, 3]
+        assert np.all(pts[:, 2] > 0.1)
+        uv = pts[:, :2] / pts[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+        assert np.all(uv >= 20.0) and np.all(uv <= [scene.camera.width - 20.0, scene.camera.height - 20.0]), uv
+        assert T[:3, 2] @ (-T[:3, 3] / np.linalg.norm(T[:3, 3])) > np.cos(np.radians(60.0))
 
 
 def test_sim_calibration_lands_within_2_mm_and_0_1_deg_of_the_true_camera(table1_calibration, tmp_path):
