@@ -295,18 +295,38 @@ def solve(T_base_ee: Sequence[ArrayLike], T_camera_target: Sequence[ArrayLike | 
     return result
 
 
-def verify(T_base_camera: FloatArray, T_ee_target: FloatArray, T_base_ee: Sequence[ArrayLike],
+def verify(T_base_camera: FloatArray, T_ee_target: FloatArray | None, T_base_ee: Sequence[ArrayLike],
            T_camera_target: Sequence[ArrayLike | None]) -> Residual:
-    """Residual of a calibration on (fresh) samples: where the camera puts the target against the kinematics."""
+    """Residual of a calibration on (fresh) samples: where the camera puts the target against the kinematics.
+
+    ``T_ee_target`` None (a calibration loaded from its file, which holds only ``T_base_camera``): the target's
+    mount is estimated from these samples (chordal mean of ``T_base_ee[i]^-1 @ T_base_camera @ T_camera_target[i]``)
+    and at least ``MIN_SAMPLES`` are needed. An error of ``T_base_camera`` then shows only as far as it differs
+    between the poses (a translation error ``d`` as the spread of ``R_base_ee[i]^T d``): rotate the EE between
+    the poses, as for the calibration, or give the mount if it is known."""
+    if len(T_base_ee) != len(T_camera_target):
+        raise CalibrationError(f"verification: mismatched counts: {len(T_base_ee)} robot poses but "
+                               f"{len(T_camera_target)} target poses")
     robot, camera = [], []
-    for i, (G, C) in enumerate(zip(T_base_ee, T_camera_target, strict=True)):
-        if C is not None:
-            robot.append(check_transform(f"sample {i}: T_base_ee", G))
-            camera.append(check_transform(f"sample {i}: T_camera_target", C))
+    try:
+        for i, (G, C) in enumerate(zip(T_base_ee, T_camera_target, strict=True)):
+            if C is not None:
+                robot.append(check_transform(f"sample {i}: T_base_ee", G))
+                camera.append(check_transform(f"sample {i}: T_camera_target", C))
+        X = check_transform("T_base_camera", T_base_camera)
+        Y_given = None if T_ee_target is None else check_transform("T_ee_target", T_ee_target)
+    except InputError as exc:
+        raise CalibrationError(f"verification: {exc}") from exc
     if not robot:
         raise CalibrationError("verification: the target was never seen; check the poses keep it in view")
-    return residual_of(robot, camera, check_transform("T_base_camera", T_base_camera),
-                       check_transform("T_ee_target", T_ee_target))
+    if Y_given is not None:
+        Y = Y_given
+    else:
+        if len(robot) < MIN_SAMPLES:
+            raise CalibrationError(f"verification: only {len(robot)} poses with the target seen, need at least "
+                                   f"{MIN_SAMPLES} to estimate its mount; add poses")
+        Y = mean_transform([invert_transform(G) @ X @ C for G, C in zip(robot, camera, strict=True)])
+    return residual_of(robot, camera, X, Y)
 
 
 # --- sample files -----------------------------------------------------------------------------------------

@@ -208,3 +208,28 @@ def test_sample_file_errors_name_the_field(tmp_path):
     path.write_text("format: something_else\n")
     with pytest.raises(he.CalibrationError, match=r"not a sample file"):
         he.load_samples(path)
+
+
+def test_verify_a_loaded_calibration_estimates_the_mount():
+    """A calibration file holds only T_base_camera: the target's mount comes from the fresh samples. A
+    translation error d of T_base_camera then makes sample i's mount estimate Y shifted by R_base_ee[i]^T d, so
+    the residual is the spread of those shifts (hand-derived: RMS of |e_i - mean e|, no rotation error)."""
+    X, Y, G, C = setup(np.random.default_rng(20), n=10)
+    exact = he.verify(X, None, G, C)
+    assert exact.rms_mm < 1e-6 and exact.rms_deg < 1e-5
+    d = np.array([0.003, 0.0, 0.004])
+    shifted = X.copy()
+    shifted[:3, 3] += d
+    e = np.array([g[:3, :3].T @ d for g in G])
+    expected_mm = 1000.0 * np.sqrt(np.mean(np.sum((e - e.mean(axis=0)) ** 2, axis=1)))
+    r = he.verify(shifted, None, G, C)
+    assert r.rms_mm == pytest.approx(expected_mm, rel=1e-6) and 0.5 < r.rms_mm < 5.0
+    assert r.rms_deg == pytest.approx(0.0, abs=1e-6)
+    with pytest.raises(he.CalibrationError, match=r"only 2 poses with the target seen, need at least 3.*add poses"):
+        he.verify(X, None, G[:3], [C[0], None, C[2]])
+    with pytest.raises(he.CalibrationError, match=r"verification: mismatched counts: 10 robot poses but 9"):
+        he.verify(X, None, G, C[:9])
+    bad = C[4].copy()
+    bad[1, 3] = np.inf
+    with pytest.raises(he.CalibrationError, match=r"verification: sample 4: T_camera_target"):
+        he.verify(X, None, G, [*C[:4], bad, *C[5:]])

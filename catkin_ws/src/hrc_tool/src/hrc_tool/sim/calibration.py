@@ -214,6 +214,30 @@ def calibrate_in_process(scene: Scene, cache_dir: Path, n: int = 30, n_verify: i
     return StationCalibration(samples, result, check, sum(c is not None for c in v_camera), truth)
 
 
+@dataclass(frozen=True)
+class StationCheck:
+    """A loaded calibration checked on a fresh pose set of the sim station (nothing solved)."""
+
+    estimated_mount: Residual             # the board's mount estimated from the fresh samples (any set-up)
+    known_mount: Residual                 # the sim's exact mount (``board_mount``): where the kinematics put it
+    samples: int                          # fresh poses with the board seen
+    T_base_camera_true: FloatArray
+
+
+def check_in_process(scene: Scene, cache_dir: Path, T_base_camera: FloatArray, n_verify: int = 10, seed: int = 1,
+                     board: TagBoard | None = None, progress: ProgressFn | None = None) -> StationCheck:
+    """Drive the sim arm through ``n_verify`` fresh poses (``seed``) and check ``T_base_camera`` on them."""
+    board = board or TagBoard()
+    mount = board_mount(scene)
+    fresh = calibration_poses(scene, board, mount, n_verify, seed=seed)
+    with StationWorld(scene, cache_dir) as world:
+        attach_board(world, board, mount)
+        robot, camera = collect(world, board_detector(board), board, fresh, progress)
+        truth = world.world_camera_pose()
+    return StationCheck(verify(T_base_camera, None, robot, camera), verify(T_base_camera, mount, robot, camera),
+                        sum(c is not None for c in camera), truth)
+
+
 # --- intrinsics ------------------------------------------------------------------------------------------
 
 INTRINSICS_BOARD = TagBoard(ids=tuple(range(100, 124)), rows=4, cols=6, tag_size_m=0.06, gap_m=0.015, min_tags=4)
