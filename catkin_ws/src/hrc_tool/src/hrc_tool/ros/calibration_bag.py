@@ -1,4 +1,5 @@
-"""Hand-eye samples from a bag of the two transform streams (as ViSP's ``compute_effector_camera`` reads them).
+"""Calibration input from bags: hand-eye samples from the two transform streams (as ViSP's
+``compute_effector_camera`` reads them), and camera images for the intrinsics.
 
 The bag holds the robot's ``T_base_ee`` (geometry_msgs/PoseStamped, e.g. ``/robot/ee_pose_stamped`` at
 100 Hz) and the camera's ``T_camera_target`` (PoseStamped, e.g. ``/calibration/target_pose``, published by
@@ -9,13 +10,18 @@ pose nearest in stamp (within ``max_dt_s``); pairs for which the EE moved by mor
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import rosbag
+from numpy.typing import NDArray
 
 from hrc_calibration.handeye import CalibrationError, SampleSet
+from hrc_calibration.intrinsics import IntrinsicsError
 from hrc_common.geometry import FloatArray, pose_matrix
+from hrc_perception.errors import PerceptionInputError
+from hrc_perception.image import image_to_array
 
 
 def _matrix(msg: object) -> FloatArray:
@@ -68,3 +74,34 @@ def samples_from_bag(path: str | Path, ee_topic: str = "/robot/ee_pose_stamped",
     samples = SampleSet(robot, list(camera), base_frame=frames["base"] or "robot_base",
                         camera_frame=frames["camera"] or "camera_color_optical_frame", target=f"bag {Path(path).name}")
     return samples, moving
+
+
+def images_from_bag(path: str | Path, topic: str = "/camera/color/image_raw", every: int = 1
+                    ) -> tuple[int, Iterator[tuple[str, NDArray[np.uint8], str]]]:
+    """(images that will be read, an iterator of (name, image array, encoding)) over every ``every``-th
+    sensor_msgs/Image on ``topic`` of a bag, read one at a time (a bag of camera images does not fit in memory).
+    Raises IntrinsicsError if the bag cannot be read or holds no image on ``topic``."""
+    if every < 1:
+        raise IntrinsicsError(f"--every must be 1 or more, got {every}")
+    try:
+        with rosbag.Bag(str(path)) as bag:
+            count = bag.get_message_count(topic_filters=[topic])
+            topics = sorted(bag.get_type_and_topic_info().topics)
+    except (OSError, rosbag.ROSBagException) as exc:
+        raise IntrinsicsError(f"{path}: cannot read the bag ({exc})") from exc
+    if count == 0:
+        raise IntrinsicsError(f"{path}: no images on {topic} (the bag has {', '.join(topics) or 'no topics'}); "
+                              "pass --image-topic")
+
+    def frames() -> Iterator[tuple[str, NDArray[np.uint8], str]]:
+        with rosbag.Bag(str(path)) as bag:
+            for k, (_, msg, _) in enumerate(bag.read_messages(topics=[topic])):
+                if k % every:
+                    continue
+                try:
+                    image, encoding = image_to_array(msg)
+                except PerceptionInputError as exc:
+                    raise IntrinsicsError(f"{path}: {topic} message {k}: {exc}") from exc
+                yield f"{topic} message {k} (stamp {msg.header.stamp.to_sec():.3f})", image, encoding
+
+    return (count + every - 1) // every, frames()
