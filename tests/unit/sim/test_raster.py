@@ -295,6 +295,7 @@ def test_row6_randomised_layout_same_tags_as_tinyrenderer(cache: Path) -> None:
     scene = layout.load_station_scene(SCENES / "row6.yaml", randomise_seed=5)
     with StationWorld(scene, cache) as world:
         tiny, raster, diff = both(world)
+        default_against_tiny(world)   # and the station's default texture sampling (below)
     assert len(tiny) == 6
     assert_equivalent(tiny, raster, diff)
 
@@ -314,6 +315,53 @@ def test_ee_camera_photo_same_tag_as_tinyrenderer(table1: StationWorld) -> None:
     corners_raster = detected_corners(table1, raster.rgb, raster.K)
     assert sorted(corners_raster) == sorted(corners_tiny) == [wp.tag_id]
     assert np.abs(corners_raster[wp.tag_id] - corners_tiny[wp.tag_id]).max() <= 0.5
+
+
+# The station's default, texture_samples 4, against TinyRenderer on the same scenes (2026-12-16, 1280x720: tag corners
+# 0.21-0.515 px from TinyRenderer's, because TinyRenderer's own are up to 0.47 px off the projected truth and the
+# area-sampled ones 0.06-0.30 px; mean difference 0.23-0.66 levels, 0.2-0.9 % of the pixels by more than 16).
+DEFAULT_CORNER_TO_TINY_MAX_PX = 0.6
+
+
+def ground_truth_corners(world: StationWorld, frame_T_world_camera: np.ndarray, K: np.ndarray) -> dict[int, np.ndarray]:
+    T_camera_world = np.linalg.inv(frame_T_world_camera)
+    return {wp.tag_id: project_points(T_camera_world @ world.T_world_tag(wp), tag_corners_tag(wp.tag_size_m), K)
+            for wp in world.scene.workpieces}
+
+
+def default_against_tiny(world: StationWorld) -> None:
+    spec = camera_spec(world.scene.camera)
+    tiny, default = world.render(spec, TINY), world.render(spec)
+    truth = ground_truth_corners(world, default.T_world_camera, default.K)
+    c_tiny, c_default = detected_corners(world, tiny.rgb, tiny.K), detected_corners(world, default.rgb, default.K)
+    assert RenderOptions().texture_samples == 4
+    assert len(c_tiny) >= 3 and set(c_tiny) <= set(c_default), (sorted(c_tiny), sorted(c_default))
+    for tag_id in c_tiny:
+        assert np.abs(c_default[tag_id] - c_tiny[tag_id]).max() <= DEFAULT_CORNER_TO_TINY_MAX_PX, tag_id
+    err_tiny = max(np.abs(c_tiny[i] - truth[i]).max() for i in c_tiny)
+    err_default = max(np.abs(c_default[i] - truth[i]).max() for i in c_tiny)
+    assert err_default <= err_tiny, (err_default, err_tiny)
+    diff = np.abs(tiny.rgb.astype(int) - default.rgb.astype(int))
+    assert diff.mean() <= MEAN_ABS_DIFF_MAX
+    assert (diff.max(axis=2) > 16).mean() <= FRACTION_OVER_16_MAX
+
+
+@pytest.mark.parametrize("case", ["home", "arm over wp2", "forearm over wp0"])
+def test_default_texture_sampling_finds_tinyrenderers_tags_nearer_the_truth(table1: StationWorld, case: str) -> None:
+    scene = table1.scene
+    try:
+        if case == "home":
+            table1.set_human(np.array([0.9, 0.0, 0.15]), np.array([1.15, 0.05, 0.25]))
+        elif case == "arm over wp2":
+            q = layout.reachable_photo_pose(scene.workpieces[2], scene)
+            assert q is not None
+            table1.set_joints(q)
+        else:
+            table1.set_human(*hand_over_tag(table1, 0))
+        default_against_tiny(table1)
+    finally:
+        table1.set_joints(scene.robot_home_joints_rad)
+        table1.set_human(None)
 
 
 def test_moving_arm_and_hand_renders_equal_uncached_renders(table1: StationWorld) -> None:
@@ -356,13 +404,14 @@ def yaw_error_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
     return math.degrees(math.acos(np.clip((np.trace(R_a.T @ R_b) - 1.0) / 2.0, -1.0, 1.0)))
 
 
-@pytest.mark.parametrize("mode", ["accurate", "fast"])
-def test_table1_wp_poses_from_raster_renders_within_3_mm_and_1_degree(cache: Path, mode: str) -> None:
-    """As tests/unit/perception/test_scene_detection.py on TinyRenderer renders (2x supersampled)."""
+@pytest.mark.parametrize(("mode", "texture_samples"), [("accurate", 1), ("fast", 1), ("accurate", 4)])
+def test_table1_wp_poses_from_raster_renders_within_3_mm_and_1_degree(cache: Path, mode: str, texture_samples: int) -> None:
+    """As tests/unit/perception/test_scene_detection.py on TinyRenderer renders (2x supersampled); texture_samples 4
+    is the station's default."""
     scene = load_scene(SCENES / "table1.yaml")
     boxes = boxes_from_scene(scene)
     with TagScene(boxes, cache) as ts:
-        r = ts.render(camera_from_scene(scene), supersample=2, renderer="raster")
+        r = ts.render(camera_from_scene(scene), supersample=2, renderer="raster", texture_samples=texture_samples)
     est = WorkpieceEstimator(models_from_scene(scene))
     detections = TagDetector(mode, tag_sizes_m=est.tag_sizes_m(), ids=est.tag_ids).detect(r.rgb, r.K, r.dist)
     assert sorted(d.id for d in detections) == [0, 1, 2, 3]
