@@ -20,6 +20,7 @@ at real time once; this test's setting twice: seeds 0, 1, 2), and the tolerance 
 | human idle | 0.85 points | 2.0 points | ~3 points |
 | hand-EE mean (true / tracked) | 7.0 / 6.5 mm | 15 mm | ~40 mm |
 | hand-EE minimum (true / tracked) | 10.3 / 3.4 mm | 20 mm | ~5 mm |
+| event times per WP: human start / end, robot photo done (added later; one run at load ~15: 0.04 / 0.04 / 1.05 s, row6 0.01 / 0.01 / 0.53 s) | | 1.0 s each (the total time's) | |
 
 The human events agree to a tracker frame; the robot's moves shift by up to ~0.5 s (the live arm moves on the
 first twist it gets, the lockstep one on the step the controller became ready, and lockstep has no transport
@@ -52,6 +53,21 @@ TOLERANCES = {                          # measure: largest |live - lockstep|
     "hand_ee_tracked_min_m": 0.02,      # m
 }
 TRIALS = ((0, "alg1"), (1, "alg2"), (2, "alg1"))
+# Event times per WP (s, from the session start), live against lockstep: the human's start and end of its task,
+# and the robot's photo done. The human's are the participant's own (a tracker frame apart when it never waited
+# for the robot); the robot's follow its arm (the live arm moves on the first twist it gets, the lockstep one on
+# the step the controller became ready).
+EVENT_TOLERANCES_S = {"human_start_s": 1.0, "human_end_s": 1.0, "robot_done_s": 1.0}
+
+
+def event_diffs(live: dict, lock: dict) -> dict[str, float]:
+    """Largest |live - lockstep| per event kind over the WPs (both summaries list the WPs in scene order)."""
+    out = {}
+    for key in EVENT_TOLERANCES_S:
+        pairs = [(a[key], b[key]) for a, b in zip(live["workpieces"], lock["workpieces"], strict=True)]
+        assert all(x is not None and y is not None for x, y in pairs), (key, pairs)
+        out[key] = max(abs(x - y) for x, y in pairs)
+    return out
 
 
 @pytest.mark.timeout(600)
@@ -77,9 +93,11 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
         for s in (a, b):
             assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0, spec.key
         diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
-        report.append((spec.key, diffs))
-        print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in diffs.items()), flush=True)
+        events = event_diffs(a, b)
+        report.append((spec.key, diffs, events))
+        print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
         bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > TOLERANCES[k]}
+        bad.update({k: d for k, d in events.items() if d > EVENT_TOLERANCES_S[k]})
         assert not bad, (spec.key, bad, report)
 
 
@@ -102,7 +120,9 @@ def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path) -> 
     for s in (a, b):
         assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0
     diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
-    print("row6 p03_alg1: " + ", ".join(f"{k} {d:.4f}" for k, d in diffs.items()), flush=True)
+    events = event_diffs(a, b)
+    print("row6 p03_alg1: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
     tolerances = {**TOLERANCES, "hand_ee_true_min_m": 0.05, "hand_ee_tracked_min_m": 0.05}
     bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > tolerances[k]}
-    assert not bad, (bad, diffs)
+    bad.update({k: d for k, d in events.items() if d > EVENT_TOLERANCES_S[k]})
+    assert not bad, (bad, diffs, events)
