@@ -5,7 +5,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrc_common.geometry import quat_from_rotation_vector, quat_from_rpy, quat_to_matrix, rotation_vector_between, yaw_of_quats
+from hrc_common.geometry import (
+    limit_twist,
+    quat_from_rotation_vector,
+    quat_from_rpy,
+    quat_to_matrix,
+    rotation_vector_between,
+    yaw_of_quats,
+)
 
 
 def _log_map_reference(q_from, q_to):
