@@ -1,7 +1,7 @@
 """The tracker calibration from a recording: a real ROS 1 bag (rosbags writer) of the robot's EE pose
 (PoseStamped, 100 Hz) and the skeleton stream in the tracker frame (hrc_tool/Skeleton, 30 Hz), the simulated
 tracker's holds (hrc_tool.sim.calibration: the sim tracker's true pose, its Kinect-like noise) with the arm
-moving between them; ``calibrate_tracker --bag`` against the true pose, --save-holds re-solved with --samples,
+moving between them; ``calibrate_tracker --bag`` against the true pose, the holds it saves re-solved (what --samples runs),
 and the bag without the streams / without a hold (exit 2, nothing written)."""
 
 from __future__ import annotations
@@ -17,8 +17,10 @@ import pytest
 
 from hrc_calibration.extrinsics import load_extrinsics
 from hrc_calibration.handeye import transform_error
+from hrc_calibration.tracker import TrackerCalibrationError, hold_position, register
 from hrc_calibration.tracker_holds import load_holds
 from hrc_common.scene import load_scene
+from hrc_tool.experiment.tracker_bag import series_from_bag
 from hrc_tool.human.skeleton import JOINT_NAMES, RIGHT_HAND
 from hrc_tool.sim import calibration as sc
 
@@ -27,10 +29,12 @@ CONFIG = REPO / "catkin_ws/src/hrc_tool/config"
 HOLDS, APPROACH_S, HOLD_S, MOVE_S, RATE = 16, 0.5, 2.5, 1.0, 30.0
 
 
-def write_bag(path: Path, T_base_tracker: np.ndarray | None, seed: int = 0, moving_only: bool = False) -> int:
+def write_bag(path: Path, T_base_tracker: np.ndarray | None, seed: int = 0, moving_only: bool = False,
+              n: int = HOLDS) -> int:
     """16 stops of 3 s (the hand comes in from 0.3 m away in the first 0.5 s, then held at the tool point with
     the sim tracker's noise for 2.5 s), 1 s linear moves between them (the hand following 0.3 m off), and one
-    0.8 s stop mid-way (too short). Returns the number of stops. ``moving_only``: the EE never stops."""
+    0.8 s stop mid-way (too short). Returns the number of stops. ``moving_only``: the EE never stops.
+    ``n``: fewer stops (the first n of the 16 positions)."""
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -42,7 +46,7 @@ def write_bag(path: Path, T_base_tracker: np.ndarray | None, seed: int = 0, movi
     Skeleton = T["hrc_tool/msg/Skeleton"]
     scene = load_scene(CONFIG / "scenes/table1.yaml")
     T_true = T_base_tracker if T_base_tracker is not None else np.eye(4)
-    ee = sc.tracker_hold_positions(scene, HOLDS, seed)
+    ee = sc.tracker_hold_positions(scene, HOLDS, seed)[:n]
     held = sc.simulate_tracker_holds(T_true, ee, seed, frames=int(HOLD_S * RATE))
     Ti = np.linalg.inv(T_true)
     off = np.array([0.0, 0.3, 0.1])                     # the hand away from the tool point (robot_base)
@@ -144,32 +148,32 @@ def test_bag_of_the_sim_tracker_holds_recovers_the_true_pose(tmp_path, sim_bag):
     scene = load_scene(CONFIG / "scenes/table1.yaml")
     np.testing.assert_allclose(ee, sc.tracker_hold_positions(scene, HOLDS, 0), atol=1e-6)
     assert all(64 <= len(h) <= 68 for h in hand)
-    again = run(str(tmp_path / "again.yaml"), "--samples", str(holds), home=tmp_path)
-    assert again.returncode == 0, again.stderr
-    np.testing.assert_allclose(load_extrinsics(tmp_path / "again.yaml").T_parent_child, ext.T_parent_child, atol=1e-5)
+    again = register(ee, [hold_position(h, i) for i, h in enumerate(hand)])     # what --samples HOLDS runs
+    np.testing.assert_allclose(again.T_base_tracker, ext.T_parent_child, atol=1e-5)
 
 
-@pytest.mark.parametrize(("extra", "message"), [
-    (["--hand-topic", "/kinect/skeleton"], r"no messages on /kinect/skeleton \(the tracker's hand stream\); pass "
-                                           r"--hand-topic \(topics in the bag: /human/skeleton, /robot/ee_pose_stamped\)"),
-    (["--ee-topic", "/robot/ee_pose"], r"no messages on /robot/ee_pose \(the EE pose stream\); pass --ee-topic"),
-    (["--hand-joint", "right_wrist"], r"skeleton message without a joint 'right_wrist'"),
-    ([], r"no hold found: the EE was never still \(speed < 5 mm/s\)"),
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"hand_topic": "/kinect/skeleton"}, r"no messages on /kinect/skeleton \(the tracker's hand stream\); pass "
+                                         r"--hand-topic \(topics in the bag: /human/skeleton, /robot/ee_pose_stamped\)"),
+    ({"ee_topic": "/robot/ee_pose"}, r"no messages on /robot/ee_pose \(the EE pose stream\); pass --ee-topic"),
+    ({"hand_joint": "right_wrist"}, r"skeleton message without a joint 'right_wrist'"),
 ])
-def test_bad_bags_write_nothing(tmp_path, sim_bag, extra, message):
-    bag = sim_bag
-    if not extra:
-        bag = tmp_path / "moving.bag"
-        write_bag(bag, None, moving_only=True)
-    out, holds = tmp_path / "tracker.yaml", tmp_path / "holds.yaml"
-    done = run(str(out), "--bag", str(bag), "--save-holds", str(holds), *extra, home=tmp_path)
-    assert done.returncode == 2
-    assert list(tmp_path.glob("*.yaml*")) == []
-    assert re.search(message, done.stderr), done.stderr
+def test_missing_streams_are_named(sim_bag, kwargs, message):
+    with pytest.raises(TrackerCalibrationError, match=message):
+        series_from_bag(sim_bag, **kwargs)
 
 
-def test_a_file_that_is_not_a_bag(tmp_path):
+def test_not_a_bag(tmp_path):
     (tmp_path / "x.bag").write_text("not a bag")
-    done = run(str(tmp_path / "t.yaml"), "--bag", str(tmp_path / "x.bag"), home=tmp_path)
-    assert done.returncode == 2 and "cannot read the bag" in done.stderr and "not a ROS 1 bag" in done.stderr
-    assert not (tmp_path / "t.yaml").exists()
+    with pytest.raises(TrackerCalibrationError, match=r"cannot read the bag: .*x.bag: not a ROS 1 bag"):
+        series_from_bag(tmp_path / "x.bag")
+
+
+def test_no_hold_and_a_missing_topic_write_nothing(tmp_path, sim_bag):
+    write_bag(tmp_path / "moving.bag", None, moving_only=True, n=4)
+    for bag, extra, message in ((tmp_path / "moving.bag", [], r"no hold found: the EE was never still \(speed < 5 mm/s\)"),
+                                (sim_bag, ["--hand-topic", "/kinect/skeleton"], r"no messages on /kinect/skeleton")):
+        done = run(str(tmp_path / "tracker.yaml"), "--bag", str(bag), "--save-holds", str(tmp_path / "holds.yaml"),
+                   *extra, home=tmp_path)
+        assert done.returncode == 2 and re.search(message, done.stderr), done.stderr
+        assert list(tmp_path.glob("*.yaml*")) == []

@@ -302,13 +302,13 @@ def render_intrinsics_views(scene: Scene, cache_dir: Path, n: int = 25, seed: in
 
 # --- skeleton tracker extrinsics -------------------------------------------------------------------------
 
-def tracker_hold_positions(scene: Scene, n: int, seed: int = 0) -> list[FloatArray]:
-    """``n`` EE positions (robot_base) over the shared workspace, each reachable by the JACO2 with the home
-    orientation: x 0.35-0.65 m, y -0.35-0.35 m, z 0.10-0.40 m above the table (a volume, not a line)."""
+def tracker_hold_joints(scene: Scene, n: int, seed: int = 0) -> list[tuple[FloatArray, FloatArray]]:
+    """``n`` (EE position robot_base, joint goal rad) over the shared workspace, each reachable by the JACO2
+    with the home orientation: x 0.35-0.65 m, y -0.35-0.35 m, z 0.10-0.40 m above the table (a volume, not a line)."""
     rng = np.random.default_rng(seed)
     q_home = scene.robot_home_joints_rad
     T = jaco2.fk(q_home)
-    out: list[FloatArray] = []
+    out: list[tuple[FloatArray, FloatArray]] = []
     for _ in range(50 * n):
         if len(out) == n:
             break
@@ -316,8 +316,13 @@ def tracker_hold_positions(scene: Scene, n: int, seed: int = 0) -> list[FloatArr
         T_goal[:3, 3] = rng.uniform([0.35, -0.35, 0.10], [0.65, 0.35, 0.40])
         q, ok = jaco2.ik(T_goal, q_home)
         if ok:
-            out.append(jaco2.fk(q)[:3, 3])
+            out.append((jaco2.fk(q)[:3, 3], np.asarray(q, dtype=float)))
     return out
+
+
+def tracker_hold_positions(scene: Scene, n: int, seed: int = 0) -> list[FloatArray]:
+    """The EE positions of ``tracker_hold_joints``."""
+    return [p_base for p_base, _ in tracker_hold_joints(scene, n, seed)]
 
 
 def simulate_tracker_holds(T_base_tracker: FloatArray, ee_positions: Sequence[FloatArray], seed: int = 0,
@@ -334,3 +339,35 @@ def simulate_tracker_holds(T_base_tracker: FloatArray, ee_positions: Sequence[Fl
         xyz[~delivered] = np.nan
         holds.append(xyz)
     return holds
+
+
+class TrackerOperator:
+    """The simulated operator of the tracker calibration, seen through the simulated tracker: once the EE has
+    been still (< ``still_m`` per ``tracker frame``) for ``approach_s``, the hand is at the EE tool point; otherwise
+    it rests ``rest_offset_m`` (robot_base) away from the EE. ``step`` gives the tracker's hand position
+    (tracker frame, with the tracker's noise) or None for a dropped frame."""
+
+    def __init__(self, T_base_tracker: FloatArray, seed: int = 0, approach_s: float = 0.3, still_m: float = 1e-4,
+                 rest_offset_m: Sequence[float] = (0.0, 0.3, 0.1), noise: TrackerNoise | None = None) -> None:
+        self.T_tracker_base = invert_transform(T_base_tracker)
+        self.rng = np.random.default_rng(seed)
+        self.noise = noise or TrackerNoise()
+        self.approach_s, self.still_m = approach_s, still_m
+        self.rest = np.asarray(rest_offset_m, dtype=float)
+        self._last: FloatArray | None = None
+        self._still_since: float | None = None
+
+    def hand_base(self, t_s: float, ee_base: FloatArray) -> FloatArray:
+        """Where the hand is (robot_base, noise-free) at ``t_s`` with the EE at ``ee_base``."""
+        ee = np.asarray(ee_base, dtype=float)
+        if self._last is None or float(np.linalg.norm(ee - self._last)) > self.still_m:
+            self._still_since = t_s
+        self._last = ee
+        assert self._still_since is not None
+        return ee.copy() if t_s - self._still_since >= self.approach_s else ee + self.rest
+
+    def step(self, t_s: float, ee_base: FloatArray) -> FloatArray | None:
+        p = self.hand_base(t_s, ee_base)
+        p_tracker = self.T_tracker_base[:3, :3] @ p + self.T_tracker_base[:3, 3]
+        xyz, delivered = self.noise.apply(self.rng, p_tracker[None, :])
+        return xyz[0] if bool(delivered[0]) else None
