@@ -20,7 +20,7 @@ from hrc_calibration.handeye import transform_error
 from hrc_calibration.tracker import TrackerCalibrationError, hold_position, register
 from hrc_calibration.tracker_holds import load_holds
 from hrc_common.scene import load_scene
-from hrc_tool.experiment.tracker_bag import series_from_bag
+from hrc_tool.experiment.tracker_bag import hand_samples, series_from_bag
 from hrc_tool.human.skeleton import JOINT_NAMES, RIGHT_HAND
 from hrc_tool.sim import calibration as sc
 
@@ -177,3 +177,43 @@ def test_no_hold_and_a_missing_topic_write_nothing(tmp_path, sim_bag):
                    *extra, home=tmp_path)
         assert done.returncode == 2 and re.search(message, done.stderr), done.stderr
         assert list(tmp_path.glob("*.yaml*")) == []
+
+
+def test_hand_samples_of_a_kinect_tf_stream_and_a_point_stream():
+    """openni_tracker's /tf (one transform per joint, child ``<joint>_<user>``) and a PointStamped wrapper."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    if "tf2_msgs/msg/TFMessage" not in store.types:       # as bag_io does: from the definition a bag carries
+        store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
+    T = store.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    V, Q = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
+
+    def tf(child: str, x: float) -> object:
+        return T["geometry_msgs/msg/TransformStamped"](
+            header=Header(seq=0, stamp=Time(sec=5, nanosec=250_000_000), frame_id="openni_depth_frame"),
+            child_frame_id=child, transform=T["geometry_msgs/msg/Transform"](
+                translation=V(x=x, y=0.1, z=0.2), rotation=Q(x=0.0, y=0.0, z=0.0, w=1.0)))
+    msg = T["tf2_msgs/msg/TFMessage"](transforms=[tf("head_1", 1.0), tf("right_hand_1", 2.0), tf("left_hand_1", 3.0)])
+    assert hand_samples(msg, hand_frame="right_hand_1") == [(5.25, (2.0, 0.1, 0.2), "openni_depth_frame")]
+    assert hand_samples(msg, hand_frame="right_hand_2") == []
+    with pytest.raises(TrackerCalibrationError, match=r"a tf hand stream needs the hand's frame name: pass --hand-frame"):
+        hand_samples(msg)
+    pt = T["geometry_msgs/msg/PointStamped"](header=Header(seq=0, stamp=Time(sec=1, nanosec=0), frame_id="kinect"),
+                                             point=T["geometry_msgs/msg/Point"](x=0.5, y=0.6, z=0.7))
+    assert hand_samples(pt) == [(1.0, (0.5, 0.6, 0.7), "kinect")]
+
+
+def test_sim_operator_holds_the_hand_at_the_ee_once_it_is_still():
+    T_true = load_extrinsics(CONFIG / "extrinsics/sim_tracker.yaml").T_parent_child
+    op = sc.TrackerOperator(T_true, approach_s=0.3)
+    ee = np.array([0.5, 0.0, 0.2])
+    np.testing.assert_allclose(op.hand_base(0.0, ee), ee + [0.0, 0.3, 0.1])           # just stopped: at rest
+    np.testing.assert_allclose(op.hand_base(0.2, ee), ee + [0.0, 0.3, 0.1])
+    np.testing.assert_allclose(op.hand_base(0.3, ee), ee)                             # still for 0.3 s: at the EE
+    np.testing.assert_allclose(op.hand_base(0.4, ee + [0.01, 0, 0]), ee + [0.01, 0.3, 0.1])   # moving again
+    seen = [op.step(1.0 + k / 30, ee) for k in range(300)]
+    xyz = np.array([s for s in seen if s is not None])
+    Ti = np.linalg.inv(T_true)
+    np.testing.assert_allclose(np.median(xyz, axis=0), Ti[:3, :3] @ ee + Ti[:3, 3], atol=0.004)   # 15 mm jitter / sqrt(300)
