@@ -1,8 +1,9 @@
 """The live tracker calibration: calibration.launch without the camera (robot_sim taking joint goals, the
 tracker_operator node: the sim tracker's view of an operator holding the right hand at the EE) on a private
 roscore; ``calibrate_tracker --live --drive table1`` drives the arm through the hold positions, records the EE
-and /human/skeleton streams (sim time at 2x real time), finds the holds with the same code as --bag and solves. 3 holds keep it short: the accuracy against the
-true pose is test_tracker_bag.py's (16 holds, the same segmentation and solver)."""
+and /human/skeleton streams (sim time at 2x real time), finds the holds with the same code as --bag and
+solves. 3 holds keep it short: the accuracy against the true pose is test_tracker_bag.py's (16 holds, the
+same segmentation and solver)."""
 
 from __future__ import annotations
 
