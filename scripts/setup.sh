@@ -89,7 +89,9 @@ log "catkin_make"
   set +u
   [ -f /opt/ros/noetic/setup.bash ] && source /opt/ros/noetic/setup.bash
   cd "$ROOT/catkin_ws"
-  catkin_make -DPYTHON_EXECUTABLE="$VENV/bin/python" -DCATKIN_ENABLE_TESTING=OFF > "$ROOT/catkin_ws/catkin_make.log" 2>&1 \
+  # --force-cmake: the node relays come from a GLOB of nodes/ at configure time, so a node added since the last
+  # build (a pulled checkout) would otherwise have no relay in devel/lib.
+  catkin_make --force-cmake -DPYTHON_EXECUTABLE="$VENV/bin/python" -DCATKIN_ENABLE_TESTING=OFF > "$ROOT/catkin_ws/catkin_make.log" 2>&1 \
     || { tail -n 40 "$ROOT/catkin_ws/catkin_make.log"; exit 1; }
 )
 log "done: source scripts/env.sh for a working shell"
