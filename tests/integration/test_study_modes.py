@@ -4,11 +4,14 @@ perception -> the four tool nodes or the baseline node -> robot_sim, session_mon
 through the lockstep station (one process, the study's 0.5 Hz lockstep camera), on 3 seeds: Algorithm 1 on
 seeds 0 and 2, Algorithm 2 on seed 1, so both controllers cross both paths.
 
-Live runs at real_time_factor 1.5 with the world camera at 2 Hz (the setting the tolerances were measured at;
-~55 s wall per trial) and prediction timing the hand by its stamps (the runner's rule off real time). As fast
-as possible (real_time_factor 0, camera 5 Hz) the same trials agreed within these tolerances in one run, but a
-clean-clone CI run gave 17 mm on seed 0's hand-EE mean (robot idle 1.9 points): live runs vary more than the
-tolerance there, so this test keeps the measured setting.
+Live runs as fast as possible (real_time_factor 0; the clock gate keeps every 5 Hz camera frame causal) with
+prediction timing the hand by its stamps (the runner's rule off real time). Until the participant's choices and
+its tracker's per-frame draws came from separate random streams, a single tracker frame of difference between the
+paths redrew every later task time; as fast as possible, live runs then drifted from lockstep (17 mm of hand-EE
+mean in one CI run, 29 points of human idle in another) and this test ran at 1.5x real time. Since the fix, five
+runs as fast as possible on a machine at a load average of 10-20 agreed within the tolerances below (largest:
+total 0.21 s, robot idle 1.4 points, human idle 0.28 points, hand-EE mean 5.6 mm, tracked minimum 19.7 mm, event
+times 0.60 s), so the test runs there (~35 s wall per trial instead of ~55).
 
 Tolerances, per measure, chosen by measurement. Largest |live - lockstep| over four runs of live trials (seed 0
 at real time once; this test's setting twice: seeds 0, 1, 2), and the tolerance set at about 2x it:
@@ -43,6 +46,9 @@ from hrc_tool.experiment import study
 from hrc_tool.experiment.study_live import run_live_trial
 
 CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
+# As fast as possible, the minimum hand-EE distances (one close pass each) are looser than at 1.5x real time:
+# 19.7 mm of the tracked hand's seen in five runs (at 1.5x: 10.3 mm); 40 mm, about 2x.
+AFAP_MINIMUM_M = 0.04
 TOLERANCES = {                          # measure: largest |live - lockstep|
     "total_s": 1.0,                     # s
     "robot_idle_pct": 3.5,              # percentage points
@@ -57,7 +63,9 @@ TRIALS = ((0, "alg1"), (1, "alg2"), (2, "alg1"))
 # and the robot's photo done. The human's are the participant's own (a tracker frame apart when it never waited
 # for the robot); the robot's follow its arm (the live arm moves on the first twist it gets, the lockstep one on
 # the step the controller became ready).
-EVENT_TOLERANCES_S = {"human_start_s": 1.0, "human_end_s": 1.0, "robot_done_s": 1.0}
+# Seen (as fast as possible unless said): human 0.08 s (row6 seed 4), robot 0.60 s (Table 1), 0.93 s (row6 seed 4),
+# 1.05 s (Table 1 at 1.5x real time, load ~15); about 2x, the human's bounded by one 2 Hz camera period.
+EVENT_TOLERANCES_S = {"human_start_s": 0.5, "human_end_s": 0.5, "robot_done_s": 2.0}
 
 
 def event_diffs(live: dict, lock: dict) -> dict[str, float]:
@@ -84,8 +92,7 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
     for seed, arm in TRIALS:
         spec = study.TrialSpec(seed, arm, 1, (arm,))
         lock = study.run_lockstep_trial(spec, cond, config, max_duration_s=200.0)
-        live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=1.5, max_duration_s=200.0,
-                              extra_args=("camera_rate:=2",))
+        live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=200.0)
         assert live["summary"] is not None, (spec.key, live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
         assert (tmp_path / "live" / spec.key / "session.bag").stat().st_size > 100_000   # the session's bag is kept
         assert lock["completed"] and live["completed"], spec.key
@@ -96,22 +103,25 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
         events = event_diffs(a, b)
         report.append((spec.key, diffs, events))
         print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
-        bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > TOLERANCES[k]}
+        tolerances = {**TOLERANCES, "hand_ee_true_min_m": AFAP_MINIMUM_M, "hand_ee_tracked_min_m": AFAP_MINIMUM_M}
+        bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > tolerances[k]}
         bad.update({k: d for k, d in events.items() if d > EVENT_TOLERANCES_S[k]})
         assert not bad, (spec.key, bad, report)
 
 
 @pytest.mark.timeout(400)
-def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path) -> None:
-    """Issue 12's station check on the other scene: row6 (six WPs), participant 3 on layout 3, Algorithm 1, live
-    as fast as possible with the camera at its 5 Hz (the clock gate keeps every frame causal, so speed does not
+@pytest.mark.parametrize("seed", [3, 4, 5])
+def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path, seed: int) -> None:
+    """Issue 12's station check on the other scene, on 3 seeds: row6 (six WPs), participant = layout seed, Algorithm 1,
+    live as fast as possible with the camera at its 5 Hz (the clock gate keeps every frame causal, so speed does not
     change what the tool sees) against lockstep, with the tolerances above except the minimum hand-EE distance:
-    one run (on a machine loaded with another live run and a test suite) gave 24 mm on the true hand's minimum
-    (row6's six WPs give more close passes whose timing decides it); 50 mm here, about 2x."""
+    one run of seed 3 (on a machine loaded with another live run and a test suite) gave 24 mm on the true hand's
+    minimum, seed 5 28 mm (row6's six WPs give more close passes whose timing decides it); 50 mm here, about 2x.
+    Seeds 4 and 5 in one run at load 10-20: total 0.08 / 0.28 s, robot idle 0.07 / 0.70 points, events 0.93 / 0.37 s."""
     if shutil.which("roslaunch") is None:
         pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
     config = study.StudyConfig(CONFIG, scene_name="row6")
-    spec = study.TrialSpec(3, "alg1", 1, ("alg1",))
+    spec = study.TrialSpec(seed, "alg1", 1, ("alg1",))
     lock = study.run_lockstep_trial(spec, study.Condition(ssm=False), config, max_duration_s=250.0)   # SSM off: above
     live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=250.0)
     assert live["summary"] is not None, (live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
@@ -121,7 +131,7 @@ def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path) -> 
         assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0
     diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
     events = event_diffs(a, b)
-    print("row6 p03_alg1: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
+    print(f"row6 {spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
     tolerances = {**TOLERANCES, "hand_ee_true_min_m": 0.05, "hand_ee_tracked_min_m": 0.05}
     bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > tolerances[k]}
     bad.update({k: d for k, d in events.items() if d > EVENT_TOLERANCES_S[k]})
