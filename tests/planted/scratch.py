@@ -15,6 +15,10 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = Path("catkin_ws/src/hrc_tool/src")
 COPIED = (PACKAGES, Path("tests"), Path("perception"), Path("calibration"), Path("catkin_ws/src/hrc_tool/config"),
           Path("pyproject.toml"))
+# The catkin-generated message modules (devel space): the copy's hrc_tool package shadows the devel space's,
+# so without them every test that imports hrc_tool.ros (hrc_tool.msg) fails in the copy, and each mutant
+# would count as killed.
+GENERATED = Path("catkin_ws/devel/lib/python3/dist-packages/hrc_tool")
 IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache", "*.egg-info")
 
 
@@ -27,6 +31,9 @@ def make_copy(dest: Path) -> Path:
             shutil.copytree(src, out, ignore=IGNORE)
         elif src.exists():
             shutil.copy2(src, out)
+    for sub in ("msg", "srv"):
+        if (ROOT / GENERATED / sub).is_dir():
+            shutil.copytree(ROOT / GENERATED / sub, dest / PACKAGES / "hrc_tool" / sub, ignore=IGNORE)
     return dest
 
 
