@@ -1,5 +1,7 @@
 """Human goal prediction: hand-computed cases, invariants, and the arrival requirement."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -9,7 +11,7 @@ from hrc_common.errors import InputError
 from hrc_tool.experiment.prediction_eval import TABLE1_WP_XYZ, run_track, score_track, table1_tracks
 from hrc_tool.human.motion import TrackerNoise
 from hrc_tool.human.tracks import visit_track
-from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
+from hrc_tool.tool.prediction import COST_SQUARED, GoalPredictor, PredictionParams
 
 TWO_GOALS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -270,3 +272,119 @@ def test_wp_regions_follow_the_yaw():
     outside = predictor.region_points(TABLE1_WP_XYZ[0] + [0.1, 0.0, 0.0])
     np.testing.assert_allclose(outside[0], TABLE1_WP_XYZ[0] + [0.035, 0.0, 0.0], atol=1e-12)
 
+
+
+# --- parameter validation (mutation testing, docs/mutation.md): each bound refused just past it, accepted on it ---
+
+@pytest.mark.parametrize(("bad", "match"), [
+    (dict(cost="cubic"), r"cost must be 'linear' or 'squared', got 'cubic'"),
+    *[({name: 0.0}, rf"{name} must be a positive number, got 0.0") for name in
+      ("beta", "goal_radius_m", "rest_speed_mps", "leave_radius_m", "speed_window_s", "max_gap_s")],
+    (dict(beta=np.nan), "beta must be a positive number, got nan"),
+    (dict(time_cost_mps=-0.1), r"time_cost_mps must be >= 0, got -0.1"),
+    (dict(time_cost_mps=np.nan), r"time_cost_mps must be >= 0, got nan"),
+    *[(b, r"rest_time_s must be >= 0, filter_window >= 1 and evidence_window >= 0")
+      for b in ({"rest_time_s": -0.1}, {"filter_window": 0}, {"evidence_window": -1})],
+    *[(dict(none_prior=v), r"none_prior must be in \[0, 1\)") for v in (1.0, -0.1)],
+    *[(dict(heading_outlier=v), r"heading_outlier must be in \(0, 1\]") for v in (0.0, 1.5)],
+    *[({name: v}, rf"{name} must be >= 0, got {v}") for name in
+      ("switch_rate_hz", "heading_sd_rad", "work_speed_mps", "heading_min_m") for v in (-0.1, np.nan)],
+    *[(dict(goal_half_extent_m=v), "goal_half_extent_m must be two numbers >= 0")
+      for v in ((0.1,), (0.1, 0.1, 0.1), (-0.1, 0.0), (0.1, -0.1), (np.nan, 0.0))],
+    *[(dict(curvature_bias_rad=v), "curvature_bias_rad must be within") for v in (1.6, -1.6, np.nan)],
+    (dict(heading_full_m=0.01), "heading_full_m must exceed heading_min_m"),   # equal to heading_min_m 0.01
+    (dict(max_step_s=0.0), "max_step_s must be > 0"),
+    (dict(cost="squared"), r"carry_belief needs cost 'linear'"),
+], ids=lambda v: str(v) if isinstance(v, dict) else "")
+def test_bad_prediction_parameters_are_refused_naming_the_bound(bad, match):
+    with pytest.raises(ValueError, match=match):
+        PredictionParams(**bad)
+
+
+def test_prediction_parameters_on_their_bounds_are_accepted():
+    PredictionParams(time_cost_mps=0.0, rest_time_s=0.0, filter_window=1, evidence_window=0, none_prior=0.0,
+                     heading_outlier=1.0, switch_rate_hz=0.0, heading_sd_rad=0.0, work_speed_mps=0.0,
+                     heading_min_m=0.0, heading_full_m=1e-3, goal_half_extent_m=(0.0, 0.0), max_step_s=1e-3)
+    for bias in (np.pi / 2, -np.pi / 2):
+        assert PredictionParams(curvature_bias_rad=bias).curvature_bias_rad == bias
+    params = PredictionParams(cost="squared", carry_belief=False, goal_half_extent_m=[1, 0])  # type: ignore[arg-type]
+    assert params.cost is COST_SQUARED and params.goal_half_extent_m == (1.0, 0.0)
+    assert all(type(v) is float for v in params.goal_half_extent_m)
+
+
+def test_the_code_defaults_are_the_documented_default_profile():
+    import yaml
+
+    config = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/tool.yaml"
+    block = yaml.safe_load(config.read_text())["human_goal_prediction"]
+    for node_key in ("hand_time_source", "restart_warmup_s", "restart_warmup_max_s"):
+        block.pop(node_key)
+    assert PredictionParams(**block) == PredictionParams()
+
+
+def test_prediction_parameters_and_beliefs_are_immutable():
+    import dataclasses
+
+    belief = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ).update(0.0, REST_0)
+    for obj, name in ((PredictionParams(), "beta"), (belief, "probabilities")):
+        with pytest.raises(dataclasses.FrozenInstanceError, match=f"cannot assign to field '{name}'"):
+            setattr(obj, name, None)
+
+
+# Two point goals 1 m either side of the origin along x, for closed-form checks of the recursive filter.
+PAIR = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+BARE = dict(beta=10.0, filter_window=1, evidence_window=0, goal_half_extent_m=(0.0, 0.0), switch_rate_hz=0.0,
+            heading_sd_rad=0.0, none_prior=0.0)
+
+
+def test_the_goal_switch_hazard_mixes_the_belief_towards_the_prior_by_hand():
+    # 0 -> 6 cm towards g0 in 0.05 s: log odds beta * (0.06 + 0.06) = 1.2 (the hazard mixes the prior with
+    # itself first). Held still for 0.05 s more: no evidence, and P = (1 - m) P + m / 2, m = 1 - exp(-0.5 * 0.05).
+    predictor = GoalPredictor(PredictionParams(**{**BARE, "switch_rate_hz": 0.5}), PAIR)
+    predictor.update(0.0, [0.0, 0.0, 0.0])
+    moved = predictor.update(0.05, [0.06, 0.0, 0.0])
+    p = 1.0 / (1.0 + np.exp(-1.2))
+    assert moved.probabilities[0] == pytest.approx(p, abs=1e-12)
+    held = predictor.update(0.10, [0.06, 0.0, 0.0])
+    m = 1.0 - np.exp(-0.025)
+    assert held.probabilities[0] == pytest.approx((1.0 - m) * p + m * 0.5, abs=1e-12)
+
+
+def test_heading_curvature_and_the_none_hypothesis_by_hand():
+    # One step from S = 0 to Q = (0.06, 0.03): the progress, the heading term (full weight: 6.7 cm > 3 cm) with
+    # a curvature bias of 0.3 rad, and "none" (prior 0.2, no progress, the heading floor), whose mass is
+    # spread evenly over the two WPs in the output.
+    sd, floor, bias, none = 0.25, 0.05, 0.3, 0.2
+    params = PredictionParams(**{**BARE, "heading_sd_rad": sd, "heading_outlier": floor, "curvature_bias_rad": bias,
+                                 "none_prior": none})
+    predictor = GoalPredictor(params, PAIR)
+    predictor.update(0.0, [0.0, 0.0, 0.0])
+    belief = predictor.update(0.05, [0.06, 0.03, 0.0])
+    moved = np.hypot(0.06, 0.03)
+    progress = [1.0 - np.hypot(0.94, 0.03), 1.0 - np.hypot(1.06, 0.03)]
+    # The hand's direction measured from each goal's direction, counter-clockwise: atan2(0.03, 0.06) from +x
+    # for g0; from -x for g1 that is atan2(0.03, 0.06) - pi. The expected heading is bias * (1 - moved / 1 m).
+    angles = [np.arctan2(0.03, 0.06), np.arctan2(0.03, 0.06) - np.pi]
+    expected = bias * (1.0 - moved)
+    fit = [np.logaddexp(-0.5 * ((a - expected) / sd) ** 2, np.log(floor)) for a in angles]
+    w = [(1.0 - none) / 2 * np.exp(10.0 * progress[j] + fit[j]) for j in range(2)]
+    w_none = none * floor
+    p0 = (w[0] + w_none / 2) / (w[0] + w[1] + w_none)
+    assert belief.probabilities[0] == pytest.approx(p0, abs=1e-12)
+
+
+def test_a_hand_over_the_far_end_of_a_wp_counts_as_at_it():
+    # 14 cm along WP 0's 0.3 m long axis (x at yaw 0) and 8.5 cm above: 8.5 cm from its region (inside
+    # goal_radius_m 0.15) though 16.4 cm from its centre. Resting there for 2 s, the dwell evidence decides WP 0.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    seen = _dwell(predictor, 0.0, 2.0, TABLE1_WP_XYZ[0] + [0.14, 0.0, 0.085])
+    assert seen[-1][1].probabilities[0] > 0.9
+
+
+def test_working_motion_over_another_wp_than_the_first_keeps_the_belief():
+    # As test_working_motion_over_the_wp_keeps_the_belief, on WP 1: 8 cm along it in 0.4 s, no new reach.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    rest = TABLE1_WP_XYZ[1] + [0, 0, 0.085]
+    _dwell(predictor, 0.0, 1.5, rest)
+    seen = [predictor.update(1.5 + k / 30, rest + [0.08 * k / 12, 0.0, 0.0]) for k in range(1, 13)]
+    assert not any(b.new_reach for b in seen) and min(b.probabilities[1] for b in seen) > 0.9

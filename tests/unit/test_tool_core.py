@@ -469,3 +469,254 @@ def test_goal_state_saver_survives_an_unreachable_master(monkeypatch) -> None:
     step.goal_done(1)
     saver.store(saver.state(0.1, force=True))  # the master is back: the newer record is stored
     assert saver.stored_seq == 2 and stored[-1]["done"] == [1]
+
+
+# --- mutation testing (docs/mutation.md): the gaps its survivors showed, each case hand-checked ----------------
+
+
+def test_prediction_step_counts_its_wps_refuses_another_number_and_takes_moved_ones() -> None:
+    from hrc_tool.tool.core import PredictionStep
+    from hrc_tool.tool.prediction import PredictionParams
+
+    step = PredictionStep(PredictionParams())
+    assert step.n_wp == 0 and step.hand(0.0, WP_XYZ[0])[1] == "no workpieces/poses yet: cannot predict"
+    assert step.workpieces(WP_XYZ) == "" and step.n_wp == 4
+    five = np.vstack([WP_XYZ, [[0.45, 0.5, 0.035]]])
+    assert step.workpieces(five) == ("ignoring workpieces/poses: 5 poses, but this session has 4 WPs: keeping the "
+                                     "current ones (restart the tool for another scene)")
+    assert step.workpieces(WP_XYZ[::-1]) == "" and step.n_wp == 4   # the same WPs, moved: taken
+    out = None
+    for k in range(30):   # 1 s at 30 Hz resting on the first row of the old layout: WP 3 of the new one
+        out, why = step.hand(k / 30, WP_XYZ[0] + [0.0, 0.0, 0.05])
+        assert why == ""
+    assert out is not None and out.most_likely == 3
+
+
+def test_prediction_step_with_stamp_timing_refuses_zero_repeated_and_earlier_stamps() -> None:
+    from hrc_tool.tool.core import PredictionStep
+    from hrc_tool.tool.prediction import PredictionParams
+
+    with pytest.raises(ValueError, match="hand_time_source must be 'receipt' or 'stamp', got 'arrival'"):
+        PredictionStep(PredictionParams(), "arrival")
+    step = PredictionStep(PredictionParams(), "stamp")
+    step.workpieces(WP_XYZ)
+    hand = WP_XYZ[1] + [0.0, 0.0, 0.05]
+    zero = "ignoring human/hand_pose_stamped: zero or missing stamp (hand_time_source is 'stamp')"
+    assert step.hand(5.0, hand, 0.0) == (None, zero) and step.hand(5.0, hand, None) == (None, zero)
+    out, why = step.hand(5.0, hand, 0.5)
+    assert why == "" and out is not None and out.time_s == 0.5 and out.hand_seq == 1
+    for stamp in (0.5, 0.4):
+        assert step.hand(5.0, hand, stamp) == (None, f"ignoring human/hand_pose_stamped: stamp {stamp:.3f} s not after "
+                                                     "the previous 0.500 s")
+    out, _ = step.hand(5.0, hand, 0.55)
+    assert out is not None and out.time_s == 0.55 and out.hand_seq == 2
+    receipt = PredictionStep(PredictionParams())      # receipt timing: the stamp is not read
+    receipt.workpieces(WP_XYZ)
+    out, why = receipt.hand(5.0, hand, 0.0)
+    assert why == "" and out is not None and out.time_s == 5.0
+
+
+def test_restart_warmup_holds_a_belief_exactly_at_the_threshold() -> None:
+    """The warm-up ends when some WP is *above* the threshold: P = 0.8 exactly with threshold 0.8 is held.
+    The predictor is replaced by one returning fixed beliefs (the code under test is the step around it)."""
+    from hrc_tool.tool.core import PredictionStep
+    from hrc_tool.tool.prediction import Belief, PredictionParams
+
+    class Fixed:
+        n_goals = 2
+
+        def __init__(self) -> None:
+            self.p = [0.8, 0.2]
+
+        def update(self, t: float, xyz: np.ndarray) -> Belief:
+            probs = np.array(self.p)
+            return Belief(probs, np.log(probs), 0, False, np.zeros(3), np.asarray(xyz), 1)
+
+    step = PredictionStep(PredictionParams(), "stamp")
+    fixed = Fixed()
+    step.predictor = fixed  # type: ignore[assignment]
+    step.start_warmup(0.1, 1.0, 0.8)
+    assert step.hand(0.0, np.zeros(3), 1.0) == (None, "")      # the first sample: nothing folded yet
+    assert step.hand(0.0, np.zeros(3), 1.2) == (None, "")      # 0.2 s >= 0.1 s, but P = 0.8 is not above 0.8
+    fixed.p = [0.815, 0.185]
+    out, why = step.hand(0.0, np.zeros(3), 1.3)
+    assert why == "" and out is not None and out.time_s == 1.3
+    assert step.warmed_up == "restart: publishing again after 0.30 s of hand samples (P = [0.815, 0.185])"
+
+
+def test_goal_done_before_the_definition_refuses_what_is_no_wp_index_and_keeps_wp_0() -> None:
+    step = GoalStep(GoalStepParams())
+    assert step.configured is False
+    for bad in (-1, 1.5):
+        result = step.goal_done(bad)  # type: ignore[arg-type]
+        assert (result.accepted, result.error, result.violation) == (False, f"ignoring robot/goal_done {bad}: not a WP index", False)
+    result = step.goal_done(0)
+    assert (result.accepted, result.error, result.violation) == (False, "", False) and step.pending_done == [0]
+    step.constraints([2, 3, 2, 1])            # WP 0 is not under robot constraint: no violation when applied
+    assert step.min_task_time([1.0] * 4) == "" and step.configured is True
+    out = step.cycle(0.0)
+    assert out is not None and out.done.tolist() == [True, False, False, False] and out.violations == 0
+    result = step.goal_done(7)                 # out of range once configured: refused, not raised
+    assert (result.accepted, result.violation) == (False, False) and result.error.startswith("ignoring robot/goal_done: ")
+
+
+def test_a_belief_over_another_number_of_wps_holds_the_timers() -> None:
+    step = GoalStep(GoalStepParams(RobotGoalParams(), belief_timeout_s=10.0))
+    step.constraints([1, 3, 2, 1])
+    step.min_task_time([1.0] * 4)
+    for k in range(9):                         # 8 intervals of 1/64 s above P^T on WP 0
+        step.belief_in(k * DT, [0.97, 0.01, 0.01, 0.01])
+        out = step.cycle(k * DT)
+    assert out is not None and out.timers_s[0] == 8 * DT and out.held == ""
+    for k, probs in ((9, [0.96, 0.01, 0.01, 0.01, 0.01]), (10, [0.98, 0.01, 0.01])):
+        step.belief_in(k * DT, probs)
+        out = step.cycle(k * DT)
+        assert out is not None and out.held == f"belief has {len(probs)} WPs, constraints 4"
+        assert out.timers_s[0] == 8 * DT       # held: neither advanced nor reset
+
+
+def test_restart_state_of_other_constraints_is_not_applied_either_way() -> None:
+    """Saved under codes that compare below the ones configured ([1, 1, 2, 1] < [1, 3, 2, 1]): not applied
+    (the other order is in test_restart_state_is_restored_for_the_same_constraints_only)."""
+    step = GoalStep(GoalStepParams())
+    step.constraints([1, 1, 2, 1])
+    step.min_task_time([1.0] * 4)
+    step.goal_done(2)
+    saved = step.saved_state()
+    assert saved == {"codes": [1, 1, 2, 1], "done": [2], "freed": []}
+    other = GoalStep(GoalStepParams())
+    other.restore(saved)
+    other.constraints([1, 3, 2, 1])
+    other.min_task_time([1.0] * 4)
+    out = other.cycle(0.0)
+    assert out is not None and not out.done.any()
+
+
+def test_stop_step_stops_on_a_negative_goal_index() -> None:
+    step = StopStep(StopStepParams())
+    step.belief_in(0.0, [0.5, 0.5])
+    step.goals_in(0.0, (-1,))
+    assert step.cycle(0.0) == StopOut(True, "possible goals [-1] do not fit a belief over 2 WPs")
+
+
+def test_twist_step_zero_output_is_six_zeros_without_target_and_seq_0_before_a_belief() -> None:
+    out, err = _fresh_twist_step(skip="belief").cycle(0.5)
+    assert out.twist.shape == (6,) and not np.any(out.twist) and out.target_wp == -1 and out.belief_seq == 0 and err == ""
+    out, _ = _fresh_twist_step(old="ee", old_t=0.0, t=0.5).cycle(0.5)
+    assert out.twist.shape == (6,) and out.target_wp == -1 and out.belief_seq == 7
+
+
+def test_twist_step_invalid_input_is_a_zero_twist_and_an_error() -> None:
+    step = _fresh_twist_step()
+    step.belief_in(0.5, [0.5, 0.3, 0.2], seq=8)      # 3 values for the 4 goal-pose arrays
+    out, err = step.cycle(0.5)
+    assert out.zero and out.twist.shape == (6,) and not np.any(out.twist) and out.target_wp == -1
+    assert err.startswith("invalid input: ") and out.reason == err and out.belief_seq == 8
+
+
+def test_no_target_holds_only_while_the_most_likely_hypothesis_is_believed() -> None:
+    """Default profile (hold_without_target), commit_max_probability 0.5, WP 1 the only possible goal and the
+    human's most likely WP: held at P(WP 1) = 0.5 exactly (believed: P >= 0.5); at 0.45 the other hypotheses
+    pull towards WP 1 (the paper's formula)."""
+    outs = {}
+    for p1 in (0.5, 0.45):
+        step = _fresh_twist_step()
+        step.belief_in(0.5, [0.3, p1, 0.7 - p1 - 0.1, 0.1])
+        outs[p1], _ = step.cycle(0.5)
+    assert outs[0.5].zero and outs[0.5].reason == NO_TARGET and outs[0.5].target_wp == -1 and outs[0.5].twist.shape == (6,)
+    assert not outs[0.45].zero and outs[0.45].target_wp == 1 and np.linalg.norm(outs[0.45].twist[:3]) > 0
+
+
+def test_no_target_in_the_paper_profile_heads_for_wp_0_when_that_is_the_pull() -> None:
+    step = TwistStep(TwistStepParams(PolicyParams(hold_without_target=False)))
+    step.ee_pose(0.0, [0.3, 0.0, 0.4], DOWN)
+    step.goal_poses_in(0.0, GOALS)
+    step.goals_in(0.0, (0,))
+    step.stop_in(0.0, False)
+    step.belief_in(0.0, [0.6, 0.2, 0.1, 0.1])   # the human most likely on WP 0, the only possible goal
+    out, _ = step.cycle(0.0)
+    assert not out.zero and out.target_wp == 0
+    to_wp0 = GOALS[0][0][0] - np.array([0.3, 0.0, 0.4])
+    np.testing.assert_allclose(out.twist[:3] / np.linalg.norm(out.twist[:3]), to_wp0 / np.linalg.norm(to_wp0), atol=1e-9)
+
+
+def test_twist_step_refuses_more_goal_pose_arrays_than_wps() -> None:
+    step = _fresh_twist_step()
+    extra = (np.array([[0.45, 0.5, 0.185]]), np.array([DOWN]))
+    assert step.goal_poses_in(0.1, [*GOALS, extra]) == ("ignoring workpieces/robot_goal_poses: 5 arrays, but this "
+                                                        "session has 4 WPs: keeping the current ones")
+    assert len(step.goal_poses.value or []) == 4
+
+
+def test_tool_core_before_its_first_cycle_and_what_it_records() -> None:
+    core = ToolCore(ToolParams())
+    out = core.step(0.0, statics(), full=False, twist=False)
+    assert out.goals is None and out.stop == StopOut(True, "no cycle yet")
+    assert out.twist.reason == "no cycle yet" and out.twist.zero and out.twist.target_wp == -1 and out.twist.twist.shape == (6,)
+    assert core.step(0.01, ToolInputs(goal_done=[1])).goal_done_recorded == [1]
+    assert core.step(0.02, ToolInputs(goal_done=[1, 9])).goal_done_recorded == []   # a repeat, out of range
+
+
+def test_empty_config_gives_the_code_defaults_and_those_are_the_documented_ones() -> None:
+    assert ToolParams.from_config({}) == ToolParams()
+    documented = ToolParams.from_config(yaml.safe_load((CONFIG / "tool.yaml").read_text()))
+    for key in ("belief_timeout_s", "stall_after_s", "stall_min_dwell_s", "accept_task_done"):
+        assert getattr(documented.goal, key) == getattr(GoalStepParams(), key), key
+    assert (documented.stop.belief_timeout_s, documented.stop.goals_timeout_s) == (0.5, 0.5) == (
+        StopStepParams().belief_timeout_s, StopStepParams().goals_timeout_s)
+    for key in ("ee_pose_timeout_s", "belief_timeout_s", "goals_timeout_s", "stop_timeout_s"):
+        assert getattr(documented.twist, key) == getattr(TwistStepParams(), key), key
+    assert GoalStep(GoalStepParams()).task_done(0).startswith("ignoring human/task_done 0: accept_task_done is false")
+
+
+def test_robot_goal_block_values_reach_the_goal_step_with_their_types() -> None:
+    config = {"robot_goal": {"rate_hz": 50.0, "timer_mode": "cumulative", "belief_timeout_s": 1, "stall_after_s": 7.5,
+                             "stall_min_dwell_s": 0.5, "accept_task_done": 1}}
+    goal = ToolParams.from_config(config).goal
+    assert goal.algorithm.timer_mode == "cumulative"
+    values = (goal.belief_timeout_s, goal.stall_after_s, goal.stall_min_dwell_s, goal.accept_task_done)
+    assert values == (1.0, 7.5, 0.5, True) and [type(v) for v in values] == [float, float, float, bool]
+
+
+def test_step_outputs_and_parameters_are_immutable() -> None:
+    import dataclasses
+
+    out = ToolCore(ToolParams()).step(0.0, statics())
+    step = GoalStep(GoalStepParams())
+    for obj in (out, out.stop, out.twist, belief(0.0, [1.0, 0.0]), ToolParams(), GoalStepParams(), StopStepParams(),
+                TwistStepParams(), step.goal_done(-1)):
+        name = dataclasses.fields(obj)[0].name
+        with pytest.raises(dataclasses.FrozenInstanceError, match=f"cannot assign to field '{name}'"):
+            setattr(obj, name, None)
+    step.constraints([1, 3, 2, 1])
+    step.min_task_time([1.0] * 4)
+    goals = step.cycle(0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'possible'"):
+        goals.possible = ()  # type: ignore[misc, union-attr]
+
+
+@pytest.mark.parametrize("timers", [[1.0], ["abc"] * 4, {"0": 1.0}], ids=["InputError", "ValueError", "TypeError"])
+def test_a_malformed_saved_timer_record_restarts_the_timers_and_keeps_the_rest(timers) -> None:
+    """A saved record whose timers are too short (InputError), not numbers (ValueError) or not a list
+    (TypeError): the restore goes on without them (timers from zero), done goals and freed constraints kept."""
+    step = GoalStep(GoalStepParams())
+    step.restore({"codes": [1, 3, 2, 1], "done": [1], "freed": [3], "timers": timers, "running": [True] * 4})
+    step.constraints([1, 3, 2, 1])
+    assert step.min_task_time([1.0] * 4) == ""
+    out = step.cycle(0.0)
+    assert out is not None and out.done.tolist() == [False, True, False, False] and out.constraints.tolist() == [1, 3, 2, 3]
+    assert out.timers_s.tolist() == [0.0] * 4
+
+
+def test_twist_step_heads_for_wp_0_as_its_own_target() -> None:
+    """The human surely on WP 2, WP 0 the only possible goal: the target is WP 0 (index 0 is a target)."""
+    step = TwistStep(TwistStepParams())
+    step.ee_pose(0.0, [0.3, 0.0, 0.4], DOWN)
+    step.goal_poses_in(0.0, GOALS)
+    step.goals_in(0.0, (0,))
+    step.stop_in(0.0, False)
+    step.belief_in(0.0, [0.01, 0.01, 0.97, 0.01])
+    out, err = step.cycle(0.0)
+    assert not out.zero and out.target_wp == 0 and err == ""
+    to_wp0 = GOALS[0][0][0] - np.array([0.3, 0.0, 0.4])
+    np.testing.assert_allclose(out.twist[:3] / np.linalg.norm(out.twist[:3]), to_wp0 / np.linalg.norm(to_wp0), atol=1e-9)
