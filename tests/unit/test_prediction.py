@@ -388,3 +388,15 @@ def test_working_motion_over_another_wp_than_the_first_keeps_the_belief():
     _dwell(predictor, 0.0, 1.5, rest)
     seen = [predictor.update(1.5 + k / 30, rest + [0.08 * k / 12, 0.0, 0.0]) for k in range(1, 13)]
     assert not any(b.new_reach for b in seen) and min(b.probabilities[1] for b in seen) > 0.9
+
+
+def test_the_speed_window_drops_a_sample_exactly_one_window_old():
+    # Paper profile, speed_window_s 0.25, rest_time_s 0 (times exact in binary). x: 0 at 0 s, 0.1 m from 0.125 s.
+    # At 0.375 s the sample of 0.125 s is one window behind the one of 0.25 s, so the 0 s sample is dropped: speed
+    # (0.1 - 0.1) / 0.25 s = 0, slow, a rest point at 0.1 m. Leaving it by 0.1 m at 0.5 s starts a new reach from
+    # there. (Keeping the 0 s sample, the speed would be 0.1 / 0.375 = 0.27 m/s: no rest, no new reach.) The first
+    # sample has no speed (0: slow, a rest point at once), so the jump at 0.125 s is a new reach too.
+    predictor = GoalPredictor(PredictionParams.paper(speed_window_s=0.25, rest_time_s=0.0), TWO_GOALS)
+    seen = [predictor.update(t, [x, 1.0, 0.0]) for t, x in ((0.0, 0.0), (0.125, 0.1), (0.25, 0.1), (0.375, 0.1), (0.5, 0.2))]
+    assert [b.new_reach for b in seen] == [True, True, False, False, True]
+    np.testing.assert_allclose(seen[-1].start_point, [0.1, 1.0, 0.0], atol=1e-12)

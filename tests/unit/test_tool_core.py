@@ -25,6 +25,7 @@ from hrc_tool.tool.core import (
 )
 from hrc_tool.tool.policy import PolicyParams
 from hrc_tool.tool.robot_goals import RobotGoalParams
+from hrc_tool.tool.robot_stop import StopRule
 
 CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)
@@ -720,3 +721,9 @@ def test_twist_step_heads_for_wp_0_as_its_own_target() -> None:
     assert not out.zero and out.target_wp == 0 and err == ""
     to_wp0 = GOALS[0][0][0] - np.array([0.3, 0.0, 0.4])
     np.testing.assert_allclose(out.twist[:3] / np.linalg.norm(out.twist[:3]), to_wp0 / np.linalg.norm(to_wp0), atol=1e-9)
+
+
+def test_robot_stop_block_values_reach_the_stop_step() -> None:
+    config = {"probability_threshold": 0.8, "robot_stop": {"rate_hz": 50.0, "belief_timeout_s": 0.25,
+                                                           "goals_timeout_s": 0.3, "rule": "argmax"}}
+    assert ToolParams.from_config(config).stop == StopStepParams(0.8, 0.25, 0.3, StopRule.ARGMAX)
