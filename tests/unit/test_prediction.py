@@ -400,3 +400,12 @@ def test_the_speed_window_drops_a_sample_exactly_one_window_old():
     seen = [predictor.update(t, [x, 1.0, 0.0]) for t, x in ((0.0, 0.0), (0.125, 0.1), (0.25, 0.1), (0.375, 0.1), (0.5, 0.2))]
     assert [b.new_reach for b in seen] == [True, True, False, False, True]
     np.testing.assert_allclose(seen[-1].start_point, [0.1, 1.0, 0.0], atol=1e-12)
+
+
+def test_a_rest_needs_rest_time_of_slow_samples():
+    # Paper profile, rest_time_s 0.25: one slow sample (the first, at 10 s) is no rest, so the 0.1 m jump at
+    # 10.125 s is no new reach; with rest_time_s 0 the first sample is a rest point and the jump leaves it.
+    for rest_time_s, new in ((0.25, False), (0.0, True)):
+        predictor = GoalPredictor(PredictionParams.paper(rest_time_s=rest_time_s), TWO_GOALS)
+        predictor.update(10.0, [0.0, 1.0, 0.0])
+        assert predictor.update(10.125, [0.1, 1.0, 0.0]).new_reach is new

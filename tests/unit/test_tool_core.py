@@ -727,3 +727,13 @@ def test_robot_stop_block_values_reach_the_stop_step() -> None:
     config = {"probability_threshold": 0.8, "robot_stop": {"rate_hz": 50.0, "belief_timeout_s": 0.25,
                                                            "goals_timeout_s": 0.3, "rule": "argmax"}}
     assert ToolParams.from_config(config).stop == StopStepParams(0.8, 0.25, 0.3, StopRule.ARGMAX)
+
+
+def test_twist_step_takes_a_wp_without_robot_goal_poses() -> None:
+    """A WP the robot has no goal pose on (empty arrays) is a valid entry of workpieces/robot_goal_poses."""
+    step = _fresh_twist_step()
+    poses = [*GOALS[:3], (np.zeros((0, 3)), np.zeros((0, 4)))]
+    assert step.goal_poses_in(0.2, poses) == ""
+    out, err = step.cycle(0.5)
+    assert step.goal_poses.value is not None and step.goal_poses.value[3][0].shape == (0, 3)
+    assert not out.zero and out.target_wp == 1 and err == ""
