@@ -286,7 +286,7 @@ def test_wp_regions_follow_the_yaw():
     *[(b, r"rest_time_s must be >= 0, filter_window >= 1 and evidence_window >= 0")
       for b in ({"rest_time_s": -0.1}, {"filter_window": 0}, {"evidence_window": -1})],
     *[(dict(none_prior=v), r"none_prior must be in \[0, 1\)") for v in (1.0, -0.1)],
-    *[(dict(heading_outlier=v), r"heading_outlier must be in \(0, 1\]") for v in (0.0, 1.5)],
+    *[(dict(heading_outlier=v), r"heading_outlier must be in \(0, 1\]") for v in (0.0, -0.1, 1.5)],
     *[({name: v}, rf"{name} must be >= 0, got {v}") for name in
       ("switch_rate_hz", "heading_sd_rad", "work_speed_mps", "heading_min_m") for v in (-0.1, np.nan)],
     *[(dict(goal_half_extent_m=v), "goal_half_extent_m must be two numbers >= 0")

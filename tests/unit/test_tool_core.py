@@ -282,6 +282,7 @@ def test_a_robot_constraint_left_before_t_min_is_reported_as_stalled_once() -> N
     t_report, texts = reports[0]
     assert 2.0 + 3.0 - DT <= t_report <= 2.0 + 3.0 + 2 * DT
     assert texts[0].startswith("WP 0: robot constraint not freed") and "T_min 4.0 s" in texts[0]
+    assert "the human's presence counted 2.0 s of T_min 4.0 s, then nothing for 3 s" in texts[0]   # 127/64 s
     last = outs[-1][1].goals
     assert last.stalled == (0,) and last.constraints[0] == 1 and 0 not in last.possible
     # WP 3 (robot TPC too) never had the human: not stalled, only waiting.
@@ -300,6 +301,7 @@ def test_task_done_frees_a_stalled_constraint_only_when_accepted() -> None:
         assert len(said) == 1 and ("robot constraint freed" in said[0]) == accept
         if accept:
             assert core.goal.saved_state()["freed"] == [0]   # survives a restart
+        assert (0 in out.goals.stalled) == (not accept)       # a freed constraint is no longer reported stalled
 
 
 def test_ready_only_with_every_input() -> None:
