@@ -545,6 +545,14 @@ def test_restart_warmup_holds_a_belief_exactly_at_the_threshold() -> None:
     out, why = step.hand(0.0, np.zeros(3), 1.3)
     assert why == "" and out is not None and out.time_s == 1.3
     assert step.warmed_up == "restart: publishing again after 0.30 s of hand samples (P = [0.815, 0.185])"
+    # Undecided (P 0.5): released once the folded time reaches the maximum, also when a gap jumps past it.
+    step = PredictionStep(PredictionParams(), "stamp")
+    step.predictor = fixed  # type: ignore[assignment]
+    fixed.p = [0.5, 0.5]
+    step.start_warmup(0.1, 1.0, 0.8)
+    assert step.hand(0.0, np.zeros(3), 1.0) == (None, "") and step.hand(0.0, np.zeros(3), 1.5) == (None, "")
+    out, why = step.hand(0.0, np.zeros(3), 2.25)   # 1.25 s folded > 1.0 s
+    assert why == "" and out is not None and out.time_s == 2.25
 
 
 def test_goal_done_before_the_definition_refuses_what_is_no_wp_index_and_keeps_wp_0() -> None:
@@ -656,6 +664,7 @@ def test_tool_core_before_its_first_cycle_and_what_it_records() -> None:
     out = core.step(0.0, statics(), full=False, twist=False)
     assert out.goals is None and out.stop == StopOut(True, "no cycle yet")
     assert out.twist.reason == "no cycle yet" and out.twist.zero and out.twist.target_wp == -1 and out.twist.twist.shape == (6,)
+    assert out.twist.belief_seq == 0
     assert core.step(0.01, ToolInputs(goal_done=[1])).goal_done_recorded == [1]
     assert core.step(0.02, ToolInputs(goal_done=[1, 9])).goal_done_recorded == []   # a repeat, out of range
 
@@ -739,3 +748,31 @@ def test_twist_step_takes_a_wp_without_robot_goal_poses() -> None:
     out, err = step.cycle(0.5)
     assert step.goal_poses.value is not None and step.goal_poses.value[3][0].shape == (0, 3)
     assert not out.zero and out.target_wp == 1 and err == ""
+
+
+def test_a_stall_whose_counted_presence_equals_the_minimum_dwell_says_what_was_counted() -> None:
+    # As test_a_robot_constraint_left_before_t_min_is_reported_as_stalled_once, with stall_min_dwell_s equal
+    # to the presence counted (127 cycles of 1/64 s, exact): "counted", not "never recognised".
+    core = ToolCore(ToolParams(goal=GoalStepParams(stall_after_s=3.0, stall_min_dwell_s=127 * DT)))
+    core.step(0.0, statics(t_min=(4.0, 1.0, 1.0, 4.0)))
+    texts = [why for _, o in _dwell_then_leave(core, 2.0, 6.0) for why in o.goals.new_stalled]
+    assert len(texts) == 1 and "the human's presence counted 2.0 s of T_min 4.0 s" in texts[0]
+
+
+def test_twist_step_belief_without_a_seq_counts_as_seq_0() -> None:
+    step = _fresh_twist_step()
+    step.belief_in(0.5, [0.97, 0.01, 0.01, 0.01])
+    assert step.cycle(0.5)[0].belief_seq == 0
+
+
+def test_paper_profile_with_the_ee_on_the_heading_target_reports_no_target() -> None:
+    """Paper profile, only WP 1 possible, P(WP 1) = 0.6, the EE exactly on WP 1's goal pose: the other
+    hypotheses' pull is zero there, so the twist is zero and the status says no target (not 'moving to WP 1')."""
+    step = TwistStep(TwistStepParams(PolicyParams(hold_without_target=False)))
+    step.ee_pose(0.0, GOALS[1][0][0], DOWN)
+    step.goal_poses_in(0.0, GOALS)
+    step.goals_in(0.0, (1,))
+    step.stop_in(0.0, False)
+    step.belief_in(0.0, [0.2, 0.6, 0.1, 0.1])
+    out, _ = step.cycle(0.0)
+    assert out.zero and out.reason == NO_TARGET and out.target_wp == -1 and not np.any(out.twist)
