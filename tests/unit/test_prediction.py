@@ -350,27 +350,54 @@ def test_the_goal_switch_hazard_mixes_the_belief_towards_the_prior_by_hand():
     assert held.probabilities[0] == pytest.approx((1.0 - m) * p + m * 0.5, abs=1e-12)
 
 
-def test_heading_curvature_and_the_none_hypothesis_by_hand():
-    # One step from S = 0 to Q = (0.06, 0.03): the progress, the heading term (full weight: 6.7 cm > 3 cm) with
-    # a curvature bias of 0.3 rad, and "none" (prior 0.2, no progress, the heading floor), whose mass is
-    # spread evenly over the two WPs in the output.
+@pytest.mark.parametrize("q", [(0.06, 0.03), (0.016, 0.012)], ids=["full-weight", "half-weight"])
+def test_heading_curvature_and_the_none_hypothesis_by_hand(q):
+    # One step from S = 0 to Q: the progress, the heading term with a curvature bias of 0.3 rad, and "none"
+    # (prior 0.2, no progress, the heading floor), whose mass is spread evenly over the two WPs in the output.
+    # The heading weight ramps from 0 at heading_min_m 1 cm to 1 at heading_full_m 3 cm: |Q| = 6.7 cm -> 1,
+    # |Q| = 2 cm -> 0.5.
     sd, floor, bias, none = 0.25, 0.05, 0.3, 0.2
     params = PredictionParams(**{**BARE, "heading_sd_rad": sd, "heading_outlier": floor, "curvature_bias_rad": bias,
                                  "none_prior": none})
     predictor = GoalPredictor(params, PAIR)
     predictor.update(0.0, [0.0, 0.0, 0.0])
-    belief = predictor.update(0.05, [0.06, 0.03, 0.0])
-    moved = np.hypot(0.06, 0.03)
-    progress = [1.0 - np.hypot(0.94, 0.03), 1.0 - np.hypot(1.06, 0.03)]
-    # The hand's direction measured from each goal's direction, counter-clockwise: atan2(0.03, 0.06) from +x
-    # for g0; from -x for g1 that is atan2(0.03, 0.06) - pi. The expected heading is bias * (1 - moved / 1 m).
-    angles = [np.arctan2(0.03, 0.06), np.arctan2(0.03, 0.06) - np.pi]
+    belief = predictor.update(0.05, [q[0], q[1], 0.0])
+    moved = np.hypot(*q)
+    weight = min(1.0, (moved - 0.01) / 0.02)
+    assert weight == pytest.approx(1.0 if q[0] == 0.06 else 0.5)
+    progress = [1.0 - np.hypot(1.0 - q[0], q[1]), 1.0 - np.hypot(1.0 + q[0], q[1])]
+    # The hand's direction measured from each goal's direction, counter-clockwise: atan2(qy, qx) from +x for g0;
+    # from -x for g1 that is atan2(qy, qx) - pi. The expected heading is bias * (1 - moved / 1 m).
+    angles = [np.arctan2(q[1], q[0]), np.arctan2(q[1], q[0]) - np.pi]
     expected = bias * (1.0 - moved)
-    fit = [np.logaddexp(-0.5 * ((a - expected) / sd) ** 2, np.log(floor)) for a in angles]
+    fit = [weight * np.logaddexp(-0.5 * ((a - expected) / sd) ** 2, np.log(floor)) for a in angles]
     w = [(1.0 - none) / 2 * np.exp(10.0 * progress[j] + fit[j]) for j in range(2)]
-    w_none = none * floor
+    w_none = none * floor**weight
     p0 = (w[0] + w_none / 2) / (w[0] + w[1] + w_none)
     assert belief.probabilities[0] == pytest.approx(p0, abs=1e-12)
+
+
+def test_dwell_evidence_of_the_recursive_filter_by_hand():
+    # Held still on g0 (speed 0, inside goal_radius_m): each 0.05 s adds beta * kappa * dt = 10 * 0.5 * 0.05
+    # = 0.25 to g0's log odds; 5 samples are 4 intervals: P0 = 1 / (1 + e^-1).
+    predictor = GoalPredictor(PredictionParams(**{**BARE, "time_cost_mps": 0.5}), PAIR)
+    for k in range(5):
+        belief = predictor.update(0.05 * k, [1.0, 0.0, 0.0])
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-1.0)), abs=1e-12)
+
+
+def test_resting_away_from_every_wp_drops_the_heading_term():
+    # The heading is a cue of a reach in progress: once the hand rests away from every WP (farther than
+    # goal_radius_m from each region), the output is the running belief alone, which the heading never enters:
+    # the same as a twin predictor without the heading term. During the reach the two differ.
+    home = np.array([0.15, 0.1, 0.12])
+    start = TABLE1_WP_XYZ[1] + [0.0, 0.0, 0.085]
+    twins = [GoalPredictor(PredictionParams(), TABLE1_WP_XYZ), GoalPredictor(PredictionParams(heading_sd_rad=0.0), TABLE1_WP_XYZ)]
+    path = [(k / 30, start) for k in range(30)] + [(1.0 + k / 30, start + (home - start) * k / 15) for k in range(1, 16)]
+    path += [(1.5 + k / 30, home) for k in range(1, 46)]
+    outs = [[b.update(t, xyz).probabilities for t, xyz in path] for b in twins]
+    assert np.max(np.abs(outs[0][35] - outs[1][35])) > 0.01          # mid-reach: the heading counts
+    np.testing.assert_allclose(outs[0][-1], outs[1][-1], atol=1e-12)  # resting at home: it does not
 
 
 def test_a_hand_over_the_far_end_of_a_wp_counts_as_at_it():
