@@ -281,6 +281,7 @@ def test_wp_regions_follow_the_yaw():
     *[({name: 0.0}, rf"{name} must be a positive number, got 0.0") for name in
       ("beta", "goal_radius_m", "rest_speed_mps", "leave_radius_m", "speed_window_s", "max_gap_s")],
     (dict(beta=np.nan), "beta must be a positive number, got nan"),
+    (dict(max_gap_s=-0.5), "max_gap_s must be a positive number, got -0.5"),
     (dict(time_cost_mps=-0.1), r"time_cost_mps must be >= 0, got -0.1"),
     (dict(time_cost_mps=np.nan), r"time_cost_mps must be >= 0, got nan"),
     *[(b, r"rest_time_s must be >= 0, filter_window >= 1 and evidence_window >= 0")
