@@ -1,5 +1,6 @@
 """Human goal prediction: hand-computed cases, invariants, and the arrival requirement."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -437,3 +438,9 @@ def test_a_rest_needs_rest_time_of_slow_samples():
         predictor = GoalPredictor(PredictionParams.paper(rest_time_s=rest_time_s), TWO_GOALS)
         predictor.update(10.0, [0.0, 1.0, 0.0])
         assert predictor.update(10.125, [0.1, 1.0, 0.0]).new_reach is new
+
+
+@pytest.mark.parametrize("wps", [np.zeros((0, 3)), np.zeros((4, 2)), np.zeros(3)], ids=["none", "xy-only", "flat"])
+def test_workpiece_positions_of_the_wrong_shape_are_refused(wps):
+    with pytest.raises(InputError, match=re.escape(f"workpiece positions: expected shape (N>0, 3), got {wps.shape}")):
+        GoalPredictor(PredictionParams(), wps)
