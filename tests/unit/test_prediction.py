@@ -399,6 +399,9 @@ def test_resting_away_from_every_wp_drops_the_heading_term():
     path += [(1.5 + k / 30, home) for k in range(1, 46)]
     outs = [[b.update(t, xyz).probabilities for t, xyz in path] for b in twins]
     assert np.max(np.abs(outs[0][35] - outs[1][35])) > 0.01          # mid-reach: the heading counts
+    # At home from sample 45: the hand is slow from about sample 52 (median filter and 0.2 s speed window past
+    # the reach), a rest only after rest_time_s 0.2 s (6 samples) more. Slow but not resting: the heading counts.
+    assert np.max(np.abs(outs[0][55] - outs[1][55])) > 0.01
     np.testing.assert_allclose(outs[0][-1], outs[1][-1], atol=1e-12)  # resting at home: it does not
 
 
