@@ -447,3 +447,34 @@ def test_a_rest_needs_rest_time_of_slow_samples():
 def test_workpiece_positions_of_the_wrong_shape_are_refused(wps):
     with pytest.raises(InputError, match=re.escape(f"workpiece positions: expected shape (N>0, 3), got {wps.shape}")):
         GoalPredictor(PredictionParams(), wps)
+
+
+def test_wp_regions_follow_a_diagonal_yaw():
+    # yaw 45 deg: the long axis runs along (1, 1)/sqrt 2. 0.1 m along it is inside the region (< 0.15 m); 0.1 m
+    # along (1, -1)/sqrt 2 is across it, clipped to the 0.035 m half width.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ[:1], wp_yaw=np.array([np.pi / 4]))
+    along, across = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0), np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)
+    np.testing.assert_allclose(predictor.region_points(TABLE1_WP_XYZ[0] + 0.1 * along)[0], TABLE1_WP_XYZ[0] + 0.1 * along,
+                               atol=1e-12)
+    np.testing.assert_allclose(predictor.region_points(TABLE1_WP_XYZ[0] + 0.1 * across)[0], TABLE1_WP_XYZ[0] + 0.035 * across,
+                               atol=1e-12)
+
+
+def test_paper_profile_dwell_needs_the_rest_speed():
+    # Paper profile with a time cost (beta 2, kappa 0.5): the hand moves at 0.15 m/s along y next to g0 (inside
+    # goal_radius_m), above rest_speed_mps 0.12, so it is not "at" g0 and both goals pay the same time away
+    # (work_speed_mps is the recursive filter's): only Eq. 1's progress speaks, at Q = (0, 0.075, 0).
+    predictor = GoalPredictor(PredictionParams.paper(beta=2.0, time_cost_mps=0.5), TWO_GOALS)
+    for k in range(17):   # 0.5 s at 32 Hz
+        belief = predictor.update(k / 32, [0.0, 0.15 * k / 32, 0.0])
+    log_odds = 2.0 * ((0.0 - 0.075) - (1.0 - np.hypot(1.0, 0.075)))
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-log_odds)), abs=1e-9)
+
+
+def test_the_median_of_two_samples_is_their_mean():
+    # filter_window 3, two samples x = 0 and 0.06: Q = 0.03, Eq. 1 log odds beta (0.03 + 0.03) = 0.6.
+    predictor = GoalPredictor(PredictionParams.paper(filter_window=3), PAIR)
+    predictor.update(0.0, [0.0, 0.0, 0.0])
+    belief = predictor.update(0.05, [0.06, 0.0, 0.0])
+    np.testing.assert_allclose(belief.hand, [0.03, 0.0, 0.0], atol=1e-12)
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-0.6)), abs=1e-12)
