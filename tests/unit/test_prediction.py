@@ -354,24 +354,25 @@ def test_the_goal_switch_hazard_mixes_the_belief_towards_the_prior_by_hand():
 
 @pytest.mark.parametrize("q", [(0.06, 0.03), (0.016, 0.012)], ids=["full-weight", "half-weight"])
 def test_heading_curvature_and_the_none_hypothesis_by_hand(q):
-    # One step from S = 0 to Q: the progress, the heading term with a curvature bias of 0.3 rad, and "none"
+    # Goals 0.5 m either side of S = 0 along x. One step from S to Q: the progress, the heading term with a
+    # curvature bias of 0.3 rad, and "none"
     # (prior 0.2, no progress, the heading floor), whose mass is spread evenly over the two WPs in the output.
     # The heading weight ramps from 0 at heading_min_m 1 cm to 1 at heading_full_m 3 cm: |Q| = 6.7 cm -> 1,
     # |Q| = 2 cm -> 0.5.
     sd, floor, bias, none = 0.25, 0.05, 0.3, 0.2
     params = PredictionParams(**{**BARE, "heading_sd_rad": sd, "heading_outlier": floor, "curvature_bias_rad": bias,
                                  "none_prior": none})
-    predictor = GoalPredictor(params, PAIR)
+    predictor = GoalPredictor(params, PAIR / 2)
     predictor.update(0.0, [0.0, 0.0, 0.0])
     belief = predictor.update(0.05, [q[0], q[1], 0.0])
     moved = np.hypot(*q)
     weight = min(1.0, (moved - 0.01) / 0.02)
     assert weight == pytest.approx(1.0 if q[0] == 0.06 else 0.5)
-    progress = [1.0 - np.hypot(1.0 - q[0], q[1]), 1.0 - np.hypot(1.0 + q[0], q[1])]
+    progress = [0.5 - np.hypot(0.5 - q[0], q[1]), 0.5 - np.hypot(0.5 + q[0], q[1])]
     # The hand's direction measured from each goal's direction, counter-clockwise: atan2(qy, qx) from +x for g0;
-    # from -x for g1 that is atan2(qy, qx) - pi. The expected heading is bias * (1 - moved / 1 m).
+    # from -x for g1 that is atan2(qy, qx) - pi. The expected heading is bias * (1 - moved / 0.5 m).
     angles = [np.arctan2(q[1], q[0]), np.arctan2(q[1], q[0]) - np.pi]
-    expected = bias * (1.0 - moved)
+    expected = bias * (1.0 - moved / 0.5)
     fit = [weight * np.logaddexp(-0.5 * ((a - expected) / sd) ** 2, np.log(floor)) for a in angles]
     w = [(1.0 - none) / 2 * np.exp(10.0 * progress[j] + fit[j]) for j in range(2)]
     w_none = none * floor**weight
@@ -432,6 +433,12 @@ def test_the_speed_window_drops_a_sample_exactly_one_window_old():
     seen = [predictor.update(t, [x, 1.0, 0.0]) for t, x in ((0.0, 0.0), (0.125, 0.1), (0.25, 0.1), (0.375, 0.1), (0.5, 0.2))]
     assert [b.new_reach for b in seen] == [True, True, False, False, True]
     np.testing.assert_allclose(seen[-1].start_point, [0.1, 1.0, 0.0], atol=1e-12)
+    # x 0, 0.05, 0.1, 0.1, 0.2: the rest point at 0 is left (by 0.0975 m > 0.05 m) only at 0.25 s. At 0.375 s the
+    # speed is over the window from the 0.125 s sample: 0.05 / 0.25 = 0.2 m/s, not slow (a window that dropped
+    # that sample too would read 0 and make a rest point), so leaving at 0.5 s is no new reach.
+    predictor = GoalPredictor(PredictionParams.paper(speed_window_s=0.25, rest_time_s=0.0), TWO_GOALS)
+    seen = [predictor.update(0.125 * k, [x, 1.0, 0.0]) for k, x in enumerate((0.0, 0.05, 0.1, 0.1, 0.2))]
+    assert [b.new_reach for b in seen] == [True, False, True, False, False]
 
 
 def test_a_rest_needs_rest_time_of_slow_samples():
