@@ -1,5 +1,8 @@
 """Human goal prediction: hand-computed cases, invariants, and the arrival requirement."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -9,7 +12,7 @@ from hrc_common.errors import InputError
 from hrc_tool.experiment.prediction_eval import TABLE1_WP_XYZ, run_track, score_track, table1_tracks
 from hrc_tool.human.motion import TrackerNoise
 from hrc_tool.human.tracks import visit_track
-from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
+from hrc_tool.tool.prediction import COST_SQUARED, GoalPredictor, PredictionParams
 
 TWO_GOALS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -270,3 +273,215 @@ def test_wp_regions_follow_the_yaw():
     outside = predictor.region_points(TABLE1_WP_XYZ[0] + [0.1, 0.0, 0.0])
     np.testing.assert_allclose(outside[0], TABLE1_WP_XYZ[0] + [0.035, 0.0, 0.0], atol=1e-12)
 
+
+
+# --- parameter validation (mutation testing, docs/mutation.md): each bound refused just past it, accepted on it ---
+
+@pytest.mark.parametrize(("bad", "match"), [
+    (dict(cost="cubic"), r"cost must be 'linear' or 'squared', got 'cubic'"),
+    *[({name: 0.0}, rf"{name} must be a positive number, got 0.0") for name in
+      ("beta", "goal_radius_m", "rest_speed_mps", "leave_radius_m", "speed_window_s", "max_gap_s")],
+    (dict(beta=np.nan), "beta must be a positive number, got nan"),
+    (dict(max_gap_s=-0.5), "max_gap_s must be a positive number, got -0.5"),
+    (dict(time_cost_mps=-0.1), r"time_cost_mps must be >= 0, got -0.1"),
+    (dict(time_cost_mps=np.nan), r"time_cost_mps must be >= 0, got nan"),
+    *[(b, r"rest_time_s must be >= 0, filter_window >= 1 and evidence_window >= 0")
+      for b in ({"rest_time_s": -0.1}, {"filter_window": 0}, {"evidence_window": -1})],
+    *[(dict(none_prior=v), r"none_prior must be in \[0, 1\)") for v in (1.0, -0.1)],
+    *[(dict(heading_outlier=v), r"heading_outlier must be in \(0, 1\]") for v in (0.0, -0.1, 1.5)],
+    *[({name: v}, rf"{name} must be >= 0, got {v}") for name in
+      ("switch_rate_hz", "heading_sd_rad", "work_speed_mps", "heading_min_m") for v in (-0.1, np.nan)],
+    *[(dict(goal_half_extent_m=v), "goal_half_extent_m must be two numbers >= 0")
+      for v in ((0.1,), (0.1, 0.1, 0.1), (-0.1, 0.0), (0.1, -0.1), (np.nan, 0.0))],
+    *[(dict(curvature_bias_rad=v), "curvature_bias_rad must be within") for v in (1.6, -1.6, np.nan)],
+    (dict(heading_full_m=0.01), "heading_full_m must exceed heading_min_m"),   # equal to heading_min_m 0.01
+    (dict(max_step_s=0.0), "max_step_s must be > 0"),
+    (dict(cost="squared"), r"carry_belief needs cost 'linear'"),
+], ids=lambda v: str(v) if isinstance(v, dict) else "")
+def test_bad_prediction_parameters_are_refused_naming_the_bound(bad, match):
+    with pytest.raises(ValueError, match=match):
+        PredictionParams(**bad)
+
+
+def test_prediction_parameters_on_their_bounds_are_accepted():
+    PredictionParams(time_cost_mps=0.0, rest_time_s=0.0, filter_window=1, evidence_window=0, none_prior=0.0,
+                     heading_outlier=1.0, switch_rate_hz=0.0, heading_sd_rad=0.0, work_speed_mps=0.0,
+                     heading_min_m=0.0, heading_full_m=1e-3, goal_half_extent_m=(0.0, 0.0), max_step_s=1e-3)
+    for bias in (np.pi / 2, -np.pi / 2):
+        assert PredictionParams(curvature_bias_rad=bias).curvature_bias_rad == bias
+    params = PredictionParams(cost="squared", carry_belief=False, goal_half_extent_m=[1, 0])  # type: ignore[arg-type]
+    assert params.cost is COST_SQUARED and params.goal_half_extent_m == (1.0, 0.0)
+    assert all(type(v) is float for v in params.goal_half_extent_m)
+
+
+def test_the_code_defaults_are_the_documented_default_profile():
+    import yaml
+
+    config = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config/tool.yaml"
+    block = yaml.safe_load(config.read_text())["human_goal_prediction"]
+    for node_key in ("hand_time_source", "restart_warmup_s", "restart_warmup_max_s"):
+        block.pop(node_key)
+    assert PredictionParams(**block) == PredictionParams()
+
+
+def test_prediction_parameters_and_beliefs_are_immutable():
+    import dataclasses
+
+    belief = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ).update(0.0, REST_0)
+    for obj, name in ((PredictionParams(), "beta"), (belief, "probabilities")):
+        with pytest.raises(dataclasses.FrozenInstanceError, match=f"cannot assign to field '{name}'"):
+            setattr(obj, name, None)
+
+
+# Two point goals 1 m either side of the origin along x, for closed-form checks of the recursive filter.
+PAIR = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+BARE = dict(beta=10.0, filter_window=1, evidence_window=0, goal_half_extent_m=(0.0, 0.0), switch_rate_hz=0.0,
+            heading_sd_rad=0.0, none_prior=0.0)
+
+
+def test_the_goal_switch_hazard_mixes_the_belief_towards_the_prior_by_hand():
+    # 0 -> 6 cm towards g0 in 0.05 s: log odds beta * (0.06 + 0.06) = 1.2 (the hazard mixes the prior with
+    # itself first). Held still for 0.05 s more: no evidence, and P = (1 - m) P + m / 2, m = 1 - exp(-0.5 * 0.05).
+    predictor = GoalPredictor(PredictionParams(**{**BARE, "switch_rate_hz": 0.5}), PAIR)
+    predictor.update(0.0, [0.0, 0.0, 0.0])
+    moved = predictor.update(0.05, [0.06, 0.0, 0.0])
+    p = 1.0 / (1.0 + np.exp(-1.2))
+    assert moved.probabilities[0] == pytest.approx(p, abs=1e-12)
+    held = predictor.update(0.10, [0.06, 0.0, 0.0])
+    m = 1.0 - np.exp(-0.025)
+    assert held.probabilities[0] == pytest.approx((1.0 - m) * p + m * 0.5, abs=1e-12)
+
+
+@pytest.mark.parametrize("q", [(0.06, 0.03), (0.016, 0.012)], ids=["full-weight", "half-weight"])
+def test_heading_curvature_and_the_none_hypothesis_by_hand(q):
+    # Goals 0.5 m either side of S = 0 along x. One step from S to Q: the progress, the heading term with a
+    # curvature bias of 0.3 rad, and "none"
+    # (prior 0.2, no progress, the heading floor), whose mass is spread evenly over the two WPs in the output.
+    # The heading weight ramps from 0 at heading_min_m 1 cm to 1 at heading_full_m 3 cm: |Q| = 6.7 cm -> 1,
+    # |Q| = 2 cm -> 0.5.
+    sd, floor, bias, none = 0.25, 0.05, 0.3, 0.2
+    params = PredictionParams(**{**BARE, "heading_sd_rad": sd, "heading_outlier": floor, "curvature_bias_rad": bias,
+                                 "none_prior": none})
+    predictor = GoalPredictor(params, PAIR / 2)
+    predictor.update(0.0, [0.0, 0.0, 0.0])
+    belief = predictor.update(0.05, [q[0], q[1], 0.0])
+    moved = np.hypot(*q)
+    weight = min(1.0, (moved - 0.01) / 0.02)
+    assert weight == pytest.approx(1.0 if q[0] == 0.06 else 0.5)
+    progress = [0.5 - np.hypot(0.5 - q[0], q[1]), 0.5 - np.hypot(0.5 + q[0], q[1])]
+    # The hand's direction measured from each goal's direction, counter-clockwise: atan2(qy, qx) from +x for g0;
+    # from -x for g1 that is atan2(qy, qx) - pi. The expected heading is bias * (1 - moved / 0.5 m).
+    angles = [np.arctan2(q[1], q[0]), np.arctan2(q[1], q[0]) - np.pi]
+    expected = bias * (1.0 - moved / 0.5)
+    fit = [weight * np.logaddexp(-0.5 * ((a - expected) / sd) ** 2, np.log(floor)) for a in angles]
+    w = [(1.0 - none) / 2 * np.exp(10.0 * progress[j] + fit[j]) for j in range(2)]
+    w_none = none * floor**weight
+    p0 = (w[0] + w_none / 2) / (w[0] + w[1] + w_none)
+    assert belief.probabilities[0] == pytest.approx(p0, abs=1e-12)
+
+
+def test_dwell_evidence_of_the_recursive_filter_by_hand():
+    # Held still on g0 (speed 0, inside goal_radius_m): each 0.05 s adds beta * kappa * dt = 10 * 0.5 * 0.05
+    # = 0.25 to g0's log odds; 5 samples are 4 intervals: P0 = 1 / (1 + e^-1).
+    predictor = GoalPredictor(PredictionParams(**{**BARE, "time_cost_mps": 0.5}), PAIR)
+    for k in range(5):
+        belief = predictor.update(0.05 * k, [1.0, 0.0, 0.0])
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-1.0)), abs=1e-12)
+
+
+def test_resting_away_from_every_wp_drops_the_heading_term():
+    # The heading is a cue of a reach in progress: once the hand rests away from every WP (farther than
+    # goal_radius_m from each region), the output is the running belief alone, which the heading never enters:
+    # the same as a twin predictor without the heading term. During the reach the two differ.
+    home = np.array([0.15, 0.1, 0.12])
+    start = TABLE1_WP_XYZ[1] + [0.0, 0.0, 0.085]
+    twins = [GoalPredictor(PredictionParams(), TABLE1_WP_XYZ), GoalPredictor(PredictionParams(heading_sd_rad=0.0), TABLE1_WP_XYZ)]
+    path = [(k / 30, start) for k in range(30)] + [(1.0 + k / 30, start + (home - start) * k / 15) for k in range(1, 16)]
+    path += [(1.5 + k / 30, home) for k in range(1, 46)]
+    outs = [[b.update(t, xyz).probabilities for t, xyz in path] for b in twins]
+    assert np.max(np.abs(outs[0][35] - outs[1][35])) > 0.01          # mid-reach: the heading counts
+    # At home from sample 45: the hand is slow from about sample 52 (median filter and 0.2 s speed window past
+    # the reach), a rest only after rest_time_s 0.2 s (6 samples) more. Slow but not resting: the heading counts.
+    assert np.max(np.abs(outs[0][55] - outs[1][55])) > 0.01
+    np.testing.assert_allclose(outs[0][-1], outs[1][-1], atol=1e-12)  # resting at home: it does not
+
+
+def test_a_hand_over_the_far_end_of_a_wp_counts_as_at_it():
+    # 14 cm along WP 0's 0.3 m long axis (x at yaw 0) and 8.5 cm above: 8.5 cm from its region (inside
+    # goal_radius_m 0.15) though 16.4 cm from its centre. Resting there for 2 s, the dwell evidence decides WP 0.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    seen = _dwell(predictor, 0.0, 2.0, TABLE1_WP_XYZ[0] + [0.14, 0.0, 0.085])
+    assert seen[-1][1].probabilities[0] > 0.9
+
+
+def test_working_motion_over_another_wp_than_the_first_keeps_the_belief():
+    # As test_working_motion_over_the_wp_keeps_the_belief, on WP 1: 8 cm along it in 0.4 s, no new reach.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
+    rest = TABLE1_WP_XYZ[1] + [0, 0, 0.085]
+    _dwell(predictor, 0.0, 1.5, rest)
+    seen = [predictor.update(1.5 + k / 30, rest + [0.08 * k / 12, 0.0, 0.0]) for k in range(1, 13)]
+    assert not any(b.new_reach for b in seen) and min(b.probabilities[1] for b in seen) > 0.9
+
+
+def test_the_speed_window_drops_a_sample_exactly_one_window_old():
+    # Paper profile, speed_window_s 0.25, rest_time_s 0 (times exact in binary). x: 0 at 0 s, 0.1 m from 0.125 s.
+    # At 0.375 s the sample of 0.125 s is one window behind the one of 0.25 s, so the 0 s sample is dropped: speed
+    # (0.1 - 0.1) / 0.25 s = 0, slow, a rest point at 0.1 m. Leaving it by 0.1 m at 0.5 s starts a new reach from
+    # there. (Keeping the 0 s sample, the speed would be 0.1 / 0.375 = 0.27 m/s: no rest, no new reach.) The first
+    # sample has no speed (0: slow, a rest point at once), so the jump at 0.125 s is a new reach too.
+    predictor = GoalPredictor(PredictionParams.paper(speed_window_s=0.25, rest_time_s=0.0), TWO_GOALS)
+    seen = [predictor.update(t, [x, 1.0, 0.0]) for t, x in ((0.0, 0.0), (0.125, 0.1), (0.25, 0.1), (0.375, 0.1), (0.5, 0.2))]
+    assert [b.new_reach for b in seen] == [True, True, False, False, True]
+    np.testing.assert_allclose(seen[-1].start_point, [0.1, 1.0, 0.0], atol=1e-12)
+    # x 0, 0.05, 0.1, 0.1, 0.2: the rest point at 0 is left (by 0.0975 m > 0.05 m) only at 0.25 s. At 0.375 s the
+    # speed is over the window from the 0.125 s sample: 0.05 / 0.25 = 0.2 m/s, not slow (a window that dropped
+    # that sample too would read 0 and make a rest point), so leaving at 0.5 s is no new reach.
+    predictor = GoalPredictor(PredictionParams.paper(speed_window_s=0.25, rest_time_s=0.0), TWO_GOALS)
+    seen = [predictor.update(0.125 * k, [x, 1.0, 0.0]) for k, x in enumerate((0.0, 0.05, 0.1, 0.1, 0.2))]
+    assert [b.new_reach for b in seen] == [True, False, True, False, False]
+
+
+def test_a_rest_needs_rest_time_of_slow_samples():
+    # Paper profile, rest_time_s 0.25: one slow sample (the first, at 10 s) is no rest, so the 0.1 m jump at
+    # 10.125 s is no new reach; with rest_time_s 0 the first sample is a rest point and the jump leaves it.
+    for rest_time_s, new in ((0.25, False), (0.0, True)):
+        predictor = GoalPredictor(PredictionParams.paper(rest_time_s=rest_time_s), TWO_GOALS)
+        predictor.update(10.0, [0.0, 1.0, 0.0])
+        assert predictor.update(10.125, [0.1, 1.0, 0.0]).new_reach is new
+
+
+@pytest.mark.parametrize("wps", [np.zeros((0, 3)), np.zeros((4, 2)), np.zeros(3)], ids=["none", "xy-only", "flat"])
+def test_workpiece_positions_of_the_wrong_shape_are_refused(wps):
+    with pytest.raises(InputError, match=re.escape(f"workpiece positions: expected shape (N>0, 3), got {wps.shape}")):
+        GoalPredictor(PredictionParams(), wps)
+
+
+def test_wp_regions_follow_a_diagonal_yaw():
+    # yaw 45 deg: the long axis runs along (1, 1)/sqrt 2. 0.1 m along it is inside the region (< 0.15 m); 0.1 m
+    # along (1, -1)/sqrt 2 is across it, clipped to the 0.035 m half width.
+    predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ[:1], wp_yaw=np.array([np.pi / 4]))
+    along, across = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0), np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)
+    np.testing.assert_allclose(predictor.region_points(TABLE1_WP_XYZ[0] + 0.1 * along)[0], TABLE1_WP_XYZ[0] + 0.1 * along,
+                               atol=1e-12)
+    np.testing.assert_allclose(predictor.region_points(TABLE1_WP_XYZ[0] + 0.1 * across)[0], TABLE1_WP_XYZ[0] + 0.035 * across,
+                               atol=1e-12)
+
+
+def test_paper_profile_dwell_needs_the_rest_speed():
+    # Paper profile with a time cost (beta 2, kappa 0.5): the hand moves at 0.15 m/s along y next to g0 (inside
+    # goal_radius_m), above rest_speed_mps 0.12, so it is not "at" g0 and both goals pay the same time away
+    # (work_speed_mps is the recursive filter's): only Eq. 1's progress speaks, at Q = (0, 0.075, 0).
+    predictor = GoalPredictor(PredictionParams.paper(beta=2.0, time_cost_mps=0.5), TWO_GOALS)
+    for k in range(17):   # 0.5 s at 32 Hz
+        belief = predictor.update(k / 32, [0.0, 0.15 * k / 32, 0.0])
+    log_odds = 2.0 * ((0.0 - 0.075) - (1.0 - np.hypot(1.0, 0.075)))
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-log_odds)), abs=1e-9)
+
+
+def test_the_median_of_two_samples_is_their_mean():
+    # filter_window 3, two samples x = 0 and 0.06: Q = 0.03, Eq. 1 log odds beta (0.03 + 0.03) = 0.6.
+    predictor = GoalPredictor(PredictionParams.paper(filter_window=3), PAIR)
+    predictor.update(0.0, [0.0, 0.0, 0.0])
+    belief = predictor.update(0.05, [0.06, 0.0, 0.0])
+    np.testing.assert_allclose(belief.hand, [0.03, 0.0, 0.0], atol=1e-12)
+    assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-0.6)), abs=1e-12)
