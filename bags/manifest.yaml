@@ -18,6 +18,18 @@ table1_bad_inputs:
     twists_compared: 23724
     twists_matched: 23266
     first_divergence_s: 2.1
+  live_replay:
+    ok: true
+    graph: four nodes
+    rate: 0.5
+    played_s: 106.78
+    wall_s: 235.7
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.012356841000000784
+    stop_max_shift_s: 0.0
+    twists_compared: 23648
+    twists_matched: 23197
+    first_divergence_s: 2.14
 table1_crash:
   holds: Table 1, the tool, participant 4; kill -9 of perception 15 s after the go and of robot_twist 10 s later (both respawned)
   command: scripts/record_session bags/table1_crash.bag --kill perception@15 --kill robot_twist@25 -- seed:=4 hand_time_source:=stamp
@@ -36,6 +48,18 @@ table1_crash:
     stop_max_shift_s: 0.0
     twists_compared: 22295
     twists_matched: 21796
+    first_divergence_s: 2.06
+  live_replay:
+    ok: true
+    graph: four nodes
+    rate: 0.5
+    played_s: 101.57
+    wall_s: 210.2
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.02519528099999846
+    stop_max_shift_s: 0.0
+    twists_compared: 22295
+    twists_matched: 22128
     first_divergence_s: 2.06
 row6_tool:
   holds: row6 (six WPs), the tool, participant 1 on randomised layout 1
@@ -56,6 +80,18 @@ row6_tool:
     twists_compared: 25004
     twists_matched: 24119
     first_divergence_s: 2.109999999
+  live_replay:
+    ok: true
+    graph: four nodes
+    rate: 0.5
+    played_s: 114.21
+    wall_s: 241.4
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.00883733599999914
+    stop_max_shift_s: 0.008803436000007991
+    twists_compared: 24989
+    twists_matched: 24591
+    first_divergence_s: 2.14
 table1_tool:
   holds: Table 1, the tool (four nodes, default profile), participant 0, layout as in the file
   command: scripts/record_session bags/table1_tool.bag -- seed:=0 hand_time_source:=stamp
@@ -75,6 +111,18 @@ table1_tool:
     twists_compared: 23300
     twists_matched: 22505
     first_divergence_s: 2.1
+  live_replay:
+    ok: true
+    graph: four nodes
+    rate: 0.5
+    played_s: 105.92
+    wall_s: 235.4
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.02410025500000046
+    stop_max_shift_s: 0.006345443000000728
+    twists_compared: 23295
+    twists_matched: 22922
+    first_divergence_s: 2.1
 table1_baseline:
   holds: Table 1, the Algorithm 2 baseline, participant 0
   command: scripts/record_session bags/table1_baseline.bag -- seed:=0 algorithm:=2
@@ -93,6 +141,18 @@ table1_baseline:
     twists_compared: 22093
     twists_matched: 22093
     first_divergence_s: null
+  live_replay:
+    ok: true
+    graph: baseline node
+    rate: 0.5
+    played_s: 113.85
+    wall_s: 234.5
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.010921183999997197
+    stop_max_shift_s: 0.0
+    twists_compared: 22093
+    twists_matched: 22091
+    first_divergence_s: 67.069999999
 table1_hard:
   holds: Table 1, the tool, the hard participant (tracking gaps, bursts, the hand moving while it works, real-shaped reaches),
     participant 2 on layout 2
@@ -113,3 +173,15 @@ table1_hard:
     twists_compared: 23484
     twists_matched: 22909
     first_divergence_s: 2.129999999
+  live_replay:
+    ok: true
+    graph: four nodes
+    rate: 0.5
+    played_s: 107.47
+    wall_s: 228.2
+    belief_max_err: 0.0
+    goal_max_shift_s: 0.02487262700000059
+    stop_max_shift_s: 0.01823250900000062
+    twists_compared: 23484
+    twists_matched: 23237
+    first_divergence_s: 2.229999999

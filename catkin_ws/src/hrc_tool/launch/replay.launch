@@ -10,6 +10,8 @@
   <arg name="profile" default="default" doc="tool parameters: default | paper (ignored when config is given)"/>
   <arg name="config" default="" doc="tool YAML to use instead of a profile (scripts/replay_live writes the bag's recorded parameters to one)"/>
   <arg name="single_process" default="false" doc="replay into the single-process tool node instead of the four nodes"/>
+  <arg name="algorithm" default="1" doc="1 = the tool | 2 = the Algorithm 2 baseline node (a bag of a baseline session)"/>
+  <arg name="baseline_config" default="$(find hrc_tool)/config/baseline.yaml" doc="algorithm:=2: the baseline's parameters (scripts/replay_live writes the bag's recorded ones)"/>
   <arg name="hand_time_source" default="" doc="receipt | stamp; empty = the profile's / config's"/>
   <arg name="topics" default="/workpieces/poses /workpieces/robot_goal_poses /workpieces/constraints /human/min_task_time /human/hand_pose /human/hand_pose_stamped /robot/ee_pose /robot/goal_done /human/task_done"
        doc="the bag's topics to play (the tool's inputs)"/>
@@ -24,11 +26,16 @@
   <arg name="_duration_opt" value="$(eval ('-u ' + str(arg('duration'))) if float(arg('duration')) > 0 else '')"/>
 
   <param name="use_sim_time" value="true"/>
-  <include file="$(find hrc_tool)/launch/tool.launch">
+  <include if="$(eval int(arg('algorithm')) == 1)" file="$(find hrc_tool)/launch/tool.launch">
     <arg name="profile" value="$(arg profile)"/>
     <arg if="$(eval config != '')" name="config" value="$(arg config)"/>
     <arg name="single_process" value="$(arg single_process)"/>
   </include>
+  <!-- Algorithm 2: the baseline node as station.launch runs it (its status under baseline/status). -->
+  <rosparam if="$(eval int(arg('algorithm')) == 2)" command="load" file="$(arg baseline_config)"/>
+  <node if="$(eval int(arg('algorithm')) == 2)" pkg="hrc_tool" type="baseline" name="baseline" output="log">
+    <remap from="robot_twist/status" to="baseline/status"/>
+  </node>
   <param if="$(eval hand_time_source != '')" name="human_goal_prediction/hand_time_source" value="$(arg hand_time_source)"/>
   <node pkg="rosbag" type="record" name="replay_recorder" output="log"
         args="--lz4 --tcpnodelay -O $(arg out) $(arg outputs)"/>
