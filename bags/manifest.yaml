@@ -57,7 +57,7 @@ row6_tool:
     twists_matched: 24119
     first_divergence_s: 2.109999999
 table1_tool:
-  holds: Table 1, the tool (four nodes, default profile), participant 0, layout as in the file
+  holds: Table 1, the tool (four nodes, default profile but hand_time_source:=stamp), participant 0, layout as in the file
   command: scripts/record_session bags/table1_tool.bag -- seed:=0 hand_time_source:=stamp
   size_mb: 4.57
   dropped_topics:
