@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -57,3 +58,20 @@ def array_to_image_fields(array: NDArray[Any], encoding: str) -> dict[str, Any]:
     h, w = array.shape[:2]
     return {"height": h, "width": w, "encoding": encoding, "is_bigendian": 0, "step": w * channels,
             "data": np.ascontiguousarray(array).tobytes()}
+
+
+def shrink(image: NDArray[np.uint8], K: NDArray[np.float64], P: NDArray[np.float64] | None,
+           scale: float) -> tuple[NDArray[np.uint8], NDArray[np.float64], NDArray[np.float64] | None]:
+    """``image`` scaled down by ``scale`` (in (0, 1]; area interpolation) and the intrinsics ``K`` (3x3) and
+    projection ``P`` (3x4, or None) of the smaller image. Pixel centres sit at integer coordinates, so a full-size
+    u maps to (u + 0.5) s - 0.5: cx' = (cx + 0.5) s - 0.5, not cx s (0.375 px off at s = 0.25)."""
+    if not 0.0 < scale <= 1.0:
+        raise ValueError(f"scale must be in (0, 1], got {scale}")
+    h, w = image.shape[:2]
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    small: NDArray[np.uint8] = np.ascontiguousarray(cv2.resize(image, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
+    sx, sy = size[0] / w, size[1] / h
+    S = np.array([[sx, 0.0, 0.5 * sx - 0.5], [0.0, sy, 0.5 * sy - 0.5], [0.0, 0.0, 1.0]])
+    K_small: NDArray[np.float64] = S @ np.asarray(K, dtype=np.float64)
+    P_small: NDArray[np.float64] | None = None if P is None else S @ np.asarray(P, dtype=np.float64)
+    return small, K_small, P_small

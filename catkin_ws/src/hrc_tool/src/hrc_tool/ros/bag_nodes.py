@@ -3,14 +3,13 @@ param_snapshot (the tool's parameters, latched into the bag, so that an offline 
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import rospy
 import yaml
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
 
-from hrc_perception.image import array_to_image_fields, image_to_array
+from hrc_perception.image import array_to_image_fields, image_to_array, shrink
 from hrc_tool.ros.node_utils import param, report
 
 
@@ -46,25 +45,18 @@ class CameraThrottleNode:
             report(f"ignoring camera/color/image_raw: {exc}")
             return
         self.last_s = now
-        h, w = image.shape[:2]
-        size = (max(1, round(w * self.scale)), max(1, round(h * self.scale)))
-        small = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
-        out = Image(**array_to_image_fields(np.ascontiguousarray(small), encoding))
+        K = np.array(self.info.K, dtype=float).reshape(3, 3) if self.info is not None else np.eye(3)
+        P = np.array(self.info.P, dtype=float).reshape(3, 4) if self.info is not None else None
+        small, K_small, P_small = shrink(image, K, P, self.scale)
+        out = Image(**array_to_image_fields(small, encoding))
         out.header = msg.header
         self.pub_img.publish(out)
-        if self.info is not None:
+        if self.info is not None and P_small is not None:
             info = CameraInfo()
             info.header = msg.header
-            info.width, info.height = size
-            sx, sy = size[0] / w, size[1] / h
-            K = np.array(self.info.K, dtype=float).reshape(3, 3)
-            K[0] *= sx
-            K[1] *= sy
-            info.K = K.ravel().tolist()
-            P = np.array(self.info.P, dtype=float).reshape(3, 4)
-            P[0] *= sx
-            P[1] *= sy
-            info.P = P.ravel().tolist()
+            info.height, info.width = small.shape[:2]
+            info.K = K_small.ravel().tolist()
+            info.P = P_small.ravel().tolist()
             info.D, info.distortion_model, info.R = self.info.D, self.info.distortion_model, self.info.R
             self.pub_info.publish(info)
 
