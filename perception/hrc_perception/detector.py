@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hrc_common.geometry import FloatArray
-from hrc_perception.edges import refine_corners
+from hrc_perception.edges import refine_corners_many
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.tags import OPENCV_TO_TAG_CORNER_ORDER, aruco_dictionary, tag_corners_tag
 
@@ -43,11 +43,12 @@ _REFINE = {"apriltag": cv2.aruco.CORNER_REFINE_APRILTAG, "subpix": cv2.aruco.COR
 MODE_PRESETS: dict[str, dict[str, float | int | str | bool]] = {
     # threshold_windows_px: the contour pass's adaptive-threshold window sizes "min,max,step" (px).
     "accurate": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": False, "track": False,
-                 "threshold_windows_px": "3,13,10", "rescue_small": True},
+                 "threshold_windows_px": "7,7,10", "rescue_small": True},
     "fast": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": True, "track": True,
-             "threshold_windows_px": "3,13,10", "rescue_small": True},
+             "threshold_windows_px": "7,7,10", "rescue_small": True},
 }
-LEGACY_ACCURATE: dict[str, int | str | bool] = {"refine": "apriltag", "upsample": 2, "roi": False, "track": False}
+LEGACY_ACCURATE: dict[str, int | str | bool] = {"refine": "apriltag", "upsample": 2, "roi": False, "track": False,
+                                               "opencv_ipp": True}
 """The accurate mode before issue 17 (``TagDetector("accurate", **LEGACY_ACCURATE)``): cv2.aruco's AprilTag
 refinement on the whole image upsampled 2x. About 10x slower than ``accurate``; kept for the benchmark."""
 ROI_MARGIN = 0.35
@@ -170,6 +171,9 @@ class TagDetector:
     ``all_duplicates``: a tag id found more than once in one image is ambiguous for a WP pose, so by
     default every copy is dropped; True keeps them all (a general-purpose detector). Either way the
     ids of the last image are in ``last_duplicates``.
+    ``opencv_ipp``: let OpenCV use its IPP kernels during ``detect`` (off by default: on the 2-vCPU VM
+    the benchmarks ran on, cv2.aruco's contour pass with IPP spent half its time in ``cpuid``
+    instructions, which trap to the hypervisor; without IPP it is 2-3x faster, same detections).
     ``refine``: ``edges`` (the presets: contour pass at native resolution, then ``hrc_perception.edges``)
     or one of cv2.aruco's ``apriltag``, ``subpix``, ``none`` (with ``upsample``; ``apriltag`` with
     ``upsample=2`` and ``roi=False`` is the accurate mode before issue 17, kept for the benchmark).
@@ -179,7 +183,7 @@ class TagDetector:
                  ids: set[int] | frozenset[int] | None = None, max_reprojection_error_px: float = 3.0,
                  upsample: int | None = None, quad_decimate: float | None = None, refine: str | None = None,
                  roi: bool | None = None, track: bool | None = None, full_search_every: int = 10,
-                 all_duplicates: bool = False):
+                 all_duplicates: bool = False, opencv_ipp: bool = False):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         sizes = dict(tag_sizes_m or {})
@@ -193,6 +197,7 @@ class TagDetector:
         self.roi = bool(preset["roi"] if roi is None else roi)
         self.track = bool(preset["track"] if track is None else track) and self.roi
         self.all_duplicates = bool(all_duplicates)
+        self.opencv_ipp = bool(opencv_ipp)
         self.rescue_small = bool(preset["rescue_small"]) and self.refine == "edges"
         if full_search_every < 1:
             raise ValueError(f"full_search_every must be >= 1, got {full_search_every}")
@@ -235,6 +240,15 @@ class TagDetector:
                encoding: str | None = None) -> list[Detection]:
         """Detections sorted by id. ``image`` (H, W) or (H, W, C) uint8, see ``to_gray`` for ``encoding``;
         ``K`` (3, 3) OpenCV camera matrix; ``dist`` OpenCV distortion coefficients (None = none)."""
+        ipp = cv2.ipp.useIPP()   # per thread in OpenCV: set and restored around this call only
+        cv2.ipp.setUseIPP(self.opencv_ipp)
+        try:
+            return self._detect(image, K, dist, encoding)
+        finally:
+            cv2.ipp.setUseIPP(ipp)
+
+    def _detect(self, image: NDArray[np.uint8], K: FloatArray, dist: FloatArray | None,
+                encoding: str | None) -> list[Detection]:
         K_arr, d_arr = check_camera(K, dist)
         gray = to_gray(image, encoding)
         found = [(i, c) for i, c in self._search(gray) if self.ids is None or i in self.ids]
@@ -307,14 +321,9 @@ class TagDetector:
                 proposals.append((int(tag_id), corners + np.array([x0, y0], dtype=float)))
         if self.rescue_small and rejected:
             proposals += self._rescue(sub, rejected, [c for _, c in proposals], x0, y0)
-        found: list[tuple[int, FloatArray]] = []
-        for pid, coarse in proposals:
-            if self.ids is not None and pid not in self.ids:
-                continue
-            refined = refine_corners(gray, coarse)
-            if refined is not None:
-                found.append((pid, refined))
-        return found
+        proposals = [(pid, coarse) for pid, coarse in proposals if self.ids is None or pid in self.ids]
+        refined = refine_corners_many(gray, [coarse for _, coarse in proposals])
+        return [(pid, r) for (pid, _), r in zip(proposals, refined, strict=True) if r is not None]
 
     def _rescue(self, sub: NDArray[np.uint8], rejected: Sequence[cv2.typing.MatLike], accepted: list[FloatArray],
                 x0: int, y0: int) -> list[tuple[int, FloatArray]]:

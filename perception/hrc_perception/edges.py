@@ -17,6 +17,7 @@ more than half a cell away from the coarse one.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import cv2
 import numpy as np
@@ -26,92 +27,145 @@ from hrc_common.geometry import FloatArray
 
 PROFILE_STEP_PX = 0.25      # sample spacing across the edge, px
 ALONG_STEP_PX = 1.0         # profile spacing along the edge, px
+FIRST_STEP_PX = 0.25
+FIRST_ALONG_PX = 1.0
 MAX_PROFILES = 100          # per edge
 PEAK_WINDOW_PX = 2.0        # the edge is the centroid of the squared positive derivative within this of its peak
 MIN_GOOD_FRACTION = 0.5     # of an edge's profiles with enough contrast, else the refinement gives up
 CONTRAST_FRACTION = 0.3     # a profile's peak derivative below this fraction of the edge's median: unused
 
 
-def _edge_lines(img: NDArray[np.float32], quad: FloatArray, reach: float) -> tuple[FloatArray, FloatArray] | None:
-    """Lines (point (4, 2), unit direction (4, 2)) through the dark-to-bright transition of each edge i
-    (corner i -> i + 1), searched ``reach`` px to either side along the outward normal; None if an
-    edge has too few usable profiles. Vectorised over the four edges (one remap call)."""
-    e = quad[[1, 2, 3, 0]] - quad
-    lengths = np.sqrt(np.einsum("ij,ij->i", e, e))
-    if np.any(lengths < 1e-6):
-        return None
-    normal = np.column_stack([e[:, 1], -e[:, 0]]) / lengths[:, None]
-    inward = np.einsum("ij,ij->i", quad + 0.5 * e - quad.mean(axis=0), normal) < 0.0
+def _median_rows(values: NDArray[np.float32], mask: NDArray[np.bool_]) -> FloatArray:
+    """Median over the last axis of ``values`` where ``mask`` (np.median's even-count convention), inf
+    where no value is masked in; one sort for all rows."""
+    n = mask.sum(axis=-1)
+    a = np.sort(np.where(mask, values, np.inf), axis=-1)
+    lo = np.take_along_axis(a, np.maximum((n - 1) // 2, 0)[..., None], axis=-1)[..., 0]
+    hi = np.take_along_axis(a, np.minimum(n // 2, a.shape[-1] - 1)[..., None], axis=-1)[..., 0]
+    out: FloatArray = np.where(n > 0, 0.5 * (lo.astype(float) + hi.astype(float)), np.inf)
+    return out
+
+
+def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: FloatArray, step: float = PROFILE_STEP_PX,
+                along: float = ALONG_STEP_PX) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Lines (point (T, 4, 2), unit direction (T, 4, 2)) through the dark-to-bright transition of each
+    edge i (corner i -> i + 1) of T quads (``quads`` (T, 4, 2) in the coordinates of ``imgs[k]``),
+    searched ``reach[k]`` px to either side along the outward normal, and whether each quad's four
+    lines were measured (False: an edge has too few usable profiles). Vectorised over quads and
+    edges; a quad's profiles and samples are padded to the batch's longest and masked out."""
+    T = quads.shape[0]
+    e = quads[:, [1, 2, 3, 0]] - quads                                                # (T, 4, 2)
+    lengths = np.sqrt(np.einsum("tij,tij->ti", e, e))
+    ok = np.all(lengths >= 1e-6, axis=1)
+    lengths = np.where(lengths < 1e-6, 1.0, lengths)
+    normal = np.stack([e[..., 1], -e[..., 0]], axis=-1) / lengths[..., None]
+    inward = np.einsum("tij,tij->ti", quads + 0.5 * e - quads.mean(axis=1, keepdims=True), normal) < 0.0
     normal[inward] *= -1.0
-    n_along = int(np.clip(lengths.max() / ALONG_STEP_PX, 6, MAX_PROFILES))
-    t = np.linspace(0.12, 0.88, n_along)
-    s = np.arange(-reach, reach + 1e-9, PROFILE_STEP_PX)
-    base = quad[:, None, :] + t[None, :, None] * e[:, None, :]                       # (4, n, 2)
-    pts = (base[:, :, None, :] + s[None, None, :, None] * normal[:, None, None, :]).astype(np.float32)
-    prof = cv2.remap(img, pts[..., 0].reshape(4 * n_along, -1), pts[..., 1].reshape(4 * n_along, -1),
-                     cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    d = np.diff(prof, axis=1).reshape(4, n_along, -1)                              # outward derivative
-    s_mid = (0.5 * (s[1:] + s[:-1])).astype(np.float32)
-    peak = np.argmax(d, axis=2)
-    contrast = np.take_along_axis(d, peak[..., None], axis=2)[..., 0]
-    half = int(round(PEAK_WINDOW_PX / PROFILE_STEP_PX))
-    near = np.abs(np.arange(d.shape[2])[None, None, :] - peak[..., None]) <= half
-    w = np.where(near, np.maximum(d, 0.0), 0.0) ** 2
-    wsum = w.sum(axis=2)
-    offset = (w * s_mid).sum(axis=2) / np.maximum(wsum, 1e-12)                     # (4, n)
-    good = (contrast > 0) & (wsum > 0)
-    med = np.array([np.median(c[g]) if g.any() else np.inf for c, g in zip(contrast, good, strict=True)])
-    good &= contrast >= CONTRAST_FRACTION * med[:, None]
-    if np.any(good.sum(axis=1) < max(3, MIN_GOOD_FRACTION * n_along)):
-        return None
+    n_along = np.clip(lengths.max(axis=1) / along, 6, MAX_PROFILES).astype(int)   # (T,)
+    n_max = int(n_along.max())
+    j = np.arange(n_max)
+    profile_ok = j[None, :] < n_along[:, None]                                            # (T, N)
+    t = 0.12 + 0.76 * np.minimum(j[None, :], n_along[:, None] - 1) / (n_along[:, None] - 1)
+    n_samples = np.array([len(np.arange(-r, r + 1e-9, step)) for r in reach])
+    i = np.arange(int(n_samples.max()))
+    s = -reach[:, None] + step * i[None, :]                                   # (T, S)
+    base = quads[:, :, None, :] + t[:, None, :, None] * e[:, :, None, :]                  # (T, 4, N, 2)
+    # Sample maps (T, 4, N, S), x and y apart (cv2.remap wants contiguous float32 maps).
+    b32, s32, n32 = base.astype(np.float32), s.astype(np.float32)[:, None, None, :], normal.astype(np.float32)
+    map_x = b32[..., 0, None] + s32 * n32[:, :, None, None, 0]
+    map_y = b32[..., 1, None] + s32 * n32[:, :, None, None, 1]
+    rows = 4 * n_max
+    prof = np.stack([cv2.remap(img, map_x[k].reshape(rows, -1), map_y[k].reshape(rows, -1), cv2.INTER_LINEAR,
+                               borderMode=cv2.BORDER_REPLICATE) for k, img in enumerate(imgs)])
+    sample_ok = i[None, :-1] < (n_samples[:, None] - 1)                                  # (T, S - 1)
+    # Outward derivative, -inf past a quad's own samples (no peak, no weight there).
+    d = np.where(sample_ok[:, None, None, :], np.diff(prof, axis=-1).reshape(T, 4, n_max, -1), -np.inf)
+    s_mid = (0.5 * (s[:, 1:] + s[:, :-1])).astype(np.float32)                          # (T, S - 1)
+    peak = np.argmax(d, axis=-1)
+    contrast = np.take_along_axis(d, peak[..., None], axis=-1)[..., 0]
+    # Only the samples within PEAK_WINDOW_PX of the peak weigh: gather that window (clipped to the profile).
+    half = int(round(PEAK_WINDOW_PX / step))
+    win = peak[..., None] + np.arange(-half, half + 1)                                  # (T, 4, N, 2 half + 1)
+    inside = (win >= 0) & (win < d.shape[-1])
+    win = np.clip(win, 0, d.shape[-1] - 1)
+    w = np.where(inside, np.maximum(np.take_along_axis(d, win, axis=-1), 0.0), 0.0) ** 2
+    wsum = w.sum(axis=-1)
+    s_win = np.take_along_axis(np.broadcast_to(s_mid[:, None, None, :], d.shape), win, axis=-1)
+    offset = (w * s_win).sum(axis=-1) / np.maximum(wsum, 1e-12)                      # (T, 4, N)
+    good = (contrast > 0) & (wsum > 0) & profile_ok[:, None, :]
+    good &= contrast >= CONTRAST_FRACTION * _median_rows(contrast, good)[..., None]
+    ok &= np.all(good.sum(axis=-1) >= np.maximum(3, MIN_GOOD_FRACTION * n_along)[:, None], axis=1)
     # Weighted total-least-squares line per edge (weight = contrast): closed-form 2x2 principal axis.
     wt = np.where(good, contrast, 0.0).astype(float)
-    p = base + offset[..., None] * normal[:, None, :]                                # (4, n, 2)
-    W = wt.sum(axis=1)
-    c = np.einsum("en,enk->ek", wt, p) / W[:, None]
-    q = p - c[:, None, :]
-    sxx = np.einsum("en,en->e", wt, q[..., 0] ** 2)
-    syy = np.einsum("en,en->e", wt, q[..., 1] ** 2)
-    sxy = np.einsum("en,en->e", wt, q[..., 0] * q[..., 1])
+    p = base + offset[..., None] * normal[:, :, None, :]                              # (T, 4, N, 2)
+    W = np.maximum(wt.sum(axis=-1), 1e-12)
+    c = np.einsum("ten,tenk->tek", wt, p) / W[..., None]
+    q = p - c[:, :, None, :]
+    sxx = np.einsum("ten,ten->te", wt, q[..., 0] ** 2)
+    syy = np.einsum("ten,ten->te", wt, q[..., 1] ** 2)
+    sxy = np.einsum("ten,ten->te", wt, q[..., 0] * q[..., 1])
     ang = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
-    return c, np.column_stack([np.cos(ang), np.sin(ang)])
+    return c, np.stack([np.cos(ang), np.sin(ang)], axis=-1), ok
 
 
 def refine_corners(gray: NDArray[np.uint8], corners_px: FloatArray, cells: int = 8,
                    passes: int = 2) -> FloatArray | None:
     """Refined (4, 2) corners of the dark square ``corners_px`` (any consistent winding), or None if
     the edges cannot be measured. ``cells``: cells along an edge of the dark square (8 for tag36h11)."""
-    c = np.asarray(corners_px, dtype=float).reshape(4, 2)
-    if not np.all(np.isfinite(c)):
-        return None
+    return refine_corners_many(gray, [corners_px], cells, passes)[0]
+
+
+def refine_corners_many(gray: NDArray[np.uint8], corners_px: Sequence[FloatArray], cells: int = 8,
+                        passes: int = 2) -> list[FloatArray | None]:
+    """``refine_corners`` of several quads in one image, vectorised over them (the per-call numpy
+    overhead, not the arithmetic, is most of a tag's cost): the same result per quad."""
     h, w = gray.shape
-    lo = np.floor(c.min(axis=0)).astype(int) - 8
-    hi = np.ceil(c.max(axis=0)).astype(int) + 9
-    x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
-    x1, y1 = min(w, int(hi[0])), min(h, int(hi[1]))
-    if x1 - x0 < 4 or y1 - y0 < 4:
-        return None
-    img = gray[y0:y1, x0:x1].astype(np.float32)
-    off = np.array([x0, y0], dtype=float)
-    cur = c - off
-    cell = float(np.mean([np.linalg.norm(cur[(i + 1) % 4] - cur[i]) for i in range(4)])) / cells
-    if not math.isfinite(cell) or cell < 1.0:
-        return None
-    for k in range(passes):
-        reach = max(2.0, min(0.8 * cell, 6.0)) if k == 0 else max(1.0, min(0.35 * cell, 3.0))
-        lines = _edge_lines(img, cur, reach)
-        if lines is None:
-            return None
-        p, d = lines
-        # Corner i = intersection of edge i - 1 and edge i: pa + u da = pb + v db.
-        pa, da, pb, db = p[[3, 0, 1, 2]], d[[3, 0, 1, 2]], p, d
-        det = da[:, 1] * db[:, 0] - da[:, 0] * db[:, 1]
-        if np.any(np.abs(det) < 1e-9):
-            return None
-        r = pb - pa
-        u = (r[:, 1] * db[:, 0] - r[:, 0] * db[:, 1]) / det
-        cur = pa + u[:, None] * da
-    out: FloatArray = np.asarray(cur + off, dtype=float)
-    if float(np.max(np.linalg.norm(out - c, axis=1))) > max(2.0, 0.5 * cell):
-        return None
+    imgs: list[NDArray[np.float32]] = []
+    coarse, offs, cell_px, index = [], [], [], []
+    for k, corners in enumerate(corners_px):
+        c = np.asarray(corners, dtype=float).reshape(4, 2)
+        if not np.all(np.isfinite(c)):
+            continue
+        lo = np.floor(c.min(axis=0)).astype(int) - 8
+        hi = np.ceil(c.max(axis=0)).astype(int) + 9
+        x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
+        x1, y1 = min(w, int(hi[0])), min(h, int(hi[1]))
+        if x1 - x0 < 4 or y1 - y0 < 4:
+            continue
+        off = np.array([x0, y0], dtype=float)
+        cell = float(np.mean(np.linalg.norm(c[[1, 2, 3, 0]] - c, axis=1))) / cells
+        if not math.isfinite(cell) or cell < 1.0:
+            continue
+        imgs.append(gray[y0:y1, x0:x1].astype(np.float32))
+        coarse.append(c)
+        offs.append(off)
+        cell_px.append(cell)
+        index.append(k)
+    out: list[FloatArray | None] = [None] * len(corners_px)
+    if not index:
+        return out
+    c0 = np.array(coarse)
+    off_arr = np.array(offs)[:, None, :]
+    cell_arr = np.array(cell_px)
+    cur = c0 - off_arr
+    alive = np.ones(len(index), dtype=bool)
+    with np.errstate(all="ignore"):
+        for k in range(passes):
+            reach = np.maximum(2.0, np.minimum(0.8 * cell_arr, 6.0)) if k == 0 \
+                else np.maximum(1.0, np.minimum(0.35 * cell_arr, 3.0))
+            p, d, ok = _edge_lines(imgs, cur, reach, *((FIRST_STEP_PX, FIRST_ALONG_PX) if k == 0 and passes > 1 else ()))
+            # Corner i = intersection of edge i - 1 and edge i: pa + u da = pb + v db.
+            pa, da, pb, db = p[:, [3, 0, 1, 2]], d[:, [3, 0, 1, 2]], p, d
+            det = da[..., 1] * db[..., 0] - da[..., 0] * db[..., 1]
+            ok &= np.all(np.abs(det) >= 1e-9, axis=1)
+            r = pb - pa
+            u = (r[..., 1] * db[..., 0] - r[..., 0] * db[..., 1]) / np.where(ok[:, None], det, 1.0)
+            new = pa + u[..., None] * da
+            alive &= ok & np.all(np.isfinite(new), axis=(1, 2))
+            cur = np.where(alive[:, None, None], new, cur)   # a failed quad keeps finite corners
+    refined = cur + off_arr
+    moved = np.max(np.linalg.norm(refined - c0, axis=2), axis=1)
+    for n, k in enumerate(index):
+        if alive[n] and moved[n] <= max(2.0, 0.5 * cell_arr[n]):
+            out[k] = np.asarray(refined[n], dtype=float)
     return out
