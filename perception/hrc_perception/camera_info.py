@@ -64,6 +64,21 @@ def _matrix(doc: dict[Any, Any], key: str, source: str) -> FloatArray:
     return data
 
 
+def camera_from_info(K: object, D: object, distortion_model: str) -> tuple[FloatArray, FloatArray]:
+    """Validated (K, dist) of a sensor_msgs/CameraInfo's ``K``, ``D`` and ``distortion_model``. ``D`` is
+    OpenCV's coefficient vector for ``plumb_bob`` and ``rational_polynomial``; another model's ``D``
+    (e.g. ``equidistant``, the fisheye model) means something else, so it is refused unless every
+    coefficient is zero (an empty model with zero ``D``: no distortion). Raises PerceptionInputError."""
+    try:
+        coeffs = np.asarray(D if D is not None else [], dtype=float).ravel()
+    except (TypeError, ValueError) as exc:
+        raise PerceptionInputError(f"distortion coefficients are not numeric: {exc}") from None
+    if distortion_model not in OPENCV_DISTORTION_MODELS and np.any(coeffs != 0.0):
+        raise PerceptionInputError(f"distortion_model {distortion_model!r} with non-zero D is not supported; "
+                                   f"expected one of {OPENCV_DISTORTION_MODELS}")
+    return check_camera(K, coeffs if coeffs.size else None)
+
+
 def camera_intrinsics_from_dict(doc: object, source: str = "camera info") -> CameraIntrinsics:
     if not isinstance(doc, dict):
         raise PerceptionInputError(f"{source}: expected a YAML mapping, got {type(doc).__name__}")

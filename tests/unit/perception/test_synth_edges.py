@@ -18,7 +18,7 @@ import yaml
 
 from hrc_perception.camera_info import CameraIntrinsics
 from hrc_perception.detector import Detection, TagDetector, pose_covariance
-from hrc_perception.edges import refine_corners
+from hrc_perception.edges import refine_corners, refine_corners_many
 from hrc_perception.synth import SynthParams, camera_matrix, synth_image
 
 REPO = Path(__file__).resolve().parents[3]
@@ -72,6 +72,34 @@ def test_refinement_recovers_from_a_pixel_off_and_gives_up_on_a_blank_image(imag
     blank = np.full_like(im.gray, 128)
     assert refine_corners(blank, im.tags[0].corners_px) is None
     assert refine_corners(im.gray, np.full((4, 2), np.nan)) is None
+
+
+def test_refining_many_quads_at_once_is_each_quads_own_refinement(images):
+    # One batch pads every quad's profiles to the largest quad's: the padding must not change a result,
+    # and a quad that fails (blank patch, NaN) fails alone.
+    im = images[1]
+    rng = np.random.default_rng(2)
+    quads = [t.corners_px + rng.uniform(-1.0, 1.0, (4, 2)) for t in im.tags]
+    quads.insert(2, np.array([[5.0, 5.0], [25.0, 5.0], [25.0, 25.0], [5.0, 25.0]]) + 0.3)   # no tag there
+    quads.append(np.full((4, 2), np.nan))
+    many = refine_corners_many(im.gray, quads)
+    single = [refine_corners(im.gray, q) for q in quads]
+    assert [m is None for m in many] == [s is None for s in single]
+    assert sum(m is not None for m in many) == len(im.tags) and many[-1] is None
+    for m, s in zip(many, single, strict=True):
+        if m is not None:
+            np.testing.assert_allclose(m, s, atol=1e-3)     # px
+
+
+@pytest.mark.parametrize("before", [True, False])
+def test_detect_restores_the_callers_opencv_ipp_setting(images, before):
+    cv2.ipp.setUseIPP(before)
+    try:
+        for ipp in (False, True):
+            assert TagDetector("accurate", tag_size_m=0.06, opencv_ipp=ipp).detect(images[0].gray, images[0].K)
+            assert cv2.ipp.useIPP() == before
+    finally:
+        cv2.ipp.setUseIPP(True)
 
 
 def with_copy(im):

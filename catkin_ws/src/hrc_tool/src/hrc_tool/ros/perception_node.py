@@ -24,8 +24,9 @@ from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError, load_scene
+from hrc_perception.camera_info import camera_from_info
 from hrc_perception.debug_draw import draw_detections
-from hrc_perception.detector import MODES, Detection, TagDetector, check_camera, pose_covariance
+from hrc_perception.detector import MODES, Detection, TagDetector, pose_covariance
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.health import (
     FrameLog,
@@ -233,7 +234,7 @@ class PerceptionNode:
         try:
             if msg.width <= 0 or msg.height <= 0:
                 raise PerceptionInputError(f"size {msg.width}x{msg.height}")
-            K, dist = check_camera(list(msg.K), list(msg.D))
+            K, dist = camera_from_info(list(msg.K), list(msg.D), msg.distortion_model)
         except PerceptionInputError as exc:
             self._error(f"ignoring camera_info: {exc}")
             return
