@@ -43,9 +43,9 @@ _REFINE = {"apriltag": cv2.aruco.CORNER_REFINE_APRILTAG, "subpix": cv2.aruco.COR
 MODE_PRESETS: dict[str, dict[str, float | int | str | bool]] = {
     # threshold_windows_px: the contour pass's adaptive-threshold window sizes "min,max,step" (px).
     "accurate": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": False, "track": False,
-                 "threshold_windows_px": "7,7,10", "rescue_small": True},
+                 "threshold_windows_px": "3,13,10", "rescue_small": True},
     "fast": {"refine": "edges", "upsample": 1, "quad_decimate": 0.0, "roi": True, "track": True,
-             "threshold_windows_px": "7,7,10", "rescue_small": True},
+             "threshold_windows_px": "3,13,10", "rescue_small": True},
 }
 LEGACY_ACCURATE: dict[str, int | str | bool] = {"refine": "apriltag", "upsample": 2, "roi": False, "track": False,
                                                "opencv_ipp": True}

@@ -8,7 +8,7 @@ over), ``duplicate`` (the first WP's tag pasted a second time elsewhere) and ``K
   no_info  images without any CameraInfo               -> errors, nothing published
   masked   valid info, last WP's tag hidden            -> nothing published (a WP never seen)
   valid    full frames                                  -> poses published
-  garbage, encoding, zero_focal, size, empty, old      -> bad inputs, each logged; poses kept
+  garbage, encoding, zero_focal, fisheye, size, empty, old -> bad inputs, each logged; poses kept
   duplicate one tag id twice in the frame                -> said in the status and rosout; that WP not updated
   recovered full frames again, as bgr8 and then mono8
 """
@@ -113,6 +113,8 @@ def main() -> None:
         rospy.sleep(0.1)
     good_info = camera_info(K, w, h)
     zero_info = camera_info(np.zeros((3, 3)), w, h)
+    fisheye_info = camera_info(K, w, h)
+    fisheye_info.distortion_model, fisheye_info.D = "equidistant", [0.1, 0.01, 0.0, 0.0]
     marks: dict[str, float] = {}
 
     def phase(name: str, duration_s: float, img: Image | None, info: CameraInfo | None, age_s: float = 0.0) -> None:
@@ -144,6 +146,7 @@ def main() -> None:
     phase("size", 1.5, small, good_info)
     phase("empty", 1.5, empty, good_info)
     phase("zero_focal", 1.5, image(full), zero_info)
+    phase("fisheye", 1.0, image(full), fisheye_info)
     phase("old", 1.5, image(full), good_info, age_s=5.0)
     phase("duplicate", 2.5, image(duplicate), good_info)
     phase("recovered", 1.5, image(np.ascontiguousarray(full[..., ::-1]), "bgr8"), good_info)

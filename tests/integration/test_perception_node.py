@@ -156,6 +156,7 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     assert any("camera_info is 1280x720" in e for e in errors_in("size"))
     assert any("empty" in e for e in errors_in("empty"))
     assert any("focal length" in e for e in errors_in("zero_focal"))
+    assert any("distortion_model 'equidistant'" in e for e in errors_in("fisheye"))   # a fisheye D is not plumb_bob's
     assert any("s old" in e and "max_image_age_s" in e for e in errors_in("old"))
     # ... rate-limited (~7 bad frames per phase), and the poses published before are kept: nothing
     # new on /workpieces/poses (it is latched), the status keeps all four seen with growing age.
@@ -168,7 +169,7 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     assert all(w["stale"] for w in bad_status[-1]["workpieces"])
     old_status = _between(r["status"], m["old"] + 0.5, m["old_end"])
     assert old_status and old_status[-1]["bad_frames"] > bad_status[-1]["bad_frames"]
-    assert all(w["age_s"] > 0.8 for w in old_status[-1]["workpieces"])   # last measured in the zero_focal phase
+    assert all(w["age_s"] > 0.8 for w in old_status[-1]["workpieces"])   # last measured in the fisheye phase (the last good camera_info)
     # One tag id twice in the frame: said in the status and on rosout; its WP gets no measurement (its
     # age keeps growing), the others do; nothing re-published.
     dup_status = _between(r["status"], m["duplicate"] + 0.6, m["duplicate_end"])

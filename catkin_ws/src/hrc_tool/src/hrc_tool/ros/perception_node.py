@@ -236,7 +236,8 @@ class PerceptionNode:
                 raise PerceptionInputError(f"size {msg.width}x{msg.height}")
             K, dist = camera_from_info(list(msg.K), list(msg.D), msg.distortion_model)
         except PerceptionInputError as exc:
-            self._error(f"ignoring camera_info: {exc}")
+            # Throttled per kind of problem (its first two words), so that one does not hide another.
+            self._error(f"ignoring camera_info: {exc}", fault=f"ignoring camera_info: {' '.join(str(exc).split()[:2])}")
             return
         with self.lock:
             self.camera = (K, dist, int(msg.width), int(msg.height))
@@ -336,8 +337,8 @@ class PerceptionNode:
             out.header = msg.header
             self.pub_debug.publish(out)
 
-    def _error(self, message: str) -> None:
-        report(message)
+    def _error(self, message: str, fault: str | None = None) -> None:
+        report(message, fault)
         with self.lock:
             self.last_error, self.last_error_time = message, rospy.get_time()
 
