@@ -145,8 +145,8 @@ def main() -> None:
     phase("encoding", 1.5, wrong_encoding, good_info)
     phase("size", 1.5, small, good_info)
     phase("empty", 1.5, empty, good_info)
-    phase("zero_focal", 1.5, image(full), zero_info)
-    phase("fisheye", 1.0, image(full), fisheye_info)
+    phase("zero_focal", 0.75, image(full), zero_info)
+    phase("fisheye", 0.75, image(full), fisheye_info)   # with zero_focal: the 1.5 s the phase had before
     phase("old", 1.5, image(full), good_info, age_s=5.0)
     phase("duplicate", 2.5, image(duplicate), good_info)
     phase("recovered", 1.5, image(np.ascontiguousarray(full[..., ::-1]), "bgr8"), good_info)
