@@ -27,8 +27,6 @@ from hrc_common.geometry import FloatArray
 
 PROFILE_STEP_PX = 0.25      # sample spacing across the edge, px
 ALONG_STEP_PX = 1.0         # profile spacing along the edge, px
-FIRST_STEP_PX = 0.25
-FIRST_ALONG_PX = 1.0
 MAX_PROFILES = 100          # per edge
 PEAK_WINDOW_PX = 2.0        # the edge is the centroid of the squared positive derivative within this of its peak
 MIN_GOOD_FRACTION = 0.5     # of an edge's profiles with enough contrast, else the refinement gives up
@@ -46,8 +44,8 @@ def _median_rows(values: NDArray[np.float32], mask: NDArray[np.bool_]) -> FloatA
     return out
 
 
-def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: FloatArray, step: float = PROFILE_STEP_PX,
-                along: float = ALONG_STEP_PX) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray,
+                reach: FloatArray) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """Lines (point (T, 4, 2), unit direction (T, 4, 2)) through the dark-to-bright transition of each
     edge i (corner i -> i + 1) of T quads (``quads`` (T, 4, 2) in the coordinates of ``imgs[k]``),
     searched ``reach[k]`` px to either side along the outward normal, and whether each quad's four
@@ -61,14 +59,14 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: Float
     normal = np.stack([e[..., 1], -e[..., 0]], axis=-1) / lengths[..., None]
     inward = np.einsum("tij,tij->ti", quads + 0.5 * e - quads.mean(axis=1, keepdims=True), normal) < 0.0
     normal[inward] *= -1.0
-    n_along = np.clip(lengths.max(axis=1) / along, 6, MAX_PROFILES).astype(int)   # (T,)
+    n_along = np.clip(lengths.max(axis=1) / ALONG_STEP_PX, 6, MAX_PROFILES).astype(int)   # (T,)
     n_max = int(n_along.max())
     j = np.arange(n_max)
     profile_ok = j[None, :] < n_along[:, None]                                            # (T, N)
     t = 0.12 + 0.76 * np.minimum(j[None, :], n_along[:, None] - 1) / (n_along[:, None] - 1)
-    n_samples = np.array([len(np.arange(-r, r + 1e-9, step)) for r in reach])
+    n_samples = np.array([len(np.arange(-r, r + 1e-9, PROFILE_STEP_PX)) for r in reach])
     i = np.arange(int(n_samples.max()))
-    s = -reach[:, None] + step * i[None, :]                                   # (T, S)
+    s = -reach[:, None] + PROFILE_STEP_PX * i[None, :]                                   # (T, S)
     base = quads[:, :, None, :] + t[:, None, :, None] * e[:, :, None, :]                  # (T, 4, N, 2)
     # Sample maps (T, 4, N, S), x and y apart (cv2.remap wants contiguous float32 maps).
     b32, s32, n32 = base.astype(np.float32), s.astype(np.float32)[:, None, None, :], normal.astype(np.float32)
@@ -84,7 +82,7 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: Float
     peak = np.argmax(d, axis=-1)
     contrast = np.take_along_axis(d, peak[..., None], axis=-1)[..., 0]
     # Only the samples within PEAK_WINDOW_PX of the peak weigh: gather that window (clipped to the profile).
-    half = int(round(PEAK_WINDOW_PX / step))
+    half = int(round(PEAK_WINDOW_PX / PROFILE_STEP_PX))
     win = peak[..., None] + np.arange(-half, half + 1)                                  # (T, 4, N, 2 half + 1)
     inside = (win >= 0) & (win < d.shape[-1])
     win = np.clip(win, 0, d.shape[-1] - 1)
@@ -153,7 +151,7 @@ def refine_corners_many(gray: NDArray[np.uint8], corners_px: Sequence[FloatArray
         for k in range(passes):
             reach = np.maximum(2.0, np.minimum(0.8 * cell_arr, 6.0)) if k == 0 \
                 else np.maximum(1.0, np.minimum(0.35 * cell_arr, 3.0))
-            p, d, ok = _edge_lines(imgs, cur, reach, *((FIRST_STEP_PX, FIRST_ALONG_PX) if k == 0 and passes > 1 else ()))
+            p, d, ok = _edge_lines(imgs, cur, reach)
             # Corner i = intersection of edge i - 1 and edge i: pa + u da = pb + v db.
             pa, da, pb, db = p[:, [3, 0, 1, 2]], d[:, [3, 0, 1, 2]], p, d
             det = da[..., 1] * db[..., 0] - da[..., 0] * db[..., 1]
