@@ -3,6 +3,7 @@ zero inside S_p, stale and bad inputs, resuming by itself), the photo guard, the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -101,6 +102,7 @@ def test_max_speed_with_still_human_is_the_ssm_safety_formula():
     ("decel_mps2", math.nan, "decel_mps2 must be a finite number >= 0"),
     ("enabled", 1, "enabled must be true or false"),
     ("wp_half_extent_m", (0.1,), "wp_half_extent_m must be two"),
+    ("wp_half_extent_m", (-0.1, 0.035), r"wp_half_extent_m must be two finite numbers >= 0"),
 ])
 def test_params_refuse_bad_values(field, value, match):
     with pytest.raises(ValueError, match=match):
@@ -251,6 +253,7 @@ def test_disabled_passes_the_twist_and_blocks_nothing():
     m.set_twist(0.0, _v(0.2, 0, 0, 0, 0, 0.5))
     out = m.step(5.0)
     assert out.reason is SafetyReason.DISABLED and out.twist.tolist() == [0.2, 0, 0, 0, 0, 0.5] and out.blocked_wps == ()
+    assert out.scale == 1.0
 
 
 def test_footprint_distance_hand_computed():
@@ -349,3 +352,120 @@ def test_photo_guard_keeps_its_wps_when_an_array_of_another_length_arrives():
     m.set_human(1.0, _skeleton(_v(0.5, 0.1, 0.1)))                   # on WP 2
     assert m.blocked(1.0) == (2,)
 
+
+
+# --- cases added for mutation-test survivors (docs/mutation.md, ssm) ------------------------------------------
+
+def _assert_zero(out, reason: SafetyReason) -> None:
+    """A zeroing output: the reason, a zero twist, scale 0 and v_max 0 (never a negative "speed")."""
+    assert out.reason is reason and not np.any(out.twist)
+    assert (out.scale, out.max_speed_mps) == (0.0, 0.0), (reason, out.scale, out.max_speed_mps)
+
+
+def test_every_zeroing_output_reports_scale_and_v_max_zero():
+    m, _ = _monitor_with_hand_at(1.0)
+    m.set_twist(1.0, _v(0.1, 0, 0, 0, 0, 0))
+    _assert_zero(m.step(1.21), SafetyReason.NO_COMMAND)            # twist 0.21 s old
+    m.set_twist(1.21, _v(0.1, 0, 0, 0, 0, 0))
+    _assert_zero(m.step(1.21), SafetyReason.STALE_JOINTS)          # joints 0.21 s old
+    m.set_joints(1.21, Q_HOME)
+    _assert_zero(m.step(1.21), SafetyReason.NO_HUMAN)              # hand 0.21 s old
+    _assert_zero(m.step(0.6), SafetyReason.FUTURE_STAMP)           # 0.61 s before the stamps
+    m2, _ = _monitor_with_hand_at(0.2)                              # inside S_0 = 0.2372 m
+    m2.set_twist(1.0, _v(0.1, 0, 0, 0, 0, 0))
+    _assert_zero(m2.step(1.0), SafetyReason.PROTECTIVE_STOP)
+
+
+def test_default_capsule_radii_are_5_cm_each():
+    """A hand point 0.5 m beyond the EE along the last link: capsule separation 0.5 - 0.05 - 0.05 = 0.4 m."""
+    m = SafetyMonitor()
+    last = arm_segments(Q_HOME)[-1]
+    u = (last[1] - last[0]) / np.linalg.norm(last[1] - last[0])
+    m.set_joints(1.0, Q_HOME)
+    m.set_human(1.0, _skeleton(last[1] + 0.5 * u))
+    m.set_twist(1.0, _v(0.01, 0, 0, 0, 0, 0))
+    assert m.step(1.0).separation_m == pytest.approx(0.4, abs=1e-9)
+
+
+def test_a_vertical_twist_counts_as_linear_speed_only():
+    """(0, 0, 0.2) m/s at 0.3 m: v_r = 0.2 (no lever term), so the output's vz is v_max itself."""
+    m, _ = _monitor_with_hand_at(0.3)
+    m.set_twist(1.0, _v(0, 0, 0.2, 0, 0, 0))
+    out = m.step(1.0)
+    assert out.reason is SafetyReason.SCALED
+    assert out.twist[2] == pytest.approx(m.params.max_speed(0.3, 0.0), rel=1e-9)
+    assert out.scale == pytest.approx(out.twist[2] / 0.2, rel=1e-12)
+
+
+def test_photo_guard_default_footprint_and_height_above_a_raised_wp():
+    """Default half extent 0.15 m along the WP's yaw plus the 0.1 m clearance: a hand 0.24 m from the centre
+    along x blocks, one at 0.26 m does not. On a WP at z = 0.5 m the height is measured from the WP: a hand
+    0.1 m above it blocks, one 0.35 m above it (over photo_clearance_height_m = 0.3) does not."""
+    m = SafetyMonitor()
+    m.set_workpieces([[0.45, -0.3, 0.5]], [0.0])
+    m.set_human(1.0, _skeleton(_v(0.45 + 0.24, -0.3, 0.6)))
+    assert m.blocked(1.0) == (0,)
+    m.set_human(1.05, _skeleton(_v(0.45 + 0.26, -0.3, 0.6)))
+    assert m.blocked(1.05) == ()
+    m.set_human(1.1, _skeleton(_v(0.45, -0.3, 0.85)))
+    assert m.blocked(1.1) == ()
+
+
+def test_workpieces_of_unequal_lengths_are_refused_with_both_counts():
+    with pytest.raises(InputError, match=r"workpieces: 2 positions and 3 yaws, all finite, expected"):
+        SafetyMonitor().set_workpieces([[0.4, 0.0, 0.0], [0.5, 0.0, 0.0]], [0.0, 0.0, 0.0])
+
+
+def test_params_are_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'human_speed_mps'"):
+        SsmParams().human_speed_mps = 0.5  # type: ignore[misc]
+
+
+def test_min_distance_to_no_human_segment_is_inf():
+    assert min_distance(np.zeros((1, 2, 3)), np.zeros((0, 2, 3))) == (math.inf, -1, -1)
+
+
+def test_no_twist_yet_is_no_command_not_a_clock_jump():
+    m, _ = _monitor_with_hand_at(1.0)       # joints and a hand, never a twist
+    _assert_zero(m.step(1.0), SafetyReason.NO_COMMAND)
+
+
+def test_timeouts_and_the_future_tolerance_are_inclusive():
+    """Inputs exactly as old as their timeouts (0.25 s, exact in binary) still count; a stamp exactly
+    FUTURE_TOLERANCE_S (0.5 s) ahead of now is skew, not a clock jump. With the hand 0.25 s old at 1.0 m:
+    S_0 = 1.6 * (0.25 + 0.117) + 0.05 = 0.6372 m, v_max = 0.122 m/s > 0.1 m/s: free."""
+    p = SsmParams(hand_timeout_s=0.25, joints_timeout_s=0.25, twist_timeout_s=0.25)
+    m, _ = _monitor_with_hand_at(1.0, p)
+    m.set_twist(1.0, _v(0.1, 0, 0, 0, 0, 0))
+    out = m.step(1.25)
+    assert out.reason is SafetyReason.FREE and out.scale == 1.0 and out.twist[0] == 0.1
+    assert out.protective_m == pytest.approx(0.6372, abs=1e-12)
+    m2, _ = _monitor_with_hand_at(1.0)
+    m2.set_twist(1.0, _v(0.1, 0, 0, 0, 0, 0))
+    assert m2.step(0.5).reason is SafetyReason.FREE
+
+
+def test_a_twist_at_exactly_v_max_passes_unchanged():
+    m, _ = _monitor_with_hand_at(0.5)
+    v_max = m.params.max_speed(0.5, 0.0)
+    m.set_twist(1.0, _v(v_max, 0, 0, 0, 0, 0))
+    out = m.step(1.0)
+    assert out.reason is SafetyReason.FREE and out.scale == 1.0 and out.twist[0] == v_max
+
+
+def test_angular_speed_about_x_counts_with_its_lever_only():
+    m, _ = _monitor_with_hand_at(0.3)
+    m.set_twist(1.0, _v(0, 0, 0, 1.0, 0, 0))   # 1 rad/s * 0.15 m = 0.15 m/s, nothing linear
+    out = m.step(1.0)
+    assert out.reason is SafetyReason.SCALED
+    assert out.twist[3] * m.params.lever_m == pytest.approx(m.params.max_speed(0.3, 0.0), rel=1e-9)
+
+
+def test_photo_guard_follows_moved_wps_of_the_same_count_and_refuses_more():
+    m = SafetyMonitor()
+    m.set_workpieces([[0.45, -0.3, 0.02], [0.45, -0.1, 0.02]], [0.0, 0.0])
+    m.set_workpieces([[0.45, 0.1, 0.02], [0.45, -0.1, 0.02]], [0.0, 0.0])    # WP 0 moved: accepted
+    m.set_human(1.0, _skeleton(_v(0.45, 0.1, 0.1)))
+    assert m.blocked(1.0) == (0,)
+    with pytest.raises(InputError, match=r"3 poses, but this session has 2 WPs"):
+        m.set_workpieces([[0.45, 0.1, 0.02], [0.45, -0.1, 0.02], [0.45, 0.3, 0.02]], [0.0, 0.0, 0.0])

@@ -233,3 +233,134 @@ def test_verify_a_loaded_calibration_estimates_the_mount():
     bad[1, 3] = np.inf
     with pytest.raises(he.CalibrationError, match=r"verification: sample 4: T_camera_target"):
         he.verify(X, None, G, [*C[:4], bad, *C[5:]])
+
+
+# --- cases added for mutation-test survivors (docs/mutation.md, handeye) --------------------------------------
+
+def _turned(axis_xyz: tuple[float, float, float], deg: float) -> np.ndarray:
+    T = np.eye(4)
+    a = np.array(axis_xyz, dtype=float)
+    T[:3, :3] = rotation(a / np.linalg.norm(a) * np.radians(deg))
+    return T
+
+
+def _tilted_z(about_x_deg: float) -> tuple[float, float, float]:
+    """The z axis turned by ``about_x_deg`` about x (a unit vector in the y-z plane)."""
+    a = np.radians(about_x_deg)
+    return (0.0, -np.sin(a), np.cos(a))
+
+
+def test_two_axes_50_deg_apart_are_enough_motion():
+    """Poses I, 5.5 deg about z, 5.5 deg about z turned 50 deg about x: the two turns differ by
+    2 * 5.5 * sin(25 deg) = 4.65 deg < 5 deg, so exactly two axes count; their spread tan(25 deg) = 0.47 > 0.15."""
+    poses = [np.eye(4), _turned((0, 0, 1), 5.5), _turned(_tilted_z(50.0), 5.5)]
+    assert he.rotation_angle_deg(poses[1][:3, :3].T @ poses[2][:3, :3]) < he.MIN_ROTATION_DEG
+    he.check_motion(poses)   # does not raise
+
+
+def test_axis_spread_in_the_message_is_the_measured_one():
+    """Three 10-deg turns about z, z tilted +8 deg and z tilted -8 deg about x (pairwise turns <= 2.8 deg, so
+    three axes count): A^T A = diag(0, 2 sin^2 8, 1 + 2 cos^2 8), spread sqrt(2) sin 8 / sqrt(1 + 2 cos^2 8) = 0.114."""
+    poses = [np.eye(4), _turned((0, 0, 1), 10.0), _turned(_tilted_z(8.0), 10.0), _turned(_tilted_z(-8.0), 10.0)]
+    with pytest.raises(he.CalibrationError, match=r"axis spread 0\.114 < 0\.15"):
+        he.check_motion(poses)
+
+
+def test_the_spread_counts_unit_axes_not_angles():
+    """Turns of 90 deg about x and 10 deg about y from the first pose: as unit axes they spread well (a turn's
+    size does not weigh its axis); weighted by angle (or shifted by it) they would look like one axis."""
+    he.check_motion([np.eye(4), _turned((1, 0, 0), 90.0), _turned((0, 1, 0), 10.0)])   # does not raise
+
+
+def test_a_reflection_is_not_a_rotation():
+    """det -(1 - 1e-9): orthonormal within the 1e-6 tolerance, but a mirror."""
+    assert not he._valid_rotation(np.diag([1.0, 1.0, -(1.0 - 1e-9)]))
+    assert he._valid_rotation(rotation(np.array([0.1, 0.2, 0.3])))
+
+
+def test_lever_is_the_median_camera_to_target_distance():
+    _, _, G, C = setup(np.random.default_rng(21), n=9)
+    result = he.solve(G, C)
+    assert result.lever_m == pytest.approx(sorted(float(np.linalg.norm(c[:3, 3])) for c in C)[4], rel=1e-12)
+
+
+def test_verify_estimates_the_mount_from_exactly_three_poses():
+    X, Y, G, C = setup(np.random.default_rng(22), n=3)
+    r = he.verify(X, None, G, C)
+    assert r.rms_mm < 1e-6 and r.rms_deg < 1e-5
+
+
+def test_results_are_frozen():
+    _, _, G, C = setup(np.random.default_rng(23), n=6)
+    best = he.solve(G, C).best
+    with pytest.raises(AttributeError, match="cannot assign to field 'method'"):
+        best.method = "TSAI"  # type: ignore[misc]
+    with pytest.raises(AttributeError, match="cannot assign to field 'rms_mm'"):
+        best.residual.rms_mm = 0.0  # type: ignore[misc, union-attr]
+
+
+def test_sample_file_refuses_a_three_number_quaternion_and_another_format(tmp_path):
+    path = tmp_path / "bad.yaml"
+    doc = {"format": he.SAMPLES_FORMAT, "format_version": 1,
+           "samples": [{"T_base_ee": {"translation_m": [0, 0, 0], "rotation_xyzw": [0, 0, 1]}, "T_camera_target": None}]}
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(he.CalibrationError, match=r"samples\[0\].T_base_ee: expected translation_m \(3 numbers\) and "
+                                                   r"rotation_xyzw \(4 numbers\)"):
+        he.load_samples(path)
+    path.write_text("format: hrc_calibration.extrinsics\n")       # sorts before the sample format
+    with pytest.raises(he.CalibrationError, match=r"not a sample file"):
+        he.load_samples(path)
+    path.write_text("format_version: 1\n")                          # no format at all
+    with pytest.raises(he.CalibrationError, match=r"not a sample file"):
+        he.load_samples(path)
+
+
+def test_score_is_metres_plus_radians_times_the_lever():
+    # 2 mm + radians(0.5 deg) * 1.5 m = 0.002 + 0.0130900 m
+    assert he.Residual(2.0, 3.0, 0.5, 1.0).score_m(1.5) == pytest.approx(0.002 + np.pi / 360.0 * 1.5, rel=1e-12)
+
+
+def test_not_a_rotation_when_scaled():
+    assert not he._valid_rotation(2.0 * np.eye(3))      # det 8 > 0, but not orthonormal
+
+
+def test_one_pose_never_seen_is_named_as_such():
+    _, _, G, _ = setup(np.random.default_rng(24), n=1)
+    with pytest.raises(he.CalibrationError, match=r"never seen in 1 poses"):
+        he.solve(G, [None])
+
+
+def test_exactly_three_samples_solve():
+    X, _, G, C = setup(np.random.default_rng(25), n=3)
+    np.testing.assert_allclose(he.solve(G, C).best.T_base_camera, X, atol=1e-6)
+
+
+def test_translation_only_inconsistency_is_caught():
+    """Every target pose shifted by exactly 30 mm in a random direction, rotations exact: the best method
+    leaves ~27 mm RMS (> 10 mm) with no rotation error, so the translation bound alone must catch it."""
+    rng = np.random.default_rng(30)
+    _, _, G, C = setup(rng, n=8)
+    with pytest.raises(he.CalibrationError, match=r"pairs are inconsistent.* mm / 0\.00 deg RMS"):
+        he.solve(G, [perturb(rng, c, 0.0, 30.0) for c in C])
+
+
+def test_no_inversion_hint_when_inverting_does_not_fit_five_times_better():
+    """Every other robot pose inverted: inconsistent either way (inverting all of them fits only ~1.2x better
+    here, short of the 5x that earns the hint)."""
+    _, _, G, C = setup(np.random.default_rng(44), n=8)
+    mixed = [np.linalg.inv(g) if k % 2 else g for k, g in enumerate(G)]
+    with pytest.raises(he.CalibrationError, match=r"pairs are inconsistent") as caught:
+        he.solve(mixed, C)
+    assert "Inverting the robot poses" not in str(caught.value)
+
+
+def test_sample_file_refuses_a_non_unit_quaternion_and_another_version(tmp_path):
+    path = tmp_path / "bad.yaml"
+    doc = {"format": he.SAMPLES_FORMAT, "format_version": 1,
+           "samples": [{"T_base_ee": {"translation_m": [0, 0, 0], "rotation_xyzw": [0, 0, 0, 2]}, "T_camera_target": None}]}
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(he.CalibrationError, match=r"T_base_ee.rotation_xyzw: not a unit quaternion \(norm 2\.000000\)"):
+        he.load_samples(path)
+    path.write_text(yaml.safe_dump({**doc, "format_version": 0}))
+    with pytest.raises(he.CalibrationError, match=r"bad.yaml.format_version: expected 1"):
+        he.load_samples(path)
