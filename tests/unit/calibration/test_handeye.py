@@ -335,13 +335,19 @@ def test_exactly_three_samples_solve():
     np.testing.assert_allclose(he.solve(G, C).best.T_base_camera, X, atol=1e-6)
 
 
-def test_translation_only_inconsistency_is_caught():
-    """Every target pose shifted by exactly 30 mm in a random direction, rotations exact: the best method
-    leaves ~27 mm RMS (> 10 mm) with no rotation error, so the translation bound alone must catch it."""
-    rng = np.random.default_rng(30)
-    _, _, G, C = setup(rng, n=8)
-    with pytest.raises(he.CalibrationError, match=r"pairs are inconsistent.* mm / 0\.00 deg RMS"):
-        he.solve(G, [perturb(rng, c, 0.0, 30.0) for c in C])
+def test_translation_only_inconsistency_is_caught_at_the_10_mm_bound():
+    """Every target pose shifted by exactly ``mm`` in a random direction, rotations exact: no rotation error,
+    and (translations solved by linear least squares) the best residual is proportional to ``mm``: 0.9246 mm per
+    mm on these poses. 10 mm -> 9.25 mm RMS passes; 11.36 mm -> 10.50 mm RMS exceeds the 10 mm bound alone."""
+    def shifted(mm: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        rng = np.random.default_rng(30)
+        _, _, G, C = setup(rng, n=8)
+        return G, [perturb(rng, c, 0.0, mm) for c in C]
+
+    ok = he.solve(*shifted(10.0)).best.residual
+    assert ok is not None and ok.rms_mm == pytest.approx(9.2457, abs=1e-3) and ok.rms_deg < 1e-6
+    with pytest.raises(he.CalibrationError, match=r"pairs are inconsistent.* leaves 10\.5 mm / 0\.00 deg RMS"):
+        he.solve(*shifted(11.36))
 
 
 def test_no_inversion_hint_when_inverting_does_not_fit_five_times_better():
@@ -364,3 +370,16 @@ def test_sample_file_refuses_a_non_unit_quaternion_and_another_version(tmp_path)
     path.write_text(yaml.safe_dump({**doc, "format_version": 0}))
     with pytest.raises(he.CalibrationError, match=r"bad.yaml.format_version: expected 1"):
         he.load_samples(path)
+
+
+def test_every_method_failing_is_one_error_naming_each(monkeypatch):
+    """No recorded input makes every OpenCV method fail after the sample checks, so the solver is replaced
+    (only here) by one that fails: the error names each method with its (last line of) message."""
+    def failing(method, robot, camera):
+        raise ValueError(f"first line\n{method} gave no valid rotation")
+
+    monkeypatch.setattr(he, "_solve_one", failing)
+    _, _, G, C = setup(np.random.default_rng(26), n=5)
+    with pytest.raises(he.CalibrationError, match=r"every method failed on these samples: TSAI: TSAI gave no valid "
+                                                   r"rotation; PARK: .*; LI: LI gave no valid rotation; add samples"):
+        he.solve(G, C)
