@@ -383,3 +383,9 @@ def test_every_method_failing_is_one_error_naming_each(monkeypatch):
     with pytest.raises(he.CalibrationError, match=r"every method failed on these samples: TSAI: TSAI gave no valid "
                                                    r"rotation; PARK: .*; LI: LI gave no valid rotation; add samples"):
         he.solve(G, C)
+
+
+def test_a_single_counted_turn_is_one_axis_with_spread_zero():
+    """Turns of 6 and 3 deg about z: only the 6 deg pair counts (>= 5 deg), one axis, spread reported as 0."""
+    with pytest.raises(he.CalibrationError, match=r"axis spread 0\.000 < 0\.15"):
+        he.check_motion([np.eye(4), _turned((0, 0, 1), 6.0), _turned((0, 0, 1), 3.0)])
