@@ -250,8 +250,9 @@ def test_invalid_scene_stops_the_station_with_a_message_naming_the_field(ros) ->
     # Paced (1.5x real time, camera at 2 Hz): as fast as possible, the 1280x720 renders starve the tool of
     # CPU on 2 cores, hand samples arrive in bursts and Algorithm I's timers are held for too long.
     ("table1.yaml", -1, "perception", ("real_time_factor:=1.5", "camera_rate:=2", "camera_width:=1280", "camera_height:=720")),
-    # Six WPs in a randomised layout: nothing is fixed to four (WP poses from the simulator here).
-    ("row6.yaml", 3, "oracle", ("real_time_factor:=0", "camera_width:=320", "camera_height:=180")),
+    # (Six WPs in randomised layouts, as fast as possible: test_study_modes runs three row6 sessions live with
+    # perception on the rendered camera and checks completion and every constraint; this test's row6/oracle case,
+    # 57 s of suite time, was dropped for them. The oracle WP source: the baseline test below.)
 ])
 def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, seed: int, source: str, camera) -> None:
     names = [w["name"] for w in yaml.safe_load((SCENES / scene).read_text())["workpieces"]]
