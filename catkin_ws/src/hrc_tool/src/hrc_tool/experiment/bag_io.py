@@ -81,6 +81,13 @@ def _register(store: Any, msgtype: str, msgdef: str, problems: list[str]) -> boo
         return False
 
 
+def stamp_sec(stamp: Any) -> float:
+    """Seconds of a rosbags stamp exactly as rospy's ``Time.to_sec`` computes them (``secs + nsecs / 1e9``): ``* 1e-9``
+    differs in the last bit, and a sample then falls on the other side of a window edge (row6 bag: 12 beliefs
+    off by up to 0.18 until this matched)."""
+    return float(stamp.sec) + float(stamp.nanosec) / 1e9
+
+
 def read_topics(path: str | Path, topics: Iterable[str]) -> BagData:
     """The messages of ``topics`` (absent ones are simply not in the result: check ``types``)."""
     path = Path(path)

@@ -31,7 +31,7 @@ import yaml
 
 from hrc_common.geometry import FloatArray, yaw_of_quats
 from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineParams
-from hrc_tool.experiment.bag_io import BagData, BagError, read_topics
+from hrc_tool.experiment.bag_io import BagData, BagError, read_topics, stamp_sec
 from hrc_tool.tool.core import ToolCore, ToolInputs, ToolParams
 
 # The tool's inputs (topic -> ROS 1 type) and outputs compared.
@@ -96,13 +96,6 @@ def rec_controller_baseline(data: BagData, bag_topic: dict[str, str]) -> bool:
     """The possible goals of this bag come from the Algorithm 2 baseline node (which has no beliefs)."""
     callers = data.publishers.get(bag_topic["/robot/possible_goals"], set())
     return any(c.rstrip("/").endswith("baseline") for c in callers)
-
-
-def _sec(stamp: Any) -> float:
-    """Seconds of a stamp exactly as rospy's ``Time.to_sec`` computes them (``secs + nsecs / 1e9``): ``* 1e-9``
-    differs in the last bit, and a sample then falls on the other side of a window edge (row6 bag: 12 beliefs
-    off by up to 0.18 until this matched)."""
-    return float(stamp.sec) + float(stamp.nanosec) / 1e9
 
 
 def load(path: str, remap: dict[str, str] | None = None, until_s: float | None = None, timing: str = "stamps") -> Recorded:
@@ -196,7 +189,7 @@ def _when(stamps: bool, t: float, m: Any) -> float:
     """A header stamp (when timing by stamps and the message has a non-zero one), else the bag time ``t``."""
     header = getattr(m, "header", None)
     if stamps and header is not None and (header.stamp.sec or header.stamp.nanosec):
-        return _sec(header.stamp)
+        return stamp_sec(header.stamp)
     return t
 
 
@@ -209,7 +202,7 @@ def _outputs(rows: dict[str, list[tuple[float, Any]]], stamps: bool, end: float,
     def when(t: float, m: Any) -> float:
         return _when(stamps, t, m)
 
-    beliefs = {_stamp_key(_sec(m.header.stamp)): (when(t, m), np.array(m.probabilities, dtype=float))
+    beliefs = {_stamp_key(stamp_sec(m.header.stamp)): (when(t, m), np.array(m.probabilities, dtype=float))
                for t, m in rows.get("/human/goal_belief", []) if t <= end}
     goal_rows = [(t, m) for t, m in rows.get("/robot/possible_goals", []) if t <= end]
     goals = sorted(((when(t, m), tuple(int(v) for v in m.wp_indices), tuple(int(v) for v in m.constraints),
@@ -255,7 +248,7 @@ def _apply(inputs: ToolInputs, topic: str, m: Any, hand_time_source: str, plain_
         inputs.hands.append((_xyz(m), None))
     elif topic == "/human/hand_pose_stamped":
         if hand_time_source == "stamp":
-            inputs.hands.append((_xyz(m.pose), _sec(m.header.stamp)))
+            inputs.hands.append((_xyz(m.pose), stamp_sec(m.header.stamp)))
         elif not plain_hand:   # timed by its stamp, used as the receipt time ('receipt' timing)
             inputs.hands.append((_xyz(m.pose), None))
     elif topic == "/robot/ee_pose":
@@ -347,7 +340,7 @@ def replay(rec: Recorded, params: ToolParams | BaselineParams, cycle_s: float = 
             _, topic, m = rec.inputs[k_in]
             k_in += 1
             if skip_unseen and topic == "/human/hand_pose_stamped":
-                key = _stamp_key(_sec(m.header.stamp))
+                key = _stamp_key(stamp_sec(m.header.stamp))
                 if key not in rec.beliefs and key >= first_belief:   # before the first belief: no WP poses yet
                     not_seen += 1
                     continue

@@ -23,7 +23,7 @@ import numpy as np
 
 from hrc_calibration.tracker import TrackerCalibrationError
 from hrc_common.geometry import FloatArray
-from hrc_tool.experiment.bag_io import BagError, read_topics
+from hrc_tool.experiment.bag_io import BagError, read_topics, stamp_sec
 
 NAN3 = (float("nan"),) * 3
 
@@ -46,9 +46,7 @@ def stamp_s(msg: Any) -> float:
     if header is None:
         return 0.0
     st = header.stamp
-    if hasattr(st, "to_sec"):
-        return float(st.to_sec())
-    return float(getattr(st, "sec", 0)) + 1e-9 * float(getattr(st, "nanosec", 0))
+    return float(st.to_sec()) if hasattr(st, "to_sec") else stamp_sec(st)
 
 
 def ee_position(msg: Any) -> tuple[float, float, float]:

@@ -455,11 +455,7 @@ class TwistStep:
         self.belief_seq = 0
 
     def ee_pose(self, now: float, xyz: ArrayLike, quat: ArrayLike) -> str:
-        def parse() -> tuple[FloatArray, FloatArray]:
-            p, q = validation.poses("robot/ee_pose", np.asarray(xyz, dtype=float)[None, :], np.asarray(quat, dtype=float)[None, :])
-            return p[0], q[0]
-
-        value, why = _attempt("robot/ee_pose", parse)
+        value, why = _attempt("robot/ee_pose", lambda: validation.pose("robot/ee_pose", xyz, quat))
         if value is not None:
             self.ee.set(value, now)
         return why
