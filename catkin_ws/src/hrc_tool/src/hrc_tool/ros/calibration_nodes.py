@@ -31,7 +31,8 @@ from std_msgs.msg import Float64MultiArray
 from hrc_calibration.target import TagBoard, board_pose
 from hrc_calibration.tracker import TrackerCalibrationError
 from hrc_common.geometry import FloatArray, matrix_to_quat, pose_matrix
-from hrc_perception.detector import TagDetector, check_camera
+from hrc_perception.camera_info import camera_from_info
+from hrc_perception.detector import TagDetector
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.image import image_to_array
 from hrc_tool.experiment.tracker_bag import ee_position, hand_samples, stamp_s
@@ -111,7 +112,7 @@ class HandEyeCollector(JointGoalArm):
 
     def _on_info(self, msg: CameraInfo) -> None:
         try:
-            K, dist = check_camera(list(msg.K), list(msg.D))
+            K, dist = camera_from_info(list(msg.K), list(msg.D), msg.distortion_model)
         except PerceptionInputError as exc:
             rospy.logwarn_throttle(5.0, f"calibration: ignoring camera_info: {exc}")
             return
