@@ -1,7 +1,13 @@
 """Suite-wide settings: the Hypothesis profiles (scripts/test.sh uses 'ci', scripts/test_properties 'long'),
-and the order tests are handed to pytest-xdist's workers in."""
+the order tests are handed to pytest-xdist's workers in, and the `solo` marker (a test that runs with no
+other test alongside)."""
 
 from __future__ import annotations
+
+import fcntl
+import os
+from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
@@ -24,3 +30,36 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     collects the same order, which the scheduler requires.
     """
     items.sort(key=lambda item: 0 if "integration" in item.path.parts else 1)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", "solo: asserts wall-clock timing (a real-time graph, a driver's clock): under pytest-xdist no "
+        "other test runs while it does")
+
+
+@pytest.fixture(autouse=True)
+def _solo_or_shared(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """A readers-writer lock across the xdist workers: `solo` tests take it exclusively, the others shared.
+
+    Two live tests side by side on two cores are each slower but still right when their clocks wait for
+    their work (sim time, the clock gate); a test that asserts real-time behaviour (twist gaps, a driver
+    that publishes /clock at a fixed rate) is not, so it runs alone, as in a one-process run. A gate lock
+    taken before either gives the solo test precedence: a waiting solo test is not starved by the other
+    worker's stream of shared ones. Without xdist (HRC_TEST_WORKERS=0) there is nothing to wait for.
+    """
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        yield
+        return
+    shared_dir = Path(tmp_path_factory.getbasetemp()).parent  # one per run, common to its workers
+    solo = request.node.get_closest_marker("solo") is not None
+    with open(shared_dir / "solo.gate", "a") as gate, open(shared_dir / "solo.lock", "a") as lock:
+        fcntl.flock(gate, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX if solo else fcntl.LOCK_SH)
+        finally:
+            fcntl.flock(gate, fcntl.LOCK_UN)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)

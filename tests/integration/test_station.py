@@ -41,6 +41,7 @@ def window(rows: list, t0: float, t1: float) -> np.ndarray:
     return arr[(arr[:, 0] >= t0) & (arr[:, 0] <= t1)]
 
 
+@pytest.mark.solo  # real time: a twist from the driver arriving late trips the 0.1 s watchdog
 def test_twist_execution_in_sim_time_limits_watchdog_bad_twists_and_a_silent_stop(ros) -> None:
     ros.launch("hrc_tool", "station.launch", *ROBOT_ONLY, "real_time_factor:=1.0")
     r = drive(ros, "twist_phases")

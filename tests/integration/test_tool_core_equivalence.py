@@ -25,6 +25,7 @@ EVENT_SLACK_S = 0.012
 STREAMS = [("table1", -1, 0, False), ("table1", 2, 2, False), ("row6", 3, 3, False), ("table1", -1, 0, True)]
 
 
+@pytest.mark.solo  # the driver publishes /clock at half real time: a starved node's cycle lands late
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize(("scene", "layout", "seed", "single"), STREAMS)
 def test_live_tool_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: int, seed: int, single: bool) -> None:

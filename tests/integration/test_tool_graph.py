@@ -81,9 +81,10 @@ def test_bad_inputs_are_logged_and_nothing_reached_is_lost(ros):
     assert bad_ee and all(s[1] and "ee_pose" in s[2] for s in bad_ee)
     recovered = _between(r["status"], m["recovered"] + 0.5, m["recovered_end"])
     assert recovered and not recovered[-1][1]
-    # Nodes kept running: output continued throughout.
+    # Nodes kept running: output continued throughout. The twist comes at ~100 Hz; a crashed and respawned
+    # node leaves a gap of seconds, a busy machine (two test workers) one of ~0.1 s.
     twist_t = np.array([t for t, _ in r["twist"]])
-    assert np.max(np.diff(twist_t[twist_t > m["valid"]])) < 0.1
+    assert np.max(np.diff(twist_t[twist_t > m["valid"]])) < 0.5
 
 
 def test_robot_goal_restart_keeps_done_goals(ros):
