@@ -6,6 +6,8 @@ points on both segments), no sampling, never NaN for finite input.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hrc_common.geometry import FloatArray
@@ -63,9 +65,66 @@ def segment_distances(p0: FloatArray, p1: FloatArray, q0: FloatArray, q1: FloatA
 
 def min_distance(robot: FloatArray, human: FloatArray) -> tuple[float, int, int]:
     """Smallest distance between any robot segment and any human segment: (distance m, robot index,
-    human index). ``robot`` and ``human`` have shape (n, 2, 3); inf and (-1, -1) when either is empty."""
+    human index). ``robot`` and ``human`` have shape (n, 2, 3); inf and (-1, -1) when either is empty.
+
+    The same arithmetic as ``segment_distances`` (same operations in the same order, so the same bits), on
+    Python floats: for the few segments of an arm and two forearms that is several times cheaper than the
+    array path's per-call overhead. Ties go to the first pair in (robot, human) order, as ``np.argmin``."""
     if robot.shape[0] == 0 or human.shape[0] == 0:
         return float("inf"), -1, -1
-    d = segment_distances(robot[:, None, 0], robot[:, None, 1], human[None, :, 0], human[None, :, 1])
-    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
-    return float(d[i, j]), int(i), int(j)
+    best, bi, bj = math.inf, -1, -1
+    hs = [_prepared(q0, q1) for q0, q1 in np.asarray(human, dtype=float).tolist()]
+    for i, (p0, p1) in enumerate(np.asarray(robot, dtype=float).tolist()):
+        pp = _prepared(p0, p1)
+        for j, qq in enumerate(hs):
+            d = _pair_distance(pp, qq)
+            if d < best or bi < 0 or d != d:
+                best, bi, bj = d, i, j
+                if d != d:   # NaN (non-finite input): np.argmin's first NaN
+                    return best, bi, bj
+    return best, bi, bj
+
+
+_Prepared = tuple[float, float, float, float, float, float, float]
+
+
+def _prepared(p0: list[float], p1: list[float]) -> _Prepared:
+    """A segment as (start x y z, direction x y z, squared length), the per-segment part of the pair rule."""
+    dx, dy, dz = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+    return p0[0], p0[1], p0[2], dx, dy, dz, _dot(dx, dy, dz, dx, dy, dz)
+
+
+def _dot(ux: float, uy: float, uz: float, vx: float, vy: float, vz: float) -> float:
+    # numpy's einsum sums a 3-element product as (x + z) + y: the same order, so the same bits.
+    return (ux * vx + uz * vz) + uy * vy
+
+
+def _clip01(x: float) -> float:
+    return min(max(x, 0.0), 1.0)
+
+
+def _pair_distance(p: _Prepared, q: _Prepared) -> float:
+    """``segment_distances``'s rule for one pair, operation for operation (dot products in einsum's order, the
+    norm in np.linalg.norm's)."""
+    px, py, pz, d1x, d1y, d1z, a = p
+    qx, qy, qz, d2x, d2y, d2z, e = q
+    rx, ry, rz = px - qx, py - qy, pz - qz
+    f = _dot(d2x, d2y, d2z, rx, ry, rz)
+    c = _dot(d1x, d1y, d1z, rx, ry, rz)
+    b = _dot(d1x, d1y, d1z, d2x, d2y, d2z)
+    a_ok, e_ok = a > _EPS, e > _EPS
+    a_safe, e_safe = (a if a_ok else 1.0), (e if e_ok else 1.0)
+    if not a_ok:
+        s, t = 0.0, (_clip01(f / e_safe) if e_ok else 0.0)
+    elif not e_ok:
+        s, t = _clip01(-c / a_safe), 0.0
+    else:
+        denom = a * e - b * b
+        general = _clip01((b * f - c * e) / (denom if denom > 0 else 1.0)) if denom > _EPS * a * e else 0.0
+        t = (b * general + f) / e_safe
+        s = _clip01(-c / a_safe) if t < 0.0 else (_clip01((b - c) / a_safe) if t > 1.0 else general)
+        t = _clip01(t)
+    gx = px + s * d1x - (qx + t * d2x)
+    gy = py + s * d1y - (qy + t * d2y)
+    gz = pz + s * d1z - (qz + t * d2z)
+    return math.sqrt(gx * gx + gy * gy + gz * gz)

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hrc_common.errors import InputError
+from hrc_common.memo import LastCall
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int32]
@@ -37,13 +38,18 @@ def quat_to_matrix(q: FloatArray) -> FloatArray:
     return m
 
 
-def matrix_to_quat(m: FloatArray) -> FloatArray:
+def matrix_to_quat(m: ArrayLike) -> FloatArray:
     """Unit quaternion (x, y, z, w), w >= 0, of one rotation matrix.
 
     Via the symmetric 4x4 matrix of Bar-Itzhack (2000): the eigenvector of its largest eigenvalue is the
     quaternion of the nearest rotation, so it is robust for every angle (also near 180 degrees) and for
-    slightly non-orthonormal input (PnP, accumulated products)."""
-    m = np.asarray(m, dtype=float)
+    slightly non-orthonormal input (PnP, accumulated products). Remembers its last input and answer
+    (``hrc_common.memo``: a control step converts the same EE matrix up to three times), so a repeat costs no
+    second eigendecomposition and returns the same bits."""
+    return _matrix_to_quat_memo(m)
+
+
+def _matrix_to_quat(m: FloatArray) -> FloatArray:
     K = np.array([
         [m[0, 0] - m[1, 1] - m[2, 2], m[1, 0] + m[0, 1], m[2, 0] + m[0, 2], m[2, 1] - m[1, 2]],
         [m[1, 0] + m[0, 1], m[1, 1] - m[0, 0] - m[2, 2], m[2, 1] + m[1, 2], m[0, 2] - m[2, 0]],
@@ -55,6 +61,9 @@ def matrix_to_quat(m: FloatArray) -> FloatArray:
     q = q / np.linalg.norm(q)
     out: FloatArray = -q if q[3] < 0 else q
     return out
+
+
+_matrix_to_quat_memo = LastCall(_matrix_to_quat)
 
 
 def yaw_of_quats(quats_xyzw: ArrayLike) -> FloatArray:

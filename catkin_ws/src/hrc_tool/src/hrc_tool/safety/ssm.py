@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike
 from hrc_common.distance import min_distance
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
+from hrc_common.memo import LastCall
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 from hrc_tool.robot import jaco2
 
@@ -167,10 +168,19 @@ def forearm_segments(joints_base: ArrayLike) -> FloatArray:
 
 
 def arm_segments(q: ArrayLike) -> FloatArray:
-    """The JACO2's links as segments (6, 2, 3) between consecutive DH frame origins, base to ee_link."""
-    frames = jaco2.fk_all(np.asarray(q, dtype=float))
+    """The JACO2's links as segments (6, 2, 3) between consecutive DH frame origins, base to ee_link.
+    Remembers the last joints (``hrc_common.memo``): the monitor's step and the session's safety figures
+    ask for the same joints in turn, so the forward kinematics run once per arm pose."""
+    return _arm_segments_memo(q)
+
+
+def _arm_segments(q: FloatArray) -> FloatArray:
+    frames = jaco2.fk_all(q)
     origins = frames[:, :3, 3]
     return np.stack([origins[:-1], origins[1:]], axis=1)
+
+
+_arm_segments_memo = LastCall(_arm_segments)
 
 
 def footprint_distance(xy: FloatArray, centre_xy: FloatArray, yaw_rad: float, half_extent: tuple[float, float]) -> float:
