@@ -11,6 +11,7 @@ from hrc_common import geometry
 from hrc_common.distance import min_distance, segment_distances
 from hrc_common.geometry import matrix_to_quat, quat_normalize, quat_to_matrix
 from hrc_common.memo import LastCall, last_call
+from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 from hrc_tool.robot import jaco2
 from hrc_tool.safety import ssm
 
@@ -110,3 +111,25 @@ def test_min_distance_tie_goes_to_the_first_pair_and_nan_is_reported():
     bad[0, 0, 0] = np.nan
     d, i, j = min_distance(robot, np.concatenate([hand, bad]))
     assert np.isnan(d) and (i, j) == (0, 1)
+
+
+def test_photo_guard_equals_footprint_distance_on_yawed_wps():
+    rng = np.random.default_rng(3)
+    p = ssm.SsmParams()
+    xyz = np.column_stack([rng.uniform(0.3, 0.6, 5), rng.uniform(-0.4, 0.4, 5), np.full(5, 0.02)])
+    yaw = rng.uniform(-np.pi, np.pi, 5)
+    m = ssm.SafetyMonitor(p)
+    m.set_workpieces(xyz, yaw)
+    n_blocked = 0
+    for k in range(300):
+        joints = np.full((N_JOINTS, 3), np.nan)
+        hands = rng.uniform([0.25, -0.45, 0.0], [0.65, 0.45, 0.4], size=(2, 3))
+        joints[JOINT_INDEX["left_hand"]], joints[JOINT_INDEX["right_hand"]] = hands
+        m.set_human(float(k), joints)
+        expected = tuple(j for j in range(5) if any(
+            h[2] - xyz[j, 2] <= p.photo_clearance_height_m
+            and ssm.footprint_distance(h[:2], xyz[j, :2], float(yaw[j]), p.wp_half_extent_m) <= p.photo_clearance_m
+            for h in hands))
+        assert m.blocked(float(k)) == expected
+        n_blocked += len(expected)
+    assert 30 < n_blocked < 1200                    # both outcomes exercised

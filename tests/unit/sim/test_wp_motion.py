@@ -88,6 +88,7 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[StationWorld]:
 def test_a_moved_wp_is_rendered_and_detected_at_its_new_pose(world: StationWorld):
     mover = WorkpieceMover(TABLE1)
     mover.start(0.0, "wp2", [0.50, -0.12, 0.02], quat_from_rpy(0, 0, math.radians(10)), 1.0)
+    tops = world.wp_top_positions()                 # kept by the world until a WP moves
     world.set_wp_pose(1, mover.pose(1, 1.0))
     xyz, quat = world.wp_poses()
     np.testing.assert_allclose(xyz[1], [0.50, -0.12, 0.02], atol=1e-12)
@@ -102,6 +103,7 @@ def test_a_moved_wp_is_rendered_and_detected_at_its_new_pose(world: StationWorld
     assert math.degrees(math.atan2(T_base_tag[1, 0], T_base_tag[0, 0])) == pytest.approx(10.0, abs=2.0)
     world.set_wp_pose(1, mover.pose(1, -1.0))    # back in place for the other tests
     np.testing.assert_allclose(world.wp_poses()[0], TABLE1.wp_positions(), atol=1e-12)
+    np.testing.assert_allclose(world.wp_top_positions(), tops, atol=1e-12)
 
 
 def test_the_photo_counts_only_over_the_true_wp():

@@ -15,6 +15,7 @@ import numpy as np
 
 from hrc_common.distance import min_distance
 from hrc_common.geometry import FloatArray
+from hrc_common.memo import LastCall
 from hrc_tool.safety.ssm import SafetyOutput, SsmParams, arm_segments, forearm_segments
 
 STILL_MPS = 0.001   # m/s: "still" (ISO/TS 15066 target of the issue: <= 1 mm/s inside S_p)
@@ -40,6 +41,8 @@ class SafetyStats:
     reasons: dict[str, int] = field(default_factory=dict)
     worst_inside: tuple[float, float, float, str] | None = None   # (speed m/s, separation m, S_0 m, reason) of the fastest inside
     _prev: FloatArray | None = None
+    # The noise-free forearms change at the participant's frame rate, not at every control step.
+    _true_forearms: LastCall = field(default_factory=lambda: LastCall(forearm_segments), repr=False, compare=False)
 
     @property
     def mean_hand_arm_m(self) -> float:
@@ -76,7 +79,7 @@ class SafetyStats:
         return speed
 
     def _add_truth(self, seg: FloatArray, speed: float, true_joints_base: FloatArray) -> None:
-        human = forearm_segments(true_joints_base)
+        human = self._true_forearms(true_joints_base)
         if human.shape[0]:
             p = self.params
             d = max(0.0, min_distance(seg, human)[0] - p.link_radius_m - p.forearm_radius_m)

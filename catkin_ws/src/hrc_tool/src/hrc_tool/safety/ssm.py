@@ -185,8 +185,12 @@ _arm_segments_memo = LastCall(_arm_segments)
 
 def footprint_distance(xy: FloatArray, centre_xy: FloatArray, yaw_rad: float, half_extent: tuple[float, float]) -> float:
     """Horizontal distance, m, from ``xy`` to a WP's rectangle footprint (0 inside)."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    dx, dy = float(xy[0] - centre_xy[0]), float(xy[1] - centre_xy[1])
+    return _footprint_distance(float(xy[0] - centre_xy[0]), float(xy[1] - centre_xy[1]), math.cos(yaw_rad),
+                               math.sin(yaw_rad), half_extent)
+
+
+def _footprint_distance(dx: float, dy: float, c: float, s: float, half_extent: tuple[float, float]) -> float:
+    """``footprint_distance`` from the offset (dx, dy) to the centre and the yaw's cosine and sine."""
     u, w = c * dx + s * dy, -s * dx + c * dy
     return math.hypot(max(abs(u) - half_extent[0], 0.0), max(abs(w) - half_extent[1], 0.0))
 
@@ -218,6 +222,7 @@ class SafetyMonitor:
     _human_s: float = -math.inf
     _wp_xyz: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     _wp_yaw: FloatArray = field(default_factory=lambda: np.zeros(0))
+    _wp_cos_sin: list[tuple[float, float]] = field(default_factory=list)   # of _wp_yaw, for the photo guard
 
     def set_twist(self, stamp_s: float, twist: ArrayLike) -> None:
         """The commanded twist; a NaN or wrong-length one raises InputError and the monitor holds zero
@@ -252,6 +257,7 @@ class SafetyMonitor:
             raise InputError(f"workpieces: {xyz_a.shape[0]} poses, but this session has {self._wp_xyz.shape[0]} WPs: "
                              "keeping the current ones")
         self._wp_xyz, self._wp_yaw = xyz_a.copy(), yaw.copy()
+        self._wp_cos_sin = [(math.cos(a), math.sin(a)) for a in yaw.tolist()]
 
     def reset_clock(self) -> None:
         """Forget every stamped input (the clock jumped back): zero until fresh inputs arrive."""
@@ -264,16 +270,16 @@ class SafetyMonitor:
         age = now - self._human_s
         if not (-FUTURE_TOLERANCE_S <= age <= self.params.hand_timeout_s) or self._human.shape[0] == 0:
             return tuple(range(n))
-        hands = self._human[:, 1, :]
+        hands = self._human[:, 1, :].tolist()
         # A stated distance, not grown by v_h * age: how fast the hand may come closer is SSM's business (the
         # arm is still while a photo is taken); this guard only keeps the robot off the WP the hand is on.
-        reach = self.params.photo_clearance_m
+        reach, height = self.params.photo_clearance_m, self.params.photo_clearance_height_m
+        half = self.params.wp_half_extent_m
         out = []
-        for j in range(n):
-            wp = self._wp_xyz[j]
-            if any(h[2] - wp[2] <= self.params.photo_clearance_height_m
-                   and footprint_distance(h[:2], wp[:2], float(self._wp_yaw[j]), self.params.wp_half_extent_m) <= reach
-                   for h in hands):
+        for j, (wx, wy, wz) in enumerate(self._wp_xyz.tolist()):
+            c, s = self._wp_cos_sin[j]
+            if any(hz - wz <= height and _footprint_distance(hx - wx, hy - wy, c, s, half) <= reach
+                   for hx, hy, hz in hands):
                 out.append(j)
         return tuple(out)
 

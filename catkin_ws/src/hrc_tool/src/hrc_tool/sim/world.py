@@ -123,6 +123,7 @@ class StationWorld:
         self.wp_bodies = []
         self.tag_bodies = []
         self._T_wp = []           # current T_base_wp of each WP (moved by set_wp_pose)
+        self._wp_tops: FloatArray | None = None   # wp_top_positions of _T_wp, None after a move
         self._T_wp_quad = []      # the tag quad body's frame in its WP's frame (fixed)
         for wp in s.workpieces:
             self.wp_bodies.append(add_box(self.client, wp.position_m, wp.size_m, wp.yaw_rad, WP_RGBA))
@@ -161,9 +162,12 @@ class StationWorld:
                 np.array([matrix_to_quat(T[:3, :3]) for T in self._T_wp]))
 
     def wp_top_positions(self) -> FloatArray:
-        """Ground-truth centres (n, 3) of the WPs' top faces in robot_base (where the photo looks)."""
-        return np.array([T[:3, 3] + T[:3, 2] * float(w.size_m[2]) / 2.0
-                         for T, w in zip(self._T_wp, self.scene.workpieces, strict=True)])
+        """Ground-truth centres (n, 3) of the WPs' top faces in robot_base (where the photo looks).
+        Kept until ``set_wp_pose`` moves a WP (the robot action asks every step)."""
+        if self._wp_tops is None:
+            self._wp_tops = np.array([T[:3, 3] + T[:3, 2] * float(w.size_m[2]) / 2.0
+                                      for T, w in zip(self._T_wp, self.scene.workpieces, strict=True)])
+        return self._wp_tops.copy()
 
     def wp_pose(self, i: int) -> FloatArray:
         """Ground-truth ``T_base_wp`` (4, 4) of WP ``i``."""
@@ -175,6 +179,7 @@ class StationWorld:
         if np.array_equal(T, self._T_wp[i]):
             return
         self._T_wp[i] = T.copy()
+        self._wp_tops = None
         for body, T_body in ((self.wp_bodies[i], T), (self.tag_bodies[i], T @ self._T_wp_quad[i])):
             p.resetBasePositionAndOrientation(body, _xyz(T_body[:3, 3]), [float(v) for v in matrix_to_quat(T_body[:3, :3])],
                                               physicsClientId=self.client)
