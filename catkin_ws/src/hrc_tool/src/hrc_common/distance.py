@@ -91,39 +91,35 @@ _Prepared = tuple[float, float, float, float, float, float, float]
 def _prepared(p0: list[float], p1: list[float]) -> _Prepared:
     """A segment as (start x y z, direction x y z, squared length), the per-segment part of the pair rule."""
     dx, dy, dz = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
-    return p0[0], p0[1], p0[2], dx, dy, dz, _dot(dx, dy, dz, dx, dy, dz)
-
-
-def _dot(ux: float, uy: float, uz: float, vx: float, vy: float, vz: float) -> float:
-    # numpy's einsum sums a 3-element product as (x + z) + y: the same order, so the same bits.
-    return (ux * vx + uz * vz) + uy * vy
-
-
-def _clip01(x: float) -> float:
-    return min(max(x, 0.0), 1.0)
+    return p0[0], p0[1], p0[2], dx, dy, dz, (dx * dx + dz * dz) + dy * dy
 
 
 def _pair_distance(p: _Prepared, q: _Prepared) -> float:
-    """``segment_distances``'s rule for one pair, operation for operation (dot products in einsum's order, the
-    norm in np.linalg.norm's)."""
+    """``segment_distances``'s rule for one pair, operation for operation. Its dot products are summed as
+    numpy's einsum sums three products, (x + z) + y, and the gap's norm as np.linalg.norm does, x + y + z;
+    the clamps to [0, 1] are written out (this runs ~30,000 times a lockstep session)."""
     px, py, pz, d1x, d1y, d1z, a = p
     qx, qy, qz, d2x, d2y, d2z, e = q
     rx, ry, rz = px - qx, py - qy, pz - qz
-    f = _dot(d2x, d2y, d2z, rx, ry, rz)
-    c = _dot(d1x, d1y, d1z, rx, ry, rz)
-    b = _dot(d1x, d1y, d1z, d2x, d2y, d2z)
+    f = (d2x * rx + d2z * rz) + d2y * ry
+    c = (d1x * rx + d1z * rz) + d1y * ry
     a_ok, e_ok = a > _EPS, e > _EPS
-    a_safe, e_safe = (a if a_ok else 1.0), (e if e_ok else 1.0)
     if not a_ok:
-        s, t = 0.0, (_clip01(f / e_safe) if e_ok else 0.0)
+        s = 0.0
+        t = min(max(f / e, 0.0), 1.0) if e_ok else 0.0
     elif not e_ok:
-        s, t = _clip01(-c / a_safe), 0.0
+        s, t = min(max(-c / a, 0.0), 1.0), 0.0
     else:
+        b = (d1x * d2x + d1z * d2z) + d1y * d2y
         denom = a * e - b * b
-        general = _clip01((b * f - c * e) / (denom if denom > 0 else 1.0)) if denom > _EPS * a * e else 0.0
-        t = (b * general + f) / e_safe
-        s = _clip01(-c / a_safe) if t < 0.0 else (_clip01((b - c) / a_safe) if t > 1.0 else general)
-        t = _clip01(t)
+        general = min(max((b * f - c * e) / (denom if denom > 0 else 1.0), 0.0), 1.0) if denom > _EPS * a * e else 0.0
+        t = (b * general + f) / e
+        if t < 0.0:
+            s, t = min(max(-c / a, 0.0), 1.0), 0.0
+        elif t > 1.0:
+            s, t = min(max((b - c) / a, 0.0), 1.0), 1.0
+        else:
+            s = general
     gx = px + s * d1x - (qx + t * d2x)
     gy = py + s * d1y - (qy + t * d2y)
     gz = pz + s * d1z - (qz + t * d2z)

@@ -146,7 +146,7 @@ class PossibleRobotGoals:
         idle = {j: (now - self._idle_since[j]) if (not self._running[j] and np.isfinite(self._idle_since[j])) else 0.0
                 for j in robot}
         out = [j for j in robot if self._counted[j] >= min_dwell_s and idle[j] >= after_s]
-        if robot and not self.state().possible and not np.all(self._done):
+        if robot and not self._possible() and not np.all(self._done):
             longest = after_s + max(float(self._t_min[j]) for j in robot)
             human_idle = self._first_step is not None and now - max(self._last_confident, self._first_step) >= longest
             if human_idle and all(idle[j] >= longest for j in robot):
@@ -193,15 +193,18 @@ class PossibleRobotGoals:
                 self._idle_since[j] = now
         return self.state()
 
+    def _possible(self) -> tuple[int, ...]:
+        """The WPs neither done nor under a robot constraint, in index order (one array pass: every cycle asks)."""
+        return tuple(int(j) for j in np.flatnonzero(~self._done & (self._tpc != ROBOT_CONSTRAINT)))
+
     def hold(self, now: float) -> GoalState:
         """A cycle without a usable belief (stale or invalid): timers neither advance nor reset."""
         self._last_step = now
         return self.state()
 
     def state(self) -> GoalState:
-        possible = tuple(int(j) for j in range(self.n_wp) if not self._done[j] and self._tpc[j] != ROBOT_CONSTRAINT)
         return GoalState(
-            possible=possible,
+            possible=self._possible(),
             constraints=self._tpc.copy(),
             timers_s=self._timers.copy(),
             done=self._done.copy(),
