@@ -22,7 +22,7 @@ from hrc_tool.human.playback import ParticipantSource, PlaybackSource
 from hrc_tool.human.population import make_participant, participant_scene, population_from_config, scale_task_times
 from hrc_tool.human.session_file import SkeletonSession
 from hrc_tool.human.skeleton import JOINT_INDEX, LEFT_HAND, N_JOINTS, NOT_TRACKED, RIGHT_HAND, TRACKED, SkeletonFrame
-from hrc_tool.human.tracking import forearm_quaternion, process_frame
+from hrc_tool.human.tracking import forearm_quaternion, process_frame, track_frame
 
 ROOT = Path(__file__).resolve().parents[2]
 PKG = ROOT / "catkin_ws/src/hrc_tool"
@@ -80,6 +80,16 @@ def test_lost_hands_give_no_hand_and_nan_joints() -> None:
     assert hand is None
     np.testing.assert_array_equal(quat, [0.0, 0.0, 0.0, 1.0])
     assert any("NaN" in p for p in problems)
+
+
+def test_track_frame_is_process_frame_without_orientation_and_problems() -> None:
+    for frame in (frame_with_hands([0.3, 0.4, 0.0], [0.6, 0.0, 0.0]),
+                  frame_with_hands([0.3, 0.4, 0.0], [0.6, 0.0, 0.0], left_state=NOT_TRACKED)):
+        joints, hand = track_frame(frame, T_BASE_TRACKER, robot_xyz=[1.0, 0.0, 0.0])
+        joints_ref, hand_ref, _, _ = process_frame(frame, T_BASE_TRACKER, robot_xyz=[1.0, 0.0, 0.0])
+        np.testing.assert_array_equal(joints, joints_ref)
+        assert hand is not None and hand_ref is not None and hand.side == hand_ref.side == "right"
+        np.testing.assert_array_equal(hand.xyz_base, hand_ref.xyz_base)
 
 
 def test_forearm_quaternion() -> None:

@@ -36,7 +36,7 @@ from hrc_tool.experiment.session_log import SessionLog, SessionSummary
 from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.human.population import make_participant, participant_scene
 from hrc_tool.human.skeleton import TRACKER_RATE_HZ
-from hrc_tool.human.tracking import process_frame
+from hrc_tool.human.tracking import track_frame
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, scene_goal_poses
 from hrc_tool.safety.ssm import SafetyMonitor, SsmParams
 from hrc_tool.sim.arm import ArmParams
@@ -196,7 +196,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
     # Until the controller is ready (wait_for_tool) the participant rests at home, as skeleton_playback
     # holds it: the tracker still sees that resting body, so the tool gets hand samples.
     rest = copy.deepcopy(participant).step(frame_dt)
-    rest_joints, rest_hand, _, _ = process_frame(rest.frame, T_base_tracker)
+    rest_joints, rest_hand = track_frame(rest.frame, T_base_tracker)
     started = not wait_for_tool
     start_s = 0.0
     truth = rest.true_joints_xyz
@@ -244,7 +244,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
                 if str(e.kind) == "task_completed":   # announced (human/task_done): Algorithm 2's only human input
                     task_done.append(e.wp)
                     n_human_done += 1
-            tracked, hand, _, _ = process_frame(step.frame, T_base_tracker)
+            tracked, hand = track_frame(step.frame, T_base_tracker)
             if monitor is not None and not (step.held and not step.finished):
                 monitor.set_human(float(next_frame), tracked)
             true_hand = closest_hand(step.true_joints_xyz)

@@ -87,6 +87,16 @@ def forearm_quaternion(elbow_xyz: FloatArray, hand_xyz: FloatArray) -> FloatArra
     return matrix_to_quat(np.column_stack([x, y, z]))
 
 
+def track_frame(frame: SkeletonFrame, T_base_tracker: FloatArray, robot_xyz: ArrayLike = (0.0, 0.0, 0.0),
+                min_state: int = INFERRED) -> tuple[FloatArray, HandChoice | None]:
+    """(joints_base, closest hand or None) of one tracker frame: ``process_frame`` without the hand's
+    orientation and the problems, for a caller that uses neither (the lockstep station, 30 times a second)."""
+    usable = frame.usable(min_state)
+    joints_base = transform_points(T_base_tracker, frame.positions_m)
+    joints_base[~usable] = np.nan
+    return joints_base, select_closest_hand(frame, T_base_tracker, robot_xyz, min_state)
+
+
 def process_frame(
     frame: SkeletonFrame,
     T_base_tracker: FloatArray,
@@ -94,10 +104,7 @@ def process_frame(
     min_state: int = INFERRED,
 ) -> tuple[FloatArray, HandChoice | None, FloatArray, tuple[str, ...]]:
     """(joints_base, closest hand or None, hand quaternion, problems) of one tracker frame."""
-    usable = frame.usable(min_state)
-    joints_base = transform_points(T_base_tracker, frame.positions_m)
-    joints_base[~usable] = np.nan
-    hand = select_closest_hand(frame, T_base_tracker, robot_xyz, min_state)
+    joints_base, hand = track_frame(frame, T_base_tracker, robot_xyz, min_state)
     quat = IDENTITY_QUAT.copy()
     if hand is not None:
         elbow = joints_base[JOINT_INDEX[f"{hand.side}_elbow"]]
