@@ -86,16 +86,21 @@ def _reference(robot, human):
 
 
 def test_min_distance_scalar_path_equals_the_vectorised_rule():
+    # Bit-identical on this machine (the same operations in the same order); a tolerance across CPUs.
     rng = np.random.default_rng(7)
     for k in range(2000):
         robot = rng.normal(size=(int(rng.integers(1, 8)), 2, 3)) * rng.choice([0.01, 0.3, 1.0])
         human = rng.normal(size=(int(rng.integers(1, 3)), 2, 3)) * 0.5
-        if k % 4 == 1:
+        if k % 6 == 1:
             human[:, 1] = human[:, 0]                                    # hands as points
-        elif k % 4 == 2:
+        elif k % 6 == 2:
             robot[0, 1] = robot[0, 0]                                    # a degenerate link
-        elif k % 4 == 3:
+        elif k % 6 == 3:
             human[0] = robot[0] + 0.05                                   # parallel to a link
+        elif k % 6 == 4:
+            robot[-1], human = robot[0], np.concatenate([human, human])  # exact ties: the first pair wins
+        elif k % 6 == 5:
+            robot, human = np.round(robot, 1), np.round(human, 1)       # on a grid: many equal distances
         d, i, j = min_distance(robot, human)
         d_ref, i_ref, j_ref = _reference(robot, human)
         assert d == pytest.approx(d_ref, rel=1e-12, abs=1e-15)

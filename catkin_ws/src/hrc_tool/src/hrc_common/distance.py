@@ -67,39 +67,58 @@ def min_distance(robot: FloatArray, human: FloatArray) -> tuple[float, int, int]
     """Smallest distance between any robot segment and any human segment: (distance m, robot index,
     human index). ``robot`` and ``human`` have shape (n, 2, 3); inf and (-1, -1) when either is empty.
 
-    The same arithmetic as ``segment_distances`` (same operations in the same order, so the same bits), on
-    Python floats: for the few segments of an arm and two forearms that is several times cheaper than the
-    array path's per-call overhead. Ties go to the first pair in (robot, human) order, as ``np.argmin``."""
+    The same result, to the bit, as ``segment_distances`` over all pairs and ``np.argmin`` (ties to the first
+    pair in (robot, human) order; non-finite input takes that path). On Python floats, the pair rule with the
+    array path's operations in its order, which for an arm and two forearms is several times cheaper than the
+    array path's per-call overhead; the robot's segments from the last (the EE's, usually the nearest) so that
+    a pair whose bounding spheres are already farther apart than the best distance so far can be skipped."""
     if robot.shape[0] == 0 or human.shape[0] == 0:
         return float("inf"), -1, -1
     best, bi, bj = math.inf, -1, -1
     hs = [_prepared(q0, q1) for q0, q1 in np.asarray(human, dtype=float).tolist()]
-    for i, (p0, p1) in enumerate(np.asarray(robot, dtype=float).tolist()):
-        pp = _prepared(p0, p1)
+    rs = np.asarray(robot, dtype=float).tolist()
+    for i in range(len(rs) - 1, -1, -1):
+        pp = _prepared(*rs[i])
         for j, qq in enumerate(hs):
+            if bi >= 0:
+                # |centre - centre| - both half-lengths bounds the pair's distance from below; the relative
+                # margin covers this bound's rounding, so a skipped pair is certainly farther than ``best``.
+                cx, cy, cz = pp[7] - qq[7], pp[8] - qq[8], pp[9] - qq[9]
+                reach = (pp[10] + qq[10] + best) * (1.0 + 1e-9) + 1e-12
+                if cx * cx + cy * cy + cz * cz > reach * reach:
+                    continue
             d = _pair_distance(pp, qq)
-            if d < best or bi < 0 or d != d:
+            if d != d:   # NaN (non-finite input): the array path's answer
+                return _min_distance_arrays(robot, human)
+            if d < best or (d == best and i < bi) or bi < 0:
                 best, bi, bj = d, i, j
-                if d != d:   # NaN (non-finite input): np.argmin's first NaN
-                    return best, bi, bj
     return best, bi, bj
 
 
-_Prepared = tuple[float, float, float, float, float, float, float]
+def _min_distance_arrays(robot: FloatArray, human: FloatArray) -> tuple[float, int, int]:
+    d = segment_distances(robot[:, None, 0], robot[:, None, 1], human[None, :, 0], human[None, :, 1])
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    return float(d[i, j]), int(i), int(j)
+
+
+_Prepared = tuple[float, float, float, float, float, float, float, float, float, float, float]
 
 
 def _prepared(p0: list[float], p1: list[float]) -> _Prepared:
-    """A segment as (start x y z, direction x y z, squared length), the per-segment part of the pair rule."""
+    """A segment as (start x y z, direction x y z, squared length, centre x y z, half-length): the
+    per-segment part of the pair rule and of the bounding-sphere test."""
     dx, dy, dz = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
-    return p0[0], p0[1], p0[2], dx, dy, dz, (dx * dx + dz * dz) + dy * dy
+    a = (dx * dx + dz * dz) + dy * dy
+    return (p0[0], p0[1], p0[2], dx, dy, dz, a, p0[0] + 0.5 * dx, p0[1] + 0.5 * dy, p0[2] + 0.5 * dz,
+            0.5 * math.sqrt(a))
 
 
 def _pair_distance(p: _Prepared, q: _Prepared) -> float:
     """``segment_distances``'s rule for one pair, operation for operation. Its dot products are summed as
     numpy's einsum sums three products, (x + z) + y, and the gap's norm as np.linalg.norm does, x + y + z;
     the clamps to [0, 1] are written out (this runs ~30,000 times a lockstep session)."""
-    px, py, pz, d1x, d1y, d1z, a = p
-    qx, qy, qz, d2x, d2y, d2z, e = q
+    px, py, pz, d1x, d1y, d1z, a = p[:7]
+    qx, qy, qz, d2x, d2y, d2z, e = q[:7]
     rx, ry, rz = px - qx, py - qy, pz - qz
     f = (d2x * rx + d2z * rz) + d2y * ry
     c = (d1x * rx + d1z * rz) + d1y * ry
