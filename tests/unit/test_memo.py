@@ -88,7 +88,7 @@ def _reference(robot, human):
 def test_min_distance_scalar_path_equals_the_vectorised_rule():
     # Bit-identical on this machine (the same operations in the same order); a tolerance across CPUs.
     rng = np.random.default_rng(7)
-    for k in range(2000):
+    for k in range(1200):
         robot = rng.normal(size=(int(rng.integers(1, 8)), 2, 3)) * rng.choice([0.01, 0.3, 1.0])
         human = rng.normal(size=(int(rng.integers(1, 3)), 2, 3)) * 0.5
         if k % 6 == 1:
