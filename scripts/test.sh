@@ -6,8 +6,8 @@ cd "$ROOT"
 ruff check .
 mypy   # [tool.mypy] in pyproject.toml: every source tree, strict on hrc_common and the tool's cores
 # Hypothesis with a fixed seed and no example database, so that CI and local runs see the same examples.
-# Two pytest-xdist workers by default (the suite is about half live tests that leave a core idle);
+# Two pytest-xdist workers by default (run in one process, the suite is mostly live tests that leave a core idle);
 # HRC_TEST_WORKERS=0 runs in one process, as before (e.g. to debug a test with -s or pdb).
-# worksteal: an idle worker takes half of the other's queue, so the run does not end on one long test.
+# The live tests go first, longest first (tests/conftest.py), dealt to whichever worker is free.
 workers="${HRC_TEST_WORKERS:-2}"
-python -m pytest -n "$workers" --dist worksteal --hypothesis-profile=ci --durations=25 "$@"
+python -m pytest -n "$workers" --dist load --hypothesis-profile=ci --durations=25 "$@"

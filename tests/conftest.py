@@ -22,14 +22,31 @@ settings.register_profile("ci", derandomize=True, database=None, print_blob=True
 settings.register_profile("long", derandomize=False, database=None, print_blob=True, deadline=None)
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Live (integration) tests first, each group in its collected order.
+# The live test modules, longest first (their total time in a one-process run, 2026-12-16: the study and
+# station sessions 3-6 min each, the equivalence and bag replays ~2-3, the rest under one). A scheduling
+# hint only: a module not listed runs after these, and an error here costs time, not correctness.
+LONGEST_FIRST = ("test_study_modes", "test_station", "test_tool_core_equivalence", "test_bags", "test_human_nodes",
+                 "test_perception_node", "test_tool_graph", "test_fault_campaign", "test_wp_move")
+# The unit modules with lockstep sessions in them (20-80 s), ahead of the other unit tests.
+UNIT_LONGEST_FIRST = ("test_study", "test_station_lockstep", "test_hard_participant")
 
-    They are the long ones (a roscore and real nodes, 10-140 s each): started first, the unit tests fill in
-    around them and the run does not end on one long test with the other worker idle. Every xdist worker
-    collects the same order, which the scheduler requires.
+
+def _run_order(item: pytest.Item) -> tuple[int, int]:
+    live = "integration" in item.path.parts
+    order = LONGEST_FIRST if live else UNIT_LONGEST_FIRST
+    module = item.path.stem
+    return (0 if live else 1, order.index(module) if module in order else len(order))
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Live (integration) tests first, the longest modules first, each module in its collected order.
+
+    scripts/test.sh deals them to two pytest-xdist workers (--dist load: the first quarter of the list round
+    robin, then one test at a time to whichever worker is free), so the long live sessions start early, side by
+    side, and the unit tests fill in at the end: the run does not end on one long test with a worker idle.
+    Every worker collects the same order, as the scheduler requires (the sort is stable).
     """
-    items.sort(key=lambda item: 0 if "integration" in item.path.parts else 1)
+    items.sort(key=_run_order)
 
 
 def pytest_configure(config: pytest.Config) -> None:
