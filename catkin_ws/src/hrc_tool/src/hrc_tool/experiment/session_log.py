@@ -164,10 +164,10 @@ class SessionLog:
 
     def ee(self, now: float, xyz: ArrayLike, quat: ArrayLike = (0.0, 0.0, 0.0, 1.0)) -> None:
         """An EE sample (robot_base position, unit quaternion xyzw): the robot's motion and the distances."""
-        p, q = validation.poses("EE pose", np.asarray(xyz, dtype=float)[None, :], np.asarray(quat, dtype=float)[None, :])
+        p, q = validation.pose("EE pose", xyz, quat)  # one pose, scalar checks: this runs every 10 ms step
         if self._ee and now < self._ee[-1][0]:
             return
-        self._ee.append((float(now), *map(float, p[0]), *map(float, q[0])))  # type: ignore[arg-type]
+        self._ee.append((float(now), *map(float, p), *map(float, q)))  # type: ignore[arg-type]
 
     def hand(self, now: float, xyz: ArrayLike, truth: bool = False) -> None:
         """A hand sample: the tracked hand (/human/hand_pose), or with ``truth`` the noise-free one."""

@@ -96,6 +96,7 @@ class ArmController:
         self.command: FloatArray = np.zeros(6)
         self.command_time = -np.inf
         self.joint_goal: FloatArray | None = None
+        self._limits_of: tuple[jaco2.Jaco2Params, ArmParams, jaco2.Jaco2Params] | None = None
 
     def set_command(self, now: float, values: ArrayLike) -> FloatArray:
         """Accept a twist command at ``now``; raises InputError (and forgets the previous command, so the
@@ -146,8 +147,14 @@ class ArmController:
         return jaco2.clip_twist(self.command, self._limits()), ""
 
     def _limits(self) -> jaco2.Jaco2Params:
-        return replace(self.arm, linear_speed_limit_mps=self.params.max_linear_mps,
-                       angular_speed_limit_radps=self.params.max_angular_radps)
+        """The arm's parameters with this controller's Cartesian limits; built once per (arm, params) pair
+        (both frozen; a dataclass replace() per 10 ms step was ~3 % of a lockstep session)."""
+        cached = self._limits_of
+        if cached is None or cached[0] is not self.arm or cached[1] is not self.params:
+            limits = replace(self.arm, linear_speed_limit_mps=self.params.max_linear_mps,
+                             angular_speed_limit_radps=self.params.max_angular_radps)
+            cached = self._limits_of = (self.arm, self.params, limits)
+        return cached[2]
 
     def step(self, now: float, stop: bool = False, hold: bool = False) -> ArmStep:
         if self.joint_goal is not None:
