@@ -39,6 +39,7 @@ Parameters are in seconds and metres, so 20 Hz and 30 Hz trackers give the same 
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -146,8 +147,9 @@ class _Reach:
 
 
 def log_normalize(log_w: FloatArray) -> FloatArray:
-    m = float(np.max(log_w))
-    return log_w - (m + float(np.log(np.sum(np.exp(log_w - m)))))
+    """log_w - log(sum(exp(log_w))), shifted by the maximum (array methods: this runs several times a sample)."""
+    m = float(log_w.max())
+    return log_w - (m + math.log(float(np.exp(log_w - m).sum())))
 
 
 class GoalPredictor:
@@ -156,9 +158,19 @@ class GoalPredictor:
     def __init__(self, params: PredictionParams, wp_positions: FloatArray, log_prior: FloatArray | None = None,
                  wp_yaw: FloatArray | None = None) -> None:
         self.params = params
+        hx, hy = params.goal_half_extent_m
+        self._lo, self._hi = np.array([[-hx], [-hy]]), np.array([[hx], [hy]])
+        self._log_outlier = float(np.log(params.heading_outlier))
         self._goals: FloatArray = np.zeros((0, 3))
         self._log_prior: FloatArray = np.zeros(0)
-        self._axes: FloatArray = np.zeros((0, 2, 2))
+        # Per scene (set_workpieces), laid out for the per-sample vector math: WP centres xy as (2, N), z (N,),
+        # the yaw's cos on both rows and sin as (+s, -s) (see _region_xy), the "none"-extended log prior.
+        self._goals_xy: FloatArray = np.zeros((2, 0))
+        self._goals_z: FloatArray = np.zeros(0)
+        self._cos2: FloatArray = np.zeros((2, 0))
+        self._sin2: FloatArray = np.zeros((2, 0))
+        self._prior_ext: FloatArray = np.zeros(1)
+        self._mix_cache: tuple[float, float, float] = (math.nan, 0.0, 0.0)   # dt -> (log(1 - mix), log(mix))
         self._seq = 0  # valid samples over the predictor's life (not reset with the reach)
         self._log_belief: FloatArray | None = None   # carry_belief: the recursive belief (without heading)
         self._last_dist: FloatArray | None = None
@@ -184,7 +196,11 @@ class GoalPredictor:
         self._goals = goals.copy()
         self._log_prior = log_normalize(prior)
         c, s = np.cos(yaw), np.sin(yaw)
-        self._axes = np.stack([np.stack([c, s], axis=1), np.stack([-s, c], axis=1)], axis=1)  # (N, 2 axes, xy)
+        self._goals_xy = np.ascontiguousarray(goals[:, :2].T)
+        self._goals_z = goals[:, 2].copy()
+        self._cos2 = np.stack([c, c])
+        self._sin2 = np.stack([s, -s])
+        self._prior_ext = self._log_prior_ext()
         if changed_count:
             self.reset()
         elif self._log_belief is not None and self._last_q is not None:
@@ -204,21 +220,35 @@ class GoalPredictor:
 
     def region_points(self, q: FloatArray) -> FloatArray:
         """(N, 3): the point of each WP region nearest to q (the WP centre for point goals)."""
+        return np.column_stack([self._region_xy(q).T, self._goals_z])
+
+    def _region_xy(self, q: FloatArray) -> FloatArray:
+        """(2, N): x and y of each WP region's point nearest to q. With the WP axes u = (c, s), v = (-s, c),
+        q's offset r from the centre is (u.r, v.r) = (c rx + s ry, c ry - s rx) in WP coordinates, clipped to
+        the half extents, and back in xy (c lx - s ly, c ly + s lx): rows of (2, N) arrays with the second
+        operand's rows swapped, so one pass serves both coordinates."""
         hx, hy = self.params.goal_half_extent_m
-        rel = q[:2] - self._goals[:, :2]
-        local = np.einsum("nab,nb->na", self._axes, rel)
-        local = np.clip(local, [-hx, -hy], [hx, hy])
-        out = self._goals.copy()
-        out[:, :2] += np.einsum("nab,na->nb", self._axes, local)
+        if hx == 0.0 and hy == 0.0:
+            return self._goals_xy   # point goals
+        rel = q[:2, None] - self._goals_xy
+        local = self._cos2 * rel + self._sin2 * rel[::-1]
+        local = np.minimum(np.maximum(local, self._lo), self._hi)
+        out: FloatArray = self._goals_xy + (self._cos2 * local - self._sin2 * local[::-1])
         return out
 
-    def _in_footprint(self, q: FloatArray, wp: int) -> bool:
+    def _in_footprint(self, q: FloatArray, wp: int, region_xy: FloatArray | None = None) -> bool:
         """The hand is over WP ``wp``'s footprint (xy, within FOOTPRINT_MARGIN_M of its edge)."""
-        gap = self.region_points(q)[wp, :2] - q[:2]
-        return bool(np.linalg.norm(gap) <= FOOTPRINT_MARGIN_M)
+        xy = self._region_xy(q) if region_xy is None else region_xy
+        return math.hypot(float(xy[0, wp]) - float(q[0]), float(xy[1, wp]) - float(q[1])) <= FOOTPRINT_MARGIN_M
 
-    def _region_distance(self, q: FloatArray) -> FloatArray:
-        return np.asarray(np.linalg.norm(self.region_points(q) - q, axis=1))
+    def _region_distance(self, q: FloatArray, region_xy: FloatArray | None = None) -> FloatArray:
+        """(N,): distance from q to each WP region (``region_xy``: _region_xy(q), when already computed)."""
+        xy = self._region_xy(q) if region_xy is None else region_xy
+        gap = xy - q[:2, None]
+        gap *= gap
+        dz = self._goals_z - q[2]
+        dist: FloatArray = np.sqrt(gap[0] + gap[1] + dz * dz)
+        return dist
 
     def update(self, now: float, hand_xyz: FloatArray) -> Belief:
         """Fold in one hand sample taken at `now` (s); returns the belief after it."""
@@ -249,15 +279,16 @@ class GoalPredictor:
         assert self._last_q is not None
         speed = self._speed(now, q)
         slow = speed < p.rest_speed_mps
-        dist_q = self._region_distance(q) if p.carry_belief else np.linalg.norm(self._goals - q, axis=1)
-        nearest = int(np.argmin(dist_q))
-        in_region = dist_q[nearest] < p.goal_radius_m
+        region_xy = self._region_xy(q) if p.carry_belief else self._goals_xy   # point goals without carry_belief
+        dist_q = self._region_distance(q, region_xy)
+        nearest = int(dist_q.argmin())
+        in_region = bool(dist_q[nearest] < p.goal_radius_m)
 
         # Rest detection and re-anchoring of the start point S.
         if self._rest_point is not None:
-            if np.linalg.norm(q - self._rest_point) <= p.leave_radius_m:
+            if _norm3(q - self._rest_point) <= p.leave_radius_m:
                 self._rest_point += 0.05 * (q - self._rest_point)
-            elif p.carry_belief and self._rest_goal >= 0 and self._in_footprint(q, self._rest_goal):
+            elif p.carry_belief and self._rest_goal >= 0 and self._in_footprint(q, self._rest_goal, region_xy):
                 self._rest_point = q.copy()  # working motion over the same WP: not a new reach
             else:
                 self._reanchor(now)
@@ -271,17 +302,23 @@ class GoalPredictor:
             self._slow_since = None
 
         reach = self._reach
-        reach.path_length_m += float(np.linalg.norm(q - self._last_q))
+        reach.path_length_m += _norm3(q - self._last_q)
         working_speed = p.work_speed_mps if (p.carry_belief and p.work_speed_mps > 0) else p.rest_speed_mps
-        at_goal = np.zeros(self.n_goals, dtype=bool)
-        if speed < working_speed and in_region:
-            at_goal[nearest] = True
+        at_goal = nearest if (speed < working_speed and in_region) else -1   # the WP being worked on, or -1
         if p.carry_belief:
             resting_away = slow and self._rest_point is not None and self._rest_goal < 0
-            q_ev = q if p.evidence_window in (0, p.filter_window) else self._median(p.evidence_window)
-            log_p = self._recursive(q_ev, self._region_distance(q_ev), at_goal, min(dt, p.max_step_s), resting_away)
+            if p.evidence_window in (0, p.filter_window):
+                q_ev, xy_ev, dist_ev = q, region_xy, dist_q
+            else:
+                q_ev = self._median(p.evidence_window)
+                xy_ev = self._region_xy(q_ev)
+                dist_ev = self._region_distance(q_ev, xy_ev)
+            log_p = self._recursive(q_ev, dist_ev, at_goal, min(dt, p.max_step_s), resting_away, xy_ev)
         else:
-            reach.time_away_s = reach.time_away_s + np.where(at_goal, 0.0, dt)
+            away = np.full(self.n_goals, dt)
+            if at_goal >= 0:
+                away[at_goal] = 0.0
+            reach.time_away_s = reach.time_away_s + away
             log_p = self._log_posterior(q, dist_q)
         self._last_q = q
         self._last_time = now
@@ -291,7 +328,7 @@ class GoalPredictor:
         return Belief(
             probabilities=probs,
             log_probabilities=log_p,
-            most_likely=int(np.argmax(probs)),
+            most_likely=int(probs.argmax()),
             new_reach=new_reach,
             start_point=reach.start.copy(),
             hand=q.copy(),
@@ -300,8 +337,16 @@ class GoalPredictor:
 
     def _median(self, window: int) -> FloatArray:
         """Component-wise median of the last ``window`` raw samples (fewer right after a start)."""
-        last = list(self._raw)[-int(window):]
-        return last[0] if len(last) == 1 else np.asarray(np.median(np.asarray(last), axis=0))
+        raw = self._raw
+        if window == 1 or len(raw) == 1:
+            return raw[-1]
+        last = np.array(raw if len(raw) <= window else list(raw)[-int(window):])
+        # np.median's own result (the middle sorted sample, or the mean of the two middle ones), without its
+        # general-purpose overhead: sort each component and pick.
+        last.sort(axis=0)
+        half = last.shape[0] // 2
+        median: FloatArray = last[half] if last.shape[0] % 2 else (last[half - 1] + last[half]) / 2.0
+        return median
 
     def _reanchor(self, now: float) -> None:
         """A new reach from the rest point: S = the rest point, and a new choice of goal (evidence from S,
@@ -320,40 +365,53 @@ class GoalPredictor:
         t0, q0 = self._track[0]
         if now - t0 <= 0:
             return 0.0
-        return float(np.linalg.norm(q - q0) / (now - t0))
+        return _norm3(q - q0) / (now - t0)
 
-    def _recursive(self, q: FloatArray, dist_q: FloatArray, at_goal: FloatArray, dt: float,
-                   resting_away: bool = False) -> FloatArray:
+    def _recursive(self, q: FloatArray, dist_q: FloatArray, at_goal: int, dt: float,
+                   resting_away: bool = False, region_xy: FloatArray | None = None) -> FloatArray:
         """carry_belief: fold this sample's evidence into the running belief; returns it with the heading term.
 
         The running belief has one hypothesis more than there are WPs: "none of them" (the hand going home
         or to a tool), prior ``none_prior``, which gains no progress, no dwell and only the heading floor.
-        Its mass is spread evenly over the WPs in the output: "don't know" rather than a confident wrong WP."""
+        Its mass is spread evenly over the WPs in the output: "don't know" rather than a confident wrong WP.
+        ``at_goal``: the WP the hand is working on (dwell evidence), -1 for none."""
         p = self.params
         n = self.n_goals
-        prior = self._log_prior_ext()
+        prior = self._prior_ext
         if self._log_belief is None or self._last_dist is None:
             self._log_belief = prior.copy()
             if self._last_dist is None:
                 self._last_dist = dist_q
         log_b = self._log_belief
         if p.switch_rate_hz > 0 and dt > 0:
-            mix = 1.0 - float(np.exp(-p.switch_rate_hz * dt))
-            log_b = np.logaddexp(np.log1p(-mix) + log_b, np.log(mix) + prior)
-        evidence = np.zeros(n + 1)
-        evidence[:n] = p.beta * (self._last_dist - dist_q) + p.beta * p.time_cost_mps * dt * at_goal
-        self._log_belief = log_normalize(log_b + evidence)
+            cached_dt, log_stay, log_mix = self._mix_cache
+            if dt != cached_dt:   # the sample interval rarely changes: its two logs once per interval
+                mix = 1.0 - float(np.exp(-p.switch_rate_hz * dt))
+                log_stay, log_mix = float(np.log1p(-mix)), float(np.log(mix))
+                self._mix_cache = (dt, log_stay, log_mix)
+            log_b = np.logaddexp(log_stay + log_b, log_mix + prior)
+        else:
+            log_b = log_b.copy()
+        # The evidence: progress towards each WP region, plus the dwell term for the WP worked on ("none"
+        # gains neither).
+        log_b[:n] += p.beta * (self._last_dist - dist_q)
+        if at_goal >= 0:
+            log_b[at_goal] += p.beta * p.time_cost_mps * dt
+        self._log_belief = log_normalize(log_b)
         self._last_dist = dist_q
         out = self._log_belief
         if p.heading_sd_rad > 0 and not resting_away:
             # The heading is a cue of a reach in progress or ended at a WP: for a hand resting away from
             # every WP (home) it is old news, and the belief should relax to the prior.
-            heading = np.zeros(n + 1)
-            heading[:n], heading[n] = self._heading(q)
-            out = log_normalize(out + heading)
+            heading, heading_none = self._heading(q, region_xy)
+            if heading is not None:   # None: too close to S for a heading (the term is zero)
+                out = out.copy()
+                out[:n] += heading
+                out[n] += heading_none
+                out = log_normalize(out)
         if p.none_prior <= 0:
             return out[:n]
-        return log_normalize(np.logaddexp(out[:n], out[n] - np.log(n)))
+        return log_normalize(np.logaddexp(out[:n], out[n] - math.log(n)))
 
     def _log_prior_ext(self) -> FloatArray:
         """The WP prior with the "none" hypothesis appended (log; -inf share for none_prior 0)."""
@@ -362,26 +420,32 @@ class GoalPredictor:
             return np.append(self._log_prior, -np.inf)
         return np.append(self._log_prior + np.log1p(-none), np.log(none))
 
-    def _heading(self, q: FloatArray) -> tuple[FloatArray, float]:
-        """Log-likelihood of the displacement direction since S for each goal and for "none" (0 near S)."""
+    def _heading(self, q: FloatArray, region_xy: FloatArray | None = None) -> tuple[FloatArray | None, float]:
+        """Log-likelihood of the displacement direction since S for each goal and for "none" (None, 0 near S:
+        no heading term). ``region_xy``: _region_xy(q), when already computed."""
         p = self.params
         assert self._reach is not None
         start = self._reach.start
-        disp = (q - start)[:2]
-        moved = float(np.linalg.norm(disp))
+        dx, dy = float(q[0] - start[0]), float(q[1] - start[1])
+        moved = math.sqrt(dx * dx + dy * dy)
         if moved <= p.heading_min_m:
-            return np.zeros(self.n_goals), 0.0
-        to_goal = (self.region_points(q) - start)[:, :2]
-        span = np.linalg.norm(to_goal, axis=1)
-        cross = to_goal[:, 0] * disp[1] - to_goal[:, 1] * disp[0]
-        angle = np.arctan2(cross, to_goal @ disp)          # goal direction -> hand direction, CCW +
-        expected = p.curvature_bias_rad * (1.0 - np.clip(moved / np.maximum(span, 1e-6), 0.0, 1.0))
+            return None, 0.0
+        xy = self._region_xy(q) if region_xy is None else region_xy
+        gx, gy = xy[0] - float(start[0]), xy[1] - float(start[1])   # start -> each goal region, (N,) each
+        angle = np.arctan2(gx * dy - gy * dx, gx * dx + gy * dy)   # goal direction -> hand direction, CCW +
+        if p.curvature_bias_rad != 0.0:
+            span = np.sqrt(gx * gx + gy * gy)
+            expected = p.curvature_bias_rad * (1.0 - np.clip(moved / np.maximum(span, 1e-6), 0.0, 1.0))
+            diff = angle - expected
+            err = np.arctan2(np.sin(diff), np.cos(diff))   # wrapped to [-pi, pi]
+        else:
+            err = angle   # already in [-pi, pi]
         weight = min(1.0, (moved - p.heading_min_m) / (p.heading_full_m - p.heading_min_m))
-        err = np.angle(np.exp(1j * (angle - expected)))
         # A robust likelihood: Gaussian in the heading error, mixed with a uniform outlier share, so a
         # hand heading to none of the WPs (home, a tool) favours none of them.
-        fit = np.logaddexp(-0.5 * (err / p.heading_sd_rad) ** 2, np.log(p.heading_outlier))
-        return np.asarray(weight * fit), weight * float(np.log(p.heading_outlier))
+        err = err / p.heading_sd_rad
+        fit = np.logaddexp(-0.5 * (err * err), self._log_outlier)
+        return fit * weight, weight * self._log_outlier
 
     def _log_posterior(self, q: FloatArray, dist_q: FloatArray) -> FloatArray:
         p = self.params
@@ -396,3 +460,8 @@ class GoalPredictor:
         else:
             log_w = self._log_prior - (cost_so_far + cost_to_go) ** 2 + cost_start**2
         return log_normalize(log_w)
+
+
+def _norm3(v: FloatArray) -> float:
+    """Euclidean norm of a short vector (np.linalg.norm's sqrt(v . v) without its overhead)."""
+    return math.sqrt(float(v.dot(v)))
