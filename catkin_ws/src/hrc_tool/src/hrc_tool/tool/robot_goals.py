@@ -142,16 +142,18 @@ class PossibleRobotGoals:
         * the robot has nothing else left (no possible goal), and for after_s plus the longest T_min among
           them no robot-constraint timer advanced and the human was not seen working anywhere (no WP with
           P above P^T): the human is idle or gone, and its presence on them was never recognised."""
-        robot = [int(j) for j in np.flatnonzero(self._tpc == ROBOT_CONSTRAINT)]
-        idle = {j: (now - self._idle_since[j]) if (not self._running[j] and np.isfinite(self._idle_since[j])) else 0.0
-                for j in robot}
-        out = [j for j in robot if self._counted[j] >= min_dwell_s and idle[j] >= after_s]
-        if robot and not self.state().possible and not np.all(self._done):
-            longest = after_s + max(float(self._t_min[j]) for j in robot)
+        robot = self._tpc == ROBOT_CONSTRAINT
+        if not robot.any():
+            return ()
+        # Per WP: how long its timer has not advanced (0 while it runs or before it ever stopped).
+        idle = np.where(~self._running & np.isfinite(self._idle_since), now - self._idle_since, 0.0)
+        out = np.flatnonzero(robot & (self._counted >= min_dwell_s) & (idle >= after_s))
+        if not (~self._done & ~robot).any() and not self._done.all():   # no possible goal left
+            longest = after_s + float(self._t_min[robot].max())
             human_idle = self._first_step is not None and now - max(self._last_confident, self._first_step) >= longest
-            if human_idle and all(idle[j] >= longest for j in robot):
-                out = robot
-        return tuple(out)
+            if human_idle and bool((idle[robot] >= longest).all()):
+                out = np.flatnonzero(robot)
+        return tuple(out.tolist())
 
     def running(self) -> BoolArray:
         """Per WP: its Algorithm I timer is running (P above P^T under a robot constraint)."""
@@ -171,26 +173,26 @@ class PossibleRobotGoals:
         self._first_step = now if self._first_step is None else self._first_step
         if np.any(probs > threshold):
             self._last_confident = now
-        for j in np.flatnonzero(self._tpc == ROBOT_CONSTRAINT):
-            if probs[j] > threshold:
-                if self._running[j]:
-                    self._timers[j] += dt
-                else:
-                    self._running[j] = True
-                    if self.params.timer_mode == TIMER_CONTINUOUS:
-                        self._timers[j] = 0.0
-            elif probs[j] < threshold:
-                self._running[j] = False
-                if self.params.timer_mode == TIMER_CONTINUOUS:
-                    self._timers[j] = 0.0
-            if self._timers[j] > self._t_min[j]:
-                self._tpc[j] = FREE_CONSTRAINT
-                self._running[j] = False
-            self._counted[j] = max(self._counted[j], self._timers[j])
-            if self._running[j]:
-                self._idle_since[j] = np.nan
-            elif np.isnan(self._idle_since[j]):
-                self._idle_since[j] = now
+        # Algorithm I per robot-constraint WP j, as masks over all WPs at once (each WP's update depends on
+        # its own values only): P_j above P^T advances a running timer or starts it (from 0 in the continuous
+        # mode), below P^T stops it (and resets it in the continuous mode), exactly P^T leaves it as it is;
+        # a timer past T_min frees the constraint.
+        robot = self._tpc == ROBOT_CONSTRAINT
+        above = robot & (probs > threshold)
+        below = robot & (probs < threshold)
+        advance = above & self._running
+        start = above & ~self._running
+        self._timers[advance] += dt
+        self._running[start] = True
+        self._running[below] = False
+        if self.params.timer_mode == TIMER_CONTINUOUS:
+            self._timers[start | below] = 0.0
+        freed = robot & (self._timers > self._t_min)
+        self._tpc[freed] = FREE_CONSTRAINT
+        self._running[freed] = False
+        self._counted[robot] = np.maximum(self._counted[robot], self._timers[robot])
+        self._idle_since[robot & self._running] = np.nan
+        self._idle_since[robot & ~self._running & np.isnan(self._idle_since)] = now
         return self.state()
 
     def hold(self, now: float) -> GoalState:
@@ -199,7 +201,7 @@ class PossibleRobotGoals:
         return self.state()
 
     def state(self) -> GoalState:
-        possible = tuple(int(j) for j in range(self.n_wp) if not self._done[j] and self._tpc[j] != ROBOT_CONSTRAINT)
+        possible = tuple(np.flatnonzero(~self._done & (self._tpc != ROBOT_CONSTRAINT)).tolist())
         return GoalState(
             possible=possible,
             constraints=self._tpc.copy(),
