@@ -111,13 +111,18 @@ def min_task_times(times_s: ArrayLike, n_wp: int | None = None) -> FloatArray:
 
 
 def probabilities(p: ArrayLike, n_wp: int | None = None) -> FloatArray:
-    arr = finite_array("goal probabilities", p)
+    # Checked several times per hand sample: the sum is finite exactly when every value is (short of a sum
+    # of finite values that overflows, which fails the sum check below), so one reduction serves both.
+    arr = np.asarray(p, dtype=float)
+    total = float(arr.sum())
+    if not math.isfinite(total):
+        finite_array("goal probabilities", arr)
     if arr.ndim != 1 or arr.size == 0:
         raise InputError("goal probabilities: expected a non-empty 1-D array")
     if n_wp is not None and arr.size != n_wp:
         raise InputError(f"goal probabilities: {arr.size} values for {n_wp} workpieces")
-    if np.any(arr < 0) or abs(float(arr.sum()) - 1.0) > 1e-3:
-        raise InputError(f"goal probabilities: must be >= 0 and sum to 1 (sum {float(arr.sum()):.4f})")
+    if float(arr.min()) < 0 or abs(total - 1.0) > 1e-3:
+        raise InputError(f"goal probabilities: must be >= 0 and sum to 1 (sum {total:.4f})")
     return arr
 
 

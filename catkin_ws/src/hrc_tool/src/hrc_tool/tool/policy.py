@@ -113,16 +113,17 @@ class TwistPolicy:
         # Best target per possible WP in one vectorised pass over all their poses (O(total
         # poses)); the hypotheses then only re-rank WPs.
         best_cost = np.full(n, np.inf)
-        best_pose: dict[int, int] = {}
         wps = [j for j in possible if len(goal_poses[j][0])]
+        segment: dict[int, tuple[int, int]] = {}
+        costs: FloatArray = np.zeros(0)
         if wps:
             starts, counts, all_xyz, all_quat = self._stacked(goal_poses, wps)
             costs = self.target_costs(ee_xyz, ee_quat, all_xyz, all_quat)
-            seg_min = np.minimum.reduceat(costs, starts)
-            for j, start, count, c in zip(wps, starts, counts, seg_min, strict=True):
-                best_cost[j] = float(c)
-                best_pose[j] = int(np.argmin(costs[start : start + count]))
-        order = [int(j) for j in np.argsort(best_cost) if np.isfinite(best_cost[j])]
+            best_cost[wps] = np.minimum.reduceat(costs, starts)
+            segment = {j: (int(start), int(count)) for j, start, count in zip(wps, starts, counts, strict=True)}
+        # The two cheapest WPs (argsort puts the infinite costs, WPs without a pose or not possible, last).
+        ranked = np.argsort(best_cost)[:2]
+        order = [int(j) for j in ranked if np.isfinite(best_cost[j])]
         values = np.full(n, np.inf)
         if not order:
             return TwistResult(np.zeros(6), -1, values)
@@ -131,13 +132,19 @@ class TwistPolicy:
         values[:] = best_cost[first]
         values[first] = best_cost[second] if second >= 0 else np.inf
 
+        def best_pose(j: int) -> int:
+            """The cheapest of WP j's goal poses (only the two WPs the twist uses need it)."""
+            start, count = segment[j]
+            return int(np.argmin(costs[start : start + count]))
+
         def descent_to(j: int) -> FloatArray:
             xyz, q = goal_poses[j]
-            return self.descent(ee_xyz, ee_quat, xyz[best_pose[j]], q[best_pose[j]])
+            k = best_pose(j)
+            return self.descent(ee_xyz, ee_quat, xyz[k], q[k])
 
         # Hypotheses g != first all choose `first`; hypothesis g == first chooses `second`.
         b_first = float(b[first])
-        xyz_first = goal_poses[first][0][best_pose[first]]
+        xyz_first = goal_poses[first][0][best_pose(first)]
         committed = (self.params.commit_radius_m > 0 and b_first < self.params.commit_max_probability
                      and float(np.linalg.norm(xyz_first - ee_xyz)) <= self.params.commit_radius_m)
         twist = (1.0 if committed else 1.0 - b_first) * descent_to(first)
