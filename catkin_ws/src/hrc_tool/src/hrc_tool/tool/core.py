@@ -20,7 +20,7 @@ and the step keeps what it had.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -30,7 +30,7 @@ from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, IntArray
 from hrc_common.stamped import Stamped
-from hrc_tool.tool.policy import PolicyParams, TwistPolicy
+from hrc_tool.tool.policy import PolicyParams, TwistPolicy, TwistResult
 from hrc_tool.tool.prediction import GoalPredictor, PredictionParams
 from hrc_tool.tool.robot_goals import PossibleRobotGoals, RobotGoalParams
 from hrc_tool.tool.robot_stop import StopRule, decide_stop
@@ -453,6 +453,11 @@ class TwistStep:
         self.stop: Stamped[tuple[bool, str]] = Stamped(params.stop_timeout_s)
         self.belief: Stamped[FloatArray] = Stamped(params.belief_timeout_s)
         self.belief_seq = 0
+        # The last policy result and what it was computed from: the EE pose by value, the belief and the goal
+        # poses by identity (each message makes new arrays), the possible goals by value. An EE pose that
+        # repeats the last one (the arm standing still) between two beliefs reuses it: the policy is a pure
+        # function of these inputs, so the twist is the same; every gate above is still evaluated each cycle.
+        self._last_policy: tuple[tuple[bytes, FloatArray, tuple[int, ...], GoalPoses], TwistResult] | None = None
 
     def ee_pose(self, now: float, xyz: ArrayLike, quat: ArrayLike) -> str:
         value, why = _attempt("robot/ee_pose", lambda: validation.pose("robot/ee_pose", xyz, quat))
@@ -503,11 +508,18 @@ class TwistStep:
         if self.stop.value[0]:
             return TwistOut(np.zeros(6), -1, True, f"stopped: {self.stop.value[1]}", seq), ""
         xyz, quat = self.ee.value
-        try:
-            result = self.policy.compute(xyz, quat, self.belief.value, self.goals.value, self.goal_poses.value)
-        except InputError as exc:
-            reason = f"invalid input: {exc}"
-            return TwistOut(np.zeros(6), -1, True, reason, seq), reason
+        key = (xyz.tobytes() + quat.tobytes(), self.belief.value, self.goals.value, self.goal_poses.value)
+        last = self._last_policy
+        if last is not None and last[0][0] == key[0] and last[0][1] is key[1] and last[0][2] == key[2] and last[0][3] is key[3]:
+            result = replace(last[1], twist=last[1].twist.copy())   # no array shared between two outputs
+        else:
+            try:
+                result = self.policy.compute(xyz, quat, self.belief.value, self.goals.value, self.goal_poses.value)
+            except InputError as exc:
+                self._last_policy = None
+                reason = f"invalid input: {exc}"
+                return TwistOut(np.zeros(6), -1, True, reason, seq), reason
+            self._last_policy = (key, result)
         if result.target_wp >= 0:
             return TwistOut(result.twist, result.target_wp, False, "", seq), ""
         # Hold only while the most likely hypothesis is believed (P >= commit_max_probability): a human
