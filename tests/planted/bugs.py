@@ -59,7 +59,7 @@ PLANTED_BUGS: tuple[PlantedBug, ...] = (
         "the clamp for time going backwards removed (a backward step subtracts from the timer)"),
     PlantedBug(
         "t-min-of-wp0", GOALS,
-        "if self._timers[j] > self._t_min[j]:", "if self._timers[j] > self._t_min[0]:",
+        "freed = robot & (self._timers > self._t_min)", "freed = robot & (self._timers > self._t_min[0])",
         (f"{T_GOALS}::test_each_wp_is_freed_after_its_own_t_min",),
         "T_min of WP 0 used for every WP"),
     PlantedBug(
