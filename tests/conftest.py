@@ -22,13 +22,16 @@ settings.register_profile("ci", derandomize=True, database=None, print_blob=True
 settings.register_profile("long", derandomize=False, database=None, print_blob=True, deadline=None)
 
 
-# The live test modules, longest first (their total time in a one-process run, 2026-12-16: the study and
-# station sessions 3-6 min each, the equivalence and bag replays ~2-3, the rest under one). A scheduling
-# hint only: a module not listed runs after these, and an error here costs time, not correctness.
+# The test modules, longest first (their total time in a two-worker run, 2026-12-17: the study and station
+# sessions 3-6 min each, the equivalence, bag, human-node and graph tests ~2-3, the rest under 1.5; the unit
+# modules with sessions, renders or scripts in them 15-45 s). A scheduling hint only: a module not listed
+# runs after the listed ones of its kind, and an error here costs time, not correctness.
 LONGEST_FIRST = ("test_study_modes", "test_station", "test_tool_core_equivalence", "test_bags", "test_human_nodes",
-                 "test_perception_node", "test_tool_graph", "test_fault_campaign", "test_wp_move")
-# The unit modules with lockstep sessions in them (20-80 s), ahead of the other unit tests.
-UNIT_LONGEST_FIRST = ("test_study", "test_station_lockstep", "test_hard_participant")
+                 "test_tool_graph", "test_perception_node", "test_fault_campaign", "test_calibration_live",
+                 "test_safety_node", "test_tracker_calibration_live", "test_wp_move", "test_bags_damaged")
+UNIT_LONGEST_FIRST = ("test_station_calibration", "test_detector", "test_scripts_bad_input", "test_scene_detection",
+                      "test_station_lockstep", "test_intrinsics_sources", "test_raster", "test_study",
+                      "test_synth_edges", "test_participant", "test_prediction")
 
 
 def _run_order(item: pytest.Item) -> tuple[int, int]:
@@ -41,9 +44,9 @@ def _run_order(item: pytest.Item) -> tuple[int, int]:
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Live (integration) tests first, the longest modules first, each module in its collected order.
 
-    scripts/test.sh deals them to two pytest-xdist workers (--dist load: the first quarter of the list round
-    robin, then one test at a time to whichever worker is free), so the long live sessions start early, side by
-    side, and the unit tests fill in at the end: the run does not end on one long test with a worker idle.
+    scripts/test.sh hands them to two pytest-xdist workers one at a time, each to whichever is free (--dist
+    load --maxschedchunk 1), so the long live sessions start early, side by side, and the unit tests fill in
+    at the end: the run does not end on one long test with the other worker idle.
     Every worker collects the same order, as the scheduler requires (the sort is stable).
     """
     items.sort(key=_run_order)
