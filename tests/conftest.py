@@ -34,45 +34,65 @@ UNIT_LONGEST_FIRST = ("test_station_calibration", "test_detector", "test_scripts
                       "test_synth_edges", "test_participant", "test_prediction")
 
 
-def _run_order(item: pytest.Item) -> tuple[int, int]:
-    live = "integration" in item.path.parts
-    order = LONGEST_FIRST if live else UNIT_LONGEST_FIRST
+def _is_live(item: pytest.Item) -> bool:
+    return "integration" in item.path.parts
+
+
+def _is_solo(item: pytest.Item) -> bool:
+    return item.get_closest_marker("solo") is not None
+
+
+def _run_order(item: pytest.Item) -> int:
+    order = LONGEST_FIRST if _is_live(item) else UNIT_LONGEST_FIRST
     module = item.path.stem
-    return (0 if live else 1, order.index(module) if module in order else len(order))
+    return order.index(module) if module in order else len(order)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Live (integration) tests first, the longest modules first, each module in its collected order.
+    """The order of the run: the live tests, longest modules first; then the `solo` ones, each followed by
+    its share of the unit tests (longest modules first); then any unit tests left.
 
-    scripts/test.sh hands them to two pytest-xdist workers one at a time, each to whichever is free (--dist
-    load --maxschedchunk 1), so the long live sessions start early, side by side, and the unit tests fill in
-    at the end: the run does not end on one long test with the other worker idle.
-    Every worker collects the same order, as the scheduler requires (the sort is stable).
+    scripts/test.sh hands tests to two pytest-xdist workers one at a time, each to whichever is free (--dist
+    load --maxschedchunk 1). The long live sessions start early, side by side. A solo test runs with no
+    other live test alongside (see `_solo_or_shared`), so the other worker would wait; with unit tests
+    queued behind it, that worker runs those meanwhile. Every worker collects the same order, as the
+    scheduler requires (the sorts are stable, the split is by count).
     """
-    items.sort(key=_run_order)
+    live = sorted((i for i in items if _is_live(i) and not _is_solo(i)), key=_run_order)
+    solo = [i for i in items if _is_live(i) and _is_solo(i)]
+    unit = sorted((i for i in items if not _is_live(i)), key=_run_order)
+    ordered = list(live)
+    share = len(unit) // (len(solo) + 1)
+    for k, test in enumerate(solo):
+        ordered += [test, *unit[k * share:(k + 1) * share]]
+    ordered += unit[len(solo) * share:]
+    assert len(ordered) == len(items)
+    items[:] = ordered
 
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
-        "markers", "solo: asserts wall-clock timing (a real-time graph, a driver's clock): under pytest-xdist no "
-        "other test runs while it does")
+        "markers", "solo: a live test that asserts wall-clock timing (a real-time graph, a driver's clock): under "
+        "pytest-xdist no other live test runs while it does")
 
 
 @pytest.fixture(autouse=True)
 def _solo_or_shared(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
-    """A readers-writer lock across the xdist workers: `solo` tests take it exclusively, the others shared.
+    """A readers-writer lock across the xdist workers: `solo` tests take it exclusively, the other live tests
+    shared; unit tests (one process, no master) do not take it.
 
     Two live tests side by side on two cores are each slower but still right when their clocks wait for
     their work (sim time, the clock gate); a test that asserts real-time behaviour (twist gaps, a driver
-    that publishes /clock at a fixed rate) is not, so it runs alone, as in a one-process run. A gate lock
-    taken before either gives the solo test precedence: a waiting solo test is not starved by the other
-    worker's stream of shared ones. Without xdist (HRC_TEST_WORKERS=0) there is nothing to wait for.
+    that publishes /clock at a fixed rate) is not, so no other live test runs with it, and at most one core
+    is taken by a unit test. A gate lock taken before either gives the solo test precedence: a waiting solo
+    test is not starved by the other worker's stream of shared ones. Without xdist (HRC_TEST_WORKERS=0)
+    there is nothing to wait for.
     """
-    if "PYTEST_XDIST_WORKER" not in os.environ:
+    if "PYTEST_XDIST_WORKER" not in os.environ or not _is_live(request.node):
         yield
         return
     shared_dir = Path(tmp_path_factory.getbasetemp()).parent  # one per run, common to its workers
-    solo = request.node.get_closest_marker("solo") is not None
+    solo = _is_solo(request.node)
     with open(shared_dir / "solo.gate", "a") as gate, open(shared_dir / "solo.lock", "a") as lock:
         fcntl.flock(gate, fcntl.LOCK_EX)
         try:
