@@ -8,7 +8,8 @@ mypy   # [tool.mypy] in pyproject.toml: every source tree, strict on hrc_common 
 # Hypothesis with a fixed seed and no example database, so that CI and local runs see the same examples.
 # Two pytest-xdist workers by default (run in one process, the suite is mostly live tests that leave a core idle);
 # HRC_TEST_WORKERS=0 runs in one process, as before (e.g. to debug a test with -s or pdb).
-# The live tests go first, longest first (tests/conftest.py), each to whichever worker is free (one at a
-# time: xdist's default first deal gives a worker a quarter of the list in one block, all the live tests).
+# The live tests go first, longest first (tests/conftest.py), each to whichever worker is free, except the
+# whole station sessions (xdist_group "station_sessions"), which one worker runs in turn: two side by side
+# overload the machine and the live arm drifts from lockstep beyond the tests' tolerances.
 workers="${HRC_TEST_WORKERS:-2}"
-python -m pytest -n "$workers" --dist load --maxschedchunk 1 --hypothesis-profile=ci --durations=25 "$@"
+python -m pytest -n "$workers" --dist loadgroup --hypothesis-profile=ci --durations=25 "$@"

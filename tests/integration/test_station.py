@@ -245,6 +245,7 @@ def test_invalid_scene_stops_the_station_with_a_message_naming_the_field(ros) ->
     assert "workpieces[1].tag.size_m: missing" in (ros.tmp / "roslaunch_0.log").read_text()
 
 
+@pytest.mark.xdist_group("station_sessions")   # with test_study_modes' sessions: one at a time
 @pytest.mark.timeout(200)
 @pytest.mark.parametrize(("scene", "seed", "source", "camera"), [
     # The main job's stack: WP poses from AprilTags in the rendered camera images, a simulated participant.
@@ -269,6 +270,7 @@ def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, s
         assert log.count(f"on {name}\n") >= 3, f"{name}: human start + finish and the robot's photo"
 
 
+@pytest.mark.xdist_group("station_sessions")
 @pytest.mark.timeout(150)
 def test_station_with_the_algorithm_2_baseline_completes_a_session(ros) -> None:
     """station.launch algorithm:=2: the baseline node in place of the four tool nodes drives robot_sim, publishes

@@ -46,6 +46,9 @@ from hrc_tool.experiment import study
 from hrc_tool.experiment.study_live import run_live_trial
 
 CONFIG = Path(__file__).resolve().parents[2] / "catkin_ws/src/hrc_tool/config"
+# Whole live station sessions as fast as possible: two of them side by side (two test workers on two cores) load
+# the machine to ~14 and shift the live arm by up to 1.5 s against lockstep; one worker runs them all, in turn.
+pytestmark = pytest.mark.xdist_group("station_sessions")
 # As fast as possible, the minimum hand-EE distances (one close pass each) are looser than at 1.5x real time:
 # 19.7 mm of the tracked hand's seen in five runs (at 1.5x: 10.3 mm); 40 mm, about 2x.
 AFAP_MINIMUM_M = 0.04
