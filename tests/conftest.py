@@ -52,11 +52,11 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The order of the run: the live tests, longest modules first; then the `solo` ones, each followed by
     its share of the unit tests (longest modules first); then any unit tests left.
 
-    scripts/test.sh hands tests to two pytest-xdist workers, each to whichever is free (--dist loadgroup; the
-    whole station sessions form one group, run in turn by one worker). The long live sessions start early. A solo test runs with no
-    other live test alongside (see `_solo_or_shared`), so the other worker would wait; with unit tests
-    queued behind it, that worker runs those meanwhile. Every worker collects the same order, as the
-    scheduler requires (the sorts are stable, the split is by count).
+    scripts/test.sh hands tests to two pytest-xdist workers, each to whichever is free (--dist loadgroup;
+    the whole station sessions form one group that one worker runs in turn). The long live sessions start
+    early. A solo test runs with no other live test alongside (see `_solo_or_shared`), so the other worker
+    would wait; with unit tests queued behind it, that worker runs those meanwhile. Every worker collects
+    the same order, as the scheduler requires (the sorts are stable, the split is by count).
     """
     live = sorted((i for i in items if _is_live(i) and not _is_solo(i)), key=_run_order)
     solo = [i for i in items if _is_live(i) and _is_solo(i)]
