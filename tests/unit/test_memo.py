@@ -10,7 +10,7 @@ import pytest
 from hrc_common import geometry
 from hrc_common.distance import min_distance, segment_distances
 from hrc_common.geometry import matrix_to_quat, quat_normalize, quat_to_matrix
-from hrc_common.memo import LastCall, last_call
+from hrc_common.memo import LastCall
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
 from hrc_tool.robot import jaco2
 from hrc_tool.safety import ssm
@@ -19,7 +19,7 @@ from hrc_tool.safety import ssm
 def test_last_call_hits_on_equal_bytes_and_misses_on_any_change():
     calls = []
 
-    @last_call
+    @LastCall
     def doubled(x):
         calls.append(x.copy())
         return 2.0 * x

@@ -44,8 +44,3 @@ class LastCall:
     def clear(self) -> None:
         self._entry = None
         self.hits = self.misses = 0
-
-
-def last_call(fn: Callable[[FloatArray], FloatArray]) -> LastCall:
-    """Decorator form of ``LastCall``."""
-    return LastCall(fn)

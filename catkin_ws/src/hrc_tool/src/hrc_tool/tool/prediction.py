@@ -236,10 +236,10 @@ class GoalPredictor:
         out: FloatArray = self._goals_xy + (self._cos2 * local - self._sin2 * local[::-1])
         return out
 
-    def _in_footprint(self, q: FloatArray, wp: int, region_xy: FloatArray | None = None) -> bool:
-        """The hand is over WP ``wp``'s footprint (xy, within FOOTPRINT_MARGIN_M of its edge)."""
-        xy = self._region_xy(q) if region_xy is None else region_xy
-        return math.hypot(float(xy[0, wp]) - float(q[0]), float(xy[1, wp]) - float(q[1])) <= FOOTPRINT_MARGIN_M
+    def _in_footprint(self, q: FloatArray, wp: int, region_xy: FloatArray) -> bool:
+        """The hand is over WP ``wp``'s footprint (xy, within FOOTPRINT_MARGIN_M of its edge); ``region_xy``:
+        _region_xy(q)."""
+        return math.hypot(float(region_xy[0, wp]) - float(q[0]), float(region_xy[1, wp]) - float(q[1])) <= FOOTPRINT_MARGIN_M
 
     def _region_distance(self, q: FloatArray, region_xy: FloatArray | None = None) -> FloatArray:
         """(N,): distance from q to each WP region (``region_xy``: _region_xy(q), when already computed)."""
