@@ -78,6 +78,7 @@ def test_a_changed_parameter_makes_the_comparison_fail(name: str, change: dict) 
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.solo   # rosbag play's clock does not wait: beside a station session the nodes' cycles landed 59 ms late
 def test_a_short_live_replay_through_the_four_nodes_reproduces_the_recorded_outputs() -> None:
     # At half speed (the tool runs on the bag's clock): on a loaded machine a full-speed replay fell behind and
     # Algorithm I held its timers (possible goals 0.5 s late); the bag's sim time is what the tool sees either way.

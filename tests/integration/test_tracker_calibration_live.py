@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from hrc_calibration.extrinsics import load_extrinsics
 from hrc_calibration.handeye import transform_error
@@ -25,6 +26,9 @@ CONFIG = REPO / "catkin_ws/src/hrc_tool/config"
 HOLDS = 3
 
 
+# solo: paced to real time; beside a station session (two test workers) two of four still intervals came out
+# shorter than 1.5 s
+@pytest.mark.solo
 def test_live_holds_driven_by_joint_goals_are_recorded_and_solved(ros, tmp_path):
     # sim time at 2x: as fast as possible, a loaded machine drops EE / skeleton messages (a hold of 48 samples seen)
     ros.launch("hrc_tool", "calibration.launch", "camera:=false", "tracker_operator:=true", "real_time_factor:=2")

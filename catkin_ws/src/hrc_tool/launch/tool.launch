@@ -9,12 +9,13 @@
   <arg name="single_process" default="false" doc="run ToolCore in one node (tool) instead of the four nodes"/>
   <arg name="output" default="log" doc="node output: log or screen"/>
   <arg name="respawn_delay" default="0.0" doc="s, roslaunch waits this long before respawning a node that died"/>
+  <arg name="launch_prefix" default="" doc="prefix for every tool node's command, e.g. 'chrt -f 10' (real-time scheduling: needs CAP_SYS_NICE or root) or 'nice -n -5'; empty = as started"/>
   <rosparam command="load" file="$(arg config)"/>
   <group unless="$(arg single_process)">
-    <node pkg="hrc_tool" type="human_goal_prediction" name="human_goal_prediction" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)"/>
-    <node pkg="hrc_tool" type="robot_goal" name="robot_goal" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)"/>
-    <node pkg="hrc_tool" type="robot_stop" name="robot_stop" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)"/>
-    <node pkg="hrc_tool" type="robot_twist" name="robot_twist" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)"/>
+    <node pkg="hrc_tool" type="human_goal_prediction" name="human_goal_prediction" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)" launch-prefix="$(arg launch_prefix)"/>
+    <node pkg="hrc_tool" type="robot_goal" name="robot_goal" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)" launch-prefix="$(arg launch_prefix)"/>
+    <node pkg="hrc_tool" type="robot_stop" name="robot_stop" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)" launch-prefix="$(arg launch_prefix)"/>
+    <node pkg="hrc_tool" type="robot_twist" name="robot_twist" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)" launch-prefix="$(arg launch_prefix)"/>
   </group>
-  <node if="$(arg single_process)" pkg="hrc_tool" type="tool" name="tool" output="$(arg output)" respawn="true"/>
+  <node if="$(arg single_process)" pkg="hrc_tool" type="tool" name="tool" output="$(arg output)" respawn="true" respawn_delay="$(arg respawn_delay)" launch-prefix="$(arg launch_prefix)"/>
 </launch>

@@ -154,7 +154,9 @@ class RobotSimNode:
 
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
         self.ee_pub = rospy.Publisher("robot/ee_pose", Pose, queue_size=10)
-        self.ee_stamped_pub = rospy.Publisher("robot/ee_pose_stamped", PoseStamped, queue_size=10)
+        # A recording stream (bags, the tracker calibration): 1 s of control ticks queued, so a writer thread starved
+        # for a moment on a loaded machine drops nothing (at 10, holds were cut by >0.1 s gaps beside a test run).
+        self.ee_stamped_pub = rospy.Publisher("robot/ee_pose_stamped", PoseStamped, queue_size=100)
         # Every control tick reaches sim_camera, which renders the one at a frame's exposure.
         self.joint_pub = rospy.Publisher("joint_states", JointState, queue_size=100)
         self.done_pub = rospy.Publisher("robot/goal_done", Int32, queue_size=10)
