@@ -29,13 +29,14 @@ settings.register_profile("long", derandomize=False, database=None, print_blob=T
 LONGEST_FIRST = ("test_study_modes", "test_station", "test_tool_core_equivalence", "test_bags", "test_human_nodes",
                  "test_tool_graph", "test_perception_node", "test_fault_campaign", "test_calibration_live",
                  "test_safety_node", "test_tracker_calibration_live", "test_wp_move", "test_bags_damaged")
-UNIT_LONGEST_FIRST = ("test_station_calibration", "test_detector", "test_scripts_bad_input", "test_scene_detection",
+UNIT_LONGEST_FIRST = ("test_bags", "test_bags_damaged", "test_station_calibration", "test_detector", "test_scripts_bad_input", "test_scene_detection",
                       "test_station_lockstep", "test_intrinsics_sources", "test_raster", "test_study",
                       "test_synth_edges", "test_participant", "test_prediction")
 
 
 def _is_live(item: pytest.Item) -> bool:
-    return "integration" in item.path.parts
+    """A test that starts a ROS graph (the integration tests, except those marked `offline`)."""
+    return "integration" in item.path.parts and item.get_closest_marker("offline") is None
 
 
 def _is_solo(item: pytest.Item) -> bool:
@@ -74,6 +75,9 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", "solo: a live test that asserts wall-clock timing (a real-time graph, a driver's clock): under "
         "pytest-xdist no other live test runs while it does")
+    config.addinivalue_line(
+        "markers", "offline: an integration test that starts no ROS graph (bags read in-process, rosbag's CLI): "
+        "scheduled and locked like a unit test, so it can run beside a solo test")
 
 
 @pytest.fixture(autouse=True)
@@ -82,8 +86,9 @@ def _solo_or_shared(request: pytest.FixtureRequest, tmp_path_factory: pytest.Tem
     shared; unit tests (one process, no master) do not take it.
 
     Two live tests side by side on two cores are each slower but still right when their clocks wait for
-    their work (sim time, the clock gate); a test that asserts real-time behaviour (twist gaps, a driver
-    that publishes /clock at a fixed rate) is not, so no other live test runs with it, and at most one core
+    their work (sim time, the clock gate, the equivalence driver's clock that waits for the tool); a test that
+    asserts real-time behaviour (twist gaps, rosbag play's clock, a graph paced to real time) is not, so no
+    other live test runs with it, and at most one core
     is taken by a unit test. A gate lock taken before either gives the solo test precedence: a waiting solo
     test is not starved by the other worker's stream of shared ones. Without xdist (HRC_TEST_WORKERS=0)
     there is nothing to wait for.

@@ -36,6 +36,7 @@ def params_of(rec, changes: dict | None = None):
     return ToolParams.from_config({k: v for k, v in config.items() if k != "baseline"})
 
 
+@pytest.mark.offline
 def test_every_reference_bag_is_in_the_manifest_and_small() -> None:
     bags = sorted(p.stem for p in BAGS.glob("*.bag"))
     assert len(bags) >= 6, bags
@@ -48,6 +49,7 @@ def test_every_reference_bag_is_in_the_manifest_and_small() -> None:
         assert doc["version"] == 2.0 and doc["compression"] == "lz4" and doc["indexed"], doc
 
 
+@pytest.mark.offline
 @pytest.mark.parametrize("name", sorted(MANIFEST))
 def test_offline_replay_reproduces_the_recorded_outputs(name: str) -> None:
     rec = load(str(BAGS / f"{name}.bag"))
@@ -62,6 +64,7 @@ def test_offline_replay_reproduces_the_recorded_outputs(name: str) -> None:
     assert diff.twists_compared > 1000
 
 
+@pytest.mark.offline
 @pytest.mark.parametrize(("name", "change"), [
     ("table1_tool", {"probability_threshold": 0.6}),
     # A session whose dwells never dip below P^T cannot tell the timer modes apart (table1_tool recorded with the

@@ -27,7 +27,8 @@ USER_NAMES = {
 }
 SPAN_S = 25.0   # of the session's first seconds: the first two possible-goal changes lie in it
 
-pytestmark = pytest.mark.skipif(not BAG.exists(), reason="bags/table1_tool.bag is not checked out")
+pytestmark = [pytest.mark.skipif(not BAG.exists(), reason="bags/table1_tool.bag is not checked out"),
+              pytest.mark.offline]   # no ROS graph: bags written and read in-process
 
 
 def tool_params(recorded: dict[str, Any] | None) -> ToolParams:

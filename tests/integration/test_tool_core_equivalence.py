@@ -25,7 +25,6 @@ EVENT_SLACK_S = 0.012
 STREAMS = [("table1", -1, 0, False), ("table1", 2, 2, False), ("row6", 3, 3, False), ("table1", -1, 0, True)]
 
 
-@pytest.mark.solo  # the driver publishes /clock at half real time: a starved node's cycle lands late
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize(("scene", "layout", "seed", "single"), STREAMS)
 def test_live_tool_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: int, seed: int, single: bool) -> None:
@@ -40,8 +39,12 @@ def test_live_tool_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: in
     subprocess.run(["rosparam", "set", "/use_sim_time", "true"], env=ros.env, check=True)
     ros.launch("hrc_tool", "tool.launch", f"config:={config}", f"single_process:={str(single).lower()}")
     out = ros.tmp / "live.json"
-    subprocess.run([sys.executable, str(HERE / "core_stream_driver.py"), str(path), str(out), "0.5"], env=ros.env,
-                   check=True, timeout=200)
+    # Rate 0: the driver's clock waits for the tool at every cycle (a belief per hand, the twist, the goals), so
+    # the timeline does not depend on the machine's load (at half real time, before, a starved node's cycle
+    # landed late and the test had to run alone).
+    done = subprocess.run([sys.executable, str(HERE / "core_stream_driver.py"), str(path), str(out), "0"], env=ros.env,
+                          check=True, timeout=200, capture_output=True, text=True)
+    assert "did not catch up" not in done.stderr, done.stderr
     live = yaml.safe_load(out.read_text())
     live_changes = changes([g for g in live["goals"] if g[0] > 0.05])
     # Same sequence of states (possible goals, constraints, done) ...
