@@ -46,12 +46,18 @@ class RosEnv:
         return json.loads(out.read_text())
 
 
+# roslaunch gives a node 15 s after SIGINT, then SIGTERM and 2 s more, then SIGKILL (roslaunch/nodeprocess.py);
+# its nodes run in their own sessions, so a roslaunch killed before that leaves a slow node orphaned (the likely
+# origin of the idle robot_sim processes found alive after suite runs while this waited 15 s).
+STOP_WAIT_S = 25.0
+
+
 def stop_process(proc: subprocess.Popen) -> None:
-    """SIGINT (a clean rospy/roslaunch shutdown), then kill after 15 s."""
+    """SIGINT (a clean rospy/roslaunch shutdown), then kill after STOP_WAIT_S."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
         try:
-            proc.wait(timeout=15)
+            proc.wait(timeout=STOP_WAIT_S)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
