@@ -87,7 +87,7 @@ def _solo_or_shared(request: pytest.FixtureRequest, tmp_path_factory: pytest.Tem
 
     Two live tests side by side on two cores are each slower but still right when their clocks wait for
     their work (sim time, the clock gate); a test that asserts real-time behaviour or timing within a cycle
-    (twist gaps, rosbag play's clock, a graph paced to real time, the equivalence driver's 12 ms slack) is
+    (twist gaps, rosbag play's clock, a graph paced to real time, the equivalence driver's fixed-rate clock) is
     not, so no other live test runs with it, and at most one core
     is taken by a unit test. A gate lock taken before either gives the solo test precedence: a waiting solo
     test is not starved by the other worker's stream of shared ones. Without xdist (HRC_TEST_WORKERS=0)

@@ -2,11 +2,7 @@
 """Plays a recorded tool input stream (tool_stream.py) into the live tool on sim time and records its outputs.
 
 Usage: core_stream_driver.py STREAM.json OUT.json RATE. This node owns /clock: it advances sim time in
-1 ms ticks, publishing each tick's clock before the inputs due at it. RATE > 0: RATE sim seconds per wall
-second. RATE 0: in step with the tool - at every 10 ms cycle boundary the clock waits (wall timeout
-HANDSHAKE_TIMEOUT_S) until the tool has caught up: a belief for every hand sample sent, a twist since the EE
-pose just sent, and a possible-goals cycle stamped within the last cycle; so a loaded machine slows the run instead
-of making a node's cycle land late in sim time.
+1 ms ticks, RATE sim seconds per wall second, publishing each tick's clock before the inputs due at it.
 Sim time starts at OFFSET_S (warm-up: the tool's nodes connect while the clock runs up to it).
 """
 
@@ -29,8 +25,6 @@ from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals
 from hrc_tool.ros import convert
 
 TICK_S = 0.001
-CYCLE_TICKS = 10            # the tool's 100 Hz cycle, in ticks
-HANDSHAKE_TIMEOUT_S = 2.0   # wall s; then the clock goes on (counted and printed)
 
 
 def main() -> None:
@@ -48,30 +42,20 @@ def main() -> None:
     done = rospy.Publisher("robot/goal_done", Int32, queue_size=10)
     lock = threading.Lock()
     rec: dict[str, list] = {"goals": [], "twist": [], "belief": []}
-    # newest stamps (s, with OFFSET_S), the belief count (hand_seq) and the twists received
-    latest: dict[str, float] = {"goals": -1.0, "twist": -1.0, "hand_seq": 0, "twists": 0}
-    caught_up = threading.Condition(lock)
 
     def on_goals(m: PossibleGoals) -> None:
         with lock:
             rec["goals"].append([m.header.stamp.to_sec() - OFFSET_S, list(m.wp_indices), list(m.constraints), list(m.done)])
-            latest["goals"] = max(latest["goals"], m.header.stamp.to_sec())
-            caught_up.notify_all()
 
     def on_twist(m: TwistStamped) -> None:
         t = m.twist
         with lock:
             rec["twist"].append([m.header.stamp.to_sec() - OFFSET_S,
                                  [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z]])
-            latest["twist"] = max(latest["twist"], m.header.stamp.to_sec())
-            latest["twists"] += 1
-            caught_up.notify_all()
 
     def on_belief(m: GoalBelief) -> None:
         with lock:
             rec["belief"].append([m.header.stamp.to_sec() - OFFSET_S, int(m.hand_seq), list(m.probabilities)])
-            latest["hand_seq"] = max(latest["hand_seq"], int(m.hand_seq))
-            caught_up.notify_all()
 
     rospy.Subscriber("human/goal_belief", GoalBelief, on_belief, queue_size=1000)
     rospy.Subscriber("robot/possible_goals", PossibleGoals, on_goals, queue_size=1000)
@@ -94,32 +78,9 @@ def main() -> None:
     t_min.publish(Float32MultiArray(data=stream["t_min"]))
     time.sleep(1.0)
     n_warm = int(round(OFFSET_S / TICK_S))
-    warm_rate = rate if rate > 0 else 0.5
     for i in range(n_warm):
         tick(i * TICK_S)
-        time.sleep(TICK_S / warm_rate)
-
-    timeouts = 0
-
-    def wait_for_tool(t_abs: float, hands_sent: int, twists_before: int) -> None:
-        """RATE 0: hold the clock at t_abs until the tool has caught up (see the module docstring)."""
-        nonlocal timeouts
-
-        def ready() -> bool:
-            # The twist: one more since the EE pose went out (the node computes one on it), not one stamped t_abs:
-            # its stamp is the node's clock, which can be ticks behind (a cycle's ticks go out at once; 14 ms seen
-            # on a loaded machine), and its timer may be due just after t_abs, where the clock is held.
-            # The goals: a cycle stamped within the last 10.5 ms (the timer's phase drifts by a tick when a clock
-            # message lands mid-sleep, so the next cycle can be due just after t_abs as well).
-            return (latest["hand_seq"] >= hands_sent and latest["twists"] > twists_before
-                    and latest["goals"] > t_abs - (CYCLE_TICKS + 0.5) * TICK_S)
-
-        with caught_up:
-            if not caught_up.wait_for(ready, HANDSHAKE_TIMEOUT_S):
-                timeouts += 1
-                print(f"core_stream_driver: at {t_abs - OFFSET_S:.3f} s: beliefs for {latest['hand_seq']} of {hands_sent} "
-                      f"hands, newest twist {latest['twist'] - OFFSET_S:.4f} s, goals {latest['goals'] - OFFSET_S:.4f} s",
-                      file=sys.stderr)
+        time.sleep(TICK_S / rate)
 
     hands, events = stream["hands"], sorted(stream["goal_done"])
     k_hand = k_done = 0
@@ -138,21 +99,12 @@ def main() -> None:
         while k_done < len(events) and events[k_done][0] <= t + 1e-9:
             done.publish(Int32(data=int(events[k_done][1])))
             k_done += 1
-        if i % CYCLE_TICKS == 0:
-            with lock:
-                twists_before = int(latest["twists"])
+        if i % 10 == 0:
             ee.publish(ee_pose)
-            if rate <= 0:
-                wait_for_tool(OFFSET_S + t, k_hand, twists_before)
-        if rate > 0:
-            ahead = wall0 + (i + 1) * TICK_S / rate - time.monotonic()
-            if ahead > 0:
-                time.sleep(ahead)
+        ahead = wall0 + (i + 1) * TICK_S / rate - time.monotonic()
+        if ahead > 0:
+            time.sleep(ahead)
     time.sleep(0.5)
-    if timeouts:
-        print(f"core_stream_driver: the tool did not catch up within {HANDSHAKE_TIMEOUT_S} s at {timeouts} cycles",
-              file=sys.stderr)
-    print(f"core_stream_driver: {stream['end_s']:.2f} s of sim time in {time.monotonic() - wall0:.1f} s wall", file=sys.stderr)
     with lock:
         out_path.write_text(json.dumps(rec))
 
