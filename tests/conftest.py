@@ -29,7 +29,8 @@ settings.register_profile("long", derandomize=False, database=None, print_blob=T
 LONGEST_FIRST = ("test_study_modes", "test_station", "test_tool_core_equivalence", "test_bags", "test_human_nodes",
                  "test_tool_graph", "test_perception_node", "test_fault_campaign", "test_calibration_live",
                  "test_safety_node", "test_tracker_calibration_live", "test_wp_move", "test_bags_damaged")
-UNIT_LONGEST_FIRST = ("test_bags", "test_bags_damaged", "test_station_calibration", "test_detector", "test_scripts_bad_input", "test_scene_detection",
+UNIT_LONGEST_FIRST = ("test_bags", "test_bags_damaged", "test_station_calibration", "test_detector",
+                      "test_scripts_bad_input", "test_scene_detection",
                       "test_station_lockstep", "test_intrinsics_sources", "test_raster", "test_study",
                       "test_synth_edges", "test_participant", "test_prediction")
 
