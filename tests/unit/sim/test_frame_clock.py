@@ -368,3 +368,126 @@ def test_camera_rendering_late_at_real_time_skips_to_the_next_frame_still_due() 
     assert len(delivered) >= 12 and len(set(delivered)) == len(delivered)
     assert all(b - a in (1, 2) for a, b in zip(delivered, delivered[1:], strict=False))
     assert gate.late > 0
+
+
+# --- the controller stage ---------------------------------------------------------------------------------
+
+
+def test_controller_stage_is_off_unless_a_lag_is_set_and_a_bad_lag_is_refused() -> None:
+    gate = ClockGate(GateParams())
+    assert gate.controller_done(0.0) is False
+    assert gate.check(10.0, 0.0) is None, "lag 0: the controller is never waited for"
+    for bad in (-0.01, math.nan, math.inf):
+        with pytest.raises(ValueError, match="controller_lag_s"):
+            GateParams(controller_lag_s=bad)
+
+
+def test_controller_stage_holds_once_the_newest_twist_lags_by_more_than_the_lag_without_a_camera() -> None:
+    gate = ClockGate(GateParams(timeout_s=2.0, controller_lag_s=0.03))
+    assert gate.check(1.0, 0.0) is None, "no twist yet: not engaged"
+    assert gate.controller_done(1.0) is True
+    assert gate.controller_done(1.01) is False, "already engaged"
+    assert gate.check(1.03, 0.0) is None and gate.check(1.04, 0.0) is None, "1.01 + 0.03: the clock may reach 1.04"
+    hold = gate.check(1.05, 0.1)
+    assert hold is not None and hold.stage is Stage.CONTROLLER and hold.k == -1
+    assert hold.due_s == pytest.approx(1.04) and hold.wake_wall_s == pytest.approx(2.1)
+    assert gate.controller_done(math.nan) is False and gate.check(1.05, 0.2) is not None, "a NaN stamp is no twist"
+    gate.controller_done(1.02)
+    assert gate.check(1.05, 0.3) is None, "a newer twist lets the clock on"
+    gate.controller_done(0.5)
+    assert gate.check(1.05, 0.4) is None, "an older stamp (a late message) never moves the newest back"
+
+
+def test_controller_timeout_counts_from_its_last_progress_and_a_new_twist_re_engages() -> None:
+    gate = ClockGate(GateParams(timeout_s=2.0, controller_lag_s=0.03))
+    gate.controller_done(1.0)
+    assert gate.check(1.1, 10.0) is not None
+    gate.controller_done(1.02)                     # progress, still lagging: waited for afresh
+    assert gate.check(1.1, 11.5) is not None
+    assert gate.check(1.1, 13.4) is not None and gate.pop_timeouts() == [], "1.9 s since the progress at 11.5"
+    assert gate.check(1.1, 13.6) is None
+    (out,) = gate.pop_timeouts()
+    assert (out.stage, out.k, out.t_s) == (Stage.CONTROLLER, -1, 1.1) and out.waited_wall_s == pytest.approx(2.1)
+    assert gate.check(9.0, 14.0) is None and gate.pop_timeouts() == [], "runs without it, warned once"
+    assert gate.controller_done(9.0) is True, "a respawned controller's first twist re-engages the stage"
+    assert gate.check(9.03, 15.0) is None and gate.check(9.04, 15.0) is not None
+
+
+def test_controller_paced_to_real_time_waits_only_for_the_sleep_before_the_next_step() -> None:
+    gate = ClockGate(GateParams(timeout_s=5.0, controller_lag_s=0.03))
+    gate.controller_done(1.0)
+    hold = gate.check(1.05, 10.0, next_step_wall_s=10.008)
+    assert hold is not None and hold.wake_wall_s == pytest.approx(10.008)
+    assert gate.check(1.05, 10.008, next_step_wall_s=10.008) is None, "real time first"
+    assert gate.check(1.06, 10.009, next_step_wall_s=10.018) is not None
+    assert gate.check(1.06, 10.018, next_step_wall_s=10.018) is None
+    assert gate.controller_late == 1 and gate.pop_timeouts() == [], "one late stamp counted once, no timeout"
+    gate.controller_done(1.05)
+    assert gate.check(1.07, 10.02, next_step_wall_s=10.028) is None
+
+
+def test_camera_frames_are_waited_for_before_the_controller() -> None:
+    gate = ClockGate(GateParams(timeout_s=1.0, controller_lag_s=0.03))
+    s = FrameSchedule(5.0)
+    gate.camera_done(0.0, s)
+    gate.controller_done(0.3)
+    hold = gate.check(0.4, 0.0)
+    assert hold is not None and hold.stage is Stage.CAMERA, "frame 1 due at 0.4 and the twist lagging: camera first"
+    gate.camera_done(0.2, s)
+    hold = gate.check(0.4, 0.1)
+    assert hold is not None and hold.stage is Stage.CONTROLLER
+
+
+@dataclass
+class ControlledArm:
+    """robot_sim (step_wall_s per step) publishing the state, and a controller that answers each state in turn
+    after a compute delay drawn per state; its twist is stamped with the time of the state it answers. Records,
+    at every step the clock takes once the controller has answered, how far the new clock is ahead of the
+    newest answered state."""
+
+    step_wall_s: float
+    delays_wall_s: list[float]
+    lag_s: float
+    timeout_s: float = 1.0
+    ahead_s: list[float] = field(default_factory=list)
+    timeouts: int = 0
+
+    def run(self, n_steps: int) -> None:
+        gate = ClockGate(GateParams(timeout_s=self.timeout_s, controller_lag_s=self.lag_s))
+        wall, t, n = 0.0, 0.0, 0
+        queue: list[tuple[float, float]] = [(self.delays_wall_s[0], 0.0)]   # (wall done, state time), in order
+        busy_until = self.delays_wall_s[0]
+        newest = -math.inf
+        while n < n_steps:
+            while queue and queue[0][0] <= wall:
+                newest = queue.pop(0)[1]
+                gate.controller_done(newest)
+            hold = gate.check(t, wall)
+            self.timeouts += len(gate.pop_timeouts())
+            if hold is None:
+                n += 1
+                t = n * DT
+                if newest > -math.inf:
+                    self.ahead_s.append(t - newest)
+                wall += self.step_wall_s
+                busy_until = max(busy_until, wall) + self.delays_wall_s[n % len(self.delays_wall_s)]
+                queue.append((busy_until, t))
+            else:
+                wall = queue[0][0] if queue else wall + 0.05
+
+
+@settings(max_examples=30, deadline=None)
+@given(step=st.floats(2e-4, 2e-3), delays=st.lists(st.floats(1e-4, 0.05), min_size=1, max_size=20),
+       lag=st.sampled_from([0.01, 0.02, 0.03, 0.1]))
+def test_as_fast_as_possible_the_clock_never_runs_more_than_the_lag_ahead_of_the_controller(step, delays, lag) -> None:
+    arm = ControlledArm(step, delays, lag, timeout_s=10.0)
+    arm.run(600)   # up to 250 steps before the first answer (0.05 s / 0.2 ms): the stage engages on it
+    assert arm.timeouts == 0 and len(arm.ahead_s) >= 300
+    assert max(arm.ahead_s) <= lag + DT + 1e-9, "each step ends at most one step past the newest answer + lag"
+
+
+def test_without_the_controller_stage_a_slow_controller_falls_behind_the_clock() -> None:
+    """The model's control case: the same kind of slow controller, the stage off, falls behind without bound."""
+    arm = ControlledArm(5e-4, [0.004], lag_s=0.0)
+    arm.run(400)
+    assert max(arm.ahead_s) > 1.0

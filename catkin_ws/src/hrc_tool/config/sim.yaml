@@ -32,6 +32,12 @@ robot_sim:
   camera_start_timeout_s: 30.0   # s WALL, as fast as possible: hold sim time at 0 until the camera's first frame (0 = do not;
                                  # station.launch sets 0 with camera:=false)
   wait_for_perception: false     # also hold until perception reports the frame processed (perception/frame_done)
+  # The gate's controller stage: hold the clock while the newest robot/twist_stamped (the tool's robot_twist or the
+  # baseline) is stamped more than controller_lag_s before it, so that as fast as possible a controller starved of
+  # CPU is waited for instead of left behind. Engages on the first twist; camera_timeout_s (wall) without a newer
+  # twist gives up until the next one. Paced to a real_time_factor > 0 it waits only until the next step is due.
+  wait_for_controller: true      # false = the clock never waits for the controller
+  controller_lag_s: 0.03         # s (sim), the most the controller's twist may lag the clock (3 control periods)
   cache_dir: ""                  # generated URDF, tag textures, WAV; "" = $ROS_HOME/hrc_tool_sim
 sim_camera:
   rate_hz: 0.0                   # Hz (sim time); 0 = the scene's camera.rate_hz

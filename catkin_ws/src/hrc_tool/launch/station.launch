@@ -15,6 +15,7 @@
   <arg name="camera_sync" default="true" doc="robot_sim holds the sim clock until each due camera frame is delivered (every frame rendered for the sim time it claims, the rate asked delivered, also as fast as possible); false = the clock never waits and late frames are skipped"/>
   <arg name="camera_latency_frames" default="1" doc="frame periods after its exposure by which a camera frame is due (0 = the clock stands still during each render)"/>
   <arg name="wait_for_perception" default="false" doc="with camera_sync: also hold the clock until perception has processed each due frame"/>
+  <arg name="wait_for_controller" default="true" doc="robot_sim holds the sim clock while the controller's newest robot/twist_stamped lags it by more than robot_sim/controller_lag_s (0.03 s, config/sim.yaml): as fast as possible a starved controller is waited for; false = never"/>
   <arg name="camera_rate" default="0" doc="world camera rate, Hz of sim time; 0 = the scene's camera.rate_hz"/>
   <arg name="camera_width" default="0" doc="world camera width, px; 0 = the scene's"/>
   <arg name="camera_height" default="0" doc="world camera height, px; 0 = the scene's"/>
@@ -63,6 +64,7 @@
     <param name="gui" value="$(arg gui)"/>
     <param name="camera_sync" value="$(arg camera_sync)"/>
     <param name="wait_for_perception" value="$(arg wait_for_perception)"/>
+    <param name="wait_for_controller" value="$(arg wait_for_controller)"/>
     <param unless="$(arg camera)" name="camera_start_timeout_s" value="0"/>
     <param name="photo_guard" value="$(arg ssm)"/>
     <!-- With the safety layer robot_sim executes its safe twist; the controller still publishes robot/twist. -->

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import rospy
 import tf2_ros
-from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped, TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
@@ -39,7 +39,7 @@ from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, repo
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.calibration import attach_board, board_mount
-from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams
+from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams, Stage
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.render import RenderOptions
 from hrc_tool.sim.robot_action import RobotAction, StopSignal
@@ -51,6 +51,7 @@ MOVE_WP_TOPIC = "sim/move_workpiece"
 GT_SKELETON_TOPIC = "sim/human/skeleton"
 CAMERA_DONE_TOPIC = "sim_camera/frame_done"
 PERCEPTION_DONE_TOPIC = "perception/frame_done"
+CONTROLLER_TWIST_TOPIC = "robot/twist_stamped"   # the clock gate's controller stage (the tool's robot_twist, the baseline)
 MARKER_TOPIC = "sim/markers"
 
 
@@ -175,18 +176,27 @@ class RobotSimNode:
             rospy.Subscriber("safety/status", SafetyStatus, self.on_safety, queue_size=10, tcp_nodelay=True)
         self.gate_cond = threading.Condition()
         self.gate: ClockGate | None = None
-        self.held_wall_s, self.holds = 0.0, 0
+        self.held_wall_s, self.holds, self.controller_holds = 0.0, 0, 0
         self.camera_start_timeout_s = float(param("camera_start_timeout_s", 30.0))
-        if bool(param("camera_sync", True)):
+        self.camera_sync = bool(param("camera_sync", True))
+        controller_lag_s = float(param("controller_lag_s", 0.03)) if bool(param("wait_for_controller", True)) else 0.0
+        if self.camera_sync or controller_lag_s > 0.0:
             try:
                 self.gate = ClockGate(GateParams(timeout_s=float(param("camera_timeout_s", 5.0)),
-                                                 wait_for_perception=bool(param("wait_for_perception", False))))
+                                                 wait_for_perception=self.camera_sync and bool(param("wait_for_perception", False)),
+                                                 controller_lag_s=controller_lag_s))
             except ValueError as exc:
                 rospy.logfatal(f"{rospy.get_name()}: invalid parameter: {exc}")
                 raise SystemExit(2) from exc
-            rospy.Subscriber(CAMERA_DONE_TOPIC, FrameDone, self.on_camera_frame, queue_size=10, tcp_nodelay=True)
+            if self.camera_sync:
+                rospy.Subscriber(CAMERA_DONE_TOPIC, FrameDone, self.on_camera_frame, queue_size=10, tcp_nodelay=True)
             if self.gate.params.wait_for_perception:
                 rospy.Subscriber(PERCEPTION_DONE_TOPIC, FrameDone, self.on_perception_frame, queue_size=10,
+                                 tcp_nodelay=True)
+            if controller_lag_s > 0.0:
+                # The controller's own stamped twist (not remapped to the safety layer's, whose timer stamps it
+                # fresh while the controller lags): its stamp is the controller's clock when it computed it.
+                rospy.Subscriber(CONTROLLER_TWIST_TOPIC, TwistStamped, self.on_controller_twist, queue_size=10,
                                  tcp_nodelay=True)
 
         # WPs moved by a person (sim/move_workpiece): the world follows, and sim/workpieces/poses is published at
@@ -288,6 +298,15 @@ class RobotSimNode:
             rospy.logwarn(f"{rospy.get_name()}: camera period {schedule.period_s} s is not a whole number of control "
                           f"periods ({self.action.dt_s} s): frames show (and are stamped with) the first tick after k / rate")
 
+    def on_controller_twist(self, msg: TwistStamped) -> None:
+        assert self.gate is not None
+        with self.gate_cond:
+            engaged = self.gate.controller_done(msg.header.stamp.to_sec())
+            self.gate_cond.notify_all()
+        if engaged:
+            rospy.loginfo(f"{rospy.get_name()}: clock gate: waits for the controller ({CONTROLLER_TWIST_TOPIC} stamped "
+                          f"within {self.gate.params.controller_lag_s} s of the clock)")
+
     def on_perception_frame(self, msg: FrameDone) -> None:
         assert self.gate is not None
         with self.gate_cond:
@@ -325,7 +344,7 @@ class RobotSimNode:
         next_tf = 0.0
         next_report = 10.0
         self._publish_state(self.sim_t, np.zeros(6), tf=True)
-        if self.gate is not None and self.rtf <= 0.0 and self.camera_start_timeout_s > 0.0:
+        if self.gate is not None and self.camera_sync and self.rtf <= 0.0 and self.camera_start_timeout_s > 0.0:
             self._wait_for_first_frame()
             wall0 = time.monotonic()
         while not rospy.is_shutdown():
@@ -359,10 +378,13 @@ class RobotSimNode:
             if self.gate is not None:
                 self._hold_for_frames(t, wall0 + (t + self.action.dt_s) / self.rtf if self.rtf > 0.0 else None)
                 if t >= next_report:
-                    if self.holds or self.gate.late:
-                        rospy.loginfo(f"{rospy.get_name()}: clock gate: held {self.holds} times, {self.held_wall_s:.2f} s "
-                                      f"wall in the last 10 s of sim time; {self.gate.late} frames late for real time")
-                    self.held_wall_s, self.holds, self.gate.late, next_report = 0.0, 0, 0, t + 10.0
+                    if self.holds or self.gate.late or self.gate.controller_late:
+                        rospy.loginfo(f"{rospy.get_name()}: clock gate: held {self.holds} times ({self.controller_holds} "
+                                      f"for the controller), {self.held_wall_s:.2f} s wall in the last 10 s of sim time; "
+                                      f"{self.gate.late} frames and {self.gate.controller_late} controller twists late "
+                                      "for real time")
+                    self.held_wall_s, self.holds, self.controller_holds, next_report = 0.0, 0, 0, t + 10.0
+                    self.gate.late = self.gate.controller_late = 0
             if self.rtf > 0.0:
                 ahead = wall0 + t / self.rtf - time.monotonic()
                 if ahead > 0.0:
@@ -400,12 +422,20 @@ class RobotSimNode:
             while not rospy.is_shutdown():
                 hold = self.gate.check(t, time.monotonic(), next_step_wall_s)
                 for out in self.gate.pop_timeouts():
+                    if out.stage is Stage.CONTROLLER:
+                        rospy.logwarn(f"{rospy.get_name()}: clock gate: no twist from the controller ({CONTROLLER_TWIST_TOPIC}) "
+                                      f"newer than {out.t_s - self.gate.params.controller_lag_s:.3f} s of sim time within "
+                                      f"{out.waited_wall_s:.1f} s wall: advancing the clock without waiting for it until "
+                                      "it publishes again")
+                        continue
                     rospy.logwarn(f"{rospy.get_name()}: clock gate: {out.stage} did not finish frame {out.k} (sim time "
                                   f"{out.k / self.gate.schedule.rate_hz if self.gate.schedule else 0.0:.3f} s) within "
                                   f"{out.waited_wall_s:.1f} s wall: advancing the clock without waiting for {out.stage} "
                                   "until it reports a frame again")
                 if hold is None:
                     break
+                if not held and hold.stage is Stage.CONTROLLER:
+                    self.controller_holds += 1
                 held = True
                 self.gate_cond.wait(min(max(0.0, hold.wake_wall_s - time.monotonic()), 0.5))
         if held:

@@ -13,8 +13,18 @@ t_k = k / rate_hz and is *due* ``latency_frames`` frame periods later (t_k + L).
   until the stage reports a frame again (a respawned camera). It learns the schedule from the camera's
   reports, so it gates nothing before the camera's first frame and nothing when no camera runs.
 
+A third stage, the controller (``controller_lag_s`` > 0): the clock holds at t while the newest twist of
+the arm's controller (the tool's robot_twist or the baseline, on robot/twist_stamped) is stamped more than
+``controller_lag_s`` before t. As fast as possible, a controller starved of CPU otherwise falls behind the
+clock: the arm runs on an old twist, or the controller finds its EE pose stale and holds the arm, and the
+session drifts from what the same controller computes in lockstep (a 14 s drift of one Algorithm 2 trial
+with a test suite beside it). It engages on the controller's first twist, gives up after the same timeout
+(a dead or killed controller) and re-engages on its next twist; "waited" restarts whenever the controller
+makes progress, so a slow but live controller is waited for, however long it takes.
+
 When pacing to a real-time factor the gate only holds while robot_sim would sleep anyway (real time
-first): a camera that cannot keep up at real time loses frames, as before, instead of slowing the clock.
+first): a camera that cannot keep up at real time loses frames, as before, instead of slowing the clock,
+and a late controller is not waited for.
 
 Why a latency of one frame by default: with L = 0 the clock must stand still for every render, so even at
 real time the station would fall behind whenever a frame is rendered (190 ms of every 200 ms at 1280x720
@@ -195,21 +205,27 @@ class CameraFrames:
 class Stage(StrEnum):
     CAMERA = "sim_camera"         # frame rendered and published
     PERCEPTION = "perception"     # frame processed
+    CONTROLLER = "controller"     # a twist computed at most controller_lag_s before the clock
 
 
 @dataclass(frozen=True)
 class GateParams:
     timeout_s: float = 5.0              # wall s a hold may last before the gate gives up on that stage
     wait_for_perception: bool = False   # also hold until perception has processed the due frame
+    controller_lag_s: float = 0.0       # sim s; > 0: hold while the controller's newest twist is older than this
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
             raise ValueError(f"timeout_s must be > 0 (wall seconds), got {self.timeout_s!r}")
+        if not (math.isfinite(self.controller_lag_s) and self.controller_lag_s >= 0):
+            raise ValueError(f"controller_lag_s must be >= 0 (sim seconds; 0 = do not wait for the controller), "
+                             f"got {self.controller_lag_s!r}")
 
 
 @dataclass(frozen=True)
 class Hold:
-    """The clock must not pass ``t_s``: ``stage`` has not finished frame ``k`` (due at ``due_s``)."""
+    """The clock must not pass ``t_s``: ``stage`` has not finished frame ``k`` (due at ``due_s``). For the
+    controller, ``k`` is -1 and ``due_s`` the clock its newest twist would let pass (stamp + lag)."""
 
     stage: Stage
     k: int
@@ -220,11 +236,13 @@ class Hold:
 
 @dataclass(frozen=True)
 class GateTimeout:
-    """``stage`` did not finish frame ``k`` within the timeout: the gate now runs without it."""
+    """``stage`` did not finish frame ``k`` (the controller: -1) within the timeout: the gate now runs
+    without it. ``t_s``: the clock it was held at."""
 
     stage: Stage
     k: int
     waited_wall_s: float
+    t_s: float = math.nan
 
 
 @dataclass
@@ -238,8 +256,8 @@ class _StageState:
 class ClockGate:
     """robot_sim's side. ``check(t, wall)`` after publishing the clock and state at t and before stepping
     on: a ``Hold`` while the clock must stay at t, else None. Reports: ``camera_done`` (with the camera's
-    schedule) and ``perception_done``. A stage is waited for only once it has reported a frame, and no longer
-    after a timeout until it reports again."""
+    schedule), ``perception_done`` and ``controller_done``. A stage is waited for only once it has reported
+    (a frame, a twist), and no longer after a timeout until it reports again."""
 
     def __init__(self, params: GateParams) -> None:
         self.params = params
@@ -247,6 +265,9 @@ class ClockGate:
         self.stages = {Stage.CAMERA: _StageState(), Stage.PERCEPTION: _StageState()}
         self.timeouts: list[GateTimeout] = []      # since the last ``pop_timeouts``
         self.late = 0                              # frames let go for the real-time schedule (count)
+        self.controller_late = 0                   # holds for the controller let go for it (count)
+        self.controller = _StageState()            # last_k unused; the newest twist's stamp below
+        self._controller_stamp_s = -math.inf
         self._late_k: tuple[Stage, int] | None = None
         self._t_s = -math.inf                      # the clock at the last check, and its value before
         self._t_prev_s = -math.inf
@@ -264,6 +285,16 @@ class ClockGate:
             return False
         return self._done(Stage.PERCEPTION, self.schedule.frame_of(stamp_s))
 
+    def controller_done(self, stamp_s: float) -> bool:
+        """The controller published a twist stamped ``stamp_s`` (its clock when it computed it). True when
+        this (re-)engages the controller stage. Ignored with ``controller_lag_s`` 0 or a non-finite stamp."""
+        if self.params.controller_lag_s <= 0.0 or not math.isfinite(stamp_s):
+            return False
+        self._controller_stamp_s = max(self._controller_stamp_s, stamp_s)
+        engaged_now = not self.controller.engaged
+        self.controller.engaged = True
+        return engaged_now
+
     def _done(self, stage: Stage, k: int) -> bool:
         st = self.stages[stage]
         engaged_now = not st.engaged
@@ -280,6 +311,37 @@ class ClockGate:
         clock is never slowed. None (as fast as possible): hold until done or the timeout."""
         if t_s != self._t_s:
             self._t_prev_s, self._t_s = self._t_s, t_s
+        hold = self._check_frames(t_s, wall_s, next_step_wall_s)
+        return hold if hold is not None else self._check_controller(t_s, wall_s, next_step_wall_s)
+
+    def _check_controller(self, t_s: float, wall_s: float, next_step_wall_s: float | None) -> Hold | None:
+        st = self.controller
+        if not st.engaged:
+            return None
+        due = self._controller_stamp_s + self.params.controller_lag_s
+        if t_s <= due + TOL_S:
+            return None
+        # "k" of a controller hold: the stamp it waits beyond, in integer microseconds (a new stamp = progress,
+        # which restarts the timeout: a slow controller is waited for, a silent one is given up on).
+        k = round(self._controller_stamp_s * 1e6)
+        if st.wait_k != k:
+            st.wait_k, st.wait_since_wall_s = k, wall_s
+        waited = wall_s - st.wait_since_wall_s
+        if waited > self.params.timeout_s:
+            st.engaged = False
+            self.timeouts.append(GateTimeout(Stage.CONTROLLER, -1, waited, t_s))
+            return None
+        wake = st.wait_since_wall_s + self.params.timeout_s
+        if next_step_wall_s is not None:
+            if wall_s >= next_step_wall_s:
+                if self._late_k != (Stage.CONTROLLER, k):
+                    self._late_k = (Stage.CONTROLLER, k)
+                    self.controller_late += 1
+                return None
+            wake = min(wake, next_step_wall_s)
+        return Hold(Stage.CONTROLLER, -1, due, waited, wake)
+
+    def _check_frames(self, t_s: float, wall_s: float, next_step_wall_s: float | None) -> Hold | None:
         if self.schedule is None:
             return None
         camera = self.stages[Stage.CAMERA]
@@ -300,7 +362,7 @@ class ClockGate:
             waited = wall_s - st.wait_since_wall_s
             if waited > self.params.timeout_s:
                 st.engaged = False
-                self.timeouts.append(GateTimeout(stage, k, waited))
+                self.timeouts.append(GateTimeout(stage, k, waited, t_s))
                 continue
             wake = st.wait_since_wall_s + self.params.timeout_s
             if next_step_wall_s is not None:
