@@ -6,7 +6,6 @@ tests/integration/station_drivers.py (its own rospy node on sim time).
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -254,7 +253,7 @@ def test_invalid_scene_stops_the_station_with_a_message_naming_the_field(ros) ->
     ("table1.yaml", -1, "perception", ("real_time_factor:=1.5", "camera_rate:=2", "camera_width:=1280", "camera_height:=720")),
     # (Six WPs in randomised layouts, as fast as possible: test_study_modes runs three row6 sessions live with
     # perception on the rendered camera and checks completion and every constraint; this test's row6/oracle case,
-    # 57 s of suite time, was dropped for them. The oracle WP source: the baseline test below.)
+    # 57 s of suite time, was dropped for them. The oracle WP source: the fault campaign.)
 ])
 def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, seed: int, source: str, camera) -> None:
     names = [w["name"] for w in yaml.safe_load((SCENES / scene).read_text())["workpieces"]]
@@ -270,25 +269,6 @@ def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, s
         assert log.count(f"on {name}\n") >= 3, f"{name}: human start + finish and the robot's photo"
 
 
-@pytest.mark.xdist_group("station_sessions")
-@pytest.mark.timeout(150)
-def test_station_with_the_algorithm_2_baseline_completes_a_session(ros) -> None:
-    """station.launch algorithm:=2: the baseline node in place of the four tool nodes drives robot_sim, publishes
-    tool/ready for the participant, and session_monitor's measures find no violation and no same-WP work."""
-    summary = ros.tmp / "summary.json"
-    proc = ros.launch("hrc_tool", "station.launch", "algorithm:=2", f"scene:={SCENES / 'table1.yaml'}", "workpieces_source:=oracle",
-                      "camera:=false", "human:=participant", "seed:=1", "real_time_factor:=0", f"summary_file:={summary}")
-    deadline = time.monotonic() + 130.0
-    while proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.5)
-    log = (ros.tmp / "roslaunch_0.log").read_text()
-    assert "session complete" in log, log[-3000:]
-    assert "process[baseline-" in log and "process[robot_twist-" not in log and "process[human_goal_prediction-" not in log
-    doc = json.loads(summary.read_text())
-    assert doc["complete"] and doc["precedence_violations"] == 0 and doc["simultaneous_work"] == 0
-    order = sorted((w["robot_done_s"], w["wp"]) for w in doc["workpieces"])
-    assert [wp for _, wp in order] == [2, 0, 1, 3]        # the fixed sequence: the human-constraint WP first
-    for w in doc["workpieces"]:
-        if w["wp"] != 2:                                   # every other photo after the announced completion
-            assert w["robot_done_s"] > w["human_end_s"]
-    assert 0.0 < doc["robot_idle_pct"] < 100.0 and doc["n_true_samples"] > 100 and doc["n_tracked_samples"] > 100
+# station.launch algorithm:=2 (the baseline node in place of the tool, its fixed photo order, photos after the announced
+# completions) is checked on test_study_modes' Algorithm 2 trial, live and in lockstep (check_the_baseline); this
+# module's own baseline session, the same trial with oracle WPs, was dropped for it (50 s of suite time).

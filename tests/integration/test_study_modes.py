@@ -81,6 +81,23 @@ def event_diffs(live: dict, lock: dict) -> dict[str, float]:
     return out
 
 
+def check_the_baseline(live: dict, lock: dict, launch_log: str) -> None:
+    """station.launch algorithm:=2 (the Algorithm 2 trial): the baseline node in place of the four tool nodes drives
+    robot_sim and publishes tool/ready for the participant; on both paths it takes the photos in its fixed order, the
+    human-constraint WP (2) first, and every other photo only after the participant announced that WP's task done.
+    (This was test_station's own 50 s baseline session, on Table 1 as in the file with oracle WPs; here on a
+    randomised layout with perception, and the oracle WP source is the fault campaign's.)"""
+    assert "process[baseline-" in launch_log
+    assert "process[robot_twist-" not in launch_log and "process[human_goal_prediction-" not in launch_log
+    for s in (live, lock):
+        order = sorted((w["robot_done_s"], w["wp"]) for w in s["workpieces"])
+        assert [wp for _, wp in order] == [2, 0, 1, 3], order
+        for w in s["workpieces"]:
+            if w["wp"] != 2:
+                assert w["robot_done_s"] > w["human_end_s"], w
+        assert 0.0 < s["robot_idle_pct"] < 100.0 and s["n_true_samples"] > 100 and s["n_tracked_samples"] > 100
+
+
 @pytest.mark.timeout(600)
 def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path) -> None:
     if shutil.which("roslaunch") is None:
@@ -102,6 +119,8 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
         a, b = live["summary"], lock["summary"]
         for s in (a, b):
             assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0, spec.key
+        if arm == "alg2":
+            check_the_baseline(a, b, (tmp_path / "live" / spec.key / "launch.log").read_text())
         diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
         events = event_diffs(a, b)
         report.append((spec.key, diffs, events))
