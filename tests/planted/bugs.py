@@ -29,6 +29,7 @@ PREDICTION = SRC + "hrc_tool/tool/prediction.py"
 CORE = SRC + "hrc_tool/tool/core.py"
 LOG = SRC + "hrc_tool/experiment/session_log.py"
 MEASURES = SRC + "hrc_tool/experiment/measures.py"
+CLOCK = SRC + "hrc_tool/sim/frame_clock.py"
 
 T_GOALS = "tests/unit/test_robot_goals.py"
 T_STOP = "tests/unit/test_robot_stop.py"
@@ -36,6 +37,7 @@ T_POLICY = "tests/unit/test_policy.py"
 T_PRED = "tests/unit/test_prediction.py"
 T_CORE = "tests/unit/test_tool_core.py"
 T_MEASURES = "tests/unit/test_measures.py"
+T_CLOCK = "tests/unit/sim/test_frame_clock.py"
 
 PLANTED_BUGS: tuple[PlantedBug, ...] = (
     PlantedBug(
@@ -130,4 +132,16 @@ PLANTED_BUGS: tuple[PlantedBug, ...] = (
         "                  )",
         (f"{T_CORE}::test_twist_step_zero_on_every_missing_or_stale_input",),
         "robot_twist no longer checks that /robot/stop is present and fresh"),
+    PlantedBug(
+        "controller-newest-not-kept", CLOCK,
+        "self._controller_stamp_s = max(self._controller_stamp_s, stamp_s)",
+        "self._controller_stamp_s = stamp_s",
+        (f"{T_CLOCK}::test_controller_stage_holds_once_the_newest_twist_lags_by_more_than_the_lag_without_a_camera",),
+        "the clock gate takes the controller's last twist, not its newest: a late message holds the clock again"),
+    PlantedBug(
+        "controller-timeout-ignores-progress", CLOCK,
+        "        k = round(self._controller_stamp_s * 1e6)\n",
+        "        k = 0\n",
+        (f"{T_CLOCK}::test_controller_timeout_counts_from_its_last_progress_and_a_new_twist_re_engages",),
+        "the controller's wait timer never restarts on a newer twist: a slow but live controller is given up on"),
 )

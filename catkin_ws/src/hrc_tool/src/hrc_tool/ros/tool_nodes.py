@@ -53,6 +53,10 @@ from hrc_tool.tool.prediction import PredictionParams
 from hrc_tool.tool.robot_goals import RobotGoalParams
 
 BELIEF_TOPIC = "human/goal_belief"
+# A belief per hand sample, also a recording stream (bags, the replay comparisons): 100 messages are queued for a
+# writer thread starved for a moment, instead of 10 (a burst of 15 samples on a loaded machine dropped 5 beliefs).
+BELIEF_QUEUE = 100
+HAND_STAMPED_QUEUE = 100   # stamped hand samples kept for a starved prediction (below)
 GOALS_TOPIC = "robot/possible_goals"
 STOP_TOPIC = "robot/stop"
 STATE_PARAM = "~state"
@@ -72,7 +76,10 @@ def subscribe_hand(time_source: str, on_hand: Callable[[Pose], None], on_stamped
     if time_source == "receipt":
         rospy.Subscriber("human/hand_pose", Pose, guarded(on_hand), queue_size=10, tcp_nodelay=True)
     else:
-        rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(on_stamped), queue_size=30, tcp_nodelay=True)
+        # Each stamped sample is folded in at its own stamp, however late it is handled: 3 s of a 30 Hz tracker are
+        # kept while the node is starved (at 30, a test's bursts of 15 lost samples beside another test's session).
+        rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(on_stamped), queue_size=HAND_STAMPED_QUEUE,
+                         tcp_nodelay=True)
 
 
 def belief_msg(out: BeliefOut, frame: str) -> GoalBelief:
@@ -300,7 +307,7 @@ class HumanGoalPredictionNode:
             rospy.logwarn(f"{rospy.get_name()}: restart: no belief until {warmup_s:g} s of hand samples are folded in "
                           f"and some WP is above P^T {threshold:g} (at most {warmup_max_s:g} s)")
         self.lock = threading.Lock()
-        self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
+        self.pub = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=BELIEF_QUEUE)
         rospy.Subscriber("workpieces/poses", PoseArray, guarded(self.on_workpieces), queue_size=1)
         subscribe_hand(time_source, self.on_hand, self.on_hand_stamped)
         rospy.loginfo(f"{rospy.get_name()}: {params}, hand time source {time_source}")
@@ -545,7 +552,7 @@ class ToolNode:
                 raise _fatal(f"human_goal_prediction/restart_warmup_s: {exc}") from exc
             rospy.logwarn(f"{rospy.get_name()}: restart: Algorithm I state restored, beliefs held back until decided")
         self.pending = ToolInputs()
-        self.pub_belief = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=10)
+        self.pub_belief = rospy.Publisher(BELIEF_TOPIC, GoalBelief, queue_size=BELIEF_QUEUE)
         self.pub_goals = rospy.Publisher(GOALS_TOPIC, PossibleGoals, queue_size=10)
         self.pub_stop = rospy.Publisher(STOP_TOPIC, RobotStop, queue_size=10)
         self.out = TwistPublisher()
