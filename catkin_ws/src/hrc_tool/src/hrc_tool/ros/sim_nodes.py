@@ -540,8 +540,11 @@ class SimCameraNode:
         self.published_camera = self._camera_info_file(str(param("camera_info_url", "")))
         self.cond = threading.Condition()
         self.frames = CameraFrames(schedule, self.skeleton_timeout_s)
-        self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=2)
-        self.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=2)
+        # "Delivered" (the clock gate's report) means published: 10 frames (2 s of sim time at 5 Hz) are queued per
+        # subscriber, so one that reads slowly for a moment gets every frame (at 2, a test's recorder on a loaded
+        # machine lost one of 296 while the camera had skipped none).
+        self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=10)
+        self.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=10)
         self.done_pub = rospy.Publisher(CAMERA_DONE_TOPIC, FrameDone, queue_size=10, tcp_nodelay=True)
         # Deep queues: every tick and skeleton must arrive (a render holds the interpreter for 100+ ms), so
         # that the frame shows the state at its exposure, not whatever came last.
