@@ -117,3 +117,31 @@ def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_repor
     assert "survey (Table 2) is not simulated" in text and "F(1, 2)" in text
     for png in ("idle_bars.png", "hand_ee_distance.png", "gantt_p00.png", "gantt_p01.png"):
         assert (tmp_path / "report" / png).stat().st_size > 10_000, png
+
+
+def test_the_scripts_session_builder_passes_the_config_files_through(monkeypatch: pytest.MonkeyPatch) -> None:
+    """study.run_tool_session (scripts/run_lockstep, scripts/lockstep_digest): what it hands run_station_lockstep,
+    checked against the config files read here (the session itself is test_station_lockstep's)."""
+    import yaml
+
+    from hrc_tool.safety.ssm import SsmParams
+    from hrc_tool.tool.core import ToolParams
+
+    seen: dict = {}
+    monkeypatch.setattr(study, "run_station_lockstep", lambda *a, **k: seen.update(args=a, kwargs=k) or "result")
+    config = study.StudyConfig(CONFIG, scene_name="row6")
+    assert study.run_tool_session(config, 3, profile="paper", camera_hz=0.5, ssm=True, tracker_rate_hz=20.0,
+                                  max_duration_s=99.0) == "result"
+    scene, seed, tracker, tool = seen["args"]
+    k = seen["kwargs"]
+    assert seed == 3 and scene.name == "row6" and k["nominal_scene"].name == "row6"
+    assert scene.wp_positions().shape == (6, 3) and not (scene.wp_positions() == k["nominal_scene"].wp_positions()).all(), \
+        "layout 3 is randomised, the nominal scene is the file"
+    assert tool == ToolParams.from_config(yaml.safe_load((CONFIG / "tool_paper.yaml").read_text()))
+    assert k["safety"] == SsmParams.from_config(yaml.safe_load((CONFIG / "safety.yaml").read_text())["safety"])
+    assert k["camera"].rate_hz == 0.5 and k["rate_hz"] == 20.0 and k["max_duration_s"] == 99.0 and k["population"] is None
+    assert (tracker == config.T_base_tracker()).all()
+    study.run_tool_session(study.StudyConfig(CONFIG), 0)
+    k = seen["kwargs"]
+    assert seen["args"][3] == ToolParams.from_config(yaml.safe_load((CONFIG / "tool.yaml").read_text()))
+    assert k["camera"] is None and k["safety"] is None and k["rate_hz"] == 30.0

@@ -47,8 +47,9 @@ from hrc_tool.baseline.fixed_order import BaselineParams
 from hrc_tool.experiment.lockstep_camera import LockstepCameraParams
 from hrc_tool.experiment.measures import MeasureParams, Timeline, TrialMeasures, hand_ee_distances
 from hrc_tool.experiment.safety_measures import SafetyStats
-from hrc_tool.experiment.station_lockstep import run_station_lockstep
+from hrc_tool.experiment.station_lockstep import LockstepResult, run_station_lockstep
 from hrc_tool.experiment.stats import MeasureStats, compare_algorithms
+from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.safety.ssm import SsmParams
 from hrc_tool.sim.layout import load_station_scene
 from hrc_tool.tool.core import ToolParams
@@ -219,6 +220,21 @@ class StudyConfig:
 
 
 Progress = Callable[[float, int, int], None]   # (sim time s, human tasks completed, robot tasks done)
+
+
+def run_tool_session(config: StudyConfig, seed: int, *, profile: str = "default", camera_hz: float = 0.0,
+                     ssm: bool = False, tracker_rate_hz: float = 30.0, max_duration_s: float = 300.0,
+                     population: ParticipantPopulation | None = None) -> LockstepResult:
+    """One lockstep session of the tool from the station's config files: participant ``seed`` on layout ``seed``,
+    the tool profile's YAML, the sim tracker's extrinsics, the lockstep camera at ``camera_hz`` (0 = the scene's
+    WP poses, no camera), the safety layer with ``ssm``. The one builder of scripts/run_lockstep and
+    scripts/lockstep_digest (a session as the study runs it, without the study's trial record)."""
+    cond = Condition(camera_hz=camera_hz, ssm=ssm)
+    scene, nominal = config.scenes(seed, cond)
+    return run_station_lockstep(scene, seed, config.T_base_tracker(), config.tool_params(profile, cond),
+                                max_duration_s=max_duration_s, rate_hz=tracker_rate_hz,
+                                camera=LockstepCameraParams(rate_hz=camera_hz) if camera_hz > 0 else None,
+                                nominal_scene=nominal, population=population, safety=config.safety_params(cond))
 
 
 def run_lockstep_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, max_duration_s: float = 240.0,
