@@ -2,7 +2,7 @@
 algorithm, Table 1 scene) through the live ROS graph (station.launch on its own master: sim_camera ->
 perception -> the four tool nodes or the baseline node -> robot_sim, session_monitor's summary, a bag) and
 through the lockstep station (one process, the study's 0.5 Hz lockstep camera), on 3 seeds: Algorithm 1 on
-seeds 0 and 2, Algorithm 2 on seed 1, so both controllers cross both paths.
+seeds 0 and 2, Algorithm 2 on seed 3, so both controllers cross both paths.
 
 Live runs as fast as possible (real_time_factor 0; the clock gate keeps every 5 Hz camera frame causal) with
 prediction timing the hand by its stamps (the runner's rule off real time). Until the participant's choices and
@@ -61,7 +61,13 @@ TOLERANCES = {                          # measure: largest |live - lockstep|
     "hand_ee_tracked_mean_m": 0.015,    # m
     "hand_ee_tracked_min_m": 0.02,      # m
 }
-TRIALS = ((0, "alg1"), (1, "alg2"), (2, "alg1"))
+# Algorithm 2 on seed 3, not 1: seed 1's participant finishes wp1 at ~21.9 s while the arm passes near wp2 on its way
+# to wp1's photo, and takes wp2 next only if the arm is not over it at that instant (the participant gives way to the
+# arm). The live arm runs ~0.1-0.6 s from the lockstep one (robot_done_s above), so on a loaded machine the choice
+# flipped in two of ten two-worker clean-clone runs (wp3 first: every later event 14 s from lockstep, total still 0.5 s):
+# a tipping point of that trial, not a drift of the live graph. Seed 3 (and 4-6), four side by side: events within
+# 0.11 s, robot photos within 0.78 s (scripts/live_vs_lockstep --side-by-side --trials 3:alg2 4:alg2 5:alg2 6:alg2).
+TRIALS = ((0, "alg1"), (3, "alg2"), (2, "alg1"))
 # Event times per WP (s, from the session start), live against lockstep: the human's start and end of its task,
 # and the robot's photo done. The human's are the participant's own (a tracker frame apart when it never waited
 # for the robot); the robot's follow its arm (the live arm moves on the first twist it gets, the lockstep one on
