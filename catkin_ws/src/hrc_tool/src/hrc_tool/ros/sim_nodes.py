@@ -298,22 +298,23 @@ class RobotSimNode:
             rospy.logwarn(f"{rospy.get_name()}: camera period {schedule.period_s} s is not a whole number of control "
                           f"periods ({self.action.dt_s} s): frames show (and are stamped with) the first tick after k / rate")
 
-    def on_controller_twist(self, msg: TwistStamped) -> None:
+    def _stage_done(self, stage: Stage, stamp_s: float) -> None:
+        """A perception or controller report to the gate; logs when it (re-)engages that stage."""
         assert self.gate is not None
         with self.gate_cond:
-            engaged = self.gate.controller_done(msg.header.stamp.to_sec())
+            done = self.gate.controller_done if stage is Stage.CONTROLLER else self.gate.perception_done
+            engaged = done(stamp_s)
             self.gate_cond.notify_all()
         if engaged:
-            rospy.loginfo(f"{rospy.get_name()}: clock gate: waits for the controller ({CONTROLLER_TWIST_TOPIC} stamped "
-                          f"within {self.gate.params.controller_lag_s} s of the clock)")
+            what = (f"the controller ({CONTROLLER_TWIST_TOPIC} stamped within {self.gate.params.controller_lag_s} s of "
+                    "the clock)" if stage is Stage.CONTROLLER else "perception to process each frame")
+            rospy.loginfo(f"{rospy.get_name()}: clock gate: also waits for {what}")
+
+    def on_controller_twist(self, msg: TwistStamped) -> None:
+        self._stage_done(Stage.CONTROLLER, msg.header.stamp.to_sec())
 
     def on_perception_frame(self, msg: FrameDone) -> None:
-        assert self.gate is not None
-        with self.gate_cond:
-            engaged = self.gate.perception_done(msg.header.stamp.to_sec())
-            self.gate_cond.notify_all()
-        if engaged:
-            rospy.loginfo(f"{rospy.get_name()}: clock gate: also waits for perception to process each frame")
+        self._stage_done(Stage.PERCEPTION, msg.header.stamp.to_sec())
 
     def on_goal_poses(self, msg: PoseArrays) -> None:
         poses = parsed("workpieces/robot_goal_poses", convert.pose_arrays_to_list, msg, then="keeping the previous goal poses")
