@@ -109,3 +109,22 @@ def _solo_or_shared(request: pytest.FixtureRequest, tmp_path_factory: pytest.Tem
             yield
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[None]:
+    """With HRC_TEST_TIMELINE=FILE: one JSON line per test (worker, node id, wall start and end, s since the epoch),
+    appended by every worker, to see how a two-worker run spent its time (who waited for a solo test)."""
+    path = os.environ.get("HRC_TEST_TIMELINE")
+    if not path:
+        return (yield)
+    import json
+    import time
+    start = time.time()
+    try:
+        return (yield)
+    finally:
+        line = json.dumps({"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"), "test": item.nodeid,
+                           "start": start, "end": time.time()})
+        with open(path, "a") as out:
+            out.write(line + "\n")
