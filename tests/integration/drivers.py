@@ -16,12 +16,12 @@ import numpy as np
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from rosgraph_msgs.msg import Log
-from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
+from std_msgs.msg import Bool, Float32MultiArray, Float64MultiArray, Int32, Int32MultiArray
 
 from hrc_common.geometry import quat_from_rpy
 from hrc_common.scene import load_scene
 from hrc_tool.human.tracks import visit_track
-from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
+from hrc_tool.msg import GoalBelief, HumanTask, PoseArrays, PossibleGoals, RobotStop, TwistStatus
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert
 
@@ -302,6 +302,34 @@ def scenario_safety_paths() -> dict:
         phase(f"after_kill_{node}", 5.0)
     with rec.lock:
         return {"marks": marks, **rec.data}
+
+
+
+def scenario_monitor_go(wait_s: float = 15.0) -> dict:
+    """session_monitor (wait_for_ready) before and after the operator's go: is it subscribed to the participant's
+    events before tool/ready? Then the go and, 50 ms later, the participant's first reach and, at 0.5 s, its task start
+    on WP 0, as the participant sends them (its reach comes 1 s of sim time after the go: a fraction of a second of
+    wall time when the station runs as fast as possible)."""
+    ready = rospy.Publisher("tool/ready", Bool, queue_size=1, latch=True)
+    events = rospy.Publisher("human/task_events", HumanTask, queue_size=10)
+    t_wait = rospy.get_time()
+    while not rospy.is_shutdown() and events.get_num_connections() == 0 and rospy.get_time() - t_wait < wait_s:
+        rospy.sleep(0.02)
+    subscribed_before_go = events.get_num_connections() > 0
+    t_go = rospy.get_time()
+    ready.publish(Bool(data=True))
+
+    def event(kind: str, wp: int) -> None:
+        msg = HumanTask(event=kind, wp=wp)
+        msg.header.stamp = rospy.Time.now()
+        events.publish(msg)
+
+    rospy.sleep(0.05)
+    event("reach_started", 0)
+    rospy.sleep(0.45)
+    event("task_started", 0)
+    rospy.sleep(1.0)
+    return {"subscribed_before_go": subscribed_before_go, "t_go": t_go}
 
 
 if __name__ == "__main__":

@@ -25,7 +25,9 @@ def test_malformed_burst_is_refused_logged_bounded_and_the_tool_goes_on(ros):
     (row,) = json.loads(out.read_text())
     v, inj = row["verdict"], row["inject"]
     why = f"{done.stdout}\n{json.dumps(v)}\nafter: {inj['after']}\nrespawns: {row['respawns']}"
-    assert inj["t_ready"] is not None and len(inj["held"]) == 1 and inj["held"][0][1] - inj["held"][0][0] >= 2.95, why
+    # held = [first burst, the window's end at ready + 5 s]: the injector starts on its 5 ms wall-time poll, and on a
+    # loaded machine that poll ran 0.06 s of sim time late once (a two-worker CI run: 2.94 s held)
+    assert inj["t_ready"] is not None and len(inj["held"]) == 1 and inj["held"][0][1] - inj["held"][0][0] >= 2.8, why
     assert inj["published"] >= 3 * 30 * 14 * 0.8, why   # 3 s x 30 Hz x 14 topics, less what a loaded machine loses
     assert row["respawns"] == {} and v["violations"] == 0, why   # no node died, no precedence broken
     # each node refused them with a logged line, each class at most once per throttle period (+ 1 summary)

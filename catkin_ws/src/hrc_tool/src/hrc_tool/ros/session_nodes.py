@@ -77,17 +77,36 @@ class SessionMonitorNode:
     def _human_event(self, msg: HumanTask, now: float) -> None:
         if msg.event not in HUMAN_EVENTS:
             return
-        stamp = msg.header.stamp.to_sec() or now
-        assert self.log is not None  # called through _on, which drops input until the session started
-        self.log.human_event(stamp, msg.event, msg.wp)
+        self._log().human_event(msg.header.stamp.to_sec() or now, msg.event, msg.wp)
 
     def _true_hand(self, msg: Skeleton, now: float) -> None:
-        assert self.log is not None
         hand = closest_hand(skeleton_joints(msg))
         if hand is not None:
-            self.log.hand(now, hand, truth=True)
+            self._log().hand(now, hand, truth=True)
+
+    def _subscribe(self) -> None:
+        """Every input, subscribed before the go: a subscriber made at the go connects a few hundred ms later on a
+        loaded machine, and the participant's first reach_started (1 s of sim time after the go, a fraction of a
+        second of wall time as fast as possible) was lost once, which moved the start of its first task to its
+        second reach (human idle 29 points against lockstep's 6 in a two-worker CI run). `_on` drops what comes
+        before the session's log exists."""
+        on = self._on
+        rospy.Subscriber("human/task_events", HumanTask, on(self._human_event), queue_size=50)
+        rospy.Subscriber("human/task_done", Int32, on(lambda m, now: self._log().human_event(now, "task_completed", m.data)),
+                         queue_size=20)
+        rospy.Subscriber("robot/goal_done", Int32, on(lambda m, now: self._log().robot_goal_done(now, m.data)), queue_size=20)
+        rospy.Subscriber("robot/stop", RobotStop, on(lambda m, now: self._log().robot_stop(now, bool(m.stop))), queue_size=20)
+        rospy.Subscriber("human/hand_pose", Pose, on(lambda m, now: self._log().hand(now, convert.point_of(m))), queue_size=20)
+        rospy.Subscriber("robot/ee_pose", Pose, on(lambda m, now: self._log().ee(now, *convert.pose_to_arrays("robot/ee_pose", m))),
+                         queue_size=20)
+        rospy.Subscriber(TRUE_SKELETON_TOPIC, Skeleton, on(self._true_hand), queue_size=20)
+
+    def _log(self) -> SessionLog:
+        assert self.log is not None  # called through _on, which drops input until the session started
+        return self.log
 
     def run(self) -> None:
+        self._subscribe()
         while not rospy.is_shutdown() and rospy.get_rostime().is_zero():  # sim time: wait for /clock
             rospy.sleep(0.01)
         clock0 = rospy.get_time()
@@ -98,20 +117,8 @@ class SessionMonitorNode:
         t0 = rospy.get_time()
         w = self.scene.workpieces
         with self.lock:
-            self.log = log = SessionLog(self.scene.n_wp, t0, [x.name for x in w], [x.human_task for x in w],
+            self.log = SessionLog(self.scene.n_wp, t0, [x.name for x in w], [x.human_task for x in w],
                                         [x.robot_task for x in w], self.scene.constraints().tolist(), self.measure_params)
-        rospy.Subscriber("human/task_events", HumanTask, self._on(self._human_event), queue_size=50)
-        rospy.Subscriber("human/task_done", Int32, self._on(lambda m, now: log.human_event(now, "task_completed", m.data)),
-                         queue_size=20)
-        rospy.Subscriber("robot/goal_done", Int32, self._on(lambda m, now: log.robot_goal_done(now, m.data)),
-                         queue_size=20)
-        rospy.Subscriber("robot/stop", RobotStop, self._on(lambda m, now: log.robot_stop(now, bool(m.stop))),
-                         queue_size=20)
-        rospy.Subscriber("human/hand_pose", Pose, self._on(lambda m, now: log.hand(now, convert.point_of(m))),
-                         queue_size=20)
-        rospy.Subscriber("robot/ee_pose", Pose,
-                         self._on(lambda m, now: log.ee(now, *convert.pose_to_arrays("robot/ee_pose", m))), queue_size=20)
-        rospy.Subscriber(TRUE_SKELETON_TOPIC, Skeleton, self._on(self._true_hand), queue_size=20)
         rospy.loginfo(f"{rospy.get_name()}: session of {self.scene.name} started at t = {t0:.2f} s")
         rate = rospy.Rate(10.0)
         while not rospy.is_shutdown():
