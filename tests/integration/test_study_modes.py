@@ -115,12 +115,15 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
     # 5.2 s apart in one run beside a full study.)
     cond = study.Condition(ssm=False)
     report = []
-    for seed, arm in TRIALS:
+    for n, (seed, arm) in enumerate(TRIALS):
         spec = study.TrialSpec(seed, arm, 1, (arm,))
         lock = study.run_lockstep_trial(spec, cond, config, max_duration_s=200.0)
-        live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=200.0)
+        # The runner keeps a bag of every live trial; checked on the first, the others skip rosbag's CPU (~9 s each).
+        live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=200.0,
+                              record=n == 0)
         assert live["summary"] is not None, (spec.key, live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
-        assert (tmp_path / "live" / spec.key / "session.bag").stat().st_size > 100_000   # the session's bag is kept
+        bag = tmp_path / "live" / spec.key / "session.bag"
+        assert (bag.stat().st_size > 100_000) if n == 0 else not bag.exists()
         assert lock["completed"] and live["completed"], spec.key
         a, b = live["summary"], lock["summary"]
         for s in (a, b):
@@ -151,7 +154,8 @@ def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path, see
     config = study.StudyConfig(CONFIG, scene_name="row6")
     spec = study.TrialSpec(seed, "alg1", 1, ("alg1",))
     lock = study.run_lockstep_trial(spec, study.Condition(ssm=False), config, max_duration_s=250.0)   # SSM off: above
-    live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=250.0)
+    live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=250.0,
+                          record=False)
     assert live["summary"] is not None, (live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
     assert lock["completed"] and live["completed"]
     a, b = live["summary"], lock["summary"]

@@ -26,6 +26,8 @@ STREAMS = [("table1", -1, 0, False), ("table1", 2, 2, False), ("row6", 3, 3, Fal
 
 
 @pytest.mark.solo  # the driver publishes /clock at half real time: a starved node's cycle lands late
+# (2026-12-17, alone on the machine: at 0.75x real time every event within 10-11 ms, but with one core kept busy
+# by another process, one event 185 ms late; at 1x the possible-goal sequence differed. Half real time it stays.)
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize(("scene", "layout", "seed", "single"), STREAMS)
 def test_live_tool_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: int, seed: int, single: bool) -> None:
@@ -47,7 +49,9 @@ def test_live_tool_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: in
     # Same sequence of states (possible goals, constraints, done) ...
     assert [c[1:] for c in live_changes] == [c[1:] for c in lock_changes[-len(live_changes):]], (live_changes, lock_changes)
     # ... at the same times, within one cycle.
-    for (t_live, *_), (t_lock, *_) in zip(live_changes[1:], lock_changes[-len(live_changes) + 1:], strict=True):
+    pairs = list(zip(live_changes[1:], lock_changes[-len(live_changes) + 1:], strict=True))
+    print(f"largest event shift {max(abs(a[0] - b[0]) for a, b in pairs) * 1e3:.1f} ms of {len(pairs)} events", flush=True)
+    for (t_live, *_), (t_lock, *_) in pairs:
         assert abs(t_live - t_lock) <= EVENT_SLACK_S, (t_live, t_lock)
     # Twists: each live twist equals a lockstep twist of the same or a neighbouring cycle (1e-9 m/s, rad/s).
     lock_t = np.array([t for t, _ in lock["twist"]])

@@ -42,7 +42,7 @@ def free_port() -> int:
 
 
 def live_args(spec: TrialSpec, cond: Condition, rtf: float, timeout_s: float, trial_dir: Path,
-              extra: Sequence[str] = ()) -> list[str]:
+              extra: Sequence[str] = (), record: bool = True) -> list[str]:
     """station.launch args of one trial. As fast as possible (rtf <= 0) or faster than real time, prediction
     times the hand by the tracker's stamps (``hand_time_source:=stamp``): timed on arrival, the bursts a
     starved CPU makes look like fast motion and stall Algorithm I (README, Benchmarks); at real time the
@@ -51,7 +51,9 @@ def live_args(spec: TrialSpec, cond: Condition, rtf: float, timeout_s: float, tr
         raise ValueError("live trials run the station's configuration: sweeps are lockstep-only")
     args = [f"algorithm:={spec.algorithm}", f"seed:={spec.participant}", f"randomise_seed:={spec.participant}",
             f"real_time_factor:={rtf:g}", f"timeout:={timeout_s:g}", f"summary_file:={trial_dir / 'summary.json'}",
-            "record:=true", f"bag:={trial_dir / 'session.bag'}", f"ssm:={str(cond.ssm).lower()}"]
+            f"ssm:={str(cond.ssm).lower()}"]
+    if record:
+        args += ["record:=true", f"bag:={trial_dir / 'session.bag'}"]
     if spec.algorithm == 1:
         args.append(f"tool_profile:={spec.profile}")
         if rtf != 1.0:
@@ -61,15 +63,16 @@ def live_args(spec: TrialSpec, cond: Condition, rtf: float, timeout_s: float, tr
 
 def run_live_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, out_dir: Path, rtf: float = 1.0,
                    max_duration_s: float = 240.0, progress: Progress | None = None,
-                   extra_args: Sequence[str] = ()) -> dict[str, Any]:
-    """One trial through the live graph; its record (as ``run_lockstep_trial``'s, ``mode`` "live")."""
+                   extra_args: Sequence[str] = (), record: bool = True) -> dict[str, Any]:
+    """One trial through the live graph; its record (as ``run_lockstep_trial``'s, ``mode`` "live"). ``record``
+    False: no bag (the runner always keeps one; a test that compares measures only can save rosbag's CPU)."""
     trial_dir = out_dir / "live" / spec.key
     if trial_dir.exists():
         shutil.rmtree(trial_dir)     # an interrupted attempt: its bag and log are not this trial's
     trial_dir.mkdir(parents=True)
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOME=str(trial_dir / "ros_home"))
-    args = live_args(spec, cond, rtf, max_duration_s, trial_dir, extra_args)
+    args = live_args(spec, cond, rtf, max_duration_s, trial_dir, extra_args, record)
     if config.scene_name != "table1":
         args.append(f"scene_name:={config.scene_name}")
     cmd = ["roslaunch", "-p", str(port), "hrc_tool", "station.launch", *args]
@@ -107,7 +110,7 @@ def run_live_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, out_di
     wall = time.monotonic() - w0
     doc = trial_header(spec, cond, "live", config)
     doc.update(live_args=args, rtf_setting=rtf, wall_s=wall, max_duration_s=max_duration_s,
-               files={"summary": f"live/{spec.key}/summary.json", "bag": f"live/{spec.key}/session.bag",
+               files={"summary": f"live/{spec.key}/summary.json", "bag": f"live/{spec.key}/session.bag" if record else None,
                       "log": f"live/{spec.key}/launch.log"})
     summary_path = trial_dir / "summary.json"
     if not summary_path.exists():
