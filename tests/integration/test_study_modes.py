@@ -77,16 +77,6 @@ TRIALS = ((0, "alg1"), (3, "alg2"), (2, "alg1"))
 EVENT_TOLERANCES_S = {"human_start_s": 0.5, "human_end_s": 0.5, "robot_done_s": 2.0}
 
 
-def event_diffs(live: dict, lock: dict) -> dict[str, float]:
-    """Largest |live - lockstep| per event kind over the WPs (both summaries list the WPs in scene order)."""
-    out = {}
-    for key in EVENT_TOLERANCES_S:
-        pairs = [(a[key], b[key]) for a, b in zip(live["workpieces"], lock["workpieces"], strict=True)]
-        assert all(x is not None and y is not None for x, y in pairs), (key, pairs)
-        out[key] = max(abs(x - y) for x, y in pairs)
-    return out
-
-
 def check_the_baseline(live: dict, lock: dict, launch_log: str) -> None:
     """station.launch algorithm:=2 (the Algorithm 2 trial): the baseline node in place of the four tool nodes drives
     robot_sim and publishes tool/ready for the participant; on both paths it takes the photos in its fixed order, the
@@ -131,7 +121,7 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
         if arm == "alg2":
             check_the_baseline(a, b, (tmp_path / "live" / spec.key / "launch.log").read_text())
         diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
-        events = event_diffs(a, b)
+        events = study.event_diffs(a, b)
         report.append((spec.key, diffs, events))
         print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
         tolerances = {**TOLERANCES, "hand_ee_true_min_m": AFAP_MINIMUM_M, "hand_ee_tracked_min_m": AFAP_MINIMUM_M}
@@ -162,7 +152,7 @@ def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path, see
     for s in (a, b):
         assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0
     diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
-    events = event_diffs(a, b)
+    events = study.event_diffs(a, b)
     print(f"row6 {spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
     tolerances = {**TOLERANCES, "hand_ee_true_min_m": 0.05, "hand_ee_tracked_min_m": 0.05}
     bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > tolerances[k]}

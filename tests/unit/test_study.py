@@ -145,3 +145,17 @@ def test_the_scripts_session_builder_passes_the_config_files_through(monkeypatch
     k = seen["kwargs"]
     assert seen["args"][3] == ToolParams.from_config(yaml.safe_load((CONFIG / "tool.yaml").read_text()))
     assert k["camera"] is None and k["safety"] is None and k["rate_hz"] == 30.0
+
+
+def test_event_diffs_takes_the_largest_shift_per_event_kind_and_inf_for_an_event_on_one_side_only() -> None:
+    def summary(*wps: tuple[float | None, float | None, float | None]) -> dict:
+        return {"workpieces": [dict(zip(study.EVENT_KEYS, w, strict=True)) for w in wps]}
+
+    live = summary((1.0, 5.0, 7.5), (6.0, 9.25, 3.0))
+    lock = summary((1.25, 5.0, 8.0), (6.0, 9.0, 1.0))
+    assert study.event_diffs(live, lock) == {"human_start_s": 0.25, "human_end_s": 0.25, "robot_done_s": 2.0}
+    missing = summary((1.0, 5.0, None), (6.0, 9.25, 3.0))
+    assert study.event_diffs(missing, lock)["robot_done_s"] == math.inf
+    assert study.event_diffs(missing, missing) == {"human_start_s": 0.0, "human_end_s": 0.0, "robot_done_s": 0.0}
+    with pytest.raises(ValueError, match="1 against 2 WPs"):
+        study.event_diffs(summary((1.0, 2.0, 3.0)), lock)

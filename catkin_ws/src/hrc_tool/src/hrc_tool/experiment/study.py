@@ -359,6 +359,26 @@ def measures_of(doc: Mapping[str, Any]) -> TrialMeasures:
     return TrialMeasures(**values)
 
 
+EVENT_KEYS = ("human_start_s", "human_end_s", "robot_done_s")   # per-WP event times of a summary (s from the start)
+
+
+def event_diffs(a: Mapping[str, Any], b: Mapping[str, Any], keys: Sequence[str] = EVENT_KEYS) -> dict[str, float]:
+    """Largest |a - b| per event kind over the WPs of two session summaries of one trial (live and lockstep: both
+    list the WPs in scene order). An event on one side only (None on the other) is infinitely far: inf."""
+    if len(a["workpieces"]) != len(b["workpieces"]):
+        raise ValueError(f"event_diffs: {len(a['workpieces'])} against {len(b['workpieces'])} WPs")
+    out = {}
+    for key in keys:
+        worst = 0.0
+        for x, y in zip(a["workpieces"], b["workpieces"], strict=True):
+            if (x[key] is None) != (y[key] is None):
+                worst = math.inf
+            elif x[key] is not None:
+                worst = max(worst, abs(float(x[key]) - float(y[key])))
+        out[key] = worst
+    return out
+
+
 @dataclass(frozen=True)
 class Comparison:
     arm_1: str
