@@ -32,6 +32,7 @@ EE_QUAT = quat_from_rpy(np.pi, 0.0, 0.0).tolist()
 CYCLE_S = 0.01
 DONE_AFTER_S = 1.0
 OFFSET_S = 2.0   # the live replay's sim time of stream time 0 (warm-up before it)
+TAIL_S = 1.0     # the stream ends this long after its last goal_done once every WP is done
 
 
 def tracker_stamp(t: float) -> float:
@@ -73,6 +74,12 @@ def make_stream(scene_name: str, layout_seed: int, seed: int, task_time_scale: f
     }
     # goal_done by rule, from a first lockstep pass: a WP possible for DONE_AFTER_S is reported done.
     stream["goal_done"] = _done_schedule(stream)
+    # Once every WP is done the tool's outputs stop changing (no possible goal, zero twist) while the participant
+    # finishes its own tasks: row6 seed 3's last goal_done is at 7.0 s of 18.2. The live replay runs at half real
+    # time, so that tail cost ~20 s of wall time there and tested only zeros: the stream ends TAIL_S after it.
+    if len({j for _, j in stream["goal_done"]}) == len(stream["wp_xyz"]):
+        stream["end_s"] = min(stream["end_s"], round(stream["goal_done"][-1][0] + TAIL_S, 6))
+        stream["hands"] = [h for h in hands if h[0] <= stream["end_s"]]
     return stream
 
 
