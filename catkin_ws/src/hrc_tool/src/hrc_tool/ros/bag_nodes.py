@@ -10,7 +10,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
 
 from hrc_perception.image import array_to_image_fields, image_to_array, shrink
-from hrc_tool.ros.node_utils import param, report
+from hrc_tool.ros.node_utils import init_node, param, report
 
 
 class CameraThrottleNode:
@@ -62,7 +62,7 @@ class CameraThrottleNode:
 
 
 def main_camera_throttle() -> None:
-    rospy.init_node("camera_throttle")
+    init_node("camera_throttle")
     CameraThrottleNode()
     rospy.spin()
 
@@ -75,7 +75,7 @@ SESSION_PARAMS = ("robot_sim/scene", "robot_sim/randomise_seed", "skeleton_playb
 def main_param_snapshot() -> None:
     """Publish the tool's parameter blocks (``~namespace``, default the root) and a few session
     parameters as YAML on the latched ``session/params`` (std_msgs/String), once."""
-    rospy.init_node("param_snapshot")
+    init_node("param_snapshot")
     ns = str(param("namespace", "/")).rstrip("/") + "/"
     doc: dict[str, object] = {"tool": {}, "session": {}}
     for key in TOOL_BLOCKS:

@@ -18,7 +18,7 @@ from std_msgs.msg import Int32, Int32MultiArray
 from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineOut, BaselineParams
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import guarded, load_params, param, parsed, publish, report
+from hrc_tool.ros.node_utils import guarded, init_node, load_params, param, parsed, publish, report
 from hrc_tool.ros.tool_nodes import GOALS_TOPIC, STOP_TOPIC, CycleOnInputOrRate, TwistPublisher, parsed_ee_pose
 from hrc_tool.tool.core import TwistOut
 
@@ -104,6 +104,6 @@ class BaselineNode(CycleOnInputOrRate):
 
 
 def main_baseline() -> None:
-    rospy.init_node("baseline")
+    init_node("baseline")
     BaselineNode()
     rospy.spin()

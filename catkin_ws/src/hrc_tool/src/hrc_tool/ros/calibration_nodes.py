@@ -270,10 +270,10 @@ def main_tracker_operator() -> None:
     from hrc_tool.human.skeleton import JOINT_NAMES, RIGHT_HAND, TRACKED
     from hrc_tool.msg import Skeleton
     from hrc_tool.ros.human_nodes import load_tracker_extrinsics, skeleton_msg
-    from hrc_tool.ros.node_utils import param
+    from hrc_tool.ros.node_utils import init_node, param
     from hrc_tool.sim.calibration import TrackerOperator
 
-    rospy.init_node("tracker_operator")
+    init_node("tracker_operator")
     default = str(Path(__file__).resolve().parents[3] / "config/extrinsics/sim_tracker.yaml")
     T_base_tracker, frame = load_tracker_extrinsics(param("tracker_extrinsics", default) or default)
     rate = float(param("rate_hz", 30.0, positive=True))

@@ -18,7 +18,7 @@ from hrc_tool.human.scripted import ScriptedHuman
 from hrc_tool.msg import PoseArrays, PossibleGoals, RobotStop
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed
+from hrc_tool.ros.node_utils import base_frame, init_node, load_params, param, parsed
 from hrc_tool.sim.kinematic_arm import KinematicArm, KinematicArmParams
 
 
@@ -32,7 +32,7 @@ def _scene() -> Scene:
 
 
 def main_scene_publisher() -> None:
-    rospy.init_node("scene_publisher")
+    init_node("scene_publisher")
     scene = _scene()
     latch = dict(queue_size=1, latch=True)
     pubs = {
@@ -56,7 +56,7 @@ def main_scene_publisher() -> None:
 
 
 def main_scripted_human() -> None:
-    rospy.init_node("scripted_human")
+    init_node("scripted_human")
     scene = _scene()
     order = param("order", list(range(scene.n_wp)))
     human = ScriptedHuman(scene, list(order), np.random.default_rng(param("seed", 0)), task_time_scale=param("task_time_scale", 1.0))
@@ -87,7 +87,7 @@ def main_scripted_human() -> None:
 
 
 def main_kinematic_robot() -> None:
-    rospy.init_node("kinematic_robot")
+    init_node("kinematic_robot")
     params = load_params(KinematicArmParams)
     start = np.array(param("start_xyz", [0.25, 0.0, 0.35]), dtype=float)
     arm = KinematicArm(params, start, quat_from_rpy(np.pi, 0.0, 0.0))

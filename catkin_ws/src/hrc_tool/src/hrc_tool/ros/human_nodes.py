@@ -41,7 +41,7 @@ from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED
 from hrc_tool.human.tracking import BONES, HumanFrame
 from hrc_tool.msg import HumanTask, Skeleton
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import base_frame, param, parsed, report, warn
+from hrc_tool.ros.node_utils import base_frame, init_node, param, parsed, report, warn
 from hrc_tool.sim.layout import load_station_scene
 
 PUBLISHED_EVENTS = (REACH_STARTED, REACH_ABANDONED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
@@ -357,5 +357,5 @@ class SkeletonPlaybackNode:
 
 
 def main_skeleton_playback() -> None:
-    rospy.init_node("skeleton_playback")
+    init_node("skeleton_playback")
     SkeletonPlaybackNode().run()

@@ -13,6 +13,7 @@ import rospy
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.log_throttle import LogThrottle, fault_class
+from hrc_tool.ros import connection_watch
 
 T = TypeVar("T")
 ERROR_PERIOD_S = 5.0
@@ -25,6 +26,13 @@ DEPRECATED_PARAMS: dict[str, str] = {
     "max_angular_accel_rps2": "max_angular_accel_radps2",
     "reject_angular_rps": "reject_angular_radps",
 }
+
+
+def init_node(name: str, **kwargs: Any) -> None:
+    """``rospy.init_node`` and this project's connection watch (hrc_tool.ros.connection_watch: a subscription
+    that lost rospy's registration race is connected again instead of waiting for ever)."""
+    rospy.init_node(name, **kwargs)
+    connection_watch.start()
 
 
 def get_param_with_alias(ns: str, name: str, default: Any) -> Any:

@@ -62,7 +62,7 @@ from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
 from hrc_tool.ros import convert
 from hrc_tool.ros.human_nodes import load_tracker_extrinsics
-from hrc_tool.ros.node_utils import base_frame, load_params, param, report, warn
+from hrc_tool.ros.node_utils import base_frame, init_node, load_params, param, report, warn
 from hrc_tool.ros.sim_convert import transform_stamped
 from hrc_tool.safety.ssm import arm_segments, forearm_segments
 
@@ -485,6 +485,6 @@ class PerceptionNode:
 
 
 def main_perception() -> None:
-    rospy.init_node("perception")
+    init_node("perception")
     PerceptionNode()
     rospy.spin()

@@ -29,7 +29,7 @@ from hrc_tool.msg import SafetyStatus, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.ros import convert
 from hrc_tool.ros.human_nodes import load_tracker_extrinsics
-from hrc_tool.ros.node_utils import base_frame, guarded, note, param, parsed, publish, report, warn
+from hrc_tool.ros.node_utils import base_frame, guarded, init_node, note, param, parsed, publish, report, warn
 from hrc_tool.safety.ssm import NODE_ONLY_KEYS, SafetyMonitor, SafetyOutput, SafetyReason, SsmParams
 
 SAFE_TWIST_TOPIC = "robot/safe_twist"
@@ -173,6 +173,6 @@ class SafetyNode:
 
 
 def main_safety() -> None:
-    rospy.init_node("safety")
+    init_node("safety")
     SafetyNode()
     rospy.spin()

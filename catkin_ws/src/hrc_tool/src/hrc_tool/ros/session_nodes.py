@@ -23,7 +23,7 @@ from hrc_tool.experiment.session_log import SessionLog
 from hrc_tool.human.skeleton import JOINT_NAMES
 from hrc_tool.msg import HumanTask, RobotStop, Skeleton
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import param, report
+from hrc_tool.ros.node_utils import init_node, param, report
 
 TRUE_SKELETON_TOPIC = "sim/human/skeleton"   # the participant's noise-free skeleton in robot_base (evaluation only)
 
@@ -144,5 +144,5 @@ class SessionMonitorNode:
 
 
 def main_session_monitor() -> None:
-    rospy.init_node("session_monitor")
+    init_node("session_monitor")
     SessionMonitorNode().run()

@@ -35,7 +35,7 @@ from hrc_tool.msg import FrameDone, MoveWorkpiece, PoseArrays, PossibleGoals, Ro
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
-from hrc_tool.ros.node_utils import base_frame, load_params, param, parsed, report, warn
+from hrc_tool.ros.node_utils import base_frame, init_node, load_params, param, parsed, report, warn
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.calibration import attach_board, board_mount
@@ -482,7 +482,7 @@ class RobotSimNode:
 
 
 def main_robot_sim() -> None:
-    rospy.init_node("robot_sim")
+    init_node("robot_sim")
     node = RobotSimNode()
     try:
         node.spin()
@@ -649,7 +649,7 @@ class SimCameraNode:
 
 
 def main_sim_camera() -> None:
-    rospy.init_node("sim_camera")
+    init_node("sim_camera")
     node = SimCameraNode()
     try:
         node.spin()
@@ -663,7 +663,7 @@ def main_sim_camera() -> None:
 def main_oracle_workpieces() -> None:
     """The tool's latched WP inputs from the simulator's (possibly randomised) ground-truth layout:
     a stand-in for perception that is exact. Never use it to evaluate perception."""
-    rospy.init_node("oracle_workpieces")
+    init_node("oracle_workpieces")
     scene = _station_scene()
     latch = dict(queue_size=1, latch=True)
     wp_pub = rospy.Publisher("workpieces/poses", PoseArray, **latch)

@@ -23,6 +23,7 @@ from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import (
     base_frame,
     guarded,
+    init_node,
     load_params,
     note,
     param,
@@ -663,7 +664,7 @@ class ToolNode:
 
 
 def _run(name: str, cls: type) -> None:
-    rospy.init_node(name)
+    init_node(name)
     cls()
     rospy.spin()
 
