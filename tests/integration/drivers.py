@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,11 @@ class Inputs:
         self.ee_pose = convert.make_pose(np.array(ee_xyz), DOWN)
         self.publish_statics(t_min)
         self.ee_timer = rospy.Timer(rospy.Duration(0.01), lambda _e: self.ee.publish(self.ee_pose))
+        # The scenarios time the hand from their first sample: on a loaded machine the prediction's connection to
+        # this publisher came after it once (the dwell's timer started ~2 s late, test_tool_graph's kill -9 case).
+        deadline = time.monotonic() + 20.0
+        while self.hand.get_num_connections() == 0 and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.02)
 
     def publish_statics(self, t_min: list[float]) -> None:
         s = self.scene
