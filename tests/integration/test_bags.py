@@ -5,6 +5,7 @@ two 10 ms ticks); a changed parameter is caught; a short live replay through the
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -85,7 +86,11 @@ def test_a_changed_parameter_makes_the_comparison_fail(name: str, change: dict) 
 def test_a_short_live_replay_through_the_four_nodes_reproduces_the_recorded_outputs() -> None:
     # At half speed (the tool runs on the bag's clock): on a loaded machine a full-speed replay fell behind and
     # Algorithm I held its timers (possible goals 0.5 s late); the bag's sim time is what the tool sees either way.
+    # 20 s of the bag (was 30: 20 s less of the suite's solo chain): ~540 beliefs, ~3900 twists, the stop, and the
+    # first two possible-goal changes (Algorithm I freeing WPs).
     done = subprocess.run([sys.executable, str(REPO / "scripts/replay_live"), str(BAGS / "table1_tool.bag"),
-                           "--duration", "30", "--rate", "0.5"], capture_output=True, text=True, timeout=280)
+                           "--duration", "20", "--rate", "0.5"], capture_output=True, text=True, timeout=280)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "verdict: MATCH" in done.stdout
+    goals = re.search(r"possible goals: (\d+) recorded / (\d+) recomputed changes", done.stdout)
+    assert goals and int(goals[1]) >= 2 and goals[1] == goals[2], done.stdout
