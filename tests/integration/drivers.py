@@ -322,7 +322,6 @@ def scenario_monitor_go(wait_s: float = 15.0) -> dict:
     while not rospy.is_shutdown() and events.get_num_connections() == 0 and rospy.get_time() - t_wait < wait_s:
         rospy.sleep(0.02)
     subscribed_before_go = events.get_num_connections() > 0
-    t_go = rospy.get_time()
     ready.publish(Bool(data=True))
 
     def event(kind: str, wp: int) -> None:
@@ -335,7 +334,7 @@ def scenario_monitor_go(wait_s: float = 15.0) -> dict:
     rospy.sleep(0.45)
     event("task_started", 0)
     rospy.sleep(1.0)
-    return {"subscribed_before_go": subscribed_before_go, "t_go": t_go}
+    return {"subscribed_before_go": subscribed_before_go}
 
 
 if __name__ == "__main__":

@@ -37,19 +37,17 @@ def stalled_topics(own_name: str, publishers: Iterable[Sequence[Any]], subscribe
     topics this node has an inbound connection on. A topic counts when this node subscribes to it, another node
     publishes it and no connection exists; it is due at ``checks`` misses in a row, then counts again from zero."""
     pubs = {topic: [n for n in nodes if n != own_name] for topic, nodes in publishers}
-    mine = {topic for topic, nodes in subscribers if own_name in nodes}
+    mine = sorted(topic for topic, nodes in subscribers if own_name in nodes)
     due: dict[str, list[str]] = {}
-    for topic in sorted(mine):
+    counts: dict[str, int] = {}
+    for topic in mine:
         if pubs.get(topic) and topic not in connected:
-            misses[topic] = misses.get(topic, 0) + 1
-            if misses[topic] >= checks:
+            counts[topic] = misses.get(topic, 0) + 1
+            if counts[topic] >= checks:
                 due[topic] = pubs[topic]
-                misses[topic] = 0
-        else:
-            misses.pop(topic, None)
-    for topic in list(misses):
-        if topic not in mine:
-            del misses[topic]
+                counts[topic] = 0
+    misses.clear()          # connected, unpublished and no longer subscribed topics start again from zero
+    misses.update(counts)
     return due
 
 
@@ -67,31 +65,28 @@ class ConnectionWatch:
     def __init__(self, period_s: float = PERIOD_S) -> None:
         self.period_s = period_s
         self.misses: dict[str, int] = {}
-        self.healed: dict[str, int] = {}     # topic -> times re-sent
         self._warned: set[str] = set()
 
-    def start(self) -> threading.Thread:
-        thread = threading.Thread(target=self._run, name="connection_watch", daemon=True)
-        thread.start()
-        return thread
+    def start(self) -> None:
+        threading.Thread(target=self._run, name="connection_watch", daemon=True).start()
 
     def _run(self) -> None:
         name = rospy.get_name()
         master = rosgraph.Master(name)   # the master this node uses (ROS_MASTER_URI or a __master remap)
+        own = xmlrpc.client.ServerProxy(rospy.get_node_uri())   # this node's slave API
         failures = 0
         while not rospy.core.is_shutdown_requested():
             time.sleep(self.period_s)
             try:
-                self.check(master, name)
+                self.check(master, own, name)
                 failures = 0
             except (OSError, xmlrpc.client.Error, rosgraph.MasterException) as exc:   # master away: next check
                 failures += 1
                 if failures == 30:
                     rospy.logwarn(f"{name}: connection watch: no answer for {failures} checks: {exc}")
 
-    def check(self, master: Any, name: str) -> None:
-        """One check; ``master`` is a rosgraph.Master, ``name`` this node's."""
-        own: Any = xmlrpc.client.ServerProxy(rospy.get_node_uri())
+    def check(self, master: Any, own: Any, name: str) -> None:
+        """One check; ``master`` is a rosgraph.Master, ``own`` an XML-RPC proxy of this node, ``name`` its name."""
         publishers, subscribers, _ = master.getSystemState()
         code, _, bus = own.getBusInfo(name)
         if code != 1:
@@ -114,7 +109,6 @@ class ConnectionWatch:
                 rospy.logwarn(f"{name}: subscribed to {topic}, published by {', '.join(nodes)}, but not connected for "
                               f"{CHECKS * self.period_s:.0f} s: asking for the connection again (rospy registration race)")
                 self._warned.add(topic)
-            self.healed[topic] = self.healed.get(topic, 0) + 1
             own.publisherUpdate("/master", topic, uris)
 
 
