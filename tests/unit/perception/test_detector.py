@@ -10,6 +10,8 @@ import json
 import math
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
@@ -30,6 +32,29 @@ SIDE_TAG_M = 0.056
 WIDTH, HEIGHT = 1280, 720
 # Camera ~1 m from the row, 50 degrees above the table (the 30 mm tags fail to decode at 1.5 m; see README).
 TABLE1_CAMERA = CameraSpec(width=WIDTH, height=HEIGHT, eye_m=(0.15, -0.62, 0.07 + 0.77), target_m=(0.0, 0.0, 0.07))
+
+
+@contextmanager
+def apriltag_library_detector() -> Iterator[pupil_apriltags.Detector]:
+    """The AprilTag C library's detector for tag36h11, destroyed in the library's own order.
+
+    pupil_apriltags 1.0.4's ``Detector.__del__`` frees its tag family first and the detector second, and the
+    detector's destroy then reads and writes the freed family (a use after free). CI stop 26 died of it: an
+    abort in the next malloc, inside OpenCV, in this module's test. With freed memory poisoned
+    (MALLOC_PERTURB_=165) 200 detectors made and dropped crash the process; destroyed detector-first, they
+    do not. So the detector goes first here and ``__del__`` is left nothing to do.
+    """
+    det = pupil_apriltags.Detector(families="tag36h11")
+    try:
+        yield det
+    finally:
+        ptr, families = det.tag_detector_ptr, list(det.tag_families.values())
+        det.tag_detector_ptr = None
+        det.libc.apriltag_detector_destroy.restype = None
+        det.libc.apriltag_detector_destroy(ptr)
+        det.libc.tag36h11_destroy.restype = None
+        for family in families:
+            det.libc.tag36h11_destroy(family)
 
 
 def rotation_error_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
@@ -107,7 +132,8 @@ def test_apriltag_library_reads_our_upright_image_with_first_corner_bottom_left(
     # The AprilTag C library is the reference for the official orientation and its corner order.
     canvas = np.full((300, 300), 255, np.uint8)
     canvas[70:230, 70:230] = tag_image(tag_id, 16)
-    (det,) = pupil_apriltags.Detector(families="tag36h11").detect(canvas)
+    with apriltag_library_detector() as library:
+        (det,) = library.detect(canvas)
     assert det.tag_id == tag_id
     # Black square spans pixels 86..213: edges at 85.5 / 213.5 in OpenCV's pixel-centre convention.
     expected = np.array([[85.5, 213.5], [213.5, 213.5], [213.5, 85.5], [85.5, 85.5]])
