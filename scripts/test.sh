@@ -10,5 +10,19 @@ mypy   # [tool.mypy] in pyproject.toml: every source tree, strict on hrc_common 
 # The live tests go first, longest first (tests/conftest.py), each to whichever worker is free, except the whole
 # station sessions (xdist_group "station_sessions"), which one worker runs in turn, and the `solo` tests (real-time
 # graphs), which run with no other live test beside them. README ("Tests") has the clean-clone runs behind this.
+# A whole-run limit (HRC_TEST_TIME_LIMIT, a `timeout` duration; the run takes ~14 min on two workers, ~23 on one)
+# under CI's 90 min: a run that hangs is stopped with every pytest process's stacks printed (tests/conftest.py)
+# and fails with a message, instead of using up CI's time silently. Each test also has its own limits.
+# At a terminal, `timeout --foreground` leaves the run in the terminal's process group so that Ctrl-C reaches it
+# (on the limit, only pytest's main process is stopped then); elsewhere the whole process group is stopped.
 workers="${HRC_TEST_WORKERS:-2}"
-python -m pytest -n "$workers" --dist loadgroup --hypothesis-profile=ci --durations=25 "$@"
+limit="${HRC_TEST_TIME_LIMIT:-50m}"
+foreground=()
+if [ -t 0 ]; then foreground=(--foreground); fi
+status=0
+timeout "${foreground[@]}" --kill-after=60s "$limit" \
+    python -m pytest -n "$workers" --dist loadgroup --hypothesis-profile=ci --durations=25 "$@" || status=$?
+if [ "$status" -eq 124 ]; then
+    echo "[test] the run passed its $limit limit (HRC_TEST_TIME_LIMIT) and was stopped: the stacks above show where" >&2
+fi
+exit "$status"

@@ -1,11 +1,14 @@
 """Suite-wide settings: the Hypothesis profiles (scripts/test.sh uses 'ci', scripts/test_properties 'long'),
-the order tests are handed to pytest-xdist's workers in, and the `solo` marker (a test that runs with no
-other test alongside)."""
+the order tests are handed to pytest-xdist's workers in, the `solo` marker (a test that runs with no
+other test alongside), and the watchdogs that keep a hung test from hanging the run."""
 
 from __future__ import annotations
 
+import faulthandler
 import fcntl
 import os
+import signal
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -72,6 +75,39 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items[:] = ordered
 
 
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config: pytest.Config, log: object) -> object | None:
+    """pytest-xdist's loadgroup scheduler, with a crashed worker's work handed back correctly (below)."""
+    if config.getoption("dist", default=None) != "loadgroup":
+        return None
+    from xdist.scheduler import LoadGroupScheduling
+
+    class CrashSafeLoadGroupScheduling(LoadGroupScheduling):  # type: ignore[misc]
+        """When a worker dies, xdist 3.8's loadscope/loadgroup scheduler puts every work unit the worker was ever
+        given back in the queue, those it had finished too. Handed out again, a finished unit sends the worker no
+        test, so no report comes back to ask for more work, while the queue is never empty: the run waits for
+        ever (CI stop 26 hung this way after a worker crash; 40 one-test units with an abort in one reproduce
+        it). Here only the unfinished tests go back, less the crashed one: it is reported failed and not rerun,
+        as xdist's plain load scheduler does."""
+
+        def remove_node(self, node: object) -> str | None:
+            workload = self.assigned_work.pop(node)
+            unfinished = [(scope, nodeid) for scope, unit in workload.items()
+                          for nodeid, done in unit.items() if not done]
+            if not unfinished:
+                return None
+            crash_scope, crashitem = unfinished[0]  # a worker runs its tests in the order it was sent them
+            workload[crash_scope][crashitem] = True
+            for scope, unit in workload.items():
+                if not all(unit.values()):
+                    self.workqueue[scope] = unit
+            for other in self.assigned_work:
+                self._reschedule(other)
+            return crashitem
+
+    return CrashSafeLoadGroupScheduling(config, log)
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", "solo: a live test that asserts wall-clock timing (a real-time graph, a driver's clock): under "
@@ -111,20 +147,65 @@ def _solo_or_shared(request: pytest.FixtureRequest, tmp_path_factory: pytest.Tem
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
+# How much longer than its pytest-timeout limit a test may run before the hard watchdog ends its process
+# (HRC_TEST_HARD_TIMEOUT_MARGIN_S: tests/unit/test_suite_watchdogs.py sets it short).
+HARD_TIMEOUT_MARGIN_S = float(os.environ.get("HRC_TEST_HARD_TIMEOUT_MARGIN_S", "120"))
+
+
+def _stderr_fd(config: pytest.Config) -> int:
+    """The terminal's stderr, not the capture file: the descriptor pytest's faulthandler plugin writes to (a crashed
+    process's captured output is lost with it)."""
+    try:
+        from _pytest.faulthandler import fault_handler_stderr_fd_key
+        return config.stash[fault_handler_stderr_fd_key]
+    except (ImportError, KeyError):
+        return sys.__stderr__.fileno() if sys.__stderr__ is not None else 2
+
+
+def _timeout_s(item: pytest.Item) -> float:
+    """The test's pytest-timeout limit (its marker, else --timeout), 0 for none."""
+    marker = item.get_closest_marker("timeout")
+    if marker is not None and marker.args:
+        return float(marker.args[0])
+    value = item.config.getoption("timeout", default=None)
+    return float(value) if value else 0.0
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """A process told to stop (scripts/test.sh's whole-run limit sends SIGTERM) first prints where every thread
+    is, so that a hung run says where it hung."""
+    faulthandler.register(signal.SIGTERM, file=_stderr_fd(session.config), all_threads=True, chain=True)
+
+
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[None]:
-    """With HRC_TEST_TIMELINE=FILE: one JSON line per test (worker, node id, wall start and end, s since the epoch),
+    """The hard watchdog, and the timeline.
+
+    pytest-timeout's signal method raises in the test's main thread, which works only while Python code runs
+    there; a test stuck in C code (a wait on a lock, a native library) would hold its worker, and the whole run,
+    for ever. So each test also arms faulthandler's watchdog thread at its limit plus HARD_TIMEOUT_MARGIN_S: it
+    prints every thread's stack and ends the process, which pytest-xdist reports as a crashed test and replaces.
+
+    With HRC_TEST_TIMELINE=FILE: one JSON line per test (worker, node id, wall start and end, s since the epoch),
     appended by every worker, to see how a two-worker run spent its time (who waited for a solo test)."""
+    limit = _timeout_s(item)
+    if limit > 0:
+        faulthandler.dump_traceback_later(limit + HARD_TIMEOUT_MARGIN_S, exit=True, file=_stderr_fd(item.config))
     path = os.environ.get("HRC_TEST_TIMELINE")
-    if not path:
-        return (yield)
-    import json
-    import time
-    start = time.time()
+    start = 0.0
+    if path:
+        import time
+        start = time.time()
     try:
         return (yield)
     finally:
-        line = json.dumps({"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"), "test": item.nodeid,
-                           "start": start, "end": time.time()})
-        with open(path, "a") as out:
-            out.write(line + "\n")
+        if limit > 0:
+            faulthandler.cancel_dump_traceback_later()
+        if path:
+            import json
+            import time
+            line = json.dumps({"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"), "test": item.nodeid,
+                               "start": start, "end": time.time()})
+            with open(path, "a") as out:
+                out.write(line + "\n")
