@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import faulthandler
 import fcntl
+import json
 import os
 import signal
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -193,18 +195,13 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> 
     if limit > 0:
         faulthandler.dump_traceback_later(limit + HARD_TIMEOUT_MARGIN_S, exit=True, file=_stderr_fd(item.config))
     path = os.environ.get("HRC_TEST_TIMELINE")
-    start = 0.0
-    if path:
-        import time
-        start = time.time()
+    start = time.time()
     try:
         return (yield)
     finally:
         if limit > 0:
             faulthandler.cancel_dump_traceback_later()
         if path:
-            import json
-            import time
             line = json.dumps({"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"), "test": item.nodeid,
                                "start": start, "end": time.time()})
             with open(path, "a") as out:

@@ -28,7 +28,10 @@ def test_malformed_burst_is_refused_logged_bounded_and_the_tool_goes_on(ros):
     # held = [first burst, the window's end at ready + 5 s]: the injector starts on its 5 ms wall-time poll, and on a
     # loaded machine that poll ran 0.06 s of sim time late once (a two-worker CI run: 2.94 s held)
     assert inj["t_ready"] is not None and len(inj["held"]) == 1 and inj["held"][0][1] - inj["held"][0][0] >= 2.8, why
-    assert inj["published"] >= 3 * 30 * 14 * 0.8, why   # 3 s x 30 Hz x 14 topics, less what a loaded machine loses
+    # 3 s x 30 Hz x 14 topics, less what a loaded machine loses: the injector shares a core with the station (a
+    # two-worker run beside a study session once got 68 bursts of the 90 asked, 952 messages); what is asserted is
+    # the tool's reaction to a burst of hundreds, not the injector's rate
+    assert inj["published"] >= 3 * 30 * 14 * 0.5, why
     assert row["respawns"] == {} and v["violations"] == 0, why   # no node died, no precedence broken
     # each node refused them with a logged line, each class at most once per throttle period (+ 1 summary)
     assert v["log_lines"] >= 10 and v["log_max_per_class"] <= v["log_bound"], why
