@@ -25,9 +25,11 @@ def run_suite(tmp_path: Path, tests: str, *args: str, env: dict[str, str] | None
     (suite / "test_throwaway.py").write_text(tests)
     cmd = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-q", "-rA", "--rootdir", str(tmp_path),
            "-c", os.devnull, *args, str(suite)]
+    # Not this run's timeline, nor its worker's identity: the throwaway suite is a run of its own.
+    base = {k: v for k, v in os.environ.items() if k != "HRC_TEST_TIMELINE" and not k.startswith("PYTEST_XDIST")}
     try:
         done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S,
-                              env={**os.environ, "HRC_MARKER_DIR": str(tmp_path), **(env or {})})
+                              env={**base, "HRC_MARKER_DIR": str(tmp_path), **(env or {})})
     except subprocess.TimeoutExpired as hung:
         out = hung.stdout.decode() if isinstance(hung.stdout, bytes) else hung.stdout
         pytest.fail(f"the throwaway suite hung for {HANG_S} s; its output:\n{out}")
