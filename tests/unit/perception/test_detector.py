@@ -39,10 +39,13 @@ def apriltag_library_detector() -> Iterator[pupil_apriltags.Detector]:
     """The AprilTag C library's detector for tag36h11, destroyed in the library's own order.
 
     pupil_apriltags 1.0.4's ``Detector.__del__`` frees its tag family first and the detector second, and the
-    detector's destroy then reads and writes the freed family (a use after free). CI stop 26 died of it: an
-    abort in the next malloc, inside OpenCV, in this module's test. With freed memory poisoned
-    (MALLOC_PERTURB_=165) 200 detectors made and dropped crash the process; destroyed detector-first, they
-    do not. So the detector goes first here and ``__del__`` is left nothing to do.
+    detector's destroy (``apriltag_detector_clear_families`` -> ``quick_decode_uninit``) then reads and writes
+    the freed family (a use after free). CI stop 26 died of it: an abort in the next malloc, inside OpenCV, in
+    this module's test. Reproduced with freed memory poisoned: under MALLOC_PERTURB_=165 a loop of 200
+    ``pupil_apriltags.Detector(families="tag36h11").detect(image)`` on an image of one tag crashed (bus error)
+    in every run from a shell, the same loop through this helper in none. Whether a use after free crashes
+    depends on the heap's layout, though (the family-first order did not crash inside a pytest process), so
+    no test rests on it. So the detector goes first here and ``__del__`` is left nothing to do.
     """
     det = pupil_apriltags.Detector(families="tag36h11")
     try:
