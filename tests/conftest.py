@@ -90,7 +90,16 @@ def pytest_xdist_make_scheduler(config: pytest.Config, log: object) -> object | 
         test, so no report comes back to ask for more work, while the queue is never empty: the run waits for
         ever (CI stop 26 hung this way after a worker crash; 40 one-test units with an abort in one reproduce
         it). Here only the unfinished tests go back, less the crashed one: it is reported failed and not rerun,
-        as xdist's plain load scheduler does."""
+        as xdist's plain load scheduler does.
+
+        And when two workers die close together, xdist's `schedule()` (called as one replacement finishes
+        collecting) hands work to the other replacement too, which has not finished collecting yet: a KeyError
+        that ends the run (seen once in tests/unit/test_suite_watchdogs.py). Here a worker still collecting is
+        skipped; its own `schedule()` call gives it work when it is done."""
+
+        def _reschedule(self, node: object) -> None:
+            if node in self.registered_collections:
+                super()._reschedule(node)
 
         def remove_node(self, node: object) -> str | None:
             workload = self.assigned_work.pop(node)

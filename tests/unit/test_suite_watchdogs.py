@@ -103,3 +103,31 @@ def test_a_test_stuck_past_its_limits_is_ended_with_its_stack_printed(tmp_path):
     assert found["PASSED"] == {"test_after_it"}, output
     assert "in test_stuck_where_the_timeout_signal_cannot_reach" in output  # faulthandler's stack of the stuck test
     assert status == 1
+
+
+# Both workers abort on their first tests, at about the same time: one replacement finishes collecting while the
+# other is still collecting (xdist then handed work to the one still collecting: a KeyError that ended the run; 3 of 8
+# runs of this test with the scheduler without the fix, 0 of 15 with it).
+BOTH_CRASH = '''
+import os
+import time
+import pytest
+
+@pytest.mark.parametrize("k", range(20))
+def test_single(k):
+    time.sleep(0.05)
+    marker = os.path.join(os.environ["HRC_MARKER_DIR"], f"crashed{k}")
+    if k in (0, 1) and not os.path.exists(marker):
+        open(marker, "w").close()
+        os.abort()
+'''
+
+
+def test_two_workers_crashing_together_are_both_replaced_and_the_run_goes_on(tmp_path):
+    pytest.importorskip("xdist")
+    status, output = run_suite(tmp_path, BOTH_CRASH, "-n", "2", "--dist", "loadgroup")
+    found = outcomes(output)
+    assert "INTERNALERROR" not in output, output
+    assert found["FAILED"] == {"test_single[0]", "test_single[1]"}, output
+    assert found["PASSED"] == {f"test_single[{k}]" for k in range(2, 20)}, output
+    assert status == 1
