@@ -27,7 +27,7 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from hrc_common import geometry
-from hrc_common.errors import InputError
+from hrc_common.errors import HrcError, InputError
 from hrc_common.geometry import matrix_to_quat, quat_to_matrix
 from hrc_common.yaml_io import read_yaml
 
@@ -36,7 +36,7 @@ FORMAT_VERSION = 1
 FloatArray = NDArray[np.float64]
 
 
-class ExtrinsicsError(ValueError):
+class ExtrinsicsError(HrcError, ValueError):
     """Invalid extrinsics file or transform; the message names the file and field."""
 
 

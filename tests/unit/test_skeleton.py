@@ -343,3 +343,36 @@ def test_npz_is_a_plain_zip_of_npy(tmp_path: Path) -> None:
     with zipfile.ZipFile(path) as zf:
         names = sorted(zf.namelist())
     assert names == sorted(f"{k}.npy" for k in _npz_fields(make_session(n=5)))
+
+
+def test_every_project_error_has_one_root() -> None:
+    """One hierarchy: a caller can catch HrcError for anything the project raises on purpose, and a bad
+    configuration file (scene, extrinsics, camera info) is not an InputError, which nodes catch per message."""
+    from hrc_calibration.extrinsics import ExtrinsicsError
+    from hrc_calibration.handeye import CalibrationError
+    from hrc_calibration.intrinsics import IntrinsicsError
+    from hrc_calibration.tracker import TrackerCalibrationError
+    from hrc_common.errors import HrcError, InputError
+    from hrc_common.scene import SceneError
+    from hrc_perception.errors import PerceptionInputError
+    from hrc_tool.experiment.bag_io import BagError
+    from hrc_tool.human.session_file import SessionFileError
+
+    for cls in (InputError, SceneError, ExtrinsicsError, PerceptionInputError, CalibrationError, IntrinsicsError,
+                TrackerCalibrationError, SessionFileError, BagError):
+        assert issubclass(cls, HrcError), cls
+    for cls in (SceneError, ExtrinsicsError, PerceptionInputError, BagError):
+        assert not issubclass(cls, InputError), cls
+
+
+def test_session_file_unknown_suffix_is_one_error_on_save_and_load(tmp_path) -> None:
+    import numpy as np
+
+    from hrc_tool.human.session_file import SessionFileError, SkeletonSession
+    from hrc_tool.human.skeleton import N_JOINTS
+
+    session = SkeletonSession(np.array([0.0]), np.zeros((1, N_JOINTS, 3)), np.full((1, N_JOINTS), 2))
+    with pytest.raises(SessionFileError, match="unknown session file suffix"):
+        session.save(tmp_path / "s.txt")
+    with pytest.raises(SessionFileError, match="unknown session file suffix"):
+        SkeletonSession.load(tmp_path / "s.txt")

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from hrc_common.errors import InputError
+from hrc_common.errors import HrcError, InputError
 from hrc_common.geometry import FloatArray, IntArray, quat_from_rpy
 from hrc_common.validation import FREE_CONSTRAINT, HUMAN_CONSTRAINT, ROBOT_CONSTRAINT
 from hrc_common.yaml_io import read_yaml
@@ -23,7 +23,7 @@ DEFAULT_TABLE_CENTER_XY_M = (0.45, 0.0)
 near one edge, the WPs in front of it."""
 
 
-class SceneError(ValueError):
+class SceneError(HrcError, ValueError):
     """Invalid scene file; the message names the field."""
 
 

@@ -161,7 +161,7 @@ class SkeletonSession:
             return self.save_npz(path)
         if suffix == ".csv":
             return self.save_csv(path)
-        raise InputError(f"{path}: unknown session file suffix {suffix!r} (use .npz or .csv)")
+        raise SessionFileError(f"{path}: unknown session file suffix {suffix!r} (use .npz or .csv)")
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> SkeletonSession:
