@@ -1,5 +1,10 @@
 """Body-tracker skeletons: 15 landmarks per frame, recorded sessions, closest hand, playback timing.
 
+One decoding rule for every consumer of a skeleton message: `joints_in_base` turns a message's
+(frame_id, joint_names, positions, tracking states) into (15, 3) robot_base joints, NaN where the
+message has no usable position; `nearest_hand_and_elbow` picks the hand the camera draws and the
+safety and occlusion checks reason about (the finite hand closest to the robot base origin).
+
 Frames
 ------
 A frame holds the 15 landmarks of `JOINT_NAMES` (the OpenNI/NiTE set the paper used, REP 155-like
@@ -45,7 +50,7 @@ publishes at); tracker latency is already inside them, the body pose shown is th
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -196,3 +201,87 @@ def closest_hand(
     """Position (3,) in robot_base of the usable hand closest to the robot, or None (publish nothing)."""
     choice = select_closest_hand(frame, T_base_tracker, robot_xyz, min_state)
     return None if choice is None else choice.xyz_base
+
+
+def joints_in_base(
+    frame_id: str,
+    joint_names: Sequence[str],
+    xyz: ArrayLike,
+    states: ArrayLike,
+    *,
+    base_frame: str,
+    tracker_frame: str | None = None,
+    T_base_tracker: ArrayLike | None = None,
+) -> FloatArray:
+    """(15, 3) robot_base joints in `JOINT_NAMES` order of one skeleton message; NaN where missing or not tracked.
+
+    ``joint_names`` say which row of ``xyz`` (N, 3) and ``states`` (N,) is which joint, in any order; a
+    joint the message does not name is NaN. A joint whose state is NOT_TRACKED, or whose position has a
+    non-finite coordinate, is NaN; INFERRED and TRACKED joints are kept (the tracker's guess is the best
+    position there is). ``frame_id`` must be ``base_frame`` (taken as is) or ``tracker_frame`` (moved into
+    robot_base with ``T_base_tracker``).
+
+    Raises InputError (the message is dropped, nothing half-decoded is used) for: lengths of names,
+    positions and states that differ, an unknown or repeated joint name, a tracking state other than
+    0, 1, 2, a frame that is neither, a tracker frame without its transform (or the other way round) and a
+    transform that is not a finite rigid one. This is the strictest of the rules the nodes used before
+    (a short state list no longer means "tracked", an unknown name no longer passes unnoticed).
+    """
+    names = list(joint_names)
+    pos = np.asarray(xyz, dtype=float)
+    state = np.asarray(states)
+    if pos.size == 0:
+        pos = pos.reshape(0, 3)
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        raise InputError(f"skeleton: positions must be (N, 3), got shape {pos.shape}")
+    if not (len(names) == len(pos) == state.size) or state.ndim > 1:
+        raise InputError(f"skeleton: {len(names)} joint names, {len(pos)} positions and {state.size} tracking states "
+                         "(expected one of each per joint)")
+    unknown = [n for n in names if n not in JOINT_INDEX]
+    if unknown:
+        raise InputError(f"skeleton: unknown joint name(s) {unknown}, expected names of {list(JOINT_NAMES)}")
+    if len(set(names)) != len(names):
+        raise InputError(f"skeleton: repeated joint name in {names}")
+    state = state.reshape(-1)
+    if not np.all(np.isin(state, TRACKING_STATES)):
+        raise InputError(f"skeleton: unknown tracking state in {state.tolist()}, expected 0, 1 or 2")
+    if (tracker_frame is None) != (T_base_tracker is None):
+        raise InputError("skeleton: a tracker frame needs its T_base_tracker and the other way round")
+    if frame_id == base_frame:
+        T: FloatArray | None = None
+    elif tracker_frame is not None and T_base_tracker is not None and frame_id == tracker_frame:
+        T = check_transform("T_base_tracker", T_base_tracker)
+    else:
+        known = [base_frame] + ([tracker_frame] if tracker_frame is not None else [])
+        raise InputError(f"skeleton: frame_id {frame_id!r}, expected one of {known}")
+    joints: FloatArray = np.full((N_JOINTS, 3), np.nan)
+    rows = [JOINT_INDEX[n] for n in names]
+    usable = (state != NOT_TRACKED) & np.all(np.isfinite(pos), axis=1)
+    joints[np.asarray(rows, dtype=int)[usable]] = pos[usable]
+    if T is not None:
+        joints = transform_points(T, joints)   # NaN stays NaN
+    return joints
+
+
+def nearest_hand_and_elbow(joints_base: ArrayLike) -> tuple[FloatArray | None, FloatArray | None]:
+    """The hand of a (15, 3) robot_base skeleton closest to the robot base origin, and that arm's elbow.
+
+    A hand is usable when its position is finite; ties go to the right hand; the elbow is None when not
+    finite (the arm is drawn without its forearm), both are None when neither hand is usable. Copies.
+    """
+    joints = np.asarray(joints_base, dtype=float)
+    if joints.shape != (N_JOINTS, 3):
+        raise InputError(f"nearest hand: expected ({N_JOINTS}, 3) joints, got shape {joints.shape}")
+    best: tuple[float, str] | None = None
+    for side in ("right", "left"):
+        hand = joints[JOINT_INDEX[f"{side}_hand"]]
+        if not np.all(np.isfinite(hand)):
+            continue
+        d = float(np.linalg.norm(hand))
+        if best is None or d < best[0]:
+            best = (d, side)
+    if best is None:
+        return None, None
+    side = best[1]
+    elbow = joints[JOINT_INDEX[f"{side}_elbow"]]
+    return joints[JOINT_INDEX[f"{side}_hand"]].copy(), elbow.copy() if np.all(np.isfinite(elbow)) else None

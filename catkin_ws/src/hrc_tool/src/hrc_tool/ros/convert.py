@@ -15,6 +15,7 @@ from std_msgs.msg import Float32MultiArray, Float64MultiArray, Int32MultiArray
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray
+from hrc_tool.human.skeleton import joints_in_base
 from hrc_tool.ros.node_utils import BASE_FRAME_DEFAULT
 
 
@@ -77,3 +78,16 @@ def hand_position(name: str, msg: Pose) -> FloatArray:
     if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0):
         pose_to_arrays(name, msg)
     return point_of(msg)
+
+
+def skeleton_joints(msg: Any, *, base_frame: str, tracker_frame: str | None = None,
+                    T_base_tracker: FloatArray | None = None) -> FloatArray:  # hrc_tool/Skeleton
+    """(15, 3) robot_base joints of a Skeleton message in JOINT_NAMES order, NaN where missing or not tracked:
+    hrc_tool.human.skeleton.joints_in_base (its rules, InputError for a malformed message) on the message's
+    fields. ``tracking_state`` (uint8[]) arrives as bytes from the wire and as a list when built in Python."""
+    xyz = np.array([[p.x, p.y, p.z] for p in msg.positions], dtype=float).reshape(-1, 3)
+    raw = msg.tracking_state
+    states = np.frombuffer(bytes(raw), dtype=np.uint8).astype(np.int64) if isinstance(raw, (bytes, bytearray)) \
+        else np.asarray(list(raw), dtype=np.int64)
+    return joints_in_base(msg.header.frame_id, list(msg.joint_names), xyz, states, base_frame=base_frame,
+                          tracker_frame=tracker_frame, T_base_tracker=T_base_tracker)
