@@ -467,11 +467,85 @@ def test_goal_state_saver_survives_an_unreachable_master(monkeypatch) -> None:
     record = saver.state(0.0, force=True)
     assert record is not None
     saver.store(record)                       # must not raise
-    assert saver.stored_seq == 0
+    assert saver.schedule.stored_seq == 0
     monkeypatch.setattr(rospy, "set_param", lambda name, value: stored.append(value))
     step.goal_done(1)
     saver.store(saver.state(0.1, force=True))  # the master is back: the newer record is stored
-    assert saver.stored_seq == 2 and stored[-1]["done"] == [1]
+    assert saver.schedule.stored_seq == 2 and stored[-1]["done"] == [1]
+
+
+def _configured_goal_step(timer_mode: str = "continuous") -> GoalStep:
+    step = GoalStep(GoalStepParams(RobotGoalParams(timer_mode=timer_mode)))
+    assert step.constraints([3, 1, 2, 3]) == "" and step.min_task_time([1.0, 1.0, 1.0, 1.0]) == ""   # WP 1: robot
+    return step
+
+
+def test_goal_state_schedule_saves_on_changes_and_every_period_while_a_timer_runs() -> None:
+    from hrc_tool.tool.core import TIMER_SAVE_PERIOD_S, GoalStateSchedule
+
+    assert TIMER_SAVE_PERIOD_S == 0.1
+    assert GoalStateSchedule(GoalStep(GoalStepParams())).record(0.0, force=True) is None   # no task definition yet
+    step = _configured_goal_step()
+    schedule = GoalStateSchedule(step, period_s=0.25)
+    first = schedule.record(0.0)                       # nothing saved yet: the running flags "changed"
+    assert first is not None and first[0] == 1
+    assert first[1] == {"codes": [3, 1, 2, 3], "done": [], "freed": [], "timers": [0.0] * 4, "running": [False] * 4}
+    assert schedule.record(5.0) is None                # no timer runs, nothing changed: never due
+    assert schedule.record(5.0, force=True) is not None and schedule.seq == 2
+    # WP 1 is the robot constraint: a belief on it starts its timer, a change of the running flags.
+    step.belief_in(6.0, [0.0, 1.0, 0.0, 0.0])
+    step.cycle(6.0)
+    step.cycle(6.125)
+    rec = schedule.record(6.125)
+    assert rec is not None and rec[1]["running"] == [False, True, False, False] and rec[1]["timers"][1] == 0.125
+    step.cycle(6.25)
+    assert schedule.record(6.25) is None               # 0.125 s < the 0.25 s period since the last record
+    step.cycle(6.375)
+    rec = schedule.record(6.375)                       # 0.25 s since: due while the timer runs
+    assert rec is not None and rec[0] == 4 and rec[1]["timers"][1] == 0.375
+
+
+def test_goal_state_schedule_saves_a_restarted_timer_at_once_and_orders_its_records() -> None:
+    from hrc_tool.tool.core import GoalStateSchedule
+
+    step = _configured_goal_step()
+    schedule = GoalStateSchedule(step, period_s=10.0)
+    step.belief_in(0.0, [0.0, 1.0, 0.0, 0.0])
+    step.cycle(0.0)
+    step.cycle(0.5)
+    assert schedule.record(0.5) is not None            # timer of WP 1 at 0.5 s, running
+    step.belief_in(0.5, [1.0, 0.0, 0.0, 0.0])          # the human leaves WP 1: continuous mode resets its timer
+    step.cycle(0.5)
+    step.belief_in(0.5, [0.0, 1.0, 0.0, 0.0])          # ... and comes back: running again, from 0
+    step.cycle(0.5)
+    step.cycle(0.625)
+    rec = schedule.record(0.625)                       # same running flags, period not over: saved as restarted
+    assert rec is not None and rec[1]["timers"][1] == 0.125 and rec[1]["running"][1]
+    older, newer = 1, rec[0]
+    assert schedule.claim(newer)
+    schedule.stored(newer)
+    assert not schedule.claim(older) and not schedule.claim(newer) and schedule.stored_seq == newer
+
+
+def test_ready_debounce_is_not_ready_at_once_and_ready_after_the_hold() -> None:
+    from hrc_tool.tool.core import READY_HOLD_S, ReadyDebounce
+
+    assert READY_HOLD_S == 0.5
+    ready = ReadyDebounce(hold_s=0.5)
+    assert ready.update("robot/ee_pose missing", 0.0) is False     # the first update always reports
+    assert ready.update("robot/ee_pose missing", 0.1) is None
+    assert ready.update("", 1.0) is None                            # every input since 1.0 s ...
+    assert ready.update("", 1.25) is None
+    assert ready.update("", 1.5) is True                            # ... for 0.5 s: ready
+    assert ready.update("", 9.0) is None and ready.ready is True    # stays ready while nothing is missing
+    assert ready.update("robot stop stale", 9.5) is False           # not ready at once
+    assert ready.update("", 9.75) is None                           # the hold starts over
+    assert ready.update("robot stop stale", 10.0) is None           # a flap inside the hold: still not ready
+    assert ready.update("", 10.1) is None and ready.update("", 10.5) is None
+    assert ready.update("", 10.6) is True                           # 10.1 + 0.5
+    fresh = ReadyDebounce(hold_s=0.5)
+    assert fresh.update("", 3.0) is False                           # first update, inputs present: not ready yet
+    assert fresh.update("", 3.5) is True
 
 
 # --- mutation testing (docs/mutation.md): the gaps its survivors showed, each case hand-checked ----------------

@@ -36,9 +36,11 @@ from hrc_tool.ros.node_utils import (
 from hrc_tool.tool.core import (
     BeliefOut,
     GoalsOut,
+    GoalStateSchedule,
     GoalStep,
     GoalStepParams,
     PredictionStep,
+    ReadyDebounce,
     StopOut,
     StopStep,
     StopStepParams,
@@ -54,8 +56,8 @@ from hrc_tool.tool.prediction import PredictionParams
 from hrc_tool.tool.robot_goals import RobotGoalParams
 
 BELIEF_TOPIC = "human/goal_belief"
-# A belief per hand sample, also a recording stream (bags, the replay comparisons): 100 messages are queued for a
-# writer thread starved for a moment, instead of 10 (a burst of 15 samples on a loaded machine dropped 5 beliefs).
+# A belief per hand sample, also a recording stream (bags, the replay comparisons): 100 messages (3 s at 30 Hz) are
+# queued for a writer thread starved for a moment, so that a burst of samples on a loaded machine loses no belief.
 BELIEF_QUEUE = 100
 HAND_STAMPED_QUEUE = 100   # stamped hand samples kept for a starved prediction (below)
 GOALS_TOPIC = "robot/possible_goals"
@@ -78,7 +80,7 @@ def subscribe_hand(time_source: str, on_hand: Callable[[Pose], None], on_stamped
         rospy.Subscriber("human/hand_pose", Pose, guarded(on_hand), queue_size=10, tcp_nodelay=True)
     else:
         # Each stamped sample is folded in at its own stamp, however late it is handled: 3 s of a 30 Hz tracker are
-        # kept while the node is starved (at 30, a test's bursts of 15 lost samples beside another test's session).
+        # kept while the node is starved.
         rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(on_stamped), queue_size=HAND_STAMPED_QUEUE,
                          tcp_nodelay=True)
 
@@ -126,24 +128,18 @@ class TwistPublisher:
         self.pub_status = rospy.Publisher("robot_twist/status", TwistStatus, queue_size=10)
         # tool/ready: true while the tool has every input fresh (the operator's "go" for the human).
         self.pub_ready = rospy.Publisher(READY_TOPIC, Bool, queue_size=1, latch=True)
-        self.ready: bool | None = None
-        self.ready_since: float | None = None
+        self.readiness = ReadyDebounce()
 
     def publish_ready(self, out: TwistOut, now: float) -> None:
-        """Latch tool/ready on every change; ready again only after READY_HOLD_S of every input (no flapping)."""
-        if out.waiting:
-            self.ready_since = None
-            ready = False
-        else:
-            self.ready_since = now if self.ready_since is None else self.ready_since
-            ready = bool(self.ready) or now - self.ready_since >= READY_HOLD_S
-        if ready == self.ready:
+        """Latch tool/ready on every change of ``ReadyDebounce``."""
+        first = self.readiness.ready is None
+        ready = self.readiness.update(out.waiting, now)
+        if ready is None:
             return
         if ready:
             note("tool ready (every input present)")   # throttled: a flood can make it flap
-        elif self.ready is not None:
+        elif not first:
             warn(f"tool not ready: {out.waiting}")
-        self.ready = ready
         publish(self.pub_ready, Bool(data=ready))
 
     def publish(self, out: TwistOut, now: float) -> None:
@@ -165,7 +161,6 @@ class TwistPublisher:
 
 
 READY_TOPIC = "tool/ready"
-READY_HOLD_S = 0.5   # every input present this long before tool/ready turns true
 
 
 TOOL_BLOCKS = ("human_goal_prediction", "robot_goal", "robot_stop", "robot_twist")
@@ -212,55 +207,32 @@ def _fatal(message: str) -> SystemExit:
 
 
 class GoalStateSaver:
-    """robot_goal's restart state on the parameter server (``~state``): done goals and freed constraints
-    on every change, and Algorithm I's timers (``saved_timers``) whenever a timer starts or restarts and
-    every ``TIMER_SAVE_PERIOD_S`` while one runs, so that a respawned node goes on counting T_min instead
-    of starting over (the human may leave before a second T_min: the constraint would stall). A saved
-    timer is never ahead of the real one (a restart costs at most the period plus the downtime)."""
+    """robot_goal's restart state on the parameter server (``~state``): ``GoalStateSchedule`` decides
+    when and what; this writes it, outside the step's lock (one call to the master)."""
 
     def __init__(self, step: GoalStep) -> None:
-        self.step = step
-        self.saved_running: list[bool] | None = None
-        self.saved_timers: list[float] = []
-        self.saved_at = -np.inf
-        self.seq = 0            # records in the order the step's lock made them ...
-        self.stored_seq = 0     # ... stored in that order: an older one never overwrites a newer one
+        self.schedule = GoalStateSchedule(step)
         self.store_lock = threading.Lock()
 
     def state(self, now: float, force: bool = False) -> tuple[int, dict[str, Any]] | None:
         """Under the step's lock: the record to store now (numbered), or None if nothing needs saving."""
-        timers = self.step.saved_timers()
-        state = self.step.saved_state()
-        if timers is None or state is None:
-            return None
-        running, values = timers["running"], timers["timers"]
-        restarted = self.saved_running is not None and any(t < s - 1e-9 for t, s in zip(values, self.saved_timers, strict=False))
-        due = any(running) and now - self.saved_at >= TIMER_SAVE_PERIOD_S
-        if not (force or running != self.saved_running or restarted or due):
-            return None
-        self.saved_running, self.saved_timers, self.saved_at = running, values, now
-        self.seq += 1
-        return self.seq, {**state, **timers}
+        return self.schedule.record(now, force)
 
     def store(self, record: tuple[int, dict[str, Any]] | None) -> None:
-        """Outside the step's lock (one call to the master); skips a record older than one already stored."""
+        """Outside the step's lock; skips a record older than one already stored."""
         if record is None:
             return
         with self.store_lock:
-            if record[0] > self.stored_seq:
+            if self.schedule.claim(record[0]):
                 try:
                     rospy.set_param(STATE_PARAM, record[1])
                 except OSError as exc:
-                    # The master is down (killed, restarting): an exception here ended the node's timer thread
-                    # and with it every possible-goals message. Keep going; the next record is stored again.
+                    # The master is down (killed, restarting): keep the node's timer thread alive (it publishes
+                    # every possible-goals message); the next record is stored again.
                     report(f"restart state not saved, the master is unreachable ({exc}): retried on the next change",
                            fault="restart state not saved")
                     return
-                self.stored_seq = record[0]
-
-
-TIMER_SAVE_PERIOD_S = 0.1   # s of node time, Algorithm I timers saved at least this often while one runs (one
-                            # set_param to the master, outside the lock; measured: a 0.5 s lag lost a session)
+                self.schedule.stored(record[0])
 
 
 INSTANCE_PARAM = "~instance"   # the master's run id, set by a node that started under it (not a parameter)

@@ -1,4 +1,4 @@
-"""The tool's per-cycle rules in one ROS-free place (SPEC 6): ``ToolCore.step(now, inputs) -> outputs``.
+"""The tool's per-cycle rules in one ROS-free place: ``ToolCore.step(now, inputs) -> outputs``.
 
 The four cores (prediction, Algorithm I, stop, policy) say *what* to compute; the steps here say *when*
 and *with which inputs*: every input is validated once, stamped with its arrival time, and judged fresh
@@ -98,7 +98,7 @@ class PredictionStep:
             yaw = None if wp_yaw is None else np.asarray(wp_yaw, dtype=float)
             if self.predictor is not None and len(xyz) != self.predictor.n_goals:
                 # The WPs of a session do not change in number: a shorter or longer array is a bad message
-                # (accepting it made every later belief the wrong length for the other steps: the tool stalled).
+                # (taking it would make every later belief the wrong length for the other steps).
                 raise InputError(f"{len(xyz)} poses, but this session has {self.predictor.n_goals} WPs: "
                                             "keeping the current ones (restart the tool for another scene)")
             if self.predictor is None:
@@ -361,6 +361,54 @@ class GoalStep:
                 pass   # a malformed saved record: the timers start over (never earlier than the paper's)
 
 
+TIMER_SAVE_PERIOD_S = 0.1   # s of node time: Algorithm I's timers are saved at least this often while one runs
+
+
+class GoalStateSchedule:
+    """When robot_goal's restart state is saved, and which saved record wins (the writing is the caller's).
+
+    A record (``record``) is due on every change of the done goals, the freed constraints or the running
+    flags, when a timer restarts (a value below the saved one), when the caller forces it (a goal done, a
+    constraint freed), and every ``period_s`` while a timer runs: a respawned node then goes on counting
+    T_min instead of starting over (the human may leave before a second T_min, and the constraint would
+    stall). A saved timer is never ahead of the real one: a restart costs at most the period plus the
+    downtime. Records are numbered in the order they are made; ``claim`` lets a caller that stores them
+    from several threads skip one older than a record already stored."""
+
+    def __init__(self, step: GoalStep, period_s: float = TIMER_SAVE_PERIOD_S) -> None:
+        self.step = step
+        self.period_s = float(period_s)
+        self.saved_running: list[bool] | None = None
+        self.saved_timers: list[float] = []
+        self.saved_at = -np.inf
+        self.seq = 0            # records in the order they were made ...
+        self.stored_seq = 0     # ... and the newest one stored: an older one never overwrites it
+
+    def record(self, now: float, force: bool = False) -> tuple[int, dict[str, Any]] | None:
+        """The record to save at ``now`` (numbered), or None if nothing needs saving (or there is no
+        task definition yet). Call under the same lock as the step's other calls."""
+        timers = self.step.saved_timers()
+        state = self.step.saved_state()
+        if timers is None or state is None:
+            return None
+        running, values = timers["running"], timers["timers"]
+        restarted = self.saved_running is not None and any(t < s - 1e-9 for t, s in zip(values, self.saved_timers, strict=False))
+        due = any(running) and now - self.saved_at >= self.period_s
+        if not (force or running != self.saved_running or restarted or due):
+            return None
+        self.saved_running, self.saved_timers, self.saved_at = running, values, now
+        self.seq += 1
+        return self.seq, {**state, **timers}
+
+    def claim(self, seq: int) -> bool:
+        """True if record ``seq`` is newer than every record stored so far (then store it and ``stored``)."""
+        return seq > self.stored_seq
+
+    def stored(self, seq: int) -> None:
+        """Record ``seq`` was written."""
+        self.stored_seq = max(self.stored_seq, int(seq))
+
+
 # --- robot_stop ------------------------------------------------------------------------------
 
 
@@ -369,7 +417,7 @@ class StopStepParams:
     probability_threshold: float = validation.DEFAULT_PROBABILITY_THRESHOLD
     belief_timeout_s: float = 0.5
     goals_timeout_s: float = 0.5
-    rule: StopRule = StopRule.THRESHOLD   # threshold (SPEC 3.3) | argmax (the authors' pomdp_stop.cpp)
+    rule: StopRule = StopRule.THRESHOLD   # threshold (the paper's rule) | argmax (the authors' pomdp_stop.cpp)
 
     def __post_init__(self) -> None:
         validation.probability_threshold(self.probability_threshold)
@@ -386,7 +434,7 @@ class StopOut:
 
 
 class StopStep:
-    """SPEC 3.3 plus safety: stop when no possible goal, or the only one is the human's likely WP (P > P^T),
+    """The paper's stop rule plus safety: stop when no possible goal, or the only one is the human's likely WP (P > P^T),
     and whenever an input is missing, stale or inconsistent."""
 
     def __init__(self, params: StopStepParams) -> None:
@@ -437,6 +485,34 @@ class TwistOut:
     waiting: str = ""       # the missing or stale input the tool waits for ('' = it has every input: ready)
 
 
+READY_HOLD_S = 0.5   # every input present this long before the tool reports ready again, s
+
+
+class ReadyDebounce:
+    """The tool's readiness (every input present and fresh: the operator's "go" for the human) from the
+    twist step's ``waiting``: not ready at once when an input is missing or stale; ready only once every
+    input has been present for ``hold_s`` (no flapping on an input that comes and goes). It stays ready
+    while nothing is missing."""
+
+    def __init__(self, hold_s: float = READY_HOLD_S) -> None:
+        self.hold_s = float(hold_s)
+        self.ready: bool | None = None        # None before the first update
+        self.ready_since: float | None = None  # since when nothing has been missing
+
+    def update(self, waiting: str, now: float) -> bool | None:
+        """The new readiness at ``now`` if it changed (the first update always reports), else None."""
+        if waiting:
+            self.ready_since = None
+            ready = False
+        else:
+            self.ready_since = now if self.ready_since is None else self.ready_since
+            ready = bool(self.ready) or now - self.ready_since >= self.hold_s
+        if ready == self.ready:
+            return None
+        self.ready = ready
+        return ready
+
+
 NO_TARGET = "no allowed target under the most likely hypothesis"
 
 
@@ -472,8 +548,8 @@ class TwistStep:
         value, why = _attempt("workpieces/robot_goal_poses", parse)
         current = self.goal_poses.value
         if value is not None and current is not None and len(value) != len(current):
-            # As for workpieces/poses: the WPs of a session do not change in number (accepting 1 array of 4
-            # made every belief "4 values for 1 workpieces": the twist stayed zero for the rest of the session).
+            # As for workpieces/poses: the WPs of a session do not change in number (taking another number of
+            # arrays would make every later belief the wrong length for the goal poses: the twist would stay zero).
             return (f"ignoring workpieces/robot_goal_poses: {len(value)} arrays, but this session has {len(current)} WPs: "
                     "keeping the current ones")
         if value is not None:

@@ -1,4 +1,4 @@
-"""Robot twist: QMDP / hindsight-optimisation policy over the human-goal belief (SPEC 3.4).
+"""Robot twist: QMDP / hindsight-optimisation policy over the human-goal belief (docs/design.md).
 
 State: EE pose x and the unknown human goal g_h with belief b. For each hypothesis g_h the
 robot's value V_{g_h}(x) is the cost-to-go to the best goal pose among the possible robot goals

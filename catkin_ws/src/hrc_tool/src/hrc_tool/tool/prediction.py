@@ -1,11 +1,11 @@
-"""Human goal prediction: maximum-entropy inverse optimal control (SPEC 3.1, seed Eq. 1).
+"""Human goal prediction: maximum-entropy inverse optimal control (the seed paper's Eq. 1).
 
     log P(g | xi) = log P(g) - C_g(xi_{S->Q}) - C*(Q->g) + C*(S->g) - log Z
 
 C*(A->g) = beta * |A - g| (straight-line cost-to-go). The observed cost is
 C_g(xi) = beta * (L + kappa * t_away_g): L is the path length since the start point S (the same
 for every goal, so it cancels in the linear form) and t_away_g the time since S that the hand
-has *not* spent slow inside goal g's region. With kappa = 0 this is exactly the spec's formula.
+has *not* spent slow inside goal g's region. With kappa = 0 this is exactly the seed paper's Eq. 1.
 
 Why kappa: with C = beta * path length alone the posterior only sees progress
 |S - g| - |Q - g|. By the triangle inequality a WP further along the same line gains at least
@@ -52,7 +52,7 @@ from hrc_common.geometry import FloatArray
 
 
 class CostModel(StrEnum):
-    LINEAR = "linear"     # SPEC Eq. 1 (plus the optional MaxEnt time cost)
+    LINEAR = "linear"     # the seed paper's Eq. 1 (plus the optional MaxEnt time cost)
     SQUARED = "squared"   # the seed authors' humpred.py
 
 

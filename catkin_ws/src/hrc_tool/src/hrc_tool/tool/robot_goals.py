@@ -1,4 +1,4 @@
-"""Possible robot goals: Algorithm I of the seed paper (SPEC 3.2).
+"""Possible robot goals: Algorithm I of the seed paper.
 
 For every WP under a robot constraint a timer runs while P(human goal = WP) > P^T; once the
 timer exceeds T_min of that WP, its TPC becomes free for good. The possible robot goals are the

@@ -1,11 +1,11 @@
-"""Robot stop (SPEC 3.3): hold still when there is nothing the robot may do.
+"""Robot stop: hold still when there is nothing the robot may do.
 
 stop = True when there is no possible robot goal, or when the only possible goal is the WP the
 human is most likely working on (P > P^T). Missing or stale inputs also stop the robot: the
 decision is unsafe to make without them.
 
 ``rule`` is how "the WP the human is most likely working on" is read when it is the only possible goal:
-``threshold`` (SPEC 3.3, the default and the paper profile): argmax and P > P^T; ``argmax`` (the
+``threshold`` (the paper's rule, the default and the paper profile): argmax and P > P^T; ``argmax`` (the
 authors' ``pomdp_stop.cpp``): the argmax WP whatever its P. Between P = 0.5 and P^T the first lets the
 robot move on towards that WP (the safety layer's photo guard and speed and separation monitoring keep it
 off the human there), the second holds it (README: "The stop rule between P = 0.5 and P^T").
@@ -23,7 +23,7 @@ from hrc_common.validation import DEFAULT_PROBABILITY_THRESHOLD
 
 
 class StopRule(str, enum.Enum):
-    THRESHOLD = "threshold"   # SPEC 3.3: the only possible goal is the argmax WP with P > P^T
+    THRESHOLD = "threshold"   # the paper: the only possible goal is the argmax WP with P > P^T
     ARGMAX = "argmax"         # the authors' pomdp_stop.cpp: ... is the argmax WP
 
 
