@@ -1,0 +1,122 @@
+"""The live-session harness's ROS-free parts: ports, launch args, wall budgets, the session environment,
+and the process-group stop (on plain child processes, no ROS)."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hrc_tool.experiment.harness import (
+    LiveSession,
+    WallBudget,
+    free_port,
+    launch_arg,
+    launch_args,
+    master_answers,
+    port_of,
+    read_summary,
+    session_env,
+    stop_process,
+)
+
+
+def test_free_port_is_bindable_on_loopback() -> None:
+    port = free_port()
+    assert 1024 <= port <= 65535
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", port))   # raises if it were taken
+
+
+def test_port_of_a_master_uri() -> None:
+    assert port_of("http://127.0.0.1:11311") == 11311
+    assert port_of("http://localhost:4711/") == 4711
+
+
+def test_launch_args_are_formatted_as_roslaunch_reads_them() -> None:
+    assert launch_arg("ssm", True) == "ssm:=true"
+    assert launch_arg("record", False) == "record:=false"
+    assert launch_arg("timeout", 160.0) == "timeout:=160.0"
+    assert launch_arg("seed", 3) == "seed:=3"
+    assert launch_arg("bag", Path("/tmp/a.bag")) == "bag:=/tmp/a.bag"
+    assert launch_args({"seed": 2, "camera": False}, ["scene_name:=row6"]) == ["seed:=2", "camera:=false", "scene_name:=row6"]
+    for bad in ("", "a:=b", "two words"):
+        with pytest.raises(ValueError):
+            launch_arg(bad, 1)
+
+
+def test_wall_budget_arithmetic() -> None:
+    study = WallBudget(slowdown=3.0, startup_s=90.0)
+    assert study.seconds(100.0, 1.0) == pytest.approx(390.0)        # 100 * 3 / 1 + 90
+    assert study.seconds(100.0, 0.0) == pytest.approx(390.0)        # as fast as possible counts as 1
+    assert study.seconds(100.0, 2.0) == pytest.approx(390.0)        # faster than real time: no less than real time
+    assert study.seconds(100.0, 0.5) == pytest.approx(690.0)        # 100 * 3 / 0.5 + 90
+    campaign = WallBudget(slowdown=1.5, startup_s=90.0, min_rtf=0.25, fast_rtf=0.25)
+    assert campaign.seconds(160.0, 1.5) == pytest.approx(330.0)     # 160 * 1.5 + 90
+    assert campaign.seconds(160.0, 0.1) == pytest.approx(1050.0)    # 160 * 1.5 / 0.25 + 90
+    assert campaign.seconds(160.0, 0.0) == pytest.approx(1050.0)
+
+
+def test_session_env_is_loopback_with_its_own_home(tmp_path: Path) -> None:
+    base = {"ROS_MASTER_URI": "http://robot:11311", "ROS_HOSTNAME": "robot", "ROS_LOG_DIR": "/var/log/ros", "PATH": "/bin"}
+    env = session_env(4711, tmp_path / "home", base=base)
+    assert env["ROS_MASTER_URI"] == "http://127.0.0.1:4711" and env["ROS_IP"] == "127.0.0.1"
+    assert env["ROS_HOME"] == str(tmp_path / "home") and env["PATH"] == "/bin"
+    assert "ROS_HOSTNAME" not in env and "ROS_LOG_DIR" not in env
+    assert session_env(4711, tmp_path, tmp_path / "log", base=base)["ROS_LOG_DIR"] == str(tmp_path / "log")
+    assert base["ROS_MASTER_URI"] == "http://robot:11311"   # the base is not changed
+
+
+def test_read_summary(tmp_path: Path) -> None:
+    assert read_summary(tmp_path / "none.json") is None
+    (tmp_path / "s.json").write_text('{"complete": true, "total_s": 81.5}')
+    assert read_summary(tmp_path / "s.json") == {"complete": True, "total_s": 81.5}
+
+
+def test_no_master_answers_on_a_closed_port() -> None:
+    assert not master_answers(f"http://127.0.0.1:{free_port()}")
+
+
+CHILD = "import signal, subprocess, sys, time\n" \
+        "signal.signal(signal.SIGINT, signal.SIG_IGN)\n" \
+        "subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])\n" \
+        "time.sleep(60)\n"
+
+
+def test_a_session_stops_its_processes_and_their_group(tmp_path: Path) -> None:
+    """A child that ignores SIGINT is killed after the wait; its own child (same group) goes with it."""
+    session = LiveSession(tmp_path / "home", master="launch", stop_wait_s=0.5)
+    session.start_master()
+    proc = session.popen([sys.executable, "-c", CHILD], tmp_path / "child.log")
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    session.stop()
+    assert proc.poll() == -signal.SIGKILL and time.monotonic() - t0 < 5.0
+    deadline = time.monotonic() + 5.0   # the grandchild, killed with the group, is reaped by init
+    while (left := subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.strip()) \
+            and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert left == ""
+    assert session.procs == []
+
+
+def test_stop_process_sigint_ends_a_cooperative_child() -> None:
+    proc = subprocess.Popen([sys.executable, "-c", "import time\ntry:\n    time.sleep(60)\nexcept KeyboardInterrupt:\n    pass\n"])
+    time.sleep(0.3)
+    stop_process(proc, wait_s=5.0)
+    assert proc.returncode == 0
+
+
+def test_wait_stops_a_process_over_its_budget(tmp_path: Path) -> None:
+    session = LiveSession(tmp_path, master="launch", stop_wait_s=0.2)
+    session.start_master()
+    quick = session.popen([sys.executable, "-c", "pass"], subprocess.DEVNULL)
+    slow = session.popen([sys.executable, "-c", "import time; time.sleep(60)"], subprocess.DEVNULL)
+    assert session.wait(quick, 10.0)
+    assert not session.wait(slow, 0.2) and slow.poll() is not None
+    session.stop()
