@@ -1,5 +1,5 @@
 """One study trial on the live ROS graph: ``roslaunch hrc_tool station.launch`` on its own master (a free
-port, its own ROS_HOME), the same plan entry and condition as the lockstep trial (hrc_tool.experiment.study),
+port, its own ROS_HOME: hrc_tool.experiment.harness), the same plan entry and condition as the lockstep trial (hrc_tool.experiment.study),
 session_monitor's summary JSON as the measures and a bag of the session (``record:=true``).
 
 No rospy here: the station is a child process, and this module reads only what it writes (the launch's
@@ -13,13 +13,9 @@ robot speed are lockstep-only (a live sweep needs config files per point; not ne
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import re
 import shutil
-import signal
-import socket
 import subprocess
 import threading
 import time
@@ -27,6 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from hrc_tool.experiment.harness import LiveSession, WallBudget, read_summary
 from hrc_tool.experiment.study import Condition, Progress, StudyConfig, TrialSpec, trial_header
 
 _ROBOT_DONE = re.compile(r"robot_sim: .* done at t = ([0-9.]+) s")
@@ -34,19 +31,17 @@ _HUMAN_DONE = re.compile(r"task_completed \S+ \(.*\) at ([0-9.]+) s")
 _STARTED = re.compile(r"session of \S+ started at t = ([0-9.]+) s")
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
+# Wall budget: the sim timeout at a third of real time (as fast as possible: as at real time), + start-up.
+WALL_BUDGET = WallBudget(slowdown=3.0, startup_s=90.0)
+STOP_WAIT_S = 20.0   # s wall after SIGINT: a clean roslaunch shutdown closes the bag
 
 
 def live_args(spec: TrialSpec, cond: Condition, rtf: float, timeout_s: float, trial_dir: Path,
               extra: Sequence[str] = (), record: bool = True) -> list[str]:
     """station.launch args of one trial. As fast as possible (rtf <= 0) or faster than real time, prediction
     times the hand by the tracker's stamps (``hand_time_source:=stamp``): timed on arrival, the bursts a
-    starved CPU makes look like fast motion and stall Algorithm I (README, Benchmarks); at real time the
-    default (the paper's receipt time) is kept."""
+    starved CPU makes look like fast motion and stall Algorithm I; at real time the default (the paper's
+    receipt time) is kept."""
     if cond.photo_hold_s != 1.0 or cond.task_time_scale != 1.0 or cond.robot_speed_scale != 1.0:
         raise ValueError("live trials run the station's configuration: sweeps are lockstep-only")
     args = [f"algorithm:={spec.algorithm}", f"seed:={spec.participant}", f"randomise_seed:={spec.participant}",
@@ -70,23 +65,20 @@ def run_live_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, out_di
     if trial_dir.exists():
         shutil.rmtree(trial_dir)     # an interrupted attempt: its bag and log are not this trial's
     trial_dir.mkdir(parents=True)
-    port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOME=str(trial_dir / "ros_home"))
     args = live_args(spec, cond, rtf, max_duration_s, trial_dir, extra_args, record)
     if config.scene_name != "table1":
         args.append(f"scene_name:={config.scene_name}")
-    cmd = ["roslaunch", "-p", str(port), "hrc_tool", "station.launch", *args]
-    # Wall budget: the sim timeout at a third of real time (or 4 min per 100 s as fast as possible), + start-up.
-    wall_budget = max_duration_s * (3.0 if rtf <= 0 else 3.0 / min(rtf, 1.0)) + 90.0
+    wall_budget = WALL_BUDGET.seconds(max_duration_s, rtf)
     start_t, human_done, robot_done, sim_t = None, 0, 0, 0.0
     w0 = time.monotonic()
-    with open(trial_dir / "launch.log", "w") as log:
-        # errors="replace": a node dying at shutdown can leave raw bytes on the shared stdout (seen in CI: a
-        # UnicodeDecodeError ended the trial's reader and lost its summary).
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                errors="replace", bufsize=1, start_new_session=True)
+    session = LiveSession(trial_dir / "ros_home", master="launch", log_dir=None, stop_wait_s=STOP_WAIT_S)
+    session.start_master()
+    with open(trial_dir / "launch.log", "w") as log, session:
+        # errors="replace": a node dying at shutdown can leave raw bytes on the shared stdout, which must not
+        # end the trial's reader (and lose its summary).
+        proc = session.roslaunch("hrc_tool", "station.launch", args, subprocess.PIPE, text=True, errors="replace", bufsize=1)
         assert proc.stdout is not None
-        watchdog = threading.Timer(wall_budget, _stop, (proc,))   # a launch that never ends is ended
+        watchdog = threading.Timer(wall_budget, session.stop_one, (proc,))   # a launch that never ends is ended
         watchdog.start()
         try:
             for line in proc.stdout:
@@ -104,20 +96,17 @@ def run_live_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, out_di
             proc.wait()
         finally:
             watchdog.cancel()
-            if proc.poll() is None:
-                _stop(proc)
     timed_out = time.monotonic() - w0 >= wall_budget
     wall = time.monotonic() - w0
     doc = trial_header(spec, cond, "live", config)
     doc.update(live_args=args, rtf_setting=rtf, wall_s=wall, max_duration_s=max_duration_s,
                files={"summary": f"live/{spec.key}/summary.json", "bag": f"live/{spec.key}/session.bag" if record else None,
                       "log": f"live/{spec.key}/launch.log"})
-    summary_path = trial_dir / "summary.json"
-    if not summary_path.exists():
+    summary = read_summary(trial_dir / "summary.json")
+    if summary is None:
         doc.update(completed=False, error="no summary (see launch.log)" + (" - wall budget exceeded" if timed_out else ""),
                    summary=None, sim_end_s=math.nan, start_s=start_t, rtf=math.nan)
         return doc
-    summary = json.loads(summary_path.read_text())
     start = start_t if start_t is not None else 0.0
     end = start + float(summary["total_s"])
     doc.update(completed=bool(summary["complete"]), summary=summary, start_s=start, sim_end_s=end,
@@ -125,16 +114,3 @@ def run_live_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, out_di
     shutil.rmtree(trial_dir / "ros_home", ignore_errors=True)   # rosout logs: launch.log has the output
     return doc
 
-
-def _stop(proc: subprocess.Popen[str]) -> None:
-    """SIGINT to the launch's process group (a clean roslaunch shutdown closes the bag), then SIGKILL."""
-    for sig, wait_s in ((signal.SIGINT, 20.0), (signal.SIGKILL, 5.0)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=wait_s)
-            return
-        except subprocess.TimeoutExpired:
-            continue
