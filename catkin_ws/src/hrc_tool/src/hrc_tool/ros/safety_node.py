@@ -16,15 +16,13 @@ from __future__ import annotations
 import math
 import threading
 
-import numpy as np
 import rospy
 from geometry_msgs.msg import PoseArray, TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray, transform_points, yaw_of_quats
-from hrc_tool.human.skeleton import N_JOINTS
+from hrc_common.geometry import yaw_of_quats
 from hrc_tool.msg import SafetyStatus, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.ros import convert
@@ -122,27 +120,13 @@ class SafetyNode:
 
     def on_skeleton(self, msg: Skeleton) -> None:
         try:
-            joints = self._skeleton_base(msg)
+            joints = convert.skeleton_joints(msg, base_frame=base_frame(), tracker_frame=self.tracker_frame,
+                                             T_base_tracker=self.T_base_tracker)
         except InputError as exc:
             report(f"ignoring human/skeleton: {exc}", fault="ignoring human/skeleton")
             return
         with self.lock:
             self.monitor.set_human(msg.header.stamp.to_sec(), joints)
-
-    def _skeleton_base(self, msg: Skeleton) -> FloatArray:
-        if len(msg.positions) != N_JOINTS or len(msg.tracking_state) != N_JOINTS:
-            raise InputError(f"{len(msg.positions)} positions and {len(msg.tracking_state)} states, expected {N_JOINTS}")
-        xyz = np.array([[p.x, p.y, p.z] for p in msg.positions], dtype=float)
-        state = np.frombuffer(bytes(msg.tracking_state), dtype=np.uint8) if isinstance(msg.tracking_state, bytes) \
-            else np.asarray(msg.tracking_state, dtype=np.uint8)
-        if msg.header.frame_id == base_frame():
-            joints = xyz
-        elif msg.header.frame_id == self.tracker_frame:
-            joints = transform_points(self.T_base_tracker, xyz)
-        else:
-            raise InputError(f"frame_id {msg.header.frame_id!r}, expected {self.tracker_frame!r} or {base_frame()!r}")
-        joints[state == 0] = np.nan   # "not tracked" joints carry no position; inferred ones are kept
-        return joints
 
     def on_workpieces(self, msg: PoseArray) -> None:
         arrays = parsed("workpieces/poses", convert.pose_array_to_arrays, "workpieces/poses", msg,

@@ -10,36 +10,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import rospy
 from geometry_msgs.msg import Pose
 from std_msgs.msg import Bool, Int32
 
 from hrc_common.errors import InputError
-from hrc_common.geometry import FloatArray
 from hrc_common.scene import SceneError, load_scene
 from hrc_tool.experiment.measures import HUMAN_EVENTS, MeasureParams, closest_hand
 from hrc_tool.experiment.session_log import SessionLog
-from hrc_tool.human.skeleton import JOINT_NAMES
 from hrc_tool.msg import HumanTask, RobotStop, Skeleton
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import init_node, param, report
+from hrc_tool.ros.node_utils import base_frame, init_node, param, report
 
 TRUE_SKELETON_TOPIC = "sim/human/skeleton"   # the participant's noise-free skeleton in robot_base (evaluation only)
-
-
-def skeleton_joints(msg: Skeleton) -> FloatArray:
-    """(15, 3) robot_base joints of a Skeleton message in JOINT_NAMES order; NaN where missing or not tracked."""
-    joints = np.full((len(JOINT_NAMES), 3), np.nan)
-    names = list(msg.joint_names)
-    for i, name in enumerate(JOINT_NAMES):
-        if name in names:
-            k = names.index(name)
-            tracked = k >= len(msg.tracking_state) or msg.tracking_state[k] != 0
-            if k < len(msg.positions) and tracked:
-                p = msg.positions[k]
-                joints[i] = (p.x, p.y, p.z)
-    return joints
 
 
 class SessionMonitorNode:
@@ -80,7 +63,7 @@ class SessionMonitorNode:
         self._log().human_event(msg.header.stamp.to_sec() or now, msg.event, msg.wp)
 
     def _true_hand(self, msg: Skeleton, now: float) -> None:
-        hand = closest_hand(skeleton_joints(msg))
+        hand = closest_hand(convert.skeleton_joints(msg, base_frame=base_frame()))
         if hand is not None:
             self._log().hand(now, hand, truth=True)
 

@@ -31,6 +31,7 @@ from hrc_common.geometry import FloatArray, matrix_to_quat, pose_matrix, quat_to
 from hrc_common.scene import Scene, SceneError
 from hrc_perception.camera_info import load_camera_info_url
 from hrc_perception.errors import PerceptionInputError
+from hrc_tool.human.skeleton import nearest_hand_and_elbow
 from hrc_tool.msg import FrameDone, MoveWorkpiece, PoseArrays, PossibleGoals, RobotStop, SafetyStatus, Skeleton
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
@@ -493,28 +494,6 @@ def main_robot_sim() -> None:
 # --- world camera ------------------------------------------------------------------------------
 
 
-def nearest_hand_and_elbow(msg: Skeleton) -> tuple[FloatArray | None, FloatArray | None]:
-    """Hand (and its elbow) closest to the robot base among the usable hands of a skeleton in robot_base."""
-    names = list(msg.joint_names)
-    best: tuple[float, FloatArray, FloatArray | None] | None = None
-    for side in ("right", "left"):
-        try:
-            i_hand, i_elbow = names.index(f"{side}_hand"), names.index(f"{side}_elbow")
-        except ValueError:
-            continue
-        if i_hand >= len(msg.positions) or (len(msg.tracking_state) > i_hand and msg.tracking_state[i_hand] == 0):
-            continue
-        hand = np.array([msg.positions[i_hand].x, msg.positions[i_hand].y, msg.positions[i_hand].z])
-        if not np.all(np.isfinite(hand)):
-            continue
-        e = msg.positions[i_elbow] if i_elbow < len(msg.positions) else None
-        elbow = None if e is None else np.array([e.x, e.y, e.z])
-        d = float(np.linalg.norm(hand))
-        if best is None or d < best[0]:
-            best = (d, hand, elbow)
-    return (None, None) if best is None else (best[1], best[2])
-
-
 class SimCameraNode:
     def __init__(self) -> None:
         self.scene = _station_scene()
@@ -583,10 +562,12 @@ class SimCameraNode:
             self.cond.notify()
 
     def on_skeleton(self, msg: Skeleton) -> None:
-        if msg.header.frame_id != base_frame():
-            report(f"ignoring {GT_SKELETON_TOPIC}: frame_id {msg.header.frame_id!r}, expected {base_frame()}")
+        try:
+            joints = convert.skeleton_joints(msg, base_frame=base_frame())
+        except InputError as exc:
+            report(f"ignoring {GT_SKELETON_TOPIC}: {exc}")
             return
-        hand, elbow = nearest_hand_and_elbow(msg)
+        hand, elbow = nearest_hand_and_elbow(joints)
         with self.cond:
             self.frames.add_human(msg.header.stamp.to_sec(), hand, elbow)
 
