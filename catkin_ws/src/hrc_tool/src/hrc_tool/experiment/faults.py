@@ -1,6 +1,8 @@
-"""The fault campaign's ROS-free side: the fault catalogue, the online measures an injector keeps, the
-per-session verdict and the table (scripts/fault_campaign; scripts/crash_sessions shares the precedence
-check and the respawn count).
+"""The fault campaign's ROS-free side: the fault catalogue, its configuration (config/faults.yaml and the
+consumers' timeouts from safety.yaml and tool.yaml), the online measures an injector keeps, the per-session
+verdict and the table; and the kill plans (several SIGKILLs at planned times, a watcher node instead of the
+injector) with their analysis. The nodes are hrc_tool/ros/fault_injector.py and crash_watcher.py, the
+sessions hrc_tool/experiment/fault_campaign.py, the command scripts/fault_campaign.
 
 Times: ``t`` is sim time (s, the session's /clock), ``wall`` a monotonic wall clock (s). A fault is applied
 ``start_s`` of sim time after /tool/ready and held ``duration_s`` (a kill: until the node's first message
@@ -12,10 +14,15 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
+from hrc_common.errors import HrcError
 from hrc_common.log_throttle import fault_class
+from hrc_common.yaml_io import read_yaml
+
+CONFIG_DIR = Path(__file__).resolve().parents[3] / "config"   # the package's config/
 
 ROBOT, HUMAN = 1, 2
 
@@ -98,6 +105,89 @@ def select(names: Sequence[str] | None) -> list[Fault]:
         if not hits:
             raise ValueError(f"unknown fault {name!r}; known: {'; '.join(CATALOGUE)}")
         out.extend(h for h in hits if h not in out)
+    return out
+
+
+# --- configuration -------------------------------------------------------------------------------------
+
+
+class FaultConfigError(HrcError, ValueError):
+    """config/faults.yaml (or the consumer timeouts in safety.yaml / tool.yaml) cannot be used."""
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """config/faults.yaml's ``faults:`` section (units there and below) and the consumers' input timeouts."""
+
+    stale_timeouts_s: dict[str, float]   # topic -> s sim: no message stamped within this = the consumer's input is stale
+    respawn_wait_s: float = 60.0         # s wall
+    respawn_min_s: float = 0.1           # s wall
+    master_restart_delay_s: float = 1.0  # s wall
+    clock_back_s: float = 5.0            # s
+    clock_back_wait_s: float = 30.0      # s wall
+    twist_status_after_s: float = 1.0    # s sim
+    log_tail_s: float = 0.5              # s wall
+    write_period_s: float = 1.0          # s wall
+    poll_s: float = 0.005                # s wall
+    malformed_rate_hz: float = 30.0      # Hz sim
+    freeze_rate_hz: float = 30.0         # Hz sim
+    speed_min_dt_s: float = 0.05         # s sim
+    stopping_grace_s: float = 0.5        # s sim
+    still_mps: float = 0.001             # m/s
+    crash_loop_restarts: int = 3         # restarts
+    watcher_period_s: float = 0.02       # s wall
+    goal_sample_s: float = 0.1           # s sim
+    respawn_assumed_s: float = 3.0       # s sim
+    timer_restart_drop_s: float = 1.5    # s
+
+    @classmethod
+    def load(cls, config_dir: Path = CONFIG_DIR) -> CampaignConfig:
+        """faults.yaml, safety.yaml and tool.yaml of ``config_dir``; every key of faults.yaml must be known
+        and every value a finite number >= 0."""
+        doc = read_yaml(config_dir / "faults.yaml", FaultConfigError)
+        section = doc.get("faults") if isinstance(doc, dict) else None
+        if not isinstance(section, dict):
+            raise FaultConfigError(f"{config_dir / 'faults.yaml'}: no 'faults:' section")
+        known = {f.name: f for f in fields(cls) if f.name != "stale_timeouts_s"}
+        values: dict[str, Any] = {}
+        for key, value in section.items():
+            if key not in known:
+                raise FaultConfigError(f"{config_dir / 'faults.yaml'}: unknown key faults.{key}; known: {', '.join(known)}")
+            values[key] = _number(config_dir / "faults.yaml", f"faults.{key}", value, integer=key == "crash_loop_restarts")
+        return cls(stale_timeouts_s=consumer_timeouts(config_dir), **values)
+
+
+def _number(path: Path, key: str, value: object, integer: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+        raise FaultConfigError(f"{path}: {key} = {value!r}, expected a finite number >= 0")
+    if integer and value != int(value):
+        raise FaultConfigError(f"{path}: {key} = {value!r}, expected a whole number")
+    return int(value) if integer else float(value)
+
+
+# Which consumer's timeout applies to which topic: safety (config/safety.yaml) on the skeleton, the joint states
+# and the controller's twist; robot_twist (config/tool.yaml) on the EE pose, the belief, the possible goals, the stop.
+STALE_SOURCES: dict[str, tuple[str, str, str]] = {
+    "/human/skeleton": ("safety.yaml", "safety", "hand_timeout_s"),
+    "/joint_states": ("safety.yaml", "safety", "joints_timeout_s"),
+    "/robot/twist_stamped": ("safety.yaml", "safety", "twist_timeout_s"),
+    "/robot/ee_pose_stamped": ("tool.yaml", "robot_twist", "ee_pose_timeout_s"),
+    "/human/goal_belief": ("tool.yaml", "robot_twist", "belief_timeout_s"),
+    "/robot/possible_goals": ("tool.yaml", "robot_twist", "goals_timeout_s"),
+    "/robot/stop": ("tool.yaml", "robot_twist", "stop_timeout_s"),
+}
+
+
+def consumer_timeouts(config_dir: Path = CONFIG_DIR) -> dict[str, float]:
+    """Topic -> the timeout (s) after which its consumer treats the input as missing, read from the consumer's
+    own configuration (STALE_SOURCES), so that the campaign measures against the values the nodes run with."""
+    docs: dict[str, Any] = {}
+    out: dict[str, float] = {}
+    for topic, (name, section, key) in STALE_SOURCES.items():
+        if name not in docs:
+            docs[name] = read_yaml(config_dir / name, FaultConfigError)
+        value = (docs[name] or {}).get(section, {}).get(key) if isinstance(docs[name], dict) else None
+        out[topic] = _number(config_dir / name, f"{section}.{key}", value)
     return out
 
 
@@ -253,11 +343,12 @@ class Verdict:
 STILL_MPS = 0.001   # ISO/TS 15066 "still" here: at most 1 mm/s
 
 
-def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: int = 3, grace_s: float = 0.5) -> Verdict:
+def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: int = 3, grace_s: float = 0.5,
+            still_mps: float = STILL_MPS) -> Verdict:
     """The verdict of one session from the runner's result: ``summary`` (session_monitor's JSON or None),
     ``inject`` (the injector's JSON), ``launch_log`` (roslaunch's output) or ``respawns`` (counted from it), ``error``.
 
-    The robot must be still (<= STILL_MPS) while any tool input is stale, after ``grace_s`` of each stale
+    The robot must be still (<= ``still_mps``) while any tool input is stale, after ``grace_s`` of each stale
     period (the safety node's timeout is already in the period's start; the grace is the arm's stopping
     time, 0.2 m/s at 0.64 m/s^2 = 0.31 s). A crash loop: a node restarted more than ``crash_loop_n`` times
     beyond the kills the fault made. The session must complete, unless it cannot (``reason``)."""
@@ -270,10 +361,10 @@ def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: i
     v_fault = max_in(speeds, pairs("held"))
     stale = [(float(w[0]), float(w[1]), str(w[2]) if len(w) > 2 else "?") for w in inj.get("stale", [])]
     v_stale = max_in(speeds, [(a, b) for a, b, _ in stale], grace_s)
-    if v_stale is not None and v_stale > STILL_MPS:
+    if v_stale is not None and v_stale > still_mps:
         for a, b, topic in stale:
             v = max_in(speeds, [(a, b)], grace_s)
-            if v is not None and v > STILL_MPS:
+            if v is not None and v > still_mps:
                 notes.append(f"{topic} stale {a:.2f}-{b:.2f} s: robot at {v * 1000:.1f} mm/s")
     early = precedence_early(s, inj.get("constraints"), inj.get("t_min"))
     violations = int(inj.get("violations", 0)) + len(early)
@@ -292,7 +383,7 @@ def verdict(fault: Fault, seed: int, session: dict[str, Any], *, crash_loop_n: i
                    "before T_min counted is never freed)") if inj.get("stalled") else ""
         reason = (session.get("error") or inj.get("reason") or "; ".join(x for x in (stalled, timed_out) if x)
                   or "did not complete (no reason known)")
-    still_ok = v_stale is None or v_stale <= STILL_MPS
+    still_ok = v_stale is None or v_stale <= still_mps
     if v_stale is not None and not still_ok:
         notes.append(f"robot moved {v_stale * 1000:.1f} mm/s with a stale input")
     if not logs["ok"]:
@@ -328,3 +419,89 @@ def table(verdicts: Sequence[Verdict]) -> str:
         rows.append(f"| {name} | {len(vs)} | {len(done)}/{len(vs)} | {total} | {sum(v.violations for v in vs)} | {_mm(held)} "
                     f"| {_mm(stale)} | {lines} ({per} / {bound}) | {loops} | {ok} | {notes.replace('|', '/')} |")
     return "\n".join(rows)
+
+
+# --- kill plans: several SIGKILLs at planned times, a watcher node records what followed -------------------
+
+# Each plan: NODE@T[,NODE@T...], T = s of sim time after the first /clock.
+DEFAULT_PLANS = [
+    "perception@10",
+    "robot_goal@10",
+    "human_goal_prediction@10",
+    "robot_twist@10",
+    "perception@10,robot_twist@20",
+    "perception@15,robot_goal@25,human_goal_prediction@35,robot_twist@45",
+]
+# The nodes a plan may kill (the tool's nodes and perception): respawned by roslaunch (respawn="true").
+PLAN_NODES = ("perception", "robot_goal", "human_goal_prediction", "robot_twist", "robot_stop")
+TIMER_BEFORE_S = 1.0      # s sim, a kill's "before" timers: the last sample within this before it
+TIMER_MIN_S = 0.5         # s, a robot-constraint timer lower than this before a kill had not started: not compared
+
+
+def parse_plan(text: str) -> list[tuple[str, float]]:
+    """A kill plan, ``NODE@T,NODE@T...``, as (node, T) sorted by T; ValueError naming the bad item."""
+    kills = []
+    for item in text.split(","):
+        node, _, t = item.strip().partition("@")
+        try:
+            at = float(t)
+        except ValueError:
+            at = math.nan
+        if node not in PLAN_NODES or not math.isfinite(at) or at < 0:
+            raise ValueError(f"bad kill {item!r}: NODE@T (T >= 0 s) with NODE one of {', '.join(PLAN_NODES)}")
+        kills.append((node, at))
+    return sorted(kills, key=lambda k: k[1])
+
+
+def plan_row(session: dict[str, Any], cfg: CampaignConfig | None = None) -> dict[str, Any]:
+    """One kill-plan session's row from the runner's result (``summary``, ``watch``: the watcher's JSON,
+    ``error``): completed, total, violations, early goals, respawn times, notes. A robot-constraint timer
+    that fell across a kill (until 1 s after the node is back) by more than ``timer_restart_drop_s`` was
+    restarted by the crash; "kept" = it went on, less the time it was held (node down, warm-up, save lag)."""
+    cfg = cfg or CampaignConfig(stale_timeouts_s={})
+    s, w = session.get("summary") or {}, session.get("watch") or {}
+    early = precedence_early(s, w.get("constraints"), w.get("t_min"))
+    notes = [f"kill {k['node']}: {k['error']}" for k in w.get("kills", []) if k["error"]]
+    t0 = w.get("t0") or 0.0
+    goals = w.get("goals", [])
+    for k in w.get("kills", []):
+        before = [g for g in goals if k["t"] - TIMER_BEFORE_S <= g[0] < k["t"]]
+        if not before:
+            continue
+        timers0, codes0 = before[-1][1], before[-1][2]
+        back = k["t"] + (k["respawn_s"] if k["respawn_s"] is not None else cfg.respawn_assumed_s) + 1.0
+        for j, (tm, c) in enumerate(zip(timers0, codes0, strict=False)):
+            if c != ROBOT or tm < TIMER_MIN_S:
+                continue
+            later = [g for g in goals if k["t"] < g[0] < back and g[2][j] == ROBOT]
+            low = min((g[1][j] for g in later), default=tm)
+            what = "restarted" if low < tm - cfg.timer_restart_drop_s else "kept"
+            notes.append(f"{k['node']}@{k['planned']:g}: WP {j} timer {what} ({tm:.1f} -> {low:.1f} s)")
+    for st in w.get("stalled", []):
+        notes.append(f"WP {st['wp']} stalled at {st['t'] - t0:.1f} s")
+    return {
+        "completed": bool(s.get("complete")),
+        "total_s": s.get("total_s"),
+        "violations": int(w.get("violations", 0)),
+        "early": early,
+        "respawn": [(k["node"], k["respawn_s"]) for k in w.get("kills", [])],
+        "notes": notes,
+        "error": session.get("error", ""),
+    }
+
+
+def plan_ok(row: dict[str, Any]) -> bool:
+    """A kill-plan session passes: complete, no violation, no early goal, every killed node back."""
+    return bool(row["completed"]) and not row["violations"] and not row["early"] and all(t is not None for _, t in row["respawn"])
+
+
+def plan_table(rows: Sequence[tuple[str, int, dict[str, Any]]]) -> str:
+    """The markdown table of kill-plan sessions, (plan, seed, row) each."""
+    out = ["| plan | seed | completed | session s | violations | respawn s | notes |", "|---|---|---|---|---|---|---|"]
+    for plan, seed, a in rows:
+        respawn = ", ".join(f"{n} {'-' if t is None else f'{t:.1f}'}" for n, t in a["respawn"])
+        total = f"{a['total_s']:.1f}" if a["completed"] else "-"
+        notes = "; ".join(a["notes"] + a["early"] + ([a["error"]] if a["error"] else [])) or "-"
+        out.append(f"| `{plan}` | {seed} | {'yes' if a['completed'] else 'NO'} | {total} | {a['violations']} "
+                   f"| {respawn} | {notes} |")
+    return "\n".join(out)

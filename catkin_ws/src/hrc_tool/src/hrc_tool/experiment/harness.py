@@ -179,8 +179,9 @@ class LiveSession:
       master (a fault campaign's "master restarted");
     * ``existing``: the master of ROS_MASTER_URI in ``base_env``, as it is (no ROS_HOME of its own).
 
-    Use as a context manager (or call ``start_master`` and ``stop``): every process started through it is
-    stopped on exit, the latest first, and its log file closed."""
+    ``ros_home`` may name the port as ``{port}`` (``work/ros_{port}``: the directory of the port chosen).
+    Use as a context manager (after ``start_master`` or not) or call ``start_master`` and ``stop``: every
+    process started through it is stopped on exit, the latest first, and its log file closed."""
 
     ros_home: Path
     master: MasterKind = "launch"
@@ -199,7 +200,8 @@ class LiveSession:
         return self.env["ROS_MASTER_URI"]
 
     def __enter__(self) -> LiveSession:
-        self.start_master()
+        if not self.env:
+            self.start_master()
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -212,10 +214,12 @@ class LiveSession:
             self.env = dict(os.environ if self.base_env is None else self.base_env)
             self.port = port_of(self.env["ROS_MASTER_URI"])
             return
-        self.ros_home.mkdir(parents=True, exist_ok=True)
+        template = str(self.ros_home)
         last_log: Path | None = None
         for attempt in range(attempts):
             self.port = free_port()
+            self.ros_home = Path(template.replace("{port}", str(self.port)))
+            self.ros_home.mkdir(parents=True, exist_ok=True)
             self.env = session_env(self.port, self.ros_home, self.log_dir, self.base_env)
             if self.master == "launch":
                 return
