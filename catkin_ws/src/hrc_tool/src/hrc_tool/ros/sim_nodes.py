@@ -41,6 +41,7 @@ from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.calibration import attach_board, board_mount
 from hrc_tool.sim.frame_clock import CameraFrames, ClockGate, FrameSchedule, GateParams, Stage
+from hrc_tool.sim.pacing import Pacer, StepSchedule
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.render import RenderOptions
 from hrc_tool.sim.robot_action import RobotAction, StopSignal
@@ -342,13 +343,14 @@ class RobotSimNode:
     # --- loop ------------------------------------------------------------------------------------
 
     def spin(self) -> None:
-        wall0 = time.monotonic()
-        next_tf = 0.0
-        next_report = 10.0
+        """Step, publish what hrc_tool.sim.pacing's schedule says is due, hold for the clock gate, sleep as the
+        pacer says."""
+        pacer = Pacer(self.rtf, time.monotonic())
+        schedule = StepSchedule(self.tf_period_s)
         self._publish_state(self.sim_t, np.zeros(6), tf=True)
-        if self.gate is not None and self.camera_sync and self.rtf <= 0.0 and self.camera_start_timeout_s > 0.0:
+        if self.gate is not None and self.camera_sync and not pacer.paced and self.camera_start_timeout_s > 0.0:
             self._wait_for_first_frame()
-            wall0 = time.monotonic()
+            pacer.restart(time.monotonic())
         while not rospy.is_shutdown():
             with self.lock:
                 aborted = self.action.photo.aborted
@@ -371,28 +373,23 @@ class RobotSimNode:
                 if not self.moves_active:
                     self.marker_pub.publish(wp_markers(self.scene, self.world.wp_poses()))
             self.clock_pub.publish(Clock(clock=_stamp(t)))
-            publish_tf = t >= next_tf
-            if publish_tf:
-                next_tf = t + self.tf_period_s
-            self._publish_state(t, step.qdot_radps, publish_tf, step.T_base_ee)
+            due = schedule.at(t)
+            self._publish_state(t, step.qdot_radps, due.tf, step.T_base_ee)
             if step.done_wp >= 0:
                 self._photo_done(t, step.done_wp)
             if self.gate is not None:
-                self._hold_for_frames(t, wall0 + (t + self.action.dt_s) / self.rtf if self.rtf > 0.0 else None)
-                if t >= next_report:
+                self._hold_for_frames(t, pacer.due_wall_s(t + self.action.dt_s))
+                if due.gate_report:
                     if self.holds or self.gate.late or self.gate.controller_late:
                         rospy.loginfo(f"{rospy.get_name()}: clock gate: held {self.holds} times ({self.controller_holds} "
                                       f"for the controller), {self.held_wall_s:.2f} s wall in the last 10 s of sim time; "
                                       f"{self.gate.late} frames and {self.gate.controller_late} controller twists late "
                                       "for real time")
-                    self.held_wall_s, self.holds, self.controller_holds, next_report = 0.0, 0, 0, t + 10.0
+                    self.held_wall_s, self.holds, self.controller_holds = 0.0, 0, 0
                     self.gate.late = self.gate.controller_late = 0
-            if self.rtf > 0.0:
-                ahead = wall0 + t / self.rtf - time.monotonic()
-                if ahead > 0.0:
-                    time.sleep(ahead)
-                elif ahead < -0.5:
-                    wall0 -= ahead  # fell behind (e.g. a photo render): do not try to catch up with a burst
+            sleep_s = pacer.sleep_s(t, time.monotonic())
+            if sleep_s > 0.0:
+                time.sleep(sleep_s)
 
     def _wait_for_first_frame(self) -> None:
         """As fast as possible, hold sim time at 0 until the world camera has delivered a frame, so that no frame
