@@ -1,4 +1,4 @@
-"""Simulated participant: a reactive human model that does the human tasks of a station (SPEC 4).
+"""Simulated participant: a reactive human model that does the human tasks of a station (docs/design.md).
 
 One `SimulatedParticipant.step(now, goal_done, robot_ee_xyz)` per tracker frame (30 Hz). The core
 never reads a clock and draws all randomness from the caller's numpy Generators, so the same seed

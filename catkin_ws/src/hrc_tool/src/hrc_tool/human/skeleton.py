@@ -224,8 +224,8 @@ def joints_in_base(
     Raises InputError (the message is dropped, nothing half-decoded is used) for: lengths of names,
     positions and states that differ, an unknown or repeated joint name, a tracking state other than
     0, 1, 2, a frame that is neither, a tracker frame without its transform (or the other way round) and a
-    transform that is not a finite rigid one. This is the strictest of the rules the nodes used before
-    (a short state list no longer means "tracked", an unknown name no longer passes unnoticed).
+    transform that is not a finite rigid one. Where a lax rule would guess, this one rejects: a state list
+    shorter than the names is an error, not "tracked", and a joint is found by its name, never by its row.
     """
     names = list(joint_names)
     pos = np.asarray(xyz, dtype=float)

@@ -1,6 +1,6 @@
 """Human motion tracking core: one tracker frame -> robot_base hand, elbow and forearm (closest hand).
 
-Human motion tracking stand-in (SPEC 1, "skeleton playback node"): the ROS-free core of skeleton_playback.
+Human motion tracking stand-in (the skeleton playback node): the ROS-free core of skeleton_playback.
 
 Two sources produce the same output, one `HumanFrame` per tracker frame:
 

@@ -3,9 +3,8 @@
 rospy's registration thread keeps only the newest publisher list per topic. When a node subscribes just as the
 publisher registers, the master's ``publisherUpdate`` (with the publisher) can be queued before the node's own
 ``registerSubscriber`` reply (without it); the reply, taken as the newer list, wins, and the subscriber never
-connects. Seen once in a two-worker test run: robot_goal never connected to ``/human/goal_belief`` and held
-Algorithm I for the whole 265 s session ("no human goal belief yet"). A node restarted by respawn meets the same
-race on a real station.
+connects: e.g. robot_goal would never get ``/human/goal_belief`` and would hold Algorithm I for the whole session.
+It happens on a loaded machine and to a node restarted by respawn on a real station.
 
 The watch (a wall-time daemon thread, so a held sim clock does not stop it) asks the master every ``period_s``
 which of this node's subscribed topics have publishers, and this node's own slave API (``getBusInfo``) which of

@@ -157,8 +157,8 @@ class RobotSimNode:
 
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
         self.ee_pub = rospy.Publisher("robot/ee_pose", Pose, queue_size=10)
-        # A recording stream (bags, the tracker calibration): 1 s of control ticks queued, so a writer thread starved
-        # for a moment on a loaded machine drops nothing (at 10, holds were cut by >0.1 s gaps beside a test run).
+        # A recording stream (bags, the tracker calibration): 1 s of control ticks queued (100 at 100 Hz), so a
+        # writer thread starved for up to 1 s on a loaded machine drops no tick and a recorded hold has no gap.
         self.ee_stamped_pub = rospy.Publisher("robot/ee_pose_stamped", PoseStamped, queue_size=100)
         # Every control tick reaches sim_camera, which renders the one at a frame's exposure.
         self.joint_pub = rospy.Publisher("joint_states", JointState, queue_size=100)
@@ -518,8 +518,7 @@ class SimCameraNode:
         self.cond = threading.Condition()
         self.frames = CameraFrames(schedule, self.skeleton_timeout_s)
         # "Delivered" (the clock gate's report) means published: 10 frames (2 s of sim time at 5 Hz) are queued per
-        # subscriber, so one that reads slowly for a moment gets every frame (at 2, a test's recorder on a loaded
-        # machine lost one of 296 while the camera had skipped none).
+        # subscriber, so a subscriber that reads slowly for up to 2 s of sim time still gets every frame.
         self.image_pub = rospy.Publisher("camera/color/image_raw", Image, queue_size=10)
         self.info_pub = rospy.Publisher("camera/color/camera_info", CameraInfo, queue_size=10)
         self.done_pub = rospy.Publisher(CAMERA_DONE_TOPIC, FrameDone, queue_size=10, tcp_nodelay=True)

@@ -17,8 +17,7 @@ A third stage, the controller (``controller_lag_s`` > 0): the clock holds at t w
 the arm's controller (the tool's robot_twist or the baseline, on robot/twist_stamped) is stamped more than
 ``controller_lag_s`` before t. As fast as possible, a controller starved of CPU otherwise falls behind the
 clock: the arm runs on an old twist, or the controller finds its EE pose stale and holds the arm, and the
-session drifts from what the same controller computes in lockstep (a baseline found its EE pose 0.8 s of
-sim time stale and held the arm, with a test suite beside it). It engages on the controller's first twist,
+session drifts from what the same controller computes in lockstep. It engages on the controller's first twist,
 gives up after the same timeout (a dead or killed controller) and re-engages on its next twist; "waited"
 restarts whenever the controller makes progress, so a slow but live controller is waited for.
 
