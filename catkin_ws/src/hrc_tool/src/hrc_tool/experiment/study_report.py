@@ -1,4 +1,4 @@
-"""The study report (issue 13): a Markdown file with PNG figures from the trial records of
+"""The study report: a Markdown file with PNG figures from the trial records of
 ``scripts/run_experiment`` (hrc_tool.experiment.study). Figures: a Gantt of who works on which WP when for a
 sample of participants (every arm), idle-time bars with error bars, hand-EE distance distributions, the sweep.
 Tables: per arm, the paper's ANOVA next to ours with the paired tests, effect sizes and the normality and
@@ -288,7 +288,7 @@ def sweep_reading(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]])
                  f"human-constraint WPs as soon as they are possible, the simulated participant then waits for (or gives "
                  f"way to) a robot holding still over the WP it wants next, and robot idle is a share of that longer trial. ")
     text += ("Algorithm 2 as built here (human-constraint WPs first, a free WP only after the human's announced "
-             "completion; SPEC 3.5, README \"Algorithm 2\") never makes the human wait on a free WP. The paper does not say which fixed order or which rule on free WPs its "
+             "completion; docs/design.md, \"Algorithm 2\") never makes the human wait on a free WP. The paper does not say which fixed order or which rule on free WPs its "
              "Algorithm 2 used; a baseline that visits the WPs in scene order and waits at each would idle more - not "
              "measured here.")
     return text
@@ -413,7 +413,7 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
     main_jobs = next((r["jobs"] for r in res.runs if r["mode"] == "lockstep"), 1)
 
     md: list[str] = []
-    md.append("# The simulated user study (seed paper Sections 5–6; issue 13)\n")
+    md.append("# The simulated user study (seed paper Sections 5–6)\n")
     md.append(f"Regenerate (a few tens of minutes on 2 cores; see the speed section):\n\n```\n{command}\n```\n")
     md.append(
         f"Mode **{res.manifest.get('mode', '?')}**, scene `{res.manifest.get('scene', '?')}`, {len(people)} participants "
