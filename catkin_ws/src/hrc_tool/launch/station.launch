@@ -1,7 +1,8 @@
 <launch>
-  <!-- The simulated station of SPEC section 4 on one machine: the pybullet JACO2 (robot_sim, owner
-       of the sim clock), the fixed world camera (sim_camera), WP statics, a human and the tool.
-       Ends by itself with a session summary when `monitor` is true. -->
+  <!-- The simulated station on one machine: the pybullet JACO2 (robot_sim, owner of the sim clock),
+       the fixed world camera (sim_camera), WP statics, a human and the tool. Ends by itself with a
+       session summary when `monitor` is true. The nodes log to their files (output:=log); the terminal
+       shows session_monitor's events, progress and summary, and every node's WARN/ERROR lines. -->
   <arg name="scene_name" default="table1" doc="scene of config/scenes/ (table1, row6, ...); picks the scene YAML and the camera extrinsics"/>
   <arg name="scene" default="$(find hrc_tool)/config/scenes/$(arg scene_name).yaml" doc="scene YAML (overrides scene_name)"/>
   <arg name="extrinsics" default="$(find hrc_tool)/config/extrinsics/sim_$(arg scene_name)_camera.yaml"
@@ -47,7 +48,9 @@
   <arg name="task_time_scale" default="1.0" doc="scale of the scene's task times (1 = as in the scene)"/>
   <arg name="monitor" default="true" doc="session_monitor ends the launch when human and robot are done"/>
   <arg name="timeout" default="300" doc="session_monitor timeout, s of sim time"/>
-  <arg name="output" default="screen" doc="output of the station nodes: log or screen"/>
+  <arg name="output" default="log" doc="output of the station nodes: log (their INFO lines in their log files under ROS_HOME/log; WARN and ERROR still on the terminal) or screen (everything on the terminal)"/>
+  <arg name="console" default="" doc="session_monitor: write the events, progress line and summary to this file instead of the terminal (scripts/run_demo.sh shows it on its own terminal)"/>
+  <arg name="console_tty" default="auto" doc="session_monitor: true = redraw the progress line in place (a terminal), false = a plain progress line every 10 s of sim time; auto = whether its output is a terminal"/>
   <arg name="rviz" default="false" doc="open RViz with config/station.rviz (Debian package python3-rviz / rviz)"/>
   <arg name="record" default="false" doc="record the session with rosbag record (launch/record.launch) into bag"/>
   <arg name="bag" default="session.bag" doc="record:=true: bag path (relative paths are under ROS_HOME, ~/.ros)"/>
@@ -142,6 +145,8 @@
     <param name="timeout_s" value="$(arg timeout)"/>
     <param name="summary_file" value="$(arg summary_file)"/>
     <param name="wait_for_ready" value="$(arg wait_for_tool)"/>
+    <param name="console" value="$(arg console)"/>
+    <param name="console_tty" value="$(arg console_tty)"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hrc_tool)/config/station.rviz"/>
   <include if="$(arg record)" file="$(find hrc_tool)/launch/record.launch">

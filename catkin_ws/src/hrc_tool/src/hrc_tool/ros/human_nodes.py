@@ -41,7 +41,7 @@ from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES, TRACKED
 from hrc_tool.human.tracking import BONES, HumanFrame
 from hrc_tool.msg import HumanTask, Skeleton
 from hrc_tool.ros import convert
-from hrc_tool.ros.node_utils import base_frame, init_node, param, parsed, report, warn
+from hrc_tool.ros.node_utils import base_frame, expected, init_node, param, parsed, report, warn
 from hrc_tool.sim.layout import load_station_scene
 
 PUBLISHED_EVENTS = (REACH_STARTED, REACH_ABANDONED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED)
@@ -304,7 +304,7 @@ class SkeletonPlaybackNode:
             self.pub_hand_stamped.publish(stamped)
         else:
             self.n_no_hand += 1
-            warn(f"no usable hand ({'; '.join(frame.problems)}): human/hand_pose is not published for such frames")
+            expected(f"no usable hand ({'; '.join(frame.problems)}): human/hand_pose is not published for such frames")
         if self.publish_sim_skeleton:
             if frame.true_joints_base is not None:
                 truth = frame.true_joints_base

@@ -1,4 +1,12 @@
-"""rospy helpers shared by the thin nodes: typed parameters, rate-limited errors, freshness."""
+"""rospy helpers shared by the thin nodes: typed parameters, rate-limited log lines, freshness.
+
+Log levels, for every node: ERROR (`report`) and WARN (`warn`) are for what a user must act on (a
+rejected input, a config error, a crashed or starved node, a session that cannot complete); they reach
+the terminal of ``scripts/run_demo.sh``. INFO (`note`, `expected`) is for state changes and for the
+station's expected events (a tag hidden by the hand or the arm, a tracking dropout, an occluded or
+stale WP, a replan): they go to the node's log and rosout only. Every helper is throttled per fault
+class, so a condition that lasts does not flood rosout.
+"""
 
 from __future__ import annotations
 
@@ -96,6 +104,7 @@ def param(name: str, default: Any, positive: bool = False) -> Any:
 _ERRORS = LogThrottle(ERROR_PERIOD_S)
 _WARNINGS = LogThrottle(ERROR_PERIOD_S)
 _NOTES = LogThrottle(ERROR_PERIOD_S)
+_EXPECTED = LogThrottle(ERROR_PERIOD_S)
 
 
 def report(message: str, fault: str | None = None) -> None:
@@ -126,6 +135,15 @@ def note(message: str, fault: str | None = None) -> None:
     """A rosout info line for a state change (stop reason, zero-twist reason), throttled as ``report``: an
     input that flips the state at every message must not flood rosout (the state is on its topic anyway)."""
     line = _NOTES.format(message, fault or fault_class(message), time.monotonic())
+    if line is not None:
+        rospy.loginfo(f"{rospy.get_name()}: {line}")
+
+
+def expected(message: str, fault: str | None = None) -> None:
+    """A rosout info line for an expected event of the station (a tag hidden by the hand or the arm, a
+    tracking dropout, an occluded or stale WP, a replan), throttled as ``report``: the node log keeps it,
+    the terminal does not show it as a warning, since there is nothing for the user to do."""
+    line = _EXPECTED.format(message, fault or fault_class(message), time.monotonic())
     if line is not None:
         rospy.loginfo(f"{rospy.get_name()}: {line}")
 
