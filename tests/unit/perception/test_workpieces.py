@@ -291,3 +291,33 @@ def test_state_pose_matrix():
     np.testing.assert_allclose(s.T_base_wp, [[0, -1, 0, 0.45], [1, 0, 0, -0.3], [0, 0, 1, 0.02], [0, 0, 0, 1]], atol=1e-12)
     with pytest.raises(ValueError, match="never seen"):
         _ = _state("wp2", None, seen=False).T_base_wp
+
+
+def test_scene_goal_poser_resolves_the_standoff_against_the_scene_and_places_each_wp_straight_down():
+    from dataclasses import replace
+
+    from hrc_tool.robot.goal_poses import SceneGoalPoser, scene_goal_poses, workpiece_pose_matrix
+
+    q_home = (168.8, 184.3, 73.5, -23.5, 82.0, 145.3)
+    wps = [SimpleNamespace(name=f"wp{i}", size_m=np.array(WP_SIZE), position_m=np.array([0.45, y, 0.02]), yaw_rad=0.0)
+           for i, y in enumerate((-0.1, 0.1))]
+    scene = SimpleNamespace(name="two", workpieces=wps, n_wp=2, photo_standoff_m=0.2,
+                            robot_home_joints_rad=tuple(math.radians(a) for a in q_home))
+    poser = SceneGoalPoser(scene, GoalPoseParams(standoff_m=-1.0, yaw_step_deg=180.0, max_per_wp=2))
+    assert poser.params.standoff_m == 0.2                 # < 0: the scene's photo standoff
+    assert SceneGoalPoser(scene, GoalPoseParams(standoff_m=0.12)).params.standoff_m == 0.12
+    np.testing.assert_allclose(poser.R_home, jaco2.fk(np.radians(q_home))[:3, :3])
+    T_moved = workpiece_pose_matrix(wps[1])
+    T_moved[:3, 3] = [0.5, 0.15, 0.02]                    # a perceived pose, not the scene's
+    for cands, top in zip(poser.all([workpiece_pose_matrix(wps[0]), T_moved]), ([0.45, -0.1, 0.04], [0.5, 0.15, 0.04]),
+                          strict=True):
+        assert 1 <= len(cands) <= 2
+        for c in cands:   # straight down: on the WP top centre's vertical, 0.02 + 0.04 / 2 + 0.2 m high
+            np.testing.assert_allclose(c.position_m, [top[0], top[1], 0.24], atol=1e-12)
+            np.testing.assert_allclose(quat_to_matrix(c.quat_xyzw)[:, 2], [0.0, 0.0, -1.0], atol=1e-12)
+    # The scene's own poses by default: the same as scene_goal_poses (its default standoff: the scene's).
+    mine = [[(c.position_m.tolist(), c.quat_xyzw.tolist()) for c in cs] for cs in poser.all()]
+    shared = scene_goal_poses(scene, replace(poser.params, standoff_m=-1.0))
+    assert mine == [[(c.position_m.tolist(), c.quat_xyzw.tolist()) for c in cs] for cs in shared]
+    with pytest.raises(ValueError, match="1 WP poses for the 2 WPs of scene 'two'"):
+        poser.all([T_moved])

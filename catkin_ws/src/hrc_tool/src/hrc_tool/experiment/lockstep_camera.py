@@ -1,4 +1,4 @@
-"""The world camera and perception of the station, stepped in lockstep (SPEC 6): render the world at
+"""The world camera and perception of the station, stepped in lockstep: render the world at
 the camera's due sim times, detect the tags, run perception's own per-frame rules
 (``hrc_perception.pipeline``) and hand the published WP poses and photo goal poses to the tool
 ``latency_s`` later, as the live graph's sim_camera -> perception -> tool path does.
@@ -21,9 +21,7 @@ from hrc_common.scene import Scene
 from hrc_perception.detector import DetectorMode, TagDetector
 from hrc_perception.pipeline import WorkpiecePipeline
 from hrc_perception.workpieces import EstimatorParams, PublishGate, WorkpieceEstimator, models_from_scene
-from hrc_tool.human.skeleton import JOINT_INDEX
-from hrc_tool.robot import jaco2
-from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
+from hrc_tool.robot.goal_poses import GoalPoseParams, SceneGoalPoser, candidate_arrays
 from hrc_tool.sim.world import StationWorld, camera_spec
 
 NO_DIST = np.zeros(5)
@@ -66,18 +64,6 @@ class CameraStats:
     first_publication_s: float | None = None   # sim time the tool first got every WP pose
 
 
-def hand_and_elbow(true_joints_base: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The noise-free hand (and its elbow) nearest the robot base, as sim_camera draws the participant."""
-    best: tuple[float, FloatArray, FloatArray] | None = None
-    for side in ("right", "left"):
-        hand = true_joints_base[JOINT_INDEX[f"{side}_hand"]]
-        d = float(np.linalg.norm(hand))
-        if best is None or d < best[0]:
-            best = (d, hand, true_joints_base[JOINT_INDEX[f"{side}_elbow"]])
-    assert best is not None
-    return best[1].copy(), best[2].copy()
-
-
 class LockstepCamera:
     """Frames due at k / rate_hz (k = 0, 1, ...) of sim time; ``frame`` renders and detects one, and
     ``ready(now)`` returns the WP inputs that have reached the tool by ``now`` (or None)."""
@@ -100,13 +86,7 @@ class LockstepCamera:
                                           nominal.wp_positions(), nominal.wp_quaternions(), p.nominal_after_s)
         self.detector = TagDetector(p.detector_mode, tag_sizes_m=self.estimator.tag_sizes_m(), tag_size_m=0.05,
                                     ids=self.estimator.tag_ids)
-        gp = goal_params or GoalPoseParams()
-        if gp.standoff_m < 0:
-            gp = GoalPoseParams(**{**gp.__dict__, "standoff_m": scene.photo_standoff_m})
-        self.goal_params = gp
-        self.ik = jaco2_ik(gp.ik_max_iter)
-        self.q_home = np.asarray(scene.robot_home_joints_rad, dtype=float)
-        self.R_home = jaco2.fk(self.q_home)[:3, :3]   # the goal poses' yaw preference, as the perception node
+        self.goal_poser = SceneGoalPoser(scene, goal_params or GoalPoseParams())
         self.next_k = 0
         self.pending: list[WorkpieceInputs] = []
         self.stats = CameraStats()
@@ -130,9 +110,7 @@ class LockstepCamera:
         if result.publish:
             xyz = np.array([s.position_m for s in result.states])
             quat = np.array([s.quat_xyzw for s in result.states])
-            goals = [candidate_arrays(reachable_goal_poses(s.T_base_wp, wp.size_m, self.goal_params, self.q_home,
-                                                           self.ik, self.R_home))
-                     for s, wp in zip(result.states, self.scene.workpieces, strict=True)]
+            goals = [candidate_arrays(c) for c in self.goal_poser.all([s.T_base_wp for s in result.states])]
             self.pending.append(WorkpieceInputs(t_k + self.params.latency_s, xyz, yaw_of_quats(quat), goals,
                                                 tuple(s.name for s in result.states if s.nominal)))
             self.stats.publications += 1

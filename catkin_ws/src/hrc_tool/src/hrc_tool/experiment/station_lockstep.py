@@ -1,4 +1,4 @@
-"""The whole station in one process, stepped in lockstep (SPEC 6): participant -> tracker -> ToolCore (algorithm
+"""The whole station in one process, stepped in lockstep: participant -> tracker -> ToolCore (algorithm
 1) or the Algorithm 2 baseline (no tracking: the participant's announced completions) -> RobotAction (pybullet
 JACO2, photo task), 100 Hz of sim time, no ROS, deterministic for a seed. The study's measures
 (hrc_tool.experiment.measures) come with each result, defined as session_monitor's.
@@ -9,10 +9,6 @@ the live path's latency, and the participant waits for the controller to be read
 station (``wait_for_tool``); without it the WP poses are the scene's, as the oracle publishes them,
 from t = 0. What the live graph adds and this does not: the transport delays between nodes. It runs the
 controllers' exact cores, so it is the fast path for experiments and for reproducing a live session.
-
-What the live graph adds and this does not: transport delays and the camera/perception path (the WP
-poses here are the scene's, as the oracle publishes them). It runs the tool's exact core, so it is the
-fast path for experiments and for reproducing a live session's decisions.
 """
 
 from __future__ import annotations
@@ -29,13 +25,13 @@ import numpy as np
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import Scene
 from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineOut, BaselineParams
-from hrc_tool.experiment.lockstep_camera import CameraStats, LockstepCamera, LockstepCameraParams, hand_and_elbow
+from hrc_tool.experiment.lockstep_camera import CameraStats, LockstepCamera, LockstepCameraParams
 from hrc_tool.experiment.measures import HUMAN_EVENTS, MeasureParams, Timeline, TrialMeasures, closest_hand
 from hrc_tool.experiment.safety_measures import SafetyStats
 from hrc_tool.experiment.session_log import SessionLog, SessionSummary
 from hrc_tool.human.participant_params import ParticipantPopulation
 from hrc_tool.human.population import make_participant, participant_scene
-from hrc_tool.human.skeleton import TRACKER_RATE_HZ
+from hrc_tool.human.skeleton import TRACKER_RATE_HZ, nearest_hand_and_elbow
 from hrc_tool.human.tracking import track_frame
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, scene_goal_poses
 from hrc_tool.safety.ssm import SafetyMonitor, SsmParams
@@ -217,7 +213,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
         if cam is not None:
             t_k = cam.due(t)
             if t_k is not None:
-                cam.frame(t_k, *hand_and_elbow(truth))
+                cam.frame(t_k, *nearest_hand_and_elbow(truth))   # the noise-free joints: always finite
             wp_in = cam.ready(t)
             if wp_in is not None:
                 extra = ToolInputs(workpieces_xyz=wp_in.xyz, workpieces_yaw=wp_in.yaw, goal_poses=wp_in.goal_poses)

@@ -15,16 +15,17 @@ camera over the WP top on a sphere. Score (higher = better): cos(tilt) for a str
 first. Each candidate is kept only if the JACO2 IK (``hrc_tool.robot.jaco2.ik``, seeded from the home
 joints, joints 2-3 within limits) reaches it; at most ``max_per_wp`` per WP, best first.
 
-This is the project's one goal-pose generator: perception runs it on the perceived WP poses, the
-oracle and scene publishers and the layout reachability check on the scene's WP poses
-(``scene_goal_poses``), so every path gives the robot the same kind of targets.
+This is the project's one goal-pose generator, set up per scene by ``SceneGoalPoser``: perception and
+the lockstep camera run it on the perceived WP poses, the oracle and scene publishers and the layout
+reachability check on the scene's WP poses (``scene_goal_poses``), so every path gives the robot the
+same kind of targets.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -38,9 +39,9 @@ class GoalPoseParams:
     standoff_m: float = 0.15            # EE camera to WP top centre, m (scene's robot.photo_standoff_m if < 0)
     yaw_step_deg: float = 45.0          # sweep of the camera about its optical axis, degrees
     tilt_step_deg: float = 11.25        # pi/16, as moveit_simple_grasps
-    # Tilts i * step for i = 0..max_tilt_steps about WP x and y, both signs. 0 = straight down only: with
-    # tilts (2) the station's resolved-rate arm got trapped near the JACO2 wrist singularity on row6 in 8 of
-    # 8 lockstep sessions (straight down: 16 of 16 complete, Table 1 and row6; scripts/compare_goal_poses).
+    # Tilts i * step for i = 0..max_tilt_steps about WP x and y, both signs. 0 = straight down only: tilted
+    # goal poses lead the station's resolved-rate arm near the JACO2 wrist singularity on row6, where it can
+    # stay trapped (scripts/compare_goal_poses compares the two).
     max_tilt_steps: int = 0
     yaw_weight: float = 0.1             # score penalty per pi of yaw away from the home EE yaw
     max_per_wp: int = 8                 # keep at most this many reachable candidates per WP
@@ -141,20 +142,42 @@ def workpiece_pose_matrix(wp: Workpiece) -> FloatArray:
     return pose_matrix(wp.position_m, quat_from_rpy(0.0, 0.0, wp.yaw_rad))
 
 
+class SceneGoalPoser:
+    """The photo goal poses of a scene's WPs, wherever the WPs are: one set-up per scene for every path
+    (perception on its perceived poses, the lockstep camera, the oracle and the scene's own poses).
+
+    ``params.standoff_m < 0`` means the scene's ``robot.photo_standoff_m``; the IK starts from the scene's
+    home joints, and the home EE orientation is the yaw preference of the candidates' score."""
+
+    def __init__(self, scene: Scene, params: GoalPoseParams) -> None:
+        if params.standoff_m < 0:
+            params = replace(params, standoff_m=scene.photo_standoff_m)
+        self.scene = scene
+        self.params = params
+        self.q_home = np.asarray(scene.robot_home_joints_rad, dtype=float)
+        self.R_home = jaco2.fk(self.q_home)[:3, :3]
+        self.ik = jaco2_ik(params.ik_max_iter)
+
+    def wp(self, index: int, T_base_wp: FloatArray) -> list[GoalCandidate]:
+        """Reachable goal poses (best first) of the scene's WP ``index`` at ``T_base_wp`` (4, 4)."""
+        return reachable_goal_poses(T_base_wp, self.scene.workpieces[index].size_m, self.params, self.q_home, self.ik,
+                                    self.R_home)
+
+    def all(self, T_base_wps: Sequence[FloatArray] | None = None) -> list[list[GoalCandidate]]:
+        """Every WP's, in scene order, at ``T_base_wps`` (default: the scene's own WP poses)."""
+        poses = T_base_wps if T_base_wps is not None else [workpiece_pose_matrix(w) for w in self.scene.workpieces]
+        if len(poses) != self.scene.n_wp:
+            raise ValueError(f"{len(poses)} WP poses for the {self.scene.n_wp} WPs of scene {self.scene.name!r}")
+        return [self.wp(i, T) for i, T in enumerate(poses)]
+
+
 def scene_goal_poses(scene: Scene, params: GoalPoseParams | None = None,
                      T_base_wps: list[FloatArray] | None = None) -> list[list[GoalCandidate]]:
     """Reachable photo goal poses of every WP of a scene, in scene order (each list best first).
 
-    ``params.standoff_m < 0`` (the default) means the scene's ``robot.photo_standoff_m``; ``T_base_wps``
-    replaces the scene's WP poses (perceived or randomised ones)."""
-    params = params or GoalPoseParams(standoff_m=-1.0)
-    if params.standoff_m < 0:
-        params = GoalPoseParams(**{**params.__dict__, "standoff_m": scene.photo_standoff_m})
-    q_home = np.asarray(scene.robot_home_joints_rad, dtype=float)
-    R_home = jaco2.fk(q_home)[:3, :3]
-    ik = jaco2_ik(params.ik_max_iter)
-    poses = T_base_wps if T_base_wps is not None else [workpiece_pose_matrix(w) for w in scene.workpieces]
-    return [reachable_goal_poses(T, wp.size_m, params, q_home, ik, R_home) for T, wp in zip(poses, scene.workpieces, strict=True)]
+    ``params`` default: the defaults with the scene's ``robot.photo_standoff_m``; ``T_base_wps`` replaces
+    the scene's WP poses (perceived or randomised ones)."""
+    return SceneGoalPoser(scene, params or GoalPoseParams(standoff_m=-1.0)).all(T_base_wps)
 
 
 def candidate_arrays(cands: Sequence[GoalCandidate]) -> tuple[FloatArray, FloatArray]:
