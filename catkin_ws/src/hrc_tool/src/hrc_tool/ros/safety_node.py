@@ -3,7 +3,8 @@ Algorithm 2 baseline) and robot_sim, a thin driver of hrc_tool.safety.ssm.Safety
 
 In: robot/twist (Float64MultiArray, the controller's command), joint_states, human/skeleton (the tracker's
 frame, turned into robot_base with ``~tracker_extrinsics``; a skeleton already in robot_base is taken as
-is), workpieces/poses (for the photo guard). Out: robot/safe_twist (what robot_sim executes:
+is; decoded by convert.skeleton_joints: not-tracked joints carry no position, a malformed message is
+dropped), workpieces/poses (for the photo guard). Out: robot/safe_twist (what robot_sim executes:
 station.launch remaps robot_sim's robot/twist to it) with robot/safe_twist_stamped, and safety/status
 (scale, reason, separation, S_p, blocked WPs; robot_sim's photo guard reads it). One step per commanded
 twist and at ``~status_rate_hz`` (so a zero twist and a status go out also when the controller is
