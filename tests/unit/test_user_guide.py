@@ -61,7 +61,7 @@ def test_launch_rows_carry_doc_and_report_an_arg_without_it(tmp_path: Path) -> N
     lines = launch_section(launch).splitlines()
     assert "| `seed` | `0` | participant seed |" in lines
     assert "| `rate` | `30` | *(no doc)* |" in lines
-    assert "| `_mode` | *fixed:* `$(eval 1 if arg('seed') == '0' else 2)` | *(no doc)* |" in lines
+    assert "| `_mode` | *fixed:* `$(eval 1 if arg('seed') == '0' else 2)` | *(computed in the file)* |" in lines
     assert "Arguments without `doc=`: `rate`." in lines   # a fixed value is not an argument to document
     assert "- `tool.launch` (if=$(arg tool)): `profile`=`paper`, `output`=`log`" in lines
 

@@ -33,7 +33,8 @@ How to read it:
 
 - **Launch files.** Start one with `roslaunch hrc_tool <file> name:=value ...`. Each table lists the file's
   arguments with their default and the file's own `doc=`; an argument marked *fixed* is computed inside the file
-  (`value=`) and cannot be set from the command line; *(no doc)* marks an argument the file does not document.
+  (`value=`) and cannot be set from the command line; *(no doc)* marks a settable argument the file does not
+  document (also listed under the table).
   "Includes" names the launch files it starts and the arguments it passes on, "Nodes" the nodes it starts
   (`package/type` as `name`). Values such as `$(arg scene)` are substituted by roslaunch.
 - **Parameters.** Each YAML is loaded with `<rosparam command="load">` (or read by the scene loader). Keys are
@@ -299,7 +300,7 @@ def launch_section(launch: LaunchFile) -> str:
         lines += ["| arg | default | meaning |", "|---|---|---|"]
         for arg in launch.args:
             default = f"*fixed:* {_code(arg.value)}" if arg.fixed else (_code(arg.value) if arg.value else '""')
-            doc = _cell(arg.doc) if arg.doc is not None else "*(no doc)*"
+            doc = _cell(arg.doc) if arg.doc is not None else ("*(computed in the file)*" if arg.fixed else "*(no doc)*")
             lines.append(f"| `{arg.name}` | {_cell(default)} | {doc} |")
         lines.append("")
     if undocumented:
