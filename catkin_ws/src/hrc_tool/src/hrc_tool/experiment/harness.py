@@ -179,6 +179,7 @@ class LiveSession:
       master (a fault campaign's "master restarted");
     * ``existing``: the master of ROS_MASTER_URI in ``base_env``, as it is (no ROS_HOME of its own).
 
+    ``port`` 0 = a free one (retried if taken before the master binds it), else that port only.
     ``ros_home`` may name the port as ``{port}`` (``work/ros_{port}``: the directory of the port chosen).
     Use as a context manager (after ``start_master`` or not) or call ``start_master`` and ``stop``: every
     process started through it is stopped on exit, the latest first, and its log file closed."""
@@ -190,6 +191,7 @@ class LiveSession:
     stop_wait_s: float = STOP_WAIT_S
     master_timeout_s: float = 30.0
     port: int = 0
+    logs_dir: Path | None = None   # the master's (and rosout's) output files; default: ros_home's parent
     env: dict[str, str] = field(default_factory=dict)
     procs: list[subprocess.Popen[Any]] = field(default_factory=list)
     _logs: list[IO[Any]] = field(default_factory=list)
@@ -216,14 +218,16 @@ class LiveSession:
             return
         template = str(self.ros_home)
         last_log: Path | None = None
-        for attempt in range(attempts):
-            self.port = free_port()
+        fixed = self.port   # a port asked for: that one only
+        for attempt in range(1 if fixed else attempts):
+            self.port = fixed or free_port()
             self.ros_home = Path(template.replace("{port}", str(self.port)))
             self.ros_home.mkdir(parents=True, exist_ok=True)
             self.env = session_env(self.port, self.ros_home, self.log_dir, self.base_env)
             if self.master == "launch":
                 return
-            last_log = self.ros_home.parent / f"{self.master}_{self.port}_{attempt}.log"
+            logs = self.logs_dir or self.ros_home.parent
+            last_log = logs / f"{self.master}_{self.port}_{attempt}.log"
             if self.master == "roscore":
                 core = self.popen(["roscore", "-p", str(self.port)], last_log)
                 if wait_for_master(self.uri, self.master_timeout_s, "/run_id", core):
@@ -231,11 +235,12 @@ class LiveSession:
             else:
                 core = self.popen(["rosmaster", "--core", "-p", str(self.port)], last_log)
                 if wait_for_master(self.uri, self.master_timeout_s, None, core):
-                    self.popen(["rosrun", "rosout", "rosout"], self.ros_home.parent / f"rosout_{self.port}.log",
-                               own_group=False)
+                    self.popen(["rosrun", "rosout", "rosout"], logs / f"rosout_{self.port}.log")
                     return
             self.stop()
         log = last_log.read_text(errors="replace") if last_log is not None and last_log.exists() else ""
+        if fixed:
+            raise RuntimeError(f"{self.master} on port {fixed} did not come up (port in use?); log: {log}")
         raise RuntimeError(f"{self.master} did not start after {attempts} ports; last log: {log}")
 
     def popen(self, cmd: Sequence[str], log: Path | int | None = None, *, own_group: bool = True,
@@ -283,3 +288,33 @@ class LiveSession:
         for f in self._logs:
             f.close()
         self._logs.clear()
+
+
+@dataclass
+class LaunchRun:
+    """What one ``run_launch`` left: whether the launch ended by itself within its budget, its exit status,
+    the wall time, roslaunch's output file, the session monitor's summary (None without one) and ROS_HOME."""
+
+    ended: bool
+    returncode: int | None
+    wall_s: float
+    log: Path
+    summary: dict[str, Any] | None
+    ros_home: Path
+    port: int
+
+
+def run_launch(launch_file: str, args: Sequence[str], workdir: Path, budget_s: float, *, summary: bool = True,
+               package: str = "hrc_tool", log_dir: Path | None = None, stop_wait_s: float = STOP_WAIT_S) -> LaunchRun:
+    """``roslaunch PACKAGE LAUNCH_FILE ARGS`` on its own master (roslaunch's, on a free port; ROS_HOME
+    ``workdir/ros_PORT``, output in ``workdir/launch_PORT.log``), with ``summary_file:=workdir/summary_PORT.json``
+    appended when ``summary``; stopped if it has not ended after ``budget_s`` (wall)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    start = time.monotonic()
+    with LiveSession(workdir / "ros_{port}", master="launch", log_dir=log_dir, stop_wait_s=stop_wait_s) as session:
+        summary_path = workdir / f"summary_{session.port}.json"
+        log = workdir / f"launch_{session.port}.log"
+        proc = session.roslaunch(package, launch_file, [*args, *([f"summary_file:={summary_path}"] if summary else [])], log)
+        ended = session.wait(proc, budget_s)
+    return LaunchRun(ended, proc.returncode, time.monotonic() - start, log, read_summary(summary_path) if summary else None,
+                     session.ros_home, session.port)
