@@ -18,8 +18,9 @@ ROOTS = ("catkin_ws/src", "perception", "calibration", "scripts", "docs", "bags/
 SUFFIXES = frozenset({".py", ".md", ".yaml", ".launch", ".msg", ".xml", ".txt", ".rst", ".toml", ".sh", ".cfg"})
 EXEMPT_NAMES = frozenset({"CHANGELOG.rst"})
 
-# "issue 16", "Issue 13", "issues 13-16", "issue #4"; "tissue 3" and a bare "issues" are not history.
-ISSUE = re.compile(r"\b[Ii]ssues?\s+#?\d+")
+# "issue 16", "Issue 13", "issues 13-16", "issue #4", "(before #17)"; "tissue 3", a bare "issues", a Markdown anchor
+# "(#4-robot-goal)" and another project's "PR #65" are not this project's history.
+ISSUE = re.compile(r"\b[Ii]ssues?\s+#?\d+|\b(?:before|after|since) #\d+\b")
 # "SPEC 3.3", "SPEC §6", "SPEC.md", "SPEC section 4", "SPEC Eq. 1" (upper case only: the name of the document).
 SPEC = re.compile(r"\bSPEC(?:\.md\b|\s*(?:\d|§|[Ss]ection\b|[Ee]q\b))")
 
@@ -64,6 +65,8 @@ def hits(paths: list[Path], repo: Path = REPO) -> list[str]:
     ("## The study (Issue 13)", ["Issue 13"]),
     ("what issues 13-16 added", ["issues 13"]),
     ("fixed in issue #4", ["issue #4"]),
+    ("accurate (before #17)", ["before #17"]),
+    ("[4 ROS graph](#4-ros-graph-of-the-tool); pupil-labs/apriltags PR #65", []),
     ("a rule of SPEC 3.3 and SPEC §6", ["SPEC 3", "SPEC §"]),
     ("read SPEC.md first", ["SPEC.md"]),
     ("The simulated station of SPEC section 4", ["SPEC section"]),
