@@ -47,6 +47,7 @@ trap 'kill -INT "$launch" 2>/dev/null || true' INT TERM
 # The terminal: session_monitor's console on stdout; on stderr, the WARN/ERROR/FATAL lines of any node and
 # roslaunch's reports of a node that died, except session_monitor's own clean end (it ends the launch by
 # exiting; roslaunch calls that "REQUIRED process has died", with "process has finished cleanly").
+strip_escapes() { sed -u -e 's/\x1b\[[0-9;]*m//g' -e 's/\x1b\][^\x07]*\x07//g' "$@"; }   # roslaunch's colours, titles
 tail -n +1 -f --pid="$launch" "$console" &
 shown=$!
 erase=""
@@ -54,7 +55,7 @@ erase=""
 tail -n +1 -f --pid="$launch" "$logs/roslaunch.log" \
   | grep --line-buffered -E '\[(WARN|ERROR|FATAL)\]|process has died|has died!' \
   | grep --line-buffered -v -E 'REQUIRED process \[session_monitor-[0-9]+\] has died' \
-  | sed -u -e 's/\x1b\[[0-9;]*m//g' -e "s/^/$erase/" >&2 &
+  | strip_escapes -e "s/^/$erase/" >&2 &
 faults=$!
 
 status=0
@@ -65,8 +66,12 @@ while :; do
 done
 wait "$shown" "$faults" 2>/dev/null || true
 
-if ! python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["complete"] else 1)' "$summary" 2>/dev/null; then
-  echo "[run_demo] the session did not complete (see the summary above, or the logs)" >&2
+if [ ! -s "$summary" ]; then   # no summary at all: the launch failed (a bad arg, a node's config error)
+  echo "[run_demo] the session did not run; the end of roslaunch's output:" >&2
+  tail -n 15 "$logs/roslaunch.log" | strip_escapes >&2
+  status=1
+elif ! python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["complete"] else 1)' "$summary"; then
+  echo "[run_demo] the session did not complete (see the summary above)" >&2
   status=1
 fi
 echo "[run_demo] full logs: $logs (roslaunch.log, one log per node under its run id); summary: $summary"
