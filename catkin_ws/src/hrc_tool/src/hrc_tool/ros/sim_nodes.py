@@ -36,7 +36,7 @@ from hrc_tool.msg import FrameDone, MoveWorkpiece, PoseArrays, PossibleGoals, Ro
 from hrc_tool.robot import jaco2
 from hrc_tool.robot.goal_poses import candidate_arrays, scene_goal_poses
 from hrc_tool.ros import convert, sim_convert
-from hrc_tool.ros.node_utils import base_frame, init_node, load_params, param, parsed, report, warn
+from hrc_tool.ros.node_utils import base_frame, expected, init_node, load_params, param, parsed, report, warn
 from hrc_tool.sim import layout, sound
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.calibration import attach_board, board_mount
@@ -358,8 +358,8 @@ class RobotSimNode:
                 wp_moved = self._move_workpieces(self.sim_t + self.action.dt_s)   # where the step's photo check sees them
                 step = self.action.step(self.sim_t, stop, self.possible, self.goal_poses, self._blocked())
                 if self.action.photo.aborted > aborted:
-                    rospy.logwarn(f"{rospy.get_name()}: photo abandoned: the human's hand is on or near its WP (safety "
-                                  "photo guard); it starts again once the WP is clear")
+                    expected("photo abandoned: the human's hand is on or near its WP (safety photo guard); it starts "
+                             "again once the WP is clear")
                 self.sim_t = step.t_s
             if bool(stale) != self.stop_stale:
                 if stale:
