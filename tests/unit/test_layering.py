@@ -13,12 +13,20 @@ Layers, lowest first; a module may import its own layer and the layers below, ne
     hrc_tool.ros                                  the node layer: may import anything
 
 Third-party rules: rospy and every ROS Python package (messages included) only in hrc_tool.ros; pybullet only in
-hrc_tool.sim (hrc_perception must import without it). Nodes, scripts and tests may import anything.
+hrc_tool.sim (hrc_perception must import without it). Nodes and tests may import anything.
+
+Scripts (every tracked Python file under scripts/: a .py file or an extensionless one with a python3 shebang)
+are argument parsing, a call and printing: they may import any project package, but ROS only through
+hrc_tool.ros (no rospy, rosbag, messages, ... of their own), and they do not edit sys.path (the venv's editable
+installs and the devel space make the packages importable). Live sessions (a private master, roslaunch, their
+stop) go through hrc_tool.experiment.harness, which starts ROS as child processes and speaks to the master over
+plain XML-RPC: no special case is needed for it.
 """
 
 from __future__ import annotations
 
 import ast
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -167,3 +175,99 @@ def test_allowed_imports_are_not_reported(tmp_path: Path) -> None:
     write(tmp_path, "hrc_perception/detector.py", "import cv2\nfrom hrc_common.geometry import quat_to_matrix\nfrom . import tags\n")
     violations, checked = check_tree((tmp_path,))
     assert violations == [] and checked == 9
+
+
+# --- scripts -------------------------------------------------------------------------------------------
+
+SCRIPTS = REPO / "scripts"
+SHEBANG = "#!/usr/bin/env python3"
+
+
+def python_scripts(root: Path) -> list[Path]:
+    """The tracked Python files under ``root/scripts`` (every file when ``root`` is not a git checkout):
+    ``*.py`` and extensionless files whose first line is the python3 shebang."""
+    scripts = root / "scripts"
+    if not scripts.is_dir():
+        return []
+    listed = subprocess.run(["git", "-C", str(root), "ls-files", "-z", "scripts"], capture_output=True, text=True, check=False)
+    paths = ([root / p for p in listed.stdout.split("\0") if p] if listed.returncode == 0 and (root / ".git").exists()
+             else [p for p in scripts.rglob("*") if p.is_file()])
+    out = []
+    for path in sorted(paths):
+        if path.suffix == ".py":
+            out.append(path)
+        elif not path.suffix and path.is_file():
+            with open(path, "rb") as f:
+                first = f.readline().decode(errors="replace").strip()
+            if first == SHEBANG:
+                out.append(path)
+    return out
+
+
+def sys_path_edits(tree: ast.AST) -> list[int]:
+    """Lines that touch sys.path (``sys.path.insert(...)``, ``sys.path = ...``, ``from sys import path``, ...)
+    or add a site directory: a script has no reason to read it either."""
+    lines = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr == "path" and isinstance(node.value, ast.Name) and node.value.id == "sys":
+            lines.append(node.lineno)
+        elif isinstance(node, ast.ImportFrom) and node.module == "sys" and any(a.name == "path" for a in node.names):
+            lines.append(node.lineno)
+        elif isinstance(node, ast.Attribute) and node.attr == "addsitedir":
+            lines.append(node.lineno)
+    return sorted(set(lines))
+
+
+def check_scripts(root: Path) -> tuple[list[Violation], int]:
+    """Every violation of the scripts' rule under ``root/scripts``, and the number of scripts checked."""
+    violations: list[Violation] = []
+    paths = python_scripts(root)
+    for path in paths:
+        rel = str(path.relative_to(root))
+        tree = ast.parse(path.read_text(), rel)
+        for line, imported in imported_modules(tree, "scripts." + path.stem):
+            top = imported.split(".")[0]
+            if imported == "hrc_tool.msg" or imported.startswith("hrc_tool.msg.") or top in ROS_PACKAGES:
+                violations.append(Violation(rel, line, rel, imported, "a script reaches ROS only through hrc_tool.ros"))
+        for line in sys_path_edits(tree):
+            violations.append(Violation(rel, line, rel, "sys.path", "no sys.path edits in scripts"))
+    return violations, len(paths)
+
+
+def test_scripts_reach_ros_only_through_the_node_layer_and_leave_sys_path_alone() -> None:
+    violations, checked = check_scripts(REPO)
+    assert checked >= 30, f"only {checked} Python scripts found under scripts/: is the shebang test right?"
+    assert violations == [], "\n".join(map(str, violations))
+
+
+def write_script(root: Path, name: str, text: str) -> None:
+    (root / "scripts").mkdir(exist_ok=True)
+    (root / "scripts" / name).write_text(text)
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "why"),
+    [
+        ("tool", "#!/usr/bin/env python3\nimport rospy\n", "only through hrc_tool.ros"),
+        ("tool", "#!/usr/bin/env python3\ndef main():\n    from geometry_msgs.msg import Pose\n", "only through hrc_tool.ros"),
+        ("tool", "#!/usr/bin/env python3\nfrom hrc_tool.msg import GoalBelief\n", "only through hrc_tool.ros"),
+        ("tool.py", "import rosbag\n", "only through hrc_tool.ros"),
+        ("tool", "#!/usr/bin/env python3\nimport sys\nsys.path.insert(0, '..')\n", "no sys.path edits"),
+        ("tool", "#!/usr/bin/env python3\nimport sys\nsys.path = ['x']\n", "no sys.path edits"),
+        ("tool", "#!/usr/bin/env python3\nfrom sys import path\npath.append('x')\n", "no sys.path edits"),
+        ("tool", "#!/usr/bin/env python3\nimport site\nsite.addsitedir('x')\n", "no sys.path edits"),
+    ],
+)
+def test_a_script_breaking_the_rule_is_reported(tmp_path: Path, name: str, text: str, why: str) -> None:
+    write_script(tmp_path, name, text)
+    violations, checked = check_scripts(tmp_path)
+    assert checked == 1 and len(violations) == 1 and why in violations[0].why, violations
+
+
+def test_scripts_through_the_node_layer_and_other_files_are_not_reported(tmp_path: Path) -> None:
+    write_script(tmp_path, "ok", "#!/usr/bin/env python3\nfrom hrc_tool.ros.fault_injector import main\n"
+                                "from hrc_tool.experiment.harness import LiveSession\nimport sys\nsys.exit(0)\n")
+    write_script(tmp_path, "run.sh", "#!/usr/bin/env bash\nimport rospy\n")       # not Python
+    write_script(tmp_path, "notes", "#!/usr/bin/env python2\nimport rospy\n")     # not the project's python3
+    violations, checked = check_scripts(tmp_path)
+    assert violations == [] and checked == 1
