@@ -17,7 +17,7 @@ from hrc_common.geometry import FloatArray, IntArray
 
 
 class Constraint(IntEnum):
-    """Task precedence constraint codes of /workpieces/constraints (SPEC 2; the seed authors' codes)."""
+    """Task precedence constraint codes of /workpieces/constraints, the seed authors' codes (docs/design.md §3)."""
 
     ROBOT = 1   # the robot's task on this WP waits for the human's (Algorithm I may free it)
     HUMAN = 2   # the human's task waits for the robot's

@@ -1,1 +1,1 @@
-"""Algorithm 2 of the seed paper: the study's baseline, without human motion tracking (SPEC 3.5)."""
+"""Algorithm 2 of the seed paper: the study's baseline, without human motion tracking (docs/design.md §13)."""
