@@ -112,7 +112,7 @@ def read_summary(path: Path) -> dict[str, Any] | None:
 def master_answers(uri: str, param: str | None = None) -> bool:
     """True if the master at ``uri`` answers (and, with ``param``, has that parameter set)."""
     try:
-        proxy = xmlrpc.client.ServerProxy(uri)
+        proxy: Any = xmlrpc.client.ServerProxy(uri)
         if param is None:
             proxy.getPid(CALLER_ID)
             return True
@@ -134,10 +134,17 @@ def wait_for_master(uri: str, timeout_s: float, param: str | None = None, proc: 
     return False
 
 
-def master_pid(uri: str) -> int:
-    """The PID of the master process at ``uri``."""
-    _, _, pid = xmlrpc.client.ServerProxy(uri).getPid(CALLER_ID)
+def node_pid(api_uri: str, caller_id: str = CALLER_ID) -> int:
+    """The PID of the process behind a ROS XML-RPC API (a node's, from the master's lookupNode, or the
+    master's own URI)."""
+    proxy: Any = xmlrpc.client.ServerProxy(api_uri)
+    _, _, pid = proxy.getPid(caller_id)
     return int(pid)
+
+
+def master_pid(uri: str, caller_id: str = CALLER_ID) -> int:
+    """The PID of the master process at ``uri``."""
+    return node_pid(uri, caller_id)
 
 
 def stop_process(proc: subprocess.Popen[Any], wait_s: float = STOP_WAIT_S, sig: int = signal.SIGINT) -> None:

@@ -9,13 +9,15 @@ import subprocess
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, TwistStamped
 from std_msgs.msg import Float32MultiArray, Int32MultiArray
 
-from hrc_common.geometry import quat_from_rpy
+from hrc_common.geometry import FloatArray, quat_from_rpy
 from hrc_tool.experiment.harness import stop_process
 from hrc_tool.msg import PoseArrays, TwistStatus
 from hrc_tool.ros import convert
@@ -23,8 +25,8 @@ from hrc_tool.ros import convert
 DOWN = quat_from_rpy(np.pi, 0.0, 0.0)   # the EE pointing down
 
 
-def latency_run(wp: np.ndarray, goals: list[tuple[np.ndarray, np.ndarray]], codes: np.ndarray, rng: np.random.Generator,
-                messages: int, start_graph: Callable[[], subprocess.Popen]) -> dict[str, float]:
+def latency_run(wp: FloatArray, goals: list[tuple[FloatArray, FloatArray]], codes: npt.NDArray[np.int_], rng: np.random.Generator,
+                messages: int, start_graph: Callable[[], subprocess.Popen[Any]]) -> dict[str, float]:
     """One configuration (WP positions, goal poses per WP, constraint codes; hand samples drawn with ``rng``)
     through a graph started for it (``start_graph``) after its latched inputs are out: the tool keeps a
     session's WP count, so a graph that saw another configuration's scene would refuse this one."""
@@ -49,13 +51,13 @@ def latency_run(wp: np.ndarray, goals: list[tuple[np.ndarray, np.ndarray]], code
     first_for_seq: dict[int, float] = {}
     twist_times: list[float] = []
 
-    def on_twist(msg):
+    def on_twist(msg: TwistStamped) -> None:
         now = time.time()
         with lock:
             arrivals[msg.header.stamp.to_sec()] = now
             twist_times.append(now)
 
-    def on_status(msg):
+    def on_status(msg: TwistStatus) -> None:
         with lock:
             if msg.belief_hand_seq not in first_for_seq and not msg.zero:
                 first_for_seq[msg.belief_hand_seq] = msg.header.stamp.to_sec()
@@ -67,7 +69,7 @@ def latency_run(wp: np.ndarray, goals: list[tuple[np.ndarray, np.ndarray]], code
     ee_msg = convert.make_pose(np.array([0.3, 0.0, 0.35]), DOWN)
     stop_ee = threading.Event()
 
-    def ee_loop():
+    def ee_loop() -> None:
         while not stop_ee.is_set():
             ee_pub.publish(ee_msg)
             time.sleep(0.01)
@@ -115,7 +117,7 @@ def latency_run(wp: np.ndarray, goals: list[tuple[np.ndarray, np.ndarray]], code
     return {"p50_ms": float(np.median(lat_ms)), "p99_ms": float(np.percentile(lat_ms, 99)), "matched": len(lat), "sent": messages, "twist_hz": rate}
 
 
-def stop_graph(graph: subprocess.Popen) -> None:
+def stop_graph(graph: subprocess.Popen[Any]) -> None:
     """SIGINT to the graph's roslaunch (SIGKILL after 20 s), then 1 s for its nodes to leave the master."""
     stop_process(graph, wait_s=20.0)
     time.sleep(1.0)

@@ -17,8 +17,9 @@ import signal
 import sys
 import threading
 import time
-import xmlrpc.client
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import rosgraph
 import rosgraph.masterapi
@@ -27,6 +28,7 @@ from rosgraph_msgs.msg import Clock, Log
 from std_msgs.msg import Float32MultiArray, Int32MultiArray
 
 from hrc_tool.experiment.faults import CONFIG_DIR, PLAN_NODES, CampaignConfig, parse_plan
+from hrc_tool.experiment.harness import node_pid
 from hrc_tool.msg import GoalBelief, PerceptionStatus, PossibleGoals, RobotStop, TwistStatus
 
 
@@ -44,13 +46,13 @@ def watch(plan: str, out_path: str, cfg: CampaignConfig) -> None:
         time.sleep(0.2)
     rospy.init_node("crash_watcher", disable_signals=False)
     lock = threading.Lock()
-    doc: dict = {"plan": plan, "kills": [], "violations": 0, "stalled": [], "goals": [], "errors": [],
+    doc: dict[str, Any] = {"plan": plan, "kills": [], "violations": 0, "stalled": [], "goals": [], "errors": [],
                  "constraints": None, "t_min": None, "t0": None}
     last_seen: dict[str, float] = {}
     last_goal_sample = [-1.0]
 
-    def seen(node: str):
-        def cb(_msg) -> None:
+    def seen(node: str) -> Callable[[Any], None]:
+        def cb(_msg: Any) -> None:
             now = time.monotonic()
             with lock:
                 last_seen[node] = rospy.get_time()
@@ -82,8 +84,8 @@ def watch(plan: str, out_path: str, cfg: CampaignConfig) -> None:
             if doc["t0"] is None and not msg.clock.is_zero():
                 doc["t0"] = msg.clock.to_sec()
 
-    def store(key: str, fn):
-        def cb(msg) -> None:
+    def store(key: str, fn: Callable[[Any], object]) -> Callable[[Any], None]:
+        def cb(msg: Any) -> None:
             with lock:
                 doc[key] = fn(msg)
         return cb
@@ -110,13 +112,12 @@ def watch(plan: str, out_path: str, cfg: CampaignConfig) -> None:
             t0 = doc["t0"]
         if t0 is not None and pending and rospy.get_time() - t0 >= pending[0][1]:
             node, t_plan = pending.pop(0)
-            entry = {"node": node, "planned": t_plan, "t": rospy.get_time(), "wall": time.monotonic(),
+            entry: dict[str, Any] = {"node": node, "planned": t_plan, "t": rospy.get_time(), "wall": time.monotonic(),
                      "respawn_s": None, "pid": None, "error": ""}
             try:
                 uri = master.lookupNode("/" + node)
-                code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/crash_watcher")
-                entry["pid"] = int(pid)
-                os.kill(int(pid), signal.SIGKILL)
+                entry["pid"] = node_pid(uri, "/crash_watcher")
+                os.kill(entry["pid"], signal.SIGKILL)
             except Exception as exc:  # noqa: BLE001 - recorded, the session goes on
                 entry["error"] = f"{type(exc).__name__}: {exc}"
             with lock:

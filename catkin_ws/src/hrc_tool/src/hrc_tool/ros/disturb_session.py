@@ -15,12 +15,13 @@ from __future__ import annotations
 import argparse
 import os
 import signal
-import xmlrpc.client
 
 import rosgraph
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from std_msgs.msg import Bool, Float32MultiArray, Int32, Int32MultiArray
+
+from hrc_tool.experiment.harness import node_pid
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -73,8 +74,8 @@ def main(argv: list[str] | None = None) -> None:
                 node = what.split(":", 1)[1]
                 try:
                     uri = master.lookupNode("/" + node)
-                    code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
-                    os.kill(int(pid), signal.SIGKILL)
+                    pid = node_pid(uri, rospy.get_name())
+                    os.kill(pid, signal.SIGKILL)
                     rospy.logwarn(f"{rospy.get_name()}: kill -9 /{node} (pid {pid})")
                 except Exception as exc:  # noqa: BLE001 - reported, the session goes on
                     rospy.logerr(f"{rospy.get_name()}: could not kill /{node}: {exc}")

@@ -27,9 +27,10 @@ import subprocess
 import sys
 import threading
 import time
-import xmlrpc.client
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import rosgraph
 import rospy
@@ -40,9 +41,11 @@ from std_msgs.msg import Bool, Float32MultiArray, Float64MultiArray, Int32, Int3
 
 from hrc_common.log_throttle import fault_class
 from hrc_tool.experiment.faults import CONFIG_DIR, NODE_TOPICS, CampaignConfig, Fault, SpeedTrack, StaleTracker
-from hrc_tool.experiment.harness import port_of
+from hrc_tool.experiment.harness import master_pid, node_pid, port_of
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, Skeleton, TwistStatus
 from hrc_tool.ros.node_utils import ERROR_PERIOD_S
+
+Callback = Callable[[Any], None]
 
 
 def fault_from_json(text: str) -> Fault:
@@ -64,7 +67,7 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
         time.sleep(0.2)
     rospy.init_node("fault_injector", disable_signals=False)
     lock = threading.Lock()
-    doc: dict = {"fault": asdict(fault), "t_ready": None, "held": [], "held_wall": [0.0, 0.0], "stale": [],
+    doc: dict[str, Any] = {"fault": asdict(fault), "t_ready": None, "held": [], "held_wall": [0.0, 0.0], "stale": [],
                  "speeds": [], "rosout": [], "violations": 0, "constraints": None, "t_min": None, "notes": [],
                  "cannot_complete": False, "reason": "", "log_period_s": ERROR_PERIOD_S, "new_master_pid": None,
                  "published": 0, "after": {}, "stalled": []}
@@ -72,18 +75,18 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
     # belief, goals, stop): a gap longer than that is a period in which the consumer saw no input.
     stale = {topic: StaleTracker(t) for topic, t in cfg.stale_timeouts_s.items()}
     speed = SpeedTrack(min_dt_s=cfg.speed_min_dt_s)
-    last: dict[str, object] = {}
-    state = {"active": False, "log_until": None, "back": None, "kill_wall": None, "after": None}
+    last: dict[str, Any] = {}
+    state: dict[str, Any] = {"active": False, "log_until": None, "back": None, "kill_wall": None, "after": None}
 
-    def arrival(topic: str):   # staleness from the header stamps (the injector's own lag does not count)
-        def cb(msg) -> None:
+    def arrival(topic: str) -> Callback:   # staleness from the header stamps (the injector's own lag does not count)
+        def cb(msg: Any) -> None:
             with lock:
                 if doc["t_ready"] is not None:
                     stale[topic].arrival(msg.header.stamp.to_sec())
         return cb
 
-    def keep(name: str, also_stale: str | None = None):
-        def cb(msg) -> None:
+    def keep(name: str, also_stale: str | None = None) -> Callback:
+        def cb(msg: Any) -> None:
             with lock:
                 if not state["active"]:
                     last[name] = msg
@@ -118,15 +121,15 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
             if state["log_until"] is not None and doc["held_wall"][0] <= w <= state["log_until"] and len(doc["rosout"]) < 20000:
                 doc["rosout"].append([w, msg.name, msg.msg[:300]])
 
-    def store(key: str, fn):
-        def cb(msg) -> None:
+    def store(key: str, fn: Callable[[Any], object]) -> Callback:
+        def cb(msg: Any) -> None:
             with lock:
                 doc[key] = fn(msg)
                 if not state["active"]:
                     last[key] = msg
         return cb
 
-    def back(_msg) -> None:
+    def back(_msg: Any) -> None:
         with lock:
             if state["kill_wall"] is not None and state["back"] is None and time.monotonic() > state["kill_wall"] + cfg.respawn_min_s:
                 state["back"] = rospy.get_time()
@@ -157,7 +160,7 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
     if fault.kind == "kill":
         rospy.Subscriber(NODE_TOPICS[fault.target], rospy.AnyMsg, back, queue_size=5)
     # Publishers made at start, so that their connections stand before the fault.
-    pubs = {}
+    pubs: dict[str, Any] = {}
     if fault.kind in ("freeze", "flood", "malformed"):
         pubs = {"hand": rospy.Publisher("/human/hand_pose", Pose, queue_size=50),
                 "hand_st": rospy.Publisher("/human/hand_pose_stamped", PoseStamped, queue_size=50),
@@ -187,10 +190,9 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
 
     def pid_of(node: str) -> int:
         uri = master.lookupNode("/" + node)
-        _, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/fault_injector")
-        return int(pid)
+        return node_pid(uri, "/fault_injector")
 
-    def publish(name: str, msg) -> None:
+    def publish(name: str, msg: Any) -> None:
         try:
             pubs[name].publish(msg)
             doc["published"] += 1
@@ -312,7 +314,7 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
                         time.sleep(rate_wall)
                     with lock:
                         state["active"] = True
-                        frozen = {k: copy.deepcopy(last.get(k)) for k in ("hand", "hand_st", "skeleton")}
+                        frozen: dict[str, Any] = {k: copy.deepcopy(last.get(k)) for k in ("hand", "hand_st", "skeleton")}
                     sigstop("skeleton_playback")
                     doc["held"].append([rospy.get_time(), b])
                     nxt = rospy.get_time()
@@ -321,10 +323,10 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
                             now = rospy.Time.now()
                             if frozen["hand"] is not None:
                                 publish("hand", frozen["hand"])
-                            for k in ("hand_st", "skeleton"):
-                                if frozen[k] is not None:
-                                    frozen[k].header.stamp = now
-                                    publish(k, frozen[k])
+                            for key in ("hand_st", "skeleton"):
+                                if frozen[key] is not None:
+                                    frozen[key].header.stamp = now
+                                    publish(key, frozen[key])
                             nxt += 1.0 / cfg.freeze_rate_hz
                         time.sleep(rate_wall)
                     sigcont()
@@ -349,21 +351,20 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
                 rates = doc.get("flood_hz", {})
                 doc["notes"].append("achieved Hz (asked): " + ", ".join(f"{k} {a} ({b:g})" for k, (a, b) in sorted(rates.items())))
             elif fault.kind == "malformed":
-                k, t_end, nxt = 0, windows[0][1], rospy.get_time()
+                burst, t_end, nxt = 0, windows[0][1], rospy.get_time()
                 while not rospy.is_shutdown() and rospy.get_time() < t_end:
                     if rospy.get_time() >= nxt:   # behind schedule (a busy core): the next burst at once
-                        malformed(k)
-                        k += 1
+                        malformed(burst)
+                        burst += 1
                         nxt += 1.0 / cfg.malformed_rate_hz
                     else:
                         time.sleep(rate_wall)
                 doc["held"] = [[t_start, rospy.get_time()]]
-                doc["notes"].append(f"{k} bursts, {doc['published']} messages")
+                doc["notes"].append(f"{burst} bursts, {doc['published']} messages")
             elif fault.kind == "master_restart":
                 uri = os.environ["ROS_MASTER_URI"]
                 port = port_of(uri)
-                _, _, mpid = xmlrpc.client.ServerProxy(uri).getPid("/fault_injector")
-                os.kill(int(mpid), signal.SIGKILL)
+                os.kill(master_pid(uri), signal.SIGKILL)
                 time.sleep(cfg.master_restart_delay_s)
                 proc = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
                                         stderr=subprocess.DEVNULL, start_new_session=True)
@@ -376,6 +377,7 @@ def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C
                 doc["held"] = [[t_start, rospy.get_time()]]
             elif fault.kind == "clock_back":
                 now = rospy.get_time()
+                assert clock_pub is not None
                 clock_pub.publish(Clock(clock=rospy.Time.from_sec(max(0.0, now - cfg.clock_back_s))))
                 t_end = now + fault.duration_s
                 deadline = time.monotonic() + cfg.clock_back_wait_s
