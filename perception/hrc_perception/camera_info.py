@@ -124,3 +124,24 @@ def load_camera_info_url(url: str, width: int, height: int) -> CameraIntrinsics:
         raise PerceptionInputError(f"camera_info_url {url!r} is for {info.width}x{info.height} images, the camera "
                                    f"has {int(width)}x{int(height)}")
     return info
+
+
+CAMERA_INFO_WAIT_S = 5.0   # wall time images may arrive before the first valid CameraInfo without a warning, s
+
+
+class CameraInfoWait:
+    """Images that arrive before the first valid CameraInfo. A camera driver starts both topics at once,
+    and its first images may come before its first CameraInfo (or the node subscribed to the images
+    first): waiting for it is normal. Only when none has come ``wait_s`` of wall time after the first
+    such image is it a problem for the user (driver not publishing it, a wrong remapping)."""
+
+    def __init__(self, wait_s: float = CAMERA_INFO_WAIT_S) -> None:
+        self.wait_s = float(wait_s)
+        self.first_image_s: float | None = None
+
+    def overdue(self, wall_s: float) -> bool:
+        """An image arrived at wall time ``wall_s`` and there is still no CameraInfo: True once that has
+        lasted ``wait_s`` since the first such image (time to warn), False while waiting is normal."""
+        if self.first_image_s is None:
+            self.first_image_s = wall_s
+        return wall_s - self.first_image_s >= self.wait_s

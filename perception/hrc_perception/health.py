@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +46,7 @@ from hrc_common.distance import segment_distances
 from hrc_common.geometry import FloatArray
 from hrc_perception.detector import project_points
 from hrc_perception.tags import tag_corners_tag
+from hrc_perception.workpieces import WorkpieceModel, WorkpieceState
 
 NO_FRAMES = "no frames"
 FRAMES_REFUSED = "frames refused"
@@ -58,6 +60,11 @@ NOT_DETECTED = "not detected (occluded or blurred?)"
 NO_TAGS = "no tag detected at all (all occluded, camera blocked or dark?)"
 CAUSES = (NO_FRAMES, FRAMES_REFUSED, FRAMES_TOO_SLOW, OUTSIDE_IMAGE, TOO_SMALL, REJECTED, OCCLUDED_ARM, OCCLUDED_HUMAN,
           NOT_DETECTED, NO_TAGS)
+NOMINAL = "never detected: the scene file's nominal pose is published"   # a stale WP on its nominal fallback
+# What happens at a working station as the human and the arm move: a tag hidden for a moment, a WP held up or
+# moved. Logged as information; every other cause (no or refused frames, a tag out of view or too small, no
+# tag at all, a tag never detected) asks the user to look at the camera or the scene.
+STATION_EVENTS = frozenset({OCCLUDED_ARM, OCCLUDED_HUMAN, NOT_DETECTED, REJECTED})
 
 
 @dataclass(frozen=True)
@@ -215,3 +222,42 @@ def stale_cause(now: float, window_s: float, log: FrameLog, tag_id: int, in_imag
     if any(ids - {tag_id} for ids in frames):
         return NOT_DETECTED
     return NO_TAGS
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """What the diagnosis knows of the camera: its pose ``T_base_camera`` (4, 4) and, once a valid
+    CameraInfo arrived, its intrinsics (``K`` (3, 3), ``dist``, image ``width`` x ``height`` px)."""
+
+    T_base_camera: FloatArray
+    K: FloatArray | None = None
+    dist: FloatArray | None = None
+    width: int = 0
+    height: int = 0
+
+
+def stale_causes(now: float, states: Sequence[WorkpieceState], models: Sequence[WorkpieceModel], log: FrameLog,
+                 window_s: float, params: HealthParams, camera: CameraView, arm: Occluders | None,
+                 human: Occluders | None) -> list[str]:
+    """Per WP (scene order): why it is stale (``stale_cause``), ``NOMINAL`` for a stale WP on the
+    scene file's pose, "" if it is not stale or never seen. Without intrinsics (``camera.K`` None) a
+    tag counts as in the image and large enough: the frame checks decide then."""
+    out = []
+    for s, model in zip(states, models, strict=True):
+        if not (s.seen and s.stale):
+            out.append("")
+            continue
+        if s.nominal:
+            out.append(NOMINAL)
+            continue
+        T_base_wp = s.T_base_wp
+        in_image, side = True, math.inf
+        if camera.K is not None:
+            in_image = tag_in_image(T_base_wp, model.T_wp_tag, model.tag_size_m, camera.T_base_camera, camera.K,
+                                    camera.dist, camera.width, camera.height, params.image_margin_px)
+            side = tag_side_px(T_base_wp, model.T_wp_tag, model.tag_size_m, camera.T_base_camera, camera.K, camera.dist)
+        occluded = occlusion(now, camera.T_base_camera[:3, 3], tag_corners_base(T_base_wp, model.T_wp_tag, model.tag_size_m),
+                             arm, human, params.occluder_max_age_s)
+        out.append(stale_cause(now, window_s, log, s.tag_id, in_image, s.detected_age_s, params.min_frames, side,
+                               params.min_tag_side_px, occluded))
+    return out

@@ -5,7 +5,7 @@ Usage: perception_driver.py FRAMES.npz OUT.json
 FRAMES.npz holds ``full`` (H, W, 3) rgb8, ``masked`` (the same frame with the last WP's tag painted
 over), ``duplicate`` (the first WP's tag pasted a second time elsewhere) and ``K`` (3, 3). Phases
 (marks in the JSON, ROS time):
-  no_info  images without any CameraInfo               -> errors, nothing published
+  no_info  images without any CameraInfo               -> refused quietly (said in the status), nothing published
   masked   valid info, last WP's tag hidden            -> nothing published (a WP never seen)
   valid    full frames                                  -> poses published
   garbage, encoding, zero_focal, fisheye, size, empty, old -> bad inputs, each logged; poses kept

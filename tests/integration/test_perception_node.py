@@ -87,8 +87,19 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     # Constraints straight from the scene, latched from the start.
     assert r["constraints"] and r["constraints"][0][1] == scene.constraints().tolist()
 
-    # No CameraInfo, then a WP never seen: nothing published, and the status says which WP is missing.
-    assert any("camera_info" in e for e in errors_in("no_info"))
+    # No CameraInfo for 1.5 s (within the 5 s a camera driver may take): the images are refused quietly, no
+    # warning or error on rosout, and the status says why.
+    def logged_in(phase):
+        return [msg for t, name, msg in errors + r["warnings"]
+                if m[phase] <= t < m[phase + "_end"] + 0.3 and "perception" in name]
+
+    assert not [msg for msg in logged_in("no_info") if "camera_info" in msg]
+    no_info = _between(r["status"], m["no_info"] + 0.6, m["no_info_end"])
+    assert no_info and no_info[-1]["frames"] == 0 and no_info[-1]["bad_frames"] > 0
+    assert "no valid camera_info" in no_info[-1]["last_error"]
+    # Then a WP never seen: nothing published (said as information, not a warning), and the status says
+    # which WP is missing.
+    assert not [msg for msg in logged_in("masked") if "never seen" in msg]
     assert r["poses"], "no /workpieces/poses published"
     t_first, first = r["poses"][0]
     masked_status = _between(r["status"], m["masked"] + 1.0, m["masked"] + 1.8)

@@ -1,5 +1,5 @@
-"""Why a WP is stale (hrc_perception.health), the restart record (hrc_perception.restart) and the
-estimator's restore, on hand-computed cases."""
+"""Why a WP is stale (hrc_perception.health), the restart record and its recorder (hrc_perception.restart),
+the estimator's restore and the CameraInfo wait, on hand-computed cases."""
 
 from __future__ import annotations
 
@@ -9,29 +9,34 @@ import numpy as np
 import pytest
 from test_workpieces import T_BASE_CAMERA, K, T_tag, detection, scene_of
 
+from hrc_perception.camera_info import CameraInfoWait
 from hrc_perception.health import (
     FRAMES_REFUSED,
     FRAMES_TOO_SLOW,
     NO_FRAMES,
     NO_TAGS,
+    NOMINAL,
     NOT_DETECTED,
     OCCLUDED_ARM,
     OCCLUDED_HUMAN,
     OUTSIDE_IMAGE,
     REJECTED,
+    STATION_EVENTS,
     TOO_SMALL,
+    CameraView,
     FrameLog,
     HealthParams,
     Occluders,
     occlusion,
     sight_blocked,
     stale_cause,
+    stale_causes,
     tag_corners_base,
     tag_in_image,
     tag_side_px,
 )
-from hrc_perception.restart import VERSION, parse_restart_state, restart_state, scene_key
-from hrc_perception.workpieces import EstimatorParams, WorkpieceEstimator, models_from_scene
+from hrc_perception.restart import VERSION, RestartRecorder, parse_restart_state, restart_state, restore, scene_key
+from hrc_perception.workpieces import EstimatorParams, WorkpieceEstimator, WorkpieceModel, WorkpieceState, models_from_scene
 
 # A 100 x 100 px camera, f = 100 px, principal point (49.5, 49.5): at 1 m one pixel is 1 cm.
 K100 = np.array([[100.0, 0.0, 49.5], [0.0, 100.0, 49.5], [0.0, 0.0, 1.0]])
@@ -282,3 +287,91 @@ def test_tag_side_and_the_too_small_cause():
     # Detected (and rejected) in the window: not too small to see, whatever its size.
     seen = log_of([8.5, 9.0, 9.5], [(8.5, {0, 1}), (9.0, {0, 1}), (9.5, {0, 1})])
     assert stale_cause(10.0, 2.0, seen, 1, True, 0.5, 3, side_px=5.0, min_side_px=10.0) == REJECTED
+
+
+# --- the node's per-WP diagnosis, restart recorder and CameraInfo wait -------------------------------------
+
+
+def _state(name: str, tag_id: int, xyz=None, stale: bool = True, nominal: bool = False) -> WorkpieceState:
+    seen = xyz is not None
+    return WorkpieceState(name, tag_id, seen, None if xyz is None else np.array(xyz, dtype=float),
+                          None if xyz is None else np.array([0.0, 0.0, 0.0, 1.0]), 3.0 if seen else math.inf,
+                          stale, 1 if seen else 0, "nominal" if nominal else ("planar" if seen else ""), False, math.inf,
+                          nominal)
+
+
+def test_stale_causes_per_wp_hand_computed():
+    # Camera = base frame (optical axes), K100 and 100 x 100 px; tags face-on (T_wp_tag = I), 50 mm.
+    models = [WorkpieceModel(f"wp{i}", i, 0.05, np.eye(4), 0.0) for i in range(6)]
+    states = [_state("wp0", 0, (0.0, 0.1, 1.0), stale=False),   # fresh: no cause
+              _state("wp1", 1),                                 # never seen: no cause
+              _state("wp2", 2, (0.1, 0.0, 1.0), nominal=True),  # on the scene file's pose
+              _state("wp3", 3, (0.0, 0.0, 1.0)),                # in view (49.5 +- 2.5 px), 5 px a side, not detected
+              _state("wp4", 4, (2.0, 0.0, 1.0)),                # 200 px right of the centre: outside
+              _state("wp5", 5, (0.1, 0.0, 10.0))]               # at 10 m: 0.5 px a side < 4 px
+    log = log_of([8.5, 9.0, 9.5], [(8.5, {0}), (9.0, {0}), (9.5, {0})])   # only wp0's tag seen in the window
+    params = HealthParams(min_tag_side_px=4.0)
+    view = CameraView(np.eye(4), K100, None, 100, 100)
+    assert stale_causes(10.0, states, models, log, 2.0, params, view, None, None) == [
+        "", "", NOMINAL, NOT_DETECTED, OUTSIDE_IMAGE, TOO_SMALL]
+    # A forearm across wp3's sight lines at z = 0.5 m (0.0125 m from the nearest, radius 0.06 m), 0.1 s old:
+    # occluded by the human; as the arm (checked first) it is the arm's; 0.6 s old (> 0.5 s): not used.
+    forearm = np.array([[[0.0, -0.5, 0.5], [0.0, 0.5, 0.5]]])
+    human = Occluders(forearm, 0.06, 9.9)
+    assert stale_causes(10.0, states, models, log, 2.0, params, view, None, human)[3] == OCCLUDED_HUMAN
+    assert stale_causes(10.0, states, models, log, 2.0, params, view, Occluders(forearm, 0.04, 9.9), human)[3] == OCCLUDED_ARM
+    assert stale_causes(10.0, states, models, log, 2.0, params, view, None, Occluders(forearm, 0.06, 9.4))[3] == NOT_DETECTED
+    # No CameraInfo yet: every tag counts as in view and large enough, the frame checks decide.
+    assert stale_causes(10.0, states, models, log, 2.0, params, CameraView(np.eye(4)), None, None) == [
+        "", "", NOMINAL, NOT_DETECTED, NOT_DETECTED, NOT_DETECTED]
+    assert stale_causes(10.0, states, models, log_of([], []), 2.0, params, view, None, None)[3:] == [NO_FRAMES] * 3
+
+
+def test_station_events_are_the_causes_a_moving_human_or_arm_makes():
+    assert STATION_EVENTS == {OCCLUDED_ARM, OCCLUDED_HUMAN, NOT_DETECTED, REJECTED}
+    assert {NO_FRAMES, FRAMES_REFUSED, FRAMES_TOO_SLOW, OUTSIDE_IMAGE, TOO_SMALL, NO_TAGS, NOMINAL}.isdisjoint(STATION_EVENTS)
+
+
+def test_restart_recorder_stores_each_publication_and_refreshes_changed_last_seen_times_at_most_once_a_period():
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.45, -0.3, 0.0, 0), (0.45, -0.1, 0.0, 1))))
+    est.restore(0, POS[0], QUAT[0], 4.0)
+    est.restore(1, POS[1], QUAT[1], 5.0)
+    published = [(POS[0], QUAT[0]), (POS[1], QUAT[1])]
+    rec = RestartRecorder(KEY, period_s=1.0)
+    assert rec.refresh(9.0, published, est) is None          # nothing stored yet: nothing to refresh
+    assert rec.published(5.5, None, est) is None              # nothing published
+    first = rec.published(5.5, published, est)
+    assert first == restart_state(KEY, POS, QUAT, [4.0, 5.0], 5.5)
+    rec.stored(first, 5.5)
+    assert rec.refresh(9.0, published, est) is None          # last-seen times unchanged: no write
+    est._last_seen[1] = 6.0                                   # WP 2 measured again at 6.0 s (same pose)
+    assert rec.refresh(6.4, published, est) is None           # 0.9 s after the last store: not yet
+    second = rec.refresh(6.5, published, est)                 # 1.0 s after: due
+    assert second is not None and second["last_seen_s"] == [4.0, 6.0] and second["stamp_s"] == 5.5
+    assert rec.refresh(6.6, published, est) is not None       # not stored (master down): made again
+    rec.stored(second, 6.6)
+    assert rec.refresh(9.0, published, est) is None
+    # A WP with no estimate (never measured) counts as seen at the publication.
+    empty = WorkpieceEstimator(models_from_scene(scene_of((0.45, -0.3, 0.0, 0), (0.45, -0.1, 0.0, 1))))
+    assert rec.published(7.0, published, empty)["last_seen_s"] == [7.0, 7.0]
+
+
+def test_restore_seeds_the_estimator_with_a_valid_record_only():
+    rec = restart_state(KEY, POS, QUAT, [4.0, 5.0], 5.5)
+    est = WorkpieceEstimator(models_from_scene(scene_of((0.45, -0.3, 0.0, 0), (0.45, -0.1, 0.0, 1))))
+    poses, why = restore(est, rec, KEY, now=6.0)
+    assert why == "" and poses is not None
+    s1, s2 = est.states(6.0)
+    assert s1.restored and s2.restored and s1.age_s == pytest.approx(2.0) and s2.age_s == pytest.approx(1.0)
+    np.testing.assert_array_equal(s1.position_m, POS[0])
+    other = WorkpieceEstimator(models_from_scene(scene_of((0.45, -0.3, 0.0, 0), (0.45, -0.1, 0.0, 1))))
+    poses, why = restore(other, rec, KEY, now=5.0)            # stored later than now: a new session
+    assert poses is None and "later than now" in why and not any(s.seen for s in other.states(5.0))
+
+
+def test_camera_info_wait_is_quiet_for_its_wait_then_overdue():
+    wait = CameraInfoWait(wait_s=5.0)
+    assert CameraInfoWait().wait_s == 5.0
+    assert not wait.overdue(100.0)          # the first image without a CameraInfo starts the wait
+    assert not wait.overdue(104.9)
+    assert wait.overdue(105.0) and wait.overdue(200.0)

@@ -6,10 +6,10 @@ WorkpieceEstimator, goal_poses). Topics, parameters and behaviour: perception/RE
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
+from typing import Any
 
 import cv2
 import numpy as np
@@ -24,23 +24,14 @@ from hrc_calibration.extrinsics import ExtrinsicsError, load_extrinsics
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, matrix_to_quat
 from hrc_common.scene import SceneError, load_scene
-from hrc_perception.camera_info import camera_from_info
+from hrc_perception.camera_info import CameraInfoWait, camera_from_info
 from hrc_perception.debug_draw import draw_detections
 from hrc_perception.detector import MODES, Detection, TagDetector, pose_covariance
 from hrc_perception.errors import PerceptionInputError
-from hrc_perception.health import (
-    FrameLog,
-    HealthParams,
-    Occluders,
-    occlusion,
-    stale_cause,
-    tag_corners_base,
-    tag_in_image,
-    tag_side_px,
-)
+from hrc_perception.health import STATION_EVENTS, CameraView, FrameLog, HealthParams, Occluders, stale_causes
 from hrc_perception.image import array_to_image_fields, image_to_array
 from hrc_perception.pipeline import WorkpiecePipeline
-from hrc_perception.restart import parse_restart_state, restart_state, scene_key
+from hrc_perception.restart import RestartRecorder, restore, scene_key
 from hrc_perception.workpieces import (
     EstimatorParams,
     PublishGate,
@@ -48,7 +39,6 @@ from hrc_perception.workpieces import (
     WorkpieceState,
     models_from_scene,
 )
-from hrc_tool.human.skeleton import N_JOINTS
 from hrc_tool.msg import (
     FrameDone,
     PerceptionStatus,
@@ -59,10 +49,10 @@ from hrc_tool.msg import (
     WorkpieceStatus,
 )
 from hrc_tool.robot import jaco2
-from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, jaco2_ik, reachable_goal_poses
+from hrc_tool.robot.goal_poses import GoalPoseParams, SceneGoalPoser, candidate_arrays
 from hrc_tool.ros import convert
 from hrc_tool.ros.human_nodes import load_tracker_extrinsics
-from hrc_tool.ros.node_utils import base_frame, init_node, load_params, param, report, warn
+from hrc_tool.ros.node_utils import base_frame, init_node, load_params, note, param, report, warn
 from hrc_tool.ros.sim_convert import transform_stamped
 from hrc_tool.safety.ssm import arm_segments, forearm_segments
 
@@ -97,9 +87,7 @@ class PerceptionNode:
         # A tag never detected this long after the first processed image: publish the scene file's pose
         # for its WP (a fixture's nominal place) instead of withholding every WP pose; <= 0: wait for ever.
         nominal_after_s = float(param("nominal_fallback_after_s", 5.0))
-        self.goal_params = load_params(GoalPoseParams, "~goal_poses/")
-        if self.goal_params.standoff_m < 0:
-            self.goal_params = dataclasses.replace(self.goal_params, standoff_m=self.scene.photo_standoff_m)
+        self.goal_poser = SceneGoalPoser(self.scene, load_params(GoalPoseParams, "~goal_poses/"))
         self.gate = PublishGate(float(param("republish_m", 0.002, positive=True)),
                                 float(param("republish_deg", 1.0, positive=True)))
         self.estimator = WorkpieceEstimator(models_from_scene(self.scene, self.est_params.tag_lift_m), self.est_params)
@@ -124,9 +112,6 @@ class PerceptionNode:
         self.T_base_tracker, self.tracker_frame = None, ""
         if tracker:
             self.T_base_tracker, self.tracker_frame = load_tracker_extrinsics(tracker)
-        self.q_home = self.scene.robot_home_joints_rad
-        self.R_home = jaco2.fk(self.q_home)[:3, :3]
-        self.ik = jaco2_ik(self.goal_params.ik_max_iter)
 
         self.lock = threading.Lock()
         self.camera: tuple[FloatArray, FloatArray, int, int] | None = None   # K, dist, width, height
@@ -135,11 +120,10 @@ class PerceptionNode:
         self.frames = 0
         self.bad_frames = 0
         self.frame_log = FrameLog(max(10.0, 2.0 * self.est_params.stale_after_s))
+        self.camera_wait = CameraInfoWait()
         self.key = scene_key(self.scene.name, [m.name for m in self.estimator.models],
                              [m.tag_id for m in self.estimator.models])
-        self.published_stamp = -math.inf
-        self.stored: tuple[float, tuple[float, ...]] | None = None   # (published stamp, last-seen times) stored
-        self.stored_at = -math.inf
+        self.restart = RestartRecorder(self.key)
 
         latch = dict(queue_size=1, latch=True)
         self.pub_poses = rospy.Publisher("workpieces/poses", PoseArray, **latch)
@@ -185,37 +169,28 @@ class PerceptionNode:
             while rospy.get_time() == 0.0 and time.monotonic() < deadline and not rospy.is_shutdown():
                 time.sleep(0.01)
         now = rospy.get_time()
-        poses, why = parse_restart_state(saved, self.key, now)
-        if poses is None:
-            rospy.logwarn(f"{rospy.get_name()}: not restoring the stored WP poses ({why}); deleting them")
+        with self.lock:
+            poses, why = restore(self.estimator, saved, self.key, now)
+            states = self.estimator.states(now)
+        if poses is None:   # another scene or session's record: expected, nothing to act on
+            rospy.loginfo(f"{rospy.get_name()}: not restoring the stored WP poses ({why}); deleting them")
             rospy.delete_param(RESTART_STATE_PARAM)
             return
-        with self.lock:
-            for i, r in enumerate(poses):
-                self.estimator.restore(i, r.position_m, r.quat_xyzw, r.last_seen_s)
-            states = self.estimator.states(now)
-        rospy.logwarn(f"{rospy.get_name()}: restart: restored the WP poses published before it "
+        rospy.loginfo(f"{rospy.get_name()}: restart: restored the WP poses published before it "
                       f"(published at t = {float(saved['stamp_s']):.2f} s) and re-published them; they are replaced "
                       "as the tags are seen again")
         self._maybe_publish(states)
 
-    def _store(self, now: float) -> None:
-        """Store the poses last published (``self.gate.published``, stamped ``self.published_stamp``)
-        with the WPs' current last-seen times. Call with ``self.lock`` held."""
-        published = self.gate.published
-        if published is None:
+    def _store(self, record: dict[str, Any] | None, now: float) -> None:
+        """Store a ``RestartRecorder`` record (None: nothing to store). Call with ``self.lock`` held."""
+        if record is None:
             return
-        last_seen = [self.estimator.last_seen(i) for i in range(len(published))]
-        seen = [self.published_stamp if t is None else t for t in last_seen]
-        record = restart_state(self.key, np.array([p for p, _ in published]), np.array([q for _, q in published]),
-                               seen, self.published_stamp)
         try:
             rospy.set_param(RESTART_STATE_PARAM, record)
         except Exception as exc:  # the master is unreachable: the poses are published anyway
             report(f"could not store the WP poses for a restart: {exc}")
             return
-        self.stored = (self.published_stamp, tuple(seen))
-        self.stored_at = now
+        self.restart.stored(record, now)
 
     def _on_shutdown(self, reason: str) -> None:
         """A clean shutdown (signal, rosnode kill) ends the session: forget the stored poses. A crash
@@ -259,19 +234,8 @@ class PerceptionNode:
 
     def on_skeleton(self, msg: Skeleton) -> None:
         try:
-            if len(msg.positions) != N_JOINTS:
-                raise InputError(f"{len(msg.positions)} positions, expected {N_JOINTS}")
-            xyz = np.array([[p.x, p.y, p.z] for p in msg.positions], dtype=float)
-            state = np.frombuffer(bytes(msg.tracking_state), dtype=np.uint8) if isinstance(msg.tracking_state, bytes) \
-                else np.asarray(msg.tracking_state, dtype=np.uint8)
-            if len(state) == N_JOINTS:
-                xyz[state == 0] = np.nan   # not tracked: no position
-            if msg.header.frame_id == base_frame():
-                joints = xyz
-            elif self.T_base_tracker is not None and msg.header.frame_id == self.tracker_frame:
-                joints = xyz @ self.T_base_tracker[:3, :3].T + self.T_base_tracker[:3, 3]
-            else:
-                raise InputError(f"frame_id {msg.header.frame_id!r}: not {base_frame()!r} and no ~tracker_extrinsics for it")
+            joints = convert.skeleton_joints(msg, base_frame=base_frame(), tracker_frame=self.tracker_frame or None,
+                                             T_base_tracker=self.T_base_tracker)
             segments = forearm_segments(joints)
         except InputError as exc:
             report(f"ignoring human/skeleton for the occlusion causes: {exc}", fault="ignoring human/skeleton")
@@ -290,9 +254,10 @@ class PerceptionNode:
         with self.lock:
             camera = self.camera
             self.frame_log.received(now)
+        if camera is None:
+            self._wait_for_camera_info(now)
+            return
         try:
-            if camera is None:
-                raise PerceptionInputError("no valid camera_info received yet")
             K, dist, width, height = camera
             stamp = msg.header.stamp.to_sec()
             if self.max_image_age_s > 0.0 and stamp > 0.0 and now - stamp > self.max_image_age_s:
@@ -337,6 +302,22 @@ class PerceptionNode:
             out.header = msg.header
             self.pub_debug.publish(out)
 
+    def _wait_for_camera_info(self, now: float) -> None:
+        """An image before the first valid CameraInfo: refused (counted, and said in the status), quietly
+        while that is normal (``CameraInfoWait``), with a warning once it has lasted too long."""
+        self.bad_frames += 1
+        message = "ignoring image: no valid camera_info received yet; keeping the last WP poses"
+        with self.lock:
+            self.last_error, self.last_error_time = message, now
+            states = self.estimator.states(now)
+        if self.camera_wait.overdue(time.monotonic()):
+            warn(f"no valid camera_info on camera/color/camera_info {self.camera_wait.wait_s:g} s (wall time) after the "
+                 "first image: images are ignored until one arrives (is the camera driver publishing it?)",
+                 fault="no valid camera_info")
+        else:
+            rospy.logdebug(f"{rospy.get_name()}: image before the first camera_info: waiting for it")
+        self._publish_markers(states, now)
+
     def _error(self, message: str, fault: str | None = None) -> None:
         report(message, fault)
         with self.lock:
@@ -349,8 +330,8 @@ class PerceptionNode:
         """Publish ``states`` if the gate says so (``publish``: its decision, already taken). ``stamp``: the
         image they were measured in (the WP poses, their goal poses and TF all carry it); None = now."""
         missing = self.gate.never_seen(states)
-        if missing:
-            warn(f"waiting for WPs never seen: {missing}; /workpieces/poses not published yet")
+        if missing:   # normal at start-up; a tag never detected gets its nominal pose and a warning (pipeline)
+            note(f"waiting for WPs never seen: {missing}; /workpieces/poses not published yet")
             return
         if not (self.gate.should_publish(states) if publish is None else publish):
             return
@@ -363,11 +344,11 @@ class PerceptionNode:
                                       for s in states])
         if self.persist_poses:
             with self.lock:
-                self.published_stamp = msg.header.stamp.to_sec()
-                self._store(self.published_stamp)
+                stamp_s = msg.header.stamp.to_sec()
+                self._store(self.restart.published(stamp_s, self.gate.published, self.estimator), stamp_s)
         goals = PoseArrays()
-        for s, wp in zip(states, self.scene.workpieces, strict=True):
-            cands = reachable_goal_poses(s.T_base_wp, wp.size_m, self.goal_params, self.q_home, self.ik, self.R_home)
+        for i, (s, wp) in enumerate(zip(states, self.scene.workpieces, strict=True)):
+            cands = self.goal_poser.wp(i, s.T_base_wp)
             if not cands:
                 assert s.position_m is not None  # s.T_base_wp above raises for a WP without a pose
                 report(f"{wp.name}: no reachable photo goal pose (WP at {s.position_m.round(3).tolist()})")
@@ -424,31 +405,13 @@ class PerceptionNode:
         self.pub_markers.publish(out)
 
     def stale_causes(self, now: float, states: list[WorkpieceState]) -> list[str]:
-        """Per WP (scene order): why it is stale (``hrc_perception.health``), "" if it is not stale or
-        never seen. Call with ``self.lock`` held."""
-        window = self.est_params.stale_after_s
-        out = []
+        """Per WP (scene order): why it is stale (``hrc_perception.health.stale_causes``), "" if it is not
+        stale or never seen. Call with ``self.lock`` held."""
         arm = None if self.arm_q is None else Occluders(arm_segments(self.arm_q[1]), self.health_params.arm_radius_m,
                                                         self.arm_q[0])
-        for s, model in zip(states, self.estimator.models, strict=True):
-            if not (s.seen and s.stale):
-                out.append("")
-                continue
-            if s.nominal:
-                out.append("never detected: the scene file's nominal pose is published")
-                continue
-            in_image, side = True, math.inf   # unknown without a CameraInfo: the frame checks decide then
-            if self.camera is not None:
-                K, dist, width, height = self.camera
-                in_image = tag_in_image(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist,
-                                        width, height, self.health_params.image_margin_px)
-                side = tag_side_px(s.T_base_wp, model.T_wp_tag, model.tag_size_m, self.T_base_camera, K, dist)
-            occluded = occlusion(now, self.T_base_camera[:3, 3],
-                                 tag_corners_base(s.T_base_wp, model.T_wp_tag, model.tag_size_m), arm, self.human,
-                                 self.health_params.occluder_max_age_s)
-            out.append(stale_cause(now, window, self.frame_log, s.tag_id, in_image, s.detected_age_s,
-                                   self.health_params.min_frames, side, self.health_params.min_tag_side_px, occluded))
-        return out
+        view = CameraView(self.T_base_camera) if self.camera is None else CameraView(self.T_base_camera, *self.camera)
+        return stale_causes(now, states, self.estimator.models, self.frame_log, self.est_params.stale_after_s,
+                            self.health_params, view, arm, self.human)
 
     def on_status_timer(self, _event: object) -> None:
         now = rospy.get_time()
@@ -459,17 +422,17 @@ class PerceptionNode:
             last_frame = self.frame_log.last_processed()
             # Within the stale window: fast mode sees a copy only at its full searches (every full_search_every frames).
             duplicates = sorted(i for i, t in self.duplicate_seen.items() if now - t <= self.est_params.stale_after_s)
-            if self.persist_poses and self.stored is not None and now - self.stored_at >= 1.0:
-                # Refresh the stored last-seen times (at most 1 Hz), so that a restarted node's ages are right.
-                seen = tuple(t if t is not None else self.published_stamp
-                             for t in (self.estimator.last_seen(i) for i in range(len(states))))
-                if (self.published_stamp, seen) != self.stored:
-                    self._store(now)
+            if self.persist_poses:   # the stored last-seen times, refreshed for a restarted node's ages
+                self._store(self.restart.refresh(now, self.gate.published, self.estimator), now)
         # Checked here, not per image, so that it is reported also while every image is refused.
-        stale = [f"{s.name}: {c}" + (" [restored from before restart]" if s.restored else "")
-                 for s, c in zip(states, causes, strict=True) if c]
-        if stale:  # names and causes only, so that the rate limit of identical messages applies; ages in the status
-            warn(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {'; '.join(stale)}")
+        # Names and causes only, so that the rate limit of identical messages applies; ages in the status. A tag
+        # hidden by the arm or the human, or a WP being moved, is a station event (information); the other causes
+        # ask the user to look at the camera or the scene.
+        for level, events in ((note, True), (warn, False)):
+            stale = [f"{s.name}: {c}" + (" [restored from before restart]" if s.restored else "")
+                     for s, c in zip(states, causes, strict=True) if c and (c in STATION_EVENTS) == events]
+            if stale:
+                level(f"WPs not seen for > {self.est_params.stale_after_s} s, keeping their last poses: {'; '.join(stale)}")
         msg = PerceptionStatus(published=self.gate.published is not None, frames=self.frames, bad_frames=self.bad_frames,
                                last_frame_age_s=-1.0 if last_frame is None else max(0.0, now - last_frame),
                                last_error=last_error or "", last_error_age_s=(now - err_t) if last_error else -1.0,
