@@ -49,8 +49,8 @@ MODE_PRESETS: dict[str, dict[str, float | int | str | bool]] = {
 }
 LEGACY_ACCURATE: dict[str, int | str | bool] = {"refine": "apriltag", "upsample": 2, "roi": False, "track": False,
                                                "opencv_ipp": True}
-"""The accurate mode before issue 17 (``TagDetector("accurate", **LEGACY_ACCURATE)``): cv2.aruco's AprilTag
-refinement on the whole image upsampled 2x. About 10x slower than ``accurate``; kept for the benchmark."""
+"""The earlier accurate mode (``TagDetector("accurate", **LEGACY_ACCURATE)``): cv2.aruco's AprilTag refinement
+on the whole image upsampled 2x. About 10x slower than ``accurate``; kept for the benchmark."""
 ROI_MARGIN = 0.35
 CROP_MIN_PERIMETER_RATE = 1.0
 """Contour pass in a crop around one tag: quads shorter in perimeter than this times the crop's longer side are skipped."""
@@ -176,7 +176,7 @@ class TagDetector:
     instructions, which trap to the hypervisor; without IPP it is 2-3x faster, same detections).
     ``refine``: ``edges`` (the presets: contour pass at native resolution, then ``hrc_perception.edges``)
     or one of cv2.aruco's ``apriltag``, ``subpix``, ``none`` (with ``upsample``; ``apriltag`` with
-    ``upsample=2`` and ``roi=False`` is the accurate mode before issue 17, kept for the benchmark).
+    ``upsample=2`` and ``roi=False`` is the earlier accurate mode, ``LEGACY_ACCURATE``, kept for the benchmark).
     """
 
     def __init__(self, mode: DetectorMode = "accurate", tag_size_m: float = 0.03, tag_sizes_m: Mapping[int, float] | None = None,

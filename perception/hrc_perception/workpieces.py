@@ -55,7 +55,7 @@ class EstimatorParams:
     window: int = 15                  # measurements kept per WP
     outlier_m: float = 0.01           # reject a measurement this far from the estimate, m
     outlier_deg: float = 5.0          # ... or turned this far from it, degrees
-    moved_after: int = 3              # this many agreeing rejections in a row: the WP was moved, restart (issue 17: was 5)
+    moved_after: int = 3              # this many agreeing rejections in a row: the WP was moved, restart
     rest_m: float = 0.003             # rejected measurements within this of each other: the moved WP is at rest, m
     rest_deg: float = 1.5             # ... and turned at most this from each other, degrees
     planar_prior: bool = True         # WPs lie on the table: fit x, y, yaw in the known tag plane

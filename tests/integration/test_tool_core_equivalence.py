@@ -20,7 +20,7 @@ from tool_stream import changes, lockstep_timeline, make_stream, save, tool_conf
 HERE = Path(__file__).resolve().parent
 EVENT_SLACK_S = 0.012
 # (scene, layout seed, participant seed, single_process): the paper's four nodes on three streams (three seeds,
-# both scenes, the issue's minimum; a fourth, table1 seed 1, added 35 s of suite time and no other path), and
+# both scenes; a fourth, table1 seed 1, added 35 s of suite time and no other path), and
 # the single-process node on the shortest (table1 seed 0: ~37 s against row6's ~47 s).
 STREAMS = [("table1", -1, 0, False), ("table1", 2, 2, False), ("row6", 3, 3, False), ("table1", -1, 0, True)]
 

@@ -18,7 +18,7 @@ TWO_GOALS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
 
 
 def _raw(**kw):
-    """Spec formula without filtering or dwell cost, for pencil-and-paper checks."""
+    """The seed paper's Eq. 1 without filtering or dwell cost, for pencil-and-paper checks."""
     return PredictionParams.paper(**kw)
 
 
@@ -211,8 +211,8 @@ def test_recursive_filter_without_additions_is_eq1(points, beta):
 
 
 def test_a_tracking_gap_during_a_dwell_keeps_the_belief():
-    # Issue 11: a 0.6 s gap (max_gap_s 0.5) used to start a new reach with a uniform belief, which
-    # restarted Algorithm I's continuous timer.
+    # A 0.6 s gap (max_gap_s 0.5) in a dwell is not a new reach: starting one would reset the belief to
+    # uniform and restart Algorithm I's continuous timer.
     predictor = GoalPredictor(PredictionParams(), TABLE1_WP_XYZ)
     before = _dwell(predictor, 0.0, 3.0, REST_0)
     assert before[-1][1].probabilities[0] > 0.9

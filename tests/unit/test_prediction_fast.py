@@ -1,7 +1,7 @@
 """The prediction's vectorised per-sample helpers against plain per-WP scalar math (and hand-computed cases).
 
 GoalPredictor computes the WP regions' nearest points, distances, the heading term and the median filter
-with a few numpy operations over all WPs at once (issue 10: numpy overhead on tiny arrays dominated the
+with a few numpy operations over all WPs at once (per-WP numpy calls on tiny arrays would dominate the
 prediction's cost). These tests hold each helper to a one-WP-at-a-time formulation written from the
 docstrings, so a faster rewrite cannot drift from what the module documents.
 """

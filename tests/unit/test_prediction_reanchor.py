@@ -1,4 +1,4 @@
-"""Prediction on real reaches (issue 11): the re-anchored reach keeps its progress since S, and the
+"""Prediction on real reaches: the re-anchored reach keeps its progress since S, and the
 evidence takes a shorter median than the rest/leave filter. Hand-computed, pencil-and-paper cases."""
 
 import numpy as np

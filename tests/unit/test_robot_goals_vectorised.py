@@ -1,7 +1,7 @@
 """Algorithm I's per-cycle update, computed with masks over all WPs, against a one-WP-at-a-time reference.
 
-PossibleRobotGoals.step updates every robot-constraint WP with numpy masks (issue 10: the per-WP Python
-loop cost ~240 us a cycle at 64 WPs). The reference below is Algorithm I as the paper's lines state it,
+PossibleRobotGoals.step updates every robot-constraint WP with numpy masks (a per-WP Python loop costs
+~240 us a cycle at 64 WPs). The reference below is Algorithm I as the paper's lines state it,
 for one WP at a time; both run the same random belief stream (confident, uncertain and exactly-P^T
 samples, goal_done events, a long gap) and must agree on every output after every cycle.
 """

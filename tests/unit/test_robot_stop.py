@@ -1,4 +1,4 @@
-"""Robot stop: the cases of SPEC 3.3."""
+"""Robot stop: the cases of the paper's rule (stop when no possible goal, or only the human's likely WP with P > P^T)."""
 
 import dataclasses
 
@@ -33,7 +33,7 @@ def test_threshold_is_a_parameter():
 
 
 def test_probability_exactly_at_threshold_does_not_stop():
-    # SPEC 3.3: stop needs P > P^T; P == P^T (0.9 both, the same float) moves on.
+    # The rule: stop needs P > P^T; P == P^T (0.9 both, the same float) moves on.
     assert not decide_stop((2,), [0.05, 0.05, 0.9, 0.0], threshold=0.9).stop
     assert decide_stop((2,), [0.05, 0.0, 0.95, 0.0], threshold=0.9).stop
 

@@ -242,9 +242,8 @@ def test_bad_inputs_are_refused_with_a_message_and_nothing_already_done_is_lost(
 
 
 def test_a_definition_of_another_length_is_refused_once_one_is_in_force() -> None:
-    """The fault campaign's malformed burst: a 2-entry constraints message replaced robot_goal's codes while
-    its core kept 4 WPs, and saving the restart state then raised in every callback (no more possible goals,
-    the robot stopped for good)."""
+    """A constraints message of another length than the task definition in force is refused and the codes
+    kept: replacing them while the core keeps its WPs would make the saved restart state inconsistent."""
     step = GoalStep(GoalStepParams(RobotGoalParams(), belief_timeout_s=10.0))
     step.constraints([1, 3, 2, 1])
     step.min_task_time([1.0, 1.0, 1.0, 1.0])
@@ -436,8 +435,8 @@ def test_twist_step_zero_on_every_missing_or_stale_input() -> None:
 
 
 def test_twist_step_refuses_goal_poses_for_another_number_of_wps() -> None:
-    """The fault campaign's malformed burst: robot_twist took 1 goal-pose array for the 4 WPs and then refused
-    every belief ("4 values for 1 workpieces") for the rest of the session."""
+    """Goal poses for another number of WPs are refused and the current ones kept: taking them would make
+    every later belief the wrong length for the goal poses."""
     step = _fresh_twist_step()
     why = step.goal_poses_in(0.1, GOALS[:1])
     assert why == "ignoring workpieces/robot_goal_poses: 1 arrays, but this session has 4 WPs: keeping the current ones"
@@ -447,9 +446,9 @@ def test_twist_step_refuses_goal_poses_for_another_number_of_wps() -> None:
 
 
 def test_goal_state_saver_survives_an_unreachable_master(monkeypatch) -> None:
-    """The fault campaign's master restart: rospy.set_param raised ConnectionRefusedError inside robot_goal's
-    timer, the timer thread ended and no possible goals were published again (the robot stopped for good).
-    rospy.set_param is replaced here: the code under test is the saver around it."""
+    """An unreachable master (rospy.set_param raises ConnectionRefusedError) must not raise out of the saver,
+    which runs in robot_goal's timer (the thread that publishes the possible goals); the next record is stored
+    once the master is back. rospy.set_param is replaced here: the code under test is the saver around it."""
     import rospy
 
     from hrc_tool.ros import tool_nodes

@@ -50,7 +50,7 @@ def test_a_non_finite_delay_is_refused():
 
 
 def test_a_moved_wp_is_republished_at_the_third_frame_at_rest():
-    # Issue 17: moved 5 cm (5x outlier_m), the WP's measurements are outliers to its estimate; the default
+    # Moved 5 cm (5x outlier_m), the WP's measurements are outliers to its estimate; the default
     # moved_after = 3 takes the new place at the 3rd frame there and the gate re-publishes it at once.
     est = WorkpieceEstimator(models_from_scene(scene_of((0.1, 0.2, 0.0, 1), (0.1, -0.2, 0.0, 2))))
     assert est.params.moved_after == 3
