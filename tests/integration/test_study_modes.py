@@ -1,4 +1,4 @@
-"""The study's two modes give the same measures (issue 13): the same trial (participant seed = layout seed,
+"""The study's two modes give the same measures: the same trial (participant seed = layout seed,
 algorithm, Table 1 scene) through the live ROS graph (station.launch on its own master: sim_camera ->
 perception -> the four tool nodes or the baseline node -> robot_sim, session_monitor's summary, a bag) and
 through the lockstep station (one process, the study's 0.5 Hz lockstep camera), on 3 seeds: Algorithm 1 on

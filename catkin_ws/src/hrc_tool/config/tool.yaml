@@ -7,7 +7,7 @@ human_goal_prediction:
   # Chosen on real Kinect v2 reaches (scripts/eval_prediction, actor A only) and checked on our simulated
   # sessions (scripts/tune_prediction); README "Prediction on real reaches".
   beta: 40.0                 # 1/m, rationality
-  cost: linear               # linear = SPEC Eq. 1; squared = seed humpred.py (use beta 10, carry_belief false)
+  cost: linear               # linear = Eq. 1 (beta x path length); squared = seed humpred.py (use beta 10, carry_belief false)
   carry_belief: true         # fold the evidence in sample by sample; keep it over tracking gaps (false = Eq. 1 from S)
   switch_rate_hz: 0.5        # 1/s, hazard of the human changing goal (bounds how sure the belief gets)
   heading_sd_rad: 0.2618     # rad (15 deg), heading term: hand displacement since S vs goal direction; 0 = off
@@ -43,7 +43,7 @@ robot_stop:
   rate_hz: 100.0             # Hz
   belief_timeout_s: 0.5      # s, older belief -> stop
   goals_timeout_s: 0.5       # s, older possible goals -> stop
-  rule: threshold            # only possible goal = the human's WP: threshold (argmax with P > P^T, SPEC 3.3) | argmax
+  rule: threshold            # only possible goal = the human's WP: threshold (argmax with P > P^T, the paper's text) | argmax
                              # (the authors' pomdp_stop.cpp); README "The stop rule between P = 0.5 and P^T"
 robot_twist:
   rate_hz: 100.0             # Hz, minimum output rate (also publishes on each EE pose / belief)

@@ -12,7 +12,7 @@ human_goal_prediction:
   max_gap_s: 0.5             # s; humpred.py restarts the prediction when the hand is lost (NaN) = a gap
   goal_radius_m: 0.15        # m; unused with time_cost_mps 0 (the at-goal test only feeds the time term)
   rest_speed_mps: 0.12       # m/s; Eq. 1 "from the initial position p0" of the reach: paper and humpred.py
-  rest_time_s: 0.2           # s;   silent on when a reach starts; SPEC 3.1 requires re-anchoring S: (ours)
+  rest_time_s: 0.2           # s;   silent on when a reach starts; S is re-anchored at each new reach: (ours)
   leave_radius_m: 0.05       # m;   the default profile's rule, unchanged
   speed_window_s: 0.2        # s;   (ours, as above)
   carry_belief: false        # Eq. 1 evaluated from the reach's start S (ours: the recursive filter)
@@ -23,7 +23,7 @@ human_goal_prediction:
   restart_warmup_max_s: 1.0  # s; (ours)
   hand_time_source: receipt  # humpred.py subscribes to a geometry_msgs/Pose and uses it on arrival
 robot_goal:
-  rate_hz: 100.0             # Hz; delta t of Algorithm I; paper silent: (ours, SPEC 3.2 default)
+  rate_hz: 100.0             # Hz; delta t of Algorithm I; paper silent: (ours, a 100 Hz cycle)
   timer_mode: continuous     # Algorithm I lines 9-11 "Timer start" / "Timer stop"; Sec. 2.2 "The timer stops
                              # once P is lower than the threshold": restart from zero at the next rise
   belief_timeout_s: 0.5      # s; paper silent: (ours) a stale belief holds the timers
@@ -34,7 +34,7 @@ robot_stop:
   rate_hz: 100.0             # Hz; (ours)
   belief_timeout_s: 0.5      # s; (ours) missing/stale inputs stop the robot
   goals_timeout_s: 0.5       # s; (ours)
-  # The rule of SPEC 3.3 (the paper's text): stop when no possible goal, or when the only one left is the
+  # The paper's rule (its text): stop when no possible goal, or when the only one left is the
   # human's most likely WP with P > P^T. The authors' pomdp_stop.cpp drops "P > P^T" (argmax alone): rule: argmax.
   rule: threshold
 robot_twist:
@@ -49,7 +49,7 @@ robot_twist:
   max_angular_radps: 1.07          # rad/s; JACO2 (settable 0.16-1.07)
   commit_radius_m: 0.03            # m; the authors' robot switched to a planned move within 0.03 m of the target
   commit_max_probability: 0.5      # (ours) no commitment to a WP the human is as likely as not to be on
-  hold_without_target: false       # SPEC 3.4 formula: a hypothesis without a target contributes zero, the
+  hold_without_target: false       # the QMDP formula: a hypothesis without a target contributes zero, the
                                    # others still move the robot
   ee_pose_timeout_s: 0.2           # s; (ours) stale EE pose -> zero twist
   belief_timeout_s: 0.5            # s; (ours)

@@ -1,5 +1,5 @@
 """Offline replay of a recorded session through the tool's own core (``ToolCore``), and a diff of what it
-recomputes against what the live tool published (SPEC 6: the same code as the nodes).
+recomputes against what the live tool published (the same code as the nodes).
 
 Timing (``timing``): "stamps" (default) times every message that has a stamped twin or a header by
 its stamp (the hand by /human/hand_pose_stamped, the EE pose by /robot/ee_pose_stamped, the outputs by
@@ -68,7 +68,7 @@ class Tolerances:
     # plus transport (largest on the six reference bags: 30 ms, a stop change of the hard participant's).
     event_s: float = 0.035
     twist_abs: float = 1e-6      # m/s and rad/s
-    # Share of recorded twists that must find their match. With the safety node on (issue 16) the live station
+    # Share of recorded twists that must find their match. With the safety node on the live station
     # alone loads 2 cores to ~7 and live robot_twist's answers jitter more: the row6 reference session, recorded
     # twice, matched 93.5 % and 94.9 % (97-98 % for the Table 1 sessions); beliefs stay exact and every event
     # within event_s, which are the primary checks.

@@ -1,4 +1,4 @@
-"""The study's measures (SPEC 5; seed paper Section 5.3): one definition, the same for both algorithms and for
+"""The study's measures (seed paper Section 5.3): one definition, the same for both algorithms and for
 every path (session_monitor live, the lockstep runner), computed from a `Timeline` of what the human and
 the robot did. Nothing here reads `/robot/stop` (Algorithm 2 has none) or the tool's internal state.
 

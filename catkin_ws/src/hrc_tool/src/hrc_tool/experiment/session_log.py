@@ -1,4 +1,4 @@
-"""Session log of one collaborative run: who did what when, and the study's measures (SPEC 5).
+"""Session log of one collaborative run: who did what when, and the study's measures.
 
 ROS-free: every input carries its time `now` (s, any clock, non-decreasing per input). The
 session_monitor node feeds it from topics; the lockstep runner feeds it in lockstep. The log only

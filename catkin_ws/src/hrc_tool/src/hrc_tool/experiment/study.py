@@ -1,4 +1,4 @@
-"""The user study of seed paper Sections 5-6, simulated (SPEC 5): its plan, one trial in lockstep, the trial
+"""The user study of seed paper Sections 5-6, simulated: its plan, one trial in lockstep, the trial
 records kept on disk, and the statistics over them. ROS-free; ``study_live`` runs the same plan on the live
 ROS graph, ``scripts/run_experiment`` drives both and ``scripts/study_report`` writes the report.
 
