@@ -120,3 +120,21 @@ def test_wait_stops_a_process_over_its_budget(tmp_path: Path) -> None:
     assert session.wait(quick, 10.0)
     assert not session.wait(slow, 0.2) and slow.poll() is not None
     session.stop()
+
+
+def test_ros_home_named_by_the_port_and_a_fixed_port(tmp_path: Path) -> None:
+    session = LiveSession(tmp_path / "ros_{port}", master="launch")
+    session.start_master()
+    assert session.ros_home == tmp_path / f"ros_{session.port}" and session.ros_home.is_dir()
+    assert session.env["ROS_HOME"] == str(session.ros_home) and session.uri == f"http://127.0.0.1:{session.port}"
+    port = free_port()
+    fixed = LiveSession(tmp_path / "home", master="launch", port=port)
+    fixed.start_master()
+    assert fixed.port == port
+
+
+def test_an_existing_master_is_used_as_it_is(tmp_path: Path) -> None:
+    base = {"ROS_MASTER_URI": "http://127.0.0.1:4711", "ROS_HOME": "/elsewhere"}
+    with LiveSession(tmp_path / "unused", master="existing", base_env=base) as session:
+        assert session.port == 4711 and session.env == base
+    assert not (tmp_path / "unused").exists()
