@@ -265,9 +265,9 @@ def test_full_station_session_completes_with_one_photo_per_wp(ros, scene: str, s
     log = (ros.tmp / "roslaunch_0.log").read_text()
     assert "session complete" in log, log[-3000:]
     for name in names:
-        # session_monitor's console (its stdout): each event once as it happens, once in the summary's timeline
-        assert log.count(f"robot finished 'take WP photo' on {name}\n") == 2, name
-        assert log.count(f"on {name}\n") >= 6, f"{name}: human start + finish and the robot's photo, twice"
+        # session_monitor's console (its stdout): each event once, as it happens (the summary after it has no timeline)
+        assert log.count(f"robot finished 'take WP photo' on {name}\n") == 1, name
+        assert log.count(f"on {name}\n") >= 3, f"{name}: human start + finish and the robot's photo"
 
 
 # station.launch algorithm:=2 (the baseline node in place of the tool, its fixed photo order, photos after the announced
