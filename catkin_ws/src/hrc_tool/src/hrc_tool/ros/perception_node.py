@@ -1,7 +1,9 @@
 """perception node: camera image + CameraInfo -> WP poses, robot goal poses and constraints.
 
-Thin wrapper around the ROS-free cores in ``perception/hrc_perception`` (TagDetector,
-WorkpieceEstimator, goal_poses). Topics, parameters and behaviour: perception/README.md.
+Thin wrapper around the ROS-free cores: ``hrc_perception``'s TagDetector, WorkpiecePipeline (estimator,
+nominal fallback, publish gate), health (why a WP is stale), restart (what is kept across a crash) and
+CameraInfoWait, and ``hrc_tool.robot.goal_poses.SceneGoalPoser``. The node loads the parameters, converts
+the messages, calls the cores and publishes. Topics, parameters and behaviour: perception/README.md.
 """
 
 from __future__ import annotations
