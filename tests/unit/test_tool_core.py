@@ -526,6 +526,28 @@ def test_goal_state_schedule_saves_a_restarted_timer_at_once_and_orders_its_reco
     assert not schedule.claim(older) and not schedule.claim(newer) and schedule.stored_seq == newer
 
 
+def test_goal_state_schedule_saves_goal_done_and_freed_at_once_and_other_changes_at_full_steps() -> None:
+    from dataclasses import replace
+
+    from hrc_tool.tool.core import GoalStateSchedule, ToolOutputs, TwistOut
+
+    step = _configured_goal_step()
+    schedule = GoalStateSchedule(step, period_s=10.0)
+    assert schedule.after_cycle(0.0, None) is None               # no task definition in the cycle: nothing
+    held = step.cycle(0.0)                                       # no belief yet: timers held, none running
+    assert held is not None and schedule.after_cycle(0.0, held) is not None   # the first record
+    assert schedule.after_cycle(0.1, step.cycle(0.1)) is None    # nothing changed
+    assert schedule.after_cycle(0.2, replace(held, freed=(1,))) is not None   # a freed constraint: at once
+    quiet = ToolOutputs([], None, StopOut(True, ""), TwistOut(np.zeros(6), -1, True, "", 0), [], [])
+    assert schedule.after_step(0.3, replace(quiet, goal_done_recorded=[2]), full=False) is not None
+    assert schedule.after_step(0.4, replace(quiet, goals=replace(held, freed=(1,))), full=False) is not None
+    step.belief_in(0.5, [0.0, 1.0, 0.0, 0.0])                    # WP 1's timer starts: the running flags change
+    step.cycle(0.5)
+    assert schedule.after_step(0.5, quiet, full=False) is None   # a hand-sample step: saved at the next full one
+    rec = schedule.after_step(0.51, quiet, full=True)
+    assert rec is not None and rec[1]["running"] == [False, True, False, False]
+
+
 def test_ready_debounce_is_not_ready_at_once_and_ready_after_the_hold() -> None:
     from hrc_tool.tool.core import READY_HOLD_S, ReadyDebounce
 

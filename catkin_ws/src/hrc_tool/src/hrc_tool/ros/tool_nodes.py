@@ -397,7 +397,7 @@ class RobotGoalNode:
         now = rospy.get_time()
         with self.lock:
             out = self.step.cycle(now)
-            record = None if out is None else self.saver.state(now, force=bool(out.freed))
+            record = self.saver.schedule.after_cycle(now, out)
         self.saver.store(record)
         if out is None:
             warn("waiting for workpieces/constraints and human/min_task_time")
@@ -606,8 +606,7 @@ class ToolNode:
             out = self.core.step(now, inputs, full=full, twist=twist)
             if twist:
                 self.last_twist_s = now
-            force = bool(out.goal_done_recorded or (out.goals is not None and out.goals.freed))
-            record = self.saver.state(now, force=force) if (full or force) else None
+            record = self.saver.schedule.after_step(now, out, full)
         if twist:
             self.out.publish(out.twist, now)   # first: the latency that matters is hand -> twist
         self.saver.store(record)

@@ -367,9 +367,9 @@ TIMER_SAVE_PERIOD_S = 0.1   # s of node time: Algorithm I's timers are saved at 
 class GoalStateSchedule:
     """When robot_goal's restart state is saved, and which saved record wins (the writing is the caller's).
 
-    A record (``record``) is due on every change of the done goals, the freed constraints or the running
-    flags, when a timer restarts (a value below the saved one), when the caller forces it (a goal done, a
-    constraint freed), and every ``period_s`` while a timer runs: a respawned node then goes on counting
+    A record (``record``) is due on every change of the running flags, when a timer restarts (a value below
+    the saved one), when the caller forces it (every input that changes the task state: a goal done, a
+    constraint freed, a task definition), and every ``period_s`` while a timer runs: a respawned node then goes on counting
     T_min instead of starting over (the human may leave before a second T_min, and the constraint would
     stall). A saved timer is never ahead of the real one: a restart costs at most the period plus the
     downtime. Records are numbered in the order they are made; ``claim`` lets a caller that stores them
@@ -399,6 +399,16 @@ class GoalStateSchedule:
         self.saved_running, self.saved_timers, self.saved_at = running, values, now
         self.seq += 1
         return self.seq, {**state, **timers}
+
+    def after_cycle(self, now: float, out: GoalsOut | None) -> tuple[int, dict[str, Any]] | None:
+        """robot_goal after an Algorithm I cycle: a freed constraint is saved at once, the rest as ``record``."""
+        return None if out is None else self.record(now, force=bool(out.freed))
+
+    def after_step(self, now: float, out: ToolOutputs, full: bool) -> tuple[int, dict[str, Any]] | None:
+        """The single-process tool after a ``ToolCore.step``: a goal done or a constraint freed is saved at
+        once; the other changes and the periodic save only at full steps (those that run Algorithm I)."""
+        force = bool(out.goal_done_recorded or (out.goals is not None and out.goals.freed))
+        return self.record(now, force=force) if (full or force) else None
 
     def claim(self, seq: int) -> bool:
         """True if record ``seq`` is newer than every record stored so far (then store it and ``stored``)."""
