@@ -97,8 +97,9 @@ def test_playback_timing_content_and_lost_frames(ros, tmp_path: Path) -> None:
     assert max(idx) == n - 1                               # playback continued after the lost frames
     lateness = hands[:, 0] - hand_stamps
     assert np.all(lateness > -1e-3) and np.median(lateness) < 0.1
-    warnings = [w for w in got["warnings"] if w[1] == "/skeleton_playback" and "no usable hand" in w[2]]
-    assert warnings and warnings[0][0] == 4               # rosgraph_msgs/Log.WARN
+    # a lost hand is an expected station event: logged (throttled) at INFO, not as a warning
+    lines = [w for w in got["warnings"] if w[1] == "/skeleton_playback" and "no usable hand" in w[2]]
+    assert lines and lines[0][0] == 2                     # rosgraph_msgs/Log.INFO
     assert got["tmin"] and got["tmin"][-1] == [12.0, 8.0, 10.0, 12.0]
     assert got["markers"] and len(got["sim_skeleton"]) == n
 
