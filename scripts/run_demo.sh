@@ -42,7 +42,8 @@ roslaunch -p "${ROS_MASTER_URI##*:}" hrc_tool station.launch "console:=$console"
   >"$logs/roslaunch.log" 2>&1 &
 launch=$!
 # A background job of a script ignores Ctrl-C: pass it on, so that roslaunch shuts the nodes down.
-trap 'kill -INT "$launch" 2>/dev/null || true' INT TERM
+interrupted=false
+trap 'interrupted=true; kill -INT "$launch" 2>/dev/null || true' INT TERM
 
 # The terminal: session_monitor's console on stdout; on stderr, the WARN/ERROR/FATAL lines of any node and
 # roslaunch's reports of a node that died, except session_monitor's own clean end (it ends the launch by
@@ -66,7 +67,10 @@ while :; do
 done
 wait "$shown" "$faults" 2>/dev/null || true
 
-if [ ! -s "$summary" ]; then   # no summary at all: the launch failed (a bad arg, a node's config error)
+if [ "$interrupted" = true ] && [ ! -s "$summary" ]; then
+  echo "[run_demo] interrupted before the session ended" >&2
+  status=1
+elif [ ! -s "$summary" ]; then   # no summary at all: the launch failed (a bad arg, a node's config error)
   echo "[run_demo] the session did not run; the end of roslaunch's output:" >&2
   tail -n 15 "$logs/roslaunch.log" | strip_escapes >&2
   status=1

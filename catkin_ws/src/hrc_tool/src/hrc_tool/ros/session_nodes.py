@@ -210,6 +210,9 @@ class SessionMonitorNode:
                 rospy.loginfo(f"{rospy.get_name()}: summary written to {self.summary_file}")
             except OSError as exc:
                 report(f"cannot write ~summary_file {self.summary_file}: {exc}")
+        if not summary.complete:
+            why = "was interrupted" if rospy.is_shutdown() else f"did not complete within ~timeout_s = {self.timeout_s:g} s"
+            rospy.logwarn(f"{rospy.get_name()}: the session {why} (see the summary: who was still working on what)")
         rospy.signal_shutdown("session finished" if summary.complete else "session timed out")
 
 
