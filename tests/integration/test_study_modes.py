@@ -64,8 +64,8 @@ TOLERANCES = {                          # measure: largest |live - lockstep|
 # Algorithm 2 on seed 3, not 1: seed 1's participant finishes wp1 at ~21.9 s while the arm passes near wp2 on its way
 # to wp1's photo, and takes wp2 next only if the arm is not over it at that instant (the participant gives way to the
 # arm). The live arm runs ~0.1-0.6 s from the lockstep one (robot_done_s above), so on a loaded machine the choice
-# flipped in two of ten two-worker clean-clone runs (wp3 first: every later event 14 s from lockstep, total still 0.5 s):
-# a tipping point of that trial, not a drift of the live graph. Seed 3 (and 4-6), four side by side: events within
+# can flip (wp3 first: every later event 14 s from lockstep, total still 0.5 s): a tipping point of that trial, not a
+# drift of the live graph. Seed 3 (and 4-6), four side by side: events within
 # 0.11 s, robot photos within 0.78 s (scripts/live_vs_lockstep --side-by-side --trials 3:alg2 4:alg2 5:alg2 6:alg2).
 TRIALS = ((0, "alg1"), (3, "alg2"), (2, "alg1"))
 # Event times per WP (s, from the session start), live against lockstep: the human's start and end of its task,

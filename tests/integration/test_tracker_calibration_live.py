@@ -30,7 +30,7 @@ HOLDS = 3
 # shorter than 1.5 s
 @pytest.mark.solo
 def test_live_holds_driven_by_joint_goals_are_recorded_and_solved(ros, tmp_path):
-    # sim time at 2x: as fast as possible, a loaded machine drops EE / skeleton messages (a hold of 48 samples seen)
+    # sim time at 2x: as fast as possible, a loaded machine drops EE / skeleton messages (holds come out short)
     ros.launch("hrc_tool", "calibration.launch", "camera:=false", "tracker_operator:=true", "real_time_factor:=2")
     out, holds = tmp_path / "tracker.yaml", tmp_path / "holds.yaml"
     done = subprocess.run([sys.executable, str(REPO / "scripts/calibrate_tracker"), str(out), "--live", "--drive",

@@ -73,8 +73,8 @@ def test_moved_wps_are_republished_with_their_goal_poses_within_three_frames_of_
         t_rest = next(m["stamp"] for m in moving if np.allclose(m["poses"][i], final, atol=1e-12))
         old = next(m for m in reversed(r["truth"]) if m["stamp"] < mv["t_cmd"])["poses"][i]
         # The move lasts its duration from its first moved tick, and starts soon after the command: as fast as
-        # possible the command's own trip to robot_sim costs a few ticks of sim time (one CI run: 1.23 s from the
-        # command to rest for a 1.2 s move, 30 ms past the 25 ms the duration is allowed), so it is bounded apart.
+        # possible the command's own trip to robot_sim costs a few ticks of sim time (up to ~30 ms beyond the 25 ms
+        # the duration is allowed on a loaded machine), so it is bounded apart.
         t_start = next(m["stamp"] for m in moving if not np.allclose(m["poses"][i], old, atol=1e-12))
         print(f"wp{i + 1}: moving from {t_start:.3f} s (command {mv['t_cmd']:.3f} s), at rest at {t_rest:.3f} s")
         # (first moved tick to first tick at rest: the duration less a tick or two; two runs gave 1.18 s each)
