@@ -8,7 +8,7 @@ import pytest
 from geometry_msgs.msg import Point
 
 from hrc_common.errors import InputError
-from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES, N_JOINTS, joints_in_base, nearest_hand_and_elbow
+from hrc_tool.human.skeleton import JOINT_INDEX, JOINT_NAMES, N_JOINTS, joints_in_base, nearest_hand, nearest_hand_and_elbow
 from hrc_tool.msg import Skeleton
 from hrc_tool.ros.convert import skeleton_joints
 
@@ -191,3 +191,13 @@ def test_nearest_hand_without_a_finite_elbow_has_no_elbow_and_returns_copies() -
     assert joints[JOINT_INDEX["right_hand"], 0] == 1.0
     with pytest.raises(InputError):
         nearest_hand_and_elbow(joints[:14])
+
+
+def test_nearest_hand_rule_with_a_reference_point() -> None:
+    right, left = np.array([1.0, 0.0, 0.0]), np.array([0.0, 3.0, 0.0])
+    assert nearest_hand({"right": right, "left": left}) == ("right", 1.0)
+    side, d = nearest_hand({"right": right, "left": left}, robot_xyz=(0.0, 3.0, 4.0))   # left 4 m, right sqrt(26)
+    assert (side, d) == ("left", 4.0)
+    assert nearest_hand({"left": left}) == ("left", 3.0)
+    assert nearest_hand({"right": np.array([0.0, 2.0, 0.0]), "left": np.array([2.0, 0.0, 0.0])}) == ("right", 2.0)  # tie
+    assert nearest_hand({}) is None

@@ -178,17 +178,23 @@ def select_closest_hand(
     Ties go to the right hand.
     """
     T = check_transform("T_base_tracker", T_base_tracker)
-    robot = np.asarray(robot_xyz, dtype=float)
     usable = frame.usable(min_state)
-    best: HandChoice | None = None
+    hands = {side: transform_points(T, frame.positions_m[j]) for side, j in HAND_JOINTS.items() if usable[j]}
+    nearest = nearest_hand(hands, robot_xyz)
+    return None if nearest is None else HandChoice(nearest[0], hands[nearest[0]], nearest[1])
+
+
+def nearest_hand(hands_base: Mapping[str, FloatArray], robot_xyz: ArrayLike = (0.0, 0.0, 0.0)) -> tuple[str, float] | None:
+    """The one nearest-hand rule: of the usable hands given ("right" / "left" -> (3,) robot_base, m), the side
+    closest to ``robot_xyz`` and its distance, m; ties go to the right hand; None when no hand is given."""
+    robot = np.asarray(robot_xyz, dtype=float)
+    best: tuple[str, float] | None = None
     for side in ("right", "left"):
-        j = HAND_JOINTS[side]
-        if not usable[j]:
+        if side not in hands_base:
             continue
-        xyz = transform_points(T, frame.positions_m[j])
-        d = float(np.linalg.norm(xyz - robot))
-        if best is None or d < best.distance_m:
-            best = HandChoice(side, xyz, d)
+        d = float(np.linalg.norm(hands_base[side] - robot))
+        if best is None or d < best[1]:
+            best = (side, d)
     return best
 
 
@@ -272,16 +278,10 @@ def nearest_hand_and_elbow(joints_base: ArrayLike) -> tuple[FloatArray | None, F
     joints = np.asarray(joints_base, dtype=float)
     if joints.shape != (N_JOINTS, 3):
         raise InputError(f"nearest hand: expected ({N_JOINTS}, 3) joints, got shape {joints.shape}")
-    best: tuple[float, str] | None = None
-    for side in ("right", "left"):
-        hand = joints[JOINT_INDEX[f"{side}_hand"]]
-        if not np.all(np.isfinite(hand)):
-            continue
-        d = float(np.linalg.norm(hand))
-        if best is None or d < best[0]:
-            best = (d, side)
-    if best is None:
+    hands = {side: joints[j] for side, j in HAND_JOINTS.items() if np.all(np.isfinite(joints[j]))}
+    nearest = nearest_hand(hands)
+    if nearest is None:
         return None, None
-    side = best[1]
+    side = nearest[0]
     elbow = joints[JOINT_INDEX[f"{side}_elbow"]]
-    return joints[JOINT_INDEX[f"{side}_hand"]].copy(), elbow.copy() if np.all(np.isfinite(elbow)) else None
+    return hands[side].copy(), elbow.copy() if np.all(np.isfinite(elbow)) else None
