@@ -31,6 +31,11 @@ Sim ground truth (which body covers the tag) is not used here: it is not availab
 The occluders are what a real deployment knows: the arm's joint states and the body tracker's skeleton,
 given as segments in robot_base (``Occluders``) by the caller (the node turns /joint_states and
 /human/skeleton into them).
+
+``stale_causes`` gives the cause of every WP of a status (``NOMINAL`` for a stale WP on the scene
+file's pose). ``STATION_EVENTS`` are the causes a working station makes as the human and the arm
+move (a tag hidden for a while, a WP held up or moved): information, not a warning; the others ask
+the user to look at the camera or the scene.
 """
 
 from __future__ import annotations
