@@ -871,3 +871,15 @@ def test_paper_profile_with_the_ee_on_the_heading_target_reports_no_target() -> 
     step.belief_in(0.0, [0.2, 0.6, 0.1, 0.1])
     out, _ = step.cycle(0.0)
     assert out.zero and out.reason == NO_TARGET and out.target_wp == -1 and not np.any(out.twist)
+
+
+def test_timer_cycle_due_after_nine_tenths_of_a_period() -> None:
+    from hrc_tool.tool.core import TIMER_CYCLE_FRACTION, timer_cycle_due
+
+    assert TIMER_CYCLE_FRACTION == 0.9
+    # 100 Hz: a period of 10 ms, due from 9 ms after the last cycle (a timer firing 1 ms early still cycles).
+    assert not timer_cycle_due(1.0085, 1.0, 100.0)
+    assert timer_cycle_due(1.0095, 1.0, 100.0) and timer_cycle_due(1.02, 1.0, 100.0)
+    # 4 Hz: 0.25 s period, due from 0.225 s after the last cycle (input-driven or not): not at 0.2 s.
+    assert not timer_cycle_due(10.2, 10.0, 4.0) and timer_cycle_due(10.25, 10.0, 4.0)
+    assert timer_cycle_due(0.0, -np.inf, 100.0)   # no cycle yet

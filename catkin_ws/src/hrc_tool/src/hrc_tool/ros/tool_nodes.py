@@ -50,6 +50,7 @@ from hrc_tool.tool.core import (
     TwistOut,
     TwistStep,
     TwistStepParams,
+    timer_cycle_due,
 )
 from hrc_tool.tool.policy import PolicyParams
 from hrc_tool.tool.prediction import PredictionParams
@@ -173,7 +174,7 @@ def parsed_ee_pose(msg: Pose) -> tuple[FloatArray, FloatArray] | None:
 
 class CycleOnInputOrRate:
     """A controller node that runs ``cycle()`` on each triggering input (an EE pose) and, when none comes, at
-    ``rate_hz``: the timer fires every 1 / rate_hz s and cycles only when the last cycle is 0.9 periods old."""
+    ``rate_hz``: the timer fires every 1 / rate_hz s and cycles when ``timer_cycle_due`` says so."""
 
     rate_hz: float
     last_publish: float
@@ -182,7 +183,7 @@ class CycleOnInputOrRate:
         raise NotImplementedError
 
     def on_timer(self, _event: Any) -> None:
-        if rospy.get_time() - self.last_publish >= 0.9 / self.rate_hz:
+        if timer_cycle_due(rospy.get_time(), self.last_publish, self.rate_hz):
             self.cycle()
 
 
@@ -600,9 +601,9 @@ class ToolNode:
         now = rospy.get_time()
         with self.lock:
             inputs, self.pending = self.pending, ToolInputs()
-            # The timer's cycle computes a twist only when no hand sample or EE pose has in the last 0.9
-            # cycle (as robot_twist's timer): the twist stays >= rate_hz without doubling the work.
-            twist = not full or now - self.last_twist_s >= 0.9 / self.rate_hz
+            # The timer's cycle computes a twist only when no hand sample or EE pose has lately (as
+            # robot_twist's timer): the twist stays >= rate_hz without doubling the work.
+            twist = not full or timer_cycle_due(now, self.last_twist_s, self.rate_hz)
             out = self.core.step(now, inputs, full=full, twist=twist)
             if twist:
                 self.last_twist_s = now

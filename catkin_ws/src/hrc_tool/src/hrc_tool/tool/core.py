@@ -523,6 +523,17 @@ class ReadyDebounce:
         return ready
 
 
+TIMER_CYCLE_FRACTION = 0.9   # of a timer period: a cycle at least this old lets the timer run one
+
+
+def timer_cycle_due(now: float, last_cycle_s: float, rate_hz: float) -> bool:
+    """A node that cycles on its inputs (an EE pose, a hand sample) and on a ``rate_hz`` timer: the timer
+    runs a cycle only when the last one is ``TIMER_CYCLE_FRACTION`` of a period old, so the output keeps
+    at least ``rate_hz`` without doubling the work while inputs drive it (0.9, not 1: a timer firing a
+    little early still cycles)."""
+    return now - last_cycle_s >= TIMER_CYCLE_FRACTION / rate_hz
+
+
 NO_TARGET = "no allowed target under the most likely hypothesis"
 
 
