@@ -3,6 +3,8 @@ and the process-group stop (on plain child processes, no ROS)."""
 
 from __future__ import annotations
 
+import json
+import os
 import signal
 import socket
 import subprocess
@@ -21,6 +23,7 @@ from hrc_tool.experiment.harness import (
     master_answers,
     port_of,
     read_summary,
+    run_launch,
     session_env,
     stop_process,
 )
@@ -138,3 +141,49 @@ def test_an_existing_master_is_used_as_it_is(tmp_path: Path) -> None:
     with LiveSession(tmp_path / "unused", master="existing", base_env=base) as session:
         assert session.port == 4711 and session.env == base
     assert not (tmp_path / "unused").exists()
+
+
+FAKE_ROSLAUNCH = """#!{python}
+import json, os, signal, sys, time
+args = sys.argv[1:]
+with open(os.environ["FAKE_LOG"], "w") as f:
+    json.dump({{"args": args, "uri": os.environ["ROS_MASTER_URI"], "home": os.environ["ROS_HOME"]}}, f)
+summary = [a.split(":=", 1)[1] for a in args if a.startswith("summary_file:=")]
+if "hang:=true" in args:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    time.sleep(60)
+if summary:
+    with open(summary[0], "w") as f:
+        json.dump({{"complete": True, "total_s": 12.5}}, f)
+print("launched")
+"""
+
+
+def _fake_roslaunch(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    exe = bin_dir / "roslaunch"
+    exe.write_text(FAKE_ROSLAUNCH.format(python=sys.executable))
+    exe.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
+    monkeypatch.setenv("FAKE_LOG", str(tmp_path / "fake.json"))
+    return tmp_path / "fake.json"
+
+
+def test_run_launch_passes_the_args_port_and_summary_and_reads_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    seen = _fake_roslaunch(tmp_path, monkeypatch)
+    run = run_launch("station.launch", ["seed:=3", "timeout:=20"], tmp_path / "work", budget_s=30.0)
+    got = json.loads(seen.read_text())
+    assert got["args"] == ["-p", str(run.port), "hrc_tool", "station.launch", "seed:=3", "timeout:=20",
+                           f"summary_file:={tmp_path / 'work' / f'summary_{run.port}.json'}"]
+    assert got["uri"] == f"http://127.0.0.1:{run.port}" and got["home"] == str(tmp_path / "work" / f"ros_{run.port}")
+    assert run.ended and run.returncode == 0 and run.summary == {"complete": True, "total_s": 12.5}
+    assert run.log.read_text().strip() == "launched"
+
+
+def test_run_launch_stops_a_launch_over_its_budget(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    _fake_roslaunch(tmp_path, monkeypatch)
+    t0 = time.monotonic()
+    run = run_launch("station.launch", ["hang:=true"], tmp_path / "work", budget_s=1.0, stop_wait_s=0.5)
+    assert not run.ended and run.summary is None and run.returncode == -signal.SIGKILL
+    assert time.monotonic() - t0 < 10.0
