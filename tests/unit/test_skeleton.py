@@ -356,12 +356,13 @@ def test_every_project_error_has_one_root() -> None:
     from hrc_common.scene import SceneError
     from hrc_perception.errors import PerceptionInputError
     from hrc_tool.experiment.bag_io import BagError
+    from hrc_tool.experiment.faults import FaultConfigError
     from hrc_tool.human.session_file import SessionFileError
 
     for cls in (InputError, SceneError, ExtrinsicsError, PerceptionInputError, CalibrationError, IntrinsicsError,
-                TrackerCalibrationError, SessionFileError, BagError):
+                TrackerCalibrationError, SessionFileError, BagError, FaultConfigError):
         assert issubclass(cls, HrcError), cls
-    for cls in (SceneError, ExtrinsicsError, PerceptionInputError, BagError):
+    for cls in (SceneError, ExtrinsicsError, PerceptionInputError, BagError, FaultConfigError):
         assert not issubclass(cls, InputError), cls
 
 

@@ -7,9 +7,10 @@
     ├── SceneError (ValueError)     a scene file (hrc_common.scene)
     ├── ExtrinsicsError (ValueError)  an extrinsics file or transform (hrc_calibration.extrinsics)
     ├── PerceptionInputError (ValueError)  an image, camera matrix or camera-info file (hrc_perception)
+    ├── FaultConfigError (ValueError)  config/faults.yaml or the timeouts it reads (hrc_tool.experiment.faults)
     └── BagError                    a bag that cannot be used (hrc_tool.experiment.bag_io)
 
-SceneError, ExtrinsicsError and PerceptionInputError are not InputErrors: a node that catches InputError for a
+SceneError, ExtrinsicsError, PerceptionInputError and FaultConfigError are not InputErrors: a node that catches InputError for a
 bad message must not swallow a bad configuration file, which stops the node at start-up instead.
 
 Nodes log these verbatim and hold the robot still; scripts print them and exit with status 2.
