@@ -224,7 +224,7 @@ def scenario_stamped_bursts(dwell_s: float = 4.5, t_min: float = 2.0, burst: int
 
 
 def kill_9(node: str) -> int:
-    """SIGKILL the node's process (PID through its XML-RPC API, as scripts/crash_sessions does)."""
+    """SIGKILL the node's process (PID through its XML-RPC API, as hrc_tool/ros/crash_watcher.py does)."""
     import os
     import signal
     import xmlrpc.client

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike
 from hrc_common import validation
 from hrc_common.errors import InputError
 from hrc_common.geometry import FloatArray, quat_angle
-from hrc_tool.human.skeleton import JOINT_INDEX
+from hrc_tool.human.skeleton import JOINT_INDEX, nearest_hand
 
 REACH_STARTED, REACH_ABANDONED, TASK_STARTED, TASK_COMPLETED, WAIT_STARTED, FINISHED = (
     "reach_started", "reach_abandoned", "task_started", "task_completed", "wait_started", "finished")
@@ -181,13 +181,9 @@ def closest_hand(joints_base: ArrayLike, robot_xyz: ArrayLike = (0.0, 0.0, 0.0))
     """The hand (of a (15, 3) robot_base skeleton) closest to the robot base: the tracker's rule
     (hrc_tool.human.skeleton.select_closest_hand), here on the noise-free skeleton. None if neither is finite."""
     joints = np.asarray(joints_base, dtype=float)
-    base = np.asarray(robot_xyz, dtype=float)
-    best: FloatArray | None = None
-    for side in ("right", "left"):
-        hand = joints[JOINT_INDEX[f"{side}_hand"]]
-        if np.all(np.isfinite(hand)) and (best is None or np.linalg.norm(hand - base) < np.linalg.norm(best - base)):
-            best = hand.copy()
-    return best
+    hands = {side: joints[JOINT_INDEX[f"{side}_hand"]] for side in ("right", "left")}
+    choice = nearest_hand({side: xyz for side, xyz in hands.items() if np.all(np.isfinite(xyz))}, robot_xyz)
+    return None if choice is None else hands[choice[0]].copy()
 
 
 def _stats(d: FloatArray) -> tuple[float | None, float | None, int]:

@@ -22,6 +22,7 @@ from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, Twist
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import (
     base_frame,
+    expected,
     guarded,
     init_node,
     load_params,
@@ -72,6 +73,15 @@ STATE_PARAM = "~state"
 def log_problem(why: str) -> None:
     if why:
         report(why)
+
+
+def held_note(held: str) -> None:
+    """Algorithm I's timers held: waiting for the first belief ("no human goal belief yet") is the start-up's
+    expected state (information); a stale or mismatched belief later is a fault the user may have to act on."""
+    if held.startswith("no ") and held.endswith(" yet"):
+        expected(f"{held}: Algorithm I timers held")
+    else:
+        warn(f"{held}: Algorithm I timers held")
 
 
 def subscribe_hand(time_source: str, on_hand: Callable[[Pose], None], on_stamped: Callable[[PoseStamped], None]) -> None:
@@ -401,10 +411,10 @@ class RobotGoalNode:
             record = self.saver.schedule.after_cycle(now, out)
         self.saver.store(record)
         if out is None:
-            warn("waiting for workpieces/constraints and human/min_task_time")
+            expected("waiting for workpieces/constraints and human/min_task_time")
             return
         if out.held:
-            warn(f"{out.held}: Algorithm I timers held")
+            held_note(out.held)
         if out.freed:
             rospy.loginfo(f"{rospy.get_name()}: constraints now {out.constraints.tolist()}")
         for why in out.new_stalled:
@@ -617,10 +627,10 @@ class ToolNode:
             publish(self.pub_belief, belief_msg(belief, self.frame))
         if full:
             if out.goals is None:
-                warn("waiting for workpieces/constraints and human/min_task_time")
+                expected("waiting for workpieces/constraints and human/min_task_time")
             else:
                 if out.goals.held:
-                    warn(f"{out.goals.held}: Algorithm I timers held")
+                    held_note(out.goals.held)
                 if out.goals.freed:
                     rospy.loginfo(f"{rospy.get_name()}: constraints now {out.goals.constraints.tolist()}")
                 for why in out.goals.new_stalled:
