@@ -123,3 +123,67 @@ def test_events_before_the_task_definition_are_kept() -> None:
     core.step(0.0, BaselineInputs(task_done=[0], goal_done=[2]))
     out = core.step(0.1, BaselineInputs(constraints=TABLE1, goal_poses=GOALS, ee_pose=HOME))
     assert out.done.tolist() == [False, False, True, False] and out.target_wp == 0 and out.violations == 0
+
+
+# --- the paper's Algorithm 2 (config/baseline_paper.yaml): scene order, a free WP at once ---------------
+
+ROW6 = (1, 3, 2, 2, 1, 3)   # robot, free, human, human, robot, free
+
+
+def paper() -> BaselineParams:
+    return BaselineParams.from_config(yaml.safe_load((CONFIG / "baseline_paper.yaml").read_text())["baseline"])
+
+
+def test_scene_sequence_is_the_wp_numbers_whatever_the_constraints() -> None:
+    assert fixed_order(TABLE1, sequence="scene") == (0, 1, 2, 3)
+    assert fixed_order(ROW6, sequence="scene") == (0, 1, 2, 3, 4, 5)
+    assert fixed_order(ROW6) == (2, 3, 0, 1, 4, 5)             # the planned variant, for contrast
+    assert fixed_order(ROW6, (5, 4, 3, 2, 1, 0), "scene") == (5, 4, 3, 2, 1, 0)   # an explicit order wins
+    with pytest.raises(ValueError, match="sequence must be one of"):
+        BaselineParams(sequence="random")
+    p = paper()
+    assert (p.sequence, p.free_wp_rule) == ("scene", "immediate")
+
+
+def test_paper_baseline_on_table1_waits_at_wp1_then_goes_on_in_wp_order() -> None:
+    """A hand-made timeline: the human does WP 2 (free) first, then WP 1; the robot waits at WP 1 (robot
+    constraint) through both, then photographs 1, 2 (already free to go), 3 (goes first), 4 after its announcement."""
+    core = started(paper())
+    out = core.step(0.01, BaselineInputs(ee_pose=HOME))
+    assert (out.next_wp, out.target_wp, out.possible) == (0, -1, ()) and not np.any(out.twist)
+    assert out.reason == "waiting for the announced completion of the human task on WP 0"
+    out = core.step(14.0, BaselineInputs(task_done=[1], ee_pose=HOME))   # the free WP's announcement changes nothing
+    assert (out.next_wp, out.target_wp) == (0, -1)
+    out = core.step(33.0, BaselineInputs(task_done=[0], ee_pose=HOME))
+    assert (out.next_wp, out.target_wp, out.possible) == (0, 0, (0,)) and np.linalg.norm(out.twist[:3]) > 0.19
+    out = core.step(36.0, BaselineInputs(goal_done=[0], ee_pose=HOME))
+    assert (out.next_wp, out.target_wp) == (1, 1)
+    out = core.step(39.0, BaselineInputs(goal_done=[1], ee_pose=HOME))
+    assert (out.next_wp, out.target_wp) == (2, 2)                      # human constraint: the robot goes first
+    out = core.step(42.0, BaselineInputs(goal_done=[2], ee_pose=HOME))
+    assert (out.next_wp, out.target_wp) == (3, -1) and "WP 3" in out.reason   # robot constraint: waits
+    out = core.step(60.0, BaselineInputs(task_done=[3], ee_pose=HOME))
+    assert out.target_wp == 3
+    out = core.step(63.0, BaselineInputs(goal_done=[3], task_done=[2], ee_pose=HOME))
+    assert out.all_done and out.violations == 0
+
+
+def test_paper_baseline_goes_to_a_free_wp_at_once_while_the_human_works_on_it() -> None:
+    """Row6-like codes reordered so that a free WP comes first: the robot goes to it at once, with no
+    announcement (the participant gives way); the planned variant with after_human waits instead."""
+    codes = (3, 1, 2)
+    goals = GOALS[:3]
+    core = BaselineCore(paper())
+    out = core.step(0.0, BaselineInputs(goal_poses=goals, constraints=codes, ee_pose=HOME))
+    assert (out.next_wp, out.target_wp, out.possible, out.reason) == (0, 0, (0,), "")
+    core = BaselineCore(BaselineParams(sequence="scene"))            # after_human on the same free WP
+    out = core.step(0.0, BaselineInputs(goal_poses=goals, constraints=codes, ee_pose=HOME))
+    assert (out.next_wp, out.target_wp, out.possible) == (0, -1, ())
+
+
+def test_paper_baseline_moves_as_the_paper_profile() -> None:
+    base = yaml.safe_load((CONFIG / "baseline_paper.yaml").read_text())["baseline"]
+    tool = yaml.safe_load((CONFIG / "tool_paper.yaml").read_text())["robot_twist"]
+    for key in ("translation_switch_m", "rotation_switch_rad", "translation_cost", "rotation_cost", "cruise_linear_mps",
+                "cruise_angular_radps", "max_linear_mps", "max_angular_radps", "ee_pose_timeout_s", "rate_hz"):
+        assert base[key] == pytest.approx(tool[key]), key

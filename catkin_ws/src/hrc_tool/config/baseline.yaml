@@ -3,7 +3,9 @@
 # move the arm with the same gains and limits (tests/unit/test_baseline.py checks they agree).
 baseline:
   rate_hz: 100.0                   # Hz, minimum output rate (also publishes on each EE pose)
-  order: []                        # fixed WP sequence, scene indices; [] = human-constraint WPs first, then scene order
+  order: []                        # fixed WP sequence, scene indices; [] = by sequence
+  sequence: planned                # planned: human-constraint WPs first, then scene order | scene: scene order
+                                   # (the paper's Algorithm 2: config/baseline_paper.yaml)
   free_wp_rule: after_human        # after_human: a free WP waits for the announced completion of its human task
                                    # (no simultaneous work without tracking) | immediate: at once (only the
                                    # participant gives way, and only to a robot already on the WP)

@@ -2,9 +2,10 @@
 sequence of tasks that considers task precedence constraint (hence, takes into account the human goal
 completion)". ``BaselineCore.step(now, inputs) -> BaselineOut``, ROS-free, one call per cycle.
 
-* The sequence is fixed before the trial from the task definition alone: ``order`` if given, else every
-  human-constraint WP first (the human waits for those robot tasks), then the others in scene order
-  (``fixed_order``).
+* The sequence is fixed before the trial from the task definition alone (``fixed_order``): ``order`` if
+  given, else by ``sequence``: ``scene`` = the WPs in scene order (the paper's WP numbers, Table 1: "a fixed
+  sequence of tasks"), or ``planned`` = every human-constraint WP first (the human waits for those robot
+  tasks), then the others in scene order (a smarter baseline than the paper describes; kept as a variant).
 * The only knowledge of the human is the announced completion of each human task (``/human/task_done``,
   the operator's word in the paper). The robot's next task is *blocked* until the human task it must
   follow is announced: on a robot-constraint WP always (the TPC); on a free WP too with the default
@@ -42,6 +43,11 @@ from hrc_common.stamped import Stamped
 GoalPoses = list[tuple[FloatArray, FloatArray]]
 
 
+class SequenceRule(StrEnum):
+    SCENE = "scene"       # the WPs in scene order (the paper's WP numbers)
+    PLANNED = "planned"   # human-constraint WPs first, then the rest in scene order (default)
+
+
 class FreeWpRule(StrEnum):
     AFTER_HUMAN = "after_human"   # a free WP waits for the announced completion of its human task (default)
     IMMEDIATE = "immediate"       # a free WP is done at once; only the participant avoids simultaneous work
@@ -49,7 +55,8 @@ class FreeWpRule(StrEnum):
 
 @dataclass(frozen=True)
 class BaselineParams:
-    order: tuple[int, ...] = ()              # fixed WP sequence (scene indices); () = fixed_order(constraints)
+    order: tuple[int, ...] = ()              # fixed WP sequence (scene indices); () = by ``sequence``
+    sequence: str = SequenceRule.PLANNED
     free_wp_rule: str = FreeWpRule.AFTER_HUMAN
     ee_pose_timeout_s: float = 0.2           # s, an older EE pose -> zero twist (as the tool's robot_twist)
     # The tool's robot_twist values (config/tool.yaml), so that both algorithms move the arm alike.
@@ -67,6 +74,9 @@ class BaselineParams:
         if self.free_wp_rule not in tuple(FreeWpRule):
             raise ValueError(f"free_wp_rule must be one of {[str(r) for r in FreeWpRule]}, got {self.free_wp_rule!r}")
         object.__setattr__(self, "free_wp_rule", FreeWpRule(self.free_wp_rule))
+        if self.sequence not in tuple(SequenceRule):
+            raise ValueError(f"sequence must be one of {[str(r) for r in SequenceRule]}, got {self.sequence!r}")
+        object.__setattr__(self, "sequence", SequenceRule(self.sequence))
         for name in ("ee_pose_timeout_s", "translation_switch_m", "rotation_switch_rad", "translation_cost", "rotation_cost",
                      "cruise_linear_mps", "cruise_angular_radps", "max_linear_mps", "max_angular_radps"):
             value = getattr(self, name)
@@ -84,15 +94,18 @@ class BaselineParams:
         return cls(**values)
 
 
-def fixed_order(constraints: ArrayLike, order: Sequence[int] = ()) -> tuple[int, ...]:
-    """The robot's task sequence: ``order`` (checked to be a permutation of the WPs), else every
-    human-constraint WP first (the human's task there waits for the robot's), then the rest in scene order."""
+def fixed_order(constraints: ArrayLike, order: Sequence[int] = (), sequence: str = SequenceRule.PLANNED) -> tuple[int, ...]:
+    """The robot's task sequence: ``order`` (checked to be a permutation of the WPs), else by ``sequence``:
+    ``scene`` = scene order; ``planned`` = every human-constraint WP first (the human's task there waits for the
+    robot's), then the rest in scene order."""
     codes = validation.constraints(constraints)
     n = int(codes.size)
     if order:
         if sorted(int(j) for j in order) != list(range(n)):
             raise InputError(f"baseline order {list(order)} is not a permutation of the {n} WPs 0..{n - 1}")
         return tuple(int(j) for j in order)
+    if SequenceRule(sequence) == SequenceRule.SCENE:
+        return tuple(range(n))
     first = [j for j in range(n) if codes[j] == validation.HUMAN_CONSTRAINT]
     return tuple(first + [j for j in range(n) if j not in first])
 
@@ -156,7 +169,7 @@ class BaselineCore:
     def _configure(self, codes: ArrayLike, errors: list[str]) -> None:
         try:
             new = validation.constraints(codes)
-            order = fixed_order(new, self.params.order)
+            order = fixed_order(new, self.params.order, self.params.sequence)
         except InputError as exc:
             errors.append(f"ignoring workpieces/constraints: {exc}")
             return
