@@ -28,16 +28,43 @@ def test_every_participant_does_each_algorithm_once_in_an_order_drawn_from_the_s
     specs = study.plan(range(40), seed=5)
     for k in range(40):
         mine = [s for s in specs if s.participant == k]
-        assert sorted(s.arm for s in mine) == ["alg1", "alg2", "paper"]
-        assert [s.position for s in mine] == [1, 2, 3]
-        assert mine[-1].arm == "paper" and {mine[0].arm, mine[1].arm} == {"alg1", "alg2"}
+        assert sorted(s.arm for s in mine) == ["alg1", "alg2"] and [s.position for s in mine] == [1, 2]
         assert all(s.order == tuple(m.arm for m in mine) for s in mine)
     firsts = [s.arm for s in specs if s.position == 1]
     assert 10 <= firsts.count("alg1") <= 30            # a fair coin, not a fixed order
     assert study.plan(range(40), seed=5) == specs       # seeded
     assert study.plan(range(40), seed=6) != specs
     # A participant's order does not depend on how many others run.
-    assert [s for s in study.plan(range(3), seed=5, arms=["alg1", "alg2", "paper"])] == [s for s in specs if s.participant < 3]
+    assert study.plan(range(3), seed=5) == [s for s in specs if s.participant < 3]
+
+
+def test_each_pair_draws_its_own_order_and_the_variants_come_after() -> None:
+    arms = ["alg1", "alg2", "paper", "alg2_paper", "alg2_scene_immediate"]
+    specs = study.plan(range(40), seed=5, arms=arms)
+    ours = {s.participant: s.order[:2] for s in study.plan(range(40), seed=5)}
+    paper_first = []
+    for k in range(40):
+        order = next(s.order for s in specs if s.participant == k)
+        assert order[:2] == ours[k]                     # the ours pair as drawn alone
+        assert set(order[2:4]) == {"paper", "alg2_paper"} and order[4] == "alg2_scene_immediate"
+        paper_first.append(order[2] == "paper")
+    assert 10 <= sum(paper_first) <= 30
+    # Not the ours pair's coin again: the two pairs' orders differ for some participants.
+    assert any(pf != (ours[k][0] == "alg1") for k, pf in enumerate(paper_first))
+
+
+def test_arms_take_their_baseline_file_and_overrides() -> None:
+    config = study.StudyConfig(CONFIG)
+    cond = study.Condition()
+    assert (config.baseline_params(cond, "alg2").sequence, config.baseline_params(cond, "alg2").free_wp_rule) == \
+        ("planned", "after_human")
+    assert (config.baseline_params(cond, "alg2_paper").sequence, config.baseline_params(cond, "alg2_paper").free_wp_rule) == \
+        ("scene", "immediate")
+    assert config.baseline_params(cond, "alg2_scene_after_human").sequence == "scene"
+    assert config.baseline_params(cond, "alg2_planned_immediate").free_wp_rule == "immediate"
+    # The paper's station: no safety layer, the 30 s robot task (the authors' mover: three 10 s pauses per WP).
+    assert study.PAPER_STATION.ssm is False and study.PAPER_STATION.photo_hold_s == 30.0
+    assert config.safety_params(study.PAPER_STATION) is None
 
 
 def test_records_are_written_whole_and_a_rerun_skips_only_finished_trials(tmp_path: Path) -> None:
@@ -85,7 +112,7 @@ def test_the_safety_layer_is_a_sweep_factor_off_and_on() -> None:
 def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_report_run(tmp_path: Path) -> None:
     out = tmp_path / "study"
     cmd = [sys.executable, str(REPO / "scripts/run_experiment"), "--out", str(out), "--participants", "2",
-           "--arms", "alg1", "alg2", "--camera-hz", "0", "--max-s", "200", "--jobs", "2"]
+           "--arms", "alg1", "alg2", "--camera-hz", "0", "--max-s", "200", "--jobs", "2", "--no-extras"]
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert first.returncode == 0, first.stdout + first.stderr

@@ -3,13 +3,21 @@ records kept on disk, and the statistics over them. ROS-free; ``study_live`` run
 ROS graph, ``scripts/run_experiment`` drives both and ``scripts/study_report`` writes the report.
 
 **Design.** Participant k (k = 0 .. n-1) is the simulated participant of seed k on its own randomised WP
-layout (``load_station_scene(scene, k)``); both of its trials use that one layout, as both of a person's trials
+layout (``load_station_scene(scene, k)``); all its trials use that one layout, as both of a person's trials
 used one station setup in the paper, so that the paired difference is the algorithm's and not the layout's.
-Each participant does the task once with Algorithm 1 (the tool, default profile, ``arm`` "alg1") and once with
-Algorithm 2 (the baseline, "alg2"), in an order drawn from the study seed (a fair coin per participant, as
-the paper's random choice of the first algorithm); the paper profile ("paper", Algorithm 1 with
-``config/tool_paper.yaml``) runs third, as an arm reported beside the two. The simulated participant does not
-learn or tire, so the order cannot change a measure (the records keep it, and the runner runs the trials of a
+The study is two pairs (``PAIRS``), each run as the paper's experiment: every participant does the task once
+with each algorithm of the pair, in an order drawn from the study seed (a fair coin per participant and pair,
+as the paper's random choice of the first algorithm).
+
+* **ours**: Algorithm 1 = the tool with the default profile (``alg1``) against Algorithm 2 = the baseline of
+  ``config/baseline.yaml`` (``alg2``), on our station (``Condition()``: the safety layer on, 1 s photo).
+* **paper**: the tool with the paper profile (``paper``, ``config/tool_paper.yaml``) against the paper's
+  Algorithm 2 (``alg2_paper``, ``config/baseline_paper.yaml``: scene order, a free WP at once), on the paper's
+  station (``PAPER_STATION``: no safety layer, the paper robot's task length).
+
+Further baseline arms (``ALG2_VARIANTS``: the sequence and free-WP rules crossed) run beside ``alg2`` on our
+station, to pick the best Algorithm 2 for our pair by measurement. The simulated participant does not learn or
+tire, so the order cannot change a measure (the records keep it, and the runner runs the trials of a
 participant in it); it is drawn because the protocol draws it.
 
 **Conditions** (``Condition``): the world-camera rate of the lockstep path (``camera_hz``; 0 = the scene's
@@ -63,14 +71,27 @@ class Arm:
     algorithm: int   # 1 the tool, 2 the baseline
     profile: str     # tool profile: default | paper ("-" for the baseline)
     label: str
+    baseline: str = "baseline"                         # the baseline's config/<name>.yaml (algorithm 2)
+    overrides: tuple[tuple[str, str], ...] = ()        # baseline keys set over that file (the variants)
 
 
 ARMS: dict[str, Arm] = {
     "alg1": Arm("alg1", 1, "default", "Algorithm 1 (tool, default profile)"),
-    "alg2": Arm("alg2", 2, "-", "Algorithm 2 (fixed-order baseline)"),
+    "alg2": Arm("alg2", 2, "-", "Algorithm 2 (planned order, free WP after the human)"),
     "paper": Arm("paper", 1, "paper", "Algorithm 1, paper profile"),
+    "alg2_paper": Arm("alg2_paper", 2, "-", "the paper's Algorithm 2 (scene order, free WP at once)", "baseline_paper"),
+    "alg2_planned_immediate": Arm("alg2_planned_immediate", 2, "-", "Algorithm 2 variant: planned order, free WP at once",
+                                  overrides=(("free_wp_rule", "immediate"),)),
+    "alg2_scene_after_human": Arm("alg2_scene_after_human", 2, "-", "Algorithm 2 variant: scene order, free WP after the human",
+                                  overrides=(("sequence", "scene"),)),
+    "alg2_scene_immediate": Arm("alg2_scene_immediate", 2, "-", "Algorithm 2 variant: scene order, free WP at once",
+                                overrides=(("sequence", "scene"), ("free_wp_rule", "immediate"))),
 }
-PAIRED_ARMS = ("alg1", "alg2")   # the paper's comparison, in random order per participant
+# The two pairs of the study, each (Algorithm 1, Algorithm 2); the first arm of each is the one the paper
+# calls Algorithm 1. A pair's order per participant is drawn from its own stream of the study seed.
+PAIRS: dict[str, tuple[str, str]] = {"ours": ("alg1", "alg2"), "paper": ("paper", "alg2_paper")}
+PAIRED_ARMS = PAIRS["ours"]
+ALG2_VARIANTS = ("alg2", "alg2_planned_immediate", "alg2_scene_after_human", "alg2_scene_immediate")
 
 SWEEP_KEYS = ("photo_hold_s", "task_time_scale", "robot_speed_scale", "ssm")   # ssm: 0 = off, 1 = on
 DISTANCE_BIN_M = 0.02   # m, bins of the per-sample hand-EE distance histogram kept per trial
@@ -106,6 +127,19 @@ class Condition:
         return dataclasses.replace(self, **{key: float(value)})  # type: ignore[arg-type]  # key: a float field
 
 
+# The paper's station (Section 5; where it is silent, the authors' code). No speed and separation monitor: the
+# paper's robot had the stop rule only. The robot's task on a WP: the paper gives no duration ("take WP photo",
+# Table 1); the authors' fixed-sequence mover (itia_kinova/src/move_like_pomdp.cpp) makes three moves per object
+# (above it, down 0.31 m, up again) and sleeps 10 s after each, so their robot spent three 10 s pauses on every
+# WP: the hold is 30 s (assumed: that the pauses were the robot's work on the WP; swept, PAPER_HOLD_SWEEP_S).
+# Speeds and the planned-move switch (0.03 m) are the paper profile's and config/baseline_paper.yaml's; the human
+# task times are the scene's (the paper gives none; the authors' pomdp_tsr_with_constraint.cpp assumes a human
+# task done after 12 s, the T_min of wp1 and wp4 here).
+PAPER_PHOTO_HOLD_S = 30.0
+PAPER_HOLD_SWEEP_S = (1.0, 10.0)        # s, the other robot task lengths the report runs the paper pair at
+PAPER_STATION = Condition(photo_hold_s=PAPER_PHOTO_HOLD_S, ssm=False)
+
+
 @dataclass(frozen=True)
 class TrialSpec:
     participant: int       # participant number = participant seed = layout seed
@@ -127,26 +161,31 @@ class TrialSpec:
 
 
 def participant_orders(participants: Sequence[int], seed: int, arms: Sequence[str]) -> dict[int, tuple[str, ...]]:
-    """Per participant, the order of its trials: alg1 and alg2 by a fair coin from ``seed`` (drawn for every
-    participant number up to the largest, so a participant's order does not depend on which others run),
-    then any further arm (the paper profile)."""
+    """Per participant, the order of its trials: each pair of ``PAIRS`` present in ``arms`` by a fair coin
+    (pair "ours" from ``seed``, pair "paper" from (``seed``, 1); drawn for every participant number up to the
+    largest, so a participant's order does not depend on which others run), pair by pair, then any further
+    arm in ``arms``' order (the Algorithm 2 variants)."""
     for a in arms:
         if a not in ARMS:
             raise ValueError(f"unknown arm {a!r}; known are {sorted(ARMS)}")
     if not participants:
         return {}
-    rng = np.random.default_rng(seed)
-    coins = rng.random(max(participants) + 1) < 0.5
+    n = max(participants) + 1
+    coins = {name: np.random.default_rng(seed if i == 0 else (seed, i)).random(n) < 0.5 for i, name in enumerate(PAIRS)}
+    paired = {a for pair in PAIRS.values() for a in pair}
     out = {}
     for k in participants:
-        pair = [a for a in PAIRED_ARMS if a in arms]
-        if coins[k]:
-            pair.reverse()
-        out[k] = (*pair, *[a for a in arms if a not in PAIRED_ARMS])
+        order: list[str] = []
+        for name, pair in PAIRS.items():
+            mine = [a for a in pair if a in arms]
+            if coins[name][k]:
+                mine.reverse()
+            order += mine
+        out[k] = (*order, *[a for a in arms if a not in paired])
     return out
 
 
-def plan(participants: Sequence[int], seed: int, arms: Sequence[str] = ("alg1", "alg2", "paper")) -> list[TrialSpec]:
+def plan(participants: Sequence[int], seed: int, arms: Sequence[str] = PAIRS["ours"]) -> list[TrialSpec]:
     """Every trial of the study, participant by participant, each participant's in its drawn order."""
     orders = participant_orders(participants, seed, arms)
     return [TrialSpec(k, arm, i + 1, order) for k, order in orders.items() for i, arm in enumerate(order)]
@@ -191,8 +230,11 @@ class StudyConfig:
         doc: dict[str, Any] = yaml.safe_load((self.config_dir / name).read_text())
         return doc
 
-    def baseline_config(self) -> dict[str, Any]:
-        doc: dict[str, Any] = yaml.safe_load((self.config_dir / "baseline.yaml").read_text())["baseline"]
+    def baseline_config(self, arm: str = "alg2") -> dict[str, Any]:
+        """The baseline block of the arm's config file, with the arm's overrides."""
+        a = ARMS[arm]
+        doc: dict[str, Any] = yaml.safe_load((self.config_dir / f"{a.baseline}.yaml").read_text())["baseline"]
+        doc.update(dict(a.overrides))
         return doc
 
     def tool_params(self, profile: str, cond: Condition) -> ToolParams:
@@ -201,8 +243,8 @@ class StudyConfig:
             cfg["robot_twist"] = _scaled_speeds(cfg.get("robot_twist") or {}, cond.robot_speed_scale)
         return ToolParams.from_config(cfg)
 
-    def baseline_params(self, cond: Condition) -> BaselineParams:
-        return BaselineParams.from_config(_scaled_speeds(self.baseline_config(), cond.robot_speed_scale))
+    def baseline_params(self, cond: Condition, arm: str = "alg2") -> BaselineParams:
+        return BaselineParams.from_config(_scaled_speeds(self.baseline_config(arm), cond.robot_speed_scale))
 
     def safety_params(self, cond: Condition) -> SsmParams | None:
         """config/safety.yaml's monitor with ``cond.ssm``; None without it (the station without a safety node)."""
@@ -247,7 +289,7 @@ def run_lockstep_trial(spec: TrialSpec, cond: Condition, config: StudyConfig, ma
     r = run_station_lockstep(
         scene, spec.participant, config.T_base_tracker(), algorithm=spec.algorithm,
         tool=config.tool_params(spec.profile, cond) if spec.algorithm == 1 else None,
-        baseline=config.baseline_params(cond) if spec.algorithm == 2 else None,
+        baseline=config.baseline_params(cond, spec.arm) if spec.algorithm == 2 else None,
         measure_params=MeasureParams(photo_hold_s=cond.photo_hold_s), max_duration_s=max_duration_s,
         camera=camera, nominal_scene=nominal, cache_dir=cache_dir, progress=progress,
         safety=config.safety_params(cond))

@@ -24,10 +24,22 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from hrc_tool.experiment.stats import PAPER, STUDY_MEASURES, MeasureStats, paper_table  # noqa: E402
-from hrc_tool.experiment.study import ARMS, SWEEP_KEYS, Comparison, compare_arms, load_trials  # noqa: E402
+from hrc_common import validation  # noqa: E402
+from hrc_common.scene import load_scene  # noqa: E402
+from hrc_tool.experiment.stats import PAPER, PAPER_N_PER_GROUP, STUDY_MEASURES, MeasureStats, paper_table  # noqa: E402
+from hrc_tool.experiment.study import (  # noqa: E402
+    ALG2_VARIANTS,
+    ARMS,
+    PAIRS,
+    SWEEP_KEYS,
+    Comparison,
+    compare_arms,
+    load_trials,
+)
 
-ARM_COLOURS = {"alg1": "#1f77b4", "alg2": "#ff7f0e", "paper": "#7f7f7f"}
+CONFIG = Path(__file__).resolve().parents[3] / "config"   # the package's config/ (the scene's constraint codes)
+ARM_COLOURS = {"alg1": "#1f77b4", "alg2": "#ff7f0e", "paper": "#2ca02c", "alg2_paper": "#d62728",
+               "alg2_planned_immediate": "#9467bd", "alg2_scene_after_human": "#8c564b", "alg2_scene_immediate": "#e377c2"}
 KEY_MEASURES = (("total_s", "total time", "s", 1), ("robot_idle_pct", "robot idle", "%", 1),
                 ("human_idle_pct", "human idle", "%", 1), ("hand_ee_true_mean_m", "hand-EE average (true)", "m", 3),
                 ("hand_ee_true_min_m", "hand-EE minimum (true)", "m", 3))
@@ -41,10 +53,12 @@ class StudyResults:
     sweeps: dict[str, dict[float, list[dict[str, Any]]]] = field(default_factory=dict)
     camera: dict[float, list[dict[str, Any]]] = field(default_factory=dict)
     runs: list[dict[str, Any]] = field(default_factory=list)
+    paper: StudyResults | None = None   # the paper pair on the paper's station (root/paper/), with its own sweeps
 
 
 def load_study(root: Path) -> StudyResults:
-    """The main study under ``root`` and, if there, its sweeps (sweep/KEY=VALUE/) and camera check (camera/hz=R/)."""
+    """The main study under ``root`` and, if there, its sweeps (sweep/KEY=VALUE/), camera check (camera/hz=R/) and
+    the paper pair (paper/, loaded the same way)."""
     manifest = json.loads((root / "study.json").read_text()) if (root / "study.json").exists() else {}
     res = StudyResults(root, manifest, load_trials(root) if (root / "trials").exists() else [])
     for d in sorted((root / "sweep").glob("*=*")) if (root / "sweep").exists() else []:
@@ -55,6 +69,8 @@ def load_study(root: Path) -> StudyResults:
         res.camera[float(d.name.partition("=")[2])] = load_trials(d)
     if (root / "runs.jsonl").exists():
         res.runs = [json.loads(line) for line in (root / "runs.jsonl").read_text().splitlines() if line.strip()]
+    if (root / "paper" / "study.json").exists():
+        res.paper = load_study(root / "paper")
     return res
 
 
@@ -186,12 +202,13 @@ def distance_figure(by_arm: Mapping[str, Sequence[Mapping[str, Any]]], path: Pat
     plt.close(fig)
 
 
-def sweep_figure(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]], path: Path) -> None:
+def sweep_figure(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]], path: Path,
+                 pair: tuple[str, str] = PAIRS["ours"]) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
     values = sorted(points)
     for ax, (k, lab) in zip(axes, (("robot_idle_pct", "robot idle (%)"), ("human_idle_pct", "human idle (%)"),
                                    ("total_s", "total time (s)")), strict=True):
-        for arm in ("alg1", "alg2"):
+        for arm in pair:
             mean, sd = [], []
             for v in values:
                 x = np.array([_m(d, k) for d in points[v] if d["arm"] == arm and d["completed"]])
@@ -234,15 +251,15 @@ def per_trial_table(trials: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(rows)
 
 
-def sweep_table(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]]) -> str:
+def sweep_table(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]], pair: tuple[str, str] = PAIRS["ours"]) -> str:
     rows = [f"| {key} | pairs | robot idle Alg. 1 / Alg. 2 (%) | Alg. 1 − Alg. 2 | F(1, 2n−2), p | paired t p | d_z | "
             "human idle Alg. 1 / Alg. 2 (%) | F, p | total Alg. 1 / Alg. 2 (s) | robot busy Alg. 2 (s) vs human busy (s) | "
             "violations / same-WP |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for v in sorted(points):
         docs = points[v]
-        c = compare_arms(docs)
+        c = compare_arms(docs, *pair)
         r, h, t = (c.stats.get(k) for k in ("robot_idle_pct", "human_idle_pct", "total_s"))
-        alg2 = [d for d in docs if d["arm"] == "alg2" and d["completed"]]
+        alg2 = [d for d in docs if d["arm"] == pair[1] and d["completed"]]
         robot_busy = [_m(d, "total_s") - _m(d, "robot_idle_s") for d in alg2]
         human_busy = [_m(d, "total_s") - _m(d, "human_idle_s") for d in alg2]
         viol = int(sum(_m(d, "precedence_violations") for d in docs))
@@ -257,14 +274,14 @@ def sweep_table(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]]) -
     return "\n".join(rows)
 
 
-def sweep_reading(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]]) -> str:
+def sweep_reading(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]], pair: tuple[str, str] = PAIRS["ours"]) -> str:
     """What the sweep shows, from its numbers: the first value at which the robot's work (Alg. 2) reaches half
     the human's, and the sign of the robot-idle difference there and at the largest value."""
     rows = []
     for v in sorted(points):
-        c = compare_arms(points[v])
+        c = compare_arms(points[v], *pair)
         r, h, t = (c.stats.get(k) for k in ("robot_idle_pct", "human_idle_pct", "total_s"))
-        alg2 = [d for d in points[v] if d["arm"] == "alg2" and d["completed"]]
+        alg2 = [d for d in points[v] if d["arm"] == pair[1] and d["completed"]]
         if r is None or h is None or t is None or not alg2:
             continue
         share = np.mean([(_m(d, "total_s") - _m(d, "robot_idle_s")) / (_m(d, "total_s") - _m(d, "human_idle_s")) for d in alg2])
@@ -281,16 +298,10 @@ def sweep_reading(key: str, points: Mapping[float, Sequence[Mapping[str, Any]]])
     text += (f"Paired p < 0.05 with Algorithm 1 idling less at: {', '.join(better) or 'none'}; idling more at: "
              f"{', '.join(worse) or 'none'}. ")
     if not better:
-        text += ("So making the robot's work comparable to the human's does **not** bring out the paper's −40 % here. ")
+        text += ("So at none of these values does the robot-idle difference reach significance. ")
     if t.mean_1 > t.mean_2 and h.mean_1 > h.mean_2:
         text += (f"At {v:g} the trials are longer with Algorithm 1 ({t.mean_1:.1f} against {t.mean_2:.1f} s) and the human "
-                 f"idles more ({h.mean_1:.1f} against {h.mean_2:.1f} %): the tool sends the robot to the free and "
-                 f"human-constraint WPs as soon as they are possible, the simulated participant then waits for (or gives "
-                 f"way to) a robot holding still over the WP it wants next, and robot idle is a share of that longer trial. ")
-    text += ("Algorithm 2 as built here (human-constraint WPs first, a free WP only after the human's announced "
-             "completion; docs/design.md, \"Algorithm 2\") never makes the human wait on a free WP. The paper does not say which fixed order or which rule on free WPs its "
-             "Algorithm 2 used; a baseline that visits the WPs in scene order and waits at each would idle more - not "
-             "measured here.")
+                 f"idles more ({h.mean_1:.1f} against {h.mean_2:.1f} %). ")
     return text
 
 
@@ -372,6 +383,188 @@ def live_section(live: StudyResults, main: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(rows)
 
 
+# --- where the idle time goes ------------------------------------------------------------------------------
+
+CODE_NAMES = {int(validation.ROBOT_CONSTRAINT): "robot constraint", int(validation.HUMAN_CONSTRAINT): "human constraint",
+              int(validation.FREE_CONSTRAINT): "free"}
+
+
+def scene_codes(scene_name: str) -> tuple[int, ...]:
+    return tuple(int(c) for c in load_scene(CONFIG / f"scenes/{scene_name}.yaml").constraints())
+
+
+def idle_causes(doc: Mapping[str, Any], codes: Sequence[int]) -> tuple[dict[str, float], dict[str, float]]:
+    """Seconds of robot idle and of human idle in one trial, by cause, from its intervals and per-WP records.
+
+    Robot: each idle gap is charged to the WP whose robot task follows it (what the robot was about to do). On a
+    robot-constraint WP the gap is split at the human's completion there: before it the robot waits for the
+    human's task (Algorithm I's timer has not run out, or Algorithm 2 has no announcement yet), after it the
+    completion is not yet acted on (the tool's T_min timer or its stop rule; for Algorithm 2 only the step's
+    delay). Time after the robot's last task, the human still working, is "done, the human still works".
+    Human: not started (reaction after the go), waiting for the robot and giving way (each charged to the WP the
+    human works on next), done while the robot still works."""
+    s = doc["summary"]
+    ivs = s["intervals"]
+    wps = s["workpieces"]
+    robot: dict[str, float] = {}
+    human: dict[str, float] = {}
+
+    def add(into: dict[str, float], key: str, v: float) -> None:
+        if v > 0:
+            into[key] = into.get(key, 0.0) + v
+
+    tasks = sorted((iv for iv in ivs if iv["agent"] == "robot" and iv["kind"] == "task"), key=lambda iv: iv["start_s"])
+    htasks = sorted((iv for iv in ivs if iv["agent"] == "human" and iv["kind"] == "task"), key=lambda iv: iv["start_s"])
+    for iv in ivs:
+        a, b = iv["start_s"], iv["end_s"]
+        if iv["agent"] == "robot" and iv["kind"] == "idle":
+            nxt = next((t for t in tasks if t["start_s"] >= b - 1e-6), None)
+            if nxt is None:
+                add(robot, "before no task (timed out)", b - a)
+                continue
+            j = nxt["wp"]
+            name = f"wp{j + 1}"
+            if codes[j] == validation.ROBOT_CONSTRAINT:
+                he = wps[j]["human_end_s"]
+                cut = b if he is None else min(max(he, a), b)
+                add(robot, f"{name} (robot constraint): the human's task there not done", cut - a)
+                add(robot, f"{name} (robot constraint): after the human's completion there", b - cut)
+            else:
+                add(robot, f"{name} ({CODE_NAMES[int(codes[j])]})", b - a)
+        elif iv["agent"] == "robot" and iv["kind"] == "finished_early":
+            add(robot, "done, the human still works", b - a)
+        elif iv["agent"] == "human" and iv["kind"] in ("wait", "gave_way"):
+            nxt = next((t for t in htasks if t["start_s"] >= b - 1e-6), None)
+            then = "" if nxt is None else f" (then wp{nxt['wp'] + 1}, {CODE_NAMES[int(codes[nxt['wp']])]})"
+            add(human, ("waits for the robot" if iv["kind"] == "wait" else "gives way to the robot") + then, b - a)
+        elif iv["agent"] == "human" and iv["kind"] == "not_started":
+            add(human, "not started (reaction after the go)", b - a)
+        elif iv["agent"] == "human" and iv["kind"] == "finished_early":
+            add(human, "done, the robot still works", b - a)
+    return robot, human
+
+
+def _cause_order(key: str) -> tuple[int, str]:
+    head = key.split(" ")[0]
+    return (int(head[2:]) if head.startswith("wp") and head[2:].isdigit() else 99, key)
+
+
+def breakdown(docs_1: Sequence[Mapping[str, Any]], docs_2: Sequence[Mapping[str, Any]], codes: Sequence[int],
+              agent: int) -> list[tuple[str, float, float]]:
+    """(cause, mean s per trial with arm 1, with arm 2) of robot (agent 0) or human (agent 1) idle, sorted."""
+    sums: list[dict[str, float]] = [{}, {}]
+    for i, docs in enumerate((docs_1, docs_2)):
+        for d in docs:
+            for k, v in idle_causes(d, codes)[agent].items():
+                sums[i][k] = sums[i].get(k, 0.0) + v
+    keys = sorted(set(sums[0]) | set(sums[1]), key=_cause_order)
+    n1, n2 = max(len(docs_1), 1), max(len(docs_2), 1)
+    return [(k, sums[0].get(k, 0.0) / n1, sums[1].get(k, 0.0) / n2) for k in keys]
+
+
+def breakdown_table(rows: Sequence[tuple[str, float, float]], arms: tuple[str, str], what: str) -> str:
+    out = [f"| {what} idle: cause (WP it precedes) | {arms[0]} s per trial | {arms[1]} s per trial | {arms[0]} − {arms[1]} s |",
+           "|---|---|---|---|"]
+    for k, a, b in rows:
+        out.append(f"| {k} | {a:.1f} | {b:.1f} | {a - b:+.1f} |")
+    ta, tb = sum(r[1] for r in rows), sum(r[2] for r in rows)
+    out.append(f"| **total {what} idle** | **{ta:.1f}** | **{tb:.1f}** | **{ta - tb:+.1f}** |")
+    return "\n".join(out)
+
+
+def breakdown_reading(rows: Sequence[tuple[str, float, float]], arms: tuple[str, str], what: str, total_1: float,
+                      total_2: float) -> str:
+    """Which causes make up the difference, largest first (generated from the table)."""
+    ta, tb = sum(r[1] for r in rows), sum(r[2] for r in rows)
+    big = sorted(rows, key=lambda r: -abs(r[1] - r[2]))[:3]
+    parts = [f"{k} ({a - b:+.1f} s)" for k, a, b in big if abs(a - b) >= 0.05]
+    return (f"{what.capitalize()} idle {ta:.1f} s of a {total_1:.1f} s trial ({arms[0]}) against {tb:.1f} s of {total_2:.1f} s "
+            f"({arms[1]}): {ta - tb:+.1f} s; the largest parts of the difference: {'; '.join(parts) or 'none'}.")
+
+
+def _mean(docs: Sequence[Mapping[str, Any]], key: str) -> float:
+    v = [_m(d, key) for d in docs]
+    return float(np.mean(v)) if v else math.nan
+
+
+def pairs_table(pairs: Mapping[str, tuple[Comparison, str]]) -> str:
+    """One row per measure: the paper's figure, then each pair's Alg. 1 / Alg. 2, difference, F and paired p."""
+    keys = (("robot_idle_pct", "robot idle", "%", 1), ("human_idle_pct", "human idle", "%", 1),
+            ("hand_ee_true_mean_m", "hand-EE average (true hand)", "m", 3), ("hand_ee_true_min_m", "hand-EE minimum (true hand)", "m", 3),
+            ("total_s", "total time", "s", 1))
+    head = "| measure | the paper (13 + 13 trials) | " + " | ".join(f"{name}: {c.arm_1} / {c.arm_2} | {name}: Alg. 1 − Alg. 2 (relative) | "
+                                                       f"{name}: F(1, 2n−2), p; paired p" for name, (c, _) in pairs.items()) + " |"
+    rows = [head, "|---|---|" + "---|---|---|" * len(pairs)]
+    for k, label, unit, nd in keys:
+        paper = PAPER.get(k)
+        cells = [label, "-" if paper is None else f"{paper.change}; F(1, {2 * PAPER_N_PER_GROUP - 2}) = {paper.f:g}, p {paper.p}"]
+        for c, _ in pairs.values():
+            st = c.stats.get(k)
+            if st is None:
+                cells += ["-", "-", "-"]
+                continue
+            rel = "-" if math.isnan(st.rel_change_pct) else f"{st.rel_change_pct:+.0f} %"
+            cells += [f"{st.mean_1:.{nd}f} / {st.mean_2:.{nd}f} {unit}", f"{st.diff_mean:+.{nd}f} {unit} ({rel})",
+                      f"F(1, {st.anova_df_within}) = {st.anova_f:.2f}, p {_p(st.anova_p)}; {_p(st.paired_p)}"]
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def direction_reading(c: Comparison, name: str) -> str:
+    """Per measure of the paper, whether this pair agrees with the paper's direction and significance."""
+    out = []
+    for k, label in (("robot_idle_pct", "robot idle"), ("human_idle_pct", "human idle"),
+                     ("hand_ee_true_mean_m", "hand-EE average"), ("hand_ee_true_min_m", "hand-EE minimum")):
+        st = c.stats.get(k)
+        if st is None:
+            continue
+        sig = st.anova_p < 0.05
+        paper_sig = k in ("robot_idle_pct", "human_idle_pct")
+        paper_dir = -1 if k == "robot_idle_pct" else 1
+        if paper_sig:
+            agree = sig and np.sign(st.diff_mean) == paper_dir
+            verdict = "as the paper" if agree else ("the paper's direction, not significant" if np.sign(st.diff_mean) == paper_dir
+                                                    else "the opposite direction" + (" (significant)" if sig else ", not significant"))
+        else:
+            verdict = "as the paper (n.s.)" if not sig else f"unlike the paper: significant ({'lower' if st.diff_mean < 0 else 'higher'} with Alg. 1)"
+        out.append(f"{label} {st.diff_mean:+.{3 if k.startswith('hand') else 1}f} (F = {st.anova_f:.2f}, p {_p(st.anova_p)}): {verdict}")
+    return f"Pair **{name}** against the paper: " + "; ".join(out) + "."
+
+
+def variant_table(trials: Sequence[Mapping[str, Any]]) -> tuple[str, str | None]:
+    """The Algorithm 2 variants on our station, over the participants every variant ran; and the best one (the
+    shortest mean total time among those with no same-WP work and no precedence violation), None if none ran."""
+    arms = [a for a in ALG2_VARIANTS if any(d["arm"] == a for d in trials)]
+    if len(arms) < 2:
+        return "", None
+    people = sorted(set.intersection(*({d["participant"] for d in trials if d["arm"] == a and d["completed"]} for a in arms)))
+    rows = ["| Algorithm 2 variant | sequence / free WP | participants | total s | robot idle % | human idle % | same-WP work | "
+            "precedence violations | alg1 − variant robot idle (paired p) |", "|---|---|---|---|---|---|---|---|---|"]
+    best: tuple[float, str] | None = None
+    for a in arms:
+        docs = [d for d in trials if d["arm"] == a and d["participant"] in people]
+        same = int(sum(_m(d, "simultaneous_work") for d in docs))
+        viol = int(sum(_m(d, "precedence_violations") for d in docs))
+        sub = [d for d in trials if d["participant"] in people and d["arm"] in ("alg1", a)]
+        c = compare_arms(sub, "alg1", a)
+        r = c.stats.get("robot_idle_pct")
+        diff = "-" if r is None else f"{r.diff_mean:+.1f} ({_p(r.paired_p)})"
+        total = _mean(docs, "total_s")
+        rule = dict(ARMS[a].overrides)
+        seq = rule.get("sequence", "planned")
+        free = rule.get("free_wp_rule", "after_human")
+        rows.append(f"| {a} | {seq} / {free} | {len(docs)} | {total:.1f} | {_mean(docs, 'robot_idle_pct'):.1f} | "
+                    f"{_mean(docs, 'human_idle_pct'):.1f} | {same} | {viol} | {diff} |")
+        if same == 0 and viol == 0 and (best is None or total < best[0]):
+            best = (total, a)
+    return "\n".join(rows), None if best is None else best[1]
+
+
+def _station(cond: Mapping[str, Any]) -> str:
+    return (f"safety layer {'on' if cond.get('ssm') else 'off'}, robot task (photo hold) {cond.get('photo_hold_s', '?'):g} s, "
+            f"world camera {cond.get('camera_hz', '?'):g} frames per sim s")
+
+
 # --- the report ------------------------------------------------------------------------------------------
 
 
@@ -382,50 +575,62 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
     for old in out.glob("*.png"):
         old.unlink()
     trials = [d for d in res.trials if d.get("summary")]
-    by_arm = _by_arm(trials)
-    n_wp = len(trials[0]["summary"]["workpieces"]) if trials else 4
+    paper_trials = [d for d in res.paper.trials if d.get("summary")] if res.paper else []
+    everything = trials + paper_trials
+    n_wp = len(everything[0]["summary"]["workpieces"]) if everything else 4
+    codes = scene_codes(res.manifest.get("scene", "table1")) if everything else ()
     cond = res.manifest.get("condition", {})
-    main_cmp = compare_arms(trials)
-    paper_cmp = compare_arms(trials, "paper", "alg2")
-    people = sorted({d["participant"] for d in trials})
+    paper_cond = res.paper.manifest.get("condition", {}) if res.paper else {}
+    pairs: dict[str, tuple[Comparison, str]] = {}
+    if paper_trials:
+        pairs["paper"] = (compare_arms(paper_trials, *PAIRS["paper"]), "paper")
+    pairs["ours"] = (compare_arms(trials, *PAIRS["ours"]), "ours")
+    people = sorted({d["participant"] for d in everything})
     figs: list[str] = []
 
-    sample = [k for k in people if all(any(d["participant"] == k and d["arm"] == a for d in trials) for a in ("alg1", "alg2"))]
-    for k in sample[:n_gantt]:
-        docs = sorted((d for d in trials if d["participant"] == k), key=lambda d: list(ARMS).index(d["arm"]))
-        name = f"gantt_p{k:02d}.png"
-        gantt(docs, out / name, n_wp)
-        figs.append(name)
-    if by_arm:
-        idle_bars(by_arm, out / "idle_bars.png")
-        distance_figure(by_arm, out / "hand_ee_distance.png")
+    for k in people[:n_gantt]:
+        docs = sorted((d for d in everything if d["participant"] == k and d["arm"] in (*PAIRS["paper"], *PAIRS["ours"])),
+                      key=lambda d: list(ARMS).index(d["arm"]))
+        if docs:
+            name = f"gantt_p{k:02d}.png"
+            gantt(docs, out / name, n_wp)
+            figs.append(name)
+    pair_docs = {name: [d for d in (paper_trials if name == "paper" else trials) if d["arm"] in PAIRS[name]] for name in pairs}
+    for name, docs in pair_docs.items():
+        by = _by_arm(docs)
+        if by:
+            idle_bars(by, out / f"idle_bars_{name}.png")
+            distance_figure(by, out / f"hand_ee_distance_{name}.png")
     for key, points in res.sweeps.items():
         sweep_figure(key, points, out / f"sweep_{key}.png")
-
-    s = main_cmp.stats
-    r_idle, h_idle = s.get("robot_idle_pct"), s.get("human_idle_pct")
-    ee_mean, ee_min = s.get("hand_ee_true_mean_m"), s.get("hand_ee_true_min_m")
-    alg2_docs = [d for d in trials if d["arm"] == "alg2" and d["completed"]]
-    robot_busy = np.mean([_m(d, "total_s") - _m(d, "robot_idle_s") for d in alg2_docs]) if alg2_docs else math.nan
-    human_busy = np.mean([_m(d, "total_s") - _m(d, "human_idle_s") for d in alg2_docs]) if alg2_docs else math.nan
-    n_pairs_main = sum(1 for d in trials if d["arm"] in ("alg1", "alg2"))
-    _, wall_pairs, sim_pairs = pair_wall(trials, ("alg1", "alg2"))
-    main_jobs = next((r["jobs"] for r in res.runs if r["mode"] == "lockstep"), 1)
+    paper_sweep: dict[float, list[dict[str, Any]]] = {}
+    if res.paper is not None and "photo_hold_s" in res.paper.sweeps:
+        paper_sweep = {**res.paper.sweeps["photo_hold_s"], float(paper_cond.get("photo_hold_s", 0)): paper_trials}
+        sweep_figure("photo_hold_s", paper_sweep, out / "sweep_paper_photo_hold_s.png", PAIRS["paper"])
 
     md: list[str] = []
     md.append("# The simulated user study (seed paper Sections 5–6)\n")
-    md.append(f"Regenerate (a few tens of minutes on 2 cores; see the speed section):\n\n```\n{command}\n```\n")
+    md.append(f"Regenerate (one command; its time on 2 cores: the speed section):\n\n```\n{command}\n```\n")
     md.append(
-        f"Mode **{res.manifest.get('mode', '?')}**, scene `{res.manifest.get('scene', '?')}`, {len(people)} participants "
-        f"(participant k = participant seed k = layout seed k: each on its own randomised WP layout, the same for all its "
-        f"trials), order seed {res.manifest.get('seed', '?')} (which of Algorithm 1 and 2 first, a fair coin per "
-        f"participant; the paper profile third), full stack: the world camera rendered at "
-        f"**{cond.get('camera_hz', '?')} frames per second of sim time** (1280×720, the station's default renderer: the raster) → AprilTag detection → "
-        f"perception's own per-frame rules → WP and photo goal poses 0.1 s later, the simulated participant (clean, 30 Hz "
-        f"tracker; it starts at the controller's `tool/ready`), the tool (`config/tool.yaml`) or the Algorithm 2 baseline "
-        f"(`config/baseline.yaml`), the pybullet JACO2 and its photo task (hold {cond.get('photo_hold_s', '?')} s). "
-        f"Timeout {res.manifest.get('max_s', '?')} s of sim time. Records: one JSON per trial (timeline, intervals, "
-        f"measures), `scripts/run_experiment` (hrc_tool/experiment/study.py); this page: `scripts/study_report`.\n")
+        f"Mode **{res.manifest.get('mode', '?')}**, scene `{res.manifest.get('scene', '?')}` (Table 1), {len(people)} "
+        f"participants (participant k = participant seed k = layout seed k: each on its own randomised WP layout, the "
+        f"same for all its trials), order seed {res.manifest.get('seed', '?')} (which algorithm of a pair first: a fair "
+        f"coin per participant and pair, as the paper's random choice). Full stack: the world camera rendered (1280×720) → "
+        f"AprilTag detection → perception → WP and photo goal poses, the simulated participant (clean, 30 Hz tracker; it "
+        f"starts at the controller's `tool/ready`), the tool or the Algorithm 2 baseline, the pybullet JACO2 and its "
+        f"photo task. Records: one JSON per trial (timeline, intervals, measures), `scripts/run_experiment` "
+        f"(hrc_tool/experiment/study.py).\n")
+    md.append("Two pairs, each run as the paper's experiment (every participant does both algorithms of the pair):\n")
+    if paper_trials:
+        md.append(f"- **paper** — the paper's experiment: Algorithm 1 = the tool with the paper profile "
+                  f"(`config/tool_paper.yaml`) against the paper's Algorithm 2 (`config/baseline_paper.yaml`: a fixed "
+                  f"sequence in scene order, i.e. the paper's WP numbers; it waits at a robot-constraint WP for the "
+                  f"human's announced completion, goes first on a human-constraint WP and at once on a free WP, the "
+                  f"participant giving way), on the paper's station: {_station(paper_cond)} (study.PAPER_STATION: no "
+                  f"speed and separation monitor, as the paper's; the robot task length from the authors' fixed-sequence "
+                  f"mover, three 10 s pauses per WP — assumed, and swept below). Timeout {res.paper.manifest.get('max_s', '?') if res.paper else '?'} s.")
+    md.append(f"- **ours** — Algorithm 1 = the tool with the default profile (`config/tool.yaml`) against Algorithm 2 = "
+              f"`config/baseline.yaml`, on our station: {_station(cond)}. Timeout {res.manifest.get('max_s', '?')} s.\n")
     if notes:
         md.append(notes + "\n")
 
@@ -433,90 +638,115 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
     md.append("**The survey (Table 2) is not simulated**: it is what people felt (safety, partnership, trust), and a "
               "simulated participant has no such answers; we report none. Nor are the paper's verbal feedback and its "
               "two exclusions for technical issues: here a participant is left out of the paired statistics only if one "
-              "of its trials did not complete, and the table says which. The simulated participant does not learn or "
+              "of its trials did not complete, and the tables say which. The simulated participant does not learn or "
               "tire, so the random order of the two trials (kept in every record) cannot change a measure; it is drawn "
               "because the protocol draws it.\n")
 
-    md.append("## Per arm\n")
-    md.append("Means ± SD over the completed trials. Robot idle = the robot neither moves towards a goal nor takes a "
-              "photo, from its own motion and task record (not `/robot/stop`, which Algorithm 2 has not); human idle = "
-              "not yet started, waiting, giving way, or done while the robot still works (definitions: README, "
-              "\"Measures\").\n")
-    md.append(arm_table(trials) + "\n")
+    md.append("## The two pairs against the paper\n")
+    md.append("Means of Algorithm 1 / Algorithm 2 over the participants with both trials complete; the paper's test "
+              "(one-way ANOVA of the two groups, F(1, 2n−2): its 13 usable participants gave F(1, 24)) and the paired t "
+              "test's p (each participant did both trials).\n")
+    md.append(pairs_table(pairs) + "\n")
+    for name, (c, _) in pairs.items():
+        ex = f" (excluded, an incomplete trial: {list(c.excluded)})" if c.excluded else ""
+        md.append(f"- {direction_reading(c, name)} {len(c.participants)} pairs{ex}.")
+    md.append("")
 
+    md.append("## Per arm\n")
+    md.append("Means ± SD over the completed trials. Robot idle = the robot neither moves towards a goal nor performs "
+              "its task, from its own motion and task record (not `/robot/stop`, which Algorithm 2 has not); human idle "
+              "= not yet started, waiting, giving way, or done while the robot still works (definitions: README, "
+              "\"Measures\"). Robot task = the photo hold before each goal_done.\n")
+    if paper_trials:
+        md.append(f"Paper's station ({_station(paper_cond)}):\n\n" + arm_table(paper_trials) + "\n")
+    md.append(f"Our station ({_station(cond)}):\n\n" + arm_table(trials) + "\n")
     notes_md = []
-    for d in trials:
+    for d in everything:
         sw = d["summary"]["simultaneous_work_wps"]
         if sw:
-            notes_md.append(f"- `{d['key']}`: same-WP work on {', '.join(f'wp{w + 1}' for w in sw)} for "
-                            f"{d['summary']['simultaneous_work_s']:.1f} s (the robot's photo while the human worked there).")
-        if not d["completed"] and d["arm"] != "paper":
+            notes_md.append(f"- `{d['key']}` ({d['condition']['photo_hold_s']:g} s station): same-WP work on "
+                            f"{', '.join(f'wp{w + 1}' for w in sw)} for {d['summary']['simultaneous_work_s']:.1f} s.")
+        if not d["completed"]:
             why = "; ".join(sorted({x["report"].split(";")[0] for x in d.get("stalls", [])})) or "timed out"
-            notes_md.append(f"- `{d['key']}` did not complete ({why}); the participant is left out of the paired "
-                            f"statistics, as the paper left out two.")
+            notes_md.append(f"- `{d['key']}` ({d['arm']}) did not complete ({why}); the participant is left out of that "
+                            f"pair's statistics, as the paper left out two.")
     if notes_md:
         md.append("Trials to look at:\n\n" + "\n".join(notes_md) + "\n")
 
-    md.append("## Algorithm 1 against Algorithm 2 (the paper's analysis)\n")
-    md.append(comparison_section(main_cmp, "Algorithm 1 (tool, default profile) against Algorithm 2"))
-    md.append("The paper's test is a one-way ANOVA of the two groups (F(1, 2n−2); 13 usable participants gave F(1, 24)). "
-              "Each participant did both trials, so the paired t test, the Wilcoxon signed-rank test and the effect size "
-              "d_z (mean / SD of the paired differences) are the fitting ones; Shapiro–Wilk (per group and of the "
-              "differences) and Levene (median-centred) say how far the ANOVA's assumptions hold.\n")
-    md.append(f"- **Robot idle**: {_stat(r_idle, '%', 1)}. Paper: −40 % with Algorithm 1, F(1, 24) = {PAPER['robot_idle_pct'].f}, p {PAPER['robot_idle_pct'].p}.")
-    md.append(f"- **Human idle**: {_stat(h_idle, '%', 1)}. Paper: about +12 % with Algorithm 1, F(1, 24) = {PAPER['human_idle_pct'].f}, p {PAPER['human_idle_pct'].p}.")
-    md.append(f"- **Hand–EE average (true hand)**: {_stat(ee_mean, 'm', 3)}. Paper: n.s., F(1, 24) = {PAPER['hand_ee_true_mean_m'].f}, p {PAPER['hand_ee_true_mean_m'].p}.")
-    md.append(f"- **Hand–EE minimum (true hand)**: {_stat(ee_min, 'm', 3)}. Paper: n.s., F(1, 24) = {PAPER['hand_ee_true_min_m'].f}, p {PAPER['hand_ee_true_min_m'].p}.\n")
+    md.append("## Where the idle time goes (per WP, from the timelines)\n")
+    md.append("Each robot idle gap is charged to the WP whose task the robot performs next; on a robot-constraint WP "
+              "it is split at the human's completion there (before: the robot waits for the human's task; after: the "
+              "completion is not yet acted on — the tool's T_min timer and stop rule, or for Algorithm 2 the step's "
+              "delay). Human waits and give-ways are charged to the WP the human works on next. Means in s per "
+              "completed trial (hrc_tool/experiment/study_report.py, `idle_causes`).\n")
+    for name, (c, _) in pairs.items():
+        a1, a2 = PAIRS[name]
+        src = paper_trials if name == "paper" else trials
+        d1 = [d for d in src if d["arm"] == a1 and d["participant"] in c.participants]
+        d2 = [d for d in src if d["arm"] == a2 and d["participant"] in c.participants]
+        if not d1 or not d2:
+            continue
+        md.append(f"### Pair {name}: {a1} vs {a2}\n")
+        for agent, what in ((0, "robot"), (1, "human")):
+            rows = breakdown(d1, d2, codes, agent)
+            md.append(breakdown_table(rows, (a1, a2), what) + "\n")
+            md.append(breakdown_reading(rows, (a1, a2), what, _mean(d1, "total_s"), _mean(d2, "total_s")) + "\n")
+        busy2 = _mean(d2, "total_s") - _mean(d2, "robot_idle_s")
+        hbusy2 = _mean(d2, "total_s") - _mean(d2, "human_idle_s")
+        stopped = _mean(d1, "robot_stopped_s")
+        md.append(f"Work to share: under {a2} the robot was busy (moving or performing its task) {busy2:.1f} s of a "
+                  f"trial, the human {hbusy2:.1f} s; the tool's stop rule held the robot {stopped:.1f} s per trial "
+                  f"under {a1} (`/robot/stop`, information: the idle table counts every still moment alike).\n")
 
-    md.append("### Why our robot idle differs from the paper's\n")
-    md.append(
-        f"In this simulation the robot's work is short against the human's: under Algorithm 2 the robot was busy "
-        f"(moving to a WP or holding for a photo) {robot_busy:.1f} s of a trial on average, the human {human_busy:.1f} s "
-        f"(four photos of a {cond.get('photo_hold_s', 1)} s hold plus ~0.5–2 s moves, against four human tasks of 12–18 s "
-        f"mean). Whatever the algorithm, the robot then waits for the human most of the time: robot idle is high for "
-        f"both, and the difference the tool can make is bounded by how much robot work there is to move earlier. The "
-        f"paper's robot task (a real arm moving and taking a quality-check photo) took a much larger share of the "
-        f"trial, so the robot's waiting under the fixed order was a large part of its time. We did **not** tune any "
-        f"parameter to the paper's −40 %. The sweep below shows how the difference moves with the parameter that "
-        f"sets the robot's share of the work.\n")
+    for name, (c, _) in pairs.items():
+        md.append(f"## Pair {name}: the paper's analysis in full\n")
+        md.append(comparison_section(c, f"{ARMS[c.arm_1].label} against {ARMS[c.arm_2].label}"))
+    md.append("Shapiro–Wilk (per group and of the differences) and Levene (median-centred) say how far the ANOVA's "
+              "assumptions hold; the paired t test, the Wilcoxon signed-rank test and d_z (mean / SD of the paired "
+              "differences) fit the paired design.\n")
 
-    if paper_cmp.stats or paper_cmp.excluded:
-        md.append("## The paper profile (a third arm)\n")
-        paper_docs = [d for d in res.trials if d["arm"] == "paper"]
-        n_done = sum(1 for d in paper_docs if d["completed"])
-        stalls = sum(1 for d in paper_docs if d.get("stalls"))
-        robot_done = [sum(1 for w in d["summary"]["workpieces"] if w["robot_done_s"] is not None) for d in paper_docs]
-        human_done = [sum(1 for w in d["summary"]["workpieces"] if w["human_end_s"] is not None) for d in paper_docs]
-        md.append(
-            f"Algorithm 1 with `config/tool_paper.yaml` (Eq. 1 as written, β 10, raw hand, point goals, the paper's "
-            f"restarting timers): {n_done} of {len(paper_docs)} trials completed; {stalls} reported a stalled robot "
-            f"constraint; robot tasks done per trial {min(robot_done, default=0)}–{max(robot_done, default=0)} of {n_wp}, "
-            f"human tasks {min(human_done, default=0)}–{max(human_done, default=0)} of {n_wp}. As measured before "
-            f"(README, \"Prediction\"): with Eq. 1 as written a hand resting on a WP never holds P > P^T for T_min, so "
-            f"Algorithm I never frees the robot-constraint WPs and the robot waits there until the timeout (the Gantt "
-            f"charts show it). Its measures at the timeout are not comparable, so the paired statistics below use only "
-            f"completed pairs.\n")
-        md.append(comparison_section(paper_cmp, "Paper profile against Algorithm 2"))
+    vt, best = variant_table(trials)
+    if vt:
+        md.append("## Which Algorithm 2 for our pair\n")
+        md.append("The sequence rule (planned: human-constraint WPs first | scene: the WP numbers) crossed with the "
+                  "free-WP rule (after_human: wait for the human's announced completion | immediate: go at once, the "
+                  "participant gives way) on our station, over the participants every variant ran (the same layouts and "
+                  "Algorithm 1 trials as the study). Best = the shortest mean total time with no same-WP work and no "
+                  "precedence violation (task efficiency as the paper defines it, Section 5.3).\n")
+        md.append(vt + "\n")
+        md.append(f"Best by that rule: **{best or 'none'}**; the ours pair uses `config/baseline.yaml` = "
+                  f"alg2 ({ARMS['alg2'].label}).\n")
+
+    if paper_sweep:
+        md.append("## Sweep: the paper robot's task length\n")
+        n = len({d["participant"] for v, docs in paper_sweep.items() for d in docs
+                 if v != float(paper_cond.get('photo_hold_s', 0))})
+        md.append(f"The paper pair on the paper's station with other robot task lengths (photo hold, s; the paper gives "
+                  f"none, the authors' mover pauses 3 × 10 s per WP), {n} participants per point (the study's first, same "
+                  f"layouts and orders; the {paper_cond.get('photo_hold_s', '?'):g} s point is the full pair). The last "
+                  f"columns put the robot's busy time under Algorithm 2 next to the human's: the robot's share of the "
+                  f"work decides how much robot idle there is to save.\n")
+        md.append(sweep_table("photo_hold_s", paper_sweep, PAIRS["paper"]) + "\n")
+        md.append("![sweep](sweep_paper_photo_hold_s.png)\n")
+        md.append(sweep_reading("photo_hold_s", paper_sweep, PAIRS["paper"]) + "\n")
 
     md.append("## Figures\n")
-    md.append("Idle time per arm (mean ± SD, dots = trials):\n\n![idle](idle_bars.png)\n")
-    md.append("Hand–EE distance: per-trial average and minimum (what the ANOVA compares), and every 30 Hz sample pooled "
-              "over the trials:\n\n![distance](hand_ee_distance.png)\n")
-    md.append("Who works on which WP when, for a sample of participants (all arms of each; time from the operator's go). "
-              "Per WP: the human's task in the upper half, the robot's approach (light) and photo (dark) in the lower "
-              "half:\n")
+    for name in pair_docs:
+        if (out / f"idle_bars_{name}.png").exists():
+            md.append(f"Pair {name}: idle time per arm (mean ± SD, dots = trials), and the hand–EE distance (per-trial "
+                      f"average and minimum, what the ANOVA compares; every 30 Hz sample pooled):\n\n"
+                      f"![idle {name}](idle_bars_{name}.png)\n\n![distance {name}](hand_ee_distance_{name}.png)\n")
+    md.append("Who works on which WP when, for a sample of participants (the four arms of each; time from the "
+              "operator's go). Per WP: the human's task in the upper half, the robot's approach (light) and task (dark) "
+              "in the lower half:\n")
     for name in figs:
         md.append(f"![{name}]({name})\n")
 
     for key, points in res.sweeps.items():
-        md.append(f"## Sweep: {key}\n")
+        md.append(f"## Sweep (our station): {key}\n")
         n = len({d['participant'] for docs in points.values() for d in docs})
-        cam_hz = next(iter(points.values()))[0]["condition"]["camera_hz"]
-        md.append(f"Algorithm 1 and 2 in lockstep, {n} participants (the study's first {n}, same layouts and orders), at "
-                  f"each value of `{key}`, the lockstep camera at {cam_hz:g} Hz (the measures do not depend on it, see "
-                  f"\"Camera rate\"), everything else as in the study. The last columns put the robot's busy time "
-                  f"under Algorithm 2 next to the human's: the tool can only save robot idle time when there is robot "
-                  f"work to move into the human's working time.\n")
+        md.append(f"alg1 and alg2 in lockstep, {n} participants, at each value of `{key}`, everything else as in the ours "
+                  f"pair.\n")
         md.append(sweep_table(key, points) + "\n")
         md.append(f"![sweep](sweep_{key}.png)\n")
         md.append(sweep_reading(key, points) + "\n")
@@ -526,24 +756,14 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
         md.append("## Camera rate\n")
         md.append("The same participants and arms at other lockstep world-camera rates. The WPs do not move during a "
                   "trial, so the rate changes how many frames are rendered (and the wall time), not what perception "
-                  "publishes: the participant starts at the controller's go, so the poses' first arrival does not shift the "
-                  "trial either. Largest difference from the study's rate over these trials: "
+                  "publishes. Largest difference from the study's rate over these trials: "
                   + ", ".join(f"{lab} {worst[k]:.{nd}f} {u}" for k, lab, u, nd in KEY_MEASURES) + ".\n")
         md.append(table + "\n")
 
     md.append("## Speed\n")
-    n_main, wall_main, sim_main = pair_wall(trials, ("alg1", "alg2"))
-    if n_main:
-        md.append(f"The {n_pairs_main} trials of Algorithms 1 and 2: {wall_pairs / 60:.1f} min of trial wall time for "
-                  f"{sim_pairs / 60:.1f} min of sim time ({sim_pairs / wall_pairs:.2f}× real time per trial), i.e. about "
-                  f"{wall_pairs / main_jobs / 60:.1f} min with {main_jobs} jobs on this 2-core machine as the study ran (shared "
-                  f"with the other runs below). "
-                  + "".join(f"Alone (run of {r['t']}): {r['trials']} trials in {r['wall_s'] / 60:.1f} min wall with {r['jobs']} jobs, "
-                            f"{r['rtf']:.1f}x real time (target: the 30 trials within 5 min). "
-                            for r in res.runs if r["mode"].startswith("lockstep") and r["trials"] == n_pairs_main
-                            and not r["per_arm"].get("paper", {}).get("trials"))
-                  + "Each run below is one invocation of `scripts/run_experiment` (it prints the same figures); the "
-                  "machine was shared with other jobs during these runs, so the figures are upper bounds.\n")
+    n_all = len(everything) + sum(len(v) for v in (res.paper.sweeps.get("photo_hold_s", {}).values() if res.paper else []))
+    md.append(f"{n_all} trials in the report. Each run below is one invocation of `scripts/run_experiment` (it prints the "
+              f"same figures); the machine may have been shared with other jobs, so the figures are upper bounds.\n")
     md.append(speed_section(res, live) + "\n")
     if live is not None and live.trials:
         md.append("## Live ROS graph\n")
@@ -552,7 +772,7 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
         md.append(live_section(live, trials) + "\n")
 
     md.append("## Every trial\n")
-    md.append(per_trial_table(trials) + "\n")
+    md.append(per_trial_table(everything) + "\n")
     path = out / "README.md"
     path.write_text("\n".join(md))
     return path
