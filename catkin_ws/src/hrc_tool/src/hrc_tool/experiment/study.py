@@ -81,9 +81,9 @@ ARMS: dict[str, Arm] = {
     "paper": Arm("paper", 1, "paper", "Algorithm 1, paper profile"),
     "alg2_paper": Arm("alg2_paper", 2, "-", "the paper's Algorithm 2 (scene order, free WP at once)", "baseline_paper"),
     "alg2_planned_immediate": Arm("alg2_planned_immediate", 2, "-", "Algorithm 2 variant: planned order, free WP at once",
-                                  overrides=(("free_wp_rule", "immediate"),)),
+                                  overrides=(("sequence", "planned"), ("free_wp_rule", "immediate"))),
     "alg2_scene_after_human": Arm("alg2_scene_after_human", 2, "-", "Algorithm 2 variant: scene order, free WP after the human",
-                                  overrides=(("sequence", "scene"),)),
+                                  overrides=(("sequence", "scene"), ("free_wp_rule", "after_human"))),
     "alg2_scene_immediate": Arm("alg2_scene_immediate", 2, "-", "Algorithm 2 variant: scene order, free WP at once",
                                 overrides=(("sequence", "scene"), ("free_wp_rule", "immediate"))),
 }

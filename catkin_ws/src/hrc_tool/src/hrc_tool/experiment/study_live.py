@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from hrc_tool.experiment.harness import LiveSession, WallBudget, read_summary
-from hrc_tool.experiment.study import Condition, Progress, StudyConfig, TrialSpec, trial_header
+from hrc_tool.experiment.study import ARMS, Condition, Progress, StudyConfig, TrialSpec, trial_header
 
 _ROBOT_DONE = re.compile(r"robot_sim: .* done at t = ([0-9.]+) s")
 _HUMAN_DONE = re.compile(r"task_completed \S+ \(.*\) at ([0-9.]+) s")
@@ -53,6 +53,12 @@ def live_args(spec: TrialSpec, cond: Condition, rtf: float, timeout_s: float, tr
         args.append(f"tool_profile:={spec.profile}")
         if rtf != 1.0:
             args.append("hand_time_source:=stamp")
+    else:
+        arm = ARMS[spec.arm]
+        if arm.overrides:
+            raise ValueError(f"arm {spec.arm}: the Algorithm 2 variants are lockstep-only (station.launch takes a config file)")
+        if arm.baseline != "baseline":
+            args.append(f"baseline_config:={Path(__file__).resolve().parents[3] / 'config' / f'{arm.baseline}.yaml'}")
     return [*args, *extra]
 
 

@@ -22,6 +22,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from hrc_common import validation  # noqa: E402
@@ -550,14 +551,18 @@ def variant_table(trials: Sequence[Mapping[str, Any]]) -> tuple[str, str | None]
         r = c.stats.get("robot_idle_pct")
         diff = "-" if r is None else f"{r.diff_mean:+.1f} ({_p(r.paired_p)})"
         total = _mean(docs, "total_s")
-        rule = dict(ARMS[a].overrides)
-        seq = rule.get("sequence", "planned")
-        free = rule.get("free_wp_rule", "after_human")
+        rule = {**_baseline_file(ARMS[a].baseline), **dict(ARMS[a].overrides)}
+        seq, free = rule.get("sequence", "planned"), rule.get("free_wp_rule", "after_human")
         rows.append(f"| {a} | {seq} / {free} | {len(docs)} | {total:.1f} | {_mean(docs, 'robot_idle_pct'):.1f} | "
                     f"{_mean(docs, 'human_idle_pct'):.1f} | {same} | {viol} | {diff} |")
         if same == 0 and viol == 0 and (best is None or total < best[0]):
             best = (total, a)
     return "\n".join(rows), None if best is None else best[1]
+
+
+def _baseline_file(name: str) -> dict[str, Any]:
+    doc: dict[str, Any] = yaml.safe_load((CONFIG / f"{name}.yaml").read_text())["baseline"]
+    return doc
 
 
 def _station(cond: Mapping[str, Any]) -> str:
@@ -714,8 +719,9 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
                   "Algorithm 1 trials as the study). Best = the shortest mean total time with no same-WP work and no "
                   "precedence violation (task efficiency as the paper defines it, Section 5.3).\n")
         md.append(vt + "\n")
-        md.append(f"Best by that rule: **{best or 'none'}**; the ours pair uses `config/baseline.yaml` = "
-                  f"alg2 ({ARMS['alg2'].label}).\n")
+        ours = _baseline_file("baseline")
+        md.append(f"Best by that rule: **{best or 'none'}**; the ours pair's Algorithm 2 is `config/baseline.yaml` "
+                  f"(sequence {ours.get('sequence', 'planned')}, free WP {ours.get('free_wp_rule', 'after_human')}).\n")
 
     if paper_sweep:
         md.append("## Sweep: the paper robot's task length\n")
