@@ -483,6 +483,12 @@ def breakdown_reading(rows: Sequence[tuple[str, float, float]], arms: tuple[str,
             f"({arms[1]}): {ta - tb:+.1f} s; the largest parts of the difference: {'; '.join(parts) or 'none'}.")
 
 
+def _held_pct(docs: Sequence[Mapping[str, Any]]) -> float:
+    """Mean % of the safety layer's steps with a zeroed command (nan without the safety layer)."""
+    v = [100.0 * d["safety"]["zero_steps"] / d["safety"]["steps"] for d in docs if d.get("safety") and d["safety"]["steps"]]
+    return float(np.mean(v)) if v else math.nan
+
+
 def _mean(docs: Sequence[Mapping[str, Any]], key: str) -> float:
     v = [_m(d, key) for d in docs]
     return float(np.mean(v)) if v else math.nan
@@ -529,6 +535,8 @@ def direction_reading(c: Comparison, name: str) -> str:
         else:
             verdict = "as the paper (n.s.)" if not sig else f"unlike the paper: significant ({'lower' if st.diff_mean < 0 else 'higher'} with Alg. 1)"
         out.append(f"{label} {st.diff_mean:+.{3 if k.startswith('hand') else 1}f} (F = {st.anova_f:.2f}, p {_p(st.anova_p)}): {verdict}")
+    if not out:
+        return f"Pair **{name}**: fewer than two complete pairs, no comparison."
     return f"Pair **{name}** against the paper: " + "; ".join(out) + "."
 
 
@@ -699,9 +707,15 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
         busy2 = _mean(d2, "total_s") - _mean(d2, "robot_idle_s")
         hbusy2 = _mean(d2, "total_s") - _mean(d2, "human_idle_s")
         stopped = _mean(d1, "robot_stopped_s")
-        md.append(f"Work to share: under {a2} the robot was busy (moving or performing its task) {busy2:.1f} s of a "
-                  f"trial, the human {hbusy2:.1f} s; the tool's stop rule held the robot {stopped:.1f} s per trial "
-                  f"under {a1} (`/robot/stop`, information: the idle table counts every still moment alike).\n")
+        text = (f"Work to share: under {a2} the robot was busy (moving or performing its task) {busy2:.1f} s of a "
+                f"trial, the human {hbusy2:.1f} s; the tool's stop rule held the robot {stopped:.1f} s per trial "
+                f"under {a1} (`/robot/stop`, information: the idle table counts every still moment alike).")
+        held = [_held_pct(d1), _held_pct(d2)]
+        if all(math.isfinite(h) for h in held):
+            text += (f" The safety layer's speed scale was 0 (the arm held whatever it was commanded) in {held[0]:.0f} % "
+                     f"({a1}) and {held[1]:.0f} % ({a2}) of its steps: idle charged to a WP above includes the arm held "
+                     f"by speed and separation monitoring while the human's hand was near.")
+        md.append(text + "\n")
 
     for name, (c, _) in pairs.items():
         md.append(f"## Pair {name}: the paper's analysis in full\n")
