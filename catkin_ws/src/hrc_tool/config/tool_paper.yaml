@@ -4,11 +4,18 @@
 # Same keys as config/tool.yaml (the default profile); README "Two profiles" compares them.
 probability_threshold: 0.9   # P^T: Algorithm I line 2 "P^T(G^h) <- 0.9"; Sec. 2.2 "(set at 0.9)"
 human_goal_prediction:
-  cost: linear               # Sec. 2.1, Eq. 1: MaxEnt IOC after Dragan & Srinivasa [21], C = beta x path length
+  cost: squared              # Sec. 2.1 defers the likelihood to Dragan & Srinivasa [21] (quadratic cost); the authors'
+                             # humpred.py squares it: P_i ~ exp(-(C_sofar + C(Q,g_i))^2) / exp(-C(S,g_i)^2). The linear
+                             # cost never holds P > P^T through T_min on a dwell (0/15 trials complete, filter_window 1 or 5)
   beta: 10.0                 # 1/m; paper silent; authors' humpred.py: cost = 10 x Euclidean distance
   time_cost_mps: 0.0         # m/s; Eq. 1 has no time term (kappa = 0: exactly the observed path length)
-  filter_window: 1           # samples; paper silent; humpred.py uses each raw hand sample (no filter)
-  evidence_window: 0         # samples; unused without carry_belief (0 = filter_window: the raw hand)
+  filter_window: 5           # samples, median of the hand: (ours, the default profile's). humpred.py takes each raw
+                             # sample, but its tf_to_hand.cpp follows one named hand and re-sends its last pose when the
+                             # tracker misses it; our closest-hand tracker takes the resting hand when the working
+                             # hand drops out (1.5 % of frames), and under the squared cost one such sample sends P(WP)
+                             # from 1 to 0 and restarts the continuous timer. Swept (Table 1, 15 participants): 1: 0/15
+                             # trials complete, 3: 12/15, 5: 15/15
+  evidence_window: 0         # samples; unused without carry_belief (0 = filter_window)
   max_gap_s: 0.5             # s; humpred.py restarts the prediction when the hand is lost (NaN) = a gap
   goal_radius_m: 0.15        # m; unused with time_cost_mps 0 (the at-goal test only feeds the time term)
   rest_speed_mps: 0.12       # m/s; Eq. 1 "from the initial position p0" of the reach: paper and humpred.py
