@@ -28,7 +28,7 @@ def test_every_participant_does_each_algorithm_once_in_an_order_drawn_from_the_s
     specs = study.plan(range(40), seed=5)
     for k in range(40):
         mine = [s for s in specs if s.participant == k]
-        assert sorted(s.arm for s in mine) == ["alg1", "alg2"] and [s.position for s in mine] == [1, 2]
+        assert sorted(s.arm for s in mine) == sorted(study.PAIRS["ours"]) and [s.position for s in mine] == [1, 2]
         assert all(s.order == tuple(m.arm for m in mine) for s in mine)
     firsts = [s.arm for s in specs if s.position == 1]
     assert 10 <= firsts.count("alg1") <= 30            # a fair coin, not a fixed order
@@ -39,7 +39,7 @@ def test_every_participant_does_each_algorithm_once_in_an_order_drawn_from_the_s
 
 
 def test_each_pair_draws_its_own_order_and_the_variants_come_after() -> None:
-    arms = ["alg1", "alg2", "paper", "alg2_paper", "alg2_scene_immediate"]
+    arms = [*study.PAIRS["ours"], "paper", "alg2_paper", "alg2_scene_immediate"]
     specs = study.plan(range(40), seed=5, arms=arms)
     ours = {s.participant: s.order[:2] for s in study.plan(range(40), seed=5)}
     paper_first = []

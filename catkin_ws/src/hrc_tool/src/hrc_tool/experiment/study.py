@@ -9,14 +9,14 @@ The study is two pairs (``PAIRS``), each run as the paper's experiment: every pa
 with each algorithm of the pair, in an order drawn from the study seed (a fair coin per participant and pair,
 as the paper's random choice of the first algorithm).
 
-* **ours**: Algorithm 1 = the tool with the default profile (``alg1``) against Algorithm 2 = the baseline of
-  ``config/baseline.yaml`` (``alg2``), on our station (``Condition()``: the safety layer on, 1 s photo).
+* **ours**: Algorithm 1 = the tool with the default profile (``alg1``) against the best Algorithm 2 variant as
+  measured (``OURS_ALG2``), on our station (``Condition()``: the safety layer on, 1 s photo).
 * **paper**: the tool with the paper profile (``paper``, ``config/tool_paper.yaml``) against the paper's
   Algorithm 2 (``alg2_paper``, ``config/baseline_paper.yaml``: scene order, a free WP at once), on the paper's
   station (``PAPER_STATION``: no safety layer, the paper robot's task length).
 
-Further baseline arms (``ALG2_VARIANTS``: the sequence and free-WP rules crossed) run beside ``alg2`` on our
-station, to pick the best Algorithm 2 for our pair by measurement. The simulated participant does not learn or
+The Algorithm 2 variants (``ALG2_VARIANTS``: the sequence and free-WP rules crossed; ``alg2`` =
+``config/baseline.yaml``) run on our station to pick the best Algorithm 2 for our pair by measurement. The simulated participant does not learn or
 tire, so the order cannot change a measure (the records keep it, and the runner runs the trials of a
 participant in it); it is drawn because the protocol draws it.
 
@@ -77,7 +77,7 @@ class Arm:
 
 ARMS: dict[str, Arm] = {
     "alg1": Arm("alg1", 1, "default", "Algorithm 1 (tool, default profile)"),
-    "alg2": Arm("alg2", 2, "-", "Algorithm 2 (planned order, free WP after the human)"),
+    "alg2": Arm("alg2", 2, "-", "Algorithm 2, config/baseline.yaml (planned order, free WP after the human)"),
     "paper": Arm("paper", 1, "paper", "Algorithm 1, paper profile"),
     "alg2_paper": Arm("alg2_paper", 2, "-", "the paper's Algorithm 2 (scene order, free WP at once)", "baseline_paper"),
     "alg2_planned_immediate": Arm("alg2_planned_immediate", 2, "-", "Algorithm 2 variant: planned order, free WP at once",
@@ -87,11 +87,16 @@ ARMS: dict[str, Arm] = {
     "alg2_scene_immediate": Arm("alg2_scene_immediate", 2, "-", "Algorithm 2 variant: scene order, free WP at once",
                                 overrides=(("sequence", "scene"), ("free_wp_rule", "immediate"))),
 }
-# The two pairs of the study, each (Algorithm 1, Algorithm 2); the first arm of each is the one the paper
-# calls Algorithm 1. A pair's order per participant is drawn from its own stream of the study seed.
-PAIRS: dict[str, tuple[str, str]] = {"ours": ("alg1", "alg2"), "paper": ("paper", "alg2_paper")}
-PAIRED_ARMS = PAIRS["ours"]
+# The Algorithm 2 variants measured on our station: the sequence and free-WP rules crossed (alg2 = the file's).
 ALG2_VARIANTS = ("alg2", "alg2_planned_immediate", "alg2_scene_after_human", "alg2_scene_immediate")
+# Our pair's Algorithm 2: the best variant as measured (the report's "Which Algorithm 2 for our pair": on our
+# station, scene order with a free WP after the human's announcement had the shortest trials, no same-WP work;
+# config/baseline.yaml, the shipped default, is kept and measured beside it as alg2).
+OURS_ALG2 = "alg2_scene_after_human"
+# The two pairs of the study, each (Algorithm 1, Algorithm 2). A pair's order per participant is drawn from its
+# own stream of the study seed.
+PAIRS: dict[str, tuple[str, str]] = {"ours": ("alg1", OURS_ALG2), "paper": ("paper", "alg2_paper")}
+PAIRED_ARMS = PAIRS["ours"]
 
 SWEEP_KEYS = ("photo_hold_s", "task_time_scale", "robot_speed_scale", "ssm")   # ssm: 0 = off, 1 = on
 DISTANCE_BIN_M = 0.02   # m, bins of the per-sample hand-EE distance histogram kept per trial

@@ -23,6 +23,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from hrc_tool.experiment.harness import LiveSession, WallBudget, read_summary
 from hrc_tool.experiment.study import ARMS, Condition, Progress, StudyConfig, TrialSpec, trial_header
 
@@ -55,10 +57,15 @@ def live_args(spec: TrialSpec, cond: Condition, rtf: float, timeout_s: float, tr
             args.append("hand_time_source:=stamp")
     else:
         arm = ARMS[spec.arm]
-        if arm.overrides:
-            raise ValueError(f"arm {spec.arm}: the Algorithm 2 variants are lockstep-only (station.launch takes a config file)")
-        if arm.baseline != "baseline":
-            args.append(f"baseline_config:={Path(__file__).resolve().parents[3] / 'config' / f'{arm.baseline}.yaml'}")
+        config = Path(__file__).resolve().parents[3] / "config" / f"{arm.baseline}.yaml"
+        if arm.overrides:   # a variant: its file's block with the arm's rules, written beside the trial's records
+            doc = yaml.safe_load(config.read_text())
+            doc["baseline"].update(dict(arm.overrides))
+            trial_dir.mkdir(parents=True, exist_ok=True)
+            config = trial_dir / "baseline.yaml"
+            config.write_text(yaml.safe_dump(doc, sort_keys=False))
+        if arm.baseline != "baseline" or arm.overrides:
+            args.append(f"baseline_config:={config}")
     return [*args, *extra]
 
 

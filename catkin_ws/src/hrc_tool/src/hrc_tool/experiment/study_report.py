@@ -642,8 +642,9 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
                   f"participant giving way), on the paper's station: {_station(paper_cond)} (study.PAPER_STATION: no "
                   f"speed and separation monitor, as the paper's; the robot task length from the authors' fixed-sequence "
                   f"mover, three 10 s pauses per WP — assumed, and swept below). Timeout {res.paper.manifest.get('max_s', '?') if res.paper else '?'} s.")
-    md.append(f"- **ours** — Algorithm 1 = the tool with the default profile (`config/tool.yaml`) against Algorithm 2 = "
-              f"`config/baseline.yaml`, on our station: {_station(cond)}. Timeout {res.manifest.get('max_s', '?')} s.\n")
+    md.append(f"- **ours** — Algorithm 1 = the tool with the default profile (`config/tool.yaml`) against the best "
+              f"Algorithm 2 variant as measured below (`{PAIRS['ours'][1]}`: {ARMS[PAIRS['ours'][1]].label}), on our "
+              f"station: {_station(cond)}. Timeout {res.manifest.get('max_s', '?')} s.\n")
     if notes:
         md.append(notes + "\n")
 
@@ -733,9 +734,10 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
                   "Algorithm 1 trials as the study). Best = the shortest mean total time with no same-WP work and no "
                   "precedence violation (task efficiency as the paper defines it, Section 5.3).\n")
         md.append(vt + "\n")
-        ours = _baseline_file("baseline")
-        md.append(f"Best by that rule: **{best or 'none'}**; the ours pair's Algorithm 2 is `config/baseline.yaml` "
-                  f"(sequence {ours.get('sequence', 'planned')}, free WP {ours.get('free_wp_rule', 'after_human')}).\n")
+        ours = PAIRS["ours"][1]
+        md.append(f"Best by that rule: **{best or 'none'}**. The ours pair's Algorithm 2 is `{ours}` "
+                  f"({ARMS[ours].label}; study.OURS_ALG2){'' if best == ours else ' - NOT the best here: see above'}; "
+                  f"`config/baseline.yaml` (alg2, the shipped default) is the row alg2.\n")
 
     if paper_sweep:
         md.append("## Sweep: the paper robot's task length\n")
@@ -765,7 +767,7 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
     for key, points in res.sweeps.items():
         md.append(f"## Sweep (our station): {key}\n")
         n = len({d['participant'] for docs in points.values() for d in docs})
-        md.append(f"alg1 and alg2 in lockstep, {n} participants, at each value of `{key}`, everything else as in the ours "
+        md.append(f"The ours pair in lockstep, {n} participants, at each value of `{key}`, everything else as in the ours "
                   f"pair.\n")
         md.append(sweep_table(key, points) + "\n")
         md.append(f"![sweep](sweep_{key}.png)\n")
