@@ -485,3 +485,42 @@ def test_the_median_of_two_samples_is_their_mean():
     belief = predictor.update(0.05, [0.06, 0.0, 0.0])
     np.testing.assert_allclose(belief.hand, [0.03, 0.0, 0.0], atol=1e-12)
     assert belief.probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(-0.6)), abs=1e-12)
+
+
+def test_humpred_squared_cost_on_a_three_sample_detour_by_hand():
+    # humpred.py: P_i ∝ exp(-(C_sofar + C(Q, g_i))^2) / exp(-C(S, g_i)^2), C = W x distance, C_sofar = W x the
+    # summed step lengths (not |Q - S|). W = beta = 1; g0 = (0, 0, 0), g1 = (0.3, 0, 0); S = (0, 0.4, 0) is 0.4
+    # and 0.5 m from them. Q1 = (0.3, 0.4, 0): L = 0.3, 0.5 / 0.4 m to go:
+    #   cost0 = (0.3 + 0.5)^2 - 0.4^2 = 0.48, cost1 = (0.3 + 0.4)^2 - 0.5^2 = 0.24, log P0/P1 = -0.24.
+    # Q2 = (0.3, 0, 0) = g1: L = 0.3 + 0.4 = 0.7 (|Q2 - S| would be 0.5 and give -0.48):
+    #   cost0 = (0.7 + 0.3)^2 - 0.16 = 0.84, cost1 = 0.7^2 - 0.25 = 0.24, log P0/P1 = -0.6.
+    predictor = GoalPredictor(_raw(beta=1.0, cost="squared"), np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]))
+    np.testing.assert_allclose(predictor.update(0.0, [0.0, 0.4, 0.0]).probabilities, [0.5, 0.5])
+    assert predictor.update(0.1, [0.3, 0.4, 0.0]).probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(0.24)), abs=1e-12)
+    assert predictor.update(0.2, [0.3, 0.0, 0.0]).probabilities[0] == pytest.approx(1.0 / (1.0 + np.exp(0.6)), abs=1e-12)
+
+
+def _glitch_run(filter_window: int) -> tuple[float, float, float]:
+    """Squared cost, beta 10 (humpred.py), WPs 0.2 m apart as Table 1's: the hand comes down from S = (0, 0.5, 0)
+    to (0, 0.1, 0) above g0 in four 0.1 m steps at 30 Hz, stays there four samples (0.13 s: no rest yet, S is
+    kept), then one tracker sample lands above g1. Returns P(g0) before, at and after that sample."""
+    wps = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    predictor = GoalPredictor(_raw(beta=10.0, cost="squared", filter_window=filter_window), wps)
+    path = [[0.0, 0.5 - 0.1 * k, 0.0] for k in range(5)] + [[0.0, 0.1, 0.0]] * 4 + [[0.2, 0.1, 0.0], [0.0, 0.1, 0.0]]
+    p0 = [float(predictor.update(k / 30.0, xyz).probabilities[0]) for k, xyz in enumerate(path)]
+    return p0[-3], p0[-2], p0[-1]
+
+
+def test_one_glitch_sample_decides_the_squared_belief_on_the_raw_hand_but_not_through_the_median():
+    # Raw hand: at the glitch L = 0.4 + 0.2 = 0.6 m, d0 = sqrt(0.2^2 + 0.1^2), d1 = 0.1, D0 = 0.5, D1 = sqrt(0.29):
+    #   log w0 = -(10 (0.6 + d0))^2 + 25, log w1 = -(10 (0.6 + 0.1))^2 + 29 = -20: P(g0) = 1 / (1 + e^(w1 - w0)).
+    # Before it (Q = (0, 0.1, 0), L = 0.4): log w0 = -25 + 25 = 0, log w1 = -(10 (0.4 + d0))^2 + 29.
+    d0 = np.hypot(0.2, 0.1)
+    before, at, _after = _glitch_run(1)
+    assert before == pytest.approx(1.0 / (1.0 + np.exp(-(10.0 * (0.4 + d0)) ** 2 + 29.0)), rel=1e-12)
+    assert at == pytest.approx(1.0 / (1.0 + np.exp(-20.0 + (10.0 * (0.6 + d0)) ** 2 - 25.0)), rel=1e-9)
+    assert before > 0.9999 and at < 1e-9    # Algorithm I's continuous timer restarts on this one sample
+    # Median of the last 5 (the paper profile's filter): four of the five samples are (0, 0.1, 0), so the filtered
+    # hand does not move at the glitch (nor at the next sample), and the belief is exactly the one before it.
+    before, at, after = _glitch_run(5)
+    assert before > 0.9 and at == before and after == before

@@ -49,7 +49,8 @@ def test_both_profiles_load_and_differ_where_documented() -> None:
     paper = ToolParams.from_config(yaml.safe_load((CONFIG / "tool_paper.yaml").read_text()))
     assert default.goal.algorithm.probability_threshold == paper.goal.algorithm.probability_threshold == 0.9
     assert paper.stop.probability_threshold == 0.9 and paper.goal.algorithm.timer_mode == "continuous"
-    assert paper.prediction.beta == 10.0 and paper.prediction.time_cost_mps == 0.0 and paper.prediction.filter_window == 1
+    assert paper.prediction.beta == 10.0 and paper.prediction.time_cost_mps == 0.0 and paper.prediction.cost == "squared"
+    assert paper.prediction.filter_window == default.prediction.filter_window == 5
     assert paper.hand_time_source == "receipt"
     assert paper.twist.policy.commit_radius_m == 0.03 and paper.twist.policy.hold_without_target is False
     assert default.prediction.beta == 40.0 and default.prediction.carry_belief and not paper.prediction.carry_belief

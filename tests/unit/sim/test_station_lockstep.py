@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from hrc_calibration.extrinsics import load_extrinsics
 from hrc_common import validation
@@ -70,22 +71,46 @@ def test_hard_participant_sessions_complete_with_the_constraints_kept_and_no_fal
         _constraints_honoured(scene, r)
 
 
-def test_the_paper_profile_waits_and_says_why(tmp_path: Path) -> None:
-    """Eq. 1 as written never holds P > P^T on a dwell: the robot constraints are never freed. Algorithm I
-    then must report them as stalled (rosout + PossibleGoals.stalled) instead of waiting silently."""
+def test_the_paper_profile_completes_and_frees_each_robot_constraint_after_t_min_above_the_threshold(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """config/tool_paper.yaml (humpred.py's squared cost, Algorithm I's continuous timer) on Table 1: the session
+    completes without violations, and every robot constraint is freed only after T_min of cycles in which the
+    belief Algorithm I used had P(WP) > P^T, none held, with the human's reach to it started before that window (the
+    belief may pass P^T before the hand arrives: Algorithm I counts from then)."""
     import yaml
 
-    from hrc_tool.tool.core import ToolParams
+    from hrc_tool.tool.core import GoalStep, ToolParams
 
+    cycles: list[tuple[float, np.ndarray | None, str, tuple[int, ...]]] = []
+    original = GoalStep.cycle
+
+    def recorded(self: GoalStep, now: float):  # type: ignore[no-untyped-def]
+        out = original(self, now)
+        if out is not None:
+            belief = None if self.belief.value is None else self.belief.value.copy()
+            cycles.append((now, belief, out.held, out.freed))
+        return out
+
+    monkeypatch.setattr(GoalStep, "cycle", recorded)
     paper = ToolParams.from_config(yaml.safe_load((CONFIG / "tool_paper.yaml").read_text()))
+    threshold = paper.goal.algorithm.probability_threshold
     scene = load_station_scene(CONFIG / "scenes/table1.yaml", -1)
-    r = run_station_lockstep(scene, 0, TRACKER, paper, max_duration_s=120.0, cache_dir=tmp_path)
-    assert not r.completed
-    robot_wps = {j for j, w in enumerate(scene.workpieces) if w.constraint == validation.ROBOT_CONSTRAINT}
-    assert {int(why.split(":")[0].split()[1]) for _, why in r.stalls} == robot_wps
-    # Still listed at the end unless the human was seen on it again since (then its timer ran).
-    assert r.last is not None and r.last.goals is not None and r.last.goals.stalled
-    assert set(r.last.goals.stalled) <= robot_wps
+    r = run_station_lockstep(scene, 0, TRACKER, paper, max_duration_s=200.0, cache_dir=tmp_path)
+    assert r.completed and r.violations == 0 and r.stalls == []
+    reach_start = {wp: t for t, kind, wp in r.human_events if kind == "reach_started"}
+    robot_done = dict((wp, t) for wp, t in r.robot_done)
+    freed_at = {wp: now for now, _, _, freed in cycles for wp in freed}
+    robot_wps = [j for j, w in enumerate(scene.workpieces) if w.constraint == validation.ROBOT_CONSTRAINT]
+    assert sorted(freed_at) == robot_wps
+    for j in robot_wps:
+        t_free, t_min = freed_at[j], scene.workpieces[j].human_task_time.min_s
+        # The last cycle at which the timer could have (re)started: P(j) not above P^T, or the belief held.
+        breaks = [now for now, belief, held, _ in cycles
+                  if now < t_free and (held or belief is None or not belief[j] > threshold)]
+        assert breaks and t_free - max(breaks) > t_min, (j, t_free, max(breaks))
+        assert reach_start[j] <= t_free - t_min, (j, reach_start[j], t_free)
+        assert robot_done[j] > t_free
+    _constraints_honoured(scene, r)
 
 
 def test_with_the_lockstep_camera_the_tool_gets_wp_poses_from_pixels_and_the_session_matches_the_oracle(tmp_path: Path) -> None:
