@@ -17,7 +17,12 @@ both the failure at kappa = 0 and the fix).
 
 The start point S is re-anchored when a new reach begins: the hand has rested (filtered speed
 below rest_speed for rest_time) and then leaves the rest point by more than leave_radius.
-The seed authors' squared variant (humpred.py: beta = 10, costs squared) is cost="squared".
+The seed authors' squared variant (humpred.py: beta = 10, costs squared) is cost="squared", the paper
+profile's: log P(g) = log P(g) - (beta (L + |Q-g|))^2 + (beta |S-g|)^2. Its cross term 2 beta^2 L |Q-g| weighs
+the current distance by the path walked, so once L is metres (tracker noise alone adds about 1 m/s on the raw
+hand) one sample nearer another WP moves the whole belief to it: the paper profile takes the 5-sample median.
+Evaluated in logarithms, it never restarts; humpred.py's float exp underflows once beta (L + min |Q-g|) > 27.3,
+divides 0 by 0 and restarts from a uniform belief (every ~2 s on the raw simulated hand), which no T_min survives.
 
 With ``carry_belief`` (the default profile) the same linear evidence is folded in recursively, sample
 by sample: log P(g) += beta * (d_g(Q_prev) - d_g(Q)) (which telescopes to Eq. 1's beta(|S-g| - |Q-g|)),
@@ -119,8 +124,8 @@ class PredictionParams:
 
     @classmethod
     def paper(cls, **overrides: object) -> PredictionParams:
-        """Eq. 1 as the paper states it (config/tool_paper.yaml): beta 10 (humpred.py), no time cost, raw
-        hand, evaluated from the reach's start S, point goals; ``overrides`` on top (e.g. cost="squared")."""
+        """Eq. 1 as the paper states it: beta 10 (humpred.py), no time cost, raw hand, evaluated from the reach's
+        start S, point goals; ``overrides`` on top (config/tool_paper.yaml: cost="squared", filter_window=5)."""
         values: dict[str, object] = dict(beta=10.0, time_cost_mps=0.0, filter_window=1, evidence_window=0, carry_belief=False,
                                          switch_rate_hz=0.0, heading_sd_rad=0.0, goal_half_extent_m=(0.0, 0.0))
         values.update(overrides)
