@@ -26,6 +26,7 @@ from hrc_tool.experiment.harness import (
     run_launch,
     session_env,
     stop_process,
+    stop_processes,
 )
 
 
@@ -187,3 +188,35 @@ def test_run_launch_stops_a_launch_over_its_budget(tmp_path: Path, monkeypatch: 
     run = run_launch("station.launch", ["hang:=true"], tmp_path / "work", budget_s=1.0, stop_wait_s=0.5)
     assert not run.ended and run.summary is None and run.returncode == -signal.SIGKILL
     assert time.monotonic() - t0 < 10.0
+
+
+SLOW_TO_STOP = ("import signal, sys, time\n"
+                "signal.signal(signal.SIGINT, lambda *_: (time.sleep({delay}), sys.exit(3)))\n"
+                "print('ready', flush=True)\n"
+                "time.sleep(60)\n")
+
+
+def _slow_child(delay_s: float) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-c", SLOW_TO_STOP.format(delay=delay_s)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    return proc
+
+
+def test_stop_processes_signals_every_process_first_and_waits_for_them_together() -> None:
+    # Two children that each take 1.5 s to act on SIGINT: stopped together in ~1.5 s, one after the other in 3 s.
+    procs = [_slow_child(1.5), _slow_child(1.5)]
+    start = time.monotonic()
+    stop_processes([(p, 10.0) for p in procs])
+    took = time.monotonic() - start
+    assert [p.returncode for p in procs] == [3, 3], "each ended by its own SIGINT handler, not killed"
+    assert took < 2.9, took
+
+
+def test_stop_processes_kills_a_process_past_its_own_wait() -> None:
+    # A child that would need 30 s after SIGINT is SIGKILLed at its 0.5 s wait; a cooperative one beside it is not.
+    stubborn, quick = _slow_child(30.0), _slow_child(0.0)
+    start = time.monotonic()
+    stop_processes([(stubborn, 0.5), (quick, 10.0)])
+    assert stubborn.returncode == -signal.SIGKILL
+    assert quick.returncode == 3
+    assert time.monotonic() - start < 10.0

@@ -151,22 +151,44 @@ def stop_process(proc: subprocess.Popen[Any], wait_s: float = STOP_WAIT_S, sig: 
     """``sig`` (SIGINT: a clean rospy/roslaunch shutdown, which closes bags), then SIGKILL after ``wait_s``.
     A process started in its own session (``LiveSession.popen``) is signalled as a process group, so that
     whatever it started without a session of its own stops with it."""
-    if proc.poll() is not None:
-        return
-    group = _own_group(proc)
-    for s, wait in ((sig, wait_s), (signal.SIGKILL, 5.0)):
+    stop_processes([(proc, wait_s)], sig)
+
+
+def stop_processes(procs: Sequence[tuple[subprocess.Popen[Any], float]], sig: int = signal.SIGINT) -> None:
+    """``stop_process`` for several processes at once: ``sig`` to every one first (in the order given), then each
+    is waited for until its own ``wait_s`` from that moment and SIGKILLed (then waited 5 s more) if still alive.
+    Shutting down together costs the slowest one's time, not their sum (a launch and its master: ~1 s saved
+    per session)."""
+    signalled: list[tuple[subprocess.Popen[Any], float, bool]] = []
+    start = time.monotonic()
+    for proc, wait_s in procs:
+        if proc.poll() is None:
+            group = _own_group(proc)
+            if _signal(proc, group, sig):
+                signalled.append((proc, start + wait_s, group))
+    for proc, deadline, group in signalled:
         try:
-            if group:
-                os.killpg(proc.pid, s)
-            else:
-                proc.send_signal(s)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=wait)
-            return
-        except subprocess.TimeoutExpired:
+            proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             continue
+        except subprocess.TimeoutExpired:
+            pass
+        if _signal(proc, group, signal.SIGKILL):
+            try:
+                proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                pass
+
+
+def _signal(proc: subprocess.Popen[Any], group: bool, sig: int) -> bool:
+    """Send ``sig`` to the process (its group, if it leads one); False if it is gone."""
+    try:
+        if group:
+            os.killpg(proc.pid, sig)
+        else:
+            proc.send_signal(sig)
+        return True
+    except ProcessLookupError:
+        return False
 
 
 def _own_group(proc: subprocess.Popen[Any]) -> bool:
@@ -288,9 +310,8 @@ class LiveSession:
         stop_process(proc, self._stop_waits.get(proc.pid, self.stop_wait_s) if wait_s is None else wait_s)
 
     def stop(self) -> None:
-        """Stop every process (the latest first) and close the log files."""
-        for proc in reversed(self.procs):
-            self.stop_one(proc)
+        """Stop every process (signalled the latest first, then waited for together) and close the log files."""
+        stop_processes([(proc, self._stop_waits.get(proc.pid, self.stop_wait_s)) for proc in reversed(self.procs)])
         self.procs.clear()
         for f in self._logs:
             f.close()
