@@ -220,3 +220,32 @@ def test_stop_processes_kills_a_process_past_its_own_wait() -> None:
     assert stubborn.returncode == -signal.SIGKILL
     assert quick.returncode == 3
     assert time.monotonic() - start < 10.0
+
+
+LAUNCHER = ("import signal, subprocess, sys\n"
+            "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"   # like roslaunch, it ends when its child has ended
+            "child = subprocess.Popen([sys.executable, '-c', {child!r}], start_new_session=True)\n"
+            "print('ready', flush=True)\n"
+            "sys.exit(child.wait())\n")
+NODE = ("import signal, sys, time\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"   # not the launcher's inherited SIG_IGN
+        "try:\n"
+        "    time.sleep(60)\n"
+        "except KeyboardInterrupt:\n"
+        "    open({marker!r}, 'w').write('sigint')\n"
+        "    sys.exit(0)\n")
+
+
+def test_stop_processes_also_signals_the_process_groups_of_a_launchers_children(tmp_path: Path) -> None:
+    # A launcher whose child runs in a session of its own (as roslaunch's nodes do): the child gets SIGINT
+    # directly, ends, and the launcher with it — well before the 20 s wait, and without a SIGKILL.
+    marker = tmp_path / "node_got_sigint"
+    launcher = subprocess.Popen([sys.executable, "-c", LAUNCHER.format(child=NODE.format(marker=str(marker)))],
+                                stdout=subprocess.PIPE, text=True, start_new_session=True)
+    assert launcher.stdout is not None and launcher.stdout.readline().strip() == "ready"
+    time.sleep(0.5)   # the node's interpreter is up and sleeping
+    start = time.monotonic()
+    stop_processes([(launcher, 20.0)])
+    assert marker.read_text() == "sigint"
+    assert launcher.returncode == 0
+    assert time.monotonic() - start < 10.0

@@ -180,15 +180,47 @@ def stop_processes(procs: Sequence[tuple[subprocess.Popen[Any], float]], sig: in
 
 
 def _signal(proc: subprocess.Popen[Any], group: bool, sig: int) -> bool:
-    """Send ``sig`` to the process (its group, if it leads one); False if it is gone."""
+    """Send ``sig`` to the process (its group, if it leads one) and to the process groups of its direct children
+    that lead groups of their own; False if the process is gone. roslaunch starts every node in a session of
+    its own and, on SIGINT, stops them one after the other (each up to 15 s); signalled at once, the nodes shut
+    down together."""
+    children = _child_groups(proc.pid)
     try:
         if group:
             os.killpg(proc.pid, sig)
         else:
             proc.send_signal(sig)
-        return True
     except ProcessLookupError:
         return False
+    for pgid in children:
+        try:
+            os.killpg(pgid, sig)
+        except (ProcessLookupError, PermissionError):
+            pass
+    return True
+
+
+def _child_groups(pid: int) -> list[int]:
+    """Process groups led by direct children of ``pid`` (other than ``pid``'s own group), from /proc; [] where
+    /proc is not readable."""
+    groups: list[int] = []
+    try:
+        own = os.getpgid(pid)
+        entries = os.listdir("/proc")
+    except OSError:
+        return groups
+    for entry in entries:
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(")") + 2:].split()   # after "pid (comm) ": state ppid pgrp ...
+        if len(fields) > 2 and int(fields[1]) == pid and int(fields[2]) == int(entry) and int(entry) != own:
+            groups.append(int(entry))
+    return groups
 
 
 def _own_group(proc: subprocess.Popen[Any]) -> bool:
