@@ -21,6 +21,12 @@ human_goal_prediction:
   rest_speed_mps: 0.12       # m/s; Eq. 1 "from the initial position p0" of the reach: paper and humpred.py
   rest_time_s: 0.2           # s;   silent on when a reach starts; S is re-anchored at each new reach: (ours)
   leave_radius_m: 0.05       # m;   the default profile's rule, unchanged
+  rest_away_is_start: true   # Eq. 1 runs "from the initial position p0" of a reach; a hand resting away from every WP
+                             # (home, waiting) is on no reach, so p0 is where it rests and the belief the prior: (ours;
+                             # humpred.py resets S only when its float exp underflows). Without it the squared path
+                             # term, grown by tracker noise while the hand waits at home, gives the WP nearest home
+                             # P = 1, the stop rule holds the robot off it, and a human waiting for that WP (a human
+                             # constraint) waits for ever: 13/15 trials at a 30 s photo hold; with it 15/15 at 1, 15, 30 s
   speed_window_s: 0.2        # s;   (ours, as above)
   carry_belief: false        # Eq. 1 evaluated from the reach's start S (ours: the recursive filter)
   switch_rate_hz: 0.0        # 1/s; Eq. 1 has no goal switching (ours)

@@ -90,6 +90,7 @@ class PredictionParams:
     goal_half_extent_m: tuple[float, float] = (0.15, 0.035)  # WP region: half length along / across its yaw, m
     work_speed_mps: float = 0.2       # inside a WP region and slower than this = working on it (0: rest_speed)
     max_step_s: float = 0.1           # longer sample intervals count as this much for hazard and dwell, s
+    rest_away_is_start: bool = False  # without carry_belief: a hand resting away from every WP restarts Eq. 1 there
 
     def __post_init__(self) -> None:
         if self.cost not in tuple(CostModel):
@@ -320,6 +321,10 @@ class GoalPredictor:
                 dist_ev = self._region_distance(q_ev, xy_ev)
             log_p = self._recursive(q_ev, dist_ev, at_goal, min(dt, p.max_step_s), resting_away, xy_ev)
         else:
+            if p.rest_away_is_start and slow and self._rest_point is not None and self._rest_goal < 0:
+                # A hand resting away from every WP is on no reach: Eq. 1's p0 is where it rests (S = Q, L = 0,
+                # so the belief is the prior) until it sets off again.
+                reach = self._reach = _Reach(start=q.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
             away = np.full(self.n_goals, dt)
             if at_goal >= 0:
                 away[at_goal] = 0.0
