@@ -112,7 +112,7 @@ def test_the_safety_layer_is_a_sweep_factor_off_and_on() -> None:
 def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_report_run(tmp_path: Path) -> None:
     out = tmp_path / "study"
     cmd = [sys.executable, str(REPO / "scripts/run_experiment"), "--out", str(out), "--participants", "2",
-           "--arms", "alg1", "alg2", "--camera-hz", "0", "--max-s", "200", "--jobs", "2", "--no-extras"]
+           "--camera-hz", "0", "--max-s", "200", "--jobs", "2", "--no-extras"]
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert first.returncode == 0, first.stdout + first.stderr
@@ -122,7 +122,8 @@ def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_repor
     assert again.returncode == 0 and "0 trials to run, 4 already done" in again.stderr
 
     trials = study.load_trials(out)
-    assert [(d["participant"], d["arm"]) for d in trials] == [(0, "alg1"), (0, "alg2"), (1, "alg1"), (1, "alg2")]
+    a1, a2 = study.PAIRS["ours"]
+    assert [(d["participant"], d["arm"]) for d in trials] == [(0, a1), (0, a2), (1, a1), (1, a2)]
     for d in trials:
         m = study.measures_of(d)
         assert d["completed"] and m.complete, d["key"]
@@ -134,15 +135,15 @@ def test_a_two_participant_lockstep_study_completes_and_its_statistics_and_repor
         assert m.hand_ee_true_min_m is not None and m.hand_ee_true_mean_m is not None
         assert 0.02 < m.hand_ee_true_min_m < m.hand_ee_true_mean_m < 1.0
         assert sum(d["hand_ee_histogram"]["true"]) == m.n_true_samples
-        assert d["rtf"] > 0 and d["order"] in (["alg1", "alg2"], ["alg2", "alg1"])
-    cmp = study.compare_arms(trials)
+        assert d["rtf"] > 0 and d["order"] in ([a1, a2], [a2, a1])
+    cmp = study.compare_arms(trials, a1, a2)
     assert cmp.participants == (0, 1) and cmp.excluded == ()
     assert cmp.stats["robot_idle_pct"].anova_df_within == 2 and math.isfinite(cmp.stats["robot_idle_pct"].anova_f)
 
     readme = write_report(load_study(out), tmp_path / "report", "scripts/run_experiment ...")
     text = readme.read_text()
     assert "survey (Table 2) is not simulated" in text and "F(1, 2)" in text
-    for png in ("idle_bars.png", "hand_ee_distance.png", "gantt_p00.png", "gantt_p01.png"):
+    for png in ("idle_bars_ours.png", "hand_ee_distance_ours.png", "gantt_p00.png", "gantt_p01.png"):
         assert (tmp_path / "report" / png).stat().st_size > 10_000, png
 
 
@@ -186,3 +187,22 @@ def test_event_diffs_takes_the_largest_shift_per_event_kind_and_inf_for_an_event
     assert study.event_diffs(missing, missing) == {"human_start_s": 0.0, "human_end_s": 0.0, "robot_done_s": 0.0}
     with pytest.raises(ValueError, match="1 against 2 WPs"):
         study.event_diffs(summary((1.0, 2.0, 3.0)), lock)
+
+
+def test_a_live_trial_of_a_baseline_arm_gets_its_config_file(tmp_path: Path) -> None:
+    """station.launch reads the baseline's YAML: the paper's Algorithm 2 its file, a variant a copy of
+    config/baseline.yaml with the arm's rules written into the trial's directory, alg2 the launch's default."""
+    import yaml
+
+    from hrc_tool.experiment.study_live import live_args
+
+    def args(arm: str) -> list[str]:
+        spec = study.TrialSpec(0, arm, 1, (arm,))
+        return live_args(spec, study.Condition(), 1.0, 100.0, tmp_path / arm, record=False)
+
+    assert not [a for a in args("alg2") if a.startswith("baseline_config:=")]
+    assert f"baseline_config:={CONFIG / 'baseline_paper.yaml'}" in args("alg2_paper")
+    assert f"baseline_config:={tmp_path / 'alg2_scene_after_human' / 'baseline.yaml'}" in args("alg2_scene_after_human")
+    block = yaml.safe_load((tmp_path / "alg2_scene_after_human" / "baseline.yaml").read_text())["baseline"]
+    assert (block["sequence"], block["free_wp_rule"]) == ("scene", "after_human")
+    assert block["max_linear_mps"] == 0.2                   # the rest is config/baseline.yaml's
