@@ -524,3 +524,34 @@ def test_one_glitch_sample_decides_the_squared_belief_on_the_raw_hand_but_not_th
     # hand does not move at the glitch (nor at the next sample), and the belief is exactly the one before it.
     before, at, after = _glitch_run(5)
     assert before > 0.9 and at == before and after == before
+
+
+def _reach_then_rest_away(rest_away_is_start: bool) -> tuple[list[np.ndarray], np.ndarray]:
+    """Squared cost, beta 10: the hand goes from S = (0, 0.5, 0) to H = (0.5, 0.5, 0), 0.5 m from g0 = (0, 0, 0) and
+    0.58 m from g1 = (0.2, 0, 0) (outside goal_radius_m 0.15 of both), in five 0.1 m steps at 30 Hz, rests there
+    1 s, then sets off 0.1 m towards g1. Returns the beliefs of the resting samples and the one after setting off."""
+    wps = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    predictor = GoalPredictor(_raw(beta=10.0, cost="squared", rest_away_is_start=rest_away_is_start), wps)
+    path = [[0.1 * k, 0.5, 0.0] for k in range(6)] + [[0.5, 0.5, 0.0]] * 30
+    beliefs = [predictor.update(k / 30.0, xyz).probabilities for k, xyz in enumerate(path)]
+    off = predictor.update(len(path) / 30.0, [0.5, 0.4, 0.0]).probabilities
+    return beliefs[-10:], off
+
+
+def test_a_hand_resting_away_from_every_wp_restarts_eq1_where_it_rests():
+    # Without the rule the resting hand keeps S and the 0.5 m walked: d0 = sqrt(0.5), d1 = sqrt(0.34), D0 = 0.5,
+    # D1 = sqrt(0.29): log P0/P1 = -100 ((0.5 + d0)^2 - (0.5 + d1)^2) + 100 (0.25 - 0.29) = -32.4: P(g1) = 1 for
+    # a hand on no reach (the stop rule would hold the robot off g1).
+    d0, d1 = np.sqrt(0.5), np.sqrt(0.34)
+    rest, _ = _reach_then_rest_away(False)
+    log_odds = -100.0 * ((0.5 + d0) ** 2 - (0.5 + d1) ** 2) + 100.0 * (0.25 - 0.29)
+    assert rest[-1][0] == pytest.approx(1.0 / (1.0 + np.exp(-log_odds)), rel=1e-9)
+    # With it, S = Q and L = 0 at rest: -(10 d)^2 + (10 d)^2 = 0 for both, the prior. Setting off 0.1 m towards g1
+    # re-anchors at the rest point H: L = 0.1, Q = (0.5, 0.4, 0): e0 = sqrt(0.41), e1 = 0.5, and
+    # log P0/P1 = -100 ((0.1 + e0)^2 - (0.1 + 0.5)^2) + 100 (d0^2 - d1^2).
+    rest, off = _reach_then_rest_away(True)
+    for belief in rest:
+        np.testing.assert_array_equal(belief, [0.5, 0.5])
+    e0 = np.sqrt(0.41)
+    log_odds = -100.0 * ((0.1 + e0) ** 2 - 0.6**2) + 100.0 * (0.5 - 0.34)
+    assert off[0] == pytest.approx(1.0 / (1.0 + np.exp(-log_odds)), rel=1e-9)
