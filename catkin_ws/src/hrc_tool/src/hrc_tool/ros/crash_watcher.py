@@ -21,8 +21,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import rosgraph
-import rosgraph.masterapi
 import rospy
 from rosgraph_msgs.msg import Clock, Log
 from std_msgs.msg import Float32MultiArray, Int32MultiArray
@@ -30,21 +28,12 @@ from std_msgs.msg import Float32MultiArray, Int32MultiArray
 from hrc_tool.experiment.faults import CONFIG_DIR, PLAN_NODES, CampaignConfig, parse_plan
 from hrc_tool.experiment.harness import node_pid
 from hrc_tool.msg import GoalBelief, PerceptionStatus, PossibleGoals, RobotStop, TwistStatus
+from hrc_tool.ros.node_utils import init_node_on_station_clock
 
 
 def watch(plan: str, out_path: str, cfg: CampaignConfig) -> None:
     kills = parse_plan(plan)
-    while not rosgraph.is_master_online():
-        time.sleep(0.2)
-    master = rosgraph.masterapi.Master("/crash_watcher")
-    while True:   # station.launch sets /use_sim_time; init after it, so that rospy follows /clock
-        try:
-            if master.hasParam("/use_sim_time"):
-                break
-        except Exception:  # noqa: BLE001 - the master is still coming up
-            pass
-        time.sleep(0.2)
-    rospy.init_node("crash_watcher", disable_signals=False)
+    master = init_node_on_station_clock("crash_watcher")
     lock = threading.Lock()
     doc: dict[str, Any] = {"plan": plan, "kills": [], "violations": 0, "stalled": [], "goals": [], "errors": [],
                  "constraints": None, "t_min": None, "t0": None}

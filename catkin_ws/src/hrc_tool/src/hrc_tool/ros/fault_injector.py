@@ -32,7 +32,6 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import rosgraph
 import rospy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped, TwistStamped
 from rosgraph_msgs.msg import Clock, Log
@@ -43,7 +42,7 @@ from hrc_common.log_throttle import fault_class
 from hrc_tool.experiment.faults import CONFIG_DIR, NODE_TOPICS, CampaignConfig, Fault, SpeedTrack, StaleTracker
 from hrc_tool.experiment.harness import master_pid, node_pid, port_of
 from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, Skeleton, TwistStatus
-from hrc_tool.ros.node_utils import ERROR_PERIOD_S
+from hrc_tool.ros.node_utils import ERROR_PERIOD_S, init_node_on_station_clock
 
 Callback = Callable[[Any], None]
 
@@ -55,17 +54,7 @@ def fault_from_json(text: str) -> Fault:
 
 
 def inject(fault: Fault, out_path: str, cfg: CampaignConfig) -> None:  # noqa: C901 - one node, one loop, one branch per fault kind
-    while not rosgraph.is_master_online():
-        time.sleep(0.2)
-    master = rosgraph.Master("/fault_injector")
-    while True:   # station.launch sets /use_sim_time; init after it, so that rospy follows /clock
-        try:
-            if master.hasParam("/use_sim_time"):
-                break
-        except Exception:  # noqa: BLE001 - the master is still coming up
-            pass
-        time.sleep(0.2)
-    rospy.init_node("fault_injector", disable_signals=False)
+    master = init_node_on_station_clock("fault_injector")
     lock = threading.Lock()
     doc: dict[str, Any] = {"fault": asdict(fault), "t_ready": None, "held": [], "held_wall": [0.0, 0.0], "stale": [],
                  "speeds": [], "rosout": [], "violations": 0, "constraints": None, "t_min": None, "notes": [],

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+import rosgraph
 import rospy
 
 from hrc_common import validation
@@ -169,3 +170,21 @@ def guarded(callback: Callable[..., None]) -> Callable[..., None]:
                 raise
 
     return wrapped
+
+
+def init_node_on_station_clock(name: str, poll_s: float = 0.2) -> Any:
+    """``rospy.init_node(name)`` once the master is up and has ``/use_sim_time`` (station.launch sets it): a
+    node started beside the launch, before it, then follows the simulator's ``/clock`` like the launch's own.
+    Returns the ``rosgraph.Master`` proxy it polled, for the caller's own lookups."""
+    while not rosgraph.is_master_online():
+        time.sleep(poll_s)
+    master = rosgraph.Master(f"/{name}")
+    while True:
+        try:
+            if master.hasParam("/use_sim_time"):
+                break
+        except Exception:  # noqa: BLE001 - the master is still coming up
+            pass
+        time.sleep(poll_s)
+    rospy.init_node(name, disable_signals=False)
+    return master
