@@ -26,7 +26,7 @@ fi
 # Two pytest-xdist workers by default (the machine has 2 cores); HRC_TEST_WORKERS=0 runs one process (~23 min).
 # The live tests go first, longest first (tests/conftest.py), each to whichever worker is free, except the whole
 # station sessions (xdist_group "station_sessions"), which one worker runs in turn, and the `solo` tests (real-time
-# graphs), which run with no other live test beside them. README ("Tests") has the clean-clone runs behind this.
+# graphs), which run with no other live test beside them. docs/developer.md ("Tests") describes the scheduling.
 # A whole-run limit (HRC_TEST_TIME_LIMIT, a `timeout` duration; the run takes ~14 min on two workers, ~23 on one)
 # under CI's 90 min: a run that hangs is stopped with every pytest process's stacks printed (tests/conftest.py)
 # and fails with a message, instead of using up CI's time silently. Each test also has its own limits.

@@ -17,7 +17,7 @@ from hrc_tool.tool.core import ToolParams
 
 REPO = Path(__file__).resolve().parents[2]
 BAG = REPO / "bags" / "table1_tool.bag"
-# The tool's input topics under a real station's names (README, "A bag of your own").
+# The tool's input topics under a real station's names (bags/README.md, "A bag of your own").
 USER_NAMES = {
     "/human/hand_pose": "/kinect/right_hand",
     "/human/hand_pose_stamped": "/kinect/right_hand_stamped",

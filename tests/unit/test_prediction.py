@@ -167,7 +167,7 @@ def test_table1_sessions_with_tracker_noise_meet_the_arrival_requirement():
     assert np.percentile(latencies, 90) <= 1.0
     assert min(held) > 0.75 and np.median(held) > 0.9
     # 0.25: measured 0.21 with the default 5-sample median (3 samples gave 0.15 but let a two-sample tracker
-    # glitch re-anchor a dwell and stall a whole session; README "Prediction"). Mostly the origin WP's P
+    # glitch re-anchor a dwell and stall a whole session; docs/design.md, section 6). Mostly the origin WP's P
     # while the filtered hand still sits over its footprint, and returns home along a WP's long axis.
     assert false_s / reach_s < 0.25
 

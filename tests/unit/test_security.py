@@ -1,4 +1,4 @@
-"""Security baseline (README "Security"): every YAML and NPZ load in the project's sources is a safe one,
+"""Security baseline (docs/security.md): every YAML and NPZ load in the project's sources is a safe one,
 and no node turns a message field into a path or a command."""
 
 from __future__ import annotations

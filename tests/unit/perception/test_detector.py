@@ -30,7 +30,7 @@ REPO = Path(__file__).resolve().parents[3]
 TABLE1_TAG_M = 0.03
 SIDE_TAG_M = 0.056
 WIDTH, HEIGHT = 1280, 720
-# Camera ~1 m from the row, 50 degrees above the table (the 30 mm tags fail to decode at 1.5 m; see README).
+# Camera ~1 m from the row, 50 degrees above the table (the 30 mm tags fail to decode at 1.5 m; see perception/README.md).
 TABLE1_CAMERA = CameraSpec(width=WIDTH, height=HEIGHT, eye_m=(0.15, -0.62, 0.07 + 0.77), target_m=(0.0, 0.0, 0.07))
 
 
@@ -191,7 +191,7 @@ def test_table1_every_tag_found_with_accurate_pose(table1_render):
 
 
 def test_table1_fast_mode_finds_most_tags_with_accurate_pose(table1_render):
-    # The fast mode's native-resolution proposal pass loses some of these ~20 px tags (see README).
+    # The fast mode's native-resolution proposal pass loses some of these ~20 px tags (see perception/README.md).
     r = table1_render
     detections = TagDetector("fast", tag_size_m=TABLE1_TAG_M).detect(r.rgb, r.K, r.dist)
     ids = [d.id for d in detections]

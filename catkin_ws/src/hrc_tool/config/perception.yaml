@@ -28,7 +28,7 @@ estimator:
                           # history from them (frames); a moved WP is re-published by the 3rd delivered frame at rest
   rest_m: 0.003           # rejected measurements this close to each other: the moved WP is at rest again, m
   rest_deg: 1.5           # ... and turned at most this from each other, degrees
-  planar_prior: true      # WPs lie on the table: fit x, y, yaw in the known tag plane (see README)
+  planar_prior: true      # WPs lie on the table: fit x, y, yaw in the known tag plane (perception/README.md)
   plane_misfit_m: 0.004   # RMS misfit in the plane above which the 6-DOF tag pose is used instead, m
   stale_after_s: 2.0      # a WP not seen for this long is reported stale (pose kept), s
   tag_lift_m: 0.0         # tag face above the WP top face (sticker thickness), m

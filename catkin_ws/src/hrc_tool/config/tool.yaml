@@ -5,7 +5,7 @@
 probability_threshold: 0.9   # P^T, set once for robot_goal and robot_stop (must be in (0, 1))
 human_goal_prediction:
   # Chosen on real Kinect v2 reaches (scripts/eval_prediction, actor A only) and checked on our simulated
-  # sessions (scripts/tune_prediction); README "Prediction on real reaches".
+  # sessions (scripts/tune_prediction); docs/design.md, section 6.
   beta: 40.0                 # 1/m, rationality
   cost: linear               # linear = Eq. 1 (beta x path length); squared = seed humpred.py (use beta 10, carry_belief false)
   carry_belief: true         # fold the evidence in sample by sample; keep it over tracking gaps (false = Eq. 1 from S)
@@ -44,7 +44,7 @@ robot_stop:
   belief_timeout_s: 0.5      # s, older belief -> stop
   goals_timeout_s: 0.5       # s, older possible goals -> stop
   rule: threshold            # only possible goal = the human's WP: threshold (argmax with P > P^T, the paper's text) | argmax
-                             # (the authors' pomdp_stop.cpp); README "The stop rule between P = 0.5 and P^T"
+                             # (the authors' pomdp_stop.cpp); docs/safety.md, "The stop rule between P = 0.5 and P^T"
 robot_twist:
   rate_hz: 100.0             # Hz, minimum output rate (also publishes on each EE pose / belief)
   translation_switch_m: 0.075      # m, Huber switch (seed)

@@ -1,7 +1,7 @@
 # The paper profile: the tool exactly as the seed paper (Pulikottil et al.) describes it; where the paper
-# is silent, as the authors' own code (repository terrinbabu/ROS, FACTS.md) does; where both are silent,
+# is silent, as the authors' own code (repository terrinbabu/ROS) does; where both are silent,
 # the project's choice, marked "(ours)". Load it with `roslaunch hrc_tool tool.launch profile:=paper`.
-# Same keys as config/tool.yaml (the default profile); README "Two profiles" compares them.
+# Same keys as config/tool.yaml (the default profile); docs/design.md, section 12, compares them.
 probability_threshold: 0.9   # P^T: Algorithm I line 2 "P^T(G^h) <- 0.9"; Sec. 2.2 "(set at 0.9)"
 human_goal_prediction:
   cost: squared              # Sec. 2.1 defers the likelihood to Dragan & Srinivasa [21] (quadratic cost); the authors'

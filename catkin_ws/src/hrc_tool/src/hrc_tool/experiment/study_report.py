@@ -669,8 +669,8 @@ def write_report(res: StudyResults, out: Path, command: str, live: StudyResults 
     md.append("## Per arm\n")
     md.append("Means ± SD over the completed trials. Robot idle = the robot neither moves towards a goal nor performs "
               "its task, from its own motion and task record (not `/robot/stop`, which Algorithm 2 has not); human idle "
-              "= not yet started, waiting, giving way, or done while the robot still works (definitions: README, "
-              "\"Measures\"). Robot task = the photo hold before each goal_done.\n")
+              "= not yet started, waiting, giving way, or done while the robot still works (definitions: "
+              "docs/design.md, section 17, \"Measures\"). Robot task = the photo hold before each goal_done.\n")
     if paper_trials:
         md.append(f"Paper's station ({_station(paper_cond)}):\n\n" + arm_table(paper_trials) + "\n")
     md.append(f"Our station ({_station(cond)}):\n\n" + arm_table(trials) + "\n")

@@ -8,7 +8,7 @@ decision is unsafe to make without them.
 ``threshold`` (the paper's rule, the default and the paper profile): argmax and P > P^T; ``argmax`` (the
 authors' ``pomdp_stop.cpp``): the argmax WP whatever its P. Between P = 0.5 and P^T the first lets the
 robot move on towards that WP (the safety layer's photo guard and speed and separation monitoring keep it
-off the human there), the second holds it (README: "The stop rule between P = 0.5 and P^T").
+off the human there), the second holds it (docs/safety.md, "The stop rule between P = 0.5 and P^T").
 """
 
 from __future__ import annotations
