@@ -37,6 +37,7 @@ the same reason. Violations and same-WP work must be 0 on both.
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -67,7 +68,11 @@ TOLERANCES = {                          # measure: largest |live - lockstep|
 # can flip (wp3 first: every later event 14 s from lockstep, total still 0.5 s): a tipping point of that trial, not a
 # drift of the live graph. Seed 3 (and 4-6), four side by side: events within
 # 0.11 s, robot photos within 0.78 s (scripts/live_vs_lockstep --side-by-side --trials 3:alg2 4:alg2 5:alg2 6:alg2).
-TRIALS = ((0, "alg1"), (3, "alg2"), (2, "alg1"))
+# The suite's live station sessions run one after the other (~50-80 s each): the default run checks each controller
+# on one trial per scene; HRC_TEST_LONG=1 adds a second Algorithm 1 trial on Table 1 and two row6 seeds, which are
+# reported as skipped otherwise.
+LONG = pytest.mark.skipif(not os.environ.get("HRC_TEST_LONG"), reason="a further seed of the same check: set HRC_TEST_LONG=1 to run it")
+TRIALS = ((0, "alg1"), (3, "alg2"), pytest.param(2, "alg1", marks=LONG))
 # Event times per WP (s, from the session start), live against lockstep: the human's start and end of its task,
 # and the robot's photo done. The human's are the participant's own (a tracker frame apart when it never waited
 # for the robot); the robot's follow its arm (the live arm moves on the first twist it gets, the lockstep one on
@@ -95,7 +100,8 @@ def check_the_baseline(live: dict, lock: dict, launch_log: str) -> None:
 
 
 @pytest.mark.timeout(600)
-def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("seed", "arm"), TRIALS)
+def test_live_and_lockstep_give_the_same_measures(tmp_path: Path, seed: int, arm: str) -> None:
     if shutil.which("roslaunch") is None:
         pytest.skip("ROS 1 is not installed: run scripts/setup.sh")
     config = study.StudyConfig(CONFIG)
@@ -105,33 +111,33 @@ def test_live_and_lockstep_give_the_same_measures_on_three_seeds(tmp_path: Path)
     # 5.2 s apart in one run beside a full study.)
     cond = study.Condition(ssm=False)
     report = []
-    for n, (seed, arm) in enumerate(TRIALS):
-        spec = study.TrialSpec(seed, arm, 1, (arm,))
-        lock = study.run_lockstep_trial(spec, cond, config, max_duration_s=200.0)
-        # The runner keeps a bag of every live trial; checked on the first, the others skip rosbag's CPU (~9 s each).
-        live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=200.0,
-                              record=n == 0)
-        assert live["summary"] is not None, (spec.key, live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
-        bag = tmp_path / "live" / spec.key / "session.bag"
-        assert (bag.stat().st_size > 100_000) if n == 0 else not bag.exists()
-        assert lock["completed"] and live["completed"], spec.key
-        a, b = live["summary"], lock["summary"]
-        for s in (a, b):
-            assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0, spec.key
-        if arm == "alg2":
-            check_the_baseline(a, b, (tmp_path / "live" / spec.key / "launch.log").read_text())
-        diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
-        events = study.event_diffs(a, b)
-        report.append((spec.key, diffs, events))
-        print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
-        tolerances = {**TOLERANCES, "hand_ee_true_min_m": AFAP_MINIMUM_M, "hand_ee_tracked_min_m": AFAP_MINIMUM_M}
-        bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > tolerances[k]}
-        bad.update({k: d for k, d in events.items() if d > EVENT_TOLERANCES_S[k]})
-        assert not bad, (spec.key, bad, report)
+    n = 0 if (seed, arm) == TRIALS[0] else 1   # the runner's bag is checked on the first trial only
+    spec = study.TrialSpec(seed, arm, 1, (arm,))
+    lock = study.run_lockstep_trial(spec, cond, config, max_duration_s=200.0)
+    # The runner keeps a bag of every live trial; checked on the first, the others skip rosbag's CPU (~9 s each).
+    live = run_live_trial(spec, study.Condition(camera_hz=0.0, ssm=False), config, tmp_path, rtf=0.0, max_duration_s=200.0,
+                          record=n == 0)
+    assert live["summary"] is not None, (spec.key, live.get("error"), (tmp_path / "live" / spec.key / "launch.log").read_text()[-3000:])
+    bag = tmp_path / "live" / spec.key / "session.bag"
+    assert (bag.stat().st_size > 100_000) if n == 0 else not bag.exists()
+    assert lock["completed"] and live["completed"], spec.key
+    a, b = live["summary"], lock["summary"]
+    for s in (a, b):
+        assert s["precedence_violations"] == 0 and len(s["simultaneous_work_wps"]) == 0, spec.key
+    if arm == "alg2":
+        check_the_baseline(a, b, (tmp_path / "live" / spec.key / "launch.log").read_text())
+    diffs = {k: abs(a[k] - b[k]) for k in TOLERANCES}
+    events = study.event_diffs(a, b)
+    report.append((spec.key, diffs, events))
+    print(f"{spec.key}: " + ", ".join(f"{k} {d:.4f}" for k, d in {**diffs, **events}.items()), flush=True)
+    tolerances = {**TOLERANCES, "hand_ee_true_min_m": AFAP_MINIMUM_M, "hand_ee_tracked_min_m": AFAP_MINIMUM_M}
+    bad = {k: (a[k], b[k]) for k, d in diffs.items() if d > tolerances[k]}
+    bad.update({k: d for k, d in events.items() if d > EVENT_TOLERANCES_S[k]})
+    assert not bad, (spec.key, bad, report)
 
 
 @pytest.mark.timeout(400)
-@pytest.mark.parametrize("seed", [3, 4, 5])
+@pytest.mark.parametrize("seed", [3, pytest.param(4, marks=LONG), pytest.param(5, marks=LONG)])
 def test_live_as_fast_as_possible_and_lockstep_agree_on_row6(tmp_path: Path, seed: int) -> None:
     """Issue 12's station check on the other scene, on 3 seeds: row6 (six WPs), participant = layout seed, Algorithm 1,
     live as fast as possible with the camera at its 5 Hz (the clock gate keeps every frame causal, so speed does not
