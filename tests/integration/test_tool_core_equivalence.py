@@ -8,6 +8,7 @@ transport): an event may move by one 10 ms cycle (+2 ms: the driver's 1 ms clock
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,10 +20,12 @@ from tool_stream import changes, lockstep_timeline, make_stream, save, tool_conf
 
 HERE = Path(__file__).resolve().parent
 EVENT_SLACK_S = 0.012
-# (scene, layout seed, participant seed, single_process): the paper's four nodes on three streams (three seeds,
-# both scenes; a fourth, table1 seed 1, added 35 s of suite time and no other path), and
-# the single-process node on the shortest (table1 seed 0: ~37 s against row6's ~47 s).
-STREAMS = [("table1", -1, 0, False), ("table1", 2, 2, False), ("row6", 3, 3, False), ("table1", -1, 0, True)]
+# (scene, layout seed, participant seed, single_process): the paper's four nodes on two streams (both scenes) and
+# the single-process node on the shortest (table1 seed 0: ~37 s against row6's ~47 s). HRC_TEST_LONG=1 adds a third
+# four-node stream (table1, layout and participant 2: the same paths, ~36 s of the suite), reported as skipped otherwise.
+LONG = pytest.mark.skipif(not os.environ.get("HRC_TEST_LONG"), reason="a further stream of the same check: set HRC_TEST_LONG=1 to run it")
+STREAMS = [("table1", -1, 0, False), pytest.param("table1", 2, 2, False, marks=LONG), ("row6", 3, 3, False),
+           ("table1", -1, 0, True)]
 
 
 @pytest.mark.solo  # the driver publishes /clock at half real time: a starved node's cycle lands late
