@@ -458,3 +458,14 @@ def test_bad_inputs_are_rejected() -> None:
         SessionLog(2, 0.0, constraints=(1, 7))
     with pytest.raises(ValueError, match="photo_hold_s must be a positive number, got 0.0"):
         MeasureParams(photo_hold_s=0.0)
+
+
+def test_the_console_summary_is_the_table_without_its_timeline() -> None:
+    # session_monitor's console showed each event as it happened: its summary drops only the timeline block.
+    summary = _late_robot_log().summary(40.0)
+    full, short = summary.table().splitlines(), summary.table(timeline=False).splitlines()
+    timeline = [line for line in full if line.startswith("[")]
+    assert timeline and not any(line.startswith("[") for line in short)
+    last = max(i for i, line in enumerate(full) if line.startswith("["))
+    assert full[last + 1] == ""   # the blank line after the timeline goes with it
+    assert short == [line for i, line in enumerate(full) if not line.startswith("[") and i != last + 1]

@@ -76,8 +76,9 @@ class SessionSummary:
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False)
 
-    def table(self) -> str:
-        """Plain-text summary: per-WP table, timeline, totals."""
+    def table(self, timeline: bool = True) -> str:
+        """Plain-text summary: per-WP table, timeline (unless ``timeline`` is False: a console that showed the
+        events as they happened), totals."""
         def fmt(v: float | None) -> str:
             return "     -" if v is None else f"{v:6.1f}"
 
@@ -87,8 +88,9 @@ class SessionSummary:
             lines.append(f"{w.name:<6} {w.human_task:<32} {fmt(w.human_start_s)} {fmt(w.human_end_s)}   "
                          f"{w.robot_task:<16} {fmt(w.robot_done_s)}")
         lines.append("")
-        lines.extend(f"[{t:6.1f} s] {text}" for t, text in self.timeline)
-        lines.append("")
+        if timeline:
+            lines.extend(f"[{t:6.1f} s] {text}" for t, text in self.timeline)
+            lines.append("")
         status = "complete" if m.complete else "INCOMPLETE"
         lines.append(f"session {status}: total {m.total_s:.1f} s")
         lines.append(f"robot idle {m.robot_idle_s:.1f} s ({m.robot_idle_pct:.1f} %; moving {m.robot_moving_s:.1f} s, "

@@ -11,7 +11,6 @@ line in place instead of printing one every PROGRESS_EVERY_S of sim time.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import threading
 import time
@@ -201,7 +200,7 @@ class SessionMonitorNode:
             self._show(rospy.get_time(), wall0)
             summary = self.log.summary(rospy.get_time())
         # The console showed the timeline as it happened: its summary is the WP table and the totals.
-        self.console.summary(dataclasses.replace(summary, timeline=()).table().replace("\n\n\n", "\n\n"))
+        self.console.summary(summary.table(timeline=False))
         if self.console_file:   # the console went to a file: the node log keeps the summary too
             rospy.loginfo(f"{rospy.get_name()}: session summary\n{summary.table()}")
         if self.summary_file:
