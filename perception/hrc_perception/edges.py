@@ -5,7 +5,10 @@ edge of the quad, short intensity profiles are sampled across the edge (bilinear
 pixel-centre convention); on each profile the edge is where the intensity rises fastest from the
 black square to the white border (centroid of the squared positive derivative around its peak); a line is
 fitted through those points (weighted total least squares, weight = edge contrast) and adjacent lines
-are intersected. Two passes, the second on a narrower band around the first pass's lines.
+are intersected. Two passes, the second on a narrower band around the first pass's lines; the first,
+whose lines only centre that band, samples its profiles at half the density. The profiles cover the
+edge up to 5 % of its length from either corner: on a rendered or sensor image a slanted edge is a
+staircase of pixel rows, and the longer the stretch fitted, the less its ends are extrapolated.
 
 Only the black-to-white transition counts, so a neighbouring data-cell edge (white to black going
 outward) does not pull the line; profiles reach at most half a cell to either side. Profiles of
@@ -31,7 +34,9 @@ MAX_PROFILES = 100          # per edge
 PEAK_WINDOW_PX = 2.0        # the edge is the centroid of the squared positive derivative within this of its peak
 MIN_GOOD_FRACTION = 0.5     # of an edge's profiles with enough contrast, else the refinement gives up
 CONTRAST_FRACTION = 0.3     # a profile's peak derivative below this fraction of the edge's median: unused
-BATCH_SIZE_RATIO = 1.5      # quads refined in one vectorised batch differ in cell size by at most this factor
+BATCH_SIZE_RATIO = 3.0      # quads refined in one vectorised batch differ in cell size by at most this factor
+FIRST_STEP_PX = 0.5         # sample spacing across the edge in the first pass (its lines only centre the second's band), px
+EDGE_MARGIN = 0.05          # fraction of an edge's length at either end without profiles (the corners' blur)
 
 
 def _median_rows(values: NDArray[np.float32], mask: NDArray[np.bool_]) -> FloatArray:
@@ -45,8 +50,8 @@ def _median_rows(values: NDArray[np.float32], mask: NDArray[np.bool_]) -> FloatA
     return out
 
 
-def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray,
-                reach: FloatArray) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: FloatArray,
+                step_px: float = PROFILE_STEP_PX) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """Lines (point (T, 4, 2), unit direction (T, 4, 2)) through the dark-to-bright transition of each
     edge i (corner i -> i + 1) of T quads (``quads`` (T, 4, 2) in the coordinates of ``imgs[k]``),
     searched ``reach[k]`` px to either side along the outward normal, and whether each quad's four
@@ -58,16 +63,16 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray,
     ok = np.all(lengths >= 1e-6, axis=1)
     lengths = np.where(lengths < 1e-6, 1.0, lengths)
     normal = np.stack([e[..., 1], -e[..., 0]], axis=-1) / lengths[..., None]
-    inward = np.einsum("tij,tij->ti", quads + 0.5 * e - quads.mean(axis=1, keepdims=True), normal) < 0.0
+    inward = ((quads + 0.5 * e - quads.mean(axis=1, keepdims=True)) * normal).sum(axis=-1) < 0.0
     normal[inward] *= -1.0
     n_along = np.clip(lengths.max(axis=1) / ALONG_STEP_PX, 6, MAX_PROFILES).astype(int)   # (T,)
     n_max = int(n_along.max())
     j = np.arange(n_max)
     profile_ok = j[None, :] < n_along[:, None]                                            # (T, N)
-    t = 0.12 + 0.76 * np.minimum(j[None, :], n_along[:, None] - 1) / (n_along[:, None] - 1)
-    n_samples = np.array([len(np.arange(-r, r + 1e-9, PROFILE_STEP_PX)) for r in reach])
+    t = EDGE_MARGIN + (1.0 - 2.0 * EDGE_MARGIN) * np.minimum(j[None, :], n_along[:, None] - 1) / (n_along[:, None] - 1)
+    n_samples = np.floor(2.0 * reach / step_px + 1e-9).astype(int) + 1              # samples from -reach to reach
     i = np.arange(int(n_samples.max()))
-    s = -reach[:, None] + PROFILE_STEP_PX * i[None, :]                                   # (T, S)
+    s = -reach[:, None] + step_px * i[None, :]                                   # (T, S)
     base = quads[:, :, None, :] + t[:, None, :, None] * e[:, :, None, :]                  # (T, 4, N, 2)
     # Sample maps (T, 4, N, S), x and y apart (cv2.remap wants contiguous float32 maps).
     b32, s32, n32 = base.astype(np.float32), s.astype(np.float32)[:, None, None, :], normal.astype(np.float32)
@@ -76,21 +81,23 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray,
     rows = 4 * n_max
     prof = np.stack([cv2.remap(img, map_x[k].reshape(rows, -1), map_y[k].reshape(rows, -1), cv2.INTER_LINEAR,
                                borderMode=cv2.BORDER_REPLICATE) for k, img in enumerate(imgs)])
-    sample_ok = i[None, :-1] < (n_samples[:, None] - 1)                                  # (T, S - 1)
-    # Outward derivative, -inf past a quad's own samples (no peak, no weight there).
-    d = np.where(sample_ok[:, None, None, :], np.diff(prof, axis=-1).reshape(T, 4, n_max, -1), -np.inf)
-    s_mid = (0.5 * (s[:, 1:] + s[:, :-1])).astype(np.float32)                          # (T, S - 1)
+    d = np.diff(prof, axis=-1).reshape(T, 4, n_max, -1)
+    if np.any(n_samples != n_samples[0]):
+        # Outward derivative, -inf past a quad's own samples (no peak, no weight there).
+        sample_ok = i[None, :-1] < (n_samples[:, None] - 1)                              # (T, S - 1)
+        d = np.where(sample_ok[:, None, None, :], d, np.float32(-np.inf))
     peak = np.argmax(d, axis=-1)
     contrast = np.take_along_axis(d, peak[..., None], axis=-1)[..., 0]
-    # Only the samples within PEAK_WINDOW_PX of the peak weigh: gather that window (clipped to the profile).
-    half = int(round(PEAK_WINDOW_PX / PROFILE_STEP_PX))
-    win = peak[..., None] + np.arange(-half, half + 1)                                  # (T, 4, N, 2 half + 1)
-    inside = (win >= 0) & (win < d.shape[-1])
-    win = np.clip(win, 0, d.shape[-1] - 1)
-    w = np.where(inside, np.maximum(np.take_along_axis(d, win, axis=-1), 0.0), 0.0) ** 2
-    wsum = w.sum(axis=-1)
-    s_win = np.take_along_axis(np.broadcast_to(s_mid[:, None, None, :], d.shape), win, axis=-1)
-    offset = (w * s_win).sum(axis=-1) / np.maximum(wsum, 1e-12)                      # (T, 4, N)
+    # Only the samples within PEAK_WINDOW_PX of the peak weigh; the edge is their weighted mean position
+    # (derivative sample k lies at s = -reach + (k + 1/2) step_px); one product gives the weight sums and moments.
+    half = int(round(PEAK_WINDOW_PX / step_px))
+    k_mid = np.arange(d.shape[-1], dtype=np.float32)
+    near = np.abs(k_mid - peak.astype(np.float32)[..., None]) <= half
+    pos = np.maximum(d, 0.0)
+    w = np.where(near, pos * pos, np.float32(0.0))
+    moments = w @ np.stack([np.ones_like(k_mid), k_mid + 0.5], axis=1)                   # (T, 4, N, 2)
+    wsum = moments[..., 0]
+    offset = -reach[:, None, None] + step_px * moments[..., 1] / np.maximum(wsum, 1e-12)   # (T, 4, N)
     good = (contrast > 0) & (wsum > 0) & profile_ok[:, None, :]
     good &= contrast >= CONTRAST_FRACTION * _median_rows(contrast, good)[..., None]
     ok &= np.all(good.sum(axis=-1) >= np.maximum(3, MIN_GOOD_FRACTION * n_along)[:, None], axis=1)
@@ -117,7 +124,7 @@ def _refine_batch(imgs: list[NDArray[np.float32]], c0: FloatArray, off_arr: Floa
         for k in range(passes):
             reach = np.maximum(2.0, np.minimum(0.8 * cell_arr, 6.0)) if k == 0 \
                 else np.maximum(1.0, np.minimum(0.35 * cell_arr, 3.0))
-            p, d, ok = _edge_lines(imgs, cur, reach)
+            p, d, ok = _edge_lines(imgs, cur, reach, FIRST_STEP_PX if k == 0 else PROFILE_STEP_PX)
             # Corner i = intersection of edge i - 1 and edge i: pa + u da = pb + v db.
             pa, da, pb, db = p[:, [3, 0, 1, 2]], d[:, [3, 0, 1, 2]], p, d
             det = da[..., 1] * db[..., 0] - da[..., 0] * db[..., 1]

@@ -78,12 +78,15 @@ def test_refining_many_quads_at_once_is_each_quads_own_refinement(images):
     # One batch pads every quad's profiles to the largest quad's: the padding must not change a result,
     # and a quad that fails (blank patch, NaN) fails alone.
     im = images[1]
+    gray = im.gray.copy()
+    gray[:40, :40] = 128     # a blank patch: no edges to fit
+    assert all(t.corners_px.min() > 40.0 for t in im.tags)
     rng = np.random.default_rng(2)
     quads = [t.corners_px + rng.uniform(-1.0, 1.0, (4, 2)) for t in im.tags]
     quads.insert(2, np.array([[5.0, 5.0], [25.0, 5.0], [25.0, 25.0], [5.0, 25.0]]) + 0.3)   # no tag there
     quads.append(np.full((4, 2), np.nan))
-    many = refine_corners_many(im.gray, quads)
-    single = [refine_corners(im.gray, q) for q in quads]
+    many = refine_corners_many(gray, quads)
+    single = [refine_corners(gray, q) for q in quads]
     assert [m is None for m in many] == [s is None for s in single]
     assert sum(m is not None for m in many) == len(im.tags) and many[-1] is None
     for m, s in zip(many, single, strict=True):
