@@ -8,7 +8,8 @@ host namespace has ``lo`` and ``eth0`` (a veth whose peer sits in the switch nam
 flows only between the hosts and on their loopbacks. The switch is a kernel bridge, or, with an ``Impairment``,
 ``hub``: a process in the switch namespace that passes every frame from one port to the others after a delay,
 with jitter and loss, as ``tc netem`` would on a kernel that has it (many container kernels have no
-``sch_netem``). ``set_link(host, up=False)`` takes a host off the link (its cable pulled).
+``sch_netem``). ``set_link(host, up=False)`` takes a host off the link (its cable pulled; ``link_cmd`` is the same as a
+command line, for a process inside a host to run at a time of its own clock).
 
 ``Lab`` is a context manager: everything it made (namespaces, links, the hub) is removed on exit, also after an
 error, and ``teardown`` is safe to call twice. No ROS here: ``ros_env`` only builds a host's environment
@@ -198,9 +199,16 @@ class Lab:
             raise KeyError(f"no host {host!r} (hosts: {', '.join(self.hosts)})")
         return [*self.exec_cmd_ns(self.ns(host)), *cmd]
 
+    def link_cmd(self, host: str, up: bool) -> list[str]:
+        """The command line that plugs ``host``'s cable in or pulls it, runnable from any namespace as root (a
+        process inside a host pulls another host's cable at a time of its own clock)."""
+        if host not in self.hosts:
+            raise KeyError(f"no host {host!r} (hosts: {', '.join(self.hosts)})")
+        return ["ip", "-n", self.switch, "link", "set", self.port(host), "up" if up else "down"]
+
     def set_link(self, host: str, up: bool) -> None:
         """Plug ``host``'s cable in or pull it (its switch-side port up or down; the host's eth0 sees carrier go)."""
-        _ip("-n", self.switch, "link", "set", self.port(host), "up" if up else "down")
+        _run_checked(self.link_cmd(host, up))
 
     def ros_env(self, host: str, master_host: str, port: int, base: Mapping[str, str] | None = None,
                 ros_ip: str | None = None) -> dict[str, str]:
