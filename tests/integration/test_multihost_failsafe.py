@@ -1,0 +1,197 @@
+"""The safety layer when the tracker's host fails: its link goes down mid-session, or its clock is off.
+
+* **Link down** (network namespaces, hrc_tool.experiment.netns.Lab): the simulated participant (the tracker) on
+  host ``tracker``; the master, robot_sim, the tool, the safety layer and the session monitor on ``robot``. A
+  recorder on ``robot`` pulls the tracker's cable mid-session and plugs it back in later. Within hand_timeout_s
+  plus one status period of the cable going, safety/status says ``no_human`` and robot_sim is sent a zero twist
+  (the EE stays where it is) for as long as the tracker is unseen, every WP is blocked and no photo is taken;
+  the robot host's nodes keep running (the same PIDs, robot_twist still publishing); once the link is back the
+  skeletons arrive again, the arm moves again and the session completes without a precedence violation.
+  Skipped where namespaces cannot be made.
+* **Clock off** (one roscore, safety.launch, real time): a tracker host whose clock is off stamps its skeletons
+  with that clock. Ahead by more than FUTURE_TOLERANCE_S: zero twist, ``future_stamp``; behind by more than
+  hand_timeout_s: zero twist, ``no_human``; on time again: the twist passes again.
+
+Expected times from config/safety.yaml (hand_timeout_s, status_rate_hz) and config/sim.yaml (hold_s).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_multihost import HOSTS, SCENES, _log_with, _prefix, _start_master  # this directory is on sys.path
+
+from hrc_common.errors import HrcError
+from hrc_common.yaml_io import read_yaml
+from hrc_tool.experiment.harness import LiveSession
+from hrc_tool.experiment.netns import Lab, unavailable
+
+HERE = Path(__file__).resolve().parent
+CONFIG = HERE.parents[1] / "catkin_ws/src/hrc_tool/config"
+SAFETY = read_yaml(CONFIG / "safety.yaml", HrcError)["safety"]
+HOLD_S = float(read_yaml(CONFIG / "sim.yaml", HrcError)["robot_sim"]["hold_s"])
+HAND_TIMEOUT_S = float(SAFETY["hand_timeout_s"])
+STATUS_PERIOD_S = 1.0 / float(SAFETY["status_rate_hz"])
+ROBOT_NODES = ["/robot_sim", "/safety", "/robot_twist", "/robot_goal", "/robot_stop", "/human_goal_prediction",
+               "/session_monitor"]
+HOLD_REASONS = {"no_human", "stale_joints"}   # the zero twists of an unseen human (stale joints are checked first)
+NETNS = unavailable()
+
+
+def _first(rows, pred, after: float):
+    return next((r for r in rows if r[0] > after and pred(r)), None)
+
+
+@pytest.mark.skipif(NETNS is not None, reason=f"no network namespaces here: {NETNS}")
+@pytest.mark.xdist_group("station_sessions")   # a whole station session: one at a time with the others
+@pytest.mark.timeout(600)
+def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_session_resumes_when_it_is_back(tmp_path: Path) -> None:
+    # The cable goes 2 s (sim) into the human's first task on a WP without a robot constraint, for 4 s. (During a
+    # robot-constraint WP's task the outage would also cut Algorithm I's continuous timer short: docs/multihost.md.)
+    scene = SCENES / "table1.yaml"
+    not_robot = [j for j, w in enumerate(read_yaml(scene, HrcError)["workpieces"]) if w["constraint"] != "robot"]
+    down_after_s, outage_s = 2.0, 4.0
+    session = LiveSession(tmp_path / "home", master="existing", base_env={**os.environ, "ROS_MASTER_URI": "http://127.0.0.1:1"})
+    session.start_master()
+    with Lab(HOSTS, prefix=_prefix() + "f") as lab:
+        try:
+            port = _start_master(lab, session, tmp_path)
+            summary = tmp_path / "summary.json"
+            robot_env = lab.ros_env("robot", "robot", port, session.env)
+            robot_env["ROS_HOME"] = str(tmp_path / "home_robot")
+            # The robot host: simulator, tool, safety layer, session monitor; the WPs from the simulator (the
+            # camera and perception are not what this is about), the human on the other host.
+            session.popen(lab.exec_cmd("robot", ["roslaunch", "hrc_tool", "station.launch", f"scene:={scene}",
+                                                 "workpieces_source:=oracle", "camera:=false", "human:=none", "ssm:=true",
+                                                 "wait_for_tool:=true", "real_time_factor:=2.0", f"summary_file:={summary}"]),
+                          tmp_path / "robot_host.log", env=robot_env)
+            tracker_env = lab.ros_env("tracker", "robot", port, session.env)
+            tracker_env["ROS_HOME"] = str(tmp_path / "home_tracker")
+            deadline = time.monotonic() + 90.0
+            while time.monotonic() < deadline:
+                probe = subprocess.run(lab.exec_cmd("tracker", ["rosparam", "get", "/use_sim_time"]), env=tracker_env,
+                                       capture_output=True, text=True)
+                if probe.returncode == 0 and probe.stdout.strip() == "true":
+                    break
+                time.sleep(1.0)
+            else:
+                raise AssertionError("the tracker host never saw /use_sim_time at the robot host's master")
+            session.popen(lab.exec_cmd("tracker", ["roslaunch", "hrc_tool", "human.launch", "mode:=participant", "seed:=3",
+                                                   f"scene:={scene}", "wait_for_tool:=true", "output:=log"]),
+                          tmp_path / "tracker_human.log", env=tracker_env)
+            record = tmp_path / "record.json"
+            cfg = {"down_on_wps": not_robot, "down_after_s": down_after_s, "outage_s": outage_s, "down_cmd": lab.link_cmd("tracker", up=False),
+                   "up_cmd": lab.link_cmd("tracker", up=True), "nodes": ROBOT_NODES}
+            recorder = session.popen(lab.exec_cmd("robot", [sys.executable, str(HERE / "multihost_failsafe_driver.py"),
+                                                            str(record), json.dumps(cfg)]),
+                                     tmp_path / "recorder.log", env=robot_env)
+            log = _log_with(tmp_path / "robot_host.log", "session complete", 420.0)
+            session.stop_one(recorder)
+        finally:
+            session.stop()
+    assert "session complete" in log, log[-3000:]
+    r = json.loads(record.read_text())
+    m = r["marks"]
+    assert not r["cmd_errors"], r["cmd_errors"]
+    t_down, t_up = m["down"], m["up"]
+    status, safe, skel, done, ee = r["status"], r["safe"], r["skeleton"], r["done"], r["ee"]
+
+    # Before the cable goes the tracker is seen: skeletons arrive and the arm is not held for the human.
+    assert any(t_down - 2.0 < t <= t_down for t, _ in skel)
+    last_skel = max(stamp for t, stamp in skel if t <= m["down_done"])
+    # No skeleton arrives while the cable is out.
+    assert not [t for t, _ in skel if m["down_done"] + 0.05 < t < t_up]
+
+    # The hold: the first status after the cable went that blocks every WP (the hand unseen for hand_timeout_s)
+    # with a zero reason, within hand_timeout_s (+ one status period) of the last skeleton and of the cable going.
+    n_wp = max(len(s[2]) for s in status)
+    hold = _first(status, lambda s: s[2] == list(range(n_wp)), t_down)
+    assert hold is not None and hold[0] < t_up, "no hold while the tracker was unseen"
+    t_hold = hold[0]
+    assert hold[1] in HOLD_REASONS, hold
+    assert HAND_TIMEOUT_S <= t_hold - last_skel <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, last_skel)
+    assert t_hold - t_down <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, t_down)
+    # ... held until the tracker is seen again: every status a zero reason (no_human, or stale_joints where
+    # robot_sim's joint state was late on a loaded machine: checked first) with every WP blocked ...
+    back = _first(status, lambda s: s[1] not in HOLD_REASONS, t_up)
+    assert back is not None, "the tracker was never seen again after the link came back"
+    t_back = back[0]
+    unseen = [s for s in status if t_hold <= s[0] < t_back]
+    assert len(unseen) >= (t_back - t_hold) / STATUS_PERIOD_S - 1   # the node kept its status rate
+    assert all(s[1] in HOLD_REASONS and s[2] == list(range(n_wp)) for s in unseen), {(s[1], tuple(s[2])) for s in unseen}
+    assert sum(s[1] == "no_human" for s in unseen) > len(unseen) / 2
+    # ... and robot_sim was sent only zero twists, so the EE stood still (robot_sim's watchdog_s 0.1 s aside).
+    held = [v for t, v in safe if t_hold + 0.02 < t < t_back]
+    assert held and not any(any(v) for v in held)
+    still = np.array([p[1:] for p in ee if t_hold + 0.2 < p[0] < t_back])
+    assert len(still) > 10 and np.ptp(still, axis=0).max() < 1e-4, np.ptp(still, axis=0)
+    # No photo started while the tracker was unseen: none finished from then until hold_s after it came back.
+    assert not [d for d in done if t_hold + 0.05 < d[0] < t_back + HOLD_S - 0.05], done
+
+    # The robot host's nodes kept running: the same processes, the tool publishing through the outage.
+    assert r["pids_after"] == r["pids_before"] and -1 not in r["pids_before"].values(), (r["pids_before"], r["pids_after"])
+    assert len([t for (t,) in r["twist_status"] if t_hold < t < t_back]) > 0
+    # Back: skeletons again, the arm moving again, the session complete without a violation.
+    assert any(t > t_up for t, _ in skel)
+    assert any(any(v) for t, v in safe if t > t_back)
+    doc = json.loads(summary.read_text())
+    assert doc["complete"] is True
+    assert doc["precedence_violations"] == 0 and doc["simultaneous_work"] == 0
+    print(f"link down at {t_down - m['ready']:.2f} s after ready (WP {m['task_wp']}'s task); last skeleton {t_down - last_skel:.3f} s before; "
+          f"hold {t_hold - t_down:.3f} s after the link went ({t_hold - last_skel:.3f} s after the last skeleton); "
+          f"link up {t_up - t_down:.2f} s later; seen again {t_back - t_up:.3f} s after that; "
+          f"{sum(s[1] == 'stale_joints' for s in unseen)} of {len(unseen)} held statuses stale_joints; {len(done)} photos; session {doc['total_s']:.1f} s")
+
+
+def _between(rows, t0: float, t1: float) -> list:
+    return [r for r in rows if t0 <= r[0] <= t1]
+
+
+def test_a_tracker_clock_ahead_is_a_clock_jump_and_one_behind_is_no_human_both_zero_twists(ros) -> None:
+    """The skeleton carries the tracker host's capture stamp; every other input is stamped on arrival by the
+    safety node's clock. Ahead by 2 s (> FUTURE_TOLERANCE_S): a clock jump on every skeleton (inputs dropped);
+    behind by 0.5 s (> hand_timeout_s): never fresh; either way zero twists and every WP blocked. Inside the
+    tolerances (0.3 s ahead, 0.1 s behind) the twist passes, and after each fault it passes again by itself."""
+    from hrc_tool.safety.ssm import FUTURE_TOLERANCE_S
+
+    ahead_s, behind_s = FUTURE_TOLERANCE_S + 1.5, HAND_TIMEOUT_S + 0.3
+    assert 0.3 < FUTURE_TOLERANCE_S and 0.1 < HAND_TIMEOUT_S   # the tolerated phases are inside the limits
+    phases = [["warmup", 0.0, 1.0], ["sync", 0.0, 1.0], ["ahead", ahead_s, 1.5], ["sync2", 0.0, 1.5],
+              ["behind", -behind_s, 1.5], ["sync3", 0.0, 1.5], ["ahead_tolerated", 0.3, 1.5],
+              ["behind_tolerated", -0.1, 1.5]]
+    ros.launch("hrc_tool", "safety.launch")
+    r = ros.drive("clock", script="multihost_clock_driver.py", timeout_s=90.0, phases=phases)
+    m, safe, status = r["marks"], r["safe"], r["status"]
+    n_wp = max(len(s[2]) for s in status)
+    # A phase's first samples may still see the one before (hand_timeout_s, and one status period).
+    settle = HAND_TIMEOUT_S + STATUS_PERIOD_S + 0.05
+    zero_reasons = {"future_stamp", "no_human", "stale_joints", "no_command"}   # what a dropped input shows next
+
+    for phase in ("sync", "sync2", "sync3", "ahead_tolerated", "behind_tolerated"):
+        twists = [v for _, v in _between(safe, m[phase] + settle, m[phase + "_end"])]
+        reasons = {s[1] for s in _between(status, m[phase] + settle, m[phase + "_end"])}
+        assert twists and all(np.allclose(v, [0.1, 0, 0, 0, 0, 0]) for v in twists), (phase, reasons)
+        assert reasons == {"free"}, phase
+
+    ahead = _between(status, m["ahead"] + settle, m["ahead_end"])
+    assert ahead and {s[1] for s in ahead} <= zero_reasons and all(s[2] == list(range(n_wp)) for s in ahead)
+    assert sum(s[1] == "future_stamp" for s in ahead) >= len(ahead) / 10   # every skeleton is a jump again
+    assert not any(any(v) for _, v in _between(safe, m["ahead"] + settle, m["ahead_end"]))
+
+    behind = _between(status, m["behind"] + settle, m["behind_end"])
+    assert behind and {s[1] for s in behind} == {"no_human"} and all(s[2] == list(range(n_wp)) for s in behind)
+    assert not any(any(v) for _, v in _between(safe, m["behind"] + settle, m["behind_end"]))
+
+    # The times to the hold, from the first skewed skeleton sent (each skeleton replaces the last one, so an old
+    # stamp holds at once; a new one does not wait for the previous skeleton to age).
+    t_future = next(s[0] for s in status if s[0] >= m["ahead_first_skeleton"] and s[1] == "future_stamp")
+    t_stale = next(s[0] for s in status if s[0] >= m["behind_first_skeleton"] and s[1] == "no_human")
+    print(f"clock ahead {ahead_s:.1f} s: future_stamp {t_future - m['ahead_first_skeleton']:.3f} s after the first "
+          f"skewed skeleton; behind {behind_s:.1f} s: no_human {t_stale - m['behind_first_skeleton']:.3f} s after it")
