@@ -5,7 +5,10 @@ each with its own 198.18.0.x address, ROS_MASTER_URI on the master's host and RO
   host, the master, the simulator, the camera, the tool, the safety layer and the session monitor on the other;
   it completes with zero violations;
 * a wrong ROS_IP: the node that has it says so at start-up, and the subscriber that cannot reach it names the
-  publisher, instead of a topic that silently never connects.
+  publisher, instead of a topic that silently never connects;
+* the hub's link: delayed as asked, cut and mended, a cable pulled.
+
+(The safety layer when a host fails: test_multihost_failsafe.py.)
 
 Skipped where namespaces cannot be made (not root, no CAP_NET_ADMIN, no ``ip``). Everything is torn down at the end.
 """
@@ -165,8 +168,8 @@ def test_a_station_session_split_over_a_tracker_host_and_a_robot_host_completes_
 
 
 def test_the_hub_delays_every_frame_and_a_pulled_link_drops_them(tmp_path: Path) -> None:
-    """The impaired link (the hub in place of the bridge): a TCP round trip takes at least twice the delay,
-    and a pulled cable stops it."""
+    """The impaired link (the hub in place of the bridge): a TCP round trip takes at least twice the delay, a cut
+    in the hub stops it with the hosts' links up and mending it lets it through again, and a pulled cable stops it."""
     probe = tmp_path / "echo.py"
     probe.write_text(
         "import socket, sys, time\n"
@@ -194,6 +197,24 @@ def test_the_hub_delays_every_frame_and_a_pulled_link_drops_them(tmp_path: Path)
                 time.sleep(0.5)
             assert rtt is not None, done.stderr
             assert 0.04 <= rtt < 0.5, rtt   # 20 ms each way
+            # A cut in the hub (the hosts' links stay up): nothing crosses; mended: the echo works again.
+            lab.set_cut(True)
+            done = subprocess.run(lab.exec_cmd("tracker", [sys.executable, str(probe), "client", HOSTS["robot"]]),
+                                  capture_output=True, text=True, timeout=60)
+            assert done.returncode != 0 and "timed out" in done.stderr, done.stderr
+            carrier = subprocess.run(lab.exec_cmd("tracker", ["ip", "-o", "link", "show", "eth0"]), capture_output=True, text=True)
+            assert "NO-CARRIER" not in carrier.stdout and "LOWER_UP" in carrier.stdout, carrier.stdout
+            lab.set_cut(False)
+            server.kill()
+            server.wait()
+            server = subprocess.Popen(lab.exec_cmd("robot", [sys.executable, str(probe), "serve"]))
+            for _ in range(20):
+                done = subprocess.run(lab.exec_cmd("tracker", [sys.executable, str(probe), "client", HOSTS["robot"]]),
+                                      capture_output=True, text=True, timeout=60)
+                if done.returncode == 0:
+                    break
+                time.sleep(0.5)
+            assert done.returncode == 0, done.stderr
             lab.set_link("robot", up=False)
             done = subprocess.run(lab.exec_cmd("tracker", [sys.executable, str(probe), "client", HOSTS["robot"]]),
                                   capture_output=True, text=True, timeout=60)

@@ -8,8 +8,10 @@ host namespace has ``lo`` and ``eth0`` (a veth whose peer sits in the switch nam
 flows only between the hosts and on their loopbacks. The switch is a kernel bridge, or, with an ``Impairment``,
 ``hub``: a process in the switch namespace that passes every frame from one port to the others after a delay,
 with jitter and loss, as ``tc netem`` would on a kernel that has it (many container kernels have no
-``sch_netem``). ``set_link(host, up=False)`` takes a host off the link (its cable pulled; ``link_cmd`` is the same as a
-command line, for a process inside a host to run at a time of its own clock).
+``sch_netem``). ``set_link(host, up=False)`` takes a host off the link (its cable pulled: its eth0 loses carrier);
+``set_cut(True)`` has the hub drop every frame while the hosts' links stay up (a break beyond them, which their
+kernels do not see). ``link_cmd`` and ``cut_cmd`` are the same as command lines, for a process inside a host to
+run at a time of its own clock.
 
 ``Lab`` is a context manager: everything it made (namespaces, links, the hub) is removed on exit, also after an
 error, and ``teardown`` is safe to call twice. No ROS here: ``ros_env`` only builds a host's environment
@@ -27,6 +29,7 @@ import os
 import random
 import select
 import shutil
+import signal
 import socket
 import struct
 import subprocess
@@ -206,6 +209,17 @@ class Lab:
             raise KeyError(f"no host {host!r} (hosts: {', '.join(self.hosts)})")
         return ["ip", "-n", self.switch, "link", "set", self.port(host), "up" if up else "down"]
 
+    def cut_cmd(self, cut: bool) -> list[str]:
+        """The command line that cuts the hub's path between the hosts (every frame dropped, the hosts' links stay
+        up: a break beyond them, e.g. in a switch, which their kernels do not see) or mends it; a Lab with an
+        impairment only (the hub)."""
+        if self._hub is None or self._hub.poll() is not None:
+            raise RuntimeError("no hub running: a cut needs a Lab with an impairment (Impairment() for none)")
+        return ["kill", "-USR1" if cut else "-USR2", str(self._hub.pid)]
+
+    def set_cut(self, cut: bool) -> None:
+        _run_checked(self.cut_cmd(cut))
+
     def set_link(self, host: str, up: bool) -> None:
         """Plug ``host``'s cable in or pull it (its switch-side port up or down; the host's eth0 sees carrier go)."""
         _run_checked(self.link_cmd(host, up))
@@ -247,6 +261,13 @@ def hub(ports: Sequence[str], imp: Impairment, rng: random.Random | None = None)
     """Pass every frame arriving on one of ``ports`` (interfaces of this namespace) to all the others, each after
     ``imp``'s delay and jitter unless lost; runs until killed. Frames leave in arrival order per output port."""
     rng = rng or random.Random(0)
+    cut = [False]   # SIGUSR1 cuts the path (every frame dropped, also those already due), SIGUSR2 mends it
+
+    def on_signal(signum: int, _frame: object) -> None:
+        cut[0] = signum == signal.SIGUSR1
+
+    signal.signal(signal.SIGUSR1, on_signal)
+    signal.signal(signal.SIGUSR2, on_signal)
     try:   # a link's timing should not depend on the machine's load: real-time priority where allowed (root)
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
     except (AttributeError, PermissionError, OSError):
@@ -264,6 +285,8 @@ def hub(ports: Sequence[str], imp: Impairment, rng: random.Random | None = None)
         now = time.monotonic()
         while due and due[0][0] <= now:
             _, _, out, frame = heapq.heappop(due)
+            if cut[0]:
+                continue
             try:
                 out.send(frame)
             except OSError:   # the port is down (link pulled): the frame is lost, as on a cable
@@ -279,7 +302,7 @@ def hub(ports: Sequence[str], imp: Impairment, rng: random.Random | None = None)
                     break
                 except OSError:   # the port went down (link pulled): nothing more from it for now
                     break
-                if addr[2] == socket.PACKET_OUTGOING:   # our own send on this port
+                if addr[2] == socket.PACKET_OUTGOING or cut[0]:   # our own send on this port, or the path cut
                     continue
                 now = time.monotonic()
                 for ofd, (_, out) in socks.items():
