@@ -3,7 +3,8 @@
 The coarse corners of a contour-based detection (about a pixel off) are refined like this: along each
 edge of the quad, short intensity profiles are sampled across the edge (bilinear, on the grey image,
 pixel-centre convention); on each profile the edge is where the intensity rises fastest from the
-black square to the white border (centroid of the squared positive derivative around its peak); a line is
+black square to the white border (centroid of the squared positive derivative around its peak; of the
+derivative itself on an edge that rises within one pixel, where squared weights lock onto pixel centres); a line is
 fitted through those points (weighted total least squares, weight = edge contrast) and adjacent lines
 are intersected. Two passes, the second on a narrower band around the first pass's lines; the first,
 whose lines only centre that band, samples its profiles at half the density. The profiles cover the
@@ -36,6 +37,10 @@ MIN_GOOD_FRACTION = 0.5     # of an edge's profiles with enough contrast, else t
 CONTRAST_FRACTION = 0.3     # a profile's peak derivative below this fraction of the edge's median: unused
 BATCH_SIZE_RATIO = 3.0      # quads refined in one vectorised batch differ in cell size by at most this factor
 FIRST_STEP_PX = 0.5         # sample spacing across the edge in the first pass (its lines only centre the second's band), px
+SECOND_REACH_CELLS = 0.5    # the second pass's profiles reach this many cells to either side of the first's line
+SECOND_REACH_MAX_PX = 3.0   # ... and at most this far, px
+SHARP_RISE_FRACTION = 0.97  # an edge whose steepest 2 px hold this fraction of its rise is fitted as sharp (linear weights)
+SHARP_MIN_REACH_PX = 2.0    # ... judged only on profiles reaching this far to either side, px
 EDGE_MARGIN = 0.05          # fraction of an edge's length at either end without profiles (the corners' blur)
 
 
@@ -51,7 +56,8 @@ def _median_rows(values: NDArray[np.float32], mask: NDArray[np.bool_]) -> FloatA
 
 
 def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: FloatArray,
-                step_px: float = PROFILE_STEP_PX) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+                step_px: float = PROFILE_STEP_PX,
+                sharp_edges: bool = False) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """Lines (point (T, 4, 2), unit direction (T, 4, 2)) through the dark-to-bright transition of each
     edge i (corner i -> i + 1) of T quads (``quads`` (T, 4, 2) in the coordinates of ``imgs[k]``),
     searched ``reach[k]`` px to either side along the outward normal, and whether each quad's four
@@ -89,17 +95,33 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: Float
     peak = np.argmax(d, axis=-1)
     contrast = np.take_along_axis(d, peak[..., None], axis=-1)[..., 0]
     # Only the samples within PEAK_WINDOW_PX of the peak weigh; the edge is their weighted mean position
-    # (derivative sample k lies at s = -reach + (k + 1/2) step_px); one product gives the weight sums and moments.
+    # (derivative sample k lies at s = -reach + (k + 1/2) step_px); a product with [1, k] gives the moments.
     half = int(round(PEAK_WINDOW_PX / step_px))
     k_mid = np.arange(d.shape[-1], dtype=np.float32)
     near = np.abs(k_mid - peak.astype(np.float32)[..., None]) <= half
-    pos = np.maximum(d, 0.0)
-    w = np.where(near, pos * pos, np.float32(0.0))
-    moments = w @ np.stack([np.ones_like(k_mid), k_mid + 0.5], axis=1)                   # (T, 4, N, 2)
-    wsum = moments[..., 0]
-    offset = -reach[:, None, None] + step_px * moments[..., 1] / np.maximum(wsum, 1e-12)   # (T, 4, N)
+    lin = np.where(near, np.maximum(d, 0.0), np.float32(0.0))
+    k_pos = k_mid + 0.5
+    sq = (lin * lin) @ np.stack([np.ones_like(k_pos), k_pos], axis=1)                  # (T, 4, N, 2)
+    wsum = sq[..., 0]
+    k_edge = sq[..., 1] / np.maximum(wsum, 1e-12)
     good = (contrast > 0) & (wsum > 0) & profile_ok[:, None, :]
     good &= contrast >= CONTRAST_FRACTION * _median_rows(contrast, good)[..., None]
+    if sharp_edges:
+        # Squared weights lock onto pixel centres on an edge that rises within one pixel (a render's: the
+        # estimate swings by up to ~0.1 px with the edge's phase in the pixel grid, which changes along a
+        # slanted edge and tilts its line); linear weights are exact there, squared ones better on blurred,
+        # noisy edges. Sharp = the steepest 2 px of the profile hold SHARP_RISE_FRACTION of its rise (a
+        # blur of 0.5 px gives ~0.9), judged per edge, and only on profiles long enough to tell.
+        mom = lin @ np.stack([np.ones_like(k_pos), k_pos], axis=1)                     # (T, 4, N, 2)
+        k_lin = mom[..., 1] / np.maximum(mom[..., 0], 1e-12)
+        span = int(round(2.0 / step_px))
+        c = np.concatenate([np.zeros((*lin.shape[:-1], 1), np.float32), np.cumsum(lin, axis=-1)], axis=-1)
+        rise = np.ones(lin.shape[:-1], np.float32) if c.shape[-1] <= span \
+            else (c[..., span:] - c[..., :-span]).max(axis=-1) / np.maximum(c[..., -1], 1e-12)
+        sharp = (_median_rows(rise.astype(np.float32), good) >= SHARP_RISE_FRACTION) \
+            & (reach[:, None] >= SHARP_MIN_REACH_PX)                                      # (T, 4)
+        k_edge = np.where(sharp[..., None], k_lin, k_edge)
+    offset = -reach[:, None, None] + step_px * k_edge                                    # (T, 4, N)
     ok &= np.all(good.sum(axis=-1) >= np.maximum(3, MIN_GOOD_FRACTION * n_along)[:, None], axis=1)
     # Weighted total-least-squares line per edge (weight = contrast): closed-form 2x2 principal axis.
     wt = np.where(good, contrast, 0.0).astype(float)
@@ -123,8 +145,11 @@ def _refine_batch(imgs: list[NDArray[np.float32]], c0: FloatArray, off_arr: Floa
     with np.errstate(all="ignore"):
         for k in range(passes):
             reach = np.maximum(2.0, np.minimum(0.8 * cell_arr, 6.0)) if k == 0 \
-                else np.maximum(1.0, np.minimum(0.35 * cell_arr, 3.0))
-            p, d, ok = _edge_lines(imgs, cur, reach, FIRST_STEP_PX if k == 0 else PROFILE_STEP_PX)
+                else np.maximum(1.0, np.minimum(SECOND_REACH_CELLS * cell_arr, SECOND_REACH_MAX_PX))
+            if k == 0:
+                p, d, ok = _edge_lines(imgs, cur, reach, FIRST_STEP_PX)
+            else:
+                p, d, ok = _edge_lines(imgs, cur, reach, PROFILE_STEP_PX, sharp_edges=True)
             # Corner i = intersection of edge i - 1 and edge i: pa + u da = pb + v db.
             pa, da, pb, db = p[:, [3, 0, 1, 2]], d[:, [3, 0, 1, 2]], p, d
             det = da[..., 1] * db[..., 0] - da[..., 0] * db[..., 1]

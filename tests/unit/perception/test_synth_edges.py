@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+from hrc_perception import edges
 from hrc_perception.camera_info import CameraIntrinsics
 from hrc_perception.detector import Detection, TagDetector, pose_covariance
 from hrc_perception.edges import refine_corners, refine_corners_many
@@ -170,3 +171,31 @@ def test_pose_covariance_hand_computed():
     T[2, 3] = 2.0                                  # twice as far, 0.3 px reprojection error
     det = Detection(id=3, corners_px=np.zeros((4, 2)), T_camera_tag=T, reprojection_error_px=0.3, tag_size_m=0.05)
     np.testing.assert_allclose(np.sqrt(np.diag(pose_covariance(det, K)))[[0, 2, 3]], [3e-4, 0.024, 0.024])
+
+
+def _area_sampled_square(corners_px: np.ndarray, size: int = 120, ss: int = 32) -> np.ndarray:
+    """A dark quad on white as a sensor without blur sees it: drawn ss x finer (fillPoly, 4 fractional bits),
+    then each pixel the mean of its ss x ss samples. fillPoly's filled boundary makes the quad ~1/(2 ss) px larger."""
+    big = np.full((size * ss, size * ss), 255, np.uint8)
+    pts = np.round(((corners_px + 0.5) * ss - 0.5) * 16).astype(np.int32)
+    cv2.fillPoly(big, [pts], 0, lineType=cv2.LINE_8, shift=4)
+    return cv2.resize(big, (size, size), interpolation=cv2.INTER_AREA)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_an_edge_sharper_than_a_pixel_is_fitted_without_pixel_locking(seed, monkeypatch):
+    # A square 64 px a side turned by 0.5 deg: along each edge the edge's phase in the pixel grid hardly
+    # changes, so a bias that depends on the phase (squared-derivative weights on a one-pixel transition)
+    # does not average out along the edge.
+    rng = np.random.default_rng(seed)
+    a = np.radians(0.5)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    truth = np.array([[-32.0, 32.0], [32.0, 32.0], [32.0, -32.0], [-32.0, -32.0]]) @ R.T + 59.6 + rng.uniform(0, 1, 2)
+    gray = _area_sampled_square(truth)
+    coarse = truth + rng.uniform(-0.7, 0.7, (4, 2))
+    refined = refine_corners(gray, coarse)
+    assert refined is not None
+    assert np.abs(refined - truth).max() < 0.05     # px
+    monkeypatch.setattr(edges, "SHARP_RISE_FRACTION", 2.0)     # never judged sharp: squared weights only
+    squared = refine_corners(gray, coarse)
+    assert squared is not None and np.abs(squared - truth).max() > 0.1
