@@ -164,15 +164,14 @@ def _decoding_params() -> cv2.aruco.DetectorParameters:
     return params
 
 
-def _inside_any(points: FloatArray, quads: FloatArray) -> NDArray[np.bool_]:
-    """(P,) whether each point of ``points`` (P, 2) lies inside one of the convex quads (Q, 4, 2) (either winding)."""
+def _inside(points: FloatArray, quads: FloatArray) -> NDArray[np.bool_]:
+    """(P, Q) whether each point of ``points`` (P, 2) lies inside each convex quad of ``quads`` (Q, 4, 2) (either winding)."""
     if len(quads) == 0 or len(points) == 0:
-        return np.zeros(len(points), dtype=bool)
+        return np.zeros((len(points), len(quads)), dtype=bool)
     e = np.roll(quads, -1, axis=1) - quads                                   # (Q, 4, 2)
     r = points[:, None, None, :] - quads[None]                               # (P, Q, 4, 2)
     cross = e[None, ..., 0] * r[..., 1] - e[None, ..., 1] * r[..., 0]        # (P, Q, 4)
-    inside = np.all(cross >= 0.0, axis=2) | np.all(cross <= 0.0, axis=2)
-    return np.asarray(inside.any(axis=1))
+    return np.asarray(np.all(cross >= 0.0, axis=2) | np.all(cross <= 0.0, axis=2))
 
 
 def _pose_matrix(rvec: cv2.typing.MatLike, tvec: cv2.typing.MatLike) -> FloatArray:
@@ -343,8 +342,10 @@ class TagDetector:
                     proposals.append((int(tag_id), corners + offset))
         cands = self._candidates(gray, rejected, [c for _, c in proposals], offset) \
             if self.rescue_small and rejected else []
-        # One refinement for all quads of the image (its cost is mostly per call).
-        refined = refine_corners_many(gray, [coarse for _, coarse in proposals] + [q for _, q in cands])
+        # One refinement for all quads of the image (its cost is mostly per call). An undecoded quad is read
+        # after its refinement, so it may move further than a decoded one: its corners are coarser.
+        refined = refine_corners_many(gray, [coarse for _, coarse in proposals] + [q for _, q in cands],
+                                      max_move_cells=[0.5] * len(proposals) + [WIDE_MOVE_CELLS] * len(cands))
         refined, refined_cands = refined[:len(proposals)], refined[len(proposals):]
         lost = [k for k, r in enumerate(refined) if r is None]
         if lost:
@@ -368,11 +369,13 @@ class TagDetector:
         """(longest side px, (4, 2) corners in ``gray``) of the quads cv2.aruco could not decode that may be tags,
         the largest ``RESCUE_MAX_CANDIDATES``; ``accepted``: the coarse corners of the decoded ones."""
         quads = np.array([r.reshape(4, 2) for r in rejected], dtype=float) + offset
-        # A quad centred inside a tag already found is that tag again (or its data cells); one whose
+        # A quad centred inside a tag already found is that tag again (or its data cells), and one around a
+        # tag's centre is that tag's white border or something the tag is on (tags do not overlap); one whose
         # border cells are far from a black ring in a white one is no tag (most of a cluttered image's quads).
         # A quad may also be the outer edge of the white border (a tag on a dark surface): then the black
         # square is the quad shrunk to 8/10 about its centre.
-        keep = ~_inside_any(quads.mean(axis=1), np.array(accepted).reshape(-1, 4, 2))
+        found = np.array(accepted).reshape(-1, 4, 2)
+        keep = ~_inside(quads.mean(axis=1), found).any(axis=1) & ~_inside(found.mean(axis=1), quads).any(axis=0)
         ccw = np.array([counter_clockwise(q) for q in quads])
         centre = ccw.mean(axis=1, keepdims=True)
         inner = centre + (BLACK_CELLS / TOTAL_CELLS) * (ccw - centre)

@@ -171,9 +171,11 @@ def refine_corners(gray: NDArray[np.uint8], corners_px: FloatArray, cells: int =
 
 
 def refine_corners_many(gray: NDArray[np.uint8], corners_px: Sequence[FloatArray], cells: int = 8,
-                        passes: int = 2, max_move_cells: float = 0.5) -> list[FloatArray | None]:
+                        passes: int = 2, max_move_cells: float | Sequence[float] = 0.5) -> list[FloatArray | None]:
     """``refine_corners`` of several quads in one image, vectorised over them (the per-call numpy
-    overhead, not the arithmetic, is most of a tag's cost): the same result per quad."""
+    overhead, not the arithmetic, is most of a tag's cost): the same result per quad. ``max_move_cells``:
+    one allowance for all quads or one per quad."""
+    allowance = np.broadcast_to(np.asarray(max_move_cells, dtype=float), (len(corners_px),))
     h, w = gray.shape
     imgs: list[NDArray[np.float32]] = []
     coarse, offs, cell_px, index = [], [], [], []
@@ -212,7 +214,7 @@ def refine_corners_many(gray: NDArray[np.uint8], corners_px: Sequence[FloatArray
                                        passes)
         for m, n in enumerate(batch):
             moved = float(np.max(np.linalg.norm(refined[m] - coarse[n], axis=1)))
-            if alive[m] and moved <= max(2.0, max_move_cells * cell_px[n]):
+            if alive[m] and moved <= max(2.0, allowance[index[n]] * cell_px[n]):
                 out[index[n]] = np.asarray(refined[m], dtype=float)
         start = end
     return out
