@@ -376,17 +376,16 @@ class TagDetector:
         # square is the quad shrunk to 8/10 about its centre.
         found = np.array(accepted).reshape(-1, 4, 2)
         keep = ~_inside(quads.mean(axis=1), found).any(axis=1) & ~_inside(found.mean(axis=1), quads).any(axis=0)
-        ccw = np.array([counter_clockwise(q) for q in quads])
+        if not keep.any():
+            return []
+        ccw = np.array([counter_clockwise(q) for q in quads[keep]])
         centre = ccw.mean(axis=1, keepdims=True)
         inner = centre + (BLACK_CELLS / TOTAL_CELLS) * (ccw - centre)
-        plausible = []
-        for q in (ccw, inner):
-            contrast, bad = border_errors(gray, q)
-            plausible.append((contrast >= MIN_CONTRAST) & (bad <= COARSE_MAX_BORDER_ERRORS))
+        contrast, bad = border_errors(gray, np.concatenate([ccw, inner]))   # one sampling call for both
+        plausible = ((contrast >= MIN_CONTRAST) & (bad <= COARSE_MAX_BORDER_ERRORS)).reshape(2, -1)
         quads = np.where(plausible[0][:, None, None] | ~plausible[1][:, None, None], ccw, inner)
-        keep &= plausible[0] | plausible[1]
         sides = np.max(np.linalg.norm(quads - np.roll(quads, 1, axis=1), axis=2), axis=1)
-        order = [k for k in np.argsort(-sides, kind="stable") if keep[k]][:RESCUE_MAX_CANDIDATES]
+        order = [k for k in np.argsort(-sides, kind="stable") if plausible[0, k] or plausible[1, k]][:RESCUE_MAX_CANDIDATES]
         return [(float(sides[k]), quads[k]) for k in order]
 
     def _reread(self, gray: NDArray[np.uint8], sub: NDArray[np.uint8], cands: list[tuple[float, FloatArray]],
