@@ -95,3 +95,16 @@ def test_on_held_out_actor_b_the_raw_hand_mid_reach_is_ahead_of_the_seed_formula
     assert rows[ev.OPTION]["false conf"] <= 0.005 and rows[ev.OPTION]["rest hold"] >= 0.98
     assert rows[ev.OURS]["first >0.9"] < rows[ev.SEED]["first >0.9"] and rows[ev.OURS]["rest hold"] > rows[ev.SEED]["rest hold"]
     assert rows[ev.OURS]["final lock"] == pytest.approx(0.278, abs=0.002)
+
+
+def test_the_targets_are_met_only_when_each_of_the_four_is(capsys) -> None:
+    """The option's actor B figures (0.218 / 0.488 / 0 % / 1.00): short of final lock 0.20 by 0.018, the rest met;
+    at 0.20 / 0.50 / 0.5 % / 0.98 exactly, all four met."""
+    option = {"final lock": 0.218, "first >0.9": 0.488, "false conf": 0.0, "rest hold": 1.0}
+    assert not ev.print_targets({"x": option}, "x")
+    out = capsys.readouterr().out
+    assert "SHORT by 0.018" in out and out.count(" met") == 3
+    edge = {"final lock": 0.20, "first >0.9": 0.50, "false conf": 0.005, "rest hold": 0.98}
+    assert ev.print_targets({"x": edge}, "x")
+    assert not ev.print_targets({"x": {**edge, "rest hold": 0.97}}, "x")
+    assert not ev.print_targets({"x": {**edge, "false conf": 0.006}}, "x")

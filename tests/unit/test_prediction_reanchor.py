@@ -95,3 +95,53 @@ def test_reach_window_and_radius_must_not_be_negative():
         PredictionParams(reach_window=-1)
     with pytest.raises(ValueError, match="reach_window and reach_radius_m must be >= 0"):
         PredictionParams(reach_radius_m=-0.1)
+
+
+def test_a_raw_sample_farther_than_reach_gate_from_the_filtered_hand_is_an_outlier():
+    """Goals at x = +-1 m, one reach from x = 0 (1 m from both: away from every WP). Four samples at x = 0, then one
+    at x = 0.3: the 5-sample median (the filtered hand) stays at 0, and the raw sample is 0.3 m from it. Past
+    reach_gate_m 0.1 it is an outlier and the evidence keeps the median: no progress, P = 0.5. Without the gate
+    (0), or with a gate wider than 0.3 m, the evidence is the raw x = 0.3: log odds 40 * 2 * 0.3 = 24."""
+    out = {}
+    for gate in (0.1, 0.0, 0.5):
+        predictor = GoalPredictor(_bare(filter_window=5, evidence_window=5, reach_window=1, reach_gate_m=gate,
+                                        leave_radius_m=1e3), GOALS)
+        for k, x in enumerate([0.0, 0.0, 0.0, 0.0, 0.3]):
+            belief = predictor.update(k / RATE_HZ, [x, 0.0, 0.0])
+        out[gate] = belief.probabilities[0]
+    assert out[0.1] == pytest.approx(0.5, abs=1e-9)
+    assert out[0.0] == pytest.approx(1.0 / (1.0 + np.exp(-24.0)), abs=1e-9)
+    assert out[0.5] == out[0.0]
+
+
+def _reach_from(goal_radius_m: float) -> tuple[float, np.ndarray]:
+    """The hand rests at x = -0.9 (0.1 m from goal 1 at x = -1) for 0.5 s, then moves +x at 3 cm a sample for six
+    samples (-0.87 ... -0.72). The 5-sample median leaves the rest point by more than leave_radius_m 0.05 on the
+    fourth (median -0.84): a new reach from S = -0.8985 (the rest point eased 5 % towards the median -0.87 on the
+    third). Returns P(goal 0) and S after the sixth sample (median -0.78, raw -0.72)."""
+    predictor = GoalPredictor(_bare(filter_window=5, evidence_window=5, reach_window=1, goal_radius_m=goal_radius_m), GOALS)
+    xs = [-0.9] * 10 + [-0.9 + 0.03 * k for k in range(1, 7)]
+    for k, x in enumerate(xs):
+        belief = predictor.update(k / RATE_HZ, [x, 0.0, 0.0])
+    return float(belief.probabilities[0]), belief.start_point
+
+
+def test_a_reach_that_leaves_a_wp_keeps_the_median_mid_reach_and_one_from_a_rest_away_takes_the_raw_hand():
+    """Eq. 1 from S = -0.8985 (log odds 40 * ((|S-g0| - |Q-g0|) - (|S-g1| - |Q-g1|)) = 40 * 2 * (Q - S)). With
+    goal_radius_m 0.15 the rest at -0.9 is at goal 1 (0.1 m away): the reach leaves a WP and, mid-reach (the median
+    -0.78 is 0.22 m from goal 1, past reach_radius_m 0.15), the evidence stays the median: 40 * 2 * 0.1185 = 9.48.
+    With goal_radius_m 0.05 the same rest is away from every WP: the evidence is the raw -0.72, 40 * 2 * 0.1785 =
+    14.28."""
+    p_from_wp, start = _reach_from(0.15)
+    np.testing.assert_allclose(start, [-0.8985, 0.0, 0.0], atol=1e-12)
+    assert p_from_wp == pytest.approx(1.0 / (1.0 + np.exp(-9.48)), abs=1e-9)
+    p_from_away, start = _reach_from(0.05)
+    np.testing.assert_allclose(start, [-0.8985, 0.0, 0.0], atol=1e-12)
+    assert p_from_away == pytest.approx(1.0 / (1.0 + np.exp(-14.28)), abs=1e-9)
+
+
+def test_reach_gate_must_not_be_negative():
+    with pytest.raises(ValueError, match="reach_gate_m must be >= 0"):
+        PredictionParams(reach_gate_m=-0.01)
+    with pytest.raises(ValueError, match="reach_gate_m must be >= 0"):
+        PredictionParams(reach_gate_m=float("nan"))

@@ -24,8 +24,10 @@ human_goal_prediction:
   leave_radius_m: 0.05       # m, leaving the rest point by this much = new reach (not while over the same WP)
   filter_window: 5           # samples, component-wise median of the hand position (1 = raw); 3 let two-sample glitches re-anchor
   evidence_window: 5         # samples, median of the hand for the evidence (progress, heading) only; 0 = filter_window. 3 lags one sample less but stalled 3 of 10 full-stack study trials (docs/study, README)
-  reach_window: 0            # samples, median of the hand for the evidence mid-reach; 0 = evidence_window. 1 (raw hand) is ahead on real Kinect reaches but lengthened 4 of 15 Table 1 sessions (docs/design.md, section 6)
+  reach_window: 0            # samples, median of the hand for the evidence mid-reach on a reach from a rest away from every WP; 0 = evidence_window.
+                             # 1 (raw hand) is ahead on real Kinect reaches and costs Table 1 sessions nothing, but misses the 0.20 final lock target (docs/design.md, section 6)
   reach_radius_m: 0.15       # m, mid-reach = the hand farther than this from every WP region (near a WP the evidence keeps its median)
+  reach_gate_m: 0.1          # m, mid-reach a raw sample farther than this from the filtered hand is a tracker outlier: the evidence keeps its median (0 = no gate)
   speed_window_s: 0.2        # s, window of the hand speed estimate
   max_gap_s: 0.5             # s, a longer gap in hand samples restarts the speed estimate (and, without carry_belief, the reach)
   max_step_s: 0.1            # s, a longer sample interval counts as this much for the hazard and dwell evidence
@@ -67,6 +69,9 @@ robot_twist:
   hand_timeout_s: 0.5              # s, older hand (human/hand_pose) -> the paper's cheapest-goal choice, logged once
   retreat: waiting                 # nothing to do -> home_pose: off (stay) | done (once every robot goal is done) | waiting (whenever it waits)
   home_pose: [0.30, 0.0, 0.35, 0.7071068, -0.7071068, 0.0, 0.0]   # m and unit quaternion (x y z, qx qy qz qw), robot_base: the station's home EE pose; [] = the first EE pose received
+  held_switch_s: 1.0               # s, the safety layer holds the arm this long on its way to a goal (protective stop, PFL cap or clamp guard at zero, from /safety/status) -> that goal is set aside while another is possible; 0 = off
+  held_avoid_s: 5.0                # s, how long a goal stays set aside
+  retreat_level_first: true        # to home_pose from below it: first level at the current height to above it, then up (leaves the person's side before rising towards a head over the WPs)
   ee_pose_timeout_s: 0.2           # s, older EE pose -> zero twist
   belief_timeout_s: 0.5            # s
   goals_timeout_s: 0.5             # s

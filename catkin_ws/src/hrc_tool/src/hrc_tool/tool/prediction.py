@@ -42,8 +42,11 @@ reaches (scripts/eval_prediction, tuned on actor A of the public dataset only):
   * optionally (``reach_window``; off in both profiles), mid-reach, farther than ``reach_radius_m`` from every WP
     region, the evidence takes the median of ``reach_window`` samples (1 = the raw hand): a 5-sample median lags a
     moving hand by two samples, 8 % of a real 1.3 s reach, while near the WPs (dwells, working motion) the evidence
-    keeps its median. Ahead of the seed's formula on real Kinect reaches, but on our station's noisier tracker it
-    lengthened sessions (docs/design.md, section 6).
+    keeps its median. Only on a reach that set off from a rest away from every WP (from home, as every reach of the
+    Kinect dataset): a reach that leaves a WP (to the next one, or home after the last task) keeps the median, since
+    there the raw hand's tracker noise on the way home and at rest flipped the argmax to the robot's last WP and the
+    twist backed off it (docs/design.md, section 6). And a raw sample farther than ``reach_gate_m`` from the
+    filtered hand is a tracker outlier (the other hand, a re-acquisition): the evidence keeps its median for it.
 Parameters are in seconds and metres, so 20 Hz and 30 Hz trackers give the same belief per second.
 """
 
@@ -84,6 +87,7 @@ class PredictionParams:
     evidence_window: int = 5          # median of this many samples for the evidence (carry_belief; 0 = filter_window)
     reach_window: int = 0             # samples: median for the evidence mid-reach (0 = evidence_window; 1 = raw hand)
     reach_radius_m: float = 0.15      # m, mid-reach = farther than this from every WP region
+    reach_gate_m: float = 0.1         # m, mid-reach a raw sample farther than this from the filtered hand is an outlier (0: none)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
     max_gap_s: float = 0.5            # a longer gap: new reach (carry_belief: only the speed estimate restarts)
     carry_belief: bool = True         # fold evidence in recursively and keep it over reaches and gaps
@@ -113,6 +117,8 @@ class PredictionParams:
             raise ValueError("rest_time_s must be >= 0, filter_window >= 1 and evidence_window >= 0")
         if int(self.reach_window) < 0 or not (np.isfinite(self.reach_radius_m) and self.reach_radius_m >= 0):
             raise ValueError(f"reach_window and reach_radius_m must be >= 0, got {self.reach_window}, {self.reach_radius_m}")
+        if not (np.isfinite(self.reach_gate_m) and self.reach_gate_m >= 0):
+            raise ValueError(f"reach_gate_m must be >= 0 (0 = no outlier gate), got {self.reach_gate_m}")
         object.__setattr__(self, "goal_half_extent_m", tuple(float(v) for v in self.goal_half_extent_m))
         if not 0 <= self.none_prior < 1:
             raise ValueError(f"none_prior must be in [0, 1), got {self.none_prior}")
@@ -159,6 +165,7 @@ class _Reach:
     start_time: float
     path_length_m: float = 0.0
     time_away_s: FloatArray = field(default_factory=lambda: np.zeros(0))
+    from_wp: bool = False   # set off from a rest at a WP (or started within goal_radius_m of one)
 
 
 def log_normalize(log_w: FloatArray) -> FloatArray:
@@ -284,7 +291,9 @@ class GoalPredictor:
             # tracker re-acquiring the body is often wrong) is outvoted by the last ones before it.
         self._raw.append(raw)
         q = self._median(p.filter_window)
+        started = False   # a reach starts at this sample (not a re-anchored one)
         if self._reach is None:
+            started = True
             self._reach = _Reach(start=q.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
             self._slow_since = None
             self._rest_point = None
@@ -299,6 +308,8 @@ class GoalPredictor:
         dist_q = self._region_distance(q, region_xy)
         nearest = int(dist_q.argmin())
         in_region = bool(dist_q[nearest] < p.goal_radius_m)
+        if started and self._reach is not None:
+            self._reach.from_wp = in_region   # a reach that starts in a WP's zone leaves that WP
 
         # Rest detection and re-anchoring of the start point S.
         if self._rest_point is not None:
@@ -329,13 +340,17 @@ class GoalPredictor:
                 q_ev = self._median(p.evidence_window)
                 xy_ev = self._region_xy(q_ev)
                 dist_ev = self._region_distance(q_ev, xy_ev)
-            if p.reach_window > 0 and p.reach_window != p.evidence_window and dist_q[nearest] >= p.reach_radius_m:
-                # Mid-reach: a shorter median (less lag). The evidence telescopes whichever point it is computed on
-                # (the belief is Eq. 1's beta (|S-g| - |Q-g|) at the current evidence point), so a change of source
-                # only moves Q, by the lag of the longer median.
-                q_ev = self._median(p.reach_window)
-                xy_ev = self._region_xy(q_ev)
-                dist_ev = self._region_distance(q_ev, xy_ev)
+            if (p.reach_window > 0 and p.reach_window != p.evidence_window and dist_q[nearest] >= p.reach_radius_m
+                    and not reach.from_wp):
+                # Mid-reach from a rest away from the WPs: a shorter median (less lag), unless this sample is an
+                # outlier. The evidence telescopes whichever point it is computed on (the belief is Eq. 1's
+                # beta (|S-g| - |Q-g|) at the current evidence point), so a change of source only moves Q, by the
+                # lag of the longer median.
+                q_short = self._median(p.reach_window)
+                if p.reach_gate_m <= 0 or _norm3(q_short - q) <= p.reach_gate_m:
+                    q_ev = q_short
+                    xy_ev = self._region_xy(q_ev)
+                    dist_ev = self._region_distance(q_ev, xy_ev)
             log_p = self._recursive(q_ev, dist_ev, at_goal, min(dt, p.max_step_s), resting_away, xy_ev)
         else:
             if p.rest_away_is_start and slow and self._rest_point is not None and self._rest_goal < 0:
@@ -379,7 +394,8 @@ class GoalPredictor:
         """A new reach from the rest point: S = the rest point, and a new choice of goal (evidence from S,
         as Eq. 1). The hand has already left S by leave_radius_m; that progress counts."""
         assert self._rest_point is not None
-        self._reach = _Reach(start=self._rest_point.copy(), start_time=now, time_away_s=np.zeros(self.n_goals))
+        self._reach = _Reach(start=self._rest_point.copy(), start_time=now, time_away_s=np.zeros(self.n_goals),
+                             from_wp=self._rest_goal >= 0)
         self._rest_point = None
         self._slow_since = None
         self._log_belief = None
