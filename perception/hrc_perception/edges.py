@@ -87,7 +87,7 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: Float
     rows = 4 * n_max
     prof = np.stack([cv2.remap(img, map_x[k].reshape(rows, -1), map_y[k].reshape(rows, -1), cv2.INTER_LINEAR,
                                borderMode=cv2.BORDER_REPLICATE) for k, img in enumerate(imgs)])
-    d = np.diff(prof, axis=-1).reshape(T, 4, n_max, -1)
+    d: NDArray[np.float32] = np.diff(prof, axis=-1).reshape(T, 4, n_max, -1)
     if np.any(n_samples != n_samples[0]):
         # Outward derivative, -inf past a quad's own samples (no peak, no weight there).
         sample_ok = i[None, :-1] < (n_samples[:, None] - 1)                              # (T, S - 1)
