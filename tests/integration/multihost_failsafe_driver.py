@@ -3,7 +3,7 @@
 and tool/ready, pulls the tracker host's cable ``down_after_s`` of sim time after the human starts a task on one
 of the WPs ``down_on_wps`` (human/task_events) and plugs it back in ``outage_s`` later (the Lab's link commands, run from here so that both are stamped with this host's sim
 clock), and records meanwhile, stamped with sim time: safety/status (its stamp, reason, blocked WPs),
-robot/safe_twist (what robot_sim executes, on arrival), human/skeleton (arrival and capture stamp),
+robot/safe_twist (what robot_sim executes, on arrival), whether the controller's robot/twist was non-zero, human/skeleton (arrival and capture stamp),
 robot/goal_done, the EE position, robot_twist/status arrivals, and the PIDs of the robot host's nodes before
 the link goes down and after it is back. Rewrites OUT.json every second and at shutdown.
 
@@ -34,7 +34,7 @@ def main() -> None:
     out_path, cfg = sys.argv[1], json.loads(sys.argv[2])
     wait_for_sim_time(90.0, node="failsafe_recorder")
     lock = threading.Lock()
-    doc: dict[str, Any] = {"status": [], "safe": [], "skeleton": [], "done": [], "ee": [], "twist_status": [],
+    doc: dict[str, Any] = {"status": [], "safe": [], "command": [], "skeleton": [], "done": [], "ee": [], "twist_status": [],
                            "marks": {}, "pids_before": {}, "pids_after": {}, "cmd_errors": []}
     ready, started = threading.Event(), threading.Event()
 
@@ -58,6 +58,8 @@ def main() -> None:
     rospy.Subscriber("safety/status", SafetyStatus,
                      lambda m: rec("status", [m.header.stamp.to_sec(), m.reason, list(m.blocked_wps)]), queue_size=200)
     rospy.Subscriber("robot/safe_twist", Float64MultiArray, lambda m: rec("safe", [rospy.get_time(), list(m.data)]),
+                     queue_size=200, tcp_nodelay=True)
+    rospy.Subscriber("robot/twist", Float64MultiArray, lambda m: rec("command", [rospy.get_time(), any(m.data)]),
                      queue_size=200, tcp_nodelay=True)
     rospy.Subscriber("human/skeleton", Skeleton, lambda m: rec("skeleton", [rospy.get_time(), m.header.stamp.to_sec()]),
                      queue_size=200)

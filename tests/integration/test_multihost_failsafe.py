@@ -36,7 +36,9 @@ from hrc_tool.experiment.netns import Lab, unavailable
 HERE = Path(__file__).resolve().parent
 CONFIG = HERE.parents[1] / "catkin_ws/src/hrc_tool/config"
 SAFETY = read_yaml(CONFIG / "safety.yaml", HrcError)["safety"]
-HOLD_S = float(read_yaml(CONFIG / "sim.yaml", HrcError)["robot_sim"]["hold_s"])
+SIM = read_yaml(CONFIG / "sim.yaml", HrcError)["robot_sim"]
+HOLD_S = float(SIM["hold_s"])
+STOP_RAMP_S = float(SIM["max_linear_mps"]) / float(SIM["max_linear_accel_mps2"])   # s, robot_sim from full speed to rest
 HAND_TIMEOUT_S = float(SAFETY["hand_timeout_s"])
 STATUS_PERIOD_S = 1.0 / float(SAFETY["status_rate_hz"])
 ROBOT_NODES = ["/robot_sim", "/safety", "/robot_twist", "/robot_goal", "/robot_stop", "/human_goal_prediction",
@@ -105,18 +107,21 @@ def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_sessi
 
     # Before the cable goes the tracker is seen: skeletons arrive and the arm is not held for the human.
     assert any(t_down - 2.0 < t <= t_down for t, _ in skel)
-    last_skel = max(stamp for t, stamp in skel if t <= m["down_done"])
-    # No skeleton arrives while the cable is out.
-    assert not [t for t, _ in skel if m["down_done"] + 0.05 < t < t_up]
+    # No skeleton made after the pull arrives while the cable is out (the tracker's clock is this host's /clock, so
+    # its stamps are never ahead of it); the newest that made it across is the last one seen.
+    assert not [stamp for t, stamp in skel if t < t_up and stamp > m["down_done"]]
+    last_skel = max(stamp for t, stamp in skel if t < t_up)
 
     # The hold: the first status after the cable went that blocks every WP (the hand unseen for hand_timeout_s)
     # with a zero reason, within hand_timeout_s (+ one status period) of the last skeleton and of the cable going.
+    # (It may come sooner: a last skeleton without a usable forearm, or one that arrived late, leaves the node's
+    # human older than that skeleton's stamp.)
     n_wp = max(len(s[2]) for s in status)
     hold = _first(status, lambda s: s[2] == list(range(n_wp)), t_down)
     assert hold is not None and hold[0] < t_up, "no hold while the tracker was unseen"
     t_hold = hold[0]
     assert hold[1] in HOLD_REASONS, hold
-    assert HAND_TIMEOUT_S <= t_hold - last_skel <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, last_skel)
+    assert t_hold - last_skel <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, last_skel)
     assert t_hold - t_down <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, t_down)
     # ... held until the tracker is seen again: every status a zero reason (no_human, or stale_joints where
     # robot_sim's joint state was late on a loaded machine: checked first) with every WP blocked ...
@@ -127,10 +132,11 @@ def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_sessi
     assert len(unseen) >= (t_back - t_hold) / STATUS_PERIOD_S - 1   # the node kept its status rate
     assert all(s[1] in HOLD_REASONS and s[2] == list(range(n_wp)) for s in unseen), {(s[1], tuple(s[2])) for s in unseen}
     assert sum(s[1] == "no_human" for s in unseen) > len(unseen) / 2
-    # ... and robot_sim was sent only zero twists, so the EE stood still (robot_sim's watchdog_s 0.1 s aside).
+    # ... and robot_sim was sent only zero twists (by arrival; the twist of the step before may arrive just after
+    # the hold's status), so the EE stood still once robot_sim's deceleration ramp was over.
     held = [v for t, v in safe if t_hold + 0.02 < t < t_back]
     assert held and not any(any(v) for v in held)
-    still = np.array([p[1:] for p in ee if t_hold + 0.2 < p[0] < t_back])
+    still = np.array([p[1:] for p in ee if t_hold + STOP_RAMP_S + 0.05 < p[0] < t_back])
     assert len(still) > 10 and np.ptp(still, axis=0).max() < 1e-4, np.ptp(still, axis=0)
     # No photo started while the tracker was unseen: none finished from then until hold_s after it came back.
     assert not [d for d in done if t_hold + 0.05 < d[0] < t_back + HOLD_S - 0.05], done
@@ -144,7 +150,11 @@ def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_sessi
     doc = json.loads(summary.read_text())
     assert doc["complete"] is True
     assert doc["precedence_violations"] == 0 and doc["simultaneous_work"] == 0
-    print(f"link down at {t_down - m['ready']:.2f} s after ready (WP {m['task_wp']}'s task); last skeleton {t_down - last_skel:.3f} s before; "
+    before = np.array([p for p in ee if t_down - 0.5 < p[0] <= t_down])
+    speed = np.linalg.norm(before[-1, 1:] - before[0, 1:]) / max(before[-1, 0] - before[0, 0], 1e-9) if len(before) > 1 else 0.0
+    commanded = [nonzero for t, nonzero in r["command"] if t_hold < t < t_back]
+    print(f"EE speed over the 0.5 s before the pull {speed:.3f} m/s; the controller's twist non-zero in "
+          f"{sum(commanded)} of {len(commanded)} commands while held; link down at {t_down - m['ready']:.2f} s after ready (WP {m['task_wp']}'s task); last skeleton {t_down - last_skel:.3f} s before; "
           f"hold {t_hold - t_down:.3f} s after the link went ({t_hold - last_skel:.3f} s after the last skeleton); "
           f"link up {t_up - t_down:.2f} s later; seen again {t_back - t_up:.3f} s after that; "
           f"{sum(s[1] == 'stale_joints' for s in unseen)} of {len(unseen)} held statuses stale_joints; {len(done)} photos; session {doc['total_s']:.1f} s")
