@@ -73,7 +73,7 @@ WIDE_MOVE_CELLS = 1.5
 # OpenCV's pixel-centre convention. Measured against projected ground truth on renders; tests pin it.
 APRILTAG_REFINE_CORNER_OFFSET_PX = -0.5
 IPPE_GOOD_ENOUGH_PX = 0.5
-"""IPPE's reprojection error up to which SQPnP is not tried as well (IPPE's failures are tens of px)."""
+"""IPPE square's reprojection error up to which the other solvers are not tried (its failures are tens of px or NaN)."""
 
 
 @dataclass(frozen=True)
@@ -483,16 +483,18 @@ def solve_tag_pose(corners_px: FloatArray, tag_size_m: float, K: FloatArray,
     """(T_camera_tag, RMS reprojection error px) from (4, 2) corners in this package's order.
 
     IPPE square is the accurate solver, but it returns a wrong pose (tens of px of reprojection error)
-    for an exactly fronto-parallel tag, which a top-down camera over an axis-aligned tag produces; SQPnP
-    is solved as well and the candidate with the smaller reprojection error wins.
+    for an exactly fronto-parallel tag, which a top-down camera over an axis-aligned tag produces, and NaN
+    for corners that form an exactly symmetric trapezoid (a tag straight ahead of a level camera); then
+    OpenCV's general planar IPPE (~2x the time) and, if still needed, SQPnP (~50x) are solved as well and
+    the candidate with the smallest reprojection error wins.
     """
     obj = tag_corners_tag(tag_size_m)
     # IPPE_SQUARE wants the corners in the order (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2).
     ippe = [3, 2, 1, 0]
     candidates: list[tuple[float, FloatArray]] = []
-    for flag in (cv2.SOLVEPNP_IPPE_SQUARE, cv2.SOLVEPNP_SQPNP):
+    for flag in (cv2.SOLVEPNP_IPPE_SQUARE, cv2.SOLVEPNP_IPPE, cv2.SOLVEPNP_SQPNP):
         if candidates and min(c[0] for c in candidates) <= IPPE_GOOD_ENOUGH_PX:
-            break   # SQPnP costs ~5x IPPE; only needed when IPPE failed
+            break   # the later solvers cost more; only needed when IPPE square failed
         try:
             n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj[ippe], corners_px[ippe], K, dist, flags=flag)
         except cv2.error:
