@@ -6,8 +6,9 @@
   plus one status period of the cable going, safety/status says ``no_human`` and robot_sim is sent a zero twist
   (the EE stays where it is) for as long as the tracker is unseen, every WP is blocked and no photo is taken;
   the robot host's nodes keep running (the same PIDs, robot_twist still publishing); once the link is back the
-  skeletons arrive again, the arm moves again and the session completes without a precedence violation.
-  Skipped where namespaces cannot be made.
+  skeletons arrive again, the arm moves again and the session completes without a precedence violation. With
+  HRC_TEST_LONG=1 also during a robot-constraint WP's task, where the outage leaves Algorithm I's timer short and
+  robot_goal's accept_task_done recovery frees the WP. Skipped where namespaces cannot be made.
 * **Clock off** (one roscore, safety.launch, real time): a tracker host whose clock is off stamps its skeletons
   with that clock. Ahead by more than FUTURE_TOLERANCE_S: zero twist, ``future_stamp``; behind by more than
   hand_timeout_s: zero twist, ``no_human``; on time again: the twist passes again.
@@ -51,29 +52,30 @@ def _first(rows, pred, after: float):
     return next((r for r in rows if r[0] > after and pred(r)), None)
 
 
-@pytest.mark.skipif(NETNS is not None, reason=f"no network namespaces here: {NETNS}")
-@pytest.mark.xdist_group("station_sessions")   # a whole station session: one at a time with the others
-@pytest.mark.timeout(600)
-def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_session_resumes_when_it_is_back(tmp_path: Path) -> None:
-    # The cable goes 2 s (sim) into the human's first task on a WP without a robot constraint, for 4 s. (During a
-    # robot-constraint WP's task the outage would also cut Algorithm I's continuous timer short: docs/multihost.md.)
+def _link_down_session(tmp_path: Path, down_on_wps: list[int], down_after_s: float, outage_s: float,
+                       tool_config: Path | None = None) -> tuple[dict, dict]:
+    """Table 1, participant seed 3 on ``tracker``, the rest on ``robot`` (the WPs from the simulator: the camera
+    and perception are not what this is about); the recorder pulls the tracker's cable ``down_after_s`` (sim) into
+    the human's first task on one of ``down_on_wps``, for ``outage_s``. ``tool_config``: the tool's YAML (its own
+    tool.launch) instead of station.launch's. Returns the record and the session's summary."""
     scene = SCENES / "table1.yaml"
-    not_robot = [j for j, w in enumerate(read_yaml(scene, HrcError)["workpieces"]) if w["constraint"] != "robot"]
-    down_after_s, outage_s = 2.0, 4.0
     session = LiveSession(tmp_path / "home", master="existing", base_env={**os.environ, "ROS_MASTER_URI": "http://127.0.0.1:1"})
     session.start_master()
+    summary, record = tmp_path / "summary.json", tmp_path / "record.json"
     with Lab(HOSTS, prefix=_prefix() + "f") as lab:
         try:
             port = _start_master(lab, session, tmp_path)
-            summary = tmp_path / "summary.json"
             robot_env = lab.ros_env("robot", "robot", port, session.env)
             robot_env["ROS_HOME"] = str(tmp_path / "home_robot")
-            # The robot host: simulator, tool, safety layer, session monitor; the WPs from the simulator (the
-            # camera and perception are not what this is about), the human on the other host.
+            own_tool = [] if tool_config is None else ["tool:=false"]
             session.popen(lab.exec_cmd("robot", ["roslaunch", "hrc_tool", "station.launch", f"scene:={scene}",
                                                  "workpieces_source:=oracle", "camera:=false", "human:=none", "ssm:=true",
-                                                 "wait_for_tool:=true", "real_time_factor:=2.0", f"summary_file:={summary}"]),
+                                                 "wait_for_tool:=true", "real_time_factor:=2.0", f"summary_file:={summary}",
+                                                 *own_tool]),
                           tmp_path / "robot_host.log", env=robot_env)
+            if tool_config is not None:
+                session.popen(lab.exec_cmd("robot", ["roslaunch", "hrc_tool", "tool.launch", f"config:={tool_config}"]),
+                              tmp_path / "robot_tool.log", env=robot_env)
             tracker_env = lab.ros_env("tracker", "robot", port, session.env)
             tracker_env["ROS_HOME"] = str(tmp_path / "home_tracker")
             deadline = time.monotonic() + 90.0
@@ -88,9 +90,9 @@ def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_sessi
             session.popen(lab.exec_cmd("tracker", ["roslaunch", "hrc_tool", "human.launch", "mode:=participant", "seed:=3",
                                                    f"scene:={scene}", "wait_for_tool:=true", "output:=log"]),
                           tmp_path / "tracker_human.log", env=tracker_env)
-            record = tmp_path / "record.json"
-            cfg = {"down_on_wps": not_robot, "down_after_s": down_after_s, "outage_s": outage_s, "down_cmd": lab.link_cmd("tracker", up=False),
-                   "up_cmd": lab.link_cmd("tracker", up=True), "nodes": ROBOT_NODES}
+            cfg = {"down_on_wps": down_on_wps, "down_after_s": down_after_s, "outage_s": outage_s,
+                   "down_cmd": lab.link_cmd("tracker", up=False), "up_cmd": lab.link_cmd("tracker", up=True),
+                   "nodes": ROBOT_NODES}
             recorder = session.popen(lab.exec_cmd("robot", [sys.executable, str(HERE / "multihost_failsafe_driver.py"),
                                                             str(record), json.dumps(cfg)]),
                                      tmp_path / "recorder.log", env=robot_env)
@@ -99,12 +101,22 @@ def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_sessi
         finally:
             session.stop()
     assert "session complete" in log, log[-3000:]
-    r = json.loads(record.read_text())
+    return json.loads(record.read_text()), json.loads(summary.read_text())
+
+
+def _wps(robot_constraint: bool) -> list[int]:
+    """The scene's WPs with (or without) a robot constraint, scene order."""
+    wps = read_yaml(SCENES / "table1.yaml", HrcError)["workpieces"]
+    return [j for j, w in enumerate(wps) if (w["constraint"] == "robot") == robot_constraint]
+
+
+def _check_hold(r: dict) -> str:
+    """The arm held from hand_timeout_s (+ one status period) after the cable went until the tracker is seen
+    again, no photo meanwhile, the nodes still running, moving again after; returns what was measured."""
     m = r["marks"]
     assert not r["cmd_errors"], r["cmd_errors"]
     t_down, t_up = m["down"], m["up"]
     status, safe, skel, done, ee = r["status"], r["safe"], r["skeleton"], r["done"], r["ee"]
-
     # Before the cable goes the tracker is seen: skeletons arrive and the arm is not held for the human.
     assert any(t_down - 2.0 < t <= t_down for t, _ in skel)
     # No skeleton made after the pull arrives while the cable is out (the tracker's clock is this host's /clock, so
@@ -144,20 +156,53 @@ def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_sessi
     # The robot host's nodes kept running: the same processes, the tool publishing through the outage.
     assert r["pids_after"] == r["pids_before"] and -1 not in r["pids_before"].values(), (r["pids_before"], r["pids_after"])
     assert len([t for (t,) in r["twist_status"] if t_hold < t < t_back]) > 0
-    # Back: skeletons again, the arm moving again, the session complete without a violation.
+    # Back: skeletons again, the arm moving again.
     assert any(t > t_up for t, _ in skel)
     assert any(any(v) for t, v in safe if t > t_back)
-    doc = json.loads(summary.read_text())
-    assert doc["complete"] is True
-    assert doc["precedence_violations"] == 0 and doc["simultaneous_work"] == 0
     before = np.array([p for p in ee if t_down - 0.5 < p[0] <= t_down])
     speed = np.linalg.norm(before[-1, 1:] - before[0, 1:]) / max(before[-1, 0] - before[0, 0], 1e-9) if len(before) > 1 else 0.0
     commanded = [nonzero for t, nonzero in r["command"] if t_hold < t < t_back]
-    print(f"EE speed over the 0.5 s before the pull {speed:.3f} m/s; the controller's twist non-zero in "
-          f"{sum(commanded)} of {len(commanded)} commands while held; link down at {t_down - m['ready']:.2f} s after ready (WP {m['task_wp']}'s task); last skeleton {t_down - last_skel:.3f} s before; "
-          f"hold {t_hold - t_down:.3f} s after the link went ({t_hold - last_skel:.3f} s after the last skeleton); "
-          f"link up {t_up - t_down:.2f} s later; seen again {t_back - t_up:.3f} s after that; "
-          f"{sum(s[1] == 'stale_joints' for s in unseen)} of {len(unseen)} held statuses stale_joints; {len(done)} photos; session {doc['total_s']:.1f} s")
+    return (f"EE speed over the 0.5 s before the pull {speed:.3f} m/s; the controller's twist non-zero in "
+            f"{sum(commanded)} of {len(commanded)} commands while held; link down {t_down - m['ready']:.2f} s after ready "
+            f"(WP {m['task_wp']}'s task); last skeleton {t_down - last_skel:.3f} s before; hold {t_hold - t_down:.3f} s "
+            f"after the link went ({t_hold - last_skel:.3f} s after the last skeleton); link up {t_up - t_down:.2f} s later; "
+            f"seen again {t_back - t_up:.3f} s after that; {sum(s[1] == 'stale_joints' for s in unseen)} of {len(unseen)} "
+            f"held statuses stale_joints; {len(done)} photos")
+
+
+@pytest.mark.skipif(NETNS is not None, reason=f"no network namespaces here: {NETNS}")
+@pytest.mark.xdist_group("station_sessions")   # a whole station session: one at a time with the others
+@pytest.mark.timeout(600)
+def test_the_tracker_host_dropping_out_holds_the_arm_blocks_photos_and_the_session_resumes_when_it_is_back(tmp_path: Path) -> None:
+    # The cable goes 2 s (sim) into the human's first task on a WP without a robot constraint, for 4 s. (During a
+    # robot-constraint WP's task the outage also cuts Algorithm I's continuous timer short: the next test.)
+    r, doc = _link_down_session(tmp_path, _wps(robot_constraint=False), 2.0, 4.0)
+    measured = _check_hold(r)
+    assert doc["complete"] is True
+    assert doc["precedence_violations"] == 0 and doc["simultaneous_work"] == 0
+    print(f"{measured}; session {doc['total_s']:.1f} s")
+
+
+@pytest.mark.skipif(NETNS is not None, reason=f"no network namespaces here: {NETNS}")
+@pytest.mark.skipif(not os.environ.get("HRC_TEST_LONG"), reason="a second whole link-down session: set HRC_TEST_LONG=1 to run it")
+@pytest.mark.xdist_group("station_sessions")
+@pytest.mark.timeout(600)
+def test_an_outage_during_a_robot_constraint_task_is_recovered_by_the_humans_task_done(tmp_path: Path) -> None:
+    """8 s (sim) without the tracker, 2 s into the human's task on a robot-constraint WP (T_min 12 s): Algorithm I
+    cannot see the human there for T_min, so only robot_goal's configured recovery (accept_task_done: the
+    participant's human/task_done) frees the WP; with it the session completes without a violation."""
+    text = (CONFIG / "tool.yaml").read_text()
+    assert "accept_task_done: false" in text
+    tool_config = tmp_path / "tool_accept_task_done.yaml"
+    tool_config.write_text(text.replace("accept_task_done: false", "accept_task_done: true"))
+    r, doc = _link_down_session(tmp_path, _wps(robot_constraint=True), 2.0, 8.0, tool_config)
+    measured = _check_hold(r)
+    tool_log = (tmp_path / "robot_tool.log").read_text()
+    freed = [line for line in tool_log.splitlines() if f"/robot_goal: human/task_done {r['marks']['task_wp']}: robot constraint freed" in line]
+    assert freed, tool_log[-3000:]
+    assert doc["complete"] is True
+    assert doc["precedence_violations"] == 0 and doc["simultaneous_work"] == 0
+    print(f"{measured}; {freed[0]}; session {doc['total_s']:.1f} s")
 
 
 def _between(rows, t0: float, t1: float) -> list:
