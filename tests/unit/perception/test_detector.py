@@ -163,6 +163,22 @@ def test_fronto_parallel_square_gets_exact_pose():
     np.testing.assert_allclose(T, T_true, atol=1e-9)
 
 
+def test_exactly_symmetric_trapezoid_gets_a_pose_where_ippe_square_gives_nan():
+    # Corners the detector measured on the station camera's 1280x720 frame at 1.0 m (the nearest tag,
+    # straight ahead of the level camera): mirror-symmetric about cx to the last bit.
+    K = np.array([[869.1168824543142, 0.0, 639.5], [0.0, 869.1168824543142, 359.5], [0.0, 0.0, 1.0]])
+    corners = np.array([[611.8826435629563, 630.2452614921744], [667.1173564370437, 630.2452614921744],
+                        [666.033986731051, 579.398059545118], [612.966013268949, 579.398059545118]])
+    obj, order = tag_corners_tag(0.05), [3, 2, 1, 0]
+    _, _, _, errs = cv2.solvePnPGeneric(obj[order], corners[order], K, np.zeros(0), flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    assert np.all(np.isnan(errs))
+    _, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj[order], corners[order], K, np.zeros(0), flags=cv2.SOLVEPNP_SQPNP)
+    T, err = solve_tag_pose(corners, 0.05, K, np.zeros(0))
+    assert T is not None and err < 0.05     # px
+    np.testing.assert_allclose(T[:3, 3], tvecs[0].ravel(), atol=1e-4)     # m: two solvers, the same pose to 0.1 mm
+    np.testing.assert_allclose(cv2.Rodrigues(T[:3, :3])[0].ravel(), rvecs[0].ravel(), atol=1e-3)     # rad
+
+
 def test_render_intrinsics_follow_pybullet_fov():
     K = intrinsics(CameraSpec(width=1280, height=720, fov_y_deg=54.0))
     fy = 720 / (2 * math.tan(math.radians(27.0)))
