@@ -137,7 +137,7 @@ def _check_hold(r: dict) -> str:
     assert t_hold - t_down <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, t_down)
     # ... held until the tracker is seen again: every status a zero reason (no_human, or stale_joints where
     # robot_sim's joint state was late on a loaded machine: checked first) with every WP blocked ...
-    back = _first(status, lambda s: s[1] not in HOLD_REASONS, t_up)
+    back = _first(status, lambda s: s[1] not in HOLD_REASONS or s[2] != list(range(n_wp)), t_up)
     assert back is not None, "the tracker was never seen again after the link came back"
     t_back = back[0]
     unseen = [s for s in status if t_hold <= s[0] < t_back]
