@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from hrc_common.geometry import FloatArray
 from hrc_perception.decode import MIN_CONTRAST, border_errors, counter_clockwise, decode_quads, tag_codes
-from hrc_perception.edges import refine_corners_many
+from hrc_perception.edges import move_limit_px, moved_px, refine_corners_many
 from hrc_perception.errors import PerceptionInputError
 from hrc_perception.tags import BLACK_CELLS, OPENCV_TO_TAG_CORNER_ORDER, TOTAL_CELLS, aruco_dictionary, tag_corners_tag
 
@@ -56,8 +56,10 @@ ROI_MARGIN = 0.35
 """ROI search: crop = candidate bounding box grown by this fraction of its size on every side."""
 CROP_MIN_PERIMETER_RATE = 1.0
 """Contour pass in a crop around one tag: quads shorter in perimeter than this times the crop's longer side are skipped."""
-RESCUE_MAX_SIDE_PX = 48.0
-"""Undecoded quads of the contour pass up to this side (px) are searched again upsampled 2x."""
+RESCUE_MAX_SIDE_PX = 24.0
+"""Undecoded quads of the contour pass up to this side (px), still unread after their refinement, are searched again
+upsampled 2x (3 px per cell and less: the quad may be too far off for the edge fit; of the 72 larger and smaller
+ones searched on the real-photo sets one was a tag, 12 px a side)."""
 RESCUE_MAX_CANDIDATES = 40
 """Undecoded quads of the contour pass refined and read again per image, largest first (a cluttered image has
 many quads that are no tag)."""
@@ -344,21 +346,18 @@ class TagDetector:
             if self.rescue_small and rejected else []
         # One refinement for all quads of the image (its cost is mostly per call). An undecoded quad is read
         # after its refinement, so it may move further than a decoded one: its corners are coarser.
+        # Every quad may move WIDE_MOVE_CELLS: an undecoded one is read afterwards, and a decoded one that moved
+        # further than half a cell (a coarse corner pulled off by a neighbouring tag or the edge of a cube touching
+        # the border) is kept only if the refined quad reads as the same tag.
         refined = refine_corners_many(gray, [coarse for _, coarse in proposals] + [q for _, q in cands],
-                                      max_move_cells=[0.5] * len(proposals) + [WIDE_MOVE_CELLS] * len(cands))
+                                      max_move_cells=WIDE_MOVE_CELLS)
         refined, refined_cands = refined[:len(proposals)], refined[len(proposals):]
-        lost = [k for k, r in enumerate(refined) if r is None]
-        if lost:
-            # A coarse corner pulled a cell or more off (a neighbouring tag or the edge of a cube touching the
-            # border): refine again with a wider allowance, kept only if the refined quad reads as the same tag.
-            again = refine_corners_many(gray, [proposals[k][1] for k in lost], max_move_cells=WIDE_MOVE_CELLS)
-            checks = decode_quads(gray, [r for r in again if r is not None])
-            it = iter(checks)
-            for k, r in zip(lost, again, strict=True):
-                if r is not None:
-                    d = next(it)
-                    if d is not None and d.id == proposals[k][0]:
-                        refined[k] = d.corners_px
+        far = [(k, r) for k, r in enumerate(refined)
+               if r is not None and moved_px(proposals[k][1], r) > move_limit_px(proposals[k][1], 0.5)]
+        if far:
+            checks = decode_quads(gray, [r for _, r in far])
+            for (k, _), d in zip(far, checks, strict=True):
+                refined[k] = d.corners_px if d is not None and d.id == proposals[k][0] else None
         found = [(pid, r) for (pid, _), r in zip(proposals, refined, strict=True) if r is not None]
         if cands:
             found += self._reread(gray, sub, cands, refined_cands, [r for _, r in found], offset)

@@ -162,6 +162,23 @@ def _refine_batch(imgs: list[NDArray[np.float32]], c0: FloatArray, off_arr: Floa
     return cur + off_arr, alive
 
 
+def cell_px(corners_px: FloatArray, cells: int = 8) -> float:
+    """Mean cell size (px) of the quad ``corners_px`` (4, 2) with ``cells`` cells along an edge."""
+    c = np.asarray(corners_px, dtype=float).reshape(4, 2)
+    return float(np.mean(np.linalg.norm(c[[1, 2, 3, 0]] - c, axis=1))) / cells
+
+
+def move_limit_px(corners_px: FloatArray, max_move_cells: float, cells: int = 8) -> float:
+    """How far (px) a refinement may move a corner of the coarse quad ``corners_px``: ``max_move_cells`` cells,
+    at least 2 px."""
+    return max(2.0, max_move_cells * cell_px(corners_px, cells))
+
+
+def moved_px(coarse_px: FloatArray, refined_px: FloatArray) -> float:
+    """The largest corner move (px) from ``coarse_px`` to ``refined_px`` (both (4, 2))."""
+    return float(np.max(np.linalg.norm(np.asarray(refined_px) - np.asarray(coarse_px), axis=1)))
+
+
 def refine_corners(gray: NDArray[np.uint8], corners_px: FloatArray, cells: int = 8,
                    passes: int = 2, max_move_cells: float = 0.5) -> FloatArray | None:
     """Refined (4, 2) corners of the dark square ``corners_px`` (any consistent winding), or None if
@@ -178,7 +195,7 @@ def refine_corners_many(gray: NDArray[np.uint8], corners_px: Sequence[FloatArray
     allowance = np.broadcast_to(np.asarray(max_move_cells, dtype=float), (len(corners_px),))
     h, w = gray.shape
     imgs: list[NDArray[np.float32]] = []
-    coarse, offs, cell_px, index = [], [], [], []
+    coarse, offs, cells_px, index = [], [], [], []
     for k, corners in enumerate(corners_px):
         c = np.asarray(corners, dtype=float).reshape(4, 2)
         if not np.all(np.isfinite(c)):
@@ -190,31 +207,30 @@ def refine_corners_many(gray: NDArray[np.uint8], corners_px: Sequence[FloatArray
         if x1 - x0 < 4 or y1 - y0 < 4:
             continue
         off = np.array([x0, y0], dtype=float)
-        cell = float(np.mean(np.linalg.norm(c[[1, 2, 3, 0]] - c, axis=1))) / cells
+        cell = cell_px(c, cells)
         if not math.isfinite(cell) or cell < 1.0:
             continue
         imgs.append(gray[y0:y1, x0:x1].astype(np.float32))
         coarse.append(c)
         offs.append(off)
-        cell_px.append(cell)
+        cells_px.append(cell)
         index.append(k)
     out: list[FloatArray | None] = [None] * len(corners_px)
     if not index:
         return out
     # Quads of similar size share a batch: the profiles are padded to the batch's largest quad.
-    order = sorted(range(len(index)), key=lambda n: cell_px[n])
+    order = sorted(range(len(index)), key=lambda n: cells_px[n])
     start = 0
     while start < len(order):
         end = start + 1
-        while end < len(order) and cell_px[order[end]] <= BATCH_SIZE_RATIO * cell_px[order[start]]:
+        while end < len(order) and cells_px[order[end]] <= BATCH_SIZE_RATIO * cells_px[order[start]]:
             end += 1
         batch = order[start:end]
         refined, alive = _refine_batch([imgs[n] for n in batch], np.array([coarse[n] for n in batch]),
-                                       np.array([offs[n] for n in batch])[:, None, :], np.array([cell_px[n] for n in batch]),
+                                       np.array([offs[n] for n in batch])[:, None, :], np.array([cells_px[n] for n in batch]),
                                        passes)
         for m, n in enumerate(batch):
-            moved = float(np.max(np.linalg.norm(refined[m] - coarse[n], axis=1)))
-            if alive[m] and moved <= max(2.0, allowance[index[n]] * cell_px[n]):
+            if alive[m] and moved_px(coarse[n], refined[m]) <= max(2.0, allowance[index[n]] * cells_px[n]):
                 out[index[n]] = np.asarray(refined[m], dtype=float)
         start = end
     return out
