@@ -278,3 +278,67 @@ def test_ssm_outputs_carry_the_defaults():
     m.set_twist(1.0, np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0]))
     out = m.step(1.0)
     assert out.reason is SafetyReason.FREE and out.mode == "ssm" and out.region == "" and out.pfl_limit_mps == math.inf
+
+
+# --- directed robot speed in the collaborative modes' SSM (ssm_speed) ---
+
+
+def _head_beside(gap_m: float) -> np.ndarray:
+    """The head sphere ``gap_m`` (surface to surface) level with the EE link's tip, on the far side from the base (+x)."""
+    tip = arm_segments(Q_SCENE_HOME)[-1, 1]
+    return _skeleton(right_hand=FAR_HAND, head=(float(tip[0]) + 0.05 + 0.12 + gap_m, float(tip[1]), float(tip[2])))
+
+
+def test_directed_ssm_lets_the_arm_recede_inside_s0_and_stops_an_approach():
+    # Head 0.1 m beyond the tip: inside S_0 = 1.6 * (0.067 + 0.05) + 0.05 = 0.2372 m; "up" = back towards the base.
+    up = np.array([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
+    m = _monitor("hybrid", _head_beside(0.1))
+    m.set_twist(1.0, up)
+    out = m.step(1.0)
+    assert out.reason is SafetyReason.FREE and np.array_equal(out.twist, up)
+    m.set_twist(1.0, -up)
+    out = m.step(1.0)
+    assert out.reason is SafetyReason.PROTECTIVE_STOP and out.region == "head" and not np.any(out.twist)
+    # The formula's letter (ssm_speed: total) stops both.
+    total = _monitor("hybrid", _head_beside(0.1), ssm_speed="total")
+    total.set_twist(1.0, up)
+    assert total.step(1.0).reason is SafetyReason.PROTECTIVE_STOP
+    # Receding slower than retreat_min_mps inside S_0 is not enough.
+    slow = _monitor("hybrid", _head_beside(0.1), retreat_min_mps=0.06)
+    slow.set_twist(1.0, up)
+    assert slow.step(1.0).reason is SafetyReason.PROTECTIVE_STOP
+
+
+def test_directed_ssm_scales_to_the_speed_towards_the_head():
+    """Outside S_0 the twist straight at the head is scaled so that the tip's speed towards it (plus what the last
+    link's turning adds at its surface) is v_max(S); computed here from jaco2's Jacobian."""
+    gap = 0.3
+    params = SsmParams(safety_mode="hybrid")
+    v_max = params.max_speed(gap, 0.0)
+    assert 0.0 < v_max < 0.2
+    cmd = np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    m = _monitor("hybrid", _head_beside(gap))
+    m.set_twist(1.0, cmd)
+    out = m.step(1.0)
+    jac = jaco2.jacobian(Q_SCENE_HOME)
+    qdot = jaco2.dls_velocity(Q_SCENE_HOME, cmd, 0.02)
+    towards = float((jac[:3] @ qdot)[0]) + 0.05 * float(np.linalg.norm(jac[3:] @ qdot))
+    assert out.reason is SafetyReason.SCALED and out.region == "head"
+    assert out.separation_m == pytest.approx(gap, abs=1e-6)
+    v_max = params.max_speed(out.separation_m, 0.0)
+    assert out.scale == pytest.approx(v_max / towards, rel=1e-5)
+    np.testing.assert_allclose(out.twist, cmd * out.scale)
+    # Sideways, the tip does not close on the head beside it: at most the turning term, far below v_max.
+    side = np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
+    m.set_twist(1.0, side)
+    assert m.step(1.0).reason is SafetyReason.FREE
+    # ssm_speed: total scales the whole twist's speed instead: v_max / 0.2.
+    t = _monitor("hybrid", _head_beside(gap), ssm_speed="total")
+    t.set_twist(1.0, cmd)
+    assert t.step(1.0).scale == pytest.approx(v_max / 0.2, rel=1e-9)
+    assert out.scale > v_max / 0.2     # the tip's speed towards the head is below the twist's 0.2 m/s
+
+
+def test_ssm_speed_is_checked():
+    with pytest.raises(ValueError, match="ssm_speed"):
+        SsmParams(ssm_speed="projected")

@@ -39,4 +39,6 @@ safety:
   clamp_margin_m: 0.05           # m, horizontal margin beyond the link and body radii for "under the link"
   table_top_z_m: 0.0             # m, table top in robot_base (the scenes' table.top_z_m)
   wp_half_height_m: 0.02         # m, WP half-height: its top is its centre z plus this (the scenes' WPs are 0.04 m tall)
+  ssm_speed: directed            # pfl/hybrid SSM robot speed v_r: directed (each link's closest point towards the region, ISO/TS 15066's directed speed) | total (|v| + |w| lever_m of the twist)
+  retreat_min_mps: 0.005         # m/s, directed: inside S_0 a link receding from the region at least this fast may move (a still link may stay)
   status_rate_hz: 20.0           # Hz (sim time), safety/status and a zero twist when no command arrives

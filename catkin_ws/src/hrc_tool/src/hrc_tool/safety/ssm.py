@@ -42,7 +42,12 @@ with the robot's effective mass at that point and direction); the twist is scale
 guard of pfl and hybrid: a hand or forearm under an arm link (within the link's radius plus
 ``clamp_margin_m``, horizontally), on the table or a WP top, with less than ``clamp_gap_m`` between the
 link and that surface, may be pinned (quasi-static contact): a twist that moves that link point down is
-refused (zero); one that lifts it passes. The photo guard is the same in ssm, pfl and hybrid.
+refused (zero); one that lifts it passes. In pfl and hybrid the SSM regions' robot speed is, by default
+(``ssm_speed: directed``), the directed speed of ISO/TS 15066: per arm link and SSM capsule the speed of the link's
+closest point towards the capsule (plus the link's turning at its surface); a link not closing on a region is not
+slowed by it, and inside S_0 a link may move only away (``retreat_min_mps``) or not at all
+(``_directed_ssm_scale``). ``ssm_speed: total`` is the ``ssm`` mode's whole-twist speed. The photo guard is the
+same in ssm, pfl and hybrid.
 """
 
 from __future__ import annotations
@@ -71,6 +76,7 @@ from hrc_tool.safety.body import BodyCapsules, RegionRadii, body_capsules, close
 FUTURE_TOLERANCE_S = 0.5
 NODE_ONLY_KEYS = frozenset({"tracker_extrinsics", "status_rate_hz"})   # safety.yaml keys of the node, not of the core
 SAFETY_MODES = ("ssm", "pfl", "hybrid", "off")
+SSM_SPEEDS = ("directed", "total")   # the robot speed v_r of the collaborative modes' SSM (SsmParams.ssm_speed)
 # The regions each mode keeps speed and separation monitoring for; PFL for every other tracked region.
 SSM_REGIONS = {"pfl": frozenset({"head", "neck"}), "hybrid": frozenset({"head", "neck", "trunk"})}
 CLAMP_REGIONS = frozenset({"hand", "forearm"})   # what may be pinned between a link and the table or a WP
@@ -92,6 +98,16 @@ class SafetyReason(str, enum.Enum):
     DISABLED = "disabled"              # SSM off (the paper profile): the twist passes unchanged
     PFL_LIMITED = "pfl_limited"        # scaled to a PFL cap (relative speed at a body region <= its v_rel,max)
     CLAMP_GUARD = "clamp_guard"        # zero: the twist would close the gap over a hand or forearm on a surface
+
+
+# The verdicts that hold the arm because of the body (robot_twist's held-goal set-aside), not a stale input.
+BODY_HOLDS = frozenset({SafetyReason.PROTECTIVE_STOP.value, SafetyReason.PFL_LIMITED.value, SafetyReason.CLAMP_GUARD.value})
+
+
+def holds_arm(scale: float, reason: str) -> bool:
+    """Whether a safety verdict (``SafetyOutput`` or a /safety/status: scale, reason with an optional ':<region>')
+    let the arm no motion because of the person's body."""
+    return scale <= 0.0 and reason.split(":", 1)[0] in BODY_HOLDS
 
 
 @dataclass(frozen=True)
@@ -128,8 +144,12 @@ class SsmParams:
     clamp_margin_m: float = 0.05          # m, horizontal margin beyond the link and body radii for "under the link"
     table_top_z_m: float = 0.0            # m, table top height in robot_base (the scenes' table.top_z_m)
     wp_half_height_m: float = 0.02        # m, WP half-height: its top is its centre z plus this
+    ssm_speed: str = "directed"           # pfl / hybrid SSM regions: directed | total (SSM_SPEEDS)
+    retreat_min_mps: float = 0.005        # m/s, directed: inside S_0 a motion receding at least this fast passes
 
     def __post_init__(self) -> None:
+        if self.ssm_speed not in SSM_SPEEDS:
+            raise ValueError(f"ssm_speed must be one of {', '.join(SSM_SPEEDS)}, got {self.ssm_speed!r}")
         if self.safety_mode not in SAFETY_MODES:
             raise ValueError(f"safety_mode must be one of {', '.join(SAFETY_MODES)}, got {self.safety_mode!r}")
         positive = ("human_speed_mps", "decel_mps2", "hand_timeout_s", "joints_timeout_s", "twist_timeout_s",
@@ -138,7 +158,8 @@ class SsmParams:
                                 "robot_uncertainty_m", "link_radius_m", "forearm_radius_m", "lever_m",
                                 "photo_clearance_m", "photo_clearance_height_m", "pfl_zone_m", "payload_kg",
                                 "hand_radius_m", "upper_arm_radius_m", "head_radius_m", "neck_radius_m",
-                                "trunk_radius_m", "clamp_gap_m", "clamp_margin_m", "wp_half_height_m"):
+                                "trunk_radius_m", "clamp_gap_m", "clamp_margin_m", "wp_half_height_m",
+                                "retreat_min_mps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -417,13 +438,23 @@ class SafetyMonitor:
         s0 = p.static_distance(age)
         v_max = p.max_speed(separation, age)
         nearest_ssm = caps.regions[ssm_cols[int(np.argmin(sep[:, ssm_cols].min(axis=0)))]] if ssm_cols else ""
-        if v_max <= 0.0:
-            return SafetyOutput(zero, 0.0, SafetyReason.PROTECTIVE_STOP, separation, s0, 0.0, blocked, mode=mode,
-                                region=nearest_ssm)
         v_r = float(np.linalg.norm(cmd[:3])) + float(np.linalg.norm(cmd[3:])) * p.lever_m
-        scale, reason, region = 1.0, SafetyReason.FREE, ""
-        if v_r > v_max:
-            scale, reason, region = v_max / v_r, SafetyReason.SCALED, nearest_ssm
+        kin: _ArmKinematics | None = None
+        if p.ssm_speed == "total":
+            if v_max <= 0.0:
+                return SafetyOutput(zero, 0.0, SafetyReason.PROTECTIVE_STOP, separation, s0, 0.0, blocked, mode=mode,
+                                    region=nearest_ssm)
+            scale, reason, region = 1.0, SafetyReason.FREE, ""
+            if v_r > v_max:
+                scale, reason, region = v_max / v_r, SafetyReason.SCALED, nearest_ssm
+        else:
+            kin = _ArmKinematics(q, cmd)
+            scale, bound = self._directed_ssm_scale(arm, caps, ssm_cols, sep, s_arm, t_body, age, v_r, kin)
+            if scale <= 0.0:
+                return SafetyOutput(zero, 0.0, SafetyReason.PROTECTIVE_STOP, separation, s0, 0.0, blocked, mode=mode,
+                                    region=bound)
+            reason, region = (SafetyReason.FREE, "") if scale >= 1.0 else (SafetyReason.SCALED, bound)
+            v_max = max(v_max, scale * v_r)   # the speed the directed rule allows this twist (>= the total rule's)
         pfl_cols = [j for j, r in enumerate(caps.regions) if r not in SSM_REGIONS[mode]]
         limit_nearest, exceeded = math.inf, False
         simple_mass = pfl.load_mass_model().moving_mass_kg / 2.0 + p.payload_kg
@@ -433,7 +464,8 @@ class SafetyMonitor:
             j_near = pfl_cols[int(np.argmin(sep[:, pfl_cols].min(axis=0)))]
             limit_nearest = pfl.transient_speed_limit(caps.regions[j_near], simple_mass, p.contact_area_cm2)
         in_zone = [(i, j) for j in pfl_cols for i in range(arm.shape[0]) if sep[i, j] <= p.pfl_zone_m]
-        kin = _ArmKinematics(q, cmd) if in_zone or any(r in CLAMP_REGIONS for r in caps.regions) else None
+        if kin is None and (in_zone or any(r in CLAMP_REGIONS for r in caps.regions)):
+            kin = _ArmKinematics(q, cmd)
         human_v = self._joint_velocities() if in_zone else None
         for i, j in in_zone:
             assert kin is not None
@@ -479,6 +511,54 @@ class SafetyMonitor:
             scale = 0.0
         return SafetyOutput(cmd * scale, scale, reason, separation, s0, min(v_max, allowed_speed), blocked, mode=mode,
                             region=region, pfl_limit_mps=limit_nearest, pfl_exceeded=exceeded)
+
+    def _directed_ssm_scale(self, arm: FloatArray, caps: BodyCapsules, ssm_cols: list[int], sep: FloatArray,
+                            s_arm: FloatArray, t_body: FloatArray, age: float, v_r: float,
+                            kin: _ArmKinematics) -> tuple[float, str]:
+        """(scale, region): the largest twist scale in [0, 1] with S_p(v_ij) <= S_ij for every arm link i and SSM
+        capsule j, v_ij the directed speed of the link's closest point towards the capsule (ISO/TS 15066's v_r: the
+        robot's speed in the direction of the operator), and the region that bound it ('' if none).
+
+        v_ij = n . v(a) + |w_i| r_link: n the unit vector from the link's closest point a to the capsule's, v(a) that
+        point's velocity under the twist (the arm's DLS joint velocity), |w_i| r_link the most the link's surface
+        adds by turning. The derivative of the separation is -(v_ij) at first order, so a pair with v_ij <= 0 is not
+        closing and does not bound the speed. Inside S_0 (v_max = 0) a pair allows only a link that is still (no
+        point faster than ``stop_speed_mps``) or one receding at ``retreat_min_mps`` or faster; anything else there
+        is a protective stop (scale 0): a link sliding past the head at S < S_0 is stopped, not let pass."""
+        p = self.params
+        scale, region = 1.0, ""
+        # The fastest any point of link i can move: a rigid segment's point velocity is affine along it, so an
+        # end's, plus what turning adds at the surface. A pair whose v_max is above it cannot bind.
+        bound = [max(float(np.linalg.norm(kin.point_velocity(i, arm[i, 0]))),
+                     float(np.linalg.norm(kin.point_velocity(i, arm[i, 1])))) + p.link_radius_m * kin.link_rate(i)
+                 for i in range(arm.shape[0])]
+        for j in ssm_cols:
+            b0, b1 = caps.segments[j]
+            for i in range(arm.shape[0]):
+                sij = float(sep[i, j])
+                vmax = p.max_speed(sij, age)
+                if vmax > bound[i]:
+                    continue
+                a_pt = arm[i, 0] + s_arm[i, j] * (arm[i, 1] - arm[i, 0])
+                h_pt = b0 + t_body[i, j] * (b1 - b0)
+                n = h_pt - a_pt
+                norm = float(np.linalg.norm(n))
+                if norm < 1e-9:   # centre lines touch: nothing is receding, hold
+                    return 0.0, caps.regions[j]
+                n = n / norm
+                v_dir = float(kin.point_velocity(i, a_pt) @ n) + p.link_radius_m * kin.link_rate(i)
+                if vmax <= 0.0:
+                    if v_dir > -p.retreat_min_mps and bound[i] > p.stop_speed_mps:
+                        return 0.0, caps.regions[j]
+                    continue
+                if v_dir <= 0.0:
+                    continue
+                allowed = vmax / v_dir
+                if allowed < scale:
+                    scale, region = allowed, caps.regions[j]
+        if 0.0 < scale < 1.0 and scale * v_r < p.stop_speed_mps:
+            scale = 0.0
+        return scale, region
 
     def _joint_velocities(self) -> FloatArray | None:
         """The skeleton's joint velocities (16, 3), m/s, from the last two samples (NaN rows for a joint not
@@ -546,11 +626,20 @@ class _ArmKinematics:
         J[2, :link + 1] = a[:, 0] * r[:, 1] - a[:, 1] * r[:, 0]
         return J
 
-    def point_velocity(self, link: int, point: FloatArray) -> FloatArray:
+    def qdot(self) -> FloatArray:
+        """The joint velocity, rad/s, the arm's DLS controller makes of the twist."""
         if self._qdot is None:
             jac = np.vstack([self.point_jacobian(5, self.ee), self.axes.T])   # jaco2.jacobian from these frames
             self._qdot = jaco2.dls_velocity(self.q, self.twist, DLS_DAMPING, jac=jac)
-        return self.point_jacobian(link, point) @ self._qdot
+        return self._qdot
+
+    def point_velocity(self, link: int, point: FloatArray) -> FloatArray:
+        return self.point_jacobian(link, point) @ self.qdot()
+
+    def link_rate(self, link: int) -> float:
+        """|w|, rad/s: the angular speed of arm segment ``link`` (joints 0..link)."""
+        return float(np.linalg.norm(self.axes[:link + 1].T @ self.qdot()[:link + 1]))
+
 
     def reflected_mass(self, link: int, point: FloatArray, direction: FloatArray, payload_kg: float) -> float:
         """(u^T J M^-1 J^T u)^-1, kg (hrc_tool.safety.pfl.reflected_mass), inf where the point cannot move along u."""
