@@ -211,7 +211,7 @@ def test_nothing_possible_heads_nowhere():
 
 
 # The retreat's code default is the paper's "off" (a core built without a profile is the bare formula); tool.yaml turns it on.
-PAPER_CODE_DEFAULTS = {"retreat": (Retreat.OFF, "waiting")}
+PAPER_CODE_DEFAULTS = {"retreat": (Retreat.OFF, "waiting"), "held_switch_s": (0.0, 1.0), "retreat_level_first": (False, True)}
 
 
 def test_dataclass_defaults_are_the_default_profile():
@@ -576,4 +576,86 @@ def test_both_profiles_wire_retreat_into_the_stop():
     assert (default.twist.policy.retreat, default.stop.release, default.twist.policy.human_aware) == (
         Retreat.WAITING, Retreat.WAITING, False)
     assert (paper.twist.policy.retreat, paper.stop.release, paper.twist.policy.human_aware) == (Retreat.DONE, Retreat.DONE, False)
+    assert (paper.twist.policy.held_switch_s, paper.twist.policy.retreat_level_first) == (0.0, False)
+    assert (default.twist.policy.held_switch_s, default.twist.policy.retreat_level_first) == (1.0, True)
     assert ToolParams().stop.release is Retreat.OFF
+
+
+# --- held-goal set-aside and the level-first retreat (ours; off in the paper profile) --------------------------------
+
+
+def _held_step(**policy):
+    """EE at home, WPs 1 and 2 possible (GOAL_POINTS: WP 1 at y -0.1 and WP 2 at y 0.1 are equally far; the belief
+    makes WP 1 the cheaper target: the human most likely on WP 3)."""
+    return _twist_step(retreat="waiting", ee=(0.30, 0.0, 0.35), possible=(1, 2), belief=(0.0, 0.0, 0.0, 1.0), **policy)
+
+
+def _feed(step, t, held):
+    step.ee_pose(t, [0.30, 0.0, 0.35], HOME_Q)
+    step.goals_in(t, (1, 2), [3, 3, 3, 3])
+    step.stop_in(t, False)
+    step.belief_in(t, [0.0, 0.0, 0.0, 1.0])
+    if held is not None:
+        step.safety_in(t, held)
+    return step.cycle(t)[0]
+
+
+def test_a_goal_the_safety_layer_holds_the_arm_from_is_set_aside_for_a_while():
+    step = _held_step(held_switch_s=1.0, held_avoid_s=5.0)
+    first = _feed(step, 0.0, True).target_wp
+    assert first in (1, 2)
+    other = 3 - first
+    for t in (0.5, 0.9):
+        assert _feed(step, t, True).target_wp == first and step.notice == ""
+    assert _feed(step, 1.0, True).target_wp == first          # held 1.0 s on the way: set aside from now
+    assert step.set_aside == {first: pytest.approx(6.0)} and f"WP {first} set aside for 5 s" in step.notice
+    assert _feed(step, 1.1, False).target_wp == other
+    assert _feed(step, 5.9, False).target_wp == other
+    assert _feed(step, 6.1, False).target_wp == first          # the 5 s are over
+
+
+def test_no_set_aside_without_a_hold_another_goal_or_a_fresh_verdict_or_in_the_paper_profile():
+    # Never held: no set-aside.
+    step = _held_step(held_switch_s=1.0)
+    first = _feed(step, 0.0, False).target_wp
+    assert [_feed(step, t, False).target_wp for t in (1.0, 2.0)] == [first, first] and not step.set_aside
+    # Held, but the verdict stops coming (older than 0.5 s): no set-aside.
+    step = _held_step(held_switch_s=1.0)
+    _feed(step, 0.0, True)
+    assert _feed(step, 1.5, None).target_wp == first and not step.set_aside
+    # Held with one possible goal: nothing else to do, it stays the target.
+    step = _twist_step(retreat="waiting", ee=(0.30, 0.0, 0.35), possible=(1,), belief=(0.0, 0.0, 0.0, 1.0), held_switch_s=1.0)
+    for t in (0.0, 0.5, 1.0, 1.5):
+        step.ee_pose(t, [0.30, 0.0, 0.35], HOME_Q)
+        step.goals_in(t, (1,), [3, 3, 3, 3])
+        step.stop_in(t, False)
+        step.belief_in(t, [0.0, 0.0, 0.0, 1.0])
+        step.safety_in(t, True)
+        assert step.cycle(t)[0].target_wp == 1
+    assert not step.set_aside
+    # held_switch_s 0 (the paper's, and the code default): held for ever, the target stays.
+    step = _held_step()
+    assert [_feed(step, t, True).target_wp for t in (0.0, 1.0, 3.0)] == [first] * 3
+
+
+def test_holds_arm_counts_only_the_body_rules():
+    from hrc_tool.safety.ssm import holds_arm
+
+    assert holds_arm(0.0, "protective_stop") and holds_arm(0.0, "protective_stop:head") and holds_arm(0.0, "clamp_guard:hand")
+    assert holds_arm(0.0, "pfl_limited:forearm")
+    assert not holds_arm(0.3, "protective_stop:head") and not holds_arm(0.0, "no_human") and not holds_arm(0.0, "stale_joints")
+    assert not holds_arm(0.0, "disabled") and not holds_arm(1.0, "free")
+
+
+def test_level_first_retreat_leaves_sideways_before_it_rises():
+    """EE 0.2 m beyond and 0.15 m below home: straight there the twist rises; level first it heads for (0.30, 0, 0.20),
+    i.e. along -x only (0.2 m > the switch: linear Huber region, 0.2 m/s)."""
+    straight, _ = _twist_step(ee=(0.50, 0.0, 0.20)).cycle(0.0)
+    assert straight.twist[2] > 0.05
+    level, _ = _twist_step(ee=(0.50, 0.0, 0.20), retreat_level_first=True).cycle(0.0)
+    np.testing.assert_allclose(level.twist[:3], [-0.2, 0.0, 0.0], atol=1e-9)
+    # Beside home within AT_HOME_M (1 cm), or less than 3 cm below it: straight to the pose.
+    above, _ = _twist_step(ee=(0.305, 0.0, 0.20), retreat_level_first=True).cycle(0.0)
+    assert above.twist[2] > 0.05
+    near, _ = _twist_step(ee=(0.50, 0.0, 0.33), retreat_level_first=True).cycle(0.0)
+    assert near.twist[2] > 0.0

@@ -69,6 +69,9 @@ robot_twist:
   hand_timeout_s: 0.5              # s, older hand (human/hand_pose) -> the paper's cheapest-goal choice, logged once
   retreat: waiting                 # nothing to do -> home_pose: off (stay) | done (once every robot goal is done) | waiting (whenever it waits)
   home_pose: [0.30, 0.0, 0.35, 0.7071068, -0.7071068, 0.0, 0.0]   # m and unit quaternion (x y z, qx qy qz qw), robot_base: the station's home EE pose; [] = the first EE pose received
+  held_switch_s: 1.0               # s, the safety layer holds the arm this long on its way to a goal (protective stop, PFL cap or clamp guard at zero, from /safety/status) -> that goal is set aside while another is possible; 0 = off
+  held_avoid_s: 5.0                # s, how long a goal stays set aside
+  retreat_level_first: true        # to home_pose from below it: first level at the current height to above it, then up (leaves the person's side before rising towards a head over the WPs)
   ee_pose_timeout_s: 0.2           # s, older EE pose -> zero twist
   belief_timeout_s: 0.5            # s
   goals_timeout_s: 0.5             # s

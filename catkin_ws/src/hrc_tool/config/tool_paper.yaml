@@ -71,6 +71,9 @@ robot_twist:
                                    # WP, a human-constraint WP whose human task is still to come, keeps the human off it
                                    # and the session never completes: home once every robot goal is done, nothing else
   home_pose: [0.30, 0.0, 0.35, 0.7071068, -0.7071068, 0.0, 0.0]   # m and unit quaternion (x y z, qx qy qz qw), robot_base: (ours) the station's home EE pose
+  held_switch_s: 0.0               # s; (ours, off: the paper's twist does not hear the safety layer, which its station had not)
+  held_avoid_s: 5.0                # s; (ours) unused while held_switch_s is 0
+  retreat_level_first: false       # (ours, off) the retreat goes straight to home_pose
   ee_pose_timeout_s: 0.2           # s; (ours) stale EE pose -> zero twist
   belief_timeout_s: 0.5            # s; (ours)
   goals_timeout_s: 0.5             # s; (ours)

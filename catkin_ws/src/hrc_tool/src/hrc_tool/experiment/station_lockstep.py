@@ -34,7 +34,7 @@ from hrc_tool.human.population import make_participant, participant_scene
 from hrc_tool.human.skeleton import TRACKER_RATE_HZ, nearest_hand_and_elbow
 from hrc_tool.human.tracking import track_frame
 from hrc_tool.robot.goal_poses import GoalPoseParams, candidate_arrays, scene_goal_poses
-from hrc_tool.safety.ssm import SafetyMonitor, SsmParams
+from hrc_tool.safety.ssm import SafetyMonitor, SsmParams, holds_arm
 from hrc_tool.sim.arm import ArmParams
 from hrc_tool.sim.photo_task import PhotoParams
 from hrc_tool.sim.robot_action import RobotAction
@@ -208,6 +208,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
     next_trace = next_progress = 0.0
     logged_goal_poses = None
     n_human_done = 0
+    safety_held: bool | None = None
     while t < max_duration_s:
         hands: list[tuple[FloatArray, float | None]] = []
         extra = ToolInputs()
@@ -258,6 +259,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
             next_frame = frame0 + k_frame * frame_dt
         extra.hands, extra.goal_done, extra.task_done = hands, new_done, task_done
         extra.ee_pose = (T_ee[:3, 3], matrix_to_quat(T_ee[:3, :3]))
+        extra.safety_held = safety_held
         w0 = time.perf_counter()
         cmd = driver.step(t, extra)
         n_steps, s_ctrl = n_steps + 1, s_ctrl + time.perf_counter() - w0
@@ -277,6 +279,7 @@ def _run(scene: Scene, seed: int, T_base_tracker: FloatArray, driver: _ToolDrive
             safe = monitor.step(t)
             s_safe += time.perf_counter() - w0
             action.set_command(t, safe.twist)
+            safety_held = holds_arm(safe.scale, safe.reason.value)   # the tool hears it next step, as over /safety/status
         stalls += [(t, why) for why in cmd.new_stalled]
         w0 = time.perf_counter()
         astep = action.step(t, cmd.stop, cmd.possible, goal_poses, () if safe is None else safe.blocked_wps)

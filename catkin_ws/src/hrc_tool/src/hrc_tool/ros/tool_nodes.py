@@ -18,7 +18,7 @@ from std_msgs.msg import Bool, Float32MultiArray, Float64MultiArray, Int32, Int3
 
 from hrc_common.geometry import FloatArray, yaw_of_quats
 from hrc_common.log_throttle import fault_class
-from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, TwistStatus
+from hrc_tool.msg import GoalBelief, PoseArrays, PossibleGoals, RobotStop, SafetyStatus, TwistStatus
 from hrc_tool.ros import convert
 from hrc_tool.ros.node_utils import (
     base_frame,
@@ -34,6 +34,7 @@ from hrc_tool.ros.node_utils import (
     report,
     warn,
 )
+from hrc_tool.safety.ssm import holds_arm
 from hrc_tool.tool.core import (
     BeliefOut,
     GoalsOut,
@@ -481,6 +482,8 @@ class RobotTwistNode(CycleOnInputOrRate):
         rospy.Subscriber(STOP_TOPIC, RobotStop, guarded(self.on_stop), queue_size=10, tcp_nodelay=True)
         subscribe_belief(self.lock, self.step.belief_in, then=self.cycle)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
+        if params.policy.held_switch_s > 0:   # the held-goal set-aside listens to the safety layer's verdicts
+            rospy.Subscriber("safety/status", SafetyStatus, guarded(self.on_safety), queue_size=10, tcp_nodelay=True)
         if params.policy.human_aware:   # either hand topic (human_goal_prediction's hand_time_source picks one), timed on arrival
             rospy.Subscriber("human/hand_pose", Pose, guarded(self.on_hand), queue_size=10, tcp_nodelay=True)
             rospy.Subscriber("human/hand_pose_stamped", PoseStamped, guarded(lambda m: self.on_hand(m.pose)), queue_size=10,
@@ -509,6 +512,11 @@ class RobotTwistNode(CycleOnInputOrRate):
     def on_stop(self, msg: RobotStop) -> None:
         with self.lock:
             self.step.stop_in(rospy.get_time(), bool(msg.stop), msg.reason)
+
+    def on_safety(self, msg: SafetyStatus) -> None:
+        held = bool(msg.enabled) and holds_arm(float(msg.scale), msg.reason)
+        with self.lock:
+            self.step.safety_in(rospy.get_time(), held)
 
     def on_ee_pose(self, msg: Pose) -> None:
         parsed_value = parsed_ee_pose(msg)
@@ -577,8 +585,14 @@ class ToolNode:
             rospy.Subscriber("human/task_done", Int32, guarded(self.on_task_done), queue_size=20)
         subscribe_hand(params.hand_time_source, self.on_hand, self.on_hand_stamped)
         rospy.Subscriber("robot/ee_pose", Pose, guarded(self.on_ee_pose), queue_size=10, tcp_nodelay=True)
+        if params.twist.policy.held_switch_s > 0:
+            rospy.Subscriber("safety/status", SafetyStatus, guarded(self.on_safety), queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.rate_hz), guarded(self.on_timer), reset=True)
         rospy.loginfo(f"{rospy.get_name()}: single-process tool, {params}")
+
+    def on_safety(self, msg: SafetyStatus) -> None:
+        with self.lock:
+            self.pending.safety_held = bool(msg.enabled) and holds_arm(float(msg.scale), msg.reason)
 
     def on_workpieces(self, msg: PoseArray) -> None:
         arrays = parsed("workpieces/poses", lambda: convert.pose_array_to_arrays("workpieces/poses", msg))

@@ -548,6 +548,8 @@ def timer_cycle_due(now: float, last_cycle_s: float, rate_hz: float) -> bool:
 
 
 NO_TARGET = "no allowed target under the most likely hypothesis"
+SAFETY_HELD_TIMEOUT_S = 0.5   # s, an older safety verdict counts as no hold (held-goal set-aside)
+AT_GOAL_M = 0.03              # m, within this of a goal pose the arm is there, not on its way (the authors' switch radius)
 # Reasons of a twist towards (and, once there, a zero twist at) the waiting pose; target_wp is -1.
 RETREAT = "retreat"   # "retreat: <why the robot waits>"
 HOME = "home"         # "home: every robot goal done"
@@ -580,6 +582,11 @@ class TwistStep:
             (np.array(pose[:3]), np.array(pose[3:]) / np.linalg.norm(pose[3:])) if pose else None)
         self.notice = ""                    # to log once: the hand went stale / came back (human-aware choice)
         self._hand_usable: bool | None = None
+        # Held-goal set-aside: the safety layer's last hold flag, the goal the arm was held on the way to and since
+        # when, and the goals set aside until a time.
+        self.safety_held: Stamped[bool] = Stamped(SAFETY_HELD_TIMEOUT_S)
+        self._held_target, self._held_since = -1, 0.0
+        self.set_aside: dict[int, float] = {}
         # The last policy result and what it was computed from: the EE pose by value, the belief and the goal
         # poses by identity (each message makes new arrays), the possible goals by value, and with human_aware the
         # hand (by identity) and the open human constraints (by value). An EE pose that
@@ -633,6 +640,46 @@ class TwistStep:
         self.stop.set((bool(stop), str(reason)), now)
         return ""
 
+    def safety_in(self, now: float, held: bool) -> str:
+        """The safety layer's verdict on the last twist: ``held`` = it let the arm no motion because of the body
+        (a protective stop, a PFL cap or the clamping guard at zero), not because of a stale input."""
+        self.safety_held.set(bool(held), now)
+        return ""
+
+    def _possible_now(self, now: float) -> tuple[int, ...]:
+        """The possible goals less those set aside (all of them when that would leave none)."""
+        goals = self.goals.value or ()
+        if not self.set_aside:
+            return goals
+        self.set_aside = {j: until for j, until in self.set_aside.items() if until > now and j in goals}
+        kept = tuple(j for j in goals if j not in self.set_aside)
+        return kept or goals
+
+    def _track_hold(self, now: float, out: TwistOut, goals: tuple[int, ...]) -> None:
+        """Held-goal set-aside: count how long the safety layer holds the arm on its way to ``out``'s target
+        (farther than AT_GOAL_M from its nearest goal pose) and set it aside once that reaches held_switch_s."""
+        switch = self.params.policy.held_switch_s
+        if switch <= 0:
+            return
+        held = bool(self.safety_held.value) and not self.safety_held.problem("safety status", now)
+        target = out.target_wp if not out.zero else -1
+        if held and target >= 0 and self.ee.value is not None and self.goal_poses.value is not None:
+            xyz = self.goal_poses.value[target][0]
+            far = xyz.shape[0] > 0 and float(np.min(np.linalg.norm(xyz - self.ee.value[0], axis=1))) > AT_GOAL_M
+        else:
+            far = False
+        if not far:
+            self._held_target = -1
+            return
+        if self._held_target != target:
+            self._held_target, self._held_since = target, now
+            return
+        if now - self._held_since >= switch and any(j != target and j not in self.set_aside for j in goals):
+            self.set_aside[target] = now + self.params.policy.held_avoid_s
+            self.notice = (f"WP {target} set aside for {self.params.policy.held_avoid_s:g} s: the safety layer held the "
+                           f"arm {now - self._held_since:.1f} s on its way there; another goal is possible")
+            self._held_target = -1
+
     def belief_in(self, now: float, probabilities: ArrayLike, seq: int = 0) -> str:
         value, why = _attempt("human/goal_belief", lambda: validation.probabilities(probabilities))
         if value is not None:
@@ -660,7 +707,8 @@ class TwistStep:
                 return self._to_home(f"{RETREAT}: no possible robot goal", seq), ""
         xyz, quat = self.ee.value
         hand = self._usable_hand(now)
-        key = (xyz.tobytes() + quat.tobytes(), self.belief.value, self.goals.value, self.goal_poses.value, hand,
+        goals = self._possible_now(now)
+        key = (xyz.tobytes() + quat.tobytes(), self.belief.value, goals, self.goal_poses.value, hand,
                self.human_constraint)
         last = self._last_policy
         if (last is not None and last[0][0] == key[0] and last[0][1] is key[1] and last[0][2] == key[2]
@@ -668,7 +716,7 @@ class TwistStep:
             result = replace(last[1], twist=last[1].twist.copy())   # no array shared between two outputs
         else:
             try:
-                result = self.policy.compute(xyz, quat, self.belief.value, self.goals.value, self.goal_poses.value,
+                result = self.policy.compute(xyz, quat, self.belief.value, goals, self.goal_poses.value,
                                              hand, self.human_constraint)
             except InputError as exc:
                 self._last_policy = None
@@ -676,7 +724,9 @@ class TwistStep:
                 return TwistOut(np.zeros(6), -1, True, reason, seq), reason
             self._last_policy = (key, result)
         if result.target_wp >= 0:
-            return TwistOut(result.twist, result.target_wp, False, "", seq), ""
+            out = TwistOut(result.twist, result.target_wp, False, "", seq)
+            self._track_hold(now, out, goals)
+            return out, ""
         if result.wait:
             if retreat is Retreat.WAITING:
                 return self._to_home(f"{RETREAT}: {result.wait}", seq), ""
@@ -691,7 +741,9 @@ class TwistStep:
                 return self._to_home(f"{RETREAT}: {NO_TARGET}", seq), ""
             return TwistOut(np.zeros(6), -1, True, NO_TARGET, seq), ""
         # The paper's formula: the other hypotheses still pull towards their target; say which.
-        return TwistOut(result.twist, result.heading_wp, False, "", seq), ""
+        out = TwistOut(result.twist, result.heading_wp, False, "", seq)
+        self._track_hold(now, out, goals)
+        return out, ""
 
     def _to_home(self, reason: str, seq: int) -> TwistOut:
         """Towards the waiting pose (zero once there); the reason says why the robot waits."""
@@ -778,6 +830,7 @@ class ToolInputs:
     task_done: list[int] = field(default_factory=list)   # human/task_done (used with accept_task_done)
     hands: list[tuple[FloatArray, float | None]] = field(default_factory=list)   # (xyz, stamp or None)
     ee_pose: tuple[FloatArray, FloatArray] | None = None
+    safety_held: bool | None = None   # the safety layer held the last twist (body rules); None = no verdict came
 
 
 @dataclass(frozen=True)
@@ -837,6 +890,8 @@ class ToolCore:
             note(self.goal.task_done(wp))
         if inputs.ee_pose is not None:
             note(self.twist.ee_pose(now, *inputs.ee_pose))
+        if inputs.safety_held is not None:
+            note(self.twist.safety_in(now, inputs.safety_held))
         beliefs = []
         for xyz, stamp in inputs.hands:
             self.twist.hand_in(now, xyz)

@@ -20,7 +20,9 @@ Two additions of ours (docs/design.md, Robot twist), both off in the paper profi
   the open human-constraint WPs (the human waits for their robot task) rank before the others; with every
   possible WP next to the hand the robot waits (``TwistResult.wait``);
 * a waiting pose (``retreat``, ``home_pose``): what the arm does with nothing to do is the twist step's
-  (hrc_tool.tool.core), which descends to ``home_pose`` with ``home_twist``.
+  (hrc_tool.tool.core), which descends to ``home_pose`` with ``home_twist``;
+* held-goal set-aside (``held_switch_s``, ``held_avoid_s``): a goal the safety layer keeps the arm from reaching
+  is set aside for a while when another is possible (the twist step's, from /safety/status).
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ class Retreat(str, enum.Enum):
 HOME_POSE = (0.30, 0.0, 0.35, 0.7071068, -0.7071068, 0.0, 0.0)
 AT_HOME_M = 0.01               # m, within this of home_pose (and AT_HOME_RAD) the arm is there: zero twist
 AT_HOME_RAD = np.pi / 48.0     # rad (the seed's at-goal tolerances, 1 cm and pi/48)
+LEVEL_BAND_M = 0.03            # m, retreat_level_first: this far below the waiting pose the arm levels first
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,15 @@ class PolicyParams:
     # () = the first EE pose the twist step receives (where the arm started).
     retreat: Retreat = Retreat.OFF
     home_pose: tuple[float, ...] = HOME_POSE
+    # Held-goal set-aside (ours; 0 = off, the paper's): when the safety layer has held the arm (zero twist from
+    # the body rules) for held_switch_s on its way to a goal, that goal is no target for held_avoid_s while
+    # another one is possible, so the robot works elsewhere instead of waiting in front of the person.
+    held_switch_s: float = 0.0
+    held_avoid_s: float = 5.0
+    # The way to the waiting pose (ours; False = straight there): from below it, first level to above-or-below it at
+    # the current height, then up or down, so that the arm leaves the person's side of the table before it rises
+    # towards a head leaning over the WPs.
+    retreat_level_first: bool = False
 
     def __post_init__(self) -> None:
         try:
@@ -106,9 +118,9 @@ class PolicyParams:
         for name, value in self.__dict__.items():
             if name in ("retreat", "home_pose"):
                 continue
-            if name in ("hold_without_target", "human_aware"):
+            if name in ("hold_without_target", "human_aware", "retreat_level_first"):
                 ok = isinstance(value, bool)
-            elif name == "commit_radius_m":
+            elif name in ("commit_radius_m", "held_switch_s"):
                 ok = np.isfinite(value) and value >= 0
             elif name == "commit_max_probability":
                 ok = np.isfinite(value) and 0 < value <= 1
@@ -233,11 +245,17 @@ class TwistPolicy:
 
     def home_twist(self, ee_xyz: FloatArray, ee_quat: FloatArray, home_xyz: FloatArray, home_quat: FloatArray) -> FloatArray:
         """The twist (6,) that descends the cost-to-go to the waiting pose: zero once within AT_HOME_M and
-        AT_HOME_RAD of it (the Huber descent alone only approaches it)."""
+        AT_HOME_RAD of it (the Huber descent alone only approaches it). With ``retreat_level_first`` an arm
+        more than LEVEL_BAND_M below the pose and more than AT_HOME_M beside it first descends to the point at
+        its own height above-or-below the pose."""
         if (float(np.linalg.norm(home_xyz - ee_xyz)) <= AT_HOME_M
                 and float(quat_angle(home_quat, ee_quat)) <= AT_HOME_RAD):
             return np.zeros(6)
-        return self.limit(self.descent(ee_xyz, ee_quat, home_xyz, home_quat))
+        target = home_xyz
+        if (self.params.retreat_level_first and home_xyz[2] - ee_xyz[2] > LEVEL_BAND_M
+                and float(np.linalg.norm(home_xyz[:2] - ee_xyz[:2])) > AT_HOME_M):
+            target = np.array([home_xyz[0], home_xyz[1], ee_xyz[2]])
+        return self.limit(self.descent(ee_xyz, ee_quat, target, home_quat))
 
     def _stacked(self, goal_poses: list[tuple[FloatArray, FloatArray]],
                  wps: list[int]) -> _Stacked:
