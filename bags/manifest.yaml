@@ -190,32 +190,32 @@ table1_drivers:
     against the simulator speaking kinova-ros, apriltag_ros and openni_tracker TF; participant 4
   command: 'scripts/make_reference_bags --driver-format   # hardware_sim.launch seed:=4 real_time_factor:=1.0 camera_rate:=2
     hand_time_source:=stamp'
-  size_mb: 4.79
+  size_mb: 3.6
   dropped_topics:
   - /robot_twist/status
   - /human/skeleton
-  - /safety/status
   - /tf (the simulated arm's link frames)
+  - '/safety/status (thinned: every change of the held verdict, else one per 0.2 s)'
   session:
     complete: true
-    total_s: 112.11
-    robot_idle_pct: 67.65676567656766
-    human_idle_pct: 32.268902565337605
+    total_s: 80.05
+    robot_idle_pct: 68.15740162398504
+    human_idle_pct: 6.433479076826973
   offline_replay:
     ok: true
     belief_max_err: 0.0
-    goal_max_shift_s: 0.020000000000003126
+    goal_max_shift_s: 0.01999999899999949
     stop_max_shift_s: 0.0
-    twists_compared: 15217
-    twists_matched: 15090
-    first_divergence_s: 2.7999999989999997
+    twists_compared: 10886
+    twists_matched: 10776
+    first_divergence_s: 14.339999999
   hardware_replay:
     ok: true
     rate: 0.5
-    played_s: 114.28
-    wall_s: 249.7
+    played_s: 83.21
+    wall_s: 174.8
     belief_max_err: 0.0
-    goal_max_shift_s: 0.009665856999999889
+    goal_max_shift_s: 0.008505501000000137
     stop_max_shift_s: 0.0
-    twists_compared: 15213
-    twists_matched: 14951
+    twists_compared: 10865
+    twists_matched: 10681

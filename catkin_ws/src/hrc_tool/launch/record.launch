@@ -8,7 +8,7 @@
   <arg name="camera_period" default="2.0" doc="camera:=small: s of sim time between recorded images"/>
   <arg name="camera_scale" default="0.25" doc="camera:=small: image scale (0.25: 1280x720 -> 320x180)"/>
   <arg name="extra_topics" default="" doc="more topics to record, space-separated"/>
-  <arg name="tool_inputs" default="/workpieces/poses /workpieces/robot_goal_poses /workpieces/constraints /human/min_task_time /human/hand_pose /human/hand_pose_stamped /robot/ee_pose /robot/ee_pose_stamped /robot/goal_done /human/task_done"/>
+  <arg name="tool_inputs" default="/workpieces/poses /workpieces/robot_goal_poses /workpieces/constraints /human/min_task_time /human/hand_pose /human/hand_pose_stamped /robot/ee_pose /robot/ee_pose_stamped /robot/goal_done /human/task_done /safety/status"/>
   <!-- /robot/twist itself is not recorded: /robot/twist_stamped (its REP 147 twin, published with it) holds
        the same six numbers and the time they were computed; add it with extra_topics if you need it. -->
   <arg name="tool_outputs" default="/human/goal_belief /robot/possible_goals /robot/stop /robot/twist_stamped /robot_twist/status /tool/ready"/>

@@ -13,7 +13,7 @@
   <arg name="algorithm" default="1" doc="1 = the tool | 2 = the Algorithm 2 baseline node (a bag of a baseline session)"/>
   <arg name="baseline_config" default="$(find hrc_tool)/config/baseline.yaml" doc="algorithm:=2: the baseline's parameters (scripts/replay_live writes the bag's recorded ones)"/>
   <arg name="hand_time_source" default="" doc="receipt | stamp; empty = the profile's / config's"/>
-  <arg name="topics" default="/workpieces/poses /workpieces/robot_goal_poses /workpieces/constraints /human/min_task_time /human/hand_pose /human/hand_pose_stamped /robot/ee_pose /robot/goal_done /human/task_done"
+  <arg name="topics" default="/workpieces/poses /workpieces/robot_goal_poses /workpieces/constraints /human/min_task_time /human/hand_pose /human/hand_pose_stamped /robot/ee_pose /robot/goal_done /human/task_done /safety/status"
        doc="the bag's topics to play (the tool's inputs)"/>
   <arg name="remaps" default="" doc="rosbag play remaps FROM:=TO, space-separated (a user's topic names to the tool's)"/>
   <arg name="start" default="0" doc="start this many s into the bag"/>

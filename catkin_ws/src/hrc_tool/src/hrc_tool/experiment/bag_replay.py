@@ -32,6 +32,7 @@ import yaml
 from hrc_common.geometry import FloatArray, yaw_of_quats
 from hrc_tool.baseline.fixed_order import BaselineCore, BaselineInputs, BaselineParams
 from hrc_tool.experiment.bag_io import BagData, BagError, read_topics, stamp_sec
+from hrc_tool.safety.ssm import holds_arm
 from hrc_tool.tool.core import ToolCore, ToolInputs, ToolParams
 
 # The tool's inputs (topic -> ROS 1 type) and outputs compared.
@@ -46,6 +47,7 @@ INPUTS = {
     "/robot/ee_pose_stamped": "geometry_msgs/PoseStamped",
     "/robot/goal_done": "std_msgs/Int32",
     "/human/task_done": "std_msgs/Int32",
+    "/safety/status": "hrc_tool/SafetyStatus",   # robot_twist's held-goal set-aside (absent: no verdict, as before it)
 }
 OUTPUTS = {
     "/human/goal_belief": "hrc_tool/GoalBelief",
@@ -259,6 +261,8 @@ def _apply(inputs: ToolInputs, topic: str, m: Any, hand_time_source: str, plain_
         inputs.goal_done.append(int(m.data))
     elif topic == "/human/task_done":
         inputs.task_done.append(int(m.data))
+    elif topic == "/safety/status":
+        inputs.safety_held = bool(m.enabled) and holds_arm(float(m.scale), str(m.reason))
 
 
 @dataclass
