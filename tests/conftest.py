@@ -31,7 +31,8 @@ settings.register_profile("long", derandomize=False, database=None, print_blob=T
 # sessions 3-6 min each, the equivalence, bag, human-node and graph tests ~2-3, the rest under 1.5; the unit
 # modules with sessions, renders or scripts in them 15-45 s). A scheduling hint only: a module not listed
 # runs after the listed ones of its kind, and an error here costs time, not correctness.
-LONGEST_FIRST = ("test_study_modes", "test_station", "test_tool_core_equivalence", "test_bags", "test_human_nodes",
+LONGEST_FIRST = ("test_study_modes", "test_station", "test_multihost_failsafe", "test_multihost", "test_hardware_launch",
+                 "test_tool_core_equivalence", "test_bags", "test_human_nodes",
                  "test_tool_graph", "test_perception_node", "test_fault_campaign", "test_calibration_live",
                  "test_safety_node", "test_tracker_calibration_live", "test_wp_move", "test_bags_damaged")
 UNIT_LONGEST_FIRST = ("test_bags", "test_bags_damaged", "test_station_calibration", "test_detector",
