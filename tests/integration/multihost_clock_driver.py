@@ -19,13 +19,12 @@ from pathlib import Path
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import Point, Pose, PoseArray
-from safety_driver import SCENE, TWIST, skeleton
+from safety_driver import SCENE, TWIST, safety_inputs, skeleton
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from hrc_common.scene import load_scene
-from hrc_tool.msg import SafetyStatus, Skeleton
+from hrc_tool.msg import SafetyStatus
 from hrc_tool.robot import jaco2
 from hrc_tool.safety.ssm import arm_segments
 
@@ -49,23 +48,7 @@ def main() -> None:
 
     rospy.Subscriber("robot/safe_twist", Float64MultiArray, on_safe, queue_size=200)
     rospy.Subscriber("safety/status", SafetyStatus, on_status, queue_size=200)
-    pub_twist = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=100)
-    pub_joints = rospy.Publisher("joint_states", JointState, queue_size=100)
-    pub_skel = rospy.Publisher("human/skeleton", Skeleton, queue_size=100)
-    pub_wp = rospy.Publisher("workpieces/poses", PoseArray, queue_size=1, latch=True)
-    deadline = time.monotonic() + 30.0
-    while any(p.get_num_connections() == 0 for p in (pub_twist, pub_joints, pub_skel, pub_wp)):
-        if time.monotonic() > deadline:
-            raise SystemExit("the safety node did not subscribe within 30 s")
-        time.sleep(0.05)
-    wps = PoseArray()
-    wps.header.frame_id = "robot_base"
-    for p in scene.wp_positions():
-        pose = Pose()
-        pose.position = Point(*map(float, p))
-        pose.orientation.w = 1.0
-        wps.poses.append(pose)
-    pub_wp.publish(wps)
+    pub_twist, pub_joints, pub_skel = safety_inputs(scene)
     marks = rec["marks"]
     assert isinstance(marks, dict)
     for name, offset_s, seconds in cfg["phases"]:

@@ -26,6 +26,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rospy
@@ -61,6 +62,29 @@ def skeleton(hand: np.ndarray | None, n: int = N_JOINTS, head: np.ndarray | None
     return msg
 
 
+def safety_inputs(scene: Any) -> tuple[rospy.Publisher, rospy.Publisher, rospy.Publisher]:
+    """The safety node's input publishers (twist, joint states, skeleton), once it has subscribed to all of them,
+    and the scene's WP poses published (latched): (twist, joints, skeleton)."""
+    pub_twist = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=100)
+    pub_joints = rospy.Publisher("joint_states", JointState, queue_size=100)
+    pub_skel = rospy.Publisher("human/skeleton", Skeleton, queue_size=100)
+    pub_wp = rospy.Publisher("workpieces/poses", PoseArray, queue_size=1, latch=True)
+    deadline = time.monotonic() + 30.0
+    while any(p.get_num_connections() == 0 for p in (pub_twist, pub_joints, pub_skel, pub_wp)):
+        if time.monotonic() > deadline:
+            raise SystemExit("the safety node did not subscribe within 30 s")
+        time.sleep(0.05)
+    wps = PoseArray()
+    wps.header.frame_id = "robot_base"
+    for p in scene.wp_positions():
+        pose = Pose()
+        pose.position = Point(*map(float, p))
+        pose.orientation.w = 1.0
+        wps.poses.append(pose)
+    pub_wp.publish(wps)
+    return pub_twist, pub_joints, pub_skel
+
+
 def main() -> None:
     out_path = sys.argv[2]
     rospy.init_node("safety_driver")
@@ -91,23 +115,7 @@ def main() -> None:
     rospy.Subscriber("/rosout_agg", Log, on_log)
     rospy.Subscriber("safety/mode", String, on("mode", lambda m: m.data))
     rospy.Subscriber("safety/pfl_limit_mps", Float64, on("limit", lambda m: m.data))
-    pub_twist = rospy.Publisher("robot/twist", Float64MultiArray, queue_size=100)
-    pub_joints = rospy.Publisher("joint_states", JointState, queue_size=100)
-    pub_skel = rospy.Publisher("human/skeleton", Skeleton, queue_size=100)
-    pub_wp = rospy.Publisher("workpieces/poses", PoseArray, queue_size=1, latch=True)
-    deadline = time.monotonic() + 30.0
-    while any(p.get_num_connections() == 0 for p in (pub_twist, pub_joints, pub_skel, pub_wp)):
-        if time.monotonic() > deadline:
-            raise SystemExit("the safety node did not subscribe within 30 s")
-        time.sleep(0.05)
-    wps = PoseArray()
-    wps.header.frame_id = "robot_base"
-    for p in scene.wp_positions():
-        pose = Pose()
-        pose.position = Point(*map(float, p))
-        pose.orientation.w = 1.0
-        wps.poses.append(pose)
-    pub_wp.publish(wps)
+    pub_twist, pub_joints, pub_skel = safety_inputs(scene)
 
     def run(phase: str, seconds: float, hand: np.ndarray | None, flood: bool = False,
             head: np.ndarray | None = None) -> None:

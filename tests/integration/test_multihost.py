@@ -136,15 +136,7 @@ def test_a_station_session_split_over_a_tracker_host_and_a_robot_host_completes_
     # The tracker host's nodes start once station.launch has set /use_sim_time (they read it at init).
     tracker_env = lab.ros_env("tracker", "robot", port, session.env)
     tracker_env["ROS_HOME"] = str(tmp_path / "home_tracker")
-    deadline = time.monotonic() + 90.0
-    while time.monotonic() < deadline:
-        probe = subprocess.run(lab.exec_cmd("tracker", ["rosparam", "get", "/use_sim_time"]), env=tracker_env,
-                               capture_output=True, text=True)
-        if probe.returncode == 0 and probe.stdout.strip() == "true":
-            break
-        time.sleep(1.0)
-    else:
-        raise AssertionError("the tracker host never saw /use_sim_time at the robot host's master")
+    lab.wait_for_param("tracker", tracker_env, "/use_sim_time", "true")
     session.popen(lab.exec_cmd("tracker", ["roslaunch", "hrc_tool", "human.launch", "mode:=participant", "seed:=3",
                                            f"scene:={scene}", "wait_for_tool:=true", "output:=log"]),
                   tmp_path / "tracker_human.log", env=tracker_env)

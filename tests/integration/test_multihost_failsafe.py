@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -78,15 +76,7 @@ def _link_down_session(tmp_path: Path, down_on_wps: list[int], down_after_s: flo
                               tmp_path / "robot_tool.log", env=robot_env)
             tracker_env = lab.ros_env("tracker", "robot", port, session.env)
             tracker_env["ROS_HOME"] = str(tmp_path / "home_tracker")
-            deadline = time.monotonic() + 90.0
-            while time.monotonic() < deadline:
-                probe = subprocess.run(lab.exec_cmd("tracker", ["rosparam", "get", "/use_sim_time"]), env=tracker_env,
-                                       capture_output=True, text=True)
-                if probe.returncode == 0 and probe.stdout.strip() == "true":
-                    break
-                time.sleep(1.0)
-            else:
-                raise AssertionError("the tracker host never saw /use_sim_time at the robot host's master")
+            lab.wait_for_param("tracker", tracker_env, "/use_sim_time", "true")
             session.popen(lab.exec_cmd("tracker", ["roslaunch", "hrc_tool", "human.launch", "mode:=participant", "seed:=3",
                                                    f"scene:={scene}", "wait_for_tool:=true", "output:=log"]),
                           tmp_path / "tracker_human.log", env=tracker_env)

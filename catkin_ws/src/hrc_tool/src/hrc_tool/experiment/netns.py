@@ -233,6 +233,19 @@ class Lab:
         env.pop("ROS_HOSTNAME", None)
         return env
 
+    def wait_for_param(self, host: str, env: Mapping[str, str], name: str, value: str, timeout_s: float = 90.0) -> None:
+        """Wait until ``rosparam get name`` run inside ``host`` (with ``env``, e.g. ``ros_env``'s) prints ``value``:
+        a node on another host that reads a parameter at init (``/use_sim_time``) starts only once its owner set it.
+        Raises TimeoutError naming the host and the parameter."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            probe = subprocess.run(self.exec_cmd(host, ["rosparam", "get", name]), env=dict(env), capture_output=True,
+                                   text=True)
+            if probe.returncode == 0 and probe.stdout.strip() == value:
+                return
+            time.sleep(1.0)
+        raise TimeoutError(f"host {host!r} never saw {name} = {value} at its master within {timeout_s:g} s")
+
     def pids(self, ns: str) -> list[int]:
         done = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True)
         return [int(p) for p in done.stdout.split()] if done.returncode == 0 else []
