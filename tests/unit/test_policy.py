@@ -606,9 +606,9 @@ def test_a_goal_the_safety_layer_holds_the_arm_from_is_set_aside_for_a_while():
     assert first in (1, 2)
     other = 3 - first
     for t in (0.5, 0.9):
-        assert _feed(step, t, True).target_wp == first and step.notice == ""
+        assert _feed(step, t, True).target_wp == first and step.info == ""
     assert _feed(step, 1.0, True).target_wp == first          # held 1.0 s on the way: set aside from now
-    assert step.set_aside == {first: pytest.approx(6.0)} and f"WP {first} set aside for 5 s" in step.notice
+    assert step.set_aside == {first: pytest.approx(6.0)} and f"WP {first} set aside for 5 s" in step.info
     assert _feed(step, 1.1, False).target_wp == other
     assert _feed(step, 5.9, False).target_wp == other
     assert _feed(step, 6.1, False).target_wp == first          # the 5 s are over

@@ -533,10 +533,13 @@ class RobotTwistNode(CycleOnInputOrRate):
         with self.lock:
             out, why = self.step.cycle(now)
             notice, self.step.notice = self.step.notice, ""
+            info, self.step.info = self.step.info, ""
             self.last_publish = now
         log_problem(why)
         if notice:
             rospy.logwarn(f"{rospy.get_name()}: {notice}")
+        if info:
+            rospy.loginfo(f"{rospy.get_name()}: {info}")
         self.out.publish(out, now)
 
 
@@ -663,6 +666,8 @@ class ToolNode:
         self.saver.store(record)
         for why in out.errors:
             rospy.logerr(f"{rospy.get_name()}: {why}") if "violation" in why else report(why)
+        for info in out.infos:
+            rospy.loginfo(f"{rospy.get_name()}: {info}")
         for belief in out.beliefs:
             publish(self.pub_belief, belief_msg(belief, self.frame))
         if full:

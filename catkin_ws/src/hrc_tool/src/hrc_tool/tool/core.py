@@ -581,6 +581,7 @@ class TwistStep:
         self.home: tuple[FloatArray, FloatArray] | None = (
             (np.array(pose[:3]), np.array(pose[3:]) / np.linalg.norm(pose[3:])) if pose else None)
         self.notice = ""                    # to log once: the hand went stale / came back (human-aware choice)
+        self.info = ""                      # to log as information: a goal set aside (held-goal set-aside)
         self._hand_usable: bool | None = None
         # Held-goal set-aside: the safety layer's last hold flag, the goal the arm was held on the way to and since
         # when, and the goals set aside until a time.
@@ -676,7 +677,7 @@ class TwistStep:
             return
         if now - self._held_since >= switch and any(j != target and j not in self.set_aside for j in goals):
             self.set_aside[target] = now + self.params.policy.held_avoid_s
-            self.notice = (f"WP {target} set aside for {self.params.policy.held_avoid_s:g} s: the safety layer held the "
+            self.info = (f"WP {target} set aside for {self.params.policy.held_avoid_s:g} s: the safety layer held the "
                            f"arm {now - self._held_since:.1f} s on its way there; another goal is possible")
             self._held_target = -1
 
@@ -841,6 +842,7 @@ class ToolOutputs:
     twist: TwistOut
     errors: list[str]            # refused inputs and violations, to log (rate-limited by the caller)
     goal_done_recorded: list[int]
+    infos: list[str] = field(default_factory=list)   # what the tool chose that a log should say (a goal set aside)
 
 
 class ToolCore:
@@ -867,6 +869,7 @@ class ToolCore:
         needs Algorithm I and stop because a fresh twist was just computed."""
         inputs = inputs or ToolInputs()
         errors: list[str] = []
+        infos: list[str] = []
 
         def note(why: str) -> None:
             if why:
@@ -914,7 +917,10 @@ class ToolCore:
             note(why)
             note(self.twist.notice)
             self.twist.notice = ""
-        return ToolOutputs(beliefs, goals, stop, self.last_twist, errors, recorded)
+            if self.twist.info:
+                infos.append(self.twist.info)
+                self.twist.info = ""
+        return ToolOutputs(beliefs, goals, stop, self.last_twist, errors, recorded, infos)
 
     def feed_belief(self, now: float, belief: BeliefOut) -> None:
         self.goal.belief_in(now, belief.probabilities)
