@@ -110,8 +110,12 @@ def test_a_session_stops_its_processes_and_their_group(tmp_path: Path) -> None:
 
 
 def test_stop_process_sigint_ends_a_cooperative_child() -> None:
-    proc = subprocess.Popen([sys.executable, "-c", "import time\ntry:\n    time.sleep(60)\nexcept KeyboardInterrupt:\n    pass\n"])
-    time.sleep(0.3)
+    # The child says when its handler is in place (a fixed sleep was not enough on a loaded machine: the signal came
+    # before the interpreter had started, or while SIGINT was still ignored as the worker that spawned it had it).
+    child = ("import signal, sys, time\nsignal.signal(signal.SIGINT, signal.default_int_handler)\ntry:\n"
+             "    print('ready', flush=True)\n    time.sleep(60)\nexcept KeyboardInterrupt:\n    pass\n")
+    proc = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
     stop_process(proc, wait_s=5.0)
     assert proc.returncode == 0
 
