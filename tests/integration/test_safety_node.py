@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 TWIST = [0.1, 0.0, 0.0, 0.0, 0.0, 0.0]
 
@@ -16,6 +17,7 @@ def _between(rows, t0, t1):
     return [v for t, v in rows if t0 <= t <= t1]
 
 
+@pytest.mark.solo  # wall-clock phases against the node's 0.2 s staleness rules (a loaded CPU zeroes a phase's twists)
 def test_safety_node_scales_stops_resumes_and_throttles(ros):
     ros.launch("hrc_tool", "safety.launch", "safety_mode:=ssm")   # speed and separation monitoring of both forearms
     r = ros.drive("safety", script="safety_driver.py", timeout_s=90.0)
