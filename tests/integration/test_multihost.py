@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import pytest
+from multihost_hosts import start_tracker_participant
 
 from hrc_tool.experiment.harness import LiveSession, free_port
 from hrc_tool.experiment.netns import Impairment, Lab, unavailable
@@ -134,12 +135,7 @@ def test_a_station_session_split_over_a_tracker_host_and_a_robot_host_completes_
                                          "camera_height:=720", f"summary_file:={summary}"]),
                   tmp_path / "robot_host.log", env=robot_env)
     # The tracker host's nodes start once station.launch has set /use_sim_time (they read it at init).
-    tracker_env = lab.ros_env("tracker", "robot", port, session.env)
-    tracker_env["ROS_HOME"] = str(tmp_path / "home_tracker")
-    lab.wait_for_param("tracker", tracker_env, "/use_sim_time", "true")
-    session.popen(lab.exec_cmd("tracker", ["roslaunch", "hrc_tool", "human.launch", "mode:=participant", "seed:=3",
-                                           f"scene:={scene}", "wait_for_tool:=true", "output:=log"]),
-                  tmp_path / "tracker_human.log", env=tracker_env)
+    tracker_env = start_tracker_participant(lab, session, port, tmp_path, scene)
     session.popen(lab.exec_cmd("tracker", ["roslaunch", "hrc_tool", "perception.launch", f"scene:={scene}"]),
                   tmp_path / "tracker_perception.log", env=tracker_env)
 

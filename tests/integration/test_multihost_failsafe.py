@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from multihost_hosts import start_tracker_participant
 from test_multihost import HOSTS, SCENES, _log_with, _prefix, _start_master  # this directory is on sys.path
 
 from hrc_common.errors import HrcError
@@ -74,12 +75,7 @@ def _link_down_session(tmp_path: Path, down_on_wps: list[int], down_after_s: flo
             if tool_config is not None:
                 session.popen(lab.exec_cmd("robot", ["roslaunch", "hrc_tool", "tool.launch", f"config:={tool_config}"]),
                               tmp_path / "robot_tool.log", env=robot_env)
-            tracker_env = lab.ros_env("tracker", "robot", port, session.env)
-            tracker_env["ROS_HOME"] = str(tmp_path / "home_tracker")
-            lab.wait_for_param("tracker", tracker_env, "/use_sim_time", "true")
-            session.popen(lab.exec_cmd("tracker", ["roslaunch", "hrc_tool", "human.launch", "mode:=participant", "seed:=3",
-                                                   f"scene:={scene}", "wait_for_tool:=true", "output:=log"]),
-                          tmp_path / "tracker_human.log", env=tracker_env)
+            start_tracker_participant(lab, session, port, tmp_path, scene)
             cfg = {"down_on_wps": down_on_wps, "down_after_s": down_after_s, "outage_s": outage_s,
                    "down_cmd": lab.link_cmd("tracker", up=False), "up_cmd": lab.link_cmd("tracker", up=True),
                    "nodes": ROBOT_NODES}
