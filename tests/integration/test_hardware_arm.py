@@ -284,7 +284,7 @@ def _phases(linear: list[float], angular: list[float]) -> dict:
     for _ in range(3):
         twist_pub.publish(Float64MultiArray(data=[float("nan"), 0.0, 0.0, 0.0, 0.0, 0.0]))
         time.sleep(0.03)
-    time.sleep(0.8)
+    wait(0.8)   # in wall *and* sim time: under load the simulator's clock runs slower, its last zeros come later
     return out
 
 
