@@ -4,7 +4,8 @@ The coarse corners of a contour-based detection (about a pixel off) are refined 
 edge of the quad, short intensity profiles are sampled across the edge (bilinear, on the grey image,
 pixel-centre convention); on each profile the edge is where the intensity rises fastest from the
 black square to the white border (centroid of the squared positive derivative around its peak; of the
-derivative itself on an edge that rises within one pixel, where squared weights lock onto pixel centres); a line is
+derivative itself on a noise-free edge that rises within one pixel, a render's, where squared weights lock onto
+pixel centres); a line is
 fitted through those points (weighted total least squares, weight = edge contrast) and adjacent lines
 are intersected. Two passes, the second on a narrower band around the first pass's lines; the first,
 whose lines only centre that band, samples its profiles at half the density. The profiles cover the
@@ -41,6 +42,7 @@ SECOND_REACH_CELLS = 0.5    # the second pass's profiles reach this many cells t
 SECOND_REACH_MAX_PX = 3.0   # ... and at most this far, px
 SHARP_RISE_FRACTION = 0.97  # an edge whose steepest 2 px hold this fraction of its rise is fitted as sharp (linear weights)
 SHARP_MIN_REACH_PX = 2.0    # ... judged only on profiles reaching this far to either side, px
+SHARP_MAX_DIP = 0.02        # ... and whose derivative near the peak falls below zero by at most this fraction of its rise
 EDGE_MARGIN = 0.05          # fraction of an edge's length at either end without profiles (the corners' blur)
 
 
@@ -111,15 +113,21 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: Float
         # estimate swings by up to ~0.1 px with the edge's phase in the pixel grid, which changes along a
         # slanted edge and tilts its line); linear weights are exact there, squared ones better on blurred,
         # noisy edges. Sharp = the steepest 2 px of the profile hold SHARP_RISE_FRACTION of its rise (a
-        # blur of 0.5 px gives ~0.9), judged per edge, and only on profiles long enough to tell.
+        # blur of 0.5 px gives ~0.9), judged per edge, and only on profiles long enough to tell; and the
+        # profile rises monotonically near its peak (the negative derivative within the peak window sums to at
+        # most SHARP_MAX_DIP of the positive: 0 on a render, 0.06-0.35 on the sharpest edges of the real photos,
+        # whose sensor noise and JPEG ringing the linear weights follow more than the squared ones).
         mom = lin @ np.stack([np.ones_like(k_pos), k_pos], axis=1)                     # (T, 4, N, 2)
-        k_lin = mom[..., 1] / np.maximum(mom[..., 0], 1e-12)
+        m0 = np.maximum(mom[..., 0], 1e-12)
+        k_lin = mom[..., 1] / m0
         span = int(round(2.0 / step_px))
         c = np.concatenate([np.zeros((*lin.shape[:-1], 1), np.float32), np.cumsum(lin, axis=-1)], axis=-1)
         rise = np.ones(lin.shape[:-1], np.float32) if c.shape[-1] <= span \
             else (c[..., span:] - c[..., :-span]).max(axis=-1) / np.maximum(c[..., -1], 1e-12)
         sharp = (_median_rows(rise.astype(np.float32), good) >= SHARP_RISE_FRACTION) \
             & (reach[:, None] >= SHARP_MIN_REACH_PX)                                      # (T, 4)
+        dip = np.where(near & np.isfinite(d), np.maximum(-d, 0.0), np.float32(0.0)).sum(axis=-1) / m0
+        sharp &= _median_rows(dip.astype(np.float32), good) <= SHARP_MAX_DIP
         k_edge = np.where(sharp[..., None], k_lin, k_edge)
     offset = -reach[:, None, None] + step_px * k_edge                                    # (T, 4, N)
     ok &= np.all(good.sum(axis=-1) >= np.maximum(3, MIN_GOOD_FRACTION * n_along)[:, None], axis=1)

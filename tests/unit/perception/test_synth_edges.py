@@ -199,3 +199,24 @@ def test_an_edge_sharper_than_a_pixel_is_fitted_without_pixel_locking(seed, monk
     monkeypatch.setattr(edges, "SHARP_RISE_FRACTION", 2.0)     # never judged sharp: squared weights only
     squared = refine_corners(gray, coarse)
     assert squared is not None and np.abs(squared - truth).max() > 0.1
+
+
+
+def test_a_sharp_real_photo_edge_keeps_the_squared_weights(monkeypatch):
+    # A tag of a real photo (tests/data/tag_crops, its reference corners as the coarse quad) with edges as steep
+    # as a render's (the steepest 2 px hold >= 97 % of the rise) but sensor noise and JPEG ringing near the
+    # peak: the edge fit keeps the squared-derivative weights there; the rise alone would have picked the linear.
+    crops = REPO / "tests" / "data" / "tag_crops"
+    tag = next(t for t in json.loads((crops / "expected.json").read_text())["tags"]
+               if t["image"] == "34139872896_tag02.png")
+    gray = cv2.imread(str(crops / tag["image"]), cv2.IMREAD_GRAYSCALE)
+    coarse = np.array(tag["corners_px"])
+    chosen = refine_corners(gray, coarse)
+    monkeypatch.setattr(edges, "SHARP_RISE_FRACTION", 2.0)     # squared weights only
+    squared = refine_corners(gray, coarse)
+    monkeypatch.setattr(edges, "SHARP_RISE_FRACTION", 0.97)
+    monkeypatch.setattr(edges, "SHARP_MAX_DIP", np.inf)        # judged by the rise alone
+    by_rise = refine_corners(gray, coarse)
+    assert chosen is not None and squared is not None and by_rise is not None
+    np.testing.assert_allclose(chosen, squared, atol=1e-9)
+    assert np.abs(by_rise - squared).max() > 0.01     # px
