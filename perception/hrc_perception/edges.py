@@ -41,7 +41,7 @@ FIRST_STEP_PX = 0.5         # sample spacing across the edge in the first pass (
 SECOND_REACH_CELLS = 0.5    # the second pass's profiles reach this many cells to either side of the first's line
 SECOND_REACH_MAX_PX = 3.0   # ... and at most this far, px
 SHARP_RISE_FRACTION = 0.97  # an edge whose steepest 2 px hold this fraction of its rise is fitted as sharp (linear weights)
-SHARP_MIN_REACH_PX = 2.0    # ... judged only on profiles reaching this far to either side, px
+SHARP_MIN_REACH_PX = 1.5    # ... judged only on profiles reaching this far to either side, px
 SHARP_MAX_DIP = 0.02        # ... and whose derivative near the peak falls below zero by at most this fraction of its rise
 EDGE_MARGIN = 0.05          # fraction of an edge's length at either end without profiles (the corners' blur)
 
