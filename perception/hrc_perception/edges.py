@@ -126,7 +126,13 @@ def _edge_lines(imgs: list[NDArray[np.float32]], quads: FloatArray, reach: Float
             else (c[..., span:] - c[..., :-span]).max(axis=-1) / np.maximum(c[..., -1], 1e-12)
         sharp = (_median_rows(rise.astype(np.float32), good) >= SHARP_RISE_FRACTION) \
             & (reach[:, None] >= SHARP_MIN_REACH_PX)                                      # (T, 4)
-        dip = np.where(near & np.isfinite(d), np.maximum(-d, 0.0), np.float32(0.0)).sum(axis=-1) / m0
+        # Negative part of the derivative in the window = its positive part minus its sum, which telescopes to
+        # the profile's end values (the window clipped to the quad's own samples).
+        lo = np.maximum(peak - half, 0)
+        hi = np.minimum(peak + half, (n_samples - 2)[:, None, None]) + 1
+        p4 = prof.reshape(T, 4, n_max, -1)
+        rise_sum = np.take_along_axis(p4, hi[..., None], axis=-1)[..., 0] - np.take_along_axis(p4, lo[..., None], axis=-1)[..., 0]
+        dip = (mom[..., 0] - rise_sum) / m0
         sharp &= _median_rows(dip.astype(np.float32), good) <= SHARP_MAX_DIP
         k_edge = np.where(sharp[..., None], k_lin, k_edge)
     offset = -reach[:, None, None] + step_px * k_edge                                    # (T, 4, N)
