@@ -86,19 +86,22 @@ def test_the_comparison_is_ahead_only_when_ours_beats_the_seed_on_every_measure(
 
 @pytest.mark.skipif(not Path(os.environ.get("HRC_KINECT_DATA", "/nonexistent")).exists(),
                     reason="HRC_KINECT_DATA (Intent_Traj_Prediction data/human_kinect.pkl) not present; see scripts/eval_prediction")
-def test_on_held_out_actor_b_the_raw_hand_mid_reach_is_ahead_of_the_seed_formula_on_every_measure() -> None:
-    """The recorded figures (design.md, section 6): with reach_window 1 ahead on all four; the default (the median
-    mid-reach) ahead on first P > 0.9 and the rest hold, behind on final lock (0.278 against 0.223)."""
+def test_on_held_out_actor_b_the_default_is_ahead_of_the_seed_formula_on_every_measure() -> None:
+    """The recorded figures (design.md, section 6): the default (the raw hand mid-reach, reach_window 1) ahead on all
+    four, 0.218 / 0.488 / 0 % / 1.00 against 0.223 / 0.591 / 0 % / 0.93; with the evidence's median mid-reach
+    (reach_window 0) ahead on first P > 0.9 and the rest hold, behind on final lock (0.278)."""
     _actor_a, actor_b, goals = ev.load_reaches(Path(os.environ["HRC_KINECT_DATA"]))
-    rows = {name: ev.score(ev.PREDICTORS[name], goals, actor_b) for name in (ev.OURS, ev.SEED, ev.OPTION)}
-    assert ev.print_comparison(rows, ev.OPTION)
-    assert rows[ev.OPTION]["false conf"] <= 0.005 and rows[ev.OPTION]["rest hold"] >= 0.98
-    assert rows[ev.OURS]["first >0.9"] < rows[ev.SEED]["first >0.9"] and rows[ev.OURS]["rest hold"] > rows[ev.SEED]["rest hold"]
-    assert rows[ev.OURS]["final lock"] == pytest.approx(0.278, abs=0.002)
+    rows = {name: ev.score(ev.PREDICTORS[name], goals, actor_b) for name in (ev.OURS, ev.SEED, ev.MEDIAN)}
+    assert ev.print_comparison(rows)
+    assert rows[ev.OURS]["false conf"] <= 0.005 and rows[ev.OURS]["rest hold"] >= 0.98
+    assert rows[ev.OURS]["final lock"] == pytest.approx(0.218, abs=0.002)
+    assert rows[ev.OURS]["first >0.9"] == pytest.approx(0.488, abs=0.002)
+    assert not ev.print_comparison(rows, ev.MEDIAN)
+    assert rows[ev.MEDIAN]["final lock"] == pytest.approx(0.278, abs=0.002)
 
 
 def test_the_targets_are_met_only_when_each_of_the_four_is(capsys) -> None:
-    """The option's actor B figures (0.218 / 0.488 / 0 % / 1.00): short of final lock 0.20 by 0.018, the rest met;
+    """The default's actor B figures (0.218 / 0.488 / 0 % / 1.00): short of final lock 0.20 by 0.018, the rest met;
     at 0.20 / 0.50 / 0.5 % / 0.98 exactly, all four met."""
     option = {"final lock": 0.218, "first >0.9": 0.488, "false conf": 0.0, "rest hold": 1.0}
     assert not ev.print_targets({"x": option}, "x")

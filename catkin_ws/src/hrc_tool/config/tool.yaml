@@ -24,8 +24,8 @@ human_goal_prediction:
   leave_radius_m: 0.05       # m, leaving the rest point by this much = new reach (not while over the same WP)
   filter_window: 5           # samples, component-wise median of the hand position (1 = raw); 3 let two-sample glitches re-anchor
   evidence_window: 5         # samples, median of the hand for the evidence (progress, heading) only; 0 = filter_window. 3 lags one sample less but stalled 3 of 10 full-stack study trials (docs/study, README)
-  reach_window: 0            # samples, median of the hand for the evidence mid-reach on a reach from a rest away from every WP; 0 = evidence_window.
-                             # 1 (raw hand) is ahead on real Kinect reaches and costs Table 1 sessions nothing, but misses the 0.20 final lock target (docs/design.md, section 6)
+  reach_window: 1            # samples, median of the hand for the evidence mid-reach on a reach from a rest away from every WP; 0 = evidence_window.
+                             # 1 = the raw hand: ahead of the seed's formula on real Kinect reaches, no longer Table 1 sessions (docs/design.md, section 6)
   reach_radius_m: 0.15       # m, mid-reach = the hand farther than this from every WP region (near a WP the evidence keeps its median)
   reach_gate_m: 0.1          # m, mid-reach a raw sample farther than this from the filtered hand is a tracker outlier: the evidence keeps its median (0 = no gate)
   speed_window_s: 0.2        # s, window of the hand speed estimate

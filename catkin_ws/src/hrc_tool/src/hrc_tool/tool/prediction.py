@@ -39,8 +39,9 @@ reaches (scripts/eval_prediction, tuned on actor A of the public dataset only):
     Path length alone separates two goals in nearly the same direction only to second order.
   * a re-anchored reach counts the progress the hand made while leaving S (Eq. 1 from S), and the evidence
     (progress, heading) can take a shorter median than the rest/leave filter (``evidence_window``): less lag;
-  * optionally (``reach_window``; off in both profiles), mid-reach, farther than ``reach_radius_m`` from every WP
-    region, the evidence takes the median of ``reach_window`` samples (1 = the raw hand): a 5-sample median lags a
+  * mid-reach (``reach_window``, 1 in the default profile; the paper profile has no carry_belief and no use for it),
+    farther than ``reach_radius_m`` from every WP region, the evidence takes the median of ``reach_window`` samples
+    (1 = the raw hand, 0 = the evidence's own median): a 5-sample median lags a
     moving hand by two samples, 8 % of a real 1.3 s reach, while near the WPs (dwells, working motion) the evidence
     keeps its median. Only on a reach that set off from a rest away from every WP (from home, as every reach of the
     Kinect dataset): a reach that leaves a WP (to the next one, or home after the last task) keeps the median, since
@@ -85,7 +86,7 @@ class PredictionParams:
     leave_radius_m: float = 0.05      # leaving the rest point by this much starts a new reach
     filter_window: int = 5            # samples in the component-wise median filter (1 = raw)
     evidence_window: int = 5          # median of this many samples for the evidence (carry_belief; 0 = filter_window)
-    reach_window: int = 0             # samples: median for the evidence mid-reach (0 = evidence_window; 1 = raw hand)
+    reach_window: int = 1             # samples: median for the evidence mid-reach (0 = evidence_window; 1 = raw hand)
     reach_radius_m: float = 0.15      # m, mid-reach = farther than this from every WP region
     reach_gate_m: float = 0.1         # m, mid-reach a raw sample farther than this from the filtered hand is an outlier (0: none)
     speed_window_s: float = 0.2       # speed = displacement of the filtered hand over this window
