@@ -91,5 +91,6 @@ def test_library_photos_recall_ids_and_corners(mode: str) -> None:
         errors += m.corner_errors_px
     assert total == 47
     assert found >= 44   # what the AprilTag library itself finds with edge refinement
-    # The reference is the library's own unrefined corners; its edge-refined corners are 0.31 px from them.
-    assert statistics.median(errors) < 0.32
+    # The reference is the library's own unrefined corners; its edge-refined corners are 0.315 px from them
+    # (ours 0.304: the steep but noisy edges keep the squared-derivative weights).
+    assert statistics.median(errors) < 0.31
