@@ -6,9 +6,9 @@
 # limiting (PFL): per body region v_rel,max = min(F_max, p_max A) / sqrt(mu k), mu = (1/m_H + 1/m_R)^-1, with
 # ISO/TS 15066 Tables A.2/A.3 (hrc_tool/safety/pfl.py) and the JACO2's effective mass m_R (docs/safety.md).
 safety:
-  # Default hybrid, measured (docs/safety.md, docs/fluency.md; lockstep, 5 participants per scene): Table 1 75.8 s / human
-  # idle 8.9 % against ssm's 106.1 s / 33.4 % and 74.3 s / 7.1 % without a safety layer (row6 94.8 s / 4.2 %, ssm 123.0 s /
-  # 25.6 %), 0 PFL exceedances; pfl gains 2-4 s more but leaves the trunk, which the clamping guard does not cover, to PFL.
+  # Default hybrid, measured (docs/safety.md, docs/fluency.md; lockstep, 15 participants per scene): Table 1 73.5 s / human
+  # idle 8.0 % against ssm's 104.8 s / 34.6 % and 72.7 s / 6.8 % without a safety layer (row6 94.1 s / 4.5 %, ssm 123.0 s /
+  # 26.2 %), 0 PFL exceedances; pfl gains 0.3-1.1 s more but leaves the trunk, which the clamping guard does not cover, to PFL.
   safety_mode: hybrid            # ssm | pfl | hybrid | off (off = the paper's station: twist unchanged, no photo guard)
   human_speed_mps: 1.6           # v_h, m/s: ISO 13855 approach speed (2.0 = arm alone)
   reaction_time_s: 0.05          # s, monitor + transport + one 10 ms control cycle until the arm acts
