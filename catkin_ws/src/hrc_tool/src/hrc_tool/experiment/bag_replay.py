@@ -60,6 +60,9 @@ REQUIRED = ("/workpieces/poses", "/workpieces/robot_goal_poses", "/workpieces/co
 CLOCK = "/clock"
 RUNTIME_KEYS = ("instance", "state", "restart_state")   # ~instance, robot_goal ~state, perception ~restart_state
 PARAMS = "/session/params"   # std_msgs/String, YAML of the tool's parameter blocks (param_snapshot, record.launch)
+# Parameters whose code default moved after bags were recorded without them: a recorded block that lacks the key
+# was recorded before the key existed, so it gets the value that reproduces that behaviour, not today's default.
+PREDATED = {"human_goal_prediction": {"reach_window": 0}}   # the median mid-reach, before the raw hand was the default
 
 
 @dataclass(frozen=True)
@@ -175,6 +178,11 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
                 if isinstance(block, dict):
                     for key in RUNTIME_KEYS:
                         block.pop(key, None)
+            for name, keys in PREDATED.items():
+                block = (params or {}).get(name)
+                if isinstance(block, dict):
+                    for key, value in keys.items():
+                        block.setdefault(key, value)
         except (yaml.YAMLError, AttributeError) as exc:
             problems.append(f"{PARAMS}: not readable YAML ({exc}); pass the profile explicitly")
     return Recorded(data, inputs, beliefs, goals, stops, twists, end, problems, controller, params=params, timers=timers)
@@ -183,8 +191,10 @@ def load(path: str, remap: dict[str, str] | None = None, until_s: float | None =
 # Inputs whose header stamp is when they were *measured*, not sent: perception stamps the WP poses with the image
 # they come from, ~0.05-0.2 s before it publishes them. The live tool uses them on arrival, so the replay takes
 # them at the bag's receive time (by the stamp, a re-published WP pose reached hand samples the live predictor
-# had already processed without it: table1_crash, 2026-12-16).
-ARRIVAL_TIMED = frozenset({"/workpieces/poses"})
+# had already processed without it: table1_crash, 2026-12-16). /safety/status is stamped when the monitor decided;
+# robot_twist's held-goal set-aside times it by its arrival (1 s of held verdicts, counted in 10 ms cycles), so by
+# the stamp a verdict reached the replayed twist a cycle or more before it reached the live one.
+ARRIVAL_TIMED = frozenset({"/workpieces/poses", "/safety/status"})
 
 
 def _when(stamps: bool, t: float, m: Any) -> float:
