@@ -79,7 +79,8 @@ class GoalCue:
         feats, labels = [], []
         for xyz, goal in reaches:
             for k in range(len(xyz)):
-                f, moved = cue_features(xyz[0], xyz[k], _velocity(xyz, k, rate_hz), goals, signed)
+                j = max(0, k - VELOCITY_SAMPLES)
+                f, moved = cue_features(xyz[0], xyz[k], _velocity(j / rate_hz, xyz[j], k / rate_hz, xyz[k]), goals, signed)
                 if moved > MIN_MOVE_M:
                     feats.append(f)
                     labels.append(goal)
@@ -100,9 +101,10 @@ class GoalCue:
         return cls(w, mean, scale, signed)
 
 
-def _velocity(xyz: FloatArray, k: int, rate_hz: float) -> FloatArray:
-    j = max(0, k - VELOCITY_SAMPLES)
-    v: FloatArray = (xyz[k] - xyz[j]) * rate_hz / max(k - j, 1)
+def _velocity(t0: float, x0: FloatArray, t1: float, x1: FloatArray) -> FloatArray:
+    """The displacement from (t0, x0) to (t1, x1) over the time between them, m/s (0 for no time): the fit's and the
+    predictor's velocity, over the last VELOCITY_SAMPLES samples."""
+    v: FloatArray = (x1 - x0) / (t1 - t0) if t1 > t0 else np.zeros(3)
     return v
 
 
@@ -121,9 +123,8 @@ class CuePredictor:
         belief = self._predictor.update(now, hand_xyz)
         hand = np.asarray(hand_xyz, dtype=float)
         self._recent = [*self._recent[-VELOCITY_SAMPLES:], (now, hand)]
-        t0, x0 = self._recent[0]
-        velocity = (hand - x0) / (now - t0) if now > t0 else np.zeros(3)
-        features, moved = cue_features(belief.start_point, hand, velocity, self._goals, self._cue.signed)
+        features, moved = cue_features(belief.start_point, hand, _velocity(*self._recent[0], now, hand), self._goals,
+                                       self._cue.signed)
         if moved <= MIN_MOVE_M:
             return belief.probabilities
         ramp = min(1.0, (moved - MIN_MOVE_M) / (FULL_MOVE_M - MIN_MOVE_M))
