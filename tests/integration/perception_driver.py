@@ -139,7 +139,7 @@ def main() -> None:
     small = image(np.ascontiguousarray(full[: h // 2, : w // 2]))
     empty = Image(height=0, width=0, encoding="rgb8", step=0, data=b"")
     phase("no_info", 1.5, image(full), None)
-    phase("masked", 3.0, image(masked), good_info)
+    phase("masked", 4.0, image(masked), good_info)   # > 2 s fallback + 2 status periods
     phase("valid", 4.0, image(full), good_info)
     phase("garbage", 1.5, garbage, good_info)
     phase("encoding", 1.5, wrong_encoding, good_info)
@@ -149,7 +149,9 @@ def main() -> None:
     phase("fisheye", 0.75, image(full), fisheye_info)   # with zero_focal: the 1.5 s the phase had before
     phase("old", 1.5, image(full), good_info, age_s=5.0)
     phase("duplicate", 2.5, image(duplicate), good_info)
-    phase("recovered", 1.5, image(np.ascontiguousarray(full[..., ::-1]), "bgr8"), good_info)
+    # Fast mode tracks only the WPs whose tags it holds; the duplicated WP's tag comes back at the next full
+    # search, up to full_search_every (10) frames = 2 s at 5 Hz into the phase.
+    phase("recovered", 3.0, image(np.ascontiguousarray(full[..., ::-1]), "bgr8"), good_info)
     phase("mono", 1.5, image(np.ascontiguousarray(full.mean(axis=2).round().astype(np.uint8)), "mono8"), good_info)
     rospy.sleep(0.5)
     with lock:

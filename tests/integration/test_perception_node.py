@@ -62,14 +62,15 @@ def _between(rows, t_a, t_b):
 CONFIG = REPO / "catkin_ws/src/hrc_tool/config/perception.yaml"
 
 
-# The fast-mode run also checks the nominal fallback: 2 s into the 3 s "masked" phase (WP4's tag hidden)
-# it publishes WP4 at the scene file's pose; the accurate run keeps the default 5 s (nothing in 3 s).
+# The fast-mode run also checks the nominal fallback: 2 s into the 4 s "masked" phase (WP4's tag hidden)
+# it publishes WP4 at the scene file's pose; the accurate run keeps the default 5 s (nothing in 4 s). The
+# phase outlasts the fallback by 2 s so that a loaded machine still shows the 2 Hz status after it.
 @pytest.mark.parametrize(("mode", "fallback_s"), [("accurate", None), ("fast", 2.0)])
 def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode, fallback_s):
     config = yaml.safe_load(CONFIG.read_text())
     if fallback_s is not None:
         config["nominal_fallback_after_s"] = fallback_s
-    assert config["nominal_fallback_after_s"] > 3.0 or fallback_s is not None, "the masked phase must stay unpublished"
+    assert config["nominal_fallback_after_s"] > 4.0 or fallback_s is not None, "the masked phase must stay unpublished"
     (tmp_path / "perception.yaml").write_text(yaml.safe_dump(config))
     ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}", f"mode:={mode}",
                f"config:={tmp_path / 'perception.yaml'}")
