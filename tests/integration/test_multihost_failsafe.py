@@ -110,25 +110,29 @@ def _check_hold(r: dict) -> str:
     assert not [stamp for t, stamp in skel if t < t_up and stamp > m["down_done"]]
     last_skel = max(stamp for t, stamp in skel if t < t_up)
 
-    # The hold: the first status after the cable went that blocks every WP (the hand unseen for hand_timeout_s)
-    # with a zero reason, within hand_timeout_s (+ one status period) of the last skeleton and of the cable going.
-    # (It may come sooner: a last skeleton without a usable forearm, or one that arrived late, leaves the node's
-    # human older than that skeleton's stamp.)
+    # The hold: from the first status that blocks every WP (the hand unseen for hand_timeout_s) with a zero reason
+    # after the last one that did not, within hand_timeout_s (+ one status period) of the last skeleton's capture
+    # stamp and of the cable going. The node ages the human by that stamp, so skeletons still in flight when the
+    # cable went may end an earlier hold while they are fresh: on a loaded machine they arrive late, after a gap
+    # the node already held for; that is the right answer to their stamps. (The hold may come sooner than the
+    # bound: a last skeleton without a usable forearm leaves the node's human older than that skeleton's stamp.)
     n_wp = max(len(s[2]) for s in status)
-    hold = _first(status, lambda s: s[2] == list(range(n_wp)), t_down)
+    every = list(range(n_wp))
+    seen = [s[0] for s in status if t_down <= s[0] < t_up and s[2] != every]
+    hold = _first(status, lambda s: s[2] == every, max([t_down, *seen]))
     assert hold is not None and hold[0] < t_up, "no hold while the tracker was unseen"
     t_hold = hold[0]
     assert hold[1] in HOLD_REASONS, hold
     assert t_hold - last_skel <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, last_skel)
-    assert t_hold - t_down <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, t_down)
+    assert t_hold - m["down_done"] <= HAND_TIMEOUT_S + STATUS_PERIOD_S, (t_hold, m["down_done"])
     # ... held until the tracker is seen again: every status a zero reason (no_human, or stale_joints where
     # robot_sim's joint state was late on a loaded machine: checked first) with every WP blocked ...
-    back = _first(status, lambda s: s[1] not in HOLD_REASONS or s[2] != list(range(n_wp)), t_up)
+    back = _first(status, lambda s: s[1] not in HOLD_REASONS or s[2] != every, t_up)
     assert back is not None, "the tracker was never seen again after the link came back"
     t_back = back[0]
     unseen = [s for s in status if t_hold <= s[0] < t_back]
     assert len(unseen) >= (t_back - t_hold) / STATUS_PERIOD_S - 1   # the node kept its status rate
-    assert all(s[1] in HOLD_REASONS and s[2] == list(range(n_wp)) for s in unseen), {(s[1], tuple(s[2])) for s in unseen}
+    assert all(s[1] in HOLD_REASONS and s[2] == every for s in unseen), {(s[1], tuple(s[2])) for s in unseen}
     assert sum(s[1] == "no_human" for s in unseen) > len(unseen) / 2
     # ... and robot_sim was sent only zero twists (by arrival; the twist of the step before may arrive just after
     # the hold's status), so the EE stood still once robot_sim's deceleration ramp was over.
