@@ -111,7 +111,9 @@ def test_kinova_adapter_moves_the_lookalike_arm_stops_on_a_stale_twist_and_refus
     assert zero.any() and not zero[:first_zero].any() and zero[first_zero:].all()
     assert int(zero.sum()) == ZERO_CYCLES
     assert after[first_zero, 0] - m["linear_last_twist"] <= TIMEOUT_S + 2 * CYCLE_S + 0.01
-    assert after[first_zero, 0] - m["linear_last_twist"] >= TIMEOUT_S - 0.005
+    # Not sooner than the timeout, less one cycle: each process keeps its own copy of the sim clock (the last /clock it
+    # received), and on a loaded machine the adapter's may be a tick behind this one's (measured: 0.09 s).
+    assert after[first_zero, 0] - m["linear_last_twist"] >= TIMEOUT_S - CYCLE_S - 0.005
     assert after[-1, 0] < m["silence_end_sim"] - 0.5, "silence after the zeros"
     # ... and the arm stops (the look-alike's own watchdog, as the driver's: commands stopped).
     rest = [p for p in poses if m["silence_sim"] + 0.4 <= p[0] <= m["silence_end_sim"]]
