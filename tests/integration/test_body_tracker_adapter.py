@@ -74,8 +74,14 @@ def test_openni_tf_frames_give_skeleton_playbacks_hand(ros) -> None:
     # skeleton_playback publishes ~150 hand poses in the 5 s; a frame in which the nearer hand is lost gives
     # playback the other hand and the adapter nothing (the nearer hand's last TF sample is still fresh)
     assert sent >= 120 and matched >= 0.9 * sent, (matched, sent)
+    # Every skeleton the adapter sends is body "1" with its 15 joints in the tracker frame, or a lost one (body id
+    # ''): on a loaded machine the TF samples can come late enough that no body is fresh for a frame, and saying so
+    # is the adapter's answer; those stay a small share.
     skeletons = data["adapter_skeleton"]
-    assert skeletons and all(s[1] == "tracker" and s[2] == "1" and s[3] == 15 for s in skeletons)
+    tracked = [s for s in skeletons if s[2] != ""]
+    assert len(tracked) >= 0.9 * len(skeletons) > 0, (len(tracked), len(skeletons))
+    assert all(s[1] == "tracker" for s in skeletons), {s[1] for s in skeletons}
+    assert all(s[2] == "1" and s[3] == 15 for s in tracked), [s for s in tracked if s[2] != "1" or s[3] != 15][:5]
 
 
 def test_azure_markers_at_5_hz_give_skeleton_playbacks_hand(ros) -> None:

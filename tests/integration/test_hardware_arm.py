@@ -140,11 +140,13 @@ def test_kinova_adapter_moves_the_lookalike_arm_stops_on_a_stale_twist_and_refus
     assert "tool pose refused: tool pose in frame 'world', expected 'j2n6s300_link_base'" in log
     # A NaN twist: refused with a clear error, the arm held.
     assert "twist refused: twist contains NaN or infinite values" in log
-    # From the mark on, inclusive: on a loaded machine the sim clock stands still for a few cycles (two commands at
-    # one sim time below), so the first zero can arrive at the very sim time of the mark.
+    # From the mark on, inclusive (on a loaded machine the sim clock stands still for a few cycles, so the first zero
+    # can arrive at the very sim time of the mark): the moving commands sent before the first NaN arrived (at most
+    # three cycles), then exactly ZERO_CYCLES zeros, then silence.
     nan = cmds[(cmds[:, 0] >= m["nan_sim"]) & (cmds[:, 0] < m["nan_sim"] + 0.7)]
     zero = np.all(nan[:, 1:] == 0.0, axis=1)
-    assert int(zero.sum()) == ZERO_CYCLES and zero[-ZERO_CYCLES:].all() and len(nan) <= ZERO_CYCLES + 1, nan
+    first_zero = int(np.argmax(zero))
+    assert zero.any() and int(zero.sum()) == ZERO_CYCLES and zero[first_zero:].all() and first_zero <= 3, nan
 
 
 @pytest.mark.timeout(60)

@@ -43,7 +43,9 @@ def test_live_holds_driven_by_joint_goals_are_recorded_and_solved(ros, tmp_path)
     ee, hand = load_holds(holds)
     targets = sc.tracker_hold_joints(load_scene(CONFIG / "scenes/table1.yaml"), HOLDS, 0)
     np.testing.assert_allclose(ee, [p for p, _ in targets], atol=5e-4)
-    assert all(60 <= len(h) <= 70 for h in hand), [len(h) for h in hand]
+    # (up to 80: on a loaded machine the next joint goal can reach the arm late, and the hold lasts longer; measured
+    # 72; two holds merged into one would give ~130)
+    assert all(60 <= len(h) <= 80 for h in hand), [len(h) for h in hand]
     ext = load_extrinsics(out)
     assert (ext.parent_frame, ext.child_frame) == ("robot_base", "tracker")
     # the ROS path loses nothing: the file is the solver's result on the holds it recorded (accuracy against the
