@@ -32,6 +32,7 @@ from hrc_perception.image import array_to_image_fields
 from hrc_tool.msg import PerceptionStatus, PoseArrays, TagDetectionArray
 
 RATE_HZ = 5.0
+MASKED_S = 4.0   # the "masked" phase: the 2 s nominal fallback of the fast-mode run plus four 2 Hz status periods
 
 
 def camera_info(K: np.ndarray, width: int, height: int) -> CameraInfo:
@@ -139,7 +140,7 @@ def main() -> None:
     small = image(np.ascontiguousarray(full[: h // 2, : w // 2]))
     empty = Image(height=0, width=0, encoding="rgb8", step=0, data=b"")
     phase("no_info", 1.5, image(full), None)
-    phase("masked", 4.0, image(masked), good_info)   # > 2 s fallback + 2 status periods
+    phase("masked", MASKED_S, image(masked), good_info)
     phase("valid", 4.0, image(full), good_info)
     phase("garbage", 1.5, garbage, good_info)
     phase("encoding", 1.5, wrong_encoding, good_info)

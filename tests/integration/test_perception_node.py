@@ -17,6 +17,7 @@ import pytest
 import rosgraph
 import yaml
 from conftest import stop_process
+from perception_driver import MASKED_S
 
 from hrc_common.scene import load_scene
 from hrc_perception.detector import project_points
@@ -70,7 +71,7 @@ def test_perception_node_table1_poses_and_bad_inputs(ros, frames, tmp_path, mode
     config = yaml.safe_load(CONFIG.read_text())
     if fallback_s is not None:
         config["nominal_fallback_after_s"] = fallback_s
-    assert config["nominal_fallback_after_s"] > 4.0 or fallback_s is not None, "the masked phase must stay unpublished"
+    assert config["nominal_fallback_after_s"] > MASKED_S or fallback_s is not None, "the masked phase must stay unpublished"
     (tmp_path / "perception.yaml").write_text(yaml.safe_dump(config))
     ros.launch("hrc_tool", "perception.launch", f"scene:={SCENE}", f"extrinsics:={EXTRINSICS}", f"mode:={mode}",
                f"config:={tmp_path / 'perception.yaml'}")

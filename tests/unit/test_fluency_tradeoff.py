@@ -23,8 +23,10 @@ def load():
 
 
 def test_participant_ranges_and_the_interval() -> None:
+    from hrc_tool.experiment.study import participants_arg
+
     ft = load()
-    assert ft._participants("0-2,5") == [0, 1, 2, 5] and ft._participants("0-14") == list(range(15))
+    assert participants_arg("0-2,5") == [0, 1, 2, 5] and participants_arg("0-14") == list(range(15))
     # mean 2, sd 1, n 3: half-width t(0.975, 2) / sqrt(3) = 4.3027 / 1.7321 = 2.4841
     m, h, n = ft.mean_ci([1.0, 2.0, 3.0, math.nan])
     assert (m, n) == (2.0, 3) and h == pytest.approx(2.4841, abs=1e-4)

@@ -34,6 +34,7 @@ when, the timeline), the wall time and the real-time factor.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
@@ -491,3 +492,16 @@ def compare_arms(trials: Sequence[Mapping[str, Any]], arm_1: str = "alg1", arm_2
             excluded.append(k)
     pairs = [(measures_of(by[(k, arm_1)]), measures_of(by[(k, arm_2)])) for k in used]
     return Comparison(arm_1, arm_2, tuple(used), tuple(excluded), compare_algorithms(pairs) if len(pairs) >= 2 else {})
+
+
+def participants_arg(text: str) -> list[int]:
+    """A command line's participant list, as ``0-14`` or ``0,3,5`` (ranges inclusive): sorted, without repeats."""
+    out: list[int] = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        try:
+            lo, hi = int(a), int(b or a)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"participants as 0-14 or 0,3,5, got {text!r}") from None
+        out += range(lo, hi + 1)
+    return sorted(set(out))

@@ -294,6 +294,16 @@ class SafetyOutput:
     pfl_exceeded: bool = False      # a region in the zone approaches faster than its cap by itself (the arm is held)
 
 
+def link_capsule_gaps(arm: FloatArray, caps: BodyCapsules, link_radius_m: float) -> tuple[
+        FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Every arm link (``arm_segments``) against every tracked capsule: (6, n) axis distances, the closest points'
+    parameters on the link and on the capsule, and the surface gaps (axis distance less both radii; < 0 when they
+    overlap), m."""
+    dist, s_arm, t_body = closest_points(arm[:, None, 0], arm[:, None, 1], caps.segments[None, :, 0],
+                                         caps.segments[None, :, 1])
+    return dist, s_arm, t_body, dist - link_radius_m - caps.radii[None, :]
+
+
 @dataclass
 class SafetyMonitor:
     """One step per commanded twist (or per cycle): ``set_*`` the latest inputs with their stamps, then
@@ -429,10 +439,8 @@ class SafetyMonitor:
         zero = np.zeros(6)
         mode = p.safety_mode
         arm = arm_segments(q)
-        # Every arm link against every tracked capsule: (6, n) distances and closest-point parameters.
-        dist, s_arm, t_body = closest_points(arm[:, None, 0], arm[:, None, 1], caps.segments[None, :, 0],
-                                             caps.segments[None, :, 1])
-        sep = np.maximum(0.0, dist - p.link_radius_m - caps.radii[None, :])
+        dist, s_arm, t_body, gap = link_capsule_gaps(arm, caps, p.link_radius_m)
+        sep = np.maximum(0.0, gap)
         ssm_cols = [j for j, r in enumerate(caps.regions) if r in SSM_REGIONS[mode]]
         separation = float(sep[:, ssm_cols].min()) if ssm_cols else math.inf
         s0 = p.static_distance(age)
