@@ -24,7 +24,7 @@ from hrc_perception.workpieces import (
     quat_angle_deg,
 )
 from hrc_tool.robot import jaco2
-from hrc_tool.robot.goal_poses import GoalPoseParams, jaco2_ik, photo_candidates, reachable_goal_poses
+from hrc_tool.robot.goal_poses import GoalPoseParams, jaco2_ik, photo_candidates, reachable_goal_poses, swung_home_joints
 from hrc_tool.sim.render import CameraSpec, intrinsics
 
 K = intrinsics(CameraSpec(width=1280, height=720, fov_y_deg=45.0))
@@ -256,7 +256,50 @@ def test_reachable_goal_poses_are_reached_by_the_jaco2_and_far_wps_get_none():
                                 jaco2_ik(), R_home) == []
 
 
+def test_a_swung_camera_looks_at_the_wp_top_from_the_robot_side():
+    # WP top centre at (0.45, 0.3, 0.04): the base-to-WP direction d = (0.45, 0.3) / 0.5408. Swung 30 deg with a
+    # 0.15 m standoff, the camera sits 0.15 sin 30 = 0.075 m from the top's vertical towards the base and
+    # 0.15 cos 30 = 0.1299 m above the top, and looks along (0.5 d, -cos 30) at the top.
+    T_wp = np.eye(4)
+    T_wp[:3, 3] = [0.45, 0.3, 0.02]
+    top = np.array([0.45, 0.3, 0.04])
+    d = np.array([0.45, 0.3]) / math.hypot(0.45, 0.3)
+    cands = photo_candidates(T_wp, WP_SIZE, GoalPoseParams(standoff_m=0.15, yaw_step_deg=90.0, tilt_toward_robot_deg=30.0))
+    assert len(cands) == 4
+    for c in cands:
+        np.testing.assert_allclose(c.position_m[:2], top[:2] - 0.075 * d, atol=1e-12)
+        assert c.position_m[2] == pytest.approx(0.04 + 0.15 * math.cos(math.radians(30.0)), abs=1e-12)
+        np.testing.assert_allclose(quat_to_matrix(c.quat_xyzw)[:, 2], [0.5 * d[0], 0.5 * d[1], -math.cos(math.radians(30.0))],
+                                   atol=1e-12)
+    # None (outside a scene) and 0 are straight down.
+    for tilt in (None, 0.0):
+        (c,) = photo_candidates(T_wp, WP_SIZE, GoalPoseParams(standoff_m=0.15, yaw_step_deg=360.0, tilt_toward_robot_deg=tilt))
+        np.testing.assert_allclose(c.position_m, top + [0.0, 0.0, 0.15], atol=1e-12)
+
+
+def test_a_swung_home_lies_on_the_other_side_of_the_wrist_singularity_and_reaches_swung_photo_poses():
+    q_home = np.radians([168.8, 184.3, 73.5, -23.5, 82.0, 145.3])   # table1: EE (0.30, 0, 0.35), straight down
+    q, tilt = swung_home_joints(q_home, 35.0)
+    assert tilt in (35.0, 30.0, 25.0)   # the largest swing at least 30 deg from the singularity (30 for this home)
+    T, T0 = jaco2.fk(q), jaco2.fk(q_home)
+    np.testing.assert_allclose(T[:3, 3], T0[:3, 3], atol=2e-4)                    # the same home position ...
+    axis = T[:3, 2]
+    assert math.degrees(math.acos(-axis[2])) == pytest.approx(tilt, abs=0.1)   # ... its camera swung by ``tilt`` ...
+    assert axis[0] > 0.0 and abs(axis[1]) < 1e-3                              # ... towards the base (at azimuth 0)
+    assert q[4] < -math.radians(30.0) < 0.0 < q_home[4]                        # joint 5 of the other sign
+    assert jaco2.within_limits(q)
+    T_wp = np.eye(4)
+    T_wp[:3, 3] = [0.45, 0.3, 0.02]
+    kept = reachable_goal_poses(T_wp, WP_SIZE, GoalPoseParams(tilt_toward_robot_deg=35.0, max_per_wp=4), q, jaco2_ik(), T[:3, :3])
+    assert kept
+    for c in kept:   # swung 35 deg towards the base, reached by the arm
+        np.testing.assert_allclose(jaco2.fk(c.joints_rad)[:3, 3], c.position_m, atol=2e-4)
+        assert math.degrees(math.acos(-quat_to_matrix(c.quat_xyzw)[2, 2])) == pytest.approx(35.0, abs=1e-6)
+        assert jaco2.within_limits(c.joints_rad)
+
+
 @pytest.mark.parametrize(("change", "match"), [
+    ({"tilt_toward_robot_deg": 90.0}, r"tilt_toward_robot_deg must be None or in \[0, 90\) degrees, got 90.0"),
     ({"yaw_step_deg": 0.0}, r"yaw_step_deg must be in \(0, 360\] degrees, got 0.0"),
     ({"max_per_wp": 0}, "max_tilt_steps must be >= 0, max_per_wp and ik_max_iter >= 1"),
     ({"yaw_weight": -1.0}, "standoff_m must be finite, yaw_weight finite and >= 0")])
@@ -301,7 +344,7 @@ def test_scene_goal_poser_resolves_the_standoff_against_the_scene_and_places_eac
     q_home = (168.8, 184.3, 73.5, -23.5, 82.0, 145.3)
     wps = [SimpleNamespace(name=f"wp{i}", size_m=np.array(WP_SIZE), position_m=np.array([0.45, y, 0.02]), yaw_rad=0.0)
            for i, y in enumerate((-0.1, 0.1))]
-    scene = SimpleNamespace(name="two", workpieces=wps, n_wp=2, photo_standoff_m=0.2,
+    scene = SimpleNamespace(name="two", workpieces=wps, n_wp=2, photo_standoff_m=0.2, photo_tilt_deg=0.0,
                             robot_home_joints_rad=tuple(math.radians(a) for a in q_home))
     poser = SceneGoalPoser(scene, GoalPoseParams(standoff_m=-1.0, yaw_step_deg=180.0, max_per_wp=2))
     assert poser.params.standoff_m == 0.2                 # < 0: the scene's photo standoff

@@ -129,12 +129,23 @@ def _table1_dict() -> dict:
     (lambda d: d.__setitem__("randomise", {"xy_jitter": 0.1}), r"randomise\.xy_jitter: unknown key"),
     (lambda d: d.__setitem__("randomise", {"xy_jitter_m": -0.1}), r"randomise\.xy_jitter_m: must be >= 0"),
     (lambda d: d["camera"].__setitem__("vfov_deg", "wide"), r"camera\.vfov_deg"),
+    (lambda d: d["robot"].__setitem__("photo_tilt_deg", 95.0), r"robot\.photo_tilt_deg: must be in \[0, 90\) degrees"),
+    (lambda d: d["robot"].__setitem__("photo_tilt_deg", -5.0), r"robot\.photo_tilt_deg: must be in \[0, 90\) degrees"),
 ])
 def test_invalid_scene_names_the_field(edit, field: str) -> None:
     data = _table1_dict()
     edit(data)
     with pytest.raises(SceneError, match=field):
         parse_scene(data, "table1.yaml")
+
+
+def test_the_photo_tilt_is_straight_down_unless_the_scene_swings_it_and_survives_randomisation() -> None:
+    assert parse_scene(_table1_dict()).photo_tilt_deg == 0.0
+    data = _table1_dict()
+    data["robot"]["photo_tilt_deg"] = 35
+    scene = parse_scene(data)
+    assert scene.photo_tilt_deg == 35.0
+    assert layout.randomise_scene(scene, 1).photo_tilt_deg == 35.0
 
 
 def test_randomised_layouts_are_seeded_valid_and_within_the_jitter() -> None:

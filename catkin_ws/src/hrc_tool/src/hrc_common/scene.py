@@ -106,6 +106,9 @@ class Scene:
     photo_standoff_m: float
     table_center_xy_m: FloatArray = field(default_factory=lambda: np.array(DEFAULT_TABLE_CENTER_XY_M))
     randomisation: Randomisation = field(default_factory=Randomisation)
+    # The photo camera swung towards the robot base by this angle, degrees (0 = straight down): the robot side of
+    # the WP then holds the wrist and forearm. Needs home joints on the same wrist branch (goal_poses.swung_home_joints).
+    photo_tilt_deg: float = 0.0
 
     @property
     def n_wp(self) -> int:
@@ -221,7 +224,15 @@ def parse_scene(data: Any, source: str = "scene") -> Scene:
         photo_standoff_m=_num(robot, "photo_standoff_m", f"{source}.robot", default=0.15),
         table_center_xy_m=center,
         randomisation=_randomisation(data.get("randomise", {}), f"{source}.randomise"),
+        photo_tilt_deg=_photo_tilt(robot, f"{source}.robot"),
     )
+
+
+def _photo_tilt(robot: Any, where: str) -> float:
+    tilt = _num(robot, "photo_tilt_deg", where, positive=False, default=0.0)
+    if not 0.0 <= tilt < 90.0:
+        raise SceneError(f"{where}.photo_tilt_deg: must be in [0, 90) degrees, got {tilt!r}")
+    return tilt
 
 
 def _randomisation(d: Any, where: str) -> Randomisation:

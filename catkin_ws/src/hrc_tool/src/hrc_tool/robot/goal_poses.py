@@ -44,6 +44,11 @@ class GoalPoseParams:
     # stay trapped (scripts/compare_goal_poses compares the two).
     max_tilt_steps: int = 0
     yaw_weight: float = 0.1             # score penalty per pi of yaw away from the home EE yaw
+    # The camera swung towards the robot base by this angle, degrees, about the horizontal axis across the
+    # base-to-WP direction (it looks at the top centre from the robot's side): the wrist and forearm then stay on
+    # the robot's side of the WP, away from a person working beyond it. 0 = straight down; None = the scene's
+    # robot.photo_tilt_deg (SceneGoalPoser; 0 outside a scene).
+    tilt_toward_robot_deg: float | None = None
     max_per_wp: int = 8                 # keep at most this many reachable candidates per WP
     ik_max_iter: int = 200              # DLS iterations per IK attempt
 
@@ -56,6 +61,14 @@ class GoalPoseParams:
             raise ValueError("max_tilt_steps must be >= 0, max_per_wp and ik_max_iter >= 1")
         if not math.isfinite(self.standoff_m) or not math.isfinite(self.yaw_weight) or self.yaw_weight < 0:
             raise ValueError("standoff_m must be finite, yaw_weight finite and >= 0")
+        tilt = self.tilt_toward_robot_deg
+        if tilt is not None and not (isinstance(tilt, int | float) and not isinstance(tilt, bool) and 0.0 <= tilt < 90.0):
+            raise ValueError(f"tilt_toward_robot_deg must be None or in [0, 90) degrees, got {tilt!r}")
+
+    @property
+    def tilt_deg(self) -> float:
+        """The camera's swing towards the robot base, degrees (0 when left to a scene and there is none)."""
+        return 0.0 if self.tilt_toward_robot_deg is None else float(self.tilt_toward_robot_deg)
 
 
 @dataclass(frozen=True)
@@ -79,12 +92,27 @@ def home_yaw_rad(R_base_ee_home: FloatArray, wp_yaw_rad: float = 0.0) -> float:
     return math.atan2(R[1, 0], R[0, 0])
 
 
+def toward_robot(top: FloatArray, tilt_deg: float) -> FloatArray:
+    """The rotation (3, 3, robot_base) that swings a camera looking down at ``top`` by ``tilt_deg`` towards the
+    robot base (the origin): about u = z x d, d the horizontal unit vector from the base to ``top``, by -tilt, so
+    that the camera, kept on its axis through ``top``, moves towards the base and up. Identity at 0 or over the base."""
+    d = np.array([top[0], top[1], 0.0])
+    if tilt_deg <= 0.0 or np.linalg.norm(d) < 1e-6:
+        return np.eye(3)
+    u = np.cross([0.0, 0.0, 1.0], d / np.linalg.norm(d))
+    a = -math.radians(tilt_deg)
+    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    R: FloatArray = np.eye(3) + math.sin(a) * K + (1.0 - math.cos(a)) * (K @ K)
+    return R
+
+
 def photo_candidates(T_base_wp: FloatArray, wp_size_m: Sequence[float] | FloatArray, params: GoalPoseParams,
                      home_yaw: float = 0.0) -> list[GoalCandidate]:
     """All candidates for one WP (unfiltered), best score first. ``T_base_wp`` (4, 4): WP centre pose;
     ``home_yaw``: home EE yaw relative to the WP (``home_yaw_rad``)."""
     R_wp = T_base_wp[:3, :3]
     top = T_base_wp[:3, 3] + R_wp @ np.array([0.0, 0.0, float(wp_size_m[2]) / 2.0])
+    R_wp = toward_robot(top, params.tilt_deg) @ R_wp
     n_yaw = max(1, int(round(360.0 / params.yaw_step_deg)))
     yaws = [_wrap(math.radians(params.yaw_step_deg) * k) for k in range(n_yaw)]
     tilts: list[tuple[str, float]] = [("", 0.0)]
@@ -123,12 +151,21 @@ def reachable_goal_poses(T_base_wp: FloatArray, wp_size_m: Sequence[float] | Flo
     """Candidates the arm reaches (IK from ``q_home``), best first, at most ``params.max_per_wp``."""
     wp_yaw = math.atan2(T_base_wp[1, 0], T_base_wp[0, 0])
     home = 0.0 if R_base_ee_home is None else home_yaw_rad(R_base_ee_home, wp_yaw)
+    seeds = [np.asarray(q_home, dtype=float)]
+    if params.tilt_deg > 0.0:
+        # A swung camera is far from a straight-down home in joint space: the straight-down solution is a second seed.
+        straight = reachable_goal_poses(T_base_wp, wp_size_m, replace(params, tilt_toward_robot_deg=0.0, max_per_wp=1),
+                                        q_home, ik, R_base_ee_home)
+        seeds += [straight[0].joints_rad] if straight and straight[0].joints_rad is not None else []
     kept = []
     for cand in photo_candidates(T_base_wp, wp_size_m, params, home):
         T = np.eye(4)
         T[:3, :3] = quat_to_matrix(cand.quat_xyzw)
         T[:3, 3] = cand.position_m
-        q, ok = ik(T, np.asarray(q_home, dtype=float))
+        for seed in seeds:
+            q, ok = ik(T, seed)
+            if ok:
+                break
         if ok:
             kept.append(GoalCandidate(cand.position_m, cand.quat_xyzw, cand.score, cand.yaw_rad, cand.tilt_axis,
                                       cand.tilt_rad, q))
@@ -146,12 +183,15 @@ class SceneGoalPoser:
     """The photo goal poses of a scene's WPs, wherever the WPs are: one set-up per scene for every path
     (perception on its perceived poses, the lockstep camera, the oracle and the scene's own poses).
 
-    ``params.standoff_m < 0`` means the scene's ``robot.photo_standoff_m``; the IK starts from the scene's
+    ``params.standoff_m < 0`` means the scene's ``robot.photo_standoff_m`` and ``params.tilt_toward_robot_deg``
+    None its ``robot.photo_tilt_deg``; the IK starts from the scene's
     home joints, and the home EE orientation is the yaw preference of the candidates' score."""
 
     def __init__(self, scene: Scene, params: GoalPoseParams) -> None:
         if params.standoff_m < 0:
             params = replace(params, standoff_m=scene.photo_standoff_m)
+        if params.tilt_toward_robot_deg is None:
+            params = replace(params, tilt_toward_robot_deg=scene.photo_tilt_deg)
         self.scene = scene
         self.params = params
         self.q_home = np.asarray(scene.robot_home_joints_rad, dtype=float)
@@ -184,3 +224,37 @@ def candidate_arrays(cands: Sequence[GoalCandidate]) -> tuple[FloatArray, FloatA
     """(k, 3) positions and (k, 4) quaternions (x, y, z, w) of candidates, for a PoseArray."""
     return (np.array([c.position_m for c in cands], dtype=float).reshape(-1, 3),
             np.array([c.quat_xyzw for c in cands], dtype=float).reshape(-1, 4))
+
+
+
+def swung_home_joints(q_home: FloatArray, tilt_deg: float, min_wrist_deg: float = 30.0, attempts: int = 300,
+                      seed: int = 0) -> tuple[FloatArray, float]:
+    """Home joints for a station whose photo camera is swung ``tilt_deg`` towards the base (``photo_tilt_deg``):
+    the home EE position of ``q_home`` with its camera swung the same way, on the other wrist branch (joint 5 of the
+    other sign than at ``q_home``: a swing towards the base moves joint 5 towards 0 and past the wrist singularity
+    from a straight-down pose, so the swung photo poses lie on that side), at least ``min_wrist_deg`` from the
+    singularity, the solution nearest ``q_home`` in joint space. Tries ``tilt_deg`` and then 5 degrees less at a
+    time (a swung home near the base is out of reach or near the singularity); returns the joints (rad, continuous
+    joints wrapped to [-pi, pi)) and the home's swing (deg). Deterministic (``seed``); ValueError if none qualifies."""
+    q_home = np.asarray(q_home, dtype=float)
+    T_home = jaco2.fk(q_home)
+    side = math.copysign(1.0, _wrap(float(q_home[4])))
+    rng = np.random.default_rng(seed)
+    seeds = [q_home + rng.normal(0.0, 1.5, 6) for _ in range(attempts)]
+    cont = jaco2.JACO2.continuous
+    tilt = float(tilt_deg)
+    while tilt > 0.0:
+        T = T_home.copy()
+        T[:3, :3] = toward_robot(T_home[:3, 3], tilt) @ T_home[:3, :3]
+        found = []
+        for s0 in seeds:
+            q, ok = jaco2.ik(T, s0)
+            q = np.where(cont, (np.asarray(q, dtype=float) + math.pi) % (2.0 * math.pi) - math.pi, q)
+            if ok and q[4] * side <= -math.radians(min_wrist_deg):
+                found.append(q)
+        if found:
+            dist = [float(np.linalg.norm([_wrap(float(a)) for a in q - q_home])) for q in found]
+            return found[int(np.argmin(dist))], tilt
+        tilt -= 5.0
+    raise ValueError(f"no home with the camera swung towards the base (<= {tilt_deg} deg) on the other wrist branch "
+                     f"at least {min_wrist_deg} deg from the singularity")
