@@ -18,6 +18,7 @@ from hrc_tool.experiment.measures import (
     frozen_cause,
     twist_hold_cause,
 )
+from hrc_tool.experiment.measures import human_at_wp as measures_human_at_wp
 from hrc_tool.experiment.safety_measures import ContactExposure, closest_parameters
 from hrc_tool.experiment.session_log import SessionLog
 from hrc_tool.human.skeleton import JOINT_INDEX, N_JOINTS
@@ -84,9 +85,27 @@ def test_frozen_time_by_cause_hand_computed() -> None:
     assert tuple(m.frozen_by_cause_s) == FROZEN_CAUSES
 
 
+def test_frozen_while_a_goal_on_another_wp_is_open_leaves_out_the_humans_own_wp() -> None:
+    # The human is at wp0 from its reach at 11 s to its task_completed at 20 s. Frozen 6 s (above): 11-13 with
+    # wp1 possible (counts), 18-20 with only wp0 possible while the human is there (left out), 20-22 with only wp0
+    # possible after the human left it (counts): 4 s, 20 % of the 20 s session.
+    m, _ = evaluate(with_status(timeline(EVENTS, DONE)), now=40.0)
+    assert m.frozen_s == pytest.approx(6.0)
+    assert m.frozen_other_wp_s == pytest.approx(4.0) and m.frozen_other_wp_pct == pytest.approx(20.0)
+    # With wp1 possible too from 18 s, a goal elsewhere is open throughout: all 6 s count.
+    status = tuple(st._replace(possible=(0, 1)) if st.possible == (0,) else st for st in STATUS)
+    m, _ = evaluate(with_status(timeline(EVENTS, DONE), status), now=40.0)
+    assert m.frozen_s == pytest.approx(6.0) and m.frozen_other_wp_s == pytest.approx(6.0)
+    # Where the human is: a reach abandoned ends its stay; the reach home at 20 s and at 30 s end the others.
+    events = [(11.0, "reach_started", 0), (11.5, "reach_abandoned", 0), (12.0, "reach_started", 0)] + EVENTS[1:]
+    at = measures_human_at_wp(events, 40.0)
+    assert at[0] == pytest.approx([(11.0, 11.5), (12.0, 20.0)]) and at[1] == pytest.approx([(25.0, 30.0)])
+
+
 def test_without_status_there_is_no_frozen_figure() -> None:
     m, _ = evaluate(timeline(EVENTS, DONE), now=40.0)
     assert m.frozen_s is None and m.frozen_by_cause_s is None and m.frozen_pct is None
+    assert m.frozen_other_wp_s is None and m.frozen_other_wp_pct is None
 
 
 def test_concurrent_activity_hand_computed() -> None:

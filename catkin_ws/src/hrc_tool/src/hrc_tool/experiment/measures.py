@@ -38,6 +38,10 @@ Measures of fluency (need the controller's and the safety layer's status, ``Time
   below the moving speeds), ``ssm`` (safety reason protective_stop, or scaled to at most
   ``frozen_scale``), ``pfl`` (pfl_limited to at most ``frozen_scale``, or clamp_guard), ``other`` (stale
   inputs, the safety layer without a human or joints, anything else).
+* **Frozen while a goal on another WP is open** (``frozen_other_wp_s``): the same, less the time when the one
+  possible goal is on the WP the human is at (from its reach_started to that WP until its task_completed there, a
+  reach_abandoned or its next reach): the robot must not work there then (no same-WP work), so standing still is
+  not a loss of fluency, while a possible goal anywhere else is.
 * **Human waits on a human-constraint WP**: what the participant shows (its events): a wait
   [wait_started, next reach_started] counts whole when that reach goes to a human-constraint WP whose
   robot goal_done came during the wait (the human waited for that photo: the participant model only
@@ -215,6 +219,8 @@ class TrialMeasures:
     frozen_s: float | None = None                 # robot still while a possible goal is open
     frozen_pct: float | None = None
     frozen_by_cause_s: Mapping[str, float] | None = None   # FROZEN_CAUSES -> s
+    frozen_other_wp_s: float | None = None        # ... while a possible goal is open on a WP the human is not at
+    frozen_other_wp_pct: float | None = None
     human_wait_hc_s: float | None = None          # the human waits for a photo on a human-constraint WP
     human_wait_hc_pct: float | None = None
     concurrent_s: float | None = None             # both working
@@ -272,6 +278,22 @@ def status_segments(status: Sequence[RobotStatus], end_s: float) -> list[tuple[f
         if b > st.t_s:
             out.append((st.t_s, b, st))
     return out
+
+
+def human_at_wp(events: Sequence[tuple[float, str, int]], end: float) -> dict[int, list[tuple[float, float]]]:
+    """Per WP, the intervals the human is at it: from a reach_started to it until the task_completed there, a
+    reach_abandoned or the next reach_started (whichever comes first; ``end`` if none)."""
+    out: dict[int, list[tuple[float, float]]] = {}
+    current: tuple[int, float] | None = None
+    for t, kind, wp in sorted(events, key=lambda e: e[0]):
+        if current is not None and kind in (REACH_STARTED, REACH_ABANDONED, TASK_COMPLETED, FINISHED):
+            out.setdefault(current[0], []).append((current[1], t))
+            current = None
+        if kind == REACH_STARTED and wp >= 0:
+            current = (wp, t)
+    if current is not None:
+        out.setdefault(current[0], []).append((current[1], end))
+    return {wp: merged(iv) for wp, iv in out.items()}
 
 
 def human_wait_hc(tl: Timeline, codes: Sequence[int], done: Mapping[int, float], task_end: Mapping[int, float],
@@ -451,6 +473,7 @@ def evaluate(tl: Timeline, now: float, params: MeasureParams | None = None) -> t
 
     # --- fluency ---
     frozen: float | None = None
+    frozen_other: float | None = None
     by_cause: dict[str, float] | None = None
     tasks = [clip(a, b) for a, b in robot_tasks.values()]
     if tl.status:
@@ -460,6 +483,12 @@ def evaluate(tl: Timeline, now: float, params: MeasureParams | None = None) -> t
         for a, b, st in segments:
             by_cause[frozen_cause(st, params.frozen_scale)] += union_length(intersection(still, [(a, b)]))
         frozen = sum(by_cause.values())
+        at_wp = human_at_wp(tl.human_events, end)
+        frozen_other = 0.0
+        for a, b, st in segments:
+            held = intersection(still, [(a, b)])
+            own = intersection(held, at_wp.get(st.possible[0], [])) if len(st.possible) == 1 else []
+            frozen_other += union_length(held) - union_length(own)
         heading = [(a, b) for a, b, st in segments if not twist_hold_cause(st.twist_reason)]
         working = tasks + intersection(moving, heading)
     else:
@@ -478,6 +507,7 @@ def evaluate(tl: Timeline, now: float, params: MeasureParams | None = None) -> t
         precedence_violations=len(violations), precedence_violation_wps=tuple(violations),
         simultaneous_work_wps=tuple(sorted(overlap_wps)), simultaneous_work_s=overlap_s,
         frozen_s=frozen, frozen_pct=None if frozen is None else pct(frozen), frozen_by_cause_s=by_cause,
+        frozen_other_wp_s=frozen_other, frozen_other_wp_pct=None if frozen_other is None else pct(frozen_other),
         human_wait_hc_s=waits, human_wait_hc_pct=pct(waits), concurrent_s=concurrent, concurrent_pct=pct(concurrent),
     )
     return measures, tuple(sorted(intervals, key=lambda iv: (iv.start_s, iv.agent, iv.kind)))

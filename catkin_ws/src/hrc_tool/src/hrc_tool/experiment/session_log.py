@@ -123,6 +123,9 @@ def fluency_lines(m: TrialMeasures) -> list[str]:
     if m.frozen_s is not None and m.frozen_pct is not None and m.frozen_by_cause_s is not None:
         causes = ", ".join(f"{k} {v:.1f} s" for k, v in m.frozen_by_cause_s.items() if v > 0) or "none"
         lines.append(f"robot still while a goal is open {m.frozen_s:.1f} s ({m.frozen_pct:.1f} %; {causes})")
+        if m.frozen_other_wp_s is not None and m.frozen_other_wp_pct is not None:
+            lines.append(f"robot still while a goal on a WP the human is not at is open {m.frozen_other_wp_s:.1f} s "
+                         f"({m.frozen_other_wp_pct:.1f} %)")
     if m.concurrent_s is not None and m.concurrent_pct is not None and m.human_wait_hc_s is not None:
         lines.append(f"both working {m.concurrent_s:.1f} s ({m.concurrent_pct:.1f} %); human waits for a photo on a "
                      f"human-constraint WP {m.human_wait_hc_s:.1f} s ({m.human_wait_hc_pct or 0.0:.1f} %)")
