@@ -14,6 +14,7 @@ Usage: multihost_failsafe_driver.py OUT.json '{"down_on_wps": [..], "down_after_
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -80,11 +81,17 @@ def main() -> None:
                 rec("cmd_errors", [f"{name}: {exc}"])
         return found
 
+    written = threading.Lock()
+
     def dump() -> None:
+        # The main loop and the shutdown hook both dump: one writer at a time, and the file replaced whole, so the
+        # test never reads two documents run together or a half-written one.
         with lock:
             text = json.dumps(doc)
-        with open(out_path, "w") as f:
-            f.write(text)
+        with written:
+            with open(out_path + ".tmp", "w") as f:
+                f.write(text)
+            os.replace(out_path + ".tmp", out_path)
 
     def link(cmd: list[str], mark: str) -> None:
         doc["marks"][mark] = rospy.get_time()
