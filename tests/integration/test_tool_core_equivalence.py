@@ -55,7 +55,8 @@ def test_live_tool_nodes_and_lockstep_toolcore_agree(ros, scene: str, layout: in
     pairs = list(zip(live_changes[1:], lock_changes[-len(live_changes) + 1:], strict=True))
     print(f"largest event shift {max(abs(a[0] - b[0]) for a, b in pairs) * 1e3:.1f} ms of {len(pairs)} events", flush=True)
     for (t_live, *_), (t_lock, *_) in pairs:
-        assert abs(t_live - t_lock) <= EVENT_SLACK_S, (t_live, t_lock)
+        # Stamps are whole milliseconds of sim time: 1.322 - 1.31 is 0.012 plus a rounding bit, so compare in ms.
+        assert round(abs(t_live - t_lock) * 1e3) <= round(EVENT_SLACK_S * 1e3), (t_live, t_lock)
     # Twists: each live twist equals a lockstep twist of the same or a neighbouring cycle (1e-9 m/s, rad/s).
     lock_t = np.array([t for t, _ in lock["twist"]])
     lock_w = np.array([w for _, w in lock["twist"]])
