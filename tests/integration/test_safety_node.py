@@ -48,6 +48,7 @@ def test_safety_node_scales_stops_resumes_and_throttles(ros):
     assert any("rejecting robot/twist" in e for e in errors)
 
 
+@pytest.mark.solo  # wall-clock phases against the node's staleness rules, as above (a loaded run saw no_human)
 def test_safety_node_hybrid_mode_passes_a_still_hand_and_stops_for_the_head(ros):
     ros.launch("hrc_tool", "safety.launch", "safety_mode:=hybrid")
     r = ros.drive("pfl", script="safety_driver.py", timeout_s=60.0)
