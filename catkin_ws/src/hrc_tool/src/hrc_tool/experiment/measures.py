@@ -480,15 +480,14 @@ def evaluate(tl: Timeline, now: float, params: MeasureParams | None = None) -> t
         segments = [(a, b, st) for a, b, st in status_segments(tl.status, robot_last) if st.possible]
         still = [(a, b) for a, b in (clip(a, b) for a, b in _gaps(busy, t0, robot_last)) if b > a]
         by_cause = dict.fromkeys(FROZEN_CAUSES, 0.0)
-        for a, b, st in segments:
-            by_cause[frozen_cause(st, params.frozen_scale)] += union_length(intersection(still, [(a, b)]))
-        frozen = sum(by_cause.values())
         at_wp = human_at_wp(tl.human_events, end)
         frozen_other = 0.0
         for a, b, st in segments:
             held = intersection(still, [(a, b)])
+            by_cause[frozen_cause(st, params.frozen_scale)] += union_length(held)
             own = intersection(held, at_wp.get(st.possible[0], [])) if len(st.possible) == 1 else []
             frozen_other += union_length(held) - union_length(own)
+        frozen = sum(by_cause.values())
         heading = [(a, b) for a, b, st in segments if not twist_hold_cause(st.twist_reason)]
         working = tasks + intersection(moving, heading)
     else:

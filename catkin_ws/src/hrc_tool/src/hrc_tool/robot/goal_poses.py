@@ -29,7 +29,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hrc_common.geometry import FloatArray, matrix_to_quat, pose_matrix, quat_from_rpy, quat_to_matrix, rot_x, rot_y, rot_z
+from hrc_common.geometry import (
+    FloatArray,
+    matrix_to_quat,
+    pose_matrix,
+    quat_from_rotation_vector,
+    quat_from_rpy,
+    quat_to_matrix,
+    rot_x,
+    rot_y,
+    rot_z,
+)
 from hrc_common.scene import Scene, Workpiece
 from hrc_tool.robot import jaco2
 
@@ -100,10 +110,7 @@ def toward_robot(top: FloatArray, tilt_deg: float) -> FloatArray:
     if tilt_deg <= 0.0 or np.linalg.norm(d) < 1e-6:
         return np.eye(3)
     u = np.cross([0.0, 0.0, 1.0], d / np.linalg.norm(d))
-    a = -math.radians(tilt_deg)
-    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-    R: FloatArray = np.eye(3) + math.sin(a) * K + (1.0 - math.cos(a)) * (K @ K)
-    return R
+    return quat_to_matrix(quat_from_rotation_vector(-math.radians(tilt_deg) * u))
 
 
 def photo_candidates(T_base_wp: FloatArray, wp_size_m: Sequence[float] | FloatArray, params: GoalPoseParams,
@@ -226,7 +233,6 @@ def candidate_arrays(cands: Sequence[GoalCandidate]) -> tuple[FloatArray, FloatA
             np.array([c.quat_xyzw for c in cands], dtype=float).reshape(-1, 4))
 
 
-
 def swung_home_joints(q_home: FloatArray, tilt_deg: float, min_wrist_deg: float = 30.0, attempts: int = 300,
                       seed: int = 0) -> tuple[FloatArray, float]:
     """Home joints for a station whose photo camera is swung ``tilt_deg`` towards the base (``photo_tilt_deg``):
@@ -249,7 +255,7 @@ def swung_home_joints(q_home: FloatArray, tilt_deg: float, min_wrist_deg: float 
         found = []
         for s0 in seeds:
             q, ok = jaco2.ik(T, s0)
-            q = np.where(cont, (np.asarray(q, dtype=float) + math.pi) % (2.0 * math.pi) - math.pi, q)
+            q = np.where(cont, [_wrap(float(a)) for a in q], q)
             if ok and q[4] * side <= -math.radians(min_wrist_deg):
                 found.append(q)
         if found:
